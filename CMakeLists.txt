@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(labbra VERSION 0.1.0 LANGUAGES CXX)
+
+option(LABBRA_BUILD_TESTS "Build the tests" ON)
+option(LABBRA_BUILD_CLI "Build the labbra command-line tool" ON)
+option(LABBRA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LABBRA_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Vulkan REQUIRED COMPONENTS glslangValidator)
+find_package(glm REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+find_package(Threads REQUIRED)
+
+# Warnings are errors on our targets (not globally: we are also a dependency).
+set(LABBRA_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers -Werror)
+# Bit-exactness with the GPU path: every multiply and add rounded on its own, never fused,
+# never reassociated (docs/bit_exactness.md).
+set(LABBRA_EXACT_FLAGS -ffp-contract=off -fno-fast-math)
+
+set(LABBRA_SANITIZER_FLAGS "")
+if(LABBRA_SANITIZE)
+  set(LABBRA_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+endif()
+
+add_subdirectory(engine)
+if(LABBRA_BUILD_CLI)
+  add_subdirectory(cli)
+endif()
+if(LABBRA_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

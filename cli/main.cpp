@@ -1,0 +1,191 @@
+// labbra: the command-line tool. A thin layer: it fills the library's Options structs from the
+// arguments, calls one library function and prints its Summary. Errors go to stderr with a
+// non-zero exit code.
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "labbra/face.h"
+#include "labbra/head.h"
+#include "labbra/mpeg4.h"
+#include "labbra/pose.h"
+
+namespace {
+
+constexpr const char* kUsage = R"(labbra: an MPEG-4 talking head that speaks Italian
+
+usage:
+  labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--view front|profile|three-quarter]
+              [--size WxH] [--samples N] [--zoom Z] [--look-at X,Y,Z]
+              [--zones FILE.json] [--validate] -o OUT.png
+  labbra faps [--json]
+  labbra generate-head [--regions OUT.json]
+  labbra help
+)";
+
+int fail(const std::string& message) {
+    std::fprintf(stderr, "labbra: %s\n", message.c_str());
+    return 1;
+}
+
+bool parseSize(std::string_view text, int& w, int& h) {
+    const size_t x = text.find('x');
+    if (x == std::string_view::npos) return false;
+    try {
+        size_t used = 0;
+        const std::string a(text.substr(0, x)), b(text.substr(x + 1));
+        w = std::stoi(a, &used);
+        if (used != a.size()) return false;
+        h = std::stoi(b, &used);
+        return used == b.size();
+    } catch (...) {
+        return false;
+    }
+}
+
+int cmdPose(const std::vector<std::string>& args) {
+    labbra::PoseOptions options;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto next = [&](const char* flag) -> const std::string* {
+            if (i + 1 >= args.size()) return nullptr;
+            (void)flag;
+            return &args[++i];
+        };
+        if (a == "--fap") {
+            const std::string* v = next("--fap");
+            if (!v) return fail("--fap needs NAME_OR_NUMBER=VALUE");
+            if (auto st = labbra::parseFapAssignment(*v, options.faps); !st) return fail(st.error().message);
+        } else if (a.rfind("--fap=", 0) == 0) {
+            if (auto st = labbra::parseFapAssignment(a.substr(6), options.faps); !st) return fail(st.error().message);
+        } else if (a == "--view") {
+            const std::string* v = next("--view");
+            auto view = v ? labbra::parseView(*v) : std::nullopt;
+            if (!view) return fail("--view must be front, profile or three-quarter");
+            options.render.view = *view;
+        } else if (a == "--size") {
+            const std::string* v = next("--size");
+            if (!v || !parseSize(*v, options.render.width, options.render.height))
+                return fail("--size expects WxH, e.g. 512x512");
+        } else if (a == "--samples") {
+            const std::string* v = next("--samples");
+            try {
+                options.render.samples = v ? std::stoi(*v) : 0;
+            } catch (...) {
+                return fail("--samples expects 1, 2, 4 or 8");
+            }
+        } else if (a == "--zoom") {
+            const std::string* v = next("--zoom");
+            try {
+                options.render.zoom = v ? std::stof(*v) : 0.f;
+            } catch (...) {
+                return fail("--zoom expects a number");
+            }
+        } else if (a == "--look-at") {
+            const std::string* v = next("--look-at");
+            float x = 0, y = 0, z = 0;
+            if (!v || std::sscanf(v->c_str(), "%f,%f,%f", &x, &y, &z) != 3) return fail("--look-at expects X,Y,Z in mm");
+            options.render.lookAtMm = {x, y, z};
+        } else if (a == "--zones") {
+            const std::string* v = next("--zones");
+            if (!v) return fail("--zones needs a file");
+            options.zonesPath = *v;
+        } else if (a == "--validate") {
+            options.validation = true;
+        } else if (a == "-o" || a == "--output") {
+            const std::string* v = next("-o");
+            if (!v) return fail("-o needs a file name");
+            options.outputPath = *v;
+        } else {
+            return fail("pose: unknown argument '" + a + "'\n" + kUsage);
+        }
+    }
+    auto summary = labbra::renderPose(options);
+    if (!summary) return fail(summary.error().message);
+    std::printf("wrote %s (%dx%d, %s view, %zu triangles, %s)\n", options.outputPath.c_str(), options.render.width,
+                options.render.height, std::string(labbra::toString(options.render.view)).c_str(),
+                summary->triangleCount, summary->deviceName.c_str());
+    for (const auto& m : summary->validationMessages) std::fprintf(stderr, "validation: %s\n", m.c_str());
+    return summary->validationMessages.empty() ? 0 : 2;
+}
+
+int cmdFaps(const std::vector<std::string>& args) {
+    bool asJson = false;
+    for (const auto& a : args) {
+        if (a == "--json") asJson = true;
+        else return fail("faps: unknown argument '" + a + "'");
+    }
+    auto face = labbra::makeDefaultHead();
+    if (!face) return fail(face.error().message);
+    if (asJson) {
+        nlohmann::json out = nlohmann::json::array();
+        for (const auto& f : labbra::fapTable()) {
+            nlohmann::json row;
+            row["number"] = f.number;
+            row["name"] = f.name;
+            if (!f.alternativeName.empty()) row["alternative_name"] = f.alternativeName;
+            row["group"] = f.group;
+            row["unit"] = labbra::toString(f.unit);
+            row["bidirectional"] = f.bidirectional;
+            row["direction"] = labbra::toString(f.direction);
+            row["feature_point"] = f.featurePoint.valid() ? nlohmann::json(f.featurePoint.toString()) : nlohmann::json(nullptr);
+            row["quantiser_step"] = f.quantiserStep;
+            row["description"] = f.description;
+            row["implemented"] = face->implementsFap(f.number);
+            out.push_back(std::move(row));
+        }
+        std::cout << out.dump(2) << "\n";
+        return 0;
+    }
+    std::printf("%-3s %-22s %-6s %-3s %-15s %-6s %-4s %s\n", "#", "name", "unit", "U/B", "+direction", "FP", "QP",
+                "implemented");
+    for (const auto& f : labbra::fapTable())
+        std::printf("%-3d %-22s %-6s %-3s %-15s %-6s %-4d %s\n", f.number, std::string(f.name).c_str(),
+                    std::string(labbra::toString(f.unit)).c_str(), f.bidirectional ? "B" : "U",
+                    std::string(labbra::toString(f.direction)).c_str(),
+                    f.featurePoint.valid() ? f.featurePoint.toString().c_str() : "-", f.quantiserStep,
+                    face->implementsFap(f.number) ? "yes" : (f.number <= 2 ? "high-level" : "no"));
+    return 0;
+}
+
+int cmdGenerateHead(const std::vector<std::string>& args) {
+    std::string regionsPath;
+    for (size_t i = 0; i < args.size(); ++i) {
+        if (args[i] == "--regions" && i + 1 < args.size()) regionsPath = args[++i];
+        else return fail("generate-head: unknown argument '" + args[i] + "'");
+    }
+    auto head = labbra::generateHeadGeometry();
+    if (!head) return fail(head.error().message);
+    std::printf("default head: %zu vertices, %zu triangles, %zu vertices on the inner lip contour\n",
+                head->summary.vertexCount, head->summary.triangleCount, head->summary.innerLipContourVertices);
+    if (!regionsPath.empty()) {
+        if (auto st = labbra::writeTextFile(regionsPath, labbra::writeFaceDescription(head->description)); !st)
+            return fail(st.error().message);
+        std::printf("wrote %s\n", regionsPath.c_str());
+    }
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        std::fputs(kUsage, stderr);
+        return 1;
+    }
+    const std::string command = argv[1];
+    std::vector<std::string> args(argv + 2, argv + argc);
+    if (command == "pose") return cmdPose(args);
+    if (command == "faps") return cmdFaps(args);
+    if (command == "generate-head") return cmdGenerateHead(args);
+    if (command == "help" || command == "--help" || command == "-h") {
+        std::fputs(kUsage, stdout);
+        return 0;
+    }
+    return fail("unknown command '" + command + "'\n" + kUsage);
+}

@@ -1,0 +1,60 @@
+# ---- shaders: compiled with glslang at build time, embedded as uint32_t arrays ----
+set(LABBRA_SHADERS face.vert face.frag)
+set(LABBRA_SHADER_HEADERS "")
+file(GLOB LABBRA_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/include/labbra/gpu_shared.h)
+foreach(shader ${LABBRA_SHADERS})
+  string(REPLACE "." "_" symbol "${shader}")
+  set(header ${CMAKE_BINARY_DIR}/generated/${symbol}_spv.h)
+  add_custom_command(
+    OUTPUT ${header}
+    COMMAND Vulkan::glslangValidator -V --target-env vulkan1.2 -I${CMAKE_SOURCE_DIR}/engine/include
+            --vn ${symbol}_spv -o ${header} ${CMAKE_SOURCE_DIR}/shaders/${shader}
+    DEPENDS ${CMAKE_SOURCE_DIR}/shaders/${shader} ${LABBRA_SHADER_INCLUDES}
+    COMMENT "glslang: ${shader}")
+  list(APPEND LABBRA_SHADER_HEADERS ${header})
+endforeach()
+
+# ---- per-face data embedded at build time ----
+set(LABBRA_EMBEDDED "")
+foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
+             "default_head_regions_json=engine/data/default_head/regions.json")
+  string(REPLACE "=" ";" parts "${pair}")
+  list(GET parts 0 symbol)
+  list(GET parts 1 input)
+  set(out ${CMAKE_BINARY_DIR}/generated/${symbol}.inc)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_SOURCE_DIR}/${input} -DOUTPUT=${out} -DNAME=${symbol}
+            -P ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
+    DEPENDS ${CMAKE_SOURCE_DIR}/${input} ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
+    COMMENT "embed: ${input}")
+  list(APPEND LABBRA_EMBEDDED ${out})
+endforeach()
+set(embedded_header ${CMAKE_BINARY_DIR}/generated/embedded_data.h)
+file(WRITE ${embedded_header}.in
+  "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n"
+  "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n}\n")
+configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
+
+add_library(labbra
+  src/mpeg4.cpp
+  src/face.cpp
+  src/head_generator.cpp
+  src/default_head.cpp
+  src/deform.cpp
+  src/renderer.cpp
+  src/image.cpp
+  src/atomic_file.cpp
+  src/pose.cpp
+  ${LABBRA_SHADER_HEADERS}
+  ${LABBRA_EMBEDDED})
+add_library(labbra::labbra ALIAS labbra)
+target_include_directories(labbra
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+  PRIVATE ${CMAKE_BINARY_DIR}/generated src)
+target_link_libraries(labbra
+  PUBLIC glm::glm
+  PRIVATE Vulkan::Vulkan nlohmann_json::nlohmann_json PkgConfig::STB Threads::Threads)
+target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
+target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})
+set_target_properties(labbra PROPERTIES POSITION_INDEPENDENT_CODE ON)

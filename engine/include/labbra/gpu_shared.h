@@ -1,0 +1,60 @@
+// One definition of every struct and constant shared by the CPU reference deformer and the
+// GLSL shaders. Included by C++ (with static_asserts on layout) and by GLSL (std430/std140).
+#ifndef LABBRA_GPU_SHARED_H
+#define LABBRA_GPU_SHARED_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace labbra::gpu {
+using uint = uint32_t;
+struct vec4 { float x, y, z, w; };
+#define LABBRA_CONST inline constexpr
+#else
+#define LABBRA_CONST const
+#endif
+
+// Per-frame FAP values are padded to a multiple of 4 floats.
+LABBRA_CONST uint kFapSlots = 72u;
+// Rotation channels: one per rotating FAP (jaw, eyelids, eyeballs, head).
+LABBRA_CONST uint kMaxRotationChannels = 16u;
+
+// One translational influence of equation (1) or (2) on a vertex: the displacement of the vertex
+// per FAP unit, already multiplied by the falloff W_j, the region weight W_ki, the FAPU and the
+// direction (or, for a bulge, by K_i * W1_j * W2_j * FAPU along the rest normal).
+struct TranslationInfluence {
+    uint fapIndex;  // FAP number - 1
+    float dx, dy, dz;  // mm per FAP unit
+};
+
+// One rotational influence: the vertex moves by weight * (R (p - pivot) + pivot - p).
+struct RotationInfluence {
+    uint channel;
+    float weight;
+};
+
+// A rotation channel for one frame: p' = M (p - pivot) + pivot, M stored by rows.
+struct RotationChannel {
+    vec4 row0;   // xyz: first row of M
+    vec4 row1;
+    vec4 row2;
+    vec4 pivot;  // xyz: pivot in mm
+};
+
+// Everything that changes per frame.
+struct FrameData {
+    float fapValue[kFapSlots];  // FAP values in FAP units, index = FAP number - 1
+    RotationChannel channels[kMaxRotationChannels];
+    uint channelCount;
+    uint pad0, pad1, pad2;
+};
+
+#ifdef __cplusplus
+static_assert(sizeof(TranslationInfluence) == 16);
+static_assert(sizeof(RotationInfluence) == 8);
+static_assert(sizeof(RotationChannel) == 64);
+static_assert(sizeof(FrameData) == kFapSlots * 4 + kMaxRotationChannels * 64 + 16);
+}  // namespace labbra::gpu
+#undef LABBRA_CONST
+#endif
+
+#endif

@@ -1,0 +1,34 @@
+// Rendering one pose of a face to a PNG: the operation behind `labbra pose`.
+#pragma once
+
+#include <string>
+
+#include "labbra/head.h"
+#include "labbra/mpeg4.h"
+#include "labbra/render.h"
+#include "labbra/result.h"
+
+namespace labbra {
+
+struct PoseOptions {
+    FapFrame faps;                 // FAP values in FAP units
+    RenderOptions render;
+    std::string outputPath;        // PNG, written atomically
+    std::string zonesPath;         // optional zones.json replacing the default head's
+    bool validation = false;       // Vulkan validation + synchronization validation
+    bool isValid(std::string* why) const;
+};
+
+struct PoseSummary {
+    std::string deviceName;
+    size_t vertexCount = 0;
+    size_t triangleCount = 0;
+    std::vector<std::string> validationMessages;
+};
+
+Result<PoseSummary> renderPose(const PoseOptions& options);
+
+// The default head, optionally with another zones file (parsed against its region map).
+Result<Face> loadFace(const std::string& zonesPath);
+
+}  // namespace labbra

@@ -1,0 +1,81 @@
+// Offscreen Vulkan rendering of a deformed face (raster pass). Vulkan types stay inside the
+// library: this header is the whole API; the host-device interop arrives in vulkan_interop.h.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "labbra/face.h"
+#include "labbra/result.h"
+
+namespace labbra {
+
+enum class View : uint8_t { Front, Profile, ThreeQuarter };
+std::string_view toString(View view);
+std::optional<View> parseView(std::string_view text);
+
+struct RenderOptions {
+    int width = 512;                 // pixels
+    int height = 512;
+    int samples = 4;                 // MSAA sample count: 1, 2, 4 or 8
+    View view = View::Front;
+    glm::vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
+    float zoom = 1.f;                  // 1 frames the whole head; 4 frames the mouth
+    glm::vec3 lookAtMm{0.f, -12.f, 40.f};  // the point the camera looks at, face frame (mm)
+    bool isValid(std::string* why) const;
+};
+
+struct RendererOptions {
+    // Enable VK_LAYER_KHRONOS_validation with synchronization validation; messages are
+    // collected (see Renderer::validationMessages), never printed.
+    bool validation = false;
+    // Substring of the device name to prefer (e.g. "llvmpipe"); empty = first device.
+    std::string preferredDevice;
+};
+
+// An 8-bit RGBA image, rows top to bottom, sRGB-encoded.
+struct Image {
+    int width = 0;
+    int height = 0;
+    std::vector<uint8_t> rgba;
+};
+
+// Writes a PNG atomically (temporary file in the same directory, then rename). The error names
+// the path.
+Status writePng(const Image& image, const std::string& path);
+
+struct RenderSummary {
+    std::string deviceName;
+    double gpuMilliseconds = 0.0;  // submit to fence, this frame
+};
+
+// Owns a headless Vulkan instance and device. Not thread-safe: one thread drives it.
+class Renderer {
+public:
+    static Result<std::unique_ptr<Renderer>> create(const RendererOptions& options = {});
+    ~Renderer();
+    Renderer(const Renderer&) = delete;
+    Renderer& operator=(const Renderer&) = delete;
+
+    // Uploads the static part of a face (topology, colours). Positions come per frame.
+    Status setMesh(const FaceMesh& mesh);
+    // Renders one frame from deformed positions and normals (one per mesh vertex).
+    Result<Image> render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+                         const RenderOptions& options, RenderSummary* summary = nullptr);
+
+    std::string deviceName() const;
+    // Validation and synchronization-validation messages received since creation.
+    std::vector<std::string> validationMessages() const;
+
+private:
+    Renderer();
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace labbra

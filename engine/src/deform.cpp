@@ -1,0 +1,435 @@
+// Compiling the rig (once per face) and the CPU reference deformer (per frame).
+//
+// The reference is compiled with -ffp-contract=off (CMakeLists.txt) so that every multiply and
+// add is rounded separately, exactly as the GLSL shader marked `precise` does on lavapipe
+// (docs/bit_exactness.md). Per-vertex arithmetic uses only + - * / and sqrt.
+#include "labbra/deform.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <queue>
+#include <thread>
+
+#include <glm/geometric.hpp>
+
+namespace labbra {
+namespace {
+
+// Seed paper figure 3: 1 at the feature point, falling smoothly to 0 at the zone boundary,
+// flat over the core. Evaluated once when the rig is built.
+float falloff(float normalisedDistance, float core) {
+    if (normalisedDistance >= 1.f) return 0.f;
+    if (normalisedDistance <= core) return 1.f;
+    const float t = (normalisedDistance - core) / (1.f - core);
+    const float s = 1.f - t * t;
+    return s * s;
+}
+
+// Seed paper figure 6: 0 on the A/B border, rising to 1 a third of the way into area B (where the
+// skin piles up), back to 0 at the far edge.
+float bulgeProfile(float t) {
+    if (t <= 0.f || t >= 1.f) return 0.f;
+    return 6.75f * t * (1.f - t) * (1.f - t);
+}
+
+float normalisedDistance(glm::vec3 p, glm::vec3 centre, glm::vec3 radii) {
+    const glm::vec3 q = (p - centre) / radii;
+    return std::sqrt(glm::dot(q, q));
+}
+
+struct Graph {
+    std::vector<uint32_t> offsets;
+    std::vector<uint32_t> neighbours;
+};
+
+Graph buildGraph(const FaceMesh& mesh) {
+    std::vector<std::vector<uint32_t>> adj(mesh.vertexCount());
+    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+        for (int e = 0; e < 3; ++e) {
+            const uint32_t a = mesh.indices[t + e], b = mesh.indices[t + (e + 1) % 3];
+            adj[a].push_back(b);
+            adj[b].push_back(a);
+        }
+    Graph g;
+    g.offsets.push_back(0);
+    for (auto& list : adj) {
+        std::sort(list.begin(), list.end());
+        list.erase(std::unique(list.begin(), list.end()), list.end());
+        g.neighbours.insert(g.neighbours.end(), list.begin(), list.end());
+        g.offsets.push_back(static_cast<uint32_t>(g.neighbours.size()));
+    }
+    return g;
+}
+
+// Effective W_ki per vertex for one zone, blended across region borders without leaking into
+// regions of lower weight: a vertex of weight W ramps down toward the weight L of any region
+// with L < W over `blend` mm of geodesic (edge-path) distance. Regions of weight 0 stay exactly 0.
+std::vector<float> blendedRegionWeights(const Face& face, const Graph& graph, const Zone& zone,
+                                        const std::vector<uint32_t>& candidates, float blend) {
+    const auto& d = face.description;
+    std::vector<float> regionWeight(d.regionNames.size(), 0.f);
+    for (const auto& [name, w] : zone.regionWeights) regionWeight[static_cast<size_t>(d.findRegion(name))] = w;
+    const size_t n = face.mesh.vertexCount();
+    std::vector<float> raw(n, 0.f);
+    for (uint32_t v : candidates) raw[v] = regionWeight[d.vertexRegion[v]];
+    std::vector<float> eff(n, 0.f);
+    for (uint32_t v : candidates) eff[v] = raw[v];
+    if (blend <= 0.f) return eff;
+    std::vector<float> levels(regionWeight.begin(), regionWeight.end());
+    levels.push_back(0.f);
+    std::sort(levels.begin(), levels.end());
+    levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+    std::vector<char> isCandidate(n, 0);
+    for (uint32_t v : candidates) isCandidate[v] = 1;
+    // Vertices outside the candidate set keep their raw region weight for the purpose of
+    // being sources (they are in the mesh, only outside the zone).
+    auto weightOf = [&](uint32_t v) { return regionWeight[d.vertexRegion[v]]; };
+    std::vector<float> dist(n);
+    for (float level : levels) {
+        // Sources: every vertex whose region weight is <= level and which borders the candidate set.
+        std::fill(dist.begin(), dist.end(), 1e30f);
+        using Item = std::pair<float, uint32_t>;
+        std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+        bool anyAbove = false;
+        for (uint32_t v : candidates) {
+            if (weightOf(v) <= level) continue;
+            anyAbove = true;
+            for (uint32_t k = graph.offsets[v]; k < graph.offsets[v + 1]; ++k) {
+                const uint32_t u = graph.neighbours[k];
+                if (weightOf(u) <= level && dist[u] > 0.f) {
+                    dist[u] = 0.f;
+                    queue.push({0.f, u});
+                }
+            }
+        }
+        if (!anyAbove) continue;
+        while (!queue.empty()) {
+            auto [du, u] = queue.top();
+            queue.pop();
+            if (du > dist[u] || du > blend) continue;
+            for (uint32_t k = graph.offsets[u]; k < graph.offsets[u + 1]; ++k) {
+                const uint32_t v = graph.neighbours[k];
+                if (!isCandidate[v] && weightOf(v) <= level) continue;
+                const float nd = du + glm::length(face.mesh.positions[u] - face.mesh.positions[v]);
+                if (nd < dist[v] && nd <= blend) {
+                    dist[v] = nd;
+                    queue.push({nd, v});
+                }
+            }
+        }
+        for (uint32_t v : candidates) {
+            const float w = raw[v];
+            if (w <= level || dist[v] > blend) continue;
+            const float t = dist[v] / blend;
+            const float ramp = t * t * (3.f - 2.f * t);
+            eff[v] = std::min(eff[v], level + (w - level) * ramp);
+        }
+    }
+    return eff;
+}
+
+void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<float>& out) {
+    std::vector<glm::vec3> pos(mesh.positions.begin(), mesh.positions.end());
+    std::vector<glm::vec3> nrm(pos.size());
+    computeNormals(rig, pos, nrm, 0, rig.vertexCount);
+    out.resize(pos.size() * 3);
+    for (size_t i = 0; i < pos.size(); ++i) {
+        out[i * 3] = nrm[i].x;
+        out[i * 3 + 1] = nrm[i].y;
+        out[i * 3 + 2] = nrm[i].z;
+    }
+}
+
+glm::vec3 pivotPosition(const Face& face, const std::string& name) {
+    auto it = face.description.pivots.find(name);
+    if (it != face.description.pivots.end()) return it->second;
+    return face.featurePoint(*FeaturePointId::parse(name));
+}
+
+}  // namespace
+
+Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
+    if (auto st = validateFace(face); !st) return st.error();
+    const FaceMesh& mesh = face.mesh;
+    const auto n = static_cast<uint32_t>(mesh.vertexCount());
+    DeformRig rig;
+    rig.vertexCount = n;
+    rig.restPositions.resize(size_t(n) * 3);
+    for (uint32_t i = 0; i < n; ++i) {
+        rig.restPositions[i * 3] = mesh.positions[i].x;
+        rig.restPositions[i * 3 + 1] = mesh.positions[i].y;
+        rig.restPositions[i * 3 + 2] = mesh.positions[i].z;
+    }
+    rig.triangles = mesh.indices;
+    // Vertex -> adjacent triangles, ascending (a fixed gather order for the normals).
+    {
+        std::vector<uint32_t> counts(n + 1, 0);
+        for (uint32_t idx : mesh.indices) ++counts[idx + 1];
+        for (uint32_t i = 0; i < n; ++i) counts[i + 1] += counts[i];
+        rig.adjacencyOffsets = counts;
+        rig.adjacentTriangles.resize(mesh.indices.size());
+        std::vector<uint32_t> fill(counts.begin(), counts.end() - 1);
+        for (uint32_t t = 0; t < mesh.indices.size() / 3; ++t)
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t v = mesh.indices[t * 3 + k];
+                // A degenerate triangle naming a vertex twice is gathered once.
+                const uint32_t begin = rig.adjacencyOffsets[v];
+                if (fill[v] > begin && rig.adjacentTriangles[fill[v] - 1] == t) continue;
+                rig.adjacentTriangles[fill[v]++] = t;
+            }
+        // Compact (duplicates skipped above leave holes).
+        std::vector<uint32_t> compact;
+        std::vector<uint32_t> offsets{0};
+        for (uint32_t v = 0; v < n; ++v) {
+            for (uint32_t k = rig.adjacencyOffsets[v]; k < fill[v]; ++k) compact.push_back(rig.adjacentTriangles[k]);
+            offsets.push_back(static_cast<uint32_t>(compact.size()));
+        }
+        rig.adjacentTriangles = std::move(compact);
+        rig.adjacencyOffsets = std::move(offsets);
+    }
+    computeRestNormals(mesh, rig, rig.restNormals);
+    const Graph graph = buildGraph(mesh);
+    const auto& d = face.description;
+
+    // Accumulate per-vertex influences: translation vectors merged per FAP; rotation weights.
+    std::vector<std::map<uint32_t, glm::vec3>> trans(n);
+    std::vector<std::vector<gpu::RotationInfluence>> rots(n);
+    RigSummary sum;
+    std::vector<char> bulged(n, 0);
+
+    auto zoneCandidates = [&](const Zone& zone, glm::vec3 centre) {
+        std::vector<uint32_t> out;
+        std::vector<int> rigid;
+        for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
+        for (uint32_t v = 0; v < n; ++v) {
+            const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
+            if (isRigid || normalisedDistance(mesh.positions[v], centre, zone.radiiMm) < 1.f) out.push_back(v);
+        }
+        return out;
+    };
+
+    for (int f = kFirstLowLevelFap; f <= kFapCount; ++f) {
+        const auto& fr = face.zones.faps[f - 1];
+        if (!fr) continue;
+        const FapInfo& info = fapInfo(f);
+        const float unit = face.fapu.unitSize(info.unit);
+        const uint32_t fapIndex = static_cast<uint32_t>(f - 1);
+        int channel = -1;
+        if (fr->motion == FapMotion::Rotate) {
+            RotationChannelDef def;
+            def.fapNumber = f;
+            def.pivot = pivotPosition(face, fr->pivot);
+            if (info.unit == FapUnit::AU) {
+                def.axis = info.direction == FapDirection::Left ? 1 : info.direction == FapDirection::Down ? 0 : 2;
+            } else {
+                def.axis = 0;
+                def.solveFromFeaturePoint = true;
+                def.featurePoint = face.featurePoint(info.featurePoint);
+                def.signedUnitMm = unit * (info.direction == FapDirection::Up ? 1.f : -1.f);
+            }
+            if (rig.channels.size() >= gpu::kMaxRotationChannels)
+                return makeError(face.name + ": more than " + std::to_string(gpu::kMaxRotationChannels) + " rotating FAPs");
+            channel = static_cast<int>(rig.channels.size());
+            rig.channels.push_back(def);
+        }
+        const glm::vec3 dir = directionVector(info.direction);
+        for (const Zone& zone : fr->zones) {
+            const glm::vec3 centre = face.featurePoint(zone.centre) + zone.offsetMm;
+            const auto candidates = zoneCandidates(zone, centre);
+            const auto regionW = blendedRegionWeights(face, graph, zone, candidates, zone.blendMm >= 0.f ? zone.blendMm : face.zones.blendDistanceMm);
+            std::vector<int> rigid;
+            for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
+            for (uint32_t v : candidates) {
+                const glm::vec3 p = mesh.positions[v];
+                const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
+                // Equation (1): W_j (falloff) x W_ki (region weight).
+                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, zone.radiiMm), zone.core)) * regionW[v];
+                if (zone.leverX) w *= std::fabs(p.x - centre.x);
+                if (w == 0.f) continue;
+                rig.fapDriven[fapIndex] = true;
+                if (fr->motion == FapMotion::Rotate) {
+                    rots[v].push_back({static_cast<uint32_t>(channel), w});
+                } else if (fr->motion == FapMotion::Pupil) {
+                    // Radial growth in the iris plane (gaze along +z in the neutral face): the
+                    // pupil's diameter grows by value x IRISD, so its rim moves by half of that.
+                    glm::vec3 radial = p - centre;
+                    radial.z = 0.f;
+                    const float len = glm::length(radial);
+                    if (len < 1e-4f) continue;
+                    // Inside the pupil the disc scales about its centre, so it never inverts.
+                    const float rim = zone.core * zone.radiiMm.x;
+                    const float inside = rim > 0.f ? std::min(1.f, len / rim) : 1.f;
+                    trans[v][fapIndex] += (radial / len) * (0.5f * unit * w * inside);
+                } else {
+                    trans[v][fapIndex] += dir * (unit * w);
+                }
+            }
+        }
+        // Equation (2): bulges and furrows along the outward rest normal.
+        for (const Bulge& bulge : fr->bulges) {
+            const glm::vec3 centre = face.featurePoint(bulge.zone.centre) + bulge.zone.offsetMm;
+            const glm::vec3 borderPoint = centre + bulge.borderPointOffsetMm;
+            const auto candidates = zoneCandidates(bulge.zone, centre);
+            const auto regionW = blendedRegionWeights(face, graph, bulge.zone, candidates, bulge.zone.blendMm >= 0.f ? bulge.zone.blendMm : face.zones.blendDistanceMm);
+            for (uint32_t v : candidates) {
+                const glm::vec3 p = mesh.positions[v];
+                const float w1 = falloff(normalisedDistance(p, centre, bulge.zone.radiiMm), bulge.zone.core);
+                const float intoB = glm::dot(p - borderPoint, bulge.borderNormal);
+                const float w2 = bulgeProfile(intoB / bulge.widthMm);
+                const float w = w1 * w2 * regionW[v] * bulge.k;
+                if (w == 0.f) continue;
+                const glm::vec3 normal{rig.restNormals[v * 3], rig.restNormals[v * 3 + 1], rig.restNormals[v * 3 + 2]};
+                trans[v][fapIndex] += normal * (unit * w);
+                rig.fapDriven[fapIndex] = true;
+                bulged[v] = 1;
+            }
+        }
+    }
+    rig.translationOffsets.push_back(0);
+    rig.rotationOffsets.push_back(0);
+    for (uint32_t v = 0; v < n; ++v) {
+        for (const auto& [fap, vec] : trans[v])
+            if (vec.x != 0.f || vec.y != 0.f || vec.z != 0.f) rig.translations.push_back({fap, vec.x, vec.y, vec.z});
+        rig.translationOffsets.push_back(static_cast<uint32_t>(rig.translations.size()));
+        // Rotations apply in channel order (FAP order): jaw, eyelids, eyeballs, head.
+        std::stable_sort(rots[v].begin(), rots[v].end(), [](auto& a, auto& b) { return a.channel < b.channel; });
+        rig.rotations.insert(rig.rotations.end(), rots[v].begin(), rots[v].end());
+        rig.rotationOffsets.push_back(static_cast<uint32_t>(rig.rotations.size()));
+    }
+    sum.translationInfluences = rig.translations.size();
+    sum.rotationInfluences = rig.rotations.size();
+    sum.channels = rig.channels.size();
+    sum.bulgeVertices = static_cast<size_t>(std::count(bulged.begin(), bulged.end(), 1));
+    if (summary) *summary = sum;
+    return rig;
+}
+
+gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
+    gpu::FrameData data{};
+    for (int i = 0; i < kFapCount; ++i) data.fapValue[i] = frame.values[static_cast<size_t>(i)];
+    data.channelCount = static_cast<uint32_t>(rig.channels.size());
+    for (size_t c = 0; c < rig.channels.size(); ++c) {
+        const RotationChannelDef& def = rig.channels[c];
+        const float value = frame[def.fapNumber];
+        double angle = 0.0;
+        if (def.solveFromFeaturePoint) {
+            // Rotation about +x: a point at (dy, dz) from the pivot, i.e. rho (sin b, cos b),
+            // goes to rho sin(b - angle) in y. Choose the angle that moves y by value x unit.
+            const double dy = def.featurePoint.y - def.pivot.y, dz = def.featurePoint.z - def.pivot.z;
+            const double rho = std::sqrt(dy * dy + dz * dz);
+            const double beta = std::atan2(dy, dz);
+            const double target = std::clamp((dy + double(value) * def.signedUnitMm) / rho, -1.0, 1.0);
+            angle = beta - std::asin(target);
+        } else {
+            angle = double(value) * double(kAngleUnitRad);
+        }
+        const float c0 = static_cast<float>(std::cos(angle)), s0 = static_cast<float>(std::sin(angle));
+        gpu::RotationChannel& ch = data.channels[c];
+        // Right-handed rotations by +angle about the axis.
+        if (def.axis == 0) {
+            ch.row0 = {1.f, 0.f, 0.f, 0.f};
+            ch.row1 = {0.f, c0, -s0, 0.f};
+            ch.row2 = {0.f, s0, c0, 0.f};
+        } else if (def.axis == 1) {
+            ch.row0 = {c0, 0.f, s0, 0.f};
+            ch.row1 = {0.f, 1.f, 0.f, 0.f};
+            ch.row2 = {-s0, 0.f, c0, 0.f};
+        } else {
+            ch.row0 = {c0, -s0, 0.f, 0.f};
+            ch.row1 = {s0, c0, 0.f, 0.f};
+            ch.row2 = {0.f, 0.f, 1.f, 0.f};
+        }
+        ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, 0.f};
+    }
+    return data;
+}
+
+// The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
+void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<glm::vec3> positions,
+                     uint32_t begin, uint32_t end) {
+    for (uint32_t v = begin; v < end; ++v) {
+        float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
+        // Equations (1) and (2): sum of value x (precomputed displacement per unit).
+        for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
+            const gpu::TranslationInfluence& t = rig.translations[k];
+            const float value = frame.fapValue[t.fapIndex];
+            px = px + value * t.dx;
+            py = py + value * t.dy;
+            pz = pz + value * t.dz;
+        }
+        // Weighted rotations about their pivots: p += w (M (p - c) + c - p).
+        for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
+            const gpu::RotationInfluence& r = rig.rotations[k];
+            const gpu::RotationChannel& c = frame.channels[r.channel];
+            const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
+            const float rx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz + c.pivot.x;
+            const float ry = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz + c.pivot.y;
+            const float rz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz + c.pivot.z;
+            px = px + r.weight * (rx - px);
+            py = py + r.weight * (ry - py);
+            pz = pz + r.weight * (rz - pz);
+        }
+        positions[v] = {px, py, pz};
+    }
+}
+
+void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> normals,
+                    uint32_t begin, uint32_t end) {
+    for (uint32_t v = begin; v < end; ++v) {
+        float nx = 0.f, ny = 0.f, nz = 0.f;
+        bool first = true;
+        // Area-weighted sum of the adjacent face normals, gathered in ascending triangle order.
+        for (uint32_t k = rig.adjacencyOffsets[v]; k < rig.adjacencyOffsets[v + 1]; ++k) {
+            const uint32_t t = rig.adjacentTriangles[k];
+            const glm::vec3 a = positions[rig.triangles[t * 3]];
+            const glm::vec3 b = positions[rig.triangles[t * 3 + 1]];
+            const glm::vec3 c = positions[rig.triangles[t * 3 + 2]];
+            const float e1x = b.x - a.x, e1y = b.y - a.y, e1z = b.z - a.z;
+            const float e2x = c.x - a.x, e2y = c.y - a.y, e2z = c.z - a.z;
+            const float cx = e1y * e2z - e1z * e2y;
+            const float cy = e1z * e2x - e1x * e2z;
+            const float cz = e1x * e2y - e1y * e2x;
+            if (first) {  // start from the first term, not from 0 (x + 0.0 is folded on GPUs)
+                nx = cx; ny = cy; nz = cz;
+                first = false;
+            } else {
+                nx = nx + cx; ny = ny + cy; nz = nz + cz;
+            }
+        }
+        const float len2 = nx * nx + ny * ny + nz * nz;
+        if (len2 > 0.f) {
+            const float len = std::sqrt(len2);
+            normals[v] = {nx / len, ny / len, nz / len};
+        } else {
+            normals[v] = {0.f, 0.f, 1.f};
+        }
+    }
+}
+
+void deform(const DeformRig& rig, const FapFrame& frame, std::vector<glm::vec3>& positions,
+            std::vector<glm::vec3>& normals, const DeformOptions& options) {
+    positions.resize(rig.vertexCount);
+    normals.resize(rig.vertexCount);
+    const gpu::FrameData data = makeFrameData(rig, frame);
+    const int threads = std::max(1, options.threads);
+    if (threads == 1) {
+        deformPositions(rig, data, positions, 0, rig.vertexCount);
+        computeNormals(rig, positions, normals, 0, rig.vertexCount);
+        return;
+    }
+    auto parallel = [&](auto&& fn) {
+        std::vector<std::thread> pool;
+        const uint32_t chunk = (rig.vertexCount + uint32_t(threads) - 1) / uint32_t(threads);
+        for (int t = 0; t < threads; ++t) {
+            const uint32_t b = std::min(rig.vertexCount, chunk * uint32_t(t));
+            const uint32_t e = std::min(rig.vertexCount, b + chunk);
+            pool.emplace_back([&, b, e] { fn(b, e); });
+        }
+        for (auto& th : pool) th.join();
+    };
+    parallel([&](uint32_t b, uint32_t e) { deformPositions(rig, data, positions, b, e); });
+    parallel([&](uint32_t b, uint32_t e) { computeNormals(rig, positions, normals, b, e); });
+}
+
+}  // namespace labbra

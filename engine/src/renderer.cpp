@@ -1,0 +1,652 @@
+// Headless Vulkan raster pass: MSAA colour + depth, resolve, readback.
+#include "labbra/render.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <optional>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/mat4x4.hpp>
+#include <vulkan/vulkan.h>
+
+#include "face_frag_spv.h"
+#include "face_vert_spv.h"
+
+namespace labbra {
+
+std::string_view toString(View view) {
+    switch (view) {
+        case View::Front: return "front";
+        case View::Profile: return "profile";
+        case View::ThreeQuarter: return "three-quarter";
+    }
+    return "?";
+}
+
+std::optional<View> parseView(std::string_view text) {
+    if (text == "front") return View::Front;
+    if (text == "profile") return View::Profile;
+    if (text == "three-quarter" || text == "threequarter" || text == "3q") return View::ThreeQuarter;
+    return std::nullopt;
+}
+
+bool RenderOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    if (width < 16 || height < 16 || width > 8192 || height > 8192)
+        return fail("size must be between 16x16 and 8192x8192, got " + std::to_string(width) + "x" +
+                    std::to_string(height));
+    if (samples != 1 && samples != 2 && samples != 4 && samples != 8)
+        return fail("samples must be 1, 2, 4 or 8");
+    if (!(zoom >= 0.25f && zoom <= 50.f)) return fail("zoom must be in [0.25, 50]");
+    return true;
+}
+
+namespace {
+
+std::string vkErr(const char* what, VkResult r) {
+    return std::string(what) + " failed (VkResult " + std::to_string(static_cast<int>(r)) + ")";
+}
+
+#define LABBRA_VK(call, what)                                   \
+    do {                                                        \
+        VkResult r_ = (call);                                   \
+        if (r_ != VK_SUCCESS) return makeError(vkErr(what, r_)); \
+    } while (0)
+
+struct Buffer {
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkDeviceSize size = 0;
+    void* mapped = nullptr;
+};
+
+struct ImageRes {
+    VkImage image = VK_NULL_HANDLE;
+    VkDeviceMemory memory = VK_NULL_HANDLE;
+    VkImageView view = VK_NULL_HANDLE;
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+    VkInstance instance = VK_NULL_HANDLE;
+    VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
+    VkPhysicalDevice physical = VK_NULL_HANDLE;
+    VkDevice device = VK_NULL_HANDLE;
+    uint32_t queueFamily = 0;
+    VkQueue queue = VK_NULL_HANDLE;
+    VkCommandPool commandPool = VK_NULL_HANDLE;
+    VkCommandBuffer commandBuffer = VK_NULL_HANDLE;
+    VkFence fence = VK_NULL_HANDLE;
+    VkPhysicalDeviceMemoryProperties memoryProperties{};
+    std::string deviceName;
+
+    mutable std::mutex messageMutex;
+    std::vector<std::string> messages;
+
+    // Mesh.
+    Buffer vertexBuffer;  // interleaved position + normal, host visible, rewritten per frame
+    Buffer colorBuffer;
+    Buffer indexBuffer;
+    uint32_t vertexCount = 0;
+    uint32_t indexCount = 0;
+
+    // Target (recreated when size or samples change).
+    int width = 0, height = 0, samples = 0;
+    ImageRes color, depth, resolve;
+    Buffer readback;
+    VkRenderPass renderPass = VK_NULL_HANDLE;
+    VkFramebuffer framebuffer = VK_NULL_HANDLE;
+    VkPipelineLayout pipelineLayout = VK_NULL_HANDLE;
+    VkPipeline pipeline = VK_NULL_HANDLE;
+    VkShaderModule vert = VK_NULL_HANDLE, frag = VK_NULL_HANDLE;
+
+    static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                    VkDebugUtilsMessageTypeFlagsEXT,
+                                                    const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                    void* user) {
+        if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) return VK_FALSE;
+        auto* self = static_cast<Impl*>(user);
+        std::lock_guard lock(self->messageMutex);
+        self->messages.emplace_back(data && data->pMessage ? data->pMessage : "(no message)");
+        return VK_FALSE;
+    }
+
+    std::optional<uint32_t> memoryType(uint32_t bits, VkMemoryPropertyFlags flags) const {
+        for (uint32_t i = 0; i < memoryProperties.memoryTypeCount; ++i)
+            if ((bits & (1u << i)) && (memoryProperties.memoryTypes[i].propertyFlags & flags) == flags) return i;
+        return std::nullopt;
+    }
+
+    Status createBuffer(Buffer& b, VkDeviceSize size, VkBufferUsageFlags usage) {
+        VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+        info.size = std::max<VkDeviceSize>(size, 16);
+        info.usage = usage;
+        info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+        LABBRA_VK(vkCreateBuffer(device, &info, nullptr, &b.buffer), "vkCreateBuffer");
+        VkMemoryRequirements req;
+        vkGetBufferMemoryRequirements(device, b.buffer, &req);
+        auto type = memoryType(req.memoryTypeBits,
+                               VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+        if (!type) return makeError("no host-visible coherent memory type");
+        VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        alloc.allocationSize = req.size;
+        alloc.memoryTypeIndex = *type;
+        LABBRA_VK(vkAllocateMemory(device, &alloc, nullptr, &b.memory), "vkAllocateMemory");
+        LABBRA_VK(vkBindBufferMemory(device, b.buffer, b.memory, 0), "vkBindBufferMemory");
+        LABBRA_VK(vkMapMemory(device, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped), "vkMapMemory");
+        b.size = info.size;
+        return {};
+    }
+    void destroyBuffer(Buffer& b) {
+        if (b.buffer) vkDestroyBuffer(device, b.buffer, nullptr);
+        if (b.memory) vkFreeMemory(device, b.memory, nullptr);
+        b = {};
+    }
+
+    Status createImage(ImageRes& img, VkFormat format, VkImageUsageFlags usage, VkSampleCountFlagBits samplesBits,
+                       VkImageAspectFlags aspect) {
+        VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
+        info.imageType = VK_IMAGE_TYPE_2D;
+        info.format = format;
+        info.extent = {static_cast<uint32_t>(width), static_cast<uint32_t>(height), 1};
+        info.mipLevels = 1;
+        info.arrayLayers = 1;
+        info.samples = samplesBits;
+        info.tiling = VK_IMAGE_TILING_OPTIMAL;
+        info.usage = usage;
+        info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        LABBRA_VK(vkCreateImage(device, &info, nullptr, &img.image), "vkCreateImage");
+        VkMemoryRequirements req;
+        vkGetImageMemoryRequirements(device, img.image, &req);
+        auto type = memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+        if (!type) type = memoryType(req.memoryTypeBits, 0);
+        if (!type) return makeError("no memory type for an image");
+        VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+        alloc.allocationSize = req.size;
+        alloc.memoryTypeIndex = *type;
+        LABBRA_VK(vkAllocateMemory(device, &alloc, nullptr, &img.memory), "vkAllocateMemory");
+        LABBRA_VK(vkBindImageMemory(device, img.image, img.memory, 0), "vkBindImageMemory");
+        VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+        view.image = img.image;
+        view.viewType = VK_IMAGE_VIEW_TYPE_2D;
+        view.format = format;
+        view.subresourceRange = {aspect, 0, 1, 0, 1};
+        LABBRA_VK(vkCreateImageView(device, &view, nullptr, &img.view), "vkCreateImageView");
+        return {};
+    }
+    void destroyImage(ImageRes& img) {
+        if (img.view) vkDestroyImageView(device, img.view, nullptr);
+        if (img.image) vkDestroyImage(device, img.image, nullptr);
+        if (img.memory) vkFreeMemory(device, img.memory, nullptr);
+        img = {};
+    }
+
+    void destroyTarget() {
+        if (pipeline) vkDestroyPipeline(device, pipeline, nullptr);
+        if (framebuffer) vkDestroyFramebuffer(device, framebuffer, nullptr);
+        if (renderPass) vkDestroyRenderPass(device, renderPass, nullptr);
+        pipeline = VK_NULL_HANDLE;
+        framebuffer = VK_NULL_HANDLE;
+        renderPass = VK_NULL_HANDLE;
+        destroyImage(color);
+        destroyImage(depth);
+        destroyImage(resolve);
+        destroyBuffer(readback);
+        width = height = samples = 0;
+    }
+
+    Status createTarget(int w, int h, int s) {
+        destroyTarget();
+        width = w;
+        height = h;
+        samples = s;
+        const auto sampleBits = static_cast<VkSampleCountFlagBits>(s);
+        const VkFormat colorFormat = VK_FORMAT_R8G8B8A8_SRGB;
+        const VkFormat depthFormat = VK_FORMAT_D32_SFLOAT;
+        const bool msaa = s > 1;
+        if (msaa) {
+            if (auto st = createImage(color, colorFormat, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSIENT_ATTACHMENT_BIT,
+                                      sampleBits, VK_IMAGE_ASPECT_COLOR_BIT); !st) return st;
+        }
+        if (auto st = createImage(resolve, colorFormat, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                                  VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT); !st) return st;
+        if (auto st = createImage(depth, depthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, sampleBits,
+                                  VK_IMAGE_ASPECT_DEPTH_BIT); !st) return st;
+        if (auto st = createBuffer(readback, static_cast<VkDeviceSize>(w) * h * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT); !st)
+            return st;
+
+        VkAttachmentDescription att[3]{};
+        // 0: colour (MSAA or the single-sample target), 1: depth, 2: resolve (MSAA only).
+        att[0].format = colorFormat;
+        att[0].samples = sampleBits;
+        att[0].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+        att[0].storeOp = msaa ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
+        att[0].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+        att[0].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+        att[0].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        att[0].finalLayout = msaa ? VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        att[1].format = depthFormat;
+        att[1].samples = sampleBits;
+        att[1].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+        att[1].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+        att[1].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+        att[1].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+        att[1].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        att[1].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+        att[2].format = colorFormat;
+        att[2].samples = VK_SAMPLE_COUNT_1_BIT;
+        att[2].loadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+        att[2].storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+        att[2].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+        att[2].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+        att[2].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        att[2].finalLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        VkAttachmentReference colorRef{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+        VkAttachmentReference depthRef{1, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+        VkAttachmentReference resolveRef{2, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+        VkSubpassDescription subpass{};
+        subpass.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
+        subpass.colorAttachmentCount = 1;
+        subpass.pColorAttachments = &colorRef;
+        subpass.pDepthStencilAttachment = &depthRef;
+        subpass.pResolveAttachments = msaa ? &resolveRef : nullptr;
+        VkSubpassDependency deps[2]{};
+        deps[0].srcSubpass = VK_SUBPASS_EXTERNAL;
+        deps[0].dstSubpass = 0;
+        deps[0].srcStageMask = VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT |
+                               VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+        deps[0].srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT |
+                                VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
+        deps[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT |
+                               VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+        deps[0].dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_COLOR_ATTACHMENT_READ_BIT |
+                                VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT;
+        deps[1].srcSubpass = 0;
+        deps[1].dstSubpass = VK_SUBPASS_EXTERNAL;
+        deps[1].srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
+        deps[1].srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
+        deps[1].dstStageMask = VK_PIPELINE_STAGE_TRANSFER_BIT;
+        deps[1].dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+        VkRenderPassCreateInfo rp{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
+        rp.attachmentCount = msaa ? 3 : 2;
+        rp.pAttachments = att;
+        rp.subpassCount = 1;
+        rp.pSubpasses = &subpass;
+        rp.dependencyCount = 2;
+        rp.pDependencies = deps;
+        LABBRA_VK(vkCreateRenderPass(device, &rp, nullptr, &renderPass), "vkCreateRenderPass");
+        VkImageView views[3] = {msaa ? color.view : resolve.view, depth.view, resolve.view};
+        VkFramebufferCreateInfo fb{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
+        fb.renderPass = renderPass;
+        fb.attachmentCount = msaa ? 3 : 2;
+        fb.pAttachments = views;
+        fb.width = static_cast<uint32_t>(w);
+        fb.height = static_cast<uint32_t>(h);
+        fb.layers = 1;
+        LABBRA_VK(vkCreateFramebuffer(device, &fb, nullptr, &framebuffer), "vkCreateFramebuffer");
+        return createPipeline(sampleBits);
+    }
+
+    Status createPipeline(VkSampleCountFlagBits sampleBits) {
+        VkPipelineShaderStageCreateInfo stages[2]{};
+        stages[0].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+        stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
+        stages[0].module = vert;
+        stages[0].pName = "main";
+        stages[1] = stages[0];
+        stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
+        stages[1].module = frag;
+        VkVertexInputBindingDescription bindings[2] = {{0, 24, VK_VERTEX_INPUT_RATE_VERTEX},
+                                                       {1, 32, VK_VERTEX_INPUT_RATE_VERTEX}};
+        VkVertexInputAttributeDescription attrs[4] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
+                                                      {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
+                                                      {2, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 0},
+                                                      {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16}};
+        VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+        vi.vertexBindingDescriptionCount = 2;
+        vi.pVertexBindingDescriptions = bindings;
+        vi.vertexAttributeDescriptionCount = 4;
+        vi.pVertexAttributeDescriptions = attrs;
+        VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+        ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+        VkPipelineViewportStateCreateInfo vp{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+        vp.viewportCount = 1;
+        vp.scissorCount = 1;
+        VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+        rs.polygonMode = VK_POLYGON_MODE_FILL;
+        // No culling: the inner lips and the cavity are seen from inside through the mouth.
+        rs.cullMode = VK_CULL_MODE_NONE;
+        rs.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+        rs.lineWidth = 1.f;
+        VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+        ms.rasterizationSamples = sampleBits;
+        VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+        ds.depthTestEnable = VK_TRUE;
+        ds.depthWriteEnable = VK_TRUE;
+        ds.depthCompareOp = VK_COMPARE_OP_LESS;
+        VkPipelineColorBlendAttachmentState cba{};
+        cba.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT |
+                             VK_COLOR_COMPONENT_A_BIT;
+        VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+        cb.attachmentCount = 1;
+        cb.pAttachments = &cba;
+        VkDynamicState dyn[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+        VkPipelineDynamicStateCreateInfo dy{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
+        dy.dynamicStateCount = 2;
+        dy.pDynamicStates = dyn;
+        VkGraphicsPipelineCreateInfo info{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+        info.stageCount = 2;
+        info.pStages = stages;
+        info.pVertexInputState = &vi;
+        info.pInputAssemblyState = &ia;
+        info.pViewportState = &vp;
+        info.pRasterizationState = &rs;
+        info.pMultisampleState = &ms;
+        info.pDepthStencilState = &ds;
+        info.pColorBlendState = &cb;
+        info.pDynamicState = &dy;
+        info.layout = pipelineLayout;
+        info.renderPass = renderPass;
+        LABBRA_VK(vkCreateGraphicsPipelines(device, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline),
+                  "vkCreateGraphicsPipelines");
+        return {};
+    }
+
+    Status init(const RendererOptions& options) {
+        VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+        app.pApplicationName = "labbra";
+        app.pEngineName = "labbra";
+        app.apiVersion = VK_API_VERSION_1_2;
+        std::vector<const char*> layers, extensions;
+        VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
+        VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+        features.enabledValidationFeatureCount = 1;
+        features.pEnabledValidationFeatures = enables;
+        VkDebugUtilsMessengerCreateInfoEXT dbg{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+        dbg.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+        dbg.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                          VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+        dbg.pfnUserCallback = &Impl::onMessage;
+        dbg.pUserData = this;
+        VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+        ici.pApplicationInfo = &app;
+        if (options.validation) {
+            uint32_t count = 0;
+            vkEnumerateInstanceLayerProperties(&count, nullptr);
+            std::vector<VkLayerProperties> props(count);
+            vkEnumerateInstanceLayerProperties(&count, props.data());
+            const bool found = std::any_of(props.begin(), props.end(), [](const VkLayerProperties& p) {
+                return std::strcmp(p.layerName, "VK_LAYER_KHRONOS_validation") == 0;
+            });
+            if (!found)
+                return makeError("Vulkan validation requested but VK_LAYER_KHRONOS_validation is not installed "
+                                 "(Debian: apt-get install vulkan-validationlayers)");
+            layers.push_back("VK_LAYER_KHRONOS_validation");
+            extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+            features.pNext = &dbg;
+            ici.pNext = &features;
+        }
+        ici.enabledLayerCount = static_cast<uint32_t>(layers.size());
+        ici.ppEnabledLayerNames = layers.data();
+        ici.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
+        ici.ppEnabledExtensionNames = extensions.data();
+        VkResult r = vkCreateInstance(&ici, nullptr, &instance);
+        if (r != VK_SUCCESS)
+            return makeError(vkErr("vkCreateInstance", r) +
+                             ": no Vulkan driver found. Install Mesa's software driver lavapipe "
+                             "(Debian: apt-get install mesa-vulkan-drivers libvulkan1)");
+        if (options.validation) {
+            auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+                vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
+            if (!create) return makeError("vkCreateDebugUtilsMessengerEXT unavailable");
+            LABBRA_VK(create(instance, &dbg, nullptr, &messenger), "vkCreateDebugUtilsMessengerEXT");
+        }
+        uint32_t count = 0;
+        vkEnumeratePhysicalDevices(instance, &count, nullptr);
+        if (count == 0)
+            return makeError("no Vulkan device found. Install Mesa's software driver lavapipe "
+                             "(Debian: apt-get install mesa-vulkan-drivers)");
+        std::vector<VkPhysicalDevice> devices(count);
+        vkEnumeratePhysicalDevices(instance, &count, devices.data());
+        physical = devices[0];
+        for (VkPhysicalDevice d : devices) {
+            VkPhysicalDeviceProperties p;
+            vkGetPhysicalDeviceProperties(d, &p);
+            if (!options.preferredDevice.empty() && std::string(p.deviceName).find(options.preferredDevice) != std::string::npos) {
+                physical = d;
+                break;
+            }
+        }
+        VkPhysicalDeviceProperties props;
+        vkGetPhysicalDeviceProperties(physical, &props);
+        deviceName = props.deviceName;
+        vkGetPhysicalDeviceMemoryProperties(physical, &memoryProperties);
+        uint32_t qcount = 0;
+        vkGetPhysicalDeviceQueueFamilyProperties(physical, &qcount, nullptr);
+        std::vector<VkQueueFamilyProperties> qprops(qcount);
+        vkGetPhysicalDeviceQueueFamilyProperties(physical, &qcount, qprops.data());
+        bool foundQueue = false;
+        for (uint32_t i = 0; i < qcount; ++i)
+            if ((qprops[i].queueFlags & (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) ==
+                (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) {
+                queueFamily = i;
+                foundQueue = true;
+                break;
+            }
+        if (!foundQueue) return makeError("the Vulkan device " + deviceName + " has no graphics+compute queue");
+        const float priority = 1.f;
+        VkDeviceQueueCreateInfo qci{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+        qci.queueFamilyIndex = queueFamily;
+        qci.queueCount = 1;
+        qci.pQueuePriorities = &priority;
+        VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+        dci.queueCreateInfoCount = 1;
+        dci.pQueueCreateInfos = &qci;
+        LABBRA_VK(vkCreateDevice(physical, &dci, nullptr, &device), "vkCreateDevice");
+        vkGetDeviceQueue(device, queueFamily, 0, &queue);
+        VkCommandPoolCreateInfo cp{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+        cp.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+        cp.queueFamilyIndex = queueFamily;
+        LABBRA_VK(vkCreateCommandPool(device, &cp, nullptr, &commandPool), "vkCreateCommandPool");
+        VkCommandBufferAllocateInfo cba{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
+        cba.commandPool = commandPool;
+        cba.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+        cba.commandBufferCount = 1;
+        LABBRA_VK(vkAllocateCommandBuffers(device, &cba, &commandBuffer), "vkAllocateCommandBuffers");
+        VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+        LABBRA_VK(vkCreateFence(device, &fci, nullptr, &fence), "vkCreateFence");
+        VkShaderModuleCreateInfo sm{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+        sm.codeSize = sizeof(face_vert_spv);
+        sm.pCode = face_vert_spv;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &vert), "vkCreateShaderModule");
+        sm.codeSize = sizeof(face_frag_spv);
+        sm.pCode = face_frag_spv;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &frag), "vkCreateShaderModule");
+        VkPushConstantRange pc{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 80};
+        VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+        pl.pushConstantRangeCount = 1;
+        pl.pPushConstantRanges = &pc;
+        LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &pipelineLayout), "vkCreatePipelineLayout");
+        return {};
+    }
+
+    ~Impl() {
+        if (device) {
+            vkDeviceWaitIdle(device);
+            destroyTarget();
+            destroyBuffer(vertexBuffer);
+            destroyBuffer(colorBuffer);
+            destroyBuffer(indexBuffer);
+            if (pipelineLayout) vkDestroyPipelineLayout(device, pipelineLayout, nullptr);
+            if (vert) vkDestroyShaderModule(device, vert, nullptr);
+            if (frag) vkDestroyShaderModule(device, frag, nullptr);
+            if (fence) vkDestroyFence(device, fence, nullptr);
+            if (commandPool) vkDestroyCommandPool(device, commandPool, nullptr);
+            vkDestroyDevice(device, nullptr);
+        }
+        if (messenger) {
+            auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+                vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
+            if (destroy) destroy(instance, messenger, nullptr);
+        }
+        if (instance) vkDestroyInstance(instance, nullptr);
+    }
+};
+
+Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
+Renderer::~Renderer() = default;
+
+Result<std::unique_ptr<Renderer>> Renderer::create(const RendererOptions& options) {
+    std::unique_ptr<Renderer> renderer(new Renderer());
+    if (auto st = renderer->impl_->init(options); !st) return st.error();
+    return renderer;
+}
+
+std::string Renderer::deviceName() const { return impl_->deviceName; }
+
+std::vector<std::string> Renderer::validationMessages() const {
+    std::lock_guard lock(impl_->messageMutex);
+    return impl_->messages;
+}
+
+Status Renderer::setMesh(const FaceMesh& mesh) {
+    Impl& m = *impl_;
+    if (mesh.positions.empty() || mesh.indices.empty()) return makeError("setMesh: the mesh is empty");
+    if (mesh.colors.size() != mesh.positions.size() || mesh.details.size() != mesh.positions.size())
+        return makeError("setMesh: one colour and one detail per vertex expected");
+    vkDeviceWaitIdle(m.device);
+    m.destroyBuffer(m.vertexBuffer);
+    m.destroyBuffer(m.colorBuffer);
+    m.destroyBuffer(m.indexBuffer);
+    m.vertexCount = static_cast<uint32_t>(mesh.positions.size());
+    m.indexCount = static_cast<uint32_t>(mesh.indices.size());
+    if (auto st = m.createBuffer(m.vertexBuffer, VkDeviceSize(m.vertexCount) * 24, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st) return st;
+    if (auto st = m.createBuffer(m.colorBuffer, VkDeviceSize(m.vertexCount) * 32, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st) return st;
+    if (auto st = m.createBuffer(m.indexBuffer, VkDeviceSize(m.indexCount) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st) return st;
+    auto* attrs = static_cast<float*>(m.colorBuffer.mapped);
+    for (size_t i = 0; i < mesh.colors.size(); ++i) {
+        std::memcpy(attrs + i * 8, &mesh.colors[i], 16);
+        std::memcpy(attrs + i * 8 + 4, &mesh.details[i], 16);
+    }
+    std::memcpy(m.indexBuffer.mapped, mesh.indices.data(), mesh.indices.size() * 4);
+    return {};
+}
+
+namespace {
+
+struct CameraSetup {
+    glm::mat4 viewProjection;
+    glm::vec3 eye;
+};
+
+CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
+    // A portrait lens: ~16 degrees vertical field of view, 1.15 m from the face; zoom narrows it.
+    glm::vec3 eye;
+    const float distance = 1150.f;
+    switch (view) {
+        case View::Front: eye = target + glm::vec3(0.f, 10.f, distance); break;
+        case View::Profile: eye = target + glm::vec3(-distance, 10.f, 0.f); break;
+        case View::ThreeQuarter:
+            eye = target + glm::vec3(-distance * 0.62f, 60.f, distance * 0.78f);
+            break;
+    }
+    const glm::vec3 lookAt = target;
+    const glm::mat4 viewM = glm::lookAt(eye, lookAt, glm::vec3(0, 1, 0));
+    glm::mat4 proj = glm::perspective(2.f * std::atan(std::tan(glm::radians(8.f)) / zoom), aspect, 200.f, 3000.f);
+    proj[1][1] *= -1.f;  // Vulkan clip space: y down
+    return {proj * viewM, eye};
+}
+
+}  // namespace
+
+Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+                               const RenderOptions& options, RenderSummary* summary) {
+    Impl& m = *impl_;
+    std::string why;
+    if (!options.isValid(&why)) return makeError("RenderOptions: " + why);
+    if (m.vertexCount == 0) return makeError("render: no mesh set");
+    if (positions.size() != m.vertexCount || normals.size() != m.vertexCount)
+        return makeError("render: expected " + std::to_string(m.vertexCount) + " positions and normals");
+    if (m.width != options.width || m.height != options.height || m.samples != options.samples) {
+        vkDeviceWaitIdle(m.device);
+        if (auto st = m.createTarget(options.width, options.height, options.samples); !st) return st.error();
+    }
+    auto* dst = static_cast<float*>(m.vertexBuffer.mapped);
+    for (size_t i = 0; i < positions.size(); ++i) {
+        dst[i * 6 + 0] = positions[i].x;
+        dst[i * 6 + 1] = positions[i].y;
+        dst[i * 6 + 2] = positions[i].z;
+        dst[i * 6 + 3] = normals[i].x;
+        dst[i * 6 + 4] = normals[i].y;
+        dst[i * 6 + 5] = normals[i].z;
+    }
+    const auto start = std::chrono::steady_clock::now();
+    VkCommandBuffer cmd = m.commandBuffer;
+    LABBRA_VK(vkResetCommandBuffer(cmd, 0), "vkResetCommandBuffer");
+    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+    LABBRA_VK(vkBeginCommandBuffer(cmd, &begin), "vkBeginCommandBuffer");
+    VkClearValue clears[3]{};
+    clears[0].color = {{options.background.r, options.background.g, options.background.b, 1.f}};
+    clears[1].depthStencil = {1.f, 0};
+    clears[2].color = clears[0].color;
+    VkRenderPassBeginInfo rpb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+    rpb.renderPass = m.renderPass;
+    rpb.framebuffer = m.framebuffer;
+    rpb.renderArea = {{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
+    rpb.clearValueCount = options.samples > 1 ? 3 : 2;
+    rpb.pClearValues = clears;
+    vkCmdBeginRenderPass(cmd, &rpb, VK_SUBPASS_CONTENTS_INLINE);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, m.pipeline);
+    VkViewport viewport{0.f, 0.f, float(m.width), float(m.height), 0.f, 1.f};
+    VkRect2D scissor{{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
+    vkCmdSetViewport(cmd, 0, 1, &viewport);
+    vkCmdSetScissor(cmd, 0, 1, &scissor);
+    const CameraSetup cam = makeCamera(options.view, float(m.width) / float(m.height), options.zoom, options.lookAtMm);
+    struct { glm::mat4 vp; glm::vec4 eye; } push{cam.viewProjection, glm::vec4(cam.eye, 1.f)};
+    static_assert(sizeof(push) == 80);
+    vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 80, &push);
+    VkBuffer vbs[2] = {m.vertexBuffer.buffer, m.colorBuffer.buffer};
+    VkDeviceSize offs[2] = {0, 0};
+    vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
+    vkCmdBindIndexBuffer(cmd, m.indexBuffer.buffer, 0, VK_INDEX_TYPE_UINT32);
+    vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
+    vkCmdEndRenderPass(cmd);
+    VkBufferImageCopy copy{};
+    copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    copy.imageExtent = {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height), 1};
+    vkCmdCopyImageToBuffer(cmd, m.resolve.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, m.readback.buffer, 1, &copy);
+    VkBufferMemoryBarrier toHost{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
+    toHost.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+    toHost.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    toHost.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    toHost.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    toHost.buffer = m.readback.buffer;
+    toHost.size = VK_WHOLE_SIZE;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 0, nullptr, 1, &toHost, 0,
+                         nullptr);
+    LABBRA_VK(vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
+    VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+    submit.commandBufferCount = 1;
+    submit.pCommandBuffers = &cmd;
+    LABBRA_VK(vkResetFences(m.device, 1, &m.fence), "vkResetFences");
+    LABBRA_VK(vkQueueSubmit(m.queue, 1, &submit, m.fence), "vkQueueSubmit");
+    LABBRA_VK(vkWaitForFences(m.device, 1, &m.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+    Image image;
+    image.width = m.width;
+    image.height = m.height;
+    image.rgba.resize(static_cast<size_t>(m.width) * m.height * 4);
+    std::memcpy(image.rgba.data(), m.readback.mapped, image.rgba.size());
+    if (summary) {
+        summary->deviceName = m.deviceName;
+        summary->gpuMilliseconds =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    }
+    return image;
+}
+
+}  // namespace labbra

@@ -1,0 +1,56 @@
+#version 450
+// A simple, pleasant portrait lighting: warm key light from the upper left of the viewer,
+// cool fill from the right, a rim light from behind, and a sky/ground ambient. Skin uses
+// wrapped diffuse (a cheap stand-in for subsurface scattering); specular is Blinn-Phong
+// scaled by the per-vertex specular weight (lips and eyes are wet, hair is not).
+layout(location = 0) in vec3 inWorld;
+layout(location = 1) in vec3 inNormal;
+layout(location = 2) in vec4 inColor;
+layout(location = 3) in vec4 inDetail;
+
+layout(push_constant) uniform Camera {
+    mat4 viewProjection;
+    vec4 eyePosition;
+} camera;
+
+layout(location = 0) out vec4 outColor;
+
+const vec3 kKeyDir = normalize(vec3(-0.55, 0.55, 0.75));
+const vec3 kKeyColor = vec3(1.05, 0.97, 0.88);
+const vec3 kFillDir = normalize(vec3(0.7, 0.05, 0.55));
+const vec3 kFillColor = vec3(0.30, 0.34, 0.40);
+const vec3 kRimDir = normalize(vec3(0.2, 0.5, -0.9));
+const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
+const vec3 kSky = vec3(0.26, 0.28, 0.32);
+const vec3 kGround = vec3(0.16, 0.13, 0.12);
+const vec3 kHair = vec3(0.046, 0.025, 0.016);
+const vec3 kBrow = vec3(0.040, 0.021, 0.013);
+
+float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
+
+void main() {
+    vec3 n = normalize(inNormal);
+    vec3 v = normalize(camera.eyePosition.xyz - inWorld);
+    if (!gl_FrontFacing) n = -n;  // inner surfaces of the lips and the cavity
+    vec3 albedo = inColor.rgb;
+    float spec = inColor.a;
+    // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
+    // stays sharp and smooth whatever the vertex spacing. A little stipple breaks its edge.
+    float stipple = fract(sin(dot(floor(inWorld.xy * 3.5 + inWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
+    float hair = smoothstep(-1.2, 2.5, inDetail.x + (stipple - 0.5) * 2.0);
+    albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
+    float brow = inDetail.y * (0.85 + 0.3 * stipple);
+    albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
+    spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));
+    vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
+    vec3 diffuse = kKeyColor * wrapped(n, kKeyDir, 0.25) + kFillColor * wrapped(n, kFillDir, 0.4)
+                 + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
+    vec3 h = normalize(kKeyDir + v);
+    float s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55;
+    vec3 h2 = normalize(kFillDir + v);
+    s += pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
+    vec3 color = albedo * (ambient + diffuse) + vec3(s) * kKeyColor;
+    // Gentle filmic shoulder so highlights do not clip harshly.
+    color = color / (1.0 + 0.18 * color);
+    outColor = vec4(color * 1.12, 1.0);
+}

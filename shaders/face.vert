@@ -1,0 +1,25 @@
+#version 450
+// Raster pass: positions and normals come from the deformer's output buffer (interleaved
+// position, normal), colours from the static per-face buffer.
+layout(location = 0) in vec3 inPosition;  // mm, face frame
+layout(location = 1) in vec3 inNormal;
+layout(location = 2) in vec4 inColor;     // linear albedo, a = specular weight
+layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebrow density
+
+layout(push_constant) uniform Camera {
+    mat4 viewProjection;
+    vec4 eyePosition;  // xyz, mm
+} camera;
+
+layout(location = 0) out vec3 outWorld;
+layout(location = 1) out vec3 outNormal;
+layout(location = 2) out vec4 outColor;
+layout(location = 3) out vec4 outDetail;
+
+void main() {
+    outWorld = inPosition;
+    outNormal = inNormal;
+    outColor = inColor;
+    outDetail = inDetail;
+    gl_Position = camera.viewProjection * vec4(inPosition, 1.0);
+}
