@@ -1,1 +1,26 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# One executable per test file, registered with CTest. Tests that need Vulkan run on lavapipe
+# with validation and synchronization validation enabled and fail on any message.
+function(labbra_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE labbra::labbra GTest::gtest_main PkgConfig::STB nlohmann_json::nlohmann_json)
+  target_compile_options(${name} PRIVATE ${LABBRA_WARNINGS} ${LABBRA_SANITIZER_FLAGS})
+  target_compile_definitions(${name} PRIVATE
+    LABBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    LABBRA_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    LABBRA_CLI="$<TARGET_FILE:labbra_cli>")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600)
+endfunction()
+
+labbra_test(fap_table_test)
+labbra_test(head_test)
+labbra_test(deform_test)
+labbra_test(face_data_test)
+labbra_test(render_test)
+if(LABBRA_BUILD_CLI)
+  labbra_test(cli_test)
+  add_dependencies(cli_test labbra_cli)
+endif()

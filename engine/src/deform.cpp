@@ -233,7 +233,9 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
             channel = static_cast<int>(rig.channels.size());
             rig.channels.push_back(def);
         }
-        const glm::vec3 dir = directionVector(info.direction);
+        // Tongue roll (concave upward): both borders rise, by a lever arm (zone.leverX).
+        const glm::vec3 dir = info.direction == FapDirection::ConcaveUpward ? glm::vec3(0.f, 1.f, 0.f)
+                                                                             : directionVector(info.direction);
         for (const Zone& zone : fr->zones) {
             const glm::vec3 centre = face.featurePoint(zone.centre) + zone.offsetMm;
             const auto candidates = zoneCandidates(zone, centre);
@@ -324,21 +326,23 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
         } else {
             angle = double(value) * double(kAngleUnitRad);
         }
-        const float c0 = static_cast<float>(std::cos(angle)), s0 = static_cast<float>(std::sin(angle));
+        // D = R - I, computed in double: cos - 1 = -2 sin^2(a/2) keeps small angles accurate.
+        const double s0 = std::sin(angle), h = std::sin(0.5 * angle);
+        const float c1 = static_cast<float>(-2.0 * h * h), s1 = static_cast<float>(s0);
         gpu::RotationChannel& ch = data.channels[c];
         // Right-handed rotations by +angle about the axis.
         if (def.axis == 0) {
-            ch.row0 = {1.f, 0.f, 0.f, 0.f};
-            ch.row1 = {0.f, c0, -s0, 0.f};
-            ch.row2 = {0.f, s0, c0, 0.f};
+            ch.row0 = {0.f, 0.f, 0.f, 0.f};
+            ch.row1 = {0.f, c1, -s1, 0.f};
+            ch.row2 = {0.f, s1, c1, 0.f};
         } else if (def.axis == 1) {
-            ch.row0 = {c0, 0.f, s0, 0.f};
-            ch.row1 = {0.f, 1.f, 0.f, 0.f};
-            ch.row2 = {-s0, 0.f, c0, 0.f};
+            ch.row0 = {c1, 0.f, s1, 0.f};
+            ch.row1 = {0.f, 0.f, 0.f, 0.f};
+            ch.row2 = {-s1, 0.f, c1, 0.f};
         } else {
-            ch.row0 = {c0, -s0, 0.f, 0.f};
-            ch.row1 = {s0, c0, 0.f, 0.f};
-            ch.row2 = {0.f, 0.f, 1.f, 0.f};
+            ch.row0 = {c1, -s1, 0.f, 0.f};
+            ch.row1 = {s1, c1, 0.f, 0.f};
+            ch.row2 = {0.f, 0.f, 0.f, 0.f};
         }
         ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, 0.f};
     }
@@ -358,17 +362,17 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
             py = py + value * t.dy;
             pz = pz + value * t.dz;
         }
-        // Weighted rotations about their pivots: p += w (M (p - c) + c - p).
+        // Weighted rotations about their pivots: p += w (R - I)(p - c).
         for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
             const gpu::RotationInfluence& r = rig.rotations[k];
             const gpu::RotationChannel& c = frame.channels[r.channel];
             const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
-            const float rx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz + c.pivot.x;
-            const float ry = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz + c.pivot.y;
-            const float rz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz + c.pivot.z;
-            px = px + r.weight * (rx - px);
-            py = py + r.weight * (ry - py);
-            pz = pz + r.weight * (rz - pz);
+            const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz;
+            const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz;
+            const float dz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz;
+            px = px + r.weight * dx;
+            py = py + r.weight * dy;
+            pz = pz + r.weight * dz;
         }
         positions[v] = {px, py, pz};
     }

@@ -371,7 +371,7 @@ private:
             const float a = std::fabs(th);
             const float dense = 2.3f / 95.f;               // ~2.3 mm across the mouth and nose
             const float mid = 3.2f / 95.f;                 // eyes, cheeks
-            const float coarse = opt_.skinSpacingMm * 1.6f / 80.f;
+            const float coarse = opt_.skinSpacingMm * 2.3f / 80.f;  // the smooth back of the head
             if (a < 0.30f) return dense;
             if (a < 0.62f) return lerp(dense, mid, smoothstep(0.30f, 0.40f, a));
             return lerp(mid, coarse, smoothstep(0.62f, 1.1f, a));
@@ -395,7 +395,9 @@ private:
             if (y > lm_.pupilY - 12.f && y < lm_.pupilY + 14.f) return 1.9f;
             if (y > lm_.subnasaleY - 3.f && y < lm_.nasionY) return 2.2f;
             if (y > lm_.mentonY - 16.f && y < lm_.stomionY) return 2.8f;
-            if (y < -150.f) return 9.f;
+            if (y < -150.f) return 12.f;
+            if (y < lm_.mentonY - 16.f) return opt_.skinSpacingMm * 1.3f;
+            if (y > 70.f) return opt_.skinSpacingMm * 1.25f;
             return opt_.skinSpacingMm;
         };
         std::vector<float> rows;
@@ -436,8 +438,10 @@ private:
         // Below the jaw: the neck, except the skin under the chin, which follows the mandible.
         if ((p.y < lm_.mentonY - 6.f && p.z < 38.f) || (p.y < -70.f && p.z < 8.f)) return kNeck;
         if (p.y > 60.f || p.z < -6.f) return kScalp;
+        // Above the eyes: the brows (the eyelids themselves are labelled by the eye O-grid).
+        if (p.y > lm_.pupilY + 6.f && ax < 58.f && p.z > 30.f && ax > 8.f && ax < 60.f && p.y < lm_.pupilY + 24.f)
+            return left ? kBrowL : kBrowR;
         if (p.y > lm_.pupilY + 11.f && ax < 56.f && p.z > 30.f) {
-            if (p.y < lm_.pupilY + 24.f && ax > 8.f) return left ? kBrowL : kBrowR;
             return kForehead;
         }
         if (p.z < 30.f) {
@@ -694,7 +698,7 @@ private:
                     off = fullness * (peak * std::sin(kPi * std::pow(t, 0.8f)) * (1.f - 0.25f * t)) -
                           (1.f - t) * (1.f - t) * 2.4f;
                     off += 0.6f * t * fullness;
-                    if (sp.upper) off += 0.5f * (1.f - t) * fullness;
+                    if (sp.upper) off += 2.f * t * (1.f - t) * fullness;  // zero on the contact line
                 } else {
                     const float t = (s - kVermilionS) / (1.f - kVermilionS);
                     off = 0.6f * fullness * (1.f - t) * (1.f - t);
@@ -916,7 +920,7 @@ private:
             0.f, pupilA * 0.5f, pupilA * 0.97f, pupilA * 1.03f, pupilA * 1.5f, lerp(pupilA, limbusA, 0.5f),
             lerp(pupilA, limbusA, 0.8f), limbusA * 0.97f, limbusA * 1.03f, limbusA * 1.25f, 0.85f, 1.15f,
             1.5f, 1.9f, 2.4f, 2.9f};
-        constexpr int kSeg = 36;
+        constexpr int kSeg = 28;
         const uint16_t reg = side > 0 ? kEyeballL : kEyeballR;
         std::vector<uint32_t> apex;
         std::vector<std::vector<uint32_t>> rings;
@@ -1019,10 +1023,10 @@ private:
     void buildTooth(int sideSign, float u0, float u1, float height, float thick, float edgeY, float dir,
                     bool upper, uint16_t reg, size_t toothIndex) {
         // Cross-section loop around the tooth (labial -> incisal -> lingual), swept along the arch.
-        constexpr int kAlong = 6;
+        constexpr int kAlong = 4;
         const std::vector<glm::vec2> loop = {  // (inward depth from labial face, height from edge)
-            {0.f, 1.f}, {-0.15f, 0.6f}, {0.f, 0.25f}, {0.25f, 0.04f}, {0.5f, 0.f}, {0.75f, 0.06f},
-            {1.0f, 0.35f}, {1.05f, 0.75f}, {1.0f, 1.f}};
+            {0.f, 1.f}, {-0.15f, 0.55f}, {0.05f, 0.12f}, {0.45f, 0.f}, {0.85f, 0.12f},
+            {1.05f, 0.6f}, {1.0f, 1.f}};
         std::vector<std::vector<uint32_t>> cols;
         for (int a = 0; a <= kAlong; ++a) {
             const float f = float(a) / kAlong;
@@ -1134,7 +1138,7 @@ private:
     void buildEar(int side) {
         // A two-sided plate with a rolled helix rim and a concha bowl, tilted back ~15 degrees,
         // standing ~20 mm off the head at its top (ANSUR II ear length 63, breadth 36 mm).
-        constexpr int kR = 9, kA = 28;
+        constexpr int kR = 8, kA = 24;
         const float len = 62.f, bre = 34.f;
         const glm::vec3 centre{side * 66.f, -2.f, -14.f};
         const float tilt = 0.26f;  // ear axis tilt back from vertical (rad)

@@ -26,15 +26,16 @@ struct TranslationInfluence {
     float dx, dy, dz;  // mm per FAP unit
 };
 
-// One rotational influence: the vertex moves by weight * (R (p - pivot) + pivot - p).
+// One rotational influence: the vertex moves by weight * (R - I)(p - pivot).
 struct RotationInfluence {
     uint channel;
     float weight;
 };
 
-// A rotation channel for one frame: p' = M (p - pivot) + pivot, M stored by rows.
+// A rotation channel for one frame, stored as D = R - I by rows so that a zero angle gives
+// exactly zero displacement (R (p - c) + c - p would not round back to p).
 struct RotationChannel {
-    vec4 row0;   // xyz: first row of M
+    vec4 row0;   // xyz: first row of R - I
     vec4 row1;
     vec4 row2;
     vec4 pivot;  // xyz: pivot in mm

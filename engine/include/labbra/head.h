@@ -24,7 +24,7 @@ struct HeadOptions {
     float noseWidthMm = 35.f;           // al-al
     // Vertex budget: the lips need >= 64 vertices on each contour.
     int lipContourVertices = 96;        // vertices on the inner (and outer) lip contour loop
-    float skinSpacingMm = 4.5f;         // target edge length away from the mouth and eyes
+    float skinSpacingMm = 5.5f;         // target edge length away from the mouth and eyes
 
     bool isValid(std::string* why) const;
     friend bool operator==(const HeadOptions&, const HeadOptions&) = default;

@@ -1,0 +1,118 @@
+// The command-line tool as a user runs it: outputs, bad input, exit codes, no partial files.
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+    int code;
+    std::string out, err;
+};
+
+fs::path workDir() {
+    static fs::path dir = [] {
+        fs::path d = fs::path(LABBRA_BINARY_DIR) / "test-output" / "cli";
+        fs::create_directories(d);
+        return d;
+    }();
+    return dir;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+CliRun run(const std::string& args) {
+    const fs::path out = workDir() / "stdout.txt", err = workDir() / "stderr.txt";
+    const std::string cmd = std::string("cd '") + workDir().string() + "' && '" + LABBRA_CLI + "' " + args + " >'" +
+                            out.string() + "' 2>'" + err.string() + "'";
+    const int status = std::system(cmd.c_str());
+    return {WEXITSTATUS(status), slurp(out), slurp(err)};
+}
+
+void expectFailure(const std::string& args, const std::string& message) {
+    fs::remove(workDir() / "bad.png");
+    const CliRun r = run(args + " -o bad.png");
+    EXPECT_NE(r.code, 0) << args;
+    EXPECT_NE(r.err.find(message), std::string::npos) << args << "\nstderr: " << r.err;
+    EXPECT_FALSE(fs::exists(workDir() / "bad.png")) << "a failed command left " << args;
+    for (const auto& e : fs::directory_iterator(workDir()))
+        EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "temporary file left behind";
+}
+
+}  // namespace
+
+TEST(Cli, PoseWritesAPng) {
+    fs::remove(workDir() / "a.png");
+    const CliRun r = run("pose --fap open_jaw=600 --size 128x128 --validate -o a.png");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string png = slurp(workDir() / "a.png");
+    ASSERT_GT(png.size(), 1000u);
+    EXPECT_EQ(png.substr(1, 3), "PNG");
+    EXPECT_NE(r.out.find("wrote a.png"), std::string::npos);
+}
+
+TEST(Cli, PoseRejectsBadInput) {
+    expectFailure("pose --fap nope=3", "unknown FAP 'nope'");
+    expectFailure("pose --fap open_jaw=abc", "'abc' is not a number");
+    expectFailure("pose --fap open_jaw=nan", "must be finite");
+    expectFailure("pose --fap open_jaw=-10", "unidirectional");
+    expectFailure("pose --fap raise_b_midlip=1e12", "out of range");
+    expectFailure("pose --fap", "expected NAME_OR_NUMBER=VALUE");  // "-o" is taken as the value
+    expectFailure("pose --view top", "--view must be");
+    expectFailure("pose --size 12", "--size expects");
+    expectFailure("pose --size 4x4", "size must be between");
+    expectFailure("pose --samples 3", "samples must be");
+    expectFailure("pose --frobnicate", "unknown argument '--frobnicate'");
+    {
+        std::ofstream(workDir() / "broken.json") << "{\n  \"format\": \"labbra-zones\",\n  \"version\": 1,\n  \"faps\": {\n    \"open_jaw\": \n}\n";
+        expectFailure("pose --zones broken.json", "broken.json:6");
+    }
+    {
+        std::ofstream(workDir() / "inconsistent.json")
+            << R"({"format":"labbra-zones","version":1,"faps":{"open_jaw":{"zones":[{"centre":"2.1","radii_mm":[5,5,5],"regions":{"elbow":1}}]}}})";
+        expectFailure("pose --zones inconsistent.json", "faps.open_jaw.zones[0].regions.elbow");
+    }
+    expectFailure("pose --zones missing.json", "missing.json: cannot open");
+    // No output directory: refused before rendering, nothing written.
+    const CliRun r = run("pose -o no/such/dir/x.png");
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+}
+
+TEST(Cli, FapsJsonListsAll68) {
+    const CliRun r = run("faps --json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    ASSERT_TRUE(j.is_array());
+    ASSERT_EQ(j.size(), 68u);
+    for (const auto& row : j) {
+        for (const char* key : {"number", "name", "unit", "bidirectional", "feature_point", "implemented"})
+            EXPECT_TRUE(row.contains(key)) << key;
+        const int n = row["number"].get<int>();
+        EXPECT_EQ(row["implemented"].get<bool>(), n >= 3) << n;
+    }
+    EXPECT_EQ(j[2]["name"], "open_jaw");
+    EXPECT_EQ(j[2]["unit"], "MNS");
+    EXPECT_EQ(j[2]["feature_point"], "2.1");
+    EXPECT_EQ(j[2]["bidirectional"], false);
+    const CliRun text = run("faps");
+    EXPECT_EQ(text.code, 0);
+    EXPECT_NE(text.out.find("stretch_l_cornerlip"), std::string::npos);
+}
+
+TEST(Cli, UnknownCommandFails) {
+    const CliRun r = run("fly");
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("unknown command 'fly'"), std::string::npos);
+}

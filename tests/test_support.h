@@ -1,0 +1,47 @@
+// Shared fixtures for the tests: the default head and its rig are built once per process.
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "labbra/deform.h"
+#include "labbra/head.h"
+
+namespace labbra::test {
+
+struct DefaultHead {
+    Face face;
+    DeformRig rig;
+};
+
+inline const DefaultHead& defaultHead() {
+    static const DefaultHead head = [] {
+        auto face = makeDefaultHead();
+        if (!face) {
+            ADD_FAILURE() << face.error().message;
+            std::abort();
+        }
+        auto rig = buildRig(face.value());
+        if (!rig) {
+            ADD_FAILURE() << rig.error().message;
+            std::abort();
+        }
+        return DefaultHead{std::move(face.value()), std::move(rig.value())};
+    }();
+    return head;
+}
+
+inline std::vector<glm::vec3> deformed(const DeformRig& rig, const FapFrame& frame,
+                                       std::vector<glm::vec3>* normals = nullptr) {
+    std::vector<glm::vec3> p, n;
+    deform(rig, frame, p, n);
+    if (normals) *normals = n;
+    return p;
+}
+
+inline FeaturePointId fp(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)}; }
+
+}  // namespace labbra::test
