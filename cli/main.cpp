@@ -21,7 +21,7 @@ constexpr const char* kUsage = R"(labbra: an MPEG-4 talking head that speaks Ita
 
 usage:
   labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--view front|profile|three-quarter]
-              [--size WxH] [--samples N] [--zoom Z] [--look-at X,Y,Z]
+              [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
   labbra faps [--json]
   labbra generate-head [--regions OUT.json]
@@ -78,6 +78,13 @@ int cmdPose(const std::vector<std::string>& args) {
                 options.render.samples = v ? std::stoi(*v) : 0;
             } catch (...) {
                 return fail("--samples expects 1, 2, 4 or 8");
+            }
+        } else if (a == "--supersample") {
+            const std::string* v = next("--supersample");
+            try {
+                options.render.supersample = v ? std::stoi(*v) : 0;
+            } catch (...) {
+                return fail("--supersample expects 1, 2, 3 or 4");
             }
         } else if (a == "--zoom") {
             const std::string* v = next("--zoom");

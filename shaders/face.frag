@@ -25,6 +25,7 @@ const vec3 kSky = vec3(0.26, 0.28, 0.32);
 const vec3 kGround = vec3(0.16, 0.13, 0.12);
 const vec3 kHair = vec3(0.046, 0.025, 0.016);
 const vec3 kBrow = vec3(0.040, 0.021, 0.013);
+const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 
@@ -42,6 +43,9 @@ void main() {
     float brow = inDetail.y * (0.85 + 0.3 * stipple);
     albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
     spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));
+    // Nostril openings: dark, with a soft rim.
+    float nostril = 1.0 - smoothstep(0.55, 1.0, inDetail.z);
+    albedo = mix(albedo, kNostril, nostril);
     vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
     vec3 diffuse = kKeyColor * wrapped(n, kKeyDir, 0.25) + kFillColor * wrapped(n, kFillDir, 0.4)
                  + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);

@@ -148,6 +148,13 @@ public:
             z -= 0.7f * band * gauss2(x, 0.f, 3.5f, 1.f);
             z += 0.4f * band * gauss2(ax - 5.5f, 0.f, 2.f, 1.f);
         }
+        // The socket skin never sinks into the globe: it hugs the eyeball with some clearance.
+        for (float side : {1.f, -1.f}) {
+            const float dx = x - side * lm_.pupilX, dy = y - lm_.pupilY;
+            const float r = lm_.eyeballRadius + 2.2f;
+            const float d2 = dx * dx + dy * dy;
+            if (d2 < r * r) z = std::max(z, lm_.eyeCentreZ + std::sqrt(r * r - d2));
+        }
         // Chin boss and its lateral tubercles.
         z += 2.5f * gauss2(x, y + 90.f, 14.f, 8.f);
         z += nose(x, y);
@@ -194,8 +201,10 @@ public:
         const float jawBody = (glm::length((p - jc) / jr) - 1.f) * 64.f;
         // The lower border of the mandible: from the menton it rises toward the jaw angles
         // (gonion) and back toward the throat; below it the neck takes over.
-        const float u = std::min(std::fabs(p.x) / 54.f, 1.2f);
-        const float floorY = -107.f + 34.f * u * u + 12.f * smoothstep(62.f, -12.f, p.z);
+        // Parametrised by the angle around a point behind the chin: 0 at the menton, ~90 degrees
+        // at the jaw angle.
+        const float phi = std::atan2(std::fabs(p.x), std::max(p.z + 10.f, 1e-3f)) / (0.5f * kPi);
+        const float floorY = -107.f + 42.f * phi * phi + 8.f * smoothstep(40.f, -12.f, p.z);
         const float jaw = smax(jawBody, floorY - p.y, 5.f);
         // Neck: vertical elliptic cylinder.
         // Neck: an elliptic column leaning forward toward the chest and widening toward the
@@ -274,7 +283,7 @@ const char* const kRegionNames[kRegionCount] = {
 struct Builder {
     FaceMesh mesh;
     std::vector<uint16_t> region;
-    uint32_t add(glm::vec3 p, glm::vec4 c, uint16_t r, glm::vec4 detail = {-100.f, 0.f, 0.f, 0.f}) {
+    uint32_t add(glm::vec3 p, glm::vec4 c, uint16_t r, glm::vec4 detail = {-100.f, 0.f, 9.f, 0.f}) {
         mesh.positions.push_back(p);
         mesh.colors.push_back(c);
         mesh.details.push_back(detail);
@@ -391,8 +400,9 @@ private:
     void buildRows() {
         // Rows from top to bottom: spacing by region, refined where the surface turns fast.
         auto target = [&](float y) {
-            if (y > lm_.stomionY - 17.f && y < lm_.stomionY + 14.f) return 1.8f;
+            if (y > lm_.stomionY - 17.f && y < lm_.stomionY + 14.f) return 1.9f;
             if (y > lm_.pupilY - 12.f && y < lm_.pupilY + 14.f) return 1.9f;
+            if (y >= lm_.pupilY + 14.f && y < lm_.pupilY + 24.f) return 3.f;  // the brows
             if (y > lm_.subnasaleY - 3.f && y < lm_.nasionY) return 2.2f;
             if (y > lm_.mentonY - 16.f && y < lm_.stomionY) return 2.8f;
             if (y < -150.f) return 12.f;
@@ -468,8 +478,6 @@ private:
         c = glm::mix(c, pal_.skinRed, clamp01(flush));
         // Faint mottling so the skin does not look like plastic.
         c *= 0.97f + 0.05f * hashUnit(p.x + p.z, p.y);
-        // Nostrils: dark openings on the underside of the nose.
-        c = glm::mix(c, pal_.nostril, nostrilMask(p));
         float spec = 0.25f;
         if (region == kNose) spec = 0.35f;
         return {c, spec};
@@ -477,7 +485,7 @@ private:
 
     // Hair (a short crop above the hairline) and eyebrows, resolved in the fragment shader.
     glm::vec4 skinDetail(glm::vec3 p) const {
-        return {p.y - hairlineY(p), browMask(p), 0.f, 0.f};
+        return {p.y - hairlineY(p), browMask(p), nostrilMetric(p), 0.f};
     }
 
     float hairlineY(glm::vec3 p) const {
@@ -505,13 +513,15 @@ private:
         return 0.85f * along * smoothstep(1.2f, 0.7f, d);
     }
 
-    float nostrilMask(glm::vec3 p) const {
+    // Nostrils: an elliptic metric on the underside of the nose (< 1 inside an opening),
+    // thresholded per fragment so the openings keep a smooth outline.
+    float nostrilMetric(glm::vec3 p) const {
         const float ax = std::fabs(p.x);
-        const float dy = p.y - (lm_.subnasaleY + 2.2f);
-        const float dx = ax - 7.f;
-        const float e = dx * dx / (4.2f * 4.2f) + dy * dy / (2.3f * 2.3f);
-        if (p.z < 88.f || p.z > 104.f) return 0.f;
-        return smoothstep(1.1f, 0.6f, e);
+        const float dz = p.z - 96.f;
+        const float dx = ax - 6.5f;
+        const float dy = p.y - (lm_.subnasaleY + 2.5f);
+        if (std::fabs(dy) > 4.5f) return 9.f;
+        return dx * dx / (4.f * 4.f) + dz * dz / (5.5f * 5.5f) + dy * dy / (3.5f * 3.5f);
     }
 
     uint32_t skinVertex(float theta, float y) {
@@ -580,7 +590,7 @@ private:
         // Top pole and bottom cap.
         const glm::vec3 top = shape_.surface(0.f, rows_.front() + 0.8f) * glm::vec3(0, 1, 0) +
                               glm::vec3(0, 0.8f, SkinShape::axisZ(rows_.front()));
-        const uint32_t pole = b_.add(glm::vec3(0.f, top.y, top.z), skinColor(top, kScalp), kScalp, {50.f, 0.f, 0.f, 0.f});
+        const uint32_t pole = b_.add(glm::vec3(0.f, top.y, top.z), skinColor(top, kScalp), kScalp, {50.f, 0.f, 9.f, 0.f});
         for (int c = 0; c < nc; ++c) b_.tri(pole, g(c, 0), g(c + 1, 0));
         const float yb = rows_.back();
         const glm::vec3 bc{0.f, yb, SkinShape::axisZ(yb)};
@@ -796,7 +806,7 @@ private:
         const glm::vec3 c = eyeCentre(side);
         const float dx = (x - c.x) * side;  // + toward the outer canthus
         const float rx = dx > 0.f ? 15.2f : 17.f;
-        const float ry = 12.9f, rz = 13.4f;
+        const float ry = 12.9f, rz = 13.9f;
         const float q = 1.f - (dx * dx) / (rx * rx) - (y - c.y) * (y - c.y) / (ry * ry);
         return c.z + rz * std::sqrt(std::max(q, 0.f));
     }
@@ -868,14 +878,14 @@ private:
                 {
                     const glm::vec3 c = eyeCentre(side);
                     const float dxy2 = (p.x - c.x) * (p.x - c.x) + (p.y - c.y) * (p.y - c.y);
-                    const float clear = lm_.eyeballRadius + 1.1f;
+                    const float clear = lm_.eyeballRadius + 1.8f;
                     if (dxy2 < clear * clear) p.z = std::max(p.z, c.z + std::sqrt(clear * clear - dxy2));
                 }
                 const uint16_t reg = s < 0.56f ? (sp.upper ? upperReg : lowerReg) : skinRegion(p);
                 glm::vec4 col = skinColor(p, reg);
                 if (k == 0) col = {pal_.lidMargin, 0.5f};
                 if (sp.upper && s < 0.2f && k > 0) col = {glm::mix(glm::vec3(col) * 0.55f, glm::vec3(col), s / 0.2f), col.a};
-                rings[k].push_back(b_.add(p, col, reg, k == 0 ? glm::vec4(-100.f, 0.f, 0.f, 0.f) : skinDetail(p)));
+                rings[k].push_back(b_.add(p, col, reg, k == 0 ? glm::vec4(-100.f, 0.f, 9.f, 0.f) : skinDetail(p)));
             }
         }
         for (int i = 0; i < M; ++i) rings.back().push_back(per[static_cast<size_t>(i)].index);
@@ -926,7 +936,7 @@ private:
         std::vector<std::vector<uint32_t>> rings;
         for (size_t k = 0; k < alphas.size(); ++k) {
             const float al = alphas[k];
-            const float cornea = al < limbusA ? 0.55f * (1.f - (std::sin(al) / std::sin(limbusA)) * (std::sin(al) / std::sin(limbusA))) : 0.f;
+            const float cornea = al < limbusA ? 0.35f * (1.f - (std::sin(al) / std::sin(limbusA)) * (std::sin(al) / std::sin(limbusA))) : 0.f;
             const float rr = R + cornea;
             glm::vec3 col;
             float spec = 0.9f;

@@ -41,6 +41,8 @@ bool RenderOptions::isValid(std::string* why) const {
     if (samples != 1 && samples != 2 && samples != 4 && samples != 8)
         return fail("samples must be 1, 2, 4 or 8");
     if (!(zoom >= 0.25f && zoom <= 50.f)) return fail("zoom must be in [0.25, 50]");
+    if (supersample < 1 || supersample > 4) return fail("supersample must be 1, 2, 3 or 4");
+    if (width * supersample > 8192 || height * supersample > 8192) return fail("size x supersample exceeds 8192");
     return true;
 }
 
@@ -571,9 +573,10 @@ Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<c
     if (m.vertexCount == 0) return makeError("render: no mesh set");
     if (positions.size() != m.vertexCount || normals.size() != m.vertexCount)
         return makeError("render: expected " + std::to_string(m.vertexCount) + " positions and normals");
-    if (m.width != options.width || m.height != options.height || m.samples != options.samples) {
+    const int ss = options.supersample;
+    if (m.width != options.width * ss || m.height != options.height * ss || m.samples != options.samples) {
         vkDeviceWaitIdle(m.device);
-        if (auto st = m.createTarget(options.width, options.height, options.samples); !st) return st.error();
+        if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st) return st.error();
     }
     auto* dst = static_cast<float*>(m.vertexBuffer.mapped);
     for (size_t i = 0; i < positions.size(); ++i) {
@@ -637,10 +640,43 @@ Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<c
     LABBRA_VK(vkQueueSubmit(m.queue, 1, &submit, m.fence), "vkQueueSubmit");
     LABBRA_VK(vkWaitForFences(m.device, 1, &m.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
     Image image;
-    image.width = m.width;
-    image.height = m.height;
-    image.rgba.resize(static_cast<size_t>(m.width) * m.height * 4);
-    std::memcpy(image.rgba.data(), m.readback.mapped, image.rgba.size());
+    image.width = options.width;
+    image.height = options.height;
+    image.rgba.resize(static_cast<size_t>(options.width) * options.height * 4);
+    const auto* src = static_cast<const uint8_t*>(m.readback.mapped);
+    if (ss == 1) {
+        std::memcpy(image.rgba.data(), src, image.rgba.size());
+    } else {
+        // Box filter in linear light: sRGB bytes -> linear (table) -> mean -> sRGB (search).
+        static const auto tables = [] {
+            struct T { float toLinear[256]; float thresholds[256]; } t{};
+            auto decode = [](float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); };
+            for (int i = 0; i < 256; ++i) t.toLinear[i] = decode(float(i) / 255.f);
+            // thresholds[i]: the linear value halfway between code i-1 and code i.
+            for (int i = 1; i < 256; ++i) t.thresholds[i] = decode((float(i) - 0.5f) / 255.f);
+            return t;
+        }();
+        const float inv = 1.f / float(ss * ss);
+        for (int y = 0; y < options.height; ++y)
+            for (int x = 0; x < options.width; ++x)
+                for (int c = 0; c < 4; ++c) {
+                    float sum = 0.f;
+                    for (int dy = 0; dy < ss; ++dy)
+                        for (int dx = 0; dx < ss; ++dx) {
+                            const uint8_t v = src[((size_t(y) * ss + dy) * m.width + size_t(x) * ss + dx) * 4 + c];
+                            sum += c == 3 ? float(v) / 255.f : tables.toLinear[v];
+                        }
+                    const float mean = sum * inv;
+                    uint8_t out;
+                    if (c == 3) {
+                        out = static_cast<uint8_t>(std::lround(mean * 255.f));
+                    } else {
+                        const float* t = tables.thresholds;
+                        out = static_cast<uint8_t>(std::upper_bound(t + 1, t + 256, mean) - (t + 1));
+                    }
+                    image.rgba[(size_t(y) * options.width + x) * 4 + c] = out;
+                }
+    }
     if (summary) {
         summary->deviceName = m.deviceName;
         summary->gpuMilliseconds =

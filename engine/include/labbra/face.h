@@ -24,7 +24,8 @@ struct FaceMesh {
     std::vector<glm::vec3> positions;
     std::vector<glm::vec4> colors;  // linear RGB albedo, alpha = specular weight 0..1
     // Surface detail resolved per fragment, so edges stay crisp at any vertex density:
-    // x = signed distance to the hairline in mm (> 0: hair), y = eyebrow density 0..1, z, w = 0.
+    // x = signed distance to the hairline in mm (> 0: hair), y = eyebrow density 0..1,
+    // z = nostril metric (< 1 inside an opening), w = 0.
     std::vector<glm::vec4> details;
     std::vector<uint32_t> indices;  // triangles, counter-clockwise seen from outside
     size_t vertexCount() const { return positions.size(); }

@@ -22,7 +22,12 @@ std::optional<View> parseView(std::string_view text);
 struct RenderOptions {
     int width = 512;                 // pixels
     int height = 512;
-    int samples = 4;                 // MSAA sample count: 1, 2, 4 or 8
+    // Anti-aliasing. Supersampling renders at supersample x the size and box-filters in linear
+    // light on the CPU (exact and deterministic; lavapipe's cost is per triangle, not per pixel).
+    // MSAA is available too, but lavapipe 22.3 leaves sample-sized cracks along some shared
+    // edges of thin triangles, so it is off by default.
+    int samples = 1;                 // MSAA sample count: 1, 2, 4 or 8
+    int supersample = 2;             // 1..4
     View view = View::Front;
     glm::vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
     float zoom = 1.f;                  // 1 frames the whole head; 4 frames the mouth
