@@ -403,7 +403,7 @@ private:
             if (y > lm_.stomionY - 17.f && y < lm_.stomionY + 14.f) return 1.9f;
             if (y > lm_.pupilY - 12.f && y < lm_.pupilY + 14.f) return 1.9f;
             if (y >= lm_.pupilY + 14.f && y < lm_.pupilY + 24.f) return 3.f;  // the brows
-            if (y > lm_.subnasaleY - 3.f && y < lm_.nasionY) return 2.2f;
+            if (y > lm_.stomionY + 13.f && y < lm_.nasionY) return 2.2f;
             if (y > lm_.mentonY - 16.f && y < lm_.stomionY) return 2.8f;
             if (y < -150.f) return 12.f;
             if (y < lm_.mentonY - 16.f) return opt_.skinSpacingMm * 1.3f;
@@ -658,7 +658,7 @@ private:
             } else {  // corners: a small fold beyond the commissure
                 const float sign = pv.side == 1 ? 1.f : -1.f;
                 s.cornerT = pv.along;
-                s.sx = sign * (a + 0.7f * std::sin(kPi * pv.along));
+                s.sx = sign * (a + 0.25f * std::sin(kPi * pv.along));
                 s.upper = pv.side == 1 ? pv.along < 0.5f : pv.along >= 0.5f;
             }
             s.sy = slitY(std::min(std::fabs(s.sx), a));
@@ -668,8 +668,8 @@ private:
             } else {
                 const float sign = pv.side == 1 ? 1.f : -1.f;
                 const float t = pv.along;  // 0 top .. 1 bottom
-                s.vx = sign * (a + 2.2f + 1.2f * std::sin(kPi * t));
-                s.vy = slitY(a) + lerp(1.2f, -1.4f, t);
+                s.vx = sign * (a + 1.3f + 0.5f * std::sin(kPi * t));
+                s.vy = slitY(a) + lerp(1.6f, -1.8f, t);
             }
             spokes[static_cast<size_t>(i)] = s;
         }
@@ -711,7 +711,7 @@ private:
                     if (sp.upper) off += 2.f * t * (1.f - t) * fullness;  // zero on the contact line
                 } else {
                     const float t = (s - kVermilionS) / (1.f - kVermilionS);
-                    off = 0.6f * fullness * (1.f - t) * (1.f - t);
+                    off = 0.5f * fullness * std::pow(1.f - t, 6.f);  // the white roll just outside the border
                 }
                 p += n * off;
                 const uint16_t reg = sp.upper ? kUpperLip : kLowerLip;
@@ -1148,7 +1148,7 @@ private:
     void buildEar(int side) {
         // A two-sided plate with a rolled helix rim and a concha bowl, tilted back ~15 degrees,
         // standing ~20 mm off the head at its top (ANSUR II ear length 63, breadth 36 mm).
-        constexpr int kR = 8, kA = 24;
+        constexpr int kR = 8, kA = 20;
         const float len = 62.f, bre = 34.f;
         const glm::vec3 centre{side * 66.f, -2.f, -14.f};
         const float tilt = 0.26f;  // ear axis tilt back from vertical (rad)
@@ -1246,7 +1246,14 @@ private:
                 occlusion += weight * std::max(0.f, h - d) / h;
                 weight *= 0.55f;
             }
-            const float ao = std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
+            float ao = std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
+            // The jaw shades the front of the neck from the key light above (a baked soft shadow).
+            const glm::vec3 p = m.positions[v];
+            {
+                const float below = smoothstep(lm_.mentonY + 2.f, lm_.mentonY - 7.f, p.y) *
+                                    (1.f - smoothstep(lm_.mentonY - 7.f, lm_.mentonY - 50.f, p.y));
+                ao *= 1.f - 0.42f * below * smoothstep(-40.f, 0.f, p.z);
+            }
             m.colors[v] = glm::vec4(glm::vec3(m.colors[v]) * ao, m.colors[v].a);
         }
     }
