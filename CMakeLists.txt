@@ -30,6 +30,10 @@ set(LABBRA_SANITIZER_FLAGS "")
 if(LABBRA_SANITIZE)
   set(LABBRA_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
 endif()
+if(LABBRA_FUZZ)
+  # The library itself carries the coverage instrumentation, so the fuzzer explores the parsers.
+  set(LABBRA_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+endif()
 
 add_subdirectory(engine)
 if(LABBRA_BUILD_CLI)
