@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "labbra/check.h"
+#include "labbra/deform.h"
 #include "labbra/face.h"
 #include "labbra/head.h"
 #include "labbra/mpeg4.h"
@@ -24,6 +26,7 @@ usage:
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
   labbra faps [--json]
+  labbra check gpu [--frames N] [--seed S] [--device NAME] [--validate]
   labbra generate-head [--regions OUT.json]
   labbra help
 )";
@@ -160,6 +163,46 @@ int cmdFaps(const std::vector<std::string>& args) {
     return 0;
 }
 
+int cmdCheck(const std::vector<std::string>& args) {
+    if (args.empty() || args[0] != "gpu") return fail("check: expected 'check gpu'");
+    labbra::GpuCheckOptions options;
+    for (size_t i = 1; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto number = [&](const char* flag, auto& out) -> bool {
+            if (i + 1 >= args.size()) return false;
+            try {
+                out = static_cast<std::remove_reference_t<decltype(out)>>(std::stoll(args[++i]));
+                return true;
+            } catch (...) {
+                (void)flag;
+                return false;
+            }
+        };
+        if (a == "--frames") {
+            if (!number("--frames", options.randomFrames)) return fail("--frames expects a number");
+        } else if (a == "--seed") {
+            if (!number("--seed", options.seed)) return fail("--seed expects a number");
+        } else if (a == "--device" && i + 1 < args.size()) {
+            options.preferredDevice = args[++i];
+        } else if (a == "--validate") {
+            options.validation = true;
+        } else {
+            return fail("check gpu: unknown argument '" + a + "'");
+        }
+    }
+    auto face = labbra::makeDefaultHead();
+    if (!face) return fail(face.error().message);
+    auto rig = labbra::buildRig(face.value());
+    if (!rig) return fail(rig.error().message);
+    auto summary = labbra::checkGpuDeformation(face.value(), rig.value(), options);
+    if (!summary) return fail(summary.error().message);
+    std::printf("%s\n", summary->verdict().c_str());
+    if (!summary->bitExact() && !summary->firstMismatch.empty())
+        std::printf("first mismatch: %s\n", summary->firstMismatch.c_str());
+    for (const auto& m : summary->validationMessages) std::fprintf(stderr, "validation: %s\n", m.c_str());
+    return summary->bitExact() && summary->validationMessages.empty() ? 0 : 1;
+}
+
 int cmdGenerateHead(const std::vector<std::string>& args) {
     std::string regionsPath;
     for (size_t i = 0; i < args.size(); ++i) {
@@ -190,6 +233,7 @@ int main(int argc, char** argv) {
     if (command == "pose") return cmdPose(args);
     if (command == "faps") return cmdFaps(args);
     if (command == "generate-head") return cmdGenerateHead(args);
+    if (command == "check") return cmdCheck(args);
     if (command == "help" || command == "--help" || command == "-h") {
         std::fputs(kUsage, stdout);
         return 0;

@@ -34,14 +34,14 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
     if (!face) return face.error();
     auto rig = buildRig(face.value());
     if (!rig) return rig.error();
-    std::vector<glm::vec3> positions, normals;
-    deform(rig.value(), options.faps, positions, normals);
     RendererOptions ro;
     ro.validation = options.validation;
     auto renderer = Renderer::create(ro);
     if (!renderer) return renderer.error();
     if (auto st = renderer.value()->setMesh(face->mesh); !st) return st.error();
-    auto image = renderer.value()->render(positions, normals, options.render);
+    // The deformation runs in compute shaders and feeds the raster pass directly.
+    if (auto st = renderer.value()->setRig(rig.value()); !st) return st.error();
+    auto image = renderer.value()->renderFrame(options.faps, options.render);
     if (!image) return image.error();
     if (auto st = writePng(image.value(), options.outputPath); !st) return st.error();
     PoseSummary summary;

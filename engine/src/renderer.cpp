@@ -12,8 +12,10 @@
 #include <glm/mat4x4.hpp>
 #include <vulkan/vulkan.h>
 
+#include "deform_comp_spv.h"
 #include "face_frag_spv.h"
 #include "face_vert_spv.h"
+#include "normals_comp_spv.h"
 
 namespace labbra {
 
@@ -105,6 +107,18 @@ struct Renderer::Impl {
     VkPipelineLayout pipelineLayout = VK_NULL_HANDLE;
     VkPipeline pipeline = VK_NULL_HANDLE;
     VkShaderModule vert = VK_NULL_HANDLE, frag = VK_NULL_HANDLE;
+
+    // GPU deformation (compute): the flat rig, the per-frame data, two pipelines.
+    VkShaderModule deformModule = VK_NULL_HANDLE, normalsModule = VK_NULL_HANDLE;
+    VkDescriptorSetLayout computeSetLayout = VK_NULL_HANDLE;
+    VkPipelineLayout computeLayout = VK_NULL_HANDLE;
+    VkPipeline deformPipeline = VK_NULL_HANDLE, normalsPipeline = VK_NULL_HANDLE;
+    VkDescriptorPool descriptorPool = VK_NULL_HANDLE;
+    VkDescriptorSet computeSet = VK_NULL_HANDLE;
+    Buffer rest, translationOffsets, translations, rotationOffsets, rotations, frameData, triangles,
+        adjacencyOffsets, adjacentTriangles;
+    DeformRig rigChannels;  // only the rotation channel definitions (for makeFrameData)
+    uint32_t rigVertexCount = 0;
 
     static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                     VkDebugUtilsMessageTypeFlagsEXT,
@@ -473,6 +487,126 @@ struct Renderer::Impl {
         pl.pushConstantRangeCount = 1;
         pl.pPushConstantRanges = &pc;
         LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &pipelineLayout), "vkCreatePipelineLayout");
+        return initCompute();
+    }
+
+    Status initCompute() {
+        VkShaderModuleCreateInfo sm{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
+        sm.codeSize = sizeof(deform_comp_spv);
+        sm.pCode = deform_comp_spv;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &deformModule), "vkCreateShaderModule");
+        sm.codeSize = sizeof(normals_comp_spv);
+        sm.pCode = normals_comp_spv;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &normalsModule), "vkCreateShaderModule");
+        VkDescriptorSetLayoutBinding bindings[kComputeBindings]{};
+        for (uint32_t i = 0; i < kComputeBindings; ++i)
+            bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+        VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+        dl.bindingCount = kComputeBindings;
+        dl.pBindings = bindings;
+        LABBRA_VK(vkCreateDescriptorSetLayout(device, &dl, nullptr, &computeSetLayout), "vkCreateDescriptorSetLayout");
+        VkPushConstantRange pc{VK_SHADER_STAGE_COMPUTE_BIT, 0, 8};
+        VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+        pl.setLayoutCount = 1;
+        pl.pSetLayouts = &computeSetLayout;
+        pl.pushConstantRangeCount = 1;
+        pl.pPushConstantRanges = &pc;
+        LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &computeLayout), "vkCreatePipelineLayout");
+        for (auto [module, out] : {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline}}) {
+            VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+            ci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+            ci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+            ci.stage.module = module;
+            ci.stage.pName = "main";
+            ci.layout = computeLayout;
+            LABBRA_VK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, out), "vkCreateComputePipelines");
+        }
+        VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kComputeBindings};
+        VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+        dp.maxSets = 1;
+        dp.poolSizeCount = 1;
+        dp.pPoolSizes = &size;
+        LABBRA_VK(vkCreateDescriptorPool(device, &dp, nullptr, &descriptorPool), "vkCreateDescriptorPool");
+        VkDescriptorSetAllocateInfo da{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+        da.descriptorPool = descriptorPool;
+        da.descriptorSetCount = 1;
+        da.pSetLayouts = &computeSetLayout;
+        LABBRA_VK(vkAllocateDescriptorSets(device, &da, &computeSet), "vkAllocateDescriptorSets");
+        return {};
+    }
+
+    static constexpr uint32_t kComputeBindings = 10;
+    static constexpr uint32_t kGroupSize = 64;     // local_size_x of both compute shaders
+    static constexpr uint32_t kMaxGroups = 65535;  // maxComputeWorkGroupCount[0] guaranteed minimum
+
+    void destroyRig() {
+        for (Buffer* b : {&rest, &translationOffsets, &translations, &rotationOffsets, &rotations, &frameData,
+                          &triangles, &adjacencyOffsets, &adjacentTriangles})
+            destroyBuffer(*b);
+        rigVertexCount = 0;
+    }
+
+    template <class T>
+    Status upload(Buffer& b, const std::vector<T>& data) {
+        if (auto st = createBuffer(b, VkDeviceSize(data.size() * sizeof(T)), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
+        if (!data.empty()) std::memcpy(b.mapped, data.data(), data.size() * sizeof(T));
+        return {};
+    }
+
+    // Records both compute passes: positions, then normals, writing the vertex buffer.
+    void recordCompute(VkCommandBuffer cmd) {
+        // The previous frame's vertex fetch must be done before the buffer is rewritten (WAR).
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+                             VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computeLayout, 0, 1, &computeSet, 0, nullptr);
+        auto dispatchAll = [&](VkPipeline computePipeline) {
+            vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computePipeline);
+            for (uint32_t first = 0; first < rigVertexCount; first += kGroupSize * kMaxGroups) {
+                const uint32_t count = std::min(rigVertexCount - first, kGroupSize * kMaxGroups);
+                const uint32_t push[2] = {rigVertexCount, first};
+                vkCmdPushConstants(cmd, computeLayout, VK_SHADER_STAGE_COMPUTE_BIT, 0, 8, push);
+                vkCmdDispatch(cmd, (count + kGroupSize - 1) / kGroupSize, 1, 1);
+            }
+        };
+        dispatchAll(deformPipeline);
+        VkBufferMemoryBarrier b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
+        b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+        b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
+        b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        b.buffer = vertexBuffer.buffer;
+        b.size = VK_WHOLE_SIZE;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0,
+                             nullptr, 1, &b, 0, nullptr);
+        dispatchAll(normalsPipeline);
+    }
+
+    void bufferBarrier(VkCommandBuffer cmd, VkBuffer buffer, VkAccessFlags srcAccess, VkAccessFlags dstAccess,
+                       VkPipelineStageFlags srcStage, VkPipelineStageFlags dstStage) {
+        VkBufferMemoryBarrier b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
+        b.srcAccessMask = srcAccess;
+        b.dstAccessMask = dstAccess;
+        b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        b.buffer = buffer;
+        b.size = VK_WHOLE_SIZE;
+        vkCmdPipelineBarrier(cmd, srcStage, dstStage, 0, 0, nullptr, 1, &b, 0, nullptr);
+    }
+
+    Status submitAndWait(VkCommandBuffer cmd) {
+        LABBRA_VK(vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
+        VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
+        submit.commandBufferCount = 1;
+        submit.pCommandBuffers = &cmd;
+        LABBRA_VK(vkResetFences(device, 1, &fence), "vkResetFences");
+        LABBRA_VK(vkQueueSubmit(queue, 1, &submit, fence), "vkQueueSubmit");
+        LABBRA_VK(vkWaitForFences(device, 1, &fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+        return {};
+    }
+
+    Status beginCommands() {
+        LABBRA_VK(vkResetCommandBuffer(commandBuffer, 0), "vkResetCommandBuffer");
+        VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+        begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+        LABBRA_VK(vkBeginCommandBuffer(commandBuffer, &begin), "vkBeginCommandBuffer");
         return {};
     }
 
@@ -483,6 +617,14 @@ struct Renderer::Impl {
             destroyBuffer(vertexBuffer);
             destroyBuffer(colorBuffer);
             destroyBuffer(indexBuffer);
+            destroyRig();
+            if (deformPipeline) vkDestroyPipeline(device, deformPipeline, nullptr);
+            if (normalsPipeline) vkDestroyPipeline(device, normalsPipeline, nullptr);
+            if (computeLayout) vkDestroyPipelineLayout(device, computeLayout, nullptr);
+            if (descriptorPool) vkDestroyDescriptorPool(device, descriptorPool, nullptr);
+            if (computeSetLayout) vkDestroyDescriptorSetLayout(device, computeSetLayout, nullptr);
+            if (deformModule) vkDestroyShaderModule(device, deformModule, nullptr);
+            if (normalsModule) vkDestroyShaderModule(device, normalsModule, nullptr);
             if (pipelineLayout) vkDestroyPipelineLayout(device, pipelineLayout, nullptr);
             if (vert) vkDestroyShaderModule(device, vert, nullptr);
             if (frag) vkDestroyShaderModule(device, frag, nullptr);
@@ -521,12 +663,13 @@ Status Renderer::setMesh(const FaceMesh& mesh) {
     if (mesh.colors.size() != mesh.positions.size() || mesh.details.size() != mesh.positions.size())
         return makeError("setMesh: one colour and one detail per vertex expected");
     vkDeviceWaitIdle(m.device);
+    m.destroyRig();  // the rig refers to the old vertex buffer
     m.destroyBuffer(m.vertexBuffer);
     m.destroyBuffer(m.colorBuffer);
     m.destroyBuffer(m.indexBuffer);
     m.vertexCount = static_cast<uint32_t>(mesh.positions.size());
     m.indexCount = static_cast<uint32_t>(mesh.indices.size());
-    if (auto st = m.createBuffer(m.vertexBuffer, VkDeviceSize(m.vertexCount) * 24, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st) return st;
+    if (auto st = m.createBuffer(m.vertexBuffer, VkDeviceSize(m.vertexCount) * 24, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
     if (auto st = m.createBuffer(m.colorBuffer, VkDeviceSize(m.vertexCount) * 32, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st) return st;
     if (auto st = m.createBuffer(m.indexBuffer, VkDeviceSize(m.indexCount) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st) return st;
     auto* attrs = static_cast<float*>(m.colorBuffer.mapped);
@@ -565,34 +708,56 @@ CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
 
 }  // namespace
 
-Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
-                               const RenderOptions& options, RenderSummary* summary) {
-    Impl& m = *impl_;
-    std::string why;
-    if (!options.isValid(&why)) return makeError("RenderOptions: " + why);
-    if (m.vertexCount == 0) return makeError("render: no mesh set");
-    if (positions.size() != m.vertexCount || normals.size() != m.vertexCount)
-        return makeError("render: expected " + std::to_string(m.vertexCount) + " positions and normals");
+namespace {
+
+// Box filter in linear light: sRGB bytes -> linear (table) -> mean -> sRGB (nearest code).
+void downsample(const uint8_t* src, int srcWidth, int ss, Image& image) {
+    static const auto tables = [] {
+        struct T { float toLinear[256]; float thresholds[256]; } t{};
+        auto decode = [](float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); };
+        for (int i = 0; i < 256; ++i) t.toLinear[i] = decode(float(i) / 255.f);
+        // thresholds[i]: the linear value halfway between code i-1 and code i.
+        for (int i = 1; i < 256; ++i) t.thresholds[i] = decode((float(i) - 0.5f) / 255.f);
+        return t;
+    }();
+    const float inv = 1.f / float(ss * ss);
+    for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x)
+            for (int c = 0; c < 4; ++c) {
+                float sum = 0.f;
+                for (int dy = 0; dy < ss; ++dy)
+                    for (int dx = 0; dx < ss; ++dx) {
+                        const uint8_t v = src[((size_t(y) * ss + dy) * size_t(srcWidth) + size_t(x) * ss + dx) * 4 + c];
+                        sum += c == 3 ? float(v) / 255.f : tables.toLinear[v];
+                    }
+                const float mean = sum * inv;
+                uint8_t out;
+                if (c == 3) {
+                    out = static_cast<uint8_t>(std::lround(mean * 255.f));
+                } else {
+                    const float* t = tables.thresholds;
+                    out = static_cast<uint8_t>(std::upper_bound(t + 1, t + 256, mean) - (t + 1));
+                }
+                image.rgba[(size_t(y) * image.width + x) * 4 + c] = out;
+            }
+}
+
+}  // namespace
+
+// Shared by render() and renderFrame(): prepares the target, runs `recordBefore` (the compute
+// pass, or nothing), then the raster pass, the copy to the readback buffer, submit and download.
+template <class RecordBefore>
+static Result<Image> rasterFrame(Renderer::Impl& m, const RenderOptions& options, RenderSummary* summary,
+                                 RecordBefore&& recordBefore) {
     const int ss = options.supersample;
     if (m.width != options.width * ss || m.height != options.height * ss || m.samples != options.samples) {
         vkDeviceWaitIdle(m.device);
         if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st) return st.error();
     }
-    auto* dst = static_cast<float*>(m.vertexBuffer.mapped);
-    for (size_t i = 0; i < positions.size(); ++i) {
-        dst[i * 6 + 0] = positions[i].x;
-        dst[i * 6 + 1] = positions[i].y;
-        dst[i * 6 + 2] = positions[i].z;
-        dst[i * 6 + 3] = normals[i].x;
-        dst[i * 6 + 4] = normals[i].y;
-        dst[i * 6 + 5] = normals[i].z;
-    }
     const auto start = std::chrono::steady_clock::now();
+    if (auto st = m.beginCommands(); !st) return st.error();
     VkCommandBuffer cmd = m.commandBuffer;
-    LABBRA_VK(vkResetCommandBuffer(cmd, 0), "vkResetCommandBuffer");
-    VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-    LABBRA_VK(vkBeginCommandBuffer(cmd, &begin), "vkBeginCommandBuffer");
+    recordBefore(cmd);
     VkClearValue clears[3]{};
     clears[0].color = {{options.background.r, options.background.g, options.background.b, 1.f}};
     clears[1].depthStencil = {1.f, 0};
@@ -623,66 +788,114 @@ Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<c
     copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
     copy.imageExtent = {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height), 1};
     vkCmdCopyImageToBuffer(cmd, m.resolve.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, m.readback.buffer, 1, &copy);
-    VkBufferMemoryBarrier toHost{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
-    toHost.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
-    toHost.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-    toHost.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    toHost.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    toHost.buffer = m.readback.buffer;
-    toHost.size = VK_WHOLE_SIZE;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 0, nullptr, 1, &toHost, 0,
-                         nullptr);
-    LABBRA_VK(vkEndCommandBuffer(cmd), "vkEndCommandBuffer");
-    VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
-    submit.commandBufferCount = 1;
-    submit.pCommandBuffers = &cmd;
-    LABBRA_VK(vkResetFences(m.device, 1, &m.fence), "vkResetFences");
-    LABBRA_VK(vkQueueSubmit(m.queue, 1, &submit, m.fence), "vkQueueSubmit");
-    LABBRA_VK(vkWaitForFences(m.device, 1, &m.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+    m.bufferBarrier(cmd, m.readback.buffer, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
+                    VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
+    if (auto st = m.submitAndWait(cmd); !st) return st.error();
     Image image;
     image.width = options.width;
     image.height = options.height;
     image.rgba.resize(static_cast<size_t>(options.width) * options.height * 4);
     const auto* src = static_cast<const uint8_t*>(m.readback.mapped);
-    if (ss == 1) {
-        std::memcpy(image.rgba.data(), src, image.rgba.size());
-    } else {
-        // Box filter in linear light: sRGB bytes -> linear (table) -> mean -> sRGB (search).
-        static const auto tables = [] {
-            struct T { float toLinear[256]; float thresholds[256]; } t{};
-            auto decode = [](float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); };
-            for (int i = 0; i < 256; ++i) t.toLinear[i] = decode(float(i) / 255.f);
-            // thresholds[i]: the linear value halfway between code i-1 and code i.
-            for (int i = 1; i < 256; ++i) t.thresholds[i] = decode((float(i) - 0.5f) / 255.f);
-            return t;
-        }();
-        const float inv = 1.f / float(ss * ss);
-        for (int y = 0; y < options.height; ++y)
-            for (int x = 0; x < options.width; ++x)
-                for (int c = 0; c < 4; ++c) {
-                    float sum = 0.f;
-                    for (int dy = 0; dy < ss; ++dy)
-                        for (int dx = 0; dx < ss; ++dx) {
-                            const uint8_t v = src[((size_t(y) * ss + dy) * m.width + size_t(x) * ss + dx) * 4 + c];
-                            sum += c == 3 ? float(v) / 255.f : tables.toLinear[v];
-                        }
-                    const float mean = sum * inv;
-                    uint8_t out;
-                    if (c == 3) {
-                        out = static_cast<uint8_t>(std::lround(mean * 255.f));
-                    } else {
-                        const float* t = tables.thresholds;
-                        out = static_cast<uint8_t>(std::upper_bound(t + 1, t + 256, mean) - (t + 1));
-                    }
-                    image.rgba[(size_t(y) * options.width + x) * 4 + c] = out;
-                }
-    }
+    if (ss == 1) std::memcpy(image.rgba.data(), src, image.rgba.size());
+    else downsample(src, m.width, ss, image);
     if (summary) {
         summary->deviceName = m.deviceName;
         summary->gpuMilliseconds =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     }
     return image;
+}
+
+Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+                               const RenderOptions& options, RenderSummary* summary) {
+    Impl& m = *impl_;
+    std::string why;
+    if (!options.isValid(&why)) return makeError("RenderOptions: " + why);
+    if (m.vertexCount == 0) return makeError("render: no mesh set");
+    if (positions.size() != m.vertexCount || normals.size() != m.vertexCount)
+        return makeError("render: expected " + std::to_string(m.vertexCount) + " positions and normals");
+    auto* dst = static_cast<float*>(m.vertexBuffer.mapped);
+    for (size_t i = 0; i < positions.size(); ++i) {
+        dst[i * 6 + 0] = positions[i].x;
+        dst[i * 6 + 1] = positions[i].y;
+        dst[i * 6 + 2] = positions[i].z;
+        dst[i * 6 + 3] = normals[i].x;
+        dst[i * 6 + 4] = normals[i].y;
+        dst[i * 6 + 5] = normals[i].z;
+    }
+    return rasterFrame(m, options, summary, [](VkCommandBuffer) {});
+}
+
+Status Renderer::setRig(const DeformRig& rig) {
+    Impl& m = *impl_;
+    if (m.vertexCount == 0) return makeError("setRig: set the mesh first");
+    if (rig.vertexCount != m.vertexCount)
+        return makeError("setRig: the rig has " + std::to_string(rig.vertexCount) + " vertices, the mesh " +
+                         std::to_string(m.vertexCount));
+    vkDeviceWaitIdle(m.device);
+    m.destroyRig();
+    if (auto st = m.upload(m.rest, rig.restPositions); !st) return st;
+    if (auto st = m.upload(m.translationOffsets, rig.translationOffsets); !st) return st;
+    if (auto st = m.upload(m.translations, rig.translations); !st) return st;
+    if (auto st = m.upload(m.rotationOffsets, rig.rotationOffsets); !st) return st;
+    if (auto st = m.upload(m.rotations, rig.rotations); !st) return st;
+    if (auto st = m.upload(m.triangles, rig.triangles); !st) return st;
+    if (auto st = m.upload(m.adjacencyOffsets, rig.adjacencyOffsets); !st) return st;
+    if (auto st = m.upload(m.adjacentTriangles, rig.adjacentTriangles); !st) return st;
+    if (auto st = m.createBuffer(m.frameData, sizeof(gpu::FrameData), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
+    const Buffer* buffers[Impl::kComputeBindings] = {&m.rest, &m.translationOffsets, &m.translations, &m.rotationOffsets,
+                                                     &m.rotations, &m.frameData, &m.vertexBuffer, &m.triangles,
+                                                     &m.adjacencyOffsets, &m.adjacentTriangles};
+    VkDescriptorBufferInfo infos[Impl::kComputeBindings];
+    VkWriteDescriptorSet writes[Impl::kComputeBindings];
+    for (uint32_t i = 0; i < Impl::kComputeBindings; ++i) {
+        infos[i] = {buffers[i]->buffer, 0, VK_WHOLE_SIZE};
+        writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+        writes[i].dstSet = m.computeSet;
+        writes[i].dstBinding = i;
+        writes[i].descriptorCount = 1;
+        writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[i].pBufferInfo = &infos[i];
+    }
+    vkUpdateDescriptorSets(m.device, Impl::kComputeBindings, writes, 0, nullptr);
+    m.rigChannels = {};
+    m.rigChannels.channels = rig.channels;
+    m.rigVertexCount = rig.vertexCount;
+    return {};
+}
+
+Result<Image> Renderer::renderFrame(const FapFrame& frame, const RenderOptions& options, RenderSummary* summary) {
+    Impl& m = *impl_;
+    std::string why;
+    if (!options.isValid(&why)) return makeError("RenderOptions: " + why);
+    if (m.rigVertexCount == 0) return makeError("renderFrame: no rig set (Renderer::setRig)");
+    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
+    std::memcpy(m.frameData.mapped, &data, sizeof(data));
+    return rasterFrame(m, options, summary, [&](VkCommandBuffer cmd) {
+        m.recordCompute(cmd);
+        m.bufferBarrier(cmd, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+    });
+}
+
+Status Renderer::deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals) {
+    Impl& m = *impl_;
+    if (m.rigVertexCount == 0) return makeError("deformOnGpu: no rig set (Renderer::setRig)");
+    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
+    std::memcpy(m.frameData.mapped, &data, sizeof(data));
+    if (auto st = m.beginCommands(); !st) return st;
+    m.recordCompute(m.commandBuffer);
+    m.bufferBarrier(m.commandBuffer, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
+    if (auto st = m.submitAndWait(m.commandBuffer); !st) return st;
+    positions.resize(m.rigVertexCount);
+    normals.resize(m.rigVertexCount);
+    const auto* src = static_cast<const float*>(m.vertexBuffer.mapped);
+    for (uint32_t i = 0; i < m.rigVertexCount; ++i) {
+        std::memcpy(&positions[i], src + size_t(i) * 6, 12);
+        std::memcpy(&normals[i], src + size_t(i) * 6 + 3, 12);
+    }
+    return {};
 }
 
 }  // namespace labbra

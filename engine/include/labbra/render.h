@@ -10,6 +10,7 @@
 
 #include <glm/vec3.hpp>
 
+#include "labbra/deform.h"
 #include "labbra/face.h"
 #include "labbra/result.h"
 
@@ -73,13 +74,24 @@ public:
     Result<Image> render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
                          const RenderOptions& options, RenderSummary* summary = nullptr);
 
+    // GPU deformation. Uploads the flat rig once (its vertex count must match the mesh); then per
+    // frame only the FAP values and rotation matrices travel. Compute shaders run equations (1)
+    // and (2), the rotations and the normals, and write the buffer the raster pass reads as its
+    // vertex buffer: no CPU round trip.
+    Status setRig(const DeformRig& rig);
+    Result<Image> renderFrame(const FapFrame& frame, const RenderOptions& options, RenderSummary* summary = nullptr);
+    // Runs only the compute pass and reads positions and normals back (for checking against the
+    // CPU reference, which must agree bit for bit on lavapipe).
+    Status deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals);
+
     std::string deviceName() const;
     // Validation and synchronization-validation messages received since creation.
     std::vector<std::string> validationMessages() const;
 
+    struct Impl;  // opaque: holds the Vulkan objects
+
 private:
     Renderer();
-    struct Impl;
     std::unique_ptr<Impl> impl_;
 };
 

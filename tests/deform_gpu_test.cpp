@@ -1,0 +1,69 @@
+// The Vulkan compute deformation equals the CPU reference bit for bit on lavapipe: every FAP at
+// several values, all FAPs together and 1,000 random frames; validation and synchronization
+// validation report nothing; and a frame rendered from the compute output is the same image as
+// one rendered from the CPU reference.
+#include <cstring>
+
+#include "labbra/check.h"
+#include "labbra/render.h"
+#include "test_support.h"
+
+using labbra::test::defaultHead;
+
+TEST(GpuDeform, BitExactWithTheCpuReference) {
+    const auto& head = defaultHead();
+    labbra::GpuCheckOptions options;
+    options.randomFrames = 1000;
+    options.validation = true;
+    auto summary = labbra::checkGpuDeformation(head.face, head.rig, options);
+    ASSERT_TRUE(summary.ok()) << summary.error().message;
+    EXPECT_GT(summary->frames, 1000u + 66u * 3u);
+    EXPECT_EQ(summary->mismatchingFloats, 0u) << summary->verdict() << "\n" << summary->firstMismatch;
+    for (const auto& m : summary->validationMessages) ADD_FAILURE() << "validation: " << m;
+}
+
+TEST(GpuDeform, RenderedFromTheComputeBufferEqualsTheCpuPath) {
+    const auto& head = defaultHead();
+    labbra::RendererOptions ro;
+    ro.validation = true;
+    auto renderer = labbra::Renderer::create(ro);
+    ASSERT_TRUE(renderer.ok()) << renderer.error().message;
+    ASSERT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
+    ASSERT_TRUE(renderer.value()->setRig(head.rig).ok());
+    labbra::FapFrame frame;
+    frame[3] = 500.f;
+    frame[12] = frame[13] = 120.f;
+    frame[19] = 300.f;
+    frame[49] = 9000.f;
+    labbra::RenderOptions o;
+    o.width = o.height = 160;
+    for (labbra::View view : {labbra::View::Front, labbra::View::Profile}) {
+        o.view = view;
+        auto gpu = renderer.value()->renderFrame(frame, o);
+        ASSERT_TRUE(gpu.ok()) << gpu.error().message;
+        std::vector<glm::vec3> p, n;
+        labbra::deform(head.rig, frame, p, n);
+        auto cpu = renderer.value()->render(p, n, o);
+        ASSERT_TRUE(cpu.ok());
+        EXPECT_EQ(gpu->rgba, cpu->rgba);
+        // Frames are identical run after run.
+        auto again = renderer.value()->renderFrame(frame, o);
+        ASSERT_TRUE(again.ok());
+        EXPECT_EQ(again->rgba, gpu->rgba);
+    }
+    for (const auto& m : renderer.value()->validationMessages()) ADD_FAILURE() << "validation: " << m;
+}
+
+TEST(GpuDeform, RefusesAMismatchedRig) {
+    const auto& head = defaultHead();
+    auto renderer = labbra::Renderer::create();
+    ASSERT_TRUE(renderer.ok());
+    labbra::FapFrame frame;
+    std::vector<glm::vec3> p, n;
+    EXPECT_FALSE(renderer.value()->deformOnGpu(frame, p, n).ok());
+    EXPECT_FALSE(renderer.value()->setRig(head.rig).ok()) << "no mesh yet";
+    labbra::DeformRig small;
+    small.vertexCount = 3;
+    ASSERT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
+    EXPECT_FALSE(renderer.value()->setRig(small).ok());
+}
