@@ -16,13 +16,22 @@
 #include "labbra/head.h"
 #include "labbra/mpeg4.h"
 #include "labbra/pose.h"
+#include "labbra/scene.h"
+#include "labbra/video.h"
+
+#include <unistd.h>
+#include <fstream>
+#include <sstream>
 
 namespace {
 
 constexpr const char* kUsage = R"(labbra: an MPEG-4 talking head that speaks Italian
 
 usage:
-  labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--view front|profile|three-quarter]
+  labbra render (ANIMATION.json | --demo SECONDS) [--scene SCENE.json] [--layout single|side-by-side]
+              [--view V] [--size WxH] [--supersample N] [--fps F] [--audio A.wav] [--validate]
+              -o OUT.mp4|OUT_DIR/
+  labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--scene SCENE.json] [--view front|profile|three-quarter]
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
   labbra faps [--json]
@@ -51,8 +60,135 @@ bool parseSize(std::string_view text, int& w, int& h) {
     }
 }
 
+std::optional<std::string> readText(const std::string& path, std::string& error) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        error = path + ": cannot open";
+        return std::nullopt;
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+// The scene named by --scene (anywhere in args), else the default scene.
+labbra::Result<labbra::Scene> loadScene(const std::vector<std::string>& args) {
+    for (size_t i = 0; i + 1 < args.size(); ++i)
+        if (args[i] == "--scene") {
+            std::string error;
+            auto text = readText(args[i + 1], error);
+            if (!text) return labbra::makeError(error);
+            return labbra::parseScene(*text, args[i + 1]);
+        }
+    return labbra::parseScene(labbra::defaultSceneJson(), "scenes/default.json");
+}
+
+std::string formatDuration(double s) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%d:%02d", int(s) / 60, int(s) % 60);
+    return b;
+}
+
+int cmdRender(const std::vector<std::string>& args) {
+    auto scene = loadScene(args);
+    if (!scene) return fail(scene.error().message);
+    labbra::AnimationRenderOptions options;
+    options.render = scene->render;
+    options.layout = scene->layout;
+    options.zonesPath = scene->zonesPath;
+    std::optional<labbra::FapAnimation> animation;
+    double fps = 0.0;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        if (a == "--scene") {
+            ++i;
+        } else if (a == "--demo") {
+            const std::string* v = value();
+            double seconds = 0.0;
+            try {
+                seconds = v ? std::stod(*v) : 0.0;
+            } catch (...) {
+            }
+            if (!(seconds > 0.0 && seconds <= 3600.0)) return fail("--demo expects a duration in seconds (0, 3600]");
+            animation = labbra::demoAnimation(seconds);
+        } else if (a == "--layout") {
+            const std::string* v = value();
+            if (v && *v == "single") options.layout = labbra::Layout::Single;
+            else if (v && *v == "side-by-side") options.layout = labbra::Layout::SideBySide;
+            else return fail("--layout must be single or side-by-side");
+        } else if (a == "--view") {
+            const std::string* v = value();
+            auto view = v ? labbra::parseView(*v) : std::nullopt;
+            if (!view) return fail("--view must be front, profile or three-quarter");
+            options.render.view = *view;
+        } else if (a == "--size") {
+            const std::string* v = value();
+            if (!v || !parseSize(*v, options.render.width, options.render.height)) return fail("--size expects WxH, e.g. 512x512");
+        } else if (a == "--supersample") {
+            const std::string* v = value();
+            try {
+                options.render.supersample = v ? std::stoi(*v) : 0;
+            } catch (...) {
+                return fail("--supersample expects 1, 2, 3 or 4");
+            }
+        } else if (a == "--fps") {
+            const std::string* v = value();
+            try {
+                fps = v ? std::stod(*v) : 0.0;
+            } catch (...) {
+            }
+            if (!(fps > 0.0 && fps <= 1000.0)) return fail("--fps expects a frame rate in (0, 1000]");
+        } else if (a == "--audio") {
+            const std::string* v = value();
+            if (!v) return fail("--audio needs a WAV file");
+            options.audioPath = *v;
+        } else if (a == "--validate") {
+            options.validation = true;
+        } else if (a == "-o" || a == "--output") {
+            const std::string* v = value();
+            if (!v) return fail("-o needs an .mp4 file or a directory");
+            options.output = *v;
+        } else if (!a.empty() && a[0] != '-' && !animation) {
+            std::string error;
+            auto text = readText(a, error);
+            if (!text) return fail(error);
+            auto parsed = labbra::parseAnimation(*text, a);
+            if (!parsed) return fail(parsed.error().message);
+            animation = std::move(parsed.value());
+        } else {
+            return fail("render: unknown argument '" + a + "'\n" + kUsage);
+        }
+    }
+    if (!animation) return fail("render: give an animation file (.json) or --demo SECONDS");
+    options.animation = std::move(*animation);
+    if (fps > 0.0) options.animation.fps = fps;
+    const bool tty = isatty(2);
+    options.onProgress = [tty](const labbra::RenderProgress& p) {
+        if (!tty) return;
+        const double rate = p.elapsedS > 0 ? p.framesDone / p.elapsedS : 0.0;
+        const double left = rate > 0 ? (p.frameCount - p.framesDone) / rate : 0.0;
+        const int width = 30, filled = p.frameCount ? width * p.framesDone / p.frameCount : width;
+        std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f fps  %s left ", std::string(size_t(filled), '#').c_str(),
+                     std::string(size_t(width - filled), '.').c_str(), p.framesDone, p.frameCount, rate,
+                     formatDuration(left).c_str());
+        if (p.framesDone == p.frameCount) std::fputc('\n', stderr);
+    };
+    auto summary = labbra::renderAnimation(options);
+    if (!summary) return fail(summary.error().message);
+    std::printf("wrote %s: %d frames at %g fps in %.1f s (%.2fx real time, %s)\n", summary->output.c_str(),
+                summary->frames, summary->fps, summary->wallS, summary->realTimeFactor, summary->deviceName.c_str());
+    return 0;
+}
+
 int cmdPose(const std::vector<std::string>& args) {
     labbra::PoseOptions options;
+    {
+        auto scene = loadScene(args);
+        if (!scene) return fail(scene.error().message);
+        options.render = scene->render;
+        options.zonesPath = scene->zonesPath;
+    }
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
         auto next = [&](const char* flag) -> const std::string* {
@@ -60,7 +196,9 @@ int cmdPose(const std::vector<std::string>& args) {
             (void)flag;
             return &args[++i];
         };
-        if (a == "--fap") {
+        if (a == "--scene") {
+            ++i;
+        } else if (a == "--fap") {
             const std::string* v = next("--fap");
             if (!v) return fail("--fap needs NAME_OR_NUMBER=VALUE");
             if (auto st = labbra::parseFapAssignment(*v, options.faps); !st) return fail(st.error().message);
@@ -231,6 +369,7 @@ int main(int argc, char** argv) {
     const std::string command = argv[1];
     std::vector<std::string> args(argv + 2, argv + argc);
     if (command == "pose") return cmdPose(args);
+    if (command == "render") return cmdRender(args);
     if (command == "faps") return cmdFaps(args);
     if (command == "generate-head") return cmdGenerateHead(args);
     if (command == "check") return cmdCheck(args);

@@ -17,7 +17,8 @@ endforeach()
 # ---- per-face data embedded at build time ----
 set(LABBRA_EMBEDDED "")
 foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
-             "default_head_regions_json=engine/data/default_head/regions.json")
+             "default_head_regions_json=engine/data/default_head/regions.json"
+             "default_scene_json=scenes/default.json")
   string(REPLACE "=" ";" parts "${pair}")
   list(GET parts 0 symbol)
   list(GET parts 1 input)
@@ -33,7 +34,8 @@ endforeach()
 set(embedded_header ${CMAKE_BINARY_DIR}/generated/embedded_data.h)
 file(WRITE ${embedded_header}.in
   "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n"
-  "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n}\n")
+  "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n"
+  "#include \"default_scene_json.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 add_library(labbra
@@ -47,6 +49,9 @@ add_library(labbra
   src/atomic_file.cpp
   src/pose.cpp
   src/check.cpp
+  src/animation.cpp
+  src/video.cpp
+  src/scene.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)

@@ -11,13 +11,13 @@ layout(location = 3) in vec4 inDetail;
 layout(push_constant) uniform Camera {
     mat4 viewProjection;
     vec4 eyePosition;
+    vec4 keyLight;
+    vec4 fillLight;
 } camera;
 
 layout(location = 0) out vec4 outColor;
 
-const vec3 kKeyDir = normalize(vec3(-0.55, 0.55, 0.75));
 const vec3 kKeyColor = vec3(1.05, 0.97, 0.88);
-const vec3 kFillDir = normalize(vec3(0.7, 0.05, 0.55));
 const vec3 kFillColor = vec3(0.30, 0.34, 0.40);
 const vec3 kRimDir = normalize(vec3(0.2, 0.5, -0.9));
 const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
@@ -30,6 +30,10 @@ const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 
 void main() {
+    vec3 kKeyDir = normalize(camera.keyLight.xyz);
+    vec3 kFillDir = normalize(camera.fillLight.xyz);
+    vec3 keyColor = kKeyColor * camera.keyLight.w;
+    vec3 fillColor = kFillColor * camera.fillLight.w;
     vec3 n = normalize(inNormal);
     vec3 v = normalize(camera.eyePosition.xyz - inWorld);
     if (!gl_FrontFacing) n = -n;  // inner surfaces of the lips and the cavity
@@ -47,13 +51,13 @@ void main() {
     float nostril = 1.0 - smoothstep(0.55, 1.0, inDetail.z);
     albedo = mix(albedo, kNostril, nostril);
     vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
-    vec3 diffuse = kKeyColor * wrapped(n, kKeyDir, 0.25) + kFillColor * wrapped(n, kFillDir, 0.4)
+    vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                  + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
     vec3 h = normalize(kKeyDir + v);
     float s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55;
     vec3 h2 = normalize(kFillDir + v);
     s += pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
-    vec3 color = albedo * (ambient + diffuse) + vec3(s) * kKeyColor;
+    vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
     // Gentle filmic shoulder so highlights do not clip harshly.
     color = color / (1.0 + 0.18 * color);
     outColor = vec4(color * 1.12, 1.0);

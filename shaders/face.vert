@@ -9,6 +9,8 @@ layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebr
 layout(push_constant) uniform Camera {
     mat4 viewProjection;
     vec4 eyePosition;  // xyz, mm
+    vec4 keyLight;     // xyz direction toward the light, w intensity
+    vec4 fillLight;
 } camera;
 
 layout(location = 0) out vec3 outWorld;

@@ -44,6 +44,10 @@ bool RenderOptions::isValid(std::string* why) const {
         return fail("samples must be 1, 2, 4 or 8");
     if (!(zoom >= 0.25f && zoom <= 50.f)) return fail("zoom must be in [0.25, 50]");
     if (supersample < 1 || supersample > 4) return fail("supersample must be 1, 2, 3 or 4");
+    for (glm::vec3 d : {keyLightDirection, fillLightDirection})
+        if (!(std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) > 1e-3f)) return fail("light directions must be non-zero");
+    if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f && fillLightIntensity <= 10.f))
+        return fail("light intensities must be in [0, 10]");
     if (width * supersample > 8192 || height * supersample > 8192) return fail("size x supersample exceeds 8192");
     return true;
 }
@@ -482,7 +486,7 @@ struct Renderer::Impl {
         sm.codeSize = sizeof(face_frag_spv);
         sm.pCode = face_frag_spv;
         LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &frag), "vkCreateShaderModule");
-        VkPushConstantRange pc{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 80};
+        VkPushConstantRange pc{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112};
         VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
         pl.pushConstantRangeCount = 1;
         pl.pPushConstantRanges = &pc;
@@ -775,9 +779,15 @@ static Result<Image> rasterFrame(Renderer::Impl& m, const RenderOptions& options
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &scissor);
     const CameraSetup cam = makeCamera(options.view, float(m.width) / float(m.height), options.zoom, options.lookAtMm);
-    struct { glm::mat4 vp; glm::vec4 eye; } push{cam.viewProjection, glm::vec4(cam.eye, 1.f)};
-    static_assert(sizeof(push) == 80);
-    vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 80, &push);
+    struct {
+        glm::mat4 vp;
+        glm::vec4 eye;
+        glm::vec4 key;   // xyz direction (normalised in the shader), w intensity
+        glm::vec4 fill;
+    } push{cam.viewProjection, glm::vec4(cam.eye, 1.f), glm::vec4(options.keyLightDirection, options.keyLightIntensity),
+           glm::vec4(options.fillLightDirection, options.fillLightIntensity)};
+    static_assert(sizeof(push) == 112);
+    vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112, &push);
     VkBuffer vbs[2] = {m.vertexBuffer.buffer, m.colorBuffer.buffer};
     VkDeviceSize offs[2] = {0, 0};
     vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);

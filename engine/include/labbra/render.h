@@ -33,6 +33,11 @@ struct RenderOptions {
     glm::vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
     float zoom = 1.f;                  // 1 frames the whole head; 4 frames the mouth
     glm::vec3 lookAtMm{0.f, -12.f, 40.f};  // the point the camera looks at, face frame (mm)
+    // Lights (face frame, toward the light): a warm key and a cool fill; intensities scale them.
+    glm::vec3 keyLightDirection{-0.55f, 0.55f, 0.75f};
+    float keyLightIntensity = 1.f;
+    glm::vec3 fillLightDirection{0.7f, 0.05f, 0.55f};
+    float fillLightIntensity = 1.f;
     bool isValid(std::string* why) const;
 };
 

@@ -1,0 +1,52 @@
+// Rendering a FAP animation to a PNG sequence or to an MP4 (H.264, yuv420p) through ffmpeg,
+// optionally with an audio track. The operation behind `labbra render`.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "labbra/animation.h"
+#include "labbra/render.h"
+#include "labbra/result.h"
+
+namespace labbra {
+
+enum class Layout : uint8_t {
+    Single,      // the RenderOptions view
+    SideBySide,  // front and profile next to each other (each RenderOptions' size)
+};
+
+struct RenderProgress {
+    int framesDone = 0;
+    int frameCount = 0;
+    double elapsedS = 0.0;
+};
+
+struct AnimationRenderOptions {
+    FapAnimation animation;
+    // A path ending in .mp4 (video through ffmpeg) or a directory (frame_00000.png, ...).
+    std::string output;
+    std::string audioPath;        // optional WAV muxed into the MP4
+    RenderOptions render;
+    Layout layout = Layout::Single;
+    std::string zonesPath;        // optional zones.json replacing the default head's
+    bool validation = false;
+    int crf = 18;                 // x264 quality (lower is better)
+    std::string ffmpegPath = "ffmpeg";
+    // Called after each frame from the rendering thread; the library itself never prints.
+    std::function<void(const RenderProgress&)> onProgress;
+    bool isValid(std::string* why) const;
+};
+
+struct AnimationRenderSummary {
+    std::string deviceName;
+    int frames = 0;
+    double fps = 0.0;
+    double wallS = 0.0;
+    double realTimeFactor = 0.0;  // seconds of animation per second of wall time
+    std::string output;
+};
+
+Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& options);
+
+}  // namespace labbra
