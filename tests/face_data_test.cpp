@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include "labbra/animation.h"
 #include "labbra/face.h"
+#include "labbra/scene.h"
 #include "labbra/head.h"
 #include "test_support.h"
 
@@ -94,13 +96,16 @@ TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
         const std::string bytes = ss.str();
         if (bytes.empty()) continue;
         const std::string text = bytes.substr(1);
-        switch (static_cast<unsigned char>(bytes[0]) % 3) {
+        switch (static_cast<unsigned char>(bytes[0]) % 5) {
             case 0: (void)labbra::parseZoneSet(text, "fuzz", d); break;
             case 1: (void)labbra::parseFaceDescription(text, "fuzz", 8); break;
-            default: {
+            case 2: {
                 labbra::FapFrame frame;
                 (void)labbra::parseFapAssignment(text, frame);
+                break;
             }
+            case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
+            default: (void)labbra::parseScene(text, "fuzz");
         }
         ++files;
     }

@@ -1,10 +1,12 @@
-// Fuzzes the parsers of the face data files (zones.json, regions.json) and FAP assignments.
-// The first byte picks the parser; the rest is the input.
+// Fuzzes every parser of outside data: zones.json, regions.json, FAP assignments, animation
+// files and scene files. The first byte picks the parser (mod 5); the rest is the input.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
+#include "labbra/animation.h"
 #include "labbra/face.h"
+#include "labbra/scene.h"
 #include "labbra/mpeg4.h"
 
 namespace {
@@ -26,12 +28,16 @@ const labbra::FaceDescription& smallDescription() {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (size == 0) return 0;
     const std::string_view text(reinterpret_cast<const char*>(data + 1), size - 1);
-    switch (data[0] % 3) {
+    switch (data[0] % 5) {
         case 0: (void)labbra::parseZoneSet(text, "fuzz", smallDescription()); break;
         case 1: (void)labbra::parseFaceDescription(text, "fuzz", 8); break;
-        default: {
+        case 2: {
             labbra::FapFrame frame;
             (void)labbra::parseFapAssignment(text, frame);
+            break;
+        }
+        case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
+        default: (void)labbra::parseScene(text, "fuzz");
         }
     }
     return 0;
