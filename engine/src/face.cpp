@@ -279,6 +279,37 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
     }
 }
 
+Result<Face> subdivideFace(const Face& face, int levels) {
+    if (levels < 0 || levels > 4) return makeError("subdivideFace: levels must be in [0, 4]");
+    Face out = face;
+    for (int level = 0; level < levels; ++level) {
+        FaceMesh& m = out.mesh;
+        std::map<std::pair<uint32_t, uint32_t>, uint32_t> midpoints;
+        auto midpoint = [&](uint32_t a, uint32_t b) {
+            const auto key = std::minmax(a, b);
+            auto it = midpoints.find(key);
+            if (it != midpoints.end()) return it->second;
+            const auto v = static_cast<uint32_t>(m.positions.size());
+            m.positions.push_back(0.5f * (m.positions[a] + m.positions[b]));
+            m.colors.push_back(0.5f * (m.colors[a] + m.colors[b]));
+            m.details.push_back(0.5f * (m.details[a] + m.details[b]));
+            out.description.vertexRegion.push_back(out.description.vertexRegion[key.first]);
+            midpoints.emplace(key, v);
+            return v;
+        };
+        std::vector<uint32_t> indices;
+        indices.reserve(m.indices.size() * 4);
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+            const uint32_t a = m.indices[t], b = m.indices[t + 1], c = m.indices[t + 2];
+            const uint32_t ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+            indices.insert(indices.end(), {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca});
+        }
+        m.indices = std::move(indices);
+    }
+    out.name = face.name + (levels ? "_subdivided" + std::to_string(levels) : "");
+    return out;
+}
+
 Status validateFace(const Face& face) {
     const size_t n = face.mesh.vertexCount();
     if (n == 0) return makeError(face.name + ": the mesh has no vertices");

@@ -15,6 +15,7 @@
 #include "deform_comp_spv.h"
 #include "face_frag_spv.h"
 #include "face_vert_spv.h"
+#include "morph_comp_spv.h"
 #include "normals_comp_spv.h"
 
 namespace labbra {
@@ -122,6 +123,10 @@ struct Renderer::Impl {
     Buffer rest, translationOffsets, translations, rotationOffsets, rotations, frameData, triangles,
         adjacencyOffsets, adjacentTriangles;
     DeformRig rigChannels;  // only the rotation channel definitions (for makeFrameData)
+    VkShaderModule morphModule = VK_NULL_HANDLE;
+    VkPipeline morphPipeline = VK_NULL_HANDLE;
+    VkDescriptorSet morphSet = VK_NULL_HANDLE;
+    Buffer morphDeltas;
     uint32_t rigVertexCount = 0;
 
     static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
@@ -516,7 +521,11 @@ struct Renderer::Impl {
         pl.pushConstantRangeCount = 1;
         pl.pPushConstantRanges = &pc;
         LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &computeLayout), "vkCreatePipelineLayout");
-        for (auto [module, out] : {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline}}) {
+        sm.codeSize = sizeof(morph_comp_spv);
+        sm.pCode = morph_comp_spv;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &morphModule), "vkCreateShaderModule");
+        for (auto [module, out] : {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline},
+                                   std::pair{morphModule, &morphPipeline}}) {
             VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
             ci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
             ci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
@@ -525,9 +534,9 @@ struct Renderer::Impl {
             ci.layout = computeLayout;
             LABBRA_VK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, out), "vkCreateComputePipelines");
         }
-        VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kComputeBindings};
+        VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2 * kComputeBindings};
         VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-        dp.maxSets = 1;
+        dp.maxSets = 2;
         dp.poolSizeCount = 1;
         dp.pPoolSizes = &size;
         LABBRA_VK(vkCreateDescriptorPool(device, &dp, nullptr, &descriptorPool), "vkCreateDescriptorPool");
@@ -536,6 +545,7 @@ struct Renderer::Impl {
         da.descriptorSetCount = 1;
         da.pSetLayouts = &computeSetLayout;
         LABBRA_VK(vkAllocateDescriptorSets(device, &da, &computeSet), "vkAllocateDescriptorSets");
+        LABBRA_VK(vkAllocateDescriptorSets(device, &da, &morphSet), "vkAllocateDescriptorSets");
         return {};
     }
 
@@ -545,7 +555,7 @@ struct Renderer::Impl {
 
     void destroyRig() {
         for (Buffer* b : {&rest, &translationOffsets, &translations, &rotationOffsets, &rotations, &frameData,
-                          &triangles, &adjacencyOffsets, &adjacentTriangles})
+                          &triangles, &adjacencyOffsets, &adjacentTriangles, &morphDeltas})
             destroyBuffer(*b);
         rigVertexCount = 0;
     }
@@ -624,6 +634,8 @@ struct Renderer::Impl {
             destroyRig();
             if (deformPipeline) vkDestroyPipeline(device, deformPipeline, nullptr);
             if (normalsPipeline) vkDestroyPipeline(device, normalsPipeline, nullptr);
+            if (morphPipeline) vkDestroyPipeline(device, morphPipeline, nullptr);
+            if (morphModule) vkDestroyShaderModule(device, morphModule, nullptr);
             if (computeLayout) vkDestroyPipelineLayout(device, computeLayout, nullptr);
             if (descriptorPool) vkDestroyDescriptorPool(device, descriptorPool, nullptr);
             if (computeSetLayout) vkDestroyDescriptorSetLayout(device, computeSetLayout, nullptr);
@@ -886,6 +898,65 @@ Result<Image> Renderer::renderFrame(const FapFrame& frame, const RenderOptions& 
         m.bufferBarrier(cmd, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
                         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
     });
+}
+
+Status Renderer::setMorphTargets(const std::vector<float>& deltas) {
+    Impl& m = *impl_;
+    if (m.rigVertexCount == 0) return makeError("setMorphTargets: set the rig first (rest positions)");
+    if (deltas.size() != size_t(66) * m.rigVertexCount * 3)
+        return makeError("setMorphTargets: expected 66 shapes of " + std::to_string(m.rigVertexCount) + " x 3 floats");
+    vkDeviceWaitIdle(m.device);
+    m.destroyBuffer(m.morphDeltas);
+    if (auto st = m.upload(m.morphDeltas, deltas); !st) return st;
+    const Buffer* buffers[4] = {&m.rest, &m.morphDeltas, &m.frameData, &m.vertexBuffer};
+    const uint32_t bindings[4] = {0, 1, 5, 6};
+    VkDescriptorBufferInfo infos[4];
+    VkWriteDescriptorSet writes[4];
+    for (int i = 0; i < 4; ++i) {
+        infos[i] = {buffers[i]->buffer, 0, VK_WHOLE_SIZE};
+        writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+        writes[i].dstSet = m.morphSet;
+        writes[i].dstBinding = bindings[i];
+        writes[i].descriptorCount = 1;
+        writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[i].pBufferInfo = &infos[i];
+    }
+    vkUpdateDescriptorSets(m.device, 4, writes, 0, nullptr);
+    return {};
+}
+
+Status Renderer::runMorphTargets(const FapFrame& frame) {
+    Impl& m = *impl_;
+    if (m.morphDeltas.buffer == VK_NULL_HANDLE) return makeError("runMorphTargets: no morph targets set");
+    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
+    std::memcpy(m.frameData.mapped, &data, sizeof(data));
+    if (auto st = m.beginCommands(); !st) return st;
+    VkCommandBuffer cmd = m.commandBuffer;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.computeLayout, 0, 1, &m.morphSet, 0, nullptr);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.morphPipeline);
+    for (uint32_t first = 0; first < m.rigVertexCount; first += Impl::kGroupSize * Impl::kMaxGroups) {
+        const uint32_t count = std::min(m.rigVertexCount - first, Impl::kGroupSize * Impl::kMaxGroups);
+        const uint32_t push[2] = {m.rigVertexCount, first};
+        vkCmdPushConstants(cmd, m.computeLayout, VK_SHADER_STAGE_COMPUTE_BIT, 0, 8, push);
+        vkCmdDispatch(cmd, (count + Impl::kGroupSize - 1) / Impl::kGroupSize, 1, 1);
+    }
+    m.bufferBarrier(cmd, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+    return m.submitAndWait(cmd);
+}
+
+Status Renderer::runDeformation(const FapFrame& frame) {
+    Impl& m = *impl_;
+    if (m.rigVertexCount == 0) return makeError("runDeformation: no rig set (Renderer::setRig)");
+    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
+    std::memcpy(m.frameData.mapped, &data, sizeof(data));
+    if (auto st = m.beginCommands(); !st) return st;
+    m.recordCompute(m.commandBuffer);
+    m.bufferBarrier(m.commandBuffer, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+    return m.submitAndWait(m.commandBuffer);
 }
 
 Status Renderer::deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals) {

@@ -111,6 +111,11 @@ Result<ZoneSet> parseZoneSet(std::string_view json, std::string_view sourceName,
                              const FaceDescription& description);
 std::string writeFaceDescription(const FaceDescription& description);
 
+// Loop-free midpoint subdivision (each triangle into four), `levels` times: a denser version of a
+// face with the same feature points (original vertices keep their indices), regions, zones and
+// FAPUs. Used by the benchmarks (~60k, ~250k, ~1M vertices from the default head).
+Result<Face> subdivideFace(const Face& face, int levels);
+
 // Checks that zones, regions and pivots are consistent with the mesh.
 Status validateFace(const Face& face);
 

@@ -85,9 +85,17 @@ public:
     // vertex buffer: no CPU round trip.
     Status setRig(const DeformRig& rig);
     Result<Image> renderFrame(const FapFrame& frame, const RenderOptions& options, RenderSummary* summary = nullptr);
+    // Runs only the compute pass; the result stays on the GPU (a host that draws the face itself
+    // binds the vertex buffer). Waits for completion.
+    Status runDeformation(const FapFrame& frame);
     // Runs only the compute pass and reads positions and normals back (for checking against the
     // CPU reference, which must agree bit for bit on lavapipe).
     Status deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals);
+
+    // The dense morph-target baseline of the benchmarks: `deltas` holds 66 full-mesh blend
+    // shapes (FAPs 3..68), each vertexCount x 3 floats in mm per FAP unit. Positions only.
+    Status setMorphTargets(const std::vector<float>& deltas);
+    Status runMorphTargets(const FapFrame& frame);
 
     std::string deviceName() const;
     // Validation and synchronization-validation messages received since creation.

@@ -1,0 +1,32 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Baseline for the benchmarks: dense morph targets as game engines and three.js do them, every
+// FAP a full-mesh blend shape: p = rest + sum_f value_f * delta_f. Positions only.
+#include "labbra/gpu_shared.h"
+
+layout(local_size_x = 64) in;
+
+layout(std430, binding = 0) readonly buffer Rest { float rest[]; };
+layout(std430, binding = 1) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
+layout(std430, binding = 5) readonly buffer Frame { FrameData frame; };
+layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };
+
+layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
+
+void main() {
+    uint v = gl_GlobalInvocationID.x + push.firstVertex;
+    if (v >= push.vertexCount) return;
+    precise float px = rest[v * 3u];
+    precise float py = rest[v * 3u + 1u];
+    precise float pz = rest[v * 3u + 2u];
+    for (uint s = 0u; s < 66u; ++s) {
+        precise float value = frame.fapValue[s + 2u];
+        uint base = (s * push.vertexCount + v) * 3u;
+        px = px + value * deltas[base];
+        py = py + value * deltas[base + 1u];
+        pz = pz + value * deltas[base + 2u];
+    }
+    outVertices[v * 6u] = px;
+    outVertices[v * 6u + 1u] = py;
+    outVertices[v * 6u + 2u] = pz;
+}
