@@ -73,7 +73,7 @@ std::string cpuName() {
 struct MeshRow {
     std::string name;
     size_t vertices = 0, triangles = 0;
-    double cpu1 = 0, cpuN = 0, gpu = 0, denseCpu = 0, denseGpu = 0;  // ms per frame
+    double cpu1 = 0, cpuN = 0, gpu = 0, denseCpu = 0, denseGpu = 0, positionsN = 0;  // ms per frame
     double sparseBytes = 0, denseBytes = 0;
     bool denseMeasured = true;
 };
@@ -157,8 +157,8 @@ RunResult runCommand(const std::vector<std::string>& args) {
 
 int main(int argc, char** argv) {
     // As the CLI does (cli/main.cpp): keep per-frame megabyte buffers off fresh mmaps.
-    mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
     bool quick = false;
     std::string cli = "build/labbra", outPath;
     for (int i = 1; i < argc; ++i) {
@@ -217,6 +217,12 @@ int main(int argc, char** argv) {
         const int r = level >= 3 ? std::max(3, runs / 3) : runs;
         row.cpu1 = medianMs(r, [&] { labbra::deform(rig.value(), frame, p, n, {.threads = 1}); });
         row.cpuN = medianMs(r, [&] { labbra::deform(rig.value(), frame, p, n, {.threads = threads}); });
+        {
+            const labbra::gpu::FrameData data = labbra::makeFrameData(rig.value(), frame);
+            row.positionsN = medianMs(r, [&] {
+                parallelFor(threads, rig->vertexCount, [&](uint32_t b, uint32_t e) { labbra::deformPositions(rig.value(), data, p, b, e); });
+            });
+        }
         if (auto st = renderer.setMesh(face->mesh); !st) return 1;
         if (auto st = renderer.setRig(rig.value()); !st) return 1;
         row.gpu = medianMs(r, [&] { (void)renderer.runDeformation(frame); });
@@ -242,14 +248,14 @@ int main(int argc, char** argv) {
     }
     md << "## Deformation throughput (one FAP frame of the demo animation; sparse = positions + normals, "
           "dense morph targets = positions only)\n\n";
-    md << "| mesh | vertices | CPU 1 thread | CPU " << threads << " threads | Vulkan compute | dense CPU "
+    md << "| mesh | vertices | CPU 1 thread | CPU " << threads << " threads | of which positions | Vulkan compute | dense CPU "
        << threads << " thr | dense Vulkan | CPU " << threads << "thr Mvert/s | sparse CPU " << threads
-       << "thr bandwidth | dense/sparse (CPU) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+       << "thr bandwidth | dense/sparse (CPU) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : rows) {
         char line[512];
         std::snprintf(line, sizeof line,
-                      "| %s | %zu | %.2f ms | %.2f ms | %.2f ms | %s | %s | %.0f | %.1f GB/s (%.0f %% of triad) | %s |\n",
-                      r.name.c_str(), r.vertices, r.cpu1, r.cpuN, r.gpu,
+                      "| %s | %zu | %.2f ms | %.2f ms | %.2f ms | %.2f ms | %s | %s | %.0f | %.1f GB/s (%.0f %% of triad) | %s |\n",
+                      r.name.c_str(), r.vertices, r.cpu1, r.cpuN, r.positionsN, r.gpu,
                       r.denseMeasured ? (std::to_string(r.denseCpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
                       r.denseMeasured ? (std::to_string(r.denseGpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
                       double(r.vertices) / (r.cpuN * 1e3), r.sparseBytes / (r.cpuN * 1e6),

@@ -366,8 +366,8 @@ int main(int argc, char** argv) {
     // lavapipe and the frame images allocate megabyte buffers every frame; with glibc's default
     // mmap threshold each one is mapped and page-faulted afresh (measured: 43 -> 15 ms per 512x512
     // frame). Keep them on the heap. A process setting, so it belongs to the program, not the library.
-    mallopt(M_MMAP_THRESHOLD, 256 * 1024 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 512 * 1024 * 1024);
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
     if (argc < 2) {
         std::fputs(kUsage, stderr);
         return 1;

@@ -27,6 +27,7 @@ void main() {
     for (uint k = translationOffsets[v]; k < translationOffsets[v + 1u]; ++k) {
         TranslationInfluence t = translations[k];
         precise float value = frame.fapValue[t.fapIndex];
+        if (value == 0.0) continue;  // as the CPU reference
         precise float mx = value * t.dx;
         precise float my = value * t.dy;
         precise float mz = value * t.dz;
@@ -37,6 +38,7 @@ void main() {
     for (uint k = rotationOffsets[v]; k < rotationOffsets[v + 1u]; ++k) {
         RotationInfluence r = rotations[k];
         RotationChannel c = frame.channels[r.channel];
+        if (c.pivot.w == 0.0) continue;  // idle channel, as the CPU reference
         precise float qx = px - c.pivot.x;
         precise float qy = py - c.pivot.y;
         precise float qz = pz - c.pivot.z;

@@ -131,8 +131,8 @@ std::vector<float> blendedRegionWeights(const Face& face, const Graph& graph, co
 
 void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<float>& out) {
     std::vector<glm::vec3> pos(mesh.positions.begin(), mesh.positions.end());
-    std::vector<glm::vec3> nrm(pos.size());
-    computeNormals(rig, pos, nrm, 0, rig.vertexCount);
+    std::vector<glm::vec3> nrm;
+    computeNormals(rig, pos, nrm);
     out.resize(pos.size() * 3);
     for (size_t i = 0; i < pos.size(); ++i) {
         out[i * 3] = nrm[i].x;
@@ -344,7 +344,7 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
             ch.row1 = {s1, c1, 0.f, 0.f};
             ch.row2 = {0.f, 0.f, 0.f, 0.f};
         }
-        ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, 0.f};
+        ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, angle != 0.0 ? 1.f : 0.f};
     }
     return data;
 }
@@ -358,6 +358,7 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
         for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
             const gpu::TranslationInfluence& t = rig.translations[k];
             const float value = frame.fapValue[t.fapIndex];
+            if (value == 0.f) continue;  // most FAPs rest in most frames (the shader skips too)
             px = px + value * t.dx;
             py = py + value * t.dy;
             pz = pz + value * t.dz;
@@ -366,6 +367,7 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
         for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
             const gpu::RotationInfluence& r = rig.rotations[k];
             const gpu::RotationChannel& c = frame.channels[r.channel];
+            if (c.pivot.w == 0.f) continue;  // idle channel: R - I = 0
             const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
             const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz;
             const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz;
@@ -378,28 +380,34 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
     }
 }
 
-void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> normals,
-                    uint32_t begin, uint32_t end) {
+void computeFaceNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> faceNormals,
+                        uint32_t begin, uint32_t end) {
+    for (uint32_t t = begin; t < end; ++t) {
+        const glm::vec3 a = positions[rig.triangles[t * 3]];
+        const glm::vec3 b = positions[rig.triangles[t * 3 + 1]];
+        const glm::vec3 c = positions[rig.triangles[t * 3 + 2]];
+        const float e1x = b.x - a.x, e1y = b.y - a.y, e1z = b.z - a.z;
+        const float e2x = c.x - a.x, e2y = c.y - a.y, e2z = c.z - a.z;
+        faceNormals[t] = {e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x};
+    }
+}
+
+void gatherVertexNormals(const DeformRig& rig, std::span<const glm::vec3> faceNormals, std::span<glm::vec3> normals,
+                         uint32_t begin, uint32_t end) {
     for (uint32_t v = begin; v < end; ++v) {
-        float nx = 0.f, ny = 0.f, nz = 0.f;
-        bool first = true;
-        // Area-weighted sum of the adjacent face normals, gathered in ascending triangle order.
-        for (uint32_t k = rig.adjacencyOffsets[v]; k < rig.adjacencyOffsets[v + 1]; ++k) {
-            const uint32_t t = rig.adjacentTriangles[k];
-            const glm::vec3 a = positions[rig.triangles[t * 3]];
-            const glm::vec3 b = positions[rig.triangles[t * 3 + 1]];
-            const glm::vec3 c = positions[rig.triangles[t * 3 + 2]];
-            const float e1x = b.x - a.x, e1y = b.y - a.y, e1z = b.z - a.z;
-            const float e2x = c.x - a.x, e2y = c.y - a.y, e2z = c.z - a.z;
-            const float cx = e1y * e2z - e1z * e2y;
-            const float cy = e1z * e2x - e1x * e2z;
-            const float cz = e1x * e2y - e1y * e2x;
-            if (first) {  // start from the first term, not from 0 (x + 0.0 is folded on GPUs)
-                nx = cx; ny = cy; nz = cz;
-                first = false;
-            } else {
-                nx = nx + cx; ny = ny + cy; nz = nz + cz;
-            }
+        const uint32_t k0 = rig.adjacencyOffsets[v], k1 = rig.adjacencyOffsets[v + 1];
+        if (k0 == k1) {
+            normals[v] = {0.f, 0.f, 1.f};
+            continue;
+        }
+        // Start from the first term, not from 0 (x + 0.0 is folded on GPUs).
+        glm::vec3 first = faceNormals[rig.adjacentTriangles[k0]];
+        float nx = first.x, ny = first.y, nz = first.z;
+        for (uint32_t k = k0 + 1; k < k1; ++k) {
+            const glm::vec3 f = faceNormals[rig.adjacentTriangles[k]];
+            nx = nx + f.x;
+            ny = ny + f.y;
+            nz = nz + f.z;
         }
         const float len2 = nx * nx + ny * ny + nz * nz;
         if (len2 > 0.f) {
@@ -411,29 +419,44 @@ void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, 
     }
 }
 
+namespace {
+
+template <class Fn>
+void parallelRanges(int threads, uint32_t count, Fn&& fn) {
+    if (threads <= 1 || count < 4096) {
+        fn(0u, count);
+        return;
+    }
+    std::vector<std::thread> pool;
+    const uint32_t chunk = (count + uint32_t(threads) - 1) / uint32_t(threads);
+    for (int t = 1; t < threads; ++t) {
+        const uint32_t b = std::min(count, chunk * uint32_t(t));
+        const uint32_t e = std::min(count, b + chunk);
+        pool.emplace_back([&fn, b, e] { fn(b, e); });
+    }
+    fn(0u, std::min(count, chunk));
+    for (auto& th : pool) th.join();
+}
+
+}  // namespace
+
+void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::vector<glm::vec3>& normals,
+                    const DeformOptions& options) {
+    const auto triangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
+    std::vector<glm::vec3> faces(triangleCount);
+    normals.resize(rig.vertexCount);
+    const int threads = std::max(1, options.threads);
+    parallelRanges(threads, triangleCount, [&](uint32_t b, uint32_t e) { computeFaceNormals(rig, positions, faces, b, e); });
+    parallelRanges(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) { gatherVertexNormals(rig, faces, normals, b, e); });
+}
+
 void deform(const DeformRig& rig, const FapFrame& frame, std::vector<glm::vec3>& positions,
             std::vector<glm::vec3>& normals, const DeformOptions& options) {
     positions.resize(rig.vertexCount);
-    normals.resize(rig.vertexCount);
     const gpu::FrameData data = makeFrameData(rig, frame);
     const int threads = std::max(1, options.threads);
-    if (threads == 1) {
-        deformPositions(rig, data, positions, 0, rig.vertexCount);
-        computeNormals(rig, positions, normals, 0, rig.vertexCount);
-        return;
-    }
-    auto parallel = [&](auto&& fn) {
-        std::vector<std::thread> pool;
-        const uint32_t chunk = (rig.vertexCount + uint32_t(threads) - 1) / uint32_t(threads);
-        for (int t = 0; t < threads; ++t) {
-            const uint32_t b = std::min(rig.vertexCount, chunk * uint32_t(t));
-            const uint32_t e = std::min(rig.vertexCount, b + chunk);
-            pool.emplace_back([&, b, e] { fn(b, e); });
-        }
-        for (auto& th : pool) th.join();
-    };
-    parallel([&](uint32_t b, uint32_t e) { deformPositions(rig, data, positions, b, e); });
-    parallel([&](uint32_t b, uint32_t e) { computeNormals(rig, positions, normals, b, e); });
+    parallelRanges(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) { deformPositions(rig, data, positions, b, e); });
+    computeNormals(rig, positions, normals, options);
 }
 
 }  // namespace labbra

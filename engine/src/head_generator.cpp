@@ -233,10 +233,10 @@ public:
         const glm::vec3 d{std::sin(theta), 0.f, std::cos(theta)};
         float lo = 0.f, hi = 170.f;
         // March inwards from outside to the first inside sample, then bisect.
-        for (float r = hi; r > 0.f; r -= 2.f) {
-            if (field(o + d * r) < 0.f) { lo = r; hi = r + 2.f; break; }
+        for (float r = hi; r > 0.f; r -= 3.f) {
+            if (field(o + d * r) < 0.f) { lo = r; hi = r + 3.f; break; }
         }
-        for (int i = 0; i < 28; ++i) {
+        for (int i = 0; i < 22; ++i) {  // 3 mm / 2^22: well below a micrometre
             const float mid = 0.5f * (lo + hi);
             if (field(o + d * mid) < 0.f) lo = mid; else hi = mid;
         }
@@ -245,8 +245,12 @@ public:
 
     // Angle theta whose surface point has the given x at height y (front half of the head).
     float thetaForX(float x, float y) const {
-        float lo = -kPi * 0.5f, hi = kPi * 0.5f;
-        for (int i = 0; i < 30; ++i) {
+        // The face is 80-110 mm from the axis: the answer lies within 0.35 rad of asin(x / 95).
+        const float guess = std::asin(std::clamp(x / 95.f, -1.f, 1.f));
+        float lo = std::max(-kPi * 0.5f, guess - 0.35f), hi = std::min(kPi * 0.5f, guess + 0.35f);
+        if (surface(lo, y).x > x) lo = -kPi * 0.5f;
+        if (surface(hi, y).x < x) hi = kPi * 0.5f;
+        for (int i = 0; i < 22; ++i) {
             const float mid = 0.5f * (lo + hi);
             if (surface(mid, y).x < x) lo = mid; else hi = mid;
         }

@@ -14,6 +14,7 @@
 
 #include "deform_comp_spv.h"
 #include "face_frag_spv.h"
+#include "face_normals_comp_spv.h"
 #include "face_vert_spv.h"
 #include "morph_comp_spv.h"
 #include "normals_comp_spv.h"
@@ -114,14 +115,15 @@ struct Renderer::Impl {
     VkShaderModule vert = VK_NULL_HANDLE, frag = VK_NULL_HANDLE;
 
     // GPU deformation (compute): the flat rig, the per-frame data, two pipelines.
-    VkShaderModule deformModule = VK_NULL_HANDLE, normalsModule = VK_NULL_HANDLE;
+    VkShaderModule deformModule = VK_NULL_HANDLE, normalsModule = VK_NULL_HANDLE, faceNormalsModule = VK_NULL_HANDLE;
     VkDescriptorSetLayout computeSetLayout = VK_NULL_HANDLE;
     VkPipelineLayout computeLayout = VK_NULL_HANDLE;
-    VkPipeline deformPipeline = VK_NULL_HANDLE, normalsPipeline = VK_NULL_HANDLE;
+    VkPipeline deformPipeline = VK_NULL_HANDLE, normalsPipeline = VK_NULL_HANDLE, faceNormalsPipeline = VK_NULL_HANDLE;
     VkDescriptorPool descriptorPool = VK_NULL_HANDLE;
     VkDescriptorSet computeSet = VK_NULL_HANDLE;
     Buffer rest, translationOffsets, translations, rotationOffsets, rotations, frameData, triangles,
-        adjacencyOffsets, adjacentTriangles;
+        adjacencyOffsets, adjacentTriangles, faceNormals;
+    uint32_t rigTriangleCount = 0;
     DeformRig rigChannels;  // only the rotation channel definitions (for makeFrameData)
     VkShaderModule morphModule = VK_NULL_HANDLE;
     VkPipeline morphPipeline = VK_NULL_HANDLE;
@@ -521,11 +523,14 @@ struct Renderer::Impl {
         pl.pushConstantRangeCount = 1;
         pl.pPushConstantRanges = &pc;
         LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &computeLayout), "vkCreatePipelineLayout");
+        sm.codeSize = sizeof(face_normals_comp_spv);
+        sm.pCode = face_normals_comp_spv;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &faceNormalsModule), "vkCreateShaderModule");
         sm.codeSize = sizeof(morph_comp_spv);
         sm.pCode = morph_comp_spv;
         LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &morphModule), "vkCreateShaderModule");
         for (auto [module, out] : {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline},
-                                   std::pair{morphModule, &morphPipeline}}) {
+                                   std::pair{morphModule, &morphPipeline}, std::pair{faceNormalsModule, &faceNormalsPipeline}}) {
             VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
             ci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
             ci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
@@ -549,13 +554,13 @@ struct Renderer::Impl {
         return {};
     }
 
-    static constexpr uint32_t kComputeBindings = 10;
+    static constexpr uint32_t kComputeBindings = 11;
     static constexpr uint32_t kGroupSize = 64;     // local_size_x of both compute shaders
     static constexpr uint32_t kMaxGroups = 65535;  // maxComputeWorkGroupCount[0] guaranteed minimum
 
     void destroyRig() {
         for (Buffer* b : {&rest, &translationOffsets, &translations, &rotationOffsets, &rotations, &frameData,
-                          &triangles, &adjacencyOffsets, &adjacentTriangles, &morphDeltas})
+                          &triangles, &adjacencyOffsets, &adjacentTriangles, &morphDeltas, &faceNormals})
             destroyBuffer(*b);
         rigVertexCount = 0;
     }
@@ -573,25 +578,24 @@ struct Renderer::Impl {
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT,
                              VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computeLayout, 0, 1, &computeSet, 0, nullptr);
-        auto dispatchAll = [&](VkPipeline computePipeline) {
+        auto dispatchAll = [&](VkPipeline computePipeline, uint32_t total) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computePipeline);
-            for (uint32_t first = 0; first < rigVertexCount; first += kGroupSize * kMaxGroups) {
-                const uint32_t count = std::min(rigVertexCount - first, kGroupSize * kMaxGroups);
-                const uint32_t push[2] = {rigVertexCount, first};
+            for (uint32_t first = 0; first < total; first += kGroupSize * kMaxGroups) {
+                const uint32_t count = std::min(total - first, kGroupSize * kMaxGroups);
+                const uint32_t push[2] = {total, first};
                 vkCmdPushConstants(cmd, computeLayout, VK_SHADER_STAGE_COMPUTE_BIT, 0, 8, push);
                 vkCmdDispatch(cmd, (count + kGroupSize - 1) / kGroupSize, 1, 1);
             }
         };
-        dispatchAll(deformPipeline);
-        VkBufferMemoryBarrier b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
-        b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-        b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT;
-        b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        b.buffer = vertexBuffer.buffer;
-        b.size = VK_WHOLE_SIZE;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0,
-                             nullptr, 1, &b, 0, nullptr);
-        dispatchAll(normalsPipeline);
+        auto computeBarrier = [&](VkBuffer buffer) {
+            bufferBarrier(cmd, buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+        };
+        dispatchAll(deformPipeline, rigVertexCount);  // positions
+        computeBarrier(vertexBuffer.buffer);
+        dispatchAll(faceNormalsPipeline, rigTriangleCount);  // face normals
+        computeBarrier(faceNormals.buffer);
+        dispatchAll(normalsPipeline, rigVertexCount);  // vertex normals
     }
 
     void bufferBarrier(VkCommandBuffer cmd, VkBuffer buffer, VkAccessFlags srcAccess, VkAccessFlags dstAccess,
@@ -636,6 +640,8 @@ struct Renderer::Impl {
             if (normalsPipeline) vkDestroyPipeline(device, normalsPipeline, nullptr);
             if (morphPipeline) vkDestroyPipeline(device, morphPipeline, nullptr);
             if (morphModule) vkDestroyShaderModule(device, morphModule, nullptr);
+            if (faceNormalsPipeline) vkDestroyPipeline(device, faceNormalsPipeline, nullptr);
+            if (faceNormalsModule) vkDestroyShaderModule(device, faceNormalsModule, nullptr);
             if (computeLayout) vkDestroyPipelineLayout(device, computeLayout, nullptr);
             if (descriptorPool) vkDestroyDescriptorPool(device, descriptorPool, nullptr);
             if (computeSetLayout) vkDestroyDescriptorSetLayout(device, computeSetLayout, nullptr);
@@ -865,9 +871,12 @@ Status Renderer::setRig(const DeformRig& rig) {
     if (auto st = m.upload(m.adjacencyOffsets, rig.adjacencyOffsets); !st) return st;
     if (auto st = m.upload(m.adjacentTriangles, rig.adjacentTriangles); !st) return st;
     if (auto st = m.createBuffer(m.frameData, sizeof(gpu::FrameData), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
+    m.rigTriangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
+    if (auto st = m.createBuffer(m.faceNormals, VkDeviceSize(m.rigTriangleCount) * 12, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
+        return st;
     const Buffer* buffers[Impl::kComputeBindings] = {&m.rest, &m.translationOffsets, &m.translations, &m.rotationOffsets,
                                                      &m.rotations, &m.frameData, &m.vertexBuffer, &m.triangles,
-                                                     &m.adjacencyOffsets, &m.adjacentTriangles};
+                                                     &m.adjacencyOffsets, &m.adjacentTriangles, &m.faceNormals};
     VkDescriptorBufferInfo infos[Impl::kComputeBindings];
     VkWriteDescriptorSet writes[Impl::kComputeBindings];
     for (uint32_t i = 0; i < Impl::kComputeBindings; ++i) {

@@ -58,13 +58,16 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary = nullptr);
 // once per frame on the CPU, so the per-vertex work is exact on every device).
 gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame);
 
-// CPU reference. Positions of vertices [begin, end); then normals of [begin, end) from all
-// positions. Both are pure functions of their inputs; safe to call from several threads on
-// disjoint ranges.
+// CPU reference, in three passes: positions of vertices [begin, end); the (area-weighted) normal
+// of triangles [begin, end) from all positions; the normal of vertices [begin, end) from all face
+// normals, summed in ascending triangle order and normalised. Each is a pure function of its
+// inputs; safe to call from several threads on disjoint ranges.
 void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<glm::vec3> positions,
                      uint32_t begin, uint32_t end);
-void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> normals,
-                    uint32_t begin, uint32_t end);
+void computeFaceNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> faceNormals,
+                        uint32_t begin, uint32_t end);
+void gatherVertexNormals(const DeformRig& rig, std::span<const glm::vec3> faceNormals, std::span<glm::vec3> normals,
+                         uint32_t begin, uint32_t end);
 
 struct DeformOptions {
     int threads = 1;  // worker threads for the CPU reference (>= 1)
@@ -73,5 +76,8 @@ struct DeformOptions {
 // Convenience: the whole mesh for one FAP frame.
 void deform(const DeformRig& rig, const FapFrame& frame, std::vector<glm::vec3>& positions,
             std::vector<glm::vec3>& normals, const DeformOptions& options = {});
+// Normals of the whole mesh from positions (both passes).
+void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::vector<glm::vec3>& normals,
+                    const DeformOptions& options = {});
 
 }  // namespace labbra

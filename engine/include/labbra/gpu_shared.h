@@ -38,7 +38,7 @@ struct RotationChannel {
     vec4 row0;   // xyz: first row of R - I
     vec4 row1;
     vec4 row2;
-    vec4 pivot;  // xyz: pivot in mm
+    vec4 pivot;  // xyz: pivot in mm; w: 1 when the channel turns this frame, 0 when it is idle
 };
 
 // Everything that changes per frame.
