@@ -173,6 +173,24 @@ int main(int argc, char** argv) {
     }
     const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     const int runs = quick ? 5 : 15;
+    // End to end.
+    const double seconds = quick ? 4.0 : 10.0;
+    const std::string mp4 = "/tmp/labbra_bench.mp4";
+    std::ostringstream e2e;
+    e2e << "## End to end: `labbra render --demo " << seconds << "` to MP4 at 25 fps (a separate process, run first so "
+           "its peak RSS is its own)\n\n";
+    e2e << "| size | supersample | wall | real-time factor | peak RSS |\n|---|---|---|---|---|\n";
+    for (int ss : {1, 2}) {
+        const RunResult r = runCommand({cli, "render", "--demo", std::to_string(seconds), "--size", "512x512",
+                                        "--supersample", std::to_string(ss), "-o", mp4});
+        if (r.status != 0) {
+            e2e << "| 512x512 | " << ss << " | failed (" << cli << " exit " << r.status << ") | | |\n";
+            continue;
+        }
+        e2e << "| 512x512 | " << ss << " | " << r.wallS << " s | " << seconds / r.wallS << "x | " << r.maxRssKb / 1024 << " MiB |\n";
+        std::fprintf(stderr, "end to end ss%d: %.1f s (%.2fx real time), %ld MiB\n", ss, r.wallS, seconds / r.wallS, r.maxRssKb / 1024);
+    }
+    std::remove(mp4.c_str());
     std::ostringstream md;
     auto face0 = labbra::makeDefaultHead();
     if (!face0) {
@@ -282,22 +300,7 @@ int main(int argc, char** argv) {
         }
     md << "\n";
 
-    // End to end.
-    const double seconds = quick ? 4.0 : 10.0;
-    const std::string mp4 = "/tmp/labbra_bench.mp4";
-    md << "## End to end: `labbra render --demo " << seconds << "` to MP4 at 25 fps (a separate process)\n\n";
-    md << "| size | supersample | wall | real-time factor | peak RSS |\n|---|---|---|---|---|\n";
-    for (int ss : {1, 2}) {
-        const RunResult r = runCommand({cli, "render", "--demo", std::to_string(seconds), "--size", "512x512",
-                                        "--supersample", std::to_string(ss), "-o", mp4});
-        if (r.status != 0) {
-            md << "| 512x512 | " << ss << " | failed (" << cli << " exit " << r.status << ") | | |\n";
-            continue;
-        }
-        md << "| 512x512 | " << ss << " | " << r.wallS << " s | " << seconds / r.wallS << "x | " << r.maxRssKb / 1024 << " MiB |\n";
-        std::fprintf(stderr, "end to end ss%d: %.1f s (%.2fx real time), %ld MiB\n", ss, r.wallS, seconds / r.wallS, r.maxRssKb / 1024);
-    }
-    std::remove(mp4.c_str());
+    md << e2e.str() << "\n";
     const std::string text = md.str();
     std::fputs(text.c_str(), stdout);
     if (!outPath.empty()) std::ofstream(outPath) << text;
