@@ -57,6 +57,8 @@ TEST(ZonesFile, ErrorsNameTheLineOrTheField) {
               std::string::npos);
     EXPECT_NE(zonesError(R"({"format":"labbra-zones","version":2,"faps":{}})").find("version"), std::string::npos);
     EXPECT_NE(zonesError(R"([1,2,3])").find("expected an object"), std::string::npos);
+    // Regression (fuzzer): a number beyond double range threw out of the parser.
+    EXPECT_NE(zonesError("77777777E7776").find("number overflow"), std::string::npos);
 }
 
 TEST(FaceDescriptionFile, RoundTripsAndRejectsInconsistentData) {

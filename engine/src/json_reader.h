@@ -23,6 +23,11 @@ struct FieldError {
 inline Result<Json> parseText(std::string_view text, std::string_view source) {
     try {
         return Json::parse(text.begin(), text.end());
+    } catch (const Json::out_of_range& e) {
+        // e.g. a number too large for a double (found by the fuzzer: "77777777E7776").
+        std::string what = e.what();
+        const size_t pos = what.find("number overflow");
+        return makeError(std::string(source) + ": invalid JSON: " + (pos != std::string::npos ? what.substr(pos) : what));
     } catch (const Json::parse_error& e) {
         // Translate the byte offset into a line number.
         size_t line = 1;
@@ -33,6 +38,8 @@ inline Result<Json> parseText(std::string_view text, std::string_view source) {
         const size_t colon = what.find("parse error");
         if (colon != std::string::npos) what = what.substr(colon);
         return makeError(std::string(source) + ":" + std::to_string(line) + ": invalid JSON: " + what);
+    } catch (const Json::exception& e) {
+        return makeError(std::string(source) + ": invalid JSON: " + e.what());
     }
 }
 

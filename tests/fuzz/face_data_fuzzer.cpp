@@ -38,7 +38,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         }
         case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
         default: (void)labbra::parseScene(text, "fuzz");
-        }
     }
     return 0;
 }
