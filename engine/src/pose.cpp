@@ -27,28 +27,36 @@ Result<Face> loadFace(const std::string& zonesPath) {
     return face;
 }
 
-Result<PoseSummary> renderPose(const PoseOptions& options) {
-    std::string why;
-    if (!options.isValid(&why)) return makeError(why);
-    auto face = loadFace(options.zonesPath);
+Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validation) {
+    auto face = loadFace(zonesPath);
     if (!face) return face.error();
     auto rig = buildRig(face.value());
     if (!rig) return rig.error();
     RendererOptions ro;
-    ro.validation = options.validation;
+    ro.validation = validation;
     auto renderer = Renderer::create(ro);
     if (!renderer) return renderer.error();
     if (auto st = renderer.value()->setMesh(face->mesh); !st) return st.error();
     // The deformation runs in compute shaders and feeds the raster pass directly.
     if (auto st = renderer.value()->setRig(rig.value()); !st) return st.error();
-    auto image = renderer.value()->renderFrame(options.faps, options.render);
+    return FaceRenderer{std::move(face.value()), std::move(rig.value()), std::move(renderer.value())};
+}
+
+Result<PoseSummary> renderPose(const PoseOptions& options) {
+    std::string why;
+    if (!options.isValid(&why)) return makeError(why);
+    auto setup = makeFaceRenderer(options.zonesPath, options.validation);
+    if (!setup) return setup.error();
+    auto& face = setup->face;
+    auto& renderer = setup->renderer;
+    auto image = renderer->renderFrame(options.faps, options.render);
     if (!image) return image.error();
     if (auto st = writePng(image.value(), options.outputPath); !st) return st.error();
     PoseSummary summary;
-    summary.deviceName = renderer.value()->deviceName();
-    summary.vertexCount = face->mesh.vertexCount();
-    summary.triangleCount = face->mesh.triangleCount();
-    summary.validationMessages = renderer.value()->validationMessages();
+    summary.deviceName = renderer->deviceName();
+    summary.vertexCount = face.mesh.vertexCount();
+    summary.triangleCount = face.mesh.triangleCount();
+    summary.validationMessages = renderer->validationMessages();
     return summary;
 }
 

@@ -620,6 +620,19 @@ struct Renderer::Impl {
         return {};
     }
 
+    // Uploads the frame, runs the compute passes alone and waits; the barrier makes the result
+    // visible to `dstStage` (vertex input for a host that draws, host reads for readback).
+    Status computeFrame(const FapFrame& frame, VkAccessFlags dstAccess, VkPipelineStageFlags dstStage, const char* caller) {
+        if (rigVertexCount == 0) return makeError(std::string(caller) + ": no rig set (Renderer::setRig)");
+        const gpu::FrameData data = makeFrameData(rigChannels, frame);
+        std::memcpy(frameData.mapped, &data, sizeof(data));
+        if (auto st = beginCommands(); !st) return st;
+        recordCompute(commandBuffer);
+        bufferBarrier(commandBuffer, vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, dstAccess,
+                      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, dstStage);
+        return submitAndWait(commandBuffer);
+    }
+
     Status beginCommands() {
         LABBRA_VK(vkResetCommandBuffer(commandBuffer, 0), "vkResetCommandBuffer");
         VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
@@ -957,27 +970,13 @@ Status Renderer::runMorphTargets(const FapFrame& frame) {
 }
 
 Status Renderer::runDeformation(const FapFrame& frame) {
-    Impl& m = *impl_;
-    if (m.rigVertexCount == 0) return makeError("runDeformation: no rig set (Renderer::setRig)");
-    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
-    std::memcpy(m.frameData.mapped, &data, sizeof(data));
-    if (auto st = m.beginCommands(); !st) return st;
-    m.recordCompute(m.commandBuffer);
-    m.bufferBarrier(m.commandBuffer, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
-                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
-    return m.submitAndWait(m.commandBuffer);
+    return impl_->computeFrame(frame, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT,
+                               "runDeformation");
 }
 
 Status Renderer::deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals) {
     Impl& m = *impl_;
-    if (m.rigVertexCount == 0) return makeError("deformOnGpu: no rig set (Renderer::setRig)");
-    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
-    std::memcpy(m.frameData.mapped, &data, sizeof(data));
-    if (auto st = m.beginCommands(); !st) return st;
-    m.recordCompute(m.commandBuffer);
-    m.bufferBarrier(m.commandBuffer, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
-                    VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
-    if (auto st = m.submitAndWait(m.commandBuffer); !st) return st;
+    if (auto st = m.computeFrame(frame, VK_ACCESS_HOST_READ_BIT, VK_PIPELINE_STAGE_HOST_BIT, "deformOnGpu"); !st) return st;
     positions.resize(m.rigVertexCount);
     normals.resize(m.rigVertexCount);
     const auto* src = static_cast<const float*>(m.vertexBuffer.mapped);

@@ -139,17 +139,9 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
         fs::create_directories(options.output, ec);
         if (!fs::is_directory(options.output, ec)) return makeError(options.output + ": cannot create the directory");
     }
-    auto face = loadFace(options.zonesPath);
-    if (!face) return face.error();
-    auto rig = buildRig(face.value());
-    if (!rig) return rig.error();
-    RendererOptions ro;
-    ro.validation = options.validation;
-    auto created = Renderer::create(ro);
-    if (!created) return created.error();
-    Renderer& renderer = *created.value();
-    if (auto st = renderer.setMesh(face->mesh); !st) return st.error();
-    if (auto st = renderer.setRig(rig.value()); !st) return st.error();
+    auto setup = makeFaceRenderer(options.zonesPath, options.validation);
+    if (!setup) return setup.error();
+    Renderer& renderer = *setup->renderer;
 
     const int frameCount = options.animation.frameCount();
     const int tileW = options.render.width, tileH = options.render.height;

@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "labbra/deform.h"
 #include "labbra/head.h"
 #include "labbra/mpeg4.h"
 #include "labbra/render.h"
@@ -30,5 +31,14 @@ Result<PoseSummary> renderPose(const PoseOptions& options);
 
 // The default head, optionally with another zones file (parsed against its region map).
 Result<Face> loadFace(const std::string& zonesPath);
+
+// The default head (see loadFace) compiled into a rig and uploaded to a new renderer, ready for
+// Renderer::renderFrame.
+struct FaceRenderer {
+    Face face;
+    DeformRig rig;
+    std::unique_ptr<Renderer> renderer;
+};
+Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validation);
 
 }  // namespace labbra
