@@ -67,3 +67,32 @@ TEST(GpuDeform, RefusesAMismatchedRig) {
     ASSERT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
     EXPECT_FALSE(renderer.value()->setRig(small).ok());
 }
+
+TEST(GpuDeform, BatchedFramesEqualSingleFrames) {
+    // Up to 8 frames share one submission; each must equal the frame rendered alone.
+    const auto& head = defaultHead();
+    labbra::RendererOptions ro;
+    ro.validation = true;
+    auto renderer = labbra::Renderer::create(ro);
+    ASSERT_TRUE(renderer.ok()) << renderer.error().message;
+    ASSERT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
+    ASSERT_TRUE(renderer.value()->setRig(head.rig).ok());
+    std::vector<labbra::FapFrame> frames(11);
+    for (size_t i = 0; i < frames.size(); ++i) {
+        frames[i][3] = 60.f * float(i);
+        frames[i][49] = 1500.f * float(i);
+        frames[i][19] = float(i % 3) * 400.f;
+    }
+    labbra::RenderOptions o;
+    o.width = o.height = 96;
+    auto batch = renderer.value()->renderFrames(frames, o);
+    ASSERT_TRUE(batch.ok()) << batch.error().message;
+    ASSERT_EQ(batch->size(), frames.size());
+    for (size_t i = 0; i < frames.size(); ++i) {
+        auto single = renderer.value()->renderFrame(frames[i], o);
+        ASSERT_TRUE(single.ok());
+        EXPECT_EQ(single->rgba, batch.value()[i].rgba) << "frame " << i;
+    }
+    EXPECT_NE(batch.value()[0].rgba, batch.value()[10].rgba);
+    for (const auto& m : renderer.value()->validationMessages()) ADD_FAILURE() << "validation: " << m;
+}

@@ -243,7 +243,10 @@ struct Renderer::Impl {
                                   VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT); !st) return st;
         if (auto st = createImage(depth, depthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, sampleBits,
                                   VK_IMAGE_ASPECT_DEPTH_BIT); !st) return st;
-        if (auto st = createBuffer(readback, static_cast<VkDeviceSize>(w) * h * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT); !st)
+        // Room for a batch of frames, within 64 MiB (at least one frame).
+        const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(w) * h * 4;
+        readbackSlots = static_cast<uint32_t>(std::clamp<VkDeviceSize>((64u << 20) / frameBytes, 1, kMaxBatch));
+        if (auto st = createBuffer(readback, frameBytes * readbackSlots, VK_BUFFER_USAGE_TRANSFER_DST_BIT); !st)
             return st;
 
         VkAttachmentDescription att[3]{};
@@ -451,6 +454,7 @@ struct Renderer::Impl {
         VkPhysicalDeviceProperties props;
         vkGetPhysicalDeviceProperties(physical, &props);
         deviceName = props.deviceName;
+        minStorageAlignment = std::max<VkDeviceSize>(16, props.limits.minStorageBufferOffsetAlignment);
         vkGetPhysicalDeviceMemoryProperties(physical, &memoryProperties);
         uint32_t qcount = 0;
         vkGetPhysicalDeviceQueueFamilyProperties(physical, &qcount, nullptr);
@@ -511,7 +515,8 @@ struct Renderer::Impl {
         LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &normalsModule), "vkCreateShaderModule");
         VkDescriptorSetLayoutBinding bindings[kComputeBindings]{};
         for (uint32_t i = 0; i < kComputeBindings; ++i)
-            bindings[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+            bindings[i] = {i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                           1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
         VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
         dl.bindingCount = kComputeBindings;
         dl.pBindings = bindings;
@@ -539,11 +544,12 @@ struct Renderer::Impl {
             ci.layout = computeLayout;
             LABBRA_VK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, out), "vkCreateComputePipelines");
         }
-        VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2 * kComputeBindings};
+        VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2 * kComputeBindings},
+                                         {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC, 2}};
         VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
         dp.maxSets = 2;
-        dp.poolSizeCount = 1;
-        dp.pPoolSizes = &size;
+        dp.poolSizeCount = 2;
+        dp.pPoolSizes = sizes;
         LABBRA_VK(vkCreateDescriptorPool(device, &dp, nullptr, &descriptorPool), "vkCreateDescriptorPool");
         VkDescriptorSetAllocateInfo da{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
         da.descriptorPool = descriptorPool;
@@ -555,6 +561,11 @@ struct Renderer::Impl {
     }
 
     static constexpr uint32_t kComputeBindings = 11;
+    static constexpr uint32_t kFrameBinding = 5;  // per-frame data, a dynamic offset per batch slot
+    static constexpr uint32_t kMaxBatch = 8;      // frames recorded into one submission
+    uint32_t readbackSlots = 0;                   // frames the readback buffer holds
+    VkDeviceSize frameStride = 0;                 // FrameData size rounded to the offset alignment
+    VkDeviceSize minStorageAlignment = 16;
     static constexpr uint32_t kGroupSize = 64;     // local_size_x of both compute shaders
     static constexpr uint32_t kMaxGroups = 65535;  // maxComputeWorkGroupCount[0] guaranteed minimum
 
@@ -573,11 +584,17 @@ struct Renderer::Impl {
     }
 
     // Records both compute passes: positions, then normals, writing the vertex buffer.
-    void recordCompute(VkCommandBuffer cmd) {
+    void writeFrameData(uint32_t slot, const FapFrame& frame) {
+        const gpu::FrameData data = makeFrameData(rigChannels, frame);
+        std::memcpy(static_cast<uint8_t*>(frameData.mapped) + slot * frameStride, &data, sizeof(data));
+    }
+
+    void recordCompute(VkCommandBuffer cmd, uint32_t slot = 0) {
         // The previous frame's vertex fetch must be done before the buffer is rewritten (WAR).
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT,
                              VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
-        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computeLayout, 0, 1, &computeSet, 0, nullptr);
+        const uint32_t offset = static_cast<uint32_t>(slot * frameStride);
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computeLayout, 0, 1, &computeSet, 1, &offset);
         auto dispatchAll = [&](VkPipeline computePipeline, uint32_t total) {
             vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, computePipeline);
             for (uint32_t first = 0; first < total; first += kGroupSize * kMaxGroups) {
@@ -624,10 +641,9 @@ struct Renderer::Impl {
     // visible to `dstStage` (vertex input for a host that draws, host reads for readback).
     Status computeFrame(const FapFrame& frame, VkAccessFlags dstAccess, VkPipelineStageFlags dstStage, const char* caller) {
         if (rigVertexCount == 0) return makeError(std::string(caller) + ": no rig set (Renderer::setRig)");
-        const gpu::FrameData data = makeFrameData(rigChannels, frame);
-        std::memcpy(frameData.mapped, &data, sizeof(data));
+        writeFrameData(0, frame);
         if (auto st = beginCommands(); !st) return st;
-        recordCompute(commandBuffer);
+        recordCompute(commandBuffer, 0);
         bufferBarrier(commandBuffer, vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, dstAccess,
                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, dstStage);
         return submitAndWait(commandBuffer);
@@ -779,36 +795,23 @@ void downsample(const uint8_t* src, int srcWidth, int ss, Image& image) {
 
 }  // namespace
 
-// Shared by render() and renderFrame(): prepares the target, runs `recordBefore` (the compute
-// pass, or nothing), then the raster pass, the copy to the readback buffer, submit and download.
+// Shared by render(), renderFrame() and renderFrames(): prepares the target, then records `count`
+// frames into one submission: for each, `recordBefore(cmd, slot)` (the compute pass, or nothing),
+// the raster pass and the copy into readback slot `slot`; one submit and wait; downloads.
 template <class RecordBefore>
-static Result<Image> rasterFrame(Renderer::Impl& m, const RenderOptions& options, RenderSummary* summary,
-                                 RecordBefore&& recordBefore) {
+static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOptions& options, uint32_t count,
+                                               RenderSummary* summary, RecordBefore&& recordBefore) {
     const int ss = options.supersample;
     if (m.width != options.width * ss || m.height != options.height * ss || m.samples != options.samples) {
         vkDeviceWaitIdle(m.device);
         if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st) return st.error();
     }
+    if (count == 0 || count > m.readbackSlots) return makeError("rasterFrames: batch of " + std::to_string(count) +
+                                                                " frames exceeds " + std::to_string(m.readbackSlots));
     const auto start = std::chrono::steady_clock::now();
     if (auto st = m.beginCommands(); !st) return st.error();
     VkCommandBuffer cmd = m.commandBuffer;
-    recordBefore(cmd);
-    VkClearValue clears[3]{};
-    clears[0].color = {{options.background.r, options.background.g, options.background.b, 1.f}};
-    clears[1].depthStencil = {1.f, 0};
-    clears[2].color = clears[0].color;
-    VkRenderPassBeginInfo rpb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
-    rpb.renderPass = m.renderPass;
-    rpb.framebuffer = m.framebuffer;
-    rpb.renderArea = {{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
-    rpb.clearValueCount = options.samples > 1 ? 3 : 2;
-    rpb.pClearValues = clears;
-    vkCmdBeginRenderPass(cmd, &rpb, VK_SUBPASS_CONTENTS_INLINE);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, m.pipeline);
-    VkViewport viewport{0.f, 0.f, float(m.width), float(m.height), 0.f, 1.f};
-    VkRect2D scissor{{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
-    vkCmdSetViewport(cmd, 0, 1, &viewport);
-    vkCmdSetScissor(cmd, 0, 1, &scissor);
+    const VkDeviceSize frameBytes = VkDeviceSize(m.width) * m.height * 4;
     const CameraSetup cam = makeCamera(options.view, float(m.width) / float(m.height), options.zoom, options.lookAtMm);
     struct {
         glm::mat4 vp;
@@ -818,33 +821,56 @@ static Result<Image> rasterFrame(Renderer::Impl& m, const RenderOptions& options
     } push{cam.viewProjection, glm::vec4(cam.eye, 1.f), glm::vec4(options.keyLightDirection, options.keyLightIntensity),
            glm::vec4(options.fillLightDirection, options.fillLightIntensity)};
     static_assert(sizeof(push) == 112);
-    vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112, &push);
-    VkBuffer vbs[2] = {m.vertexBuffer.buffer, m.colorBuffer.buffer};
-    VkDeviceSize offs[2] = {0, 0};
-    vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
-    vkCmdBindIndexBuffer(cmd, m.indexBuffer.buffer, 0, VK_INDEX_TYPE_UINT32);
-    vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
-    vkCmdEndRenderPass(cmd);
-    VkBufferImageCopy copy{};
-    copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    copy.imageExtent = {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height), 1};
-    vkCmdCopyImageToBuffer(cmd, m.resolve.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, m.readback.buffer, 1, &copy);
+    for (uint32_t slot = 0; slot < count; ++slot) {
+        recordBefore(cmd, slot);
+        VkClearValue clears[3]{};
+        clears[0].color = {{options.background.r, options.background.g, options.background.b, 1.f}};
+        clears[1].depthStencil = {1.f, 0};
+        clears[2].color = clears[0].color;
+        VkRenderPassBeginInfo rpb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+        rpb.renderPass = m.renderPass;
+        rpb.framebuffer = m.framebuffer;
+        rpb.renderArea = {{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
+        rpb.clearValueCount = options.samples > 1 ? 3 : 2;
+        rpb.pClearValues = clears;
+        vkCmdBeginRenderPass(cmd, &rpb, VK_SUBPASS_CONTENTS_INLINE);
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, m.pipeline);
+        VkViewport viewport{0.f, 0.f, float(m.width), float(m.height), 0.f, 1.f};
+        VkRect2D scissor{{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
+        vkCmdSetViewport(cmd, 0, 1, &viewport);
+        vkCmdSetScissor(cmd, 0, 1, &scissor);
+        vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112, &push);
+        VkBuffer vbs[2] = {m.vertexBuffer.buffer, m.colorBuffer.buffer};
+        VkDeviceSize offs[2] = {0, 0};
+        vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
+        vkCmdBindIndexBuffer(cmd, m.indexBuffer.buffer, 0, VK_INDEX_TYPE_UINT32);
+        vkCmdDrawIndexed(cmd, m.indexCount, 1, 0, 0, 0);
+        vkCmdEndRenderPass(cmd);
+        VkBufferImageCopy copy{};
+        copy.bufferOffset = slot * frameBytes;
+        copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        copy.imageExtent = {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height), 1};
+        vkCmdCopyImageToBuffer(cmd, m.resolve.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, m.readback.buffer, 1, &copy);
+    }
     m.bufferBarrier(cmd, m.readback.buffer, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
                     VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
     if (auto st = m.submitAndWait(cmd); !st) return st.error();
-    Image image;
-    image.width = options.width;
-    image.height = options.height;
-    image.rgba.resize(static_cast<size_t>(options.width) * options.height * 4);
-    const auto* src = static_cast<const uint8_t*>(m.readback.mapped);
-    if (ss == 1) std::memcpy(image.rgba.data(), src, image.rgba.size());
-    else downsample(src, m.width, ss, image);
+    std::vector<Image> images(count);
+    for (uint32_t slot = 0; slot < count; ++slot) {
+        Image& image = images[slot];
+        image.width = options.width;
+        image.height = options.height;
+        image.rgba.resize(static_cast<size_t>(options.width) * options.height * 4);
+        const auto* src = static_cast<const uint8_t*>(m.readback.mapped) + slot * frameBytes;
+        if (ss == 1) std::memcpy(image.rgba.data(), src, image.rgba.size());
+        else downsample(src, m.width, ss, image);
+    }
     if (summary) {
         summary->deviceName = m.deviceName;
         summary->gpuMilliseconds =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     }
-    return image;
+    return images;
 }
 
 Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
@@ -864,7 +890,9 @@ Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<c
         dst[i * 6 + 4] = normals[i].y;
         dst[i * 6 + 5] = normals[i].z;
     }
-    return rasterFrame(m, options, summary, [](VkCommandBuffer) {});
+    auto images = rasterFrames(m, options, 1, summary, [](VkCommandBuffer, uint32_t) {});
+    if (!images) return images.error();
+    return std::move(images.value().front());
 }
 
 Status Renderer::setRig(const DeformRig& rig) {
@@ -883,7 +911,8 @@ Status Renderer::setRig(const DeformRig& rig) {
     if (auto st = m.upload(m.triangles, rig.triangles); !st) return st;
     if (auto st = m.upload(m.adjacencyOffsets, rig.adjacencyOffsets); !st) return st;
     if (auto st = m.upload(m.adjacentTriangles, rig.adjacentTriangles); !st) return st;
-    if (auto st = m.createBuffer(m.frameData, sizeof(gpu::FrameData), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
+    m.frameStride = (sizeof(gpu::FrameData) + m.minStorageAlignment - 1) / m.minStorageAlignment * m.minStorageAlignment;
+    if (auto st = m.createBuffer(m.frameData, m.frameStride * Impl::kMaxBatch, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
     m.rigTriangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
     if (auto st = m.createBuffer(m.faceNormals, VkDeviceSize(m.rigTriangleCount) * 12, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
         return st;
@@ -893,12 +922,13 @@ Status Renderer::setRig(const DeformRig& rig) {
     VkDescriptorBufferInfo infos[Impl::kComputeBindings];
     VkWriteDescriptorSet writes[Impl::kComputeBindings];
     for (uint32_t i = 0; i < Impl::kComputeBindings; ++i) {
-        infos[i] = {buffers[i]->buffer, 0, VK_WHOLE_SIZE};
+        const bool frameBinding = i == Impl::kFrameBinding;
+        infos[i] = {buffers[i]->buffer, 0, frameBinding ? VkDeviceSize(sizeof(gpu::FrameData)) : VK_WHOLE_SIZE};
         writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
         writes[i].dstSet = m.computeSet;
         writes[i].dstBinding = i;
         writes[i].descriptorCount = 1;
-        writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[i].descriptorType = frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         writes[i].pBufferInfo = &infos[i];
     }
     vkUpdateDescriptorSets(m.device, Impl::kComputeBindings, writes, 0, nullptr);
@@ -909,17 +939,38 @@ Status Renderer::setRig(const DeformRig& rig) {
 }
 
 Result<Image> Renderer::renderFrame(const FapFrame& frame, const RenderOptions& options, RenderSummary* summary) {
+    auto images = renderFrames(std::span<const FapFrame>(&frame, 1), options, summary);
+    if (!images) return images.error();
+    return std::move(images.value().front());
+}
+
+Result<std::vector<Image>> Renderer::renderFrames(std::span<const FapFrame> frames, const RenderOptions& options,
+                                                  RenderSummary* summary) {
     Impl& m = *impl_;
     std::string why;
     if (!options.isValid(&why)) return makeError("RenderOptions: " + why);
-    if (m.rigVertexCount == 0) return makeError("renderFrame: no rig set (Renderer::setRig)");
-    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
-    std::memcpy(m.frameData.mapped, &data, sizeof(data));
-    return rasterFrame(m, options, summary, [&](VkCommandBuffer cmd) {
-        m.recordCompute(cmd);
-        m.bufferBarrier(cmd, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
-                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
-    });
+    if (m.rigVertexCount == 0) return makeError("renderFrames: no rig set (Renderer::setRig)");
+    std::vector<Image> out;
+    out.reserve(frames.size());
+    for (size_t first = 0; first < frames.size();) {
+        // The target may be (re)created by rasterFrames; size the batch from its capacity.
+        const int ss = options.supersample;
+        if (m.width != options.width * ss || m.height != options.height * ss || m.samples != options.samples) {
+            vkDeviceWaitIdle(m.device);
+            if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st) return st.error();
+        }
+        const auto count = static_cast<uint32_t>(std::min<size_t>(frames.size() - first, std::min(m.readbackSlots, Impl::kMaxBatch)));
+        for (uint32_t slot = 0; slot < count; ++slot) m.writeFrameData(slot, frames[first + slot]);
+        auto images = rasterFrames(m, options, count, summary, [&](VkCommandBuffer cmd, uint32_t slot) {
+            m.recordCompute(cmd, slot);
+            m.bufferBarrier(cmd, m.vertexBuffer.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                            VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+        });
+        if (!images) return images.error();
+        for (Image& image : images.value()) out.push_back(std::move(image));
+        first += count;
+    }
+    return out;
 }
 
 Status Renderer::setMorphTargets(const std::vector<float>& deltas) {
@@ -935,12 +986,13 @@ Status Renderer::setMorphTargets(const std::vector<float>& deltas) {
     VkDescriptorBufferInfo infos[4];
     VkWriteDescriptorSet writes[4];
     for (int i = 0; i < 4; ++i) {
-        infos[i] = {buffers[i]->buffer, 0, VK_WHOLE_SIZE};
+        const bool frameBinding = bindings[i] == Impl::kFrameBinding;
+        infos[i] = {buffers[i]->buffer, 0, frameBinding ? VkDeviceSize(sizeof(gpu::FrameData)) : VK_WHOLE_SIZE};
         writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
         writes[i].dstSet = m.morphSet;
         writes[i].dstBinding = bindings[i];
         writes[i].descriptorCount = 1;
-        writes[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[i].descriptorType = frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         writes[i].pBufferInfo = &infos[i];
     }
     vkUpdateDescriptorSets(m.device, 4, writes, 0, nullptr);
@@ -950,13 +1002,13 @@ Status Renderer::setMorphTargets(const std::vector<float>& deltas) {
 Status Renderer::runMorphTargets(const FapFrame& frame) {
     Impl& m = *impl_;
     if (m.morphDeltas.buffer == VK_NULL_HANDLE) return makeError("runMorphTargets: no morph targets set");
-    const gpu::FrameData data = makeFrameData(m.rigChannels, frame);
-    std::memcpy(m.frameData.mapped, &data, sizeof(data));
+    m.writeFrameData(0, frame);
     if (auto st = m.beginCommands(); !st) return st;
     VkCommandBuffer cmd = m.commandBuffer;
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.computeLayout, 0, 1, &m.morphSet, 0, nullptr);
+    const uint32_t zeroOffset = 0;
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.computeLayout, 0, 1, &m.morphSet, 1, &zeroOffset);
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.morphPipeline);
     for (uint32_t first = 0; first < m.rigVertexCount; first += Impl::kGroupSize * Impl::kMaxGroups) {
         const uint32_t count = std::min(m.rigVertexCount - first, Impl::kGroupSize * Impl::kMaxGroups);

@@ -120,7 +120,7 @@ struct FrameQueue {
     bool finished = false;
     bool failed = false;
     Error error;
-    static constexpr size_t kCapacity = 4;
+    static constexpr size_t kCapacity = 12;
 };
 
 }  // namespace
@@ -186,38 +186,51 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
     });
     const auto start = std::chrono::steady_clock::now();
     Status renderStatus;
-    for (int f = 0; f < frameCount && renderStatus.ok(); ++f) {
-        const FapFrame frame = options.animation.evaluate(options.animation.frameTime(f));
-        Image out;
+    // Batches of frames go to the GPU in one submission each (Renderer::renderFrames).
+    constexpr int kBatch = 8;
+    for (int first = 0; first < frameCount && renderStatus.ok(); first += kBatch) {
+        const int count = std::min(kBatch, frameCount - first);
+        std::vector<FapFrame> frames;
+        for (int f = first; f < first + count; ++f) frames.push_back(options.animation.evaluate(options.animation.frameTime(f)));
+        std::vector<Image> images;
         if (options.layout == Layout::SideBySide) {
             RenderOptions front = options.render, profile = options.render;
             front.view = View::Front;
             profile.view = View::Profile;
-            auto a = renderer.renderFrame(frame, front);
+            auto a = renderer.renderFrames(frames, front);
             if (!a) { renderStatus = a.error(); break; }
-            auto b = renderer.renderFrame(frame, profile);
+            auto b = renderer.renderFrames(frames, profile);
             if (!b) { renderStatus = b.error(); break; }
-            out.width = outW;
-            out.height = tileH;
-            out.rgba.resize(size_t(outW) * tileH * 4);
-            for (int y = 0; y < tileH; ++y) {
-                std::memcpy(&out.rgba[size_t(y) * outW * 4], &a->rgba[size_t(y) * tileW * 4], size_t(tileW) * 4);
-                std::memcpy(&out.rgba[(size_t(y) * outW + tileW) * 4], &b->rgba[size_t(y) * tileW * 4], size_t(tileW) * 4);
+            for (int i = 0; i < count; ++i) {
+                Image out;
+                out.width = outW;
+                out.height = tileH;
+                out.rgba.resize(size_t(outW) * tileH * 4);
+                for (int y = 0; y < tileH; ++y) {
+                    std::memcpy(&out.rgba[size_t(y) * outW * 4], &a.value()[i].rgba[size_t(y) * tileW * 4], size_t(tileW) * 4);
+                    std::memcpy(&out.rgba[(size_t(y) * outW + tileW) * 4], &b.value()[i].rgba[size_t(y) * tileW * 4],
+                                size_t(tileW) * 4);
+                }
+                images.push_back(std::move(out));
             }
         } else {
-            auto a = renderer.renderFrame(frame, options.render);
+            auto a = renderer.renderFrames(frames, options.render);
             if (!a) { renderStatus = a.error(); break; }
-            out = std::move(a.value());
+            images = std::move(a.value());
         }
-        {
-            std::unique_lock lock(queue.mutex);
-            queue.changed.wait(lock, [&] { return queue.frames.size() < FrameQueue::kCapacity || queue.failed; });
-            if (queue.failed) break;
-            queue.frames.emplace_back(f, std::move(out));
+        for (int i = 0; i < count; ++i) {
+            {
+                std::unique_lock lock(queue.mutex);
+                queue.changed.wait(lock, [&] { return queue.frames.size() < FrameQueue::kCapacity || queue.failed; });
+                if (queue.failed) break;
+                queue.frames.emplace_back(first + i, std::move(images[size_t(i)]));
+            }
+            queue.changed.notify_all();
         }
-        queue.changed.notify_all();
+        if (queue.failed) break;
         if (options.onProgress)
-            options.onProgress({f + 1, frameCount, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
+            options.onProgress({first + count, frameCount,
+                                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
     }
     {
         std::lock_guard lock(queue.mutex);

@@ -85,6 +85,10 @@ public:
     // vertex buffer: no CPU round trip.
     Status setRig(const DeformRig& rig);
     Result<Image> renderFrame(const FapFrame& frame, const RenderOptions& options, RenderSummary* summary = nullptr);
+    // Many frames: up to 8 are recorded into one command buffer (deform, raster, copy each) and
+    // submitted together, which saves a submit-and-wait per frame. Images in frame order.
+    Result<std::vector<Image>> renderFrames(std::span<const FapFrame> frames, const RenderOptions& options,
+                                            RenderSummary* summary = nullptr);
     // Runs only the compute pass; the result stays on the GPU (a host that draws the face itself
     // binds the vertex buffer). Waits for completion.
     Status runDeformation(const FapFrame& frame);
