@@ -197,15 +197,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s\n", face0.error().message.c_str());
         return 1;
     }
+    // Without a Vulkan device the CPU paths are still measured; the GPU columns say why not.
     auto created = labbra::Renderer::create();
-    if (!created) {
-        std::fprintf(stderr, "%s\n", created.error().message.c_str());
-        return 1;
-    }
-    labbra::Renderer& renderer = *created.value();
+    labbra::Renderer* gpu = created ? created.value().get() : nullptr;
+    if (!gpu) std::fprintf(stderr, "no Vulkan device (%s): measuring the CPU paths only\n", created.error().message.c_str());
     md << "# labbra benchmark results\n\n";
     md << "- CPU: " << cpuName() << ", " << threads << " hardware threads\n";
-    md << "- Vulkan device: " << renderer.deviceName() << "\n";
+    md << "- Vulkan device: " << (gpu ? gpu->deviceName() : "none (" + created.error().message + ")") << "\n";
     md << "- Runs: median of " << runs << " after one warm-up, all measured in this one process\n\n";
 
     // Memory bandwidth.
@@ -241,9 +239,11 @@ int main(int argc, char** argv) {
                 parallelFor(threads, rig->vertexCount, [&](uint32_t b, uint32_t e) { labbra::deformPositions(rig.value(), data, p, b, e); });
             });
         }
-        if (auto st = renderer.setMesh(face->mesh); !st) return 1;
-        if (auto st = renderer.setRig(rig.value()); !st) return 1;
-        row.gpu = medianMs(r, [&] { (void)renderer.runDeformation(frame); });
+        if (gpu) {
+            if (auto st = gpu->setMesh(face->mesh); !st) return 1;
+            if (auto st = gpu->setRig(rig.value()); !st) return 1;
+            row.gpu = medianMs(r, [&] { (void)gpu->runDeformation(frame); });
+        }
         const double nv = double(row.vertices);
         row.sparseBytes = 12 * nv + 8 * nv + 16.0 * rig->translations.size() + 8.0 * rig->rotations.size() + 12 * nv +
                           8 * nv + 4.0 * rig->adjacentTriangles.size() + 12.0 * row.triangles + 12 * nv;
@@ -255,8 +255,10 @@ int main(int argc, char** argv) {
             row.denseCpu = medianMs(r, [&] {
                 parallelFor(threads, rig->vertexCount, [&](uint32_t b, uint32_t e) { denseMorph(rig.value(), deltas, frame, out, b, e); });
             });
-            if (auto st = renderer.setMorphTargets(deltas); !st) return 1;
-            row.denseGpu = medianMs(r, [&] { (void)renderer.runMorphTargets(frame); });
+            if (gpu) {
+                if (auto st = gpu->setMorphTargets(deltas); !st) return 1;
+                row.denseGpu = medianMs(r, [&] { (void)gpu->runMorphTargets(frame); });
+            }
         } else {
             row.denseMeasured = false;
         }
@@ -285,8 +287,10 @@ int main(int argc, char** argv) {
           "normals written once); the triad is the machine's measured ceiling.\n\n";
 
     // Render throughput (the default head: compute deformation + raster + readback).
-    if (auto st = renderer.setMesh(face0->mesh); !st) return 1;
     auto rig0 = labbra::buildRig(face0.value());
+    if (gpu) {
+    labbra::Renderer& renderer = *gpu;
+    if (auto st = renderer.setMesh(face0->mesh); !st) return 1;
     if (auto st = renderer.setRig(rig0.value()); !st) return 1;
     md << "## Render throughput (default head, deformation + raster + readback)\n\n| size | supersample | ms/frame | fps |\n|---|---|---|---|\n";
     for (int size : {512, 1024})
@@ -299,6 +303,7 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "render %dx%d ss%d: %.1f ms\n", size, size, ss, ms);
         }
     md << "\n";
+    }
 
     md << e2e.str() << "\n";
     const std::string text = md.str();

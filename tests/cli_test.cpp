@@ -32,9 +32,9 @@ std::string slurp(const fs::path& p) {
     return ss.str();
 }
 
-CliRun run(const std::string& args) {
+CliRun run(const std::string& args, const std::string& env = "") {
     const fs::path out = workDir() / "stdout.txt", err = workDir() / "stderr.txt";
-    const std::string cmd = std::string("cd '") + workDir().string() + "' && '" + LABBRA_CLI + "' " + args + " >'" +
+    const std::string cmd = std::string("cd '") + workDir().string() + "' && " + env + "'" + LABBRA_CLI + "' " + args + " >'" +
                             out.string() + "' 2>'" + err.string() + "'";
     const int status = std::system(cmd.c_str());
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
@@ -109,6 +109,13 @@ TEST(Cli, FapsJsonListsAll68) {
     const CliRun text = run("faps");
     EXPECT_EQ(text.code, 0);
     EXPECT_NE(text.out.find("stretch_l_cornerlip"), std::string::npos);
+}
+
+TEST(Cli, NoVulkanDriverGivesAnInstallHint) {
+    const CliRun r = run("pose -o nogpu.png", "VK_DRIVER_FILES=/nonexistent/icd.json VK_ICD_FILENAMES=/nonexistent/icd.json ");
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("mesa-vulkan-drivers"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(workDir() / "nogpu.png"));
 }
 
 TEST(Cli, UnknownCommandFails) {

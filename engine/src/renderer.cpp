@@ -1,5 +1,6 @@
 // Headless Vulkan raster pass: MSAA colour + depth, resolve, readback.
 #include "labbra/render.h"
+#include "labbra/vulkan_interop.h"
 
 #include <algorithm>
 #include <chrono>
@@ -83,6 +84,7 @@ struct ImageRes {
 
 struct Renderer::Impl {
     VkInstance instance = VK_NULL_HANDLE;
+    bool ownsDevice = true;  // false when the host lent its instance and device
     VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
     VkPhysicalDevice physical = VK_NULL_HANDLE;
     VkDevice device = VK_NULL_HANDLE;
@@ -479,6 +481,11 @@ struct Renderer::Impl {
         dci.pQueueCreateInfos = &qci;
         LABBRA_VK(vkCreateDevice(physical, &dci, nullptr, &device), "vkCreateDevice");
         vkGetDeviceQueue(device, queueFamily, 0, &queue);
+        return initOnDevice();
+    }
+
+    // Everything after the device exists: command pool, fence, shaders, pipelines.
+    Status initOnDevice() {
         VkCommandPoolCreateInfo cp{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
         cp.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
         cp.queueFamilyIndex = queueFamily;
@@ -681,14 +688,14 @@ struct Renderer::Impl {
             if (frag) vkDestroyShaderModule(device, frag, nullptr);
             if (fence) vkDestroyFence(device, fence, nullptr);
             if (commandPool) vkDestroyCommandPool(device, commandPool, nullptr);
-            vkDestroyDevice(device, nullptr);
+            if (ownsDevice) vkDestroyDevice(device, nullptr);
         }
         if (messenger) {
             auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
                 vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
             if (destroy) destroy(instance, messenger, nullptr);
         }
-        if (instance) vkDestroyInstance(instance, nullptr);
+        if (instance && ownsDevice) vkDestroyInstance(instance, nullptr);
     }
 };
 
@@ -702,6 +709,47 @@ Result<std::unique_ptr<Renderer>> Renderer::create(const RendererOptions& option
 }
 
 std::string Renderer::deviceName() const { return impl_->deviceName; }
+
+Result<std::unique_ptr<Renderer>> createRendererOnHostDevice(const HostVulkanDevice& host) {
+    if (!host.instance || !host.physicalDevice || !host.device || !host.queue)
+        return makeError("createRendererOnHostDevice: instance, physical device, device and queue are all required");
+    uint32_t count = 0;
+    vkGetPhysicalDeviceQueueFamilyProperties(host.physicalDevice, &count, nullptr);
+    std::vector<VkQueueFamilyProperties> families(count);
+    vkGetPhysicalDeviceQueueFamilyProperties(host.physicalDevice, &count, families.data());
+    if (host.queueFamilyIndex >= count)
+        return makeError("createRendererOnHostDevice: queue family " + std::to_string(host.queueFamilyIndex) +
+                         " does not exist on this device");
+    const VkQueueFlags need = VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT;
+    if ((families[host.queueFamilyIndex].queueFlags & need) != need)
+        return makeError("createRendererOnHostDevice: queue family " + std::to_string(host.queueFamilyIndex) +
+                         " lacks graphics or compute");
+    auto renderer = Renderer::createEmpty();
+    Renderer::Impl& m = *renderer->impl_;
+    m.ownsDevice = false;
+    m.instance = host.instance;
+    m.physical = host.physicalDevice;
+    m.device = host.device;
+    m.queueFamily = host.queueFamilyIndex;
+    m.queue = host.queue;
+    VkPhysicalDeviceProperties props;
+    vkGetPhysicalDeviceProperties(m.physical, &props);
+    m.deviceName = props.deviceName;
+    m.minStorageAlignment = std::max<VkDeviceSize>(16, props.limits.minStorageBufferOffsetAlignment);
+    vkGetPhysicalDeviceMemoryProperties(m.physical, &m.memoryProperties);
+    if (auto st = m.initOnDevice(); !st) return st.error();
+    return renderer;
+}
+
+DeformedVertexBuffer deformedVertexBuffer(const Renderer& renderer) {
+    const Renderer::Impl& m = *renderer.impl_;
+    DeformedVertexBuffer out;
+    out.buffer = m.vertexBuffer.buffer;
+    out.size = m.vertexBuffer.size;
+    return out;
+}
+
+std::unique_ptr<Renderer> Renderer::createEmpty() { return std::unique_ptr<Renderer>(new Renderer()); }
 
 std::vector<std::string> Renderer::validationMessages() const {
     std::lock_guard lock(impl_->messageMutex);

@@ -109,6 +109,9 @@ public:
 
 private:
     Renderer();
+    static std::unique_ptr<Renderer> createEmpty();
+    friend Result<std::unique_ptr<Renderer>> createRendererOnHostDevice(const struct HostVulkanDevice&);
+    friend struct DeformedVertexBuffer deformedVertexBuffer(const Renderer&);
     std::unique_ptr<Impl> impl_;
 };
 
