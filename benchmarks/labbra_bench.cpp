@@ -274,10 +274,11 @@ int main(int argc, char** argv) {
     for (const auto& r : rows) {
         char line[512];
         std::snprintf(line, sizeof line,
-                      "| %s | %zu | %.2f ms | %.2f ms | %.2f ms | %.2f ms | %s | %s | %.0f | %.1f GB/s (%.0f %% of triad) | %s |\n",
-                      r.name.c_str(), r.vertices, r.cpu1, r.cpuN, r.positionsN, r.gpu,
+                      "| %s | %zu | %.2f ms | %.2f ms | %.2f ms | %s | %s | %s | %.0f | %.1f GB/s (%.0f %% of triad) | %s |\n",
+                      r.name.c_str(), r.vertices, r.cpu1, r.cpuN, r.positionsN,
+                      gpu ? (std::to_string(r.gpu).substr(0, 6) + " ms").c_str() : "no device",
                       r.denseMeasured ? (std::to_string(r.denseCpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
-                      r.denseMeasured ? (std::to_string(r.denseGpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
+                      !gpu ? "no device" : r.denseMeasured ? (std::to_string(r.denseGpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
                       double(r.vertices) / (r.cpuN * 1e3), r.sparseBytes / (r.cpuN * 1e6),
                       100.0 * (r.sparseBytes / (r.cpuN * 1e6)) / bwN,
                       r.denseMeasured ? (std::to_string(r.denseCpu / r.cpuN).substr(0, 4) + "x").c_str() : "-");
