@@ -37,6 +37,7 @@ if(LABBRA_FUZZ)
 endif()
 
 add_subdirectory(engine)
+add_subdirectory(fitting)
 if(LABBRA_BUILD_CLI)
   add_subdirectory(cli)
 endif()

@@ -1,4 +1,4 @@
 add_executable(labbra_cli main.cpp)
 set_target_properties(labbra_cli PROPERTIES OUTPUT_NAME labbra RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
-target_link_libraries(labbra_cli PRIVATE labbra::labbra nlohmann_json::nlohmann_json)
+target_link_libraries(labbra_cli PRIVATE labbra::labbra labbra::fitting nlohmann_json::nlohmann_json)
 target_compile_options(labbra_cli PRIVATE ${LABBRA_WARNINGS} ${LABBRA_SANITIZER_FLAGS})

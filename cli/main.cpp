@@ -1,7 +1,9 @@
 // labbra: the command-line tool. A thin layer: it fills the library's Options structs from the
 // arguments, calls one library function and prints its Summary. Errors go to stderr with a
 // non-zero exit code.
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -13,6 +15,7 @@
 #include "labbra/check.h"
 #include "labbra/deform.h"
 #include "labbra/face.h"
+#include "labbra/fitting.h"
 #include "labbra/head.h"
 #include "labbra/mpeg4.h"
 #include "labbra/pose.h"
@@ -36,6 +39,8 @@ usage:
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
   labbra faps [--json]
+  labbra fit [--corpus DIR] [-o model.json] [--plot DIR] [--report FILE.json] [--solver lbfgs|bfgs]
+             [--write-corpus DIR]
   labbra check gpu [--frames N] [--seed S] [--device NAME] [--validate]
   labbra generate-head [--regions OUT.json]
   labbra help
@@ -342,6 +347,93 @@ int cmdCheck(const std::vector<std::string>& args) {
     return summary->bitExact() && summary->validationMessages.empty() ? 0 : 1;
 }
 
+std::string fileSafe(std::string name) {
+    std::string out;
+    for (char ch : name)
+        if (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-') out.push_back(ch);
+    return out;
+}
+
+int cmdFit(const std::vector<std::string>& args, const char* argv0) {
+    std::string corpusDir, modelPath, plotDir, reportPath, writeCorpus;
+    labbra::fit::FitOptions options;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        const std::string* v = nullptr;
+        if (a == "--corpus" && (v = value())) corpusDir = *v;
+        else if ((a == "-o" || a == "--output") && (v = value())) modelPath = *v;
+        else if (a == "--plot" && (v = value())) plotDir = *v;
+        else if (a == "--report" && (v = value())) reportPath = *v;
+        else if (a == "--write-corpus" && (v = value())) writeCorpus = *v;
+        else if (a == "--solver" && (v = value())) {
+            if (*v == "lbfgs") options.solver = labbra::fit::Solver::Lbfgs;
+            else if (*v == "bfgs") options.solver = labbra::fit::Solver::Bfgs;
+            else return fail("--solver must be lbfgs or bfgs");
+        } else return fail("fit: unknown or incomplete argument '" + a + "'");
+    }
+    labbra::fit::initializeCeresLogging(argv0);
+    std::vector<labbra::fit::VcvItem> items;
+    if (corpusDir.empty()) {
+        auto targets = labbra::italianTargets();
+        if (!targets) return fail(targets.error().message);
+        auto corpus = labbra::fit::generateSyntheticCorpus(targets.value());
+        if (!corpus) return fail(corpus.error().message);
+        items = std::move(corpus.value());
+        std::printf("corpus: %zu synthetic /'VCV/ items (no real ELITE recordings are public)\n", items.size());
+    } else {
+        auto corpus = labbra::fit::loadCorpus(corpusDir);
+        if (!corpus) return fail(corpus.error().message);
+        items = std::move(corpus.value());
+        std::printf("corpus: %zu items from %s\n", items.size(), corpusDir.c_str());
+    }
+    if (!writeCorpus.empty()) {
+        std::error_code ec;
+        std::filesystem::create_directories(writeCorpus, ec);
+        for (const auto& item : items)
+            if (auto st = labbra::writeTextFile(writeCorpus + "/" + fileSafe(item.name) + ".vcv", labbra::fit::writeVcvRecording(item)); !st)
+                return fail(st.error().message);
+    }
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<labbra::fit::ItemFit> fits;
+    for (const auto& item : items) {
+        auto f = labbra::fit::fitItem(item, options);
+        if (!f) return fail(f.error().message);
+        fits.push_back(std::move(f.value()));
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    size_t curves = 0;
+    for (const auto& f : fits) curves += f.parameters.size() * items.front().repetitions.size();
+    const std::string report = labbra::fit::reportJson(fits, items);
+    const auto parsed = nlohmann::json::parse(report);
+    std::printf("fitted %zu items (%zu curves) in %.2f s (%.0f curves/s), overall RMS %.3f mm, max %.3f mm\n", fits.size(),
+                curves, seconds, curves / seconds, parsed["rms_mm"].get<double>(), parsed["max_abs_mm"].get<double>());
+    if (!modelPath.empty()) {
+        if (auto st = labbra::writeTextFile(modelPath, labbra::fit::modelJson(fits, items)); !st) return fail(st.error().message);
+        std::printf("wrote %s\n", modelPath.c_str());
+    }
+    if (!reportPath.empty()) {
+        if (auto st = labbra::writeTextFile(reportPath, report); !st) return fail(st.error().message);
+        std::printf("wrote %s\n", reportPath.c_str());
+    }
+    if (!plotDir.empty()) {
+        std::error_code ec;
+        std::filesystem::create_directories(plotDir, ec);
+        size_t written = 0;
+        for (size_t i = 0; i < fits.size(); ++i)
+            for (const auto& pf : fits[i].parameters) {
+                if (pf.articulator != labbra::Articulator::LH && pf.articulator != labbra::Articulator::LW &&
+                    pf.articulator != labbra::Articulator::UP && pf.articulator != labbra::Articulator::LP)
+                    continue;
+                const std::string path = plotDir + "/" + fileSafe(items[i].name) + "_" + std::string(labbra::toString(pf.articulator)) + ".svg";
+                if (auto st = labbra::writeTextFile(path, labbra::fit::plotSvg(items[i], pf)); !st) return fail(st.error().message);
+                ++written;
+            }
+        std::printf("wrote %zu figures to %s\n", written, plotDir.c_str());
+    }
+    return 0;
+}
+
 int cmdGenerateHead(const std::vector<std::string>& args) {
     std::string regionsPath;
     for (size_t i = 0; i < args.size(); ++i) {
@@ -379,6 +471,7 @@ int main(int argc, char** argv) {
     if (command == "faps") return cmdFaps(args);
     if (command == "generate-head") return cmdGenerateHead(args);
     if (command == "check") return cmdCheck(args);
+    if (command == "fit") return cmdFit(args, argv[0]);
     if (command == "help" || command == "--help" || command == "-h") {
         std::fputs(kUsage, stdout);
         return 0;

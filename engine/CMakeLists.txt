@@ -18,7 +18,8 @@ endforeach()
 set(LABBRA_EMBEDDED "")
 foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
              "default_head_regions_json=engine/data/default_head/regions.json"
-             "default_scene_json=scenes/default.json")
+             "default_scene_json=scenes/default.json"
+             "italian_targets_csv=engine/data/italian/targets.csv")
   string(REPLACE "=" ";" parts "${pair}")
   list(GET parts 0 symbol)
   list(GET parts 1 input)
@@ -35,7 +36,7 @@ set(embedded_header ${CMAKE_BINARY_DIR}/generated/embedded_data.h)
 file(WRITE ${embedded_header}.in
   "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n"
   "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n"
-  "#include \"default_scene_json.inc\"\n}\n")
+  "#include \"default_scene_json.inc\"\n#include \"italian_targets_csv.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 add_library(labbra
@@ -52,6 +53,7 @@ add_library(labbra
   src/animation.cpp
   src/video.cpp
   src/scene.cpp
+  src/articulation.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)
