@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include "labbra/animation.h"
+#include "labbra/articulation.h"
+#include "labbra/fitting.h"
 #include "labbra/face.h"
 #include "labbra/scene.h"
 #include "labbra/head.h"
@@ -98,7 +100,7 @@ TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
         const std::string bytes = ss.str();
         if (bytes.empty()) continue;
         const std::string text = bytes.substr(1);
-        switch (static_cast<unsigned char>(bytes[0]) % 5) {
+        switch (static_cast<unsigned char>(bytes[0]) % 7) {
             case 0: (void)labbra::parseZoneSet(text, "fuzz", d); break;
             case 1: (void)labbra::parseFaceDescription(text, "fuzz", 8); break;
             case 2: {
@@ -107,7 +109,9 @@ TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
                 break;
             }
             case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
-            default: (void)labbra::parseScene(text, "fuzz");
+            case 4: (void)labbra::parseScene(text, "fuzz"); break;
+            case 5: (void)labbra::parsePhoneTargets(text, "fuzz"); break;
+            default: (void)labbra::fit::parseVcvRecording(text, "fuzz");
         }
         ++files;
     }

@@ -158,20 +158,44 @@ Result<std::array<size_t, 3>> findExtrema(const Repetition& rep, Articulator a, 
                              std::string(toString(a)) + " (need 3 extrema, each with its neighbours)");
         size_t best = b;
         double bestScore = -1.0;
-        for (size_t i = b; i < e; ++i) {
-            double score;
-            if (g == 1) {
-                // The consonant is the extremum away from the line joining the two vowel extrema.
-                const double t0 = rep.timeS[out[0]], t2 = rep.timeS[out[2]];
-                const double u = (rep.timeS[i] - t0) / (t2 - t0);
-                const double base = y[out[0]] + (y[out[2]] - y[out[0]]) * u;
-                score = std::fabs(y[i] - base);
-            } else {
-                score = std::fabs(y[i]);
+        if (g == 1) {
+            // The consonant's target is where the movement stops: a true extremum (/p/ between
+            // two /a/) or a shoulder of a monotonic stretch (/l/ between /'a/ and /a/). Take the
+            // slowest sample of a lightly smoothed curve (5-tap mean, against ~0.1 mm noise).
+            auto smooth = [&](size_t i) {
+                double sum = 0;
+                int n = 0;
+                for (int k = -2; k <= 2; ++k) {
+                    const long j = static_cast<long>(i) + k;
+                    if (j < 0 || j >= static_cast<long>(y.size())) continue;
+                    sum += y[static_cast<size_t>(j)];
+                    ++n;
+                }
+                return sum / n;
+            };
+            // A true extremum of the smoothed curve wins (the largest away from the chord of the
+            // vowel extrema); without one, the slowest sample.
+            const double t0 = rep.timeS[out[0]], t2 = rep.timeS[out[2]];
+            double bestDeviation = -1.0, slowest = 1e30;
+            size_t slowestAt = b;
+            for (size_t i = std::max<size_t>(b, 1); i < std::min(e, y.size() - 1); ++i) {
+                const double before = smooth(i) - smooth(i - 1), after = smooth(i + 1) - smooth(i);
+                const double speed = std::fabs(smooth(i + 1) - smooth(i - 1));
+                if (speed < slowest) slowest = speed, slowestAt = i;
+                if (before * after <= 0.0) {
+                    const double u = (rep.timeS[i] - t0) / (t2 - t0);
+                    const double deviation = std::fabs(smooth(i) - (y[out[0]] + (y[out[2]] - y[out[0]]) * u));
+                    if (deviation > bestDeviation) bestDeviation = deviation, best = i;
+                }
             }
-            if (score > bestScore) {
-                bestScore = score;
-                best = i;
+            if (bestDeviation < 0.0) best = slowestAt;
+        } else {
+            for (size_t i = b; i < e; ++i) {
+                const double score = std::fabs(y[i]);
+                if (score > bestScore) {
+                    bestScore = score;
+                    best = i;
+                }
             }
         }
         // Keep the extremum off the ends so that both of its neighbours exist.

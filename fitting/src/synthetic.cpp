@@ -99,6 +99,7 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
             const double tV2 = s.v2Start + d2 * (0.4 + 0.15 * unit(rng));
             Repetition rep;
             rep.segmentation = s;
+            item.generatorConsonantTimeS.push_back(tC);
             const int n = static_cast<int>(std::floor(total * o.rateHz)) + 1;
             for (int i = 0; i < n; ++i) rep.timeS.push_back(i / o.rateHz);
             for (Articulator ar : kArticulators) {

@@ -34,6 +34,7 @@ struct VcvItem {
     std::vector<Repetition> repetitions;
     // Synthetic items only: the consonant target the generator used (mm), for checking the fit.
     ArticulatoryState generatorConsonantTarget;
+    std::vector<double> generatorConsonantTimeS;  // per repetition: when the generator put it
 };
 
 // The recording format (docs/lip_model.md): text, '#' comments, then

@@ -1,0 +1,216 @@
+// The Italian lip model: target table facts, the VCV format, the synthetic corpus, the RBF fitter
+// (analytic gradients against central differences, accuracy, shared-consonant recovery).
+#include <cmath>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "labbra/articulation.h"
+#include "labbra/fitting.h"
+
+using labbra::Articulator;
+
+namespace {
+
+const std::vector<labbra::PhoneTarget>& targets() {
+    static const std::vector<labbra::PhoneTarget> t = [] {
+        auto r = labbra::italianTargets();
+        EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error().message);
+        return r.ok() ? r.value() : std::vector<labbra::PhoneTarget>{};
+    }();
+    return t;
+}
+
+float lh(const char* p) { return labbra::findTarget(targets(), p)->target[Articulator::LH]; }
+float val(const char* p, Articulator a) { return labbra::findTarget(targets(), p)->target[a]; }
+
+const std::vector<labbra::fit::VcvItem>& corpus() {
+    static const std::vector<labbra::fit::VcvItem> c = [] {
+        auto r = labbra::fit::generateSyntheticCorpus(targets());
+        EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error().message);
+        return r.ok() ? r.value() : std::vector<labbra::fit::VcvItem>{};
+    }();
+    return c;
+}
+
+}  // namespace
+
+TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
+    for (const char* p : {"a1", "E1", "e1", "i1", "O1", "o1", "u1", "a", "e", "i", "o", "u", "p", "b", "t", "d", "k", "g", "f",
+                          "v", "s", "z", "SS", "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r", "j", "w"})
+        EXPECT_NE(labbra::findTarget(targets(), p), nullptr) << p;
+    // /p b m/ negative LH (compression); /f v/ the smallest positive LH with the lower lip retracted.
+    for (const char* p : {"p", "b", "m"}) EXPECT_LT(lh(p), 0.f) << p;
+    float smallestOther = 1e9f;
+    for (const auto& t : targets())
+        if (t.kind == labbra::PhoneKind::Consonant && t.phone != "p" && t.phone != "b" && t.phone != "m" && t.phone != "f" &&
+            t.phone != "v")
+            smallestOther = std::min(smallestOther, t.target[Articulator::LH]);
+    for (const char* p : {"f", "v"}) {
+        EXPECT_GT(lh(p), 0.f);
+        EXPECT_LT(lh(p), smallestOther);
+        EXPECT_LT(val(p, Articulator::LP), -1.f) << p;
+    }
+    // Rounded vowels: narrower and protruded; stressed vowels open more than unstressed ones.
+    for (const char* p : {"o1", "O1", "u1", "o", "u"}) {
+        EXPECT_LT(val(p, Articulator::LW), 0.f) << p;
+        EXPECT_GT(val(p, Articulator::UP), 0.f) << p;
+    }
+    for (auto [s, u] : {std::pair{"a1", "a"}, {"e1", "e"}, {"i1", "i"}, {"o1", "o"}, {"u1", "u"}}) EXPECT_GT(lh(s), lh(u)) << s;
+    // Derived phonemes say how they were derived.
+    for (const char* p : {"ts", "dz", "dZ", "LL", "JJ", "j"})
+        EXPECT_EQ(labbra::findTarget(targets(), p)->provenance.rfind("derived", 0), 0u) << p;
+}
+
+TEST(Targets, ParserErrorsNameTheLine) {
+    const std::string header = "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,provenance\n";
+    auto err = [](const std::string& text) {
+        auto r = labbra::parsePhoneTargets(text, "t.csv");
+        EXPECT_FALSE(r.ok());
+        return r.ok() ? std::string() : r.error().message;
+    };
+    EXPECT_NE(err(header + "p,p,consonant,0,x,1,1,1,1,1,1,0.5,src\n").find("t.csv:2: LH"), std::string::npos);
+    EXPECT_NE(err(header + "p,p,consonant,0,3,1,1,1,1,1,1,0.5,src\n").find("LH must equal UL + LL"), std::string::npos);
+    EXPECT_NE(err(header + "p,p,stop,0,2,1,1,1,1,1,1,0.5,src\n").find("kind"), std::string::npos);
+    EXPECT_NE(err(header + "p,p,consonant,0,2,1,1\n").find("13 fields"), std::string::npos);
+    EXPECT_NE(err("nope\n").find("t.csv:1: expected the header"), std::string::npos);
+}
+
+TEST(Corpus, SyntheticItemsAreThePapersWithTheConsonantAt20To45Percent) {
+    const auto& c = corpus();
+    // The curves themselves, without measurement noise: the consonant's LH target at 20-45 %.
+    labbra::fit::SyntheticOptions clean;
+    clean.noiseMm = 0.0;
+    auto noiseless = labbra::fit::generateSyntheticCorpus(targets(), clean);
+    ASSERT_TRUE(noiseless.ok());
+    ASSERT_EQ(c.size(), 21u + 14u);
+    std::set<std::string> names;
+    for (const auto& item : c) {
+        names.insert(item.name);
+        EXPECT_TRUE(item.synthetic);
+        ASSERT_EQ(item.repetitions.size(), 5u);
+        EXPECT_EQ(item.rateHz, 100.0);
+        const auto& cleanItem = noiseless.value()[static_cast<size_t>(&item - c.data())];
+        // Where the consonant's LH stands clear of both vowels, the curve's extremum is found there
+        // too (for tongue consonants whose LH equals a vowel's, the lips have no extremum of their own).
+        const float cLh = item.generatorConsonantTarget[Articulator::LH];
+        const float v1 = lh(item.v1.c_str()), v2 = lh(item.v2.c_str());
+        const bool clear = cLh < std::min(v1, v2) - 1.f || cLh > std::max(v1, v2) + 1.f;
+        for (size_t r = 0; r < 5; ++r) {
+            const auto& seg = item.repetitions[r].segmentation;
+            const double truth = (item.generatorConsonantTimeS[r] - seg.cStart) / (seg.cEnd - seg.cStart);
+            EXPECT_GE(truth, 0.2) << item.name;
+            EXPECT_LE(truth, 0.45) << item.name;
+            if (!clear) continue;
+            auto ext = labbra::fit::findExtrema(cleanItem.repetitions[r], Articulator::LH, item.name);
+            ASSERT_TRUE(ext.ok()) << ext.error().message;
+            const auto& rep = cleanItem.repetitions[r];
+            const double tc = rep.timeS[ext.value()[1]];
+            const double fraction = (tc - rep.segmentation.cStart) / (rep.segmentation.cEnd - rep.segmentation.cStart);
+            // Placed at 20-45 %; found on the 10 ms sample grid (~0.09 of a ~110 ms consonant).
+            EXPECT_GE(fraction, 0.2 - 0.1) << item.name;
+            EXPECT_LE(fraction, 0.45 + 0.1) << item.name << " rep " << r;
+        }
+    }
+    for (const char* n : {"'apa", "'afa", "'ata", "'asa", "'ala", "'aLLa", "'aSa", "'ipi", "'uLLu", "'uSu"}) EXPECT_TRUE(names.count(n)) << n;
+    // Deterministic for a seed, different for another.
+    auto again = labbra::fit::generateSyntheticCorpus(targets());
+    ASSERT_TRUE(again.ok());
+    EXPECT_EQ(again.value()[0].repetitions[2].mm[0], c[0].repetitions[2].mm[0]);
+    labbra::fit::SyntheticOptions other;
+    other.seed = 7;
+    auto different = labbra::fit::generateSyntheticCorpus(targets(), other);
+    ASSERT_TRUE(different.ok());
+    EXPECT_NE(different.value()[0].repetitions[2].mm[0], c[0].repetitions[2].mm[0]);
+}
+
+TEST(VcvFormat, RoundTripsAndReportsBadInputWithTheLine) {
+    const auto& item = corpus().front();
+    const std::string text = labbra::fit::writeVcvRecording(item);
+    EXPECT_NE(text.find("SYNTHETIC"), std::string::npos);
+    auto back = labbra::fit::parseVcvRecording(text, "apa.vcv");
+    ASSERT_TRUE(back.ok()) << back.error().message;
+    EXPECT_EQ(back->name, item.name);
+    EXPECT_EQ(back->repetitions.size(), 5u);
+    EXPECT_NEAR(back->repetitions[1].mm[0][30], item.repetitions[1].mm[0][30], 1e-4);
+    auto err = [](const std::string& t) {
+        auto r = labbra::fit::parseVcvRecording(t, "x.vcv");
+        EXPECT_FALSE(r.ok()) << t;
+        return r.ok() ? std::string() : r.error().message;
+    };
+    const std::string head = "labbra-vcv 1\nitem 'apa v1 a1 c p v2 a rate_hz 100\nrepetition 1 segmentation 0.01 0.03 0.03 0.05 0.05 0.07\n";
+    EXPECT_NE(err(head + "columns time_s LH LW UP\n").find("x.vcv:4: missing column LP"), std::string::npos);
+    EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3 x\n").find("x.vcv:5: LP value 'x'"), std::string::npos);
+    EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3 4\n0 1 2 3 4\n").find("x.vcv:6: time must increase"), std::string::npos);
+    EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3\n").find("expected 5 values"), std::string::npos);
+    std::string outside = "labbra-vcv 1\nitem 'apa v1 a1 c p v2 a rate_hz 100\nrepetition 1 segmentation 0.01 0.03 0.03 0.05 0.05 0.2\n"
+                          "columns time_s LH LW UP LP\n";
+    for (int i = 0; i < 9; ++i) outside += std::to_string(i * 0.01) + " 1 2 3 4\n";
+    EXPECT_NE(err(outside).find("outside its samples"), std::string::npos);
+    EXPECT_NE(err("labbra-vcv 2\n").find("x.vcv:1"), std::string::npos);
+    EXPECT_NE(err("").find("empty file"), std::string::npos);
+}
+
+TEST(Fitter, AnalyticGradientsMatchCentralDifferences) {
+    std::vector<double> t, y;
+    for (int i = 0; i < 60; ++i) {
+        t.push_back(i * 0.01);
+        y.push_back(8.0 * std::exp(-std::pow((i * 0.01 - 0.2) / 0.07, 2)) - 3.0 * std::exp(-std::pow((i * 0.01 - 0.35) / 0.03, 2)));
+    }
+    const std::array<double, 9> centres = {0.19, 0.2, 0.21, 0.34, 0.35, 0.36, 0.49, 0.5, 0.51};
+    std::vector<double> p = {2.5, 0.1, 2.6, -0.2, 2.4, 0.05, -1.0, -0.6, -1.1, -0.4, -0.9, -0.5, 0.3, 0.2, 0.2, 0.1, 0.4, -0.1};
+    std::vector<double> g;
+    labbra::fit::curveCostAndGradient(t, y, centres, p, &g);
+    for (size_t k = 0; k < p.size(); ++k) {
+        const double h = 1e-6;
+        auto q = p;
+        q[k] += h;
+        const double up = labbra::fit::curveCostAndGradient(t, y, centres, q, nullptr);
+        q[k] -= 2 * h;
+        const double down = labbra::fit::curveCostAndGradient(t, y, centres, q, nullptr);
+        const double numeric = (up - down) / (2 * h);
+        EXPECT_NEAR(g[k], numeric, 1e-5 * std::max(1.0, std::fabs(numeric))) << "parameter " << k;
+    }
+}
+
+TEST(Fitter, FitsThePapersItemsAndRecoversTheConsonantTargets) {
+    // The seven preferred consonants in /'aCa/ (the full corpus runs in `labbra fit`).
+    labbra::fit::FitOptions options;
+    options.maxIterations = 800;
+    double sq = 0;
+    size_t n = 0;
+    for (const auto& item : corpus()) {
+        if (item.v1 != "a1") continue;
+        if (item.c != "p" && item.c != "f" && item.c != "t" && item.c != "s" && item.c != "l" && item.c != "LL" && item.c != "SS") continue;
+        auto fit = labbra::fit::fitItem(item, options);
+        ASSERT_TRUE(fit.ok()) << fit.error().message;
+        for (const auto& pf : fit->parameters) {
+            SCOPED_TRACE(item.name + " " + std::string(labbra::toString(pf.articulator)));
+            EXPECT_LT(pf.rmsMm, 0.8);
+            size_t samples = 0;
+            for (const auto& r : item.repetitions) samples += r.timeS.size();
+            sq += pf.rmsMm * pf.rmsMm * double(samples);
+            n += samples;
+            if (pf.articulator == Articulator::LH) {
+                // The shared-consonant fit recovers the generator's target and its timing.
+                EXPECT_NEAR(pf.consonantValueMm, item.generatorConsonantTarget[Articulator::LH], 0.3);
+                // In the model's output too: its consonant kernels sit at the consonant target.
+                EXPECT_GE(pf.consonantFraction, 0.2 - 0.1);
+                EXPECT_LE(pf.consonantFraction, 0.45 + 0.1);
+            }
+        }
+    }
+    ASSERT_GT(n, 0u);
+    EXPECT_LT(std::sqrt(sq / double(n)), 0.3);
+}
+
+TEST(Fitter, RefusesCurvesWithoutThreeExtrema) {
+    labbra::fit::VcvItem item = corpus().front();
+    // A consonant segment of 15 ms holds fewer than 3 samples at 100 Hz.
+    item.repetitions[0].segmentation.cEnd = item.repetitions[0].segmentation.cStart + 0.015;
+    item.repetitions[0].segmentation.v2Start = item.repetitions[0].segmentation.cEnd;
+    auto r = labbra::fit::fitItem(item);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.error().message.find("fewer than 3 samples"), std::string::npos);
+    EXPECT_NE(r.error().message.find("repetition 1"), std::string::npos);
+}
