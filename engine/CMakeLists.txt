@@ -54,6 +54,7 @@ add_library(labbra
   src/video.cpp
   src/scene.cpp
   src/articulation.cpp
+  src/articulation_faps.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)

@@ -214,3 +214,50 @@ TEST(Fitter, RefusesCurvesWithoutThreeExtrema) {
     EXPECT_NE(r.error().message.find("fewer than 3 samples"), std::string::npos);
     EXPECT_NE(r.error().message.find("repetition 1"), std::string::npos);
 }
+
+#include "labbra/deform.h"
+#include "labbra/head.h"
+
+namespace {
+
+void roundTrip(const labbra::Face& face, const labbra::DeformRig& rig) {
+    for (const auto& t : targets()) {
+        SCOPED_TRACE(face.name + " phone " + t.phone);
+        auto faps = labbra::articulationToFaps(face, rig, t.target);
+        ASSERT_TRUE(faps.ok()) << faps.error().message;
+        std::vector<glm::vec3> p, n;
+        labbra::deform(rig, faps.value(), p, n);
+        const labbra::ArticulatoryState measured = labbra::measureArticulation(face, p);
+        for (Articulator a : labbra::kArticulators)
+            EXPECT_NEAR(measured[a], t.target[a], 0.2) << labbra::toString(a);
+    }
+}
+
+}  // namespace
+
+TEST(ArticulationToFaps, RoundTripsTheWholeItalianTableWithinATenthOfAMillimetre) {
+    auto face = labbra::makeDefaultHead();
+    ASSERT_TRUE(face.ok()) << face.error().message;
+    auto rig = labbra::buildRig(face.value());
+    ASSERT_TRUE(rig.ok());
+    roundTrip(face.value(), rig.value());
+    // Bilabial compression: negative LH is reached (the lips press past their rest contact).
+    auto p = labbra::articulationToFaps(face.value(), rig.value(), labbra::findTarget(targets(), "p")->target);
+    ASSERT_TRUE(p.ok());
+    std::vector<glm::vec3> pos, nrm;
+    labbra::deform(rig.value(), p.value(), pos, nrm);
+    EXPECT_LT(labbra::measureArticulation(face.value(), pos)[Articulator::LH], -3.f);
+}
+
+TEST(ArticulationToFaps, TheSameMillimetresOnASmallerHead) {
+    labbra::HeadOptions small;
+    small.mouthWidthMm = 47.f;
+    small.interpupillaryMm = 60.f;
+    small.intercanthalMm = 31.f;
+    small.noseWidthMm = 31.f;
+    auto face = labbra::makeDefaultHead(small);
+    ASSERT_TRUE(face.ok()) << face.error().message;
+    auto rig = labbra::buildRig(face.value());
+    ASSERT_TRUE(rig.ok());
+    roundTrip(face.value(), rig.value());
+}

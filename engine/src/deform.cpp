@@ -227,6 +227,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                 def.solveFromFeaturePoint = true;
                 def.featurePoint = face.featurePoint(info.featurePoint);
                 def.signedUnitMm = unit * (info.direction == FapDirection::Up ? 1.f : -1.f);
+                def.maxAngleRad = fr->maxAngleDeg * 3.14159265f / 180.f;
             }
             if (rig.channels.size() >= gpu::kMaxRotationChannels)
                 return makeError(face.name + ": more than " + std::to_string(gpu::kMaxRotationChannels) + " rotating FAPs");
@@ -314,15 +315,19 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
     for (size_t c = 0; c < rig.channels.size(); ++c) {
         const RotationChannelDef& def = rig.channels[c];
         const float value = frame[def.fapNumber];
-        double angle = 0.0;
+        double angle = 0.0, glideY = 0.0;
         if (def.solveFromFeaturePoint) {
             // Rotation about +x: a point at (dy, dz) from the pivot, i.e. rho (sin b, cos b),
-            // goes to rho sin(b - angle) in y. Choose the angle that moves y by value x unit.
+            // goes to rho sin(b - angle) in y. Choose the angle that moves y by value x unit; past
+            // maxAngleRad (or past the circle's reach) the rest is a vertical glide.
             const double dy = def.featurePoint.y - def.pivot.y, dz = def.featurePoint.z - def.pivot.z;
             const double rho = std::sqrt(dy * dy + dz * dz);
             const double beta = std::atan2(dy, dz);
-            const double target = std::clamp((dy + double(value) * def.signedUnitMm) / rho, -1.0, 1.0);
-            angle = beta - std::asin(target);
+            const double wanted = dy + double(value) * def.signedUnitMm;
+            angle = beta - std::asin(std::clamp(wanted / rho, -1.0, 1.0));
+            angle = std::clamp(angle, -double(def.maxAngleRad), double(def.maxAngleRad));
+            glideY = wanted - rho * std::sin(beta - angle);
+            if (std::fabs(glideY) < 1e-9) glideY = 0.0;
         } else {
             angle = double(value) * double(kAngleUnitRad);
         }
@@ -344,7 +349,8 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
             ch.row1 = {s1, c1, 0.f, 0.f};
             ch.row2 = {0.f, 0.f, 0.f, 0.f};
         }
-        ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, angle != 0.0 ? 1.f : 0.f};
+        ch.row1.w = static_cast<float>(glideY);
+        ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, angle != 0.0 || glideY != 0.0 ? 1.f : 0.f};
     }
     return data;
 }
@@ -363,15 +369,15 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
             py = py + value * t.dy;
             pz = pz + value * t.dz;
         }
-        // Weighted rotations about their pivots: p += w (R - I)(p - c).
+        // Weighted rotations about their pivots, plus the glide: p += w ((R - I)(p - c) + t).
         for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
             const gpu::RotationInfluence& r = rig.rotations[k];
             const gpu::RotationChannel& c = frame.channels[r.channel];
             if (c.pivot.w == 0.f) continue;  // idle channel: R - I = 0
             const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
-            const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz;
-            const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz;
-            const float dz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz;
+            const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz + c.row0.w;
+            const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz + c.row1.w;
+            const float dz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz + c.row2.w;
             px = px + r.weight * dx;
             py = py + r.weight * dy;
             pz = pz + r.weight * dz;

@@ -222,7 +222,7 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
             if (info->number < kFirstLowLevelFap) throw FieldError{path + ": FAP " + it.key() + " is high-level"};
             if (set.faps[info->number - 1]) throw FieldError{path + ": FAP " + std::to_string(info->number) + " given twice"};
             const Json& f = it.value();
-            json::onlyKeys(f, path, {"motion", "pivot", "zones", "bulges", "comment"});
+            json::onlyKeys(f, path, {"motion", "pivot", "max_angle_deg", "zones", "bulges", "comment"});
             FapRig rig;
             const std::string motion = f.contains("motion") ? json::string(f["motion"], json::join(path, "motion")) : "translate";
             if (motion == "translate") rig.motion = FapMotion::Translate;
@@ -242,6 +242,8 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
                                            : (info->direction == FapDirection::Up || info->direction == FapDirection::Down);
                 if (!rotatable) throw FieldError{json::join(path, "motion") + ": FAP " + std::string(info->name) + " cannot be a rotation"};
             }
+            if (f.contains("max_angle_deg"))
+                rig.maxAngleDeg = static_cast<float>(json::numberIn(f["max_angle_deg"], json::join(path, "max_angle_deg"), 1, 170));
             if (rig.motion == FapMotion::Pupil && info->direction != FapDirection::Growing)
                 throw FieldError{json::join(path, "motion") + ": only the pupil FAPs can use motion 'pupil'"};
             const Json& zones = json::member(f, "zones", path);

@@ -45,3 +45,33 @@ Result<std::vector<PhoneTarget>> italianTargets();
 const PhoneTarget* findTarget(const std::vector<PhoneTarget>& table, std::string_view phone);
 
 }  // namespace labbra
+
+// ---- Articulation <-> FAPs on a given face (seed paper: "convert these parameters in FAPs") ----
+#include <span>
+
+#include <glm/vec3.hpp>
+
+#include "labbra/deform.h"
+#include "labbra/face.h"
+
+namespace labbra {
+
+// Measures the articulation of a deformed face from its feature points, relative to its neutral
+// face: UL = rise of 8.1 (outer upper lip midpoint), LL = drop of 8.2, LH = UL + LL, LW = change of
+// the 8.3-8.4 distance (outer corners), UP / LP = forward motion of 8.1 / 8.2, JAW = drop of 2.1.
+ArticulatoryState measureArticulation(const Face& face, std::span<const glm::vec3> positions);
+
+struct ArticulationFapOptions {
+    int iterations = 6;          // Newton steps on the face's own deformation
+    float toleranceMm = 0.01f;   // stop when every articulator is this close
+};
+
+// The lip and jaw FAPs (3; 4, 5, 8-11, 51, 52, 55-58 vertical; 6, 7, 53, 54 width; 16, 17
+// protrusion) that put this face's lips at `target`, through its FAPUs and geometry: the same
+// millimetres give the same lip shape on heads of different sizes. Solved by Newton iterations on
+// the face's own deformer (only the feature-point vertices are evaluated), so the jaw rotation's
+// effect on the lower lip is accounted for. JAW < 0 is clamped (the jaw does not close past rest).
+Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
+                                    const ArticulationFapOptions& options = {});
+
+}  // namespace labbra

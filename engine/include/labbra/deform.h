@@ -26,6 +26,9 @@ struct RotationChannelDef {
     bool solveFromFeaturePoint = false;
     glm::vec3 featurePoint{0.f};  // neutral position, for solving
     float signedUnitMm = 0.f;     // vertical mm per FAP unit (+ up)
+    // Beyond this angle the motion continues as a vertical translation of the whole rotating part
+    // (the jaw: pure hinge rotation first, then the condyles glide; Posselt).
+    float maxAngleRad = 0.45f;
 };
 
 // The compiled rig: per-vertex influence lists in CSR form (offsets -> entries), built once.

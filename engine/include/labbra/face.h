@@ -79,6 +79,9 @@ enum class FapMotion : uint8_t {
 struct FapRig {
     FapMotion motion = FapMotion::Translate;
     std::string pivot;  // Rotate: a FaceDescription pivot name, or a feature point "7.1"
+    // Rotate with a distance unit (jaw, eyelids): past this angle the motion continues as a
+    // vertical glide (the jaw: hinge rotation first, then the condyles translate).
+    float maxAngleDeg = 90.f;
     std::vector<Zone> zones;
     std::vector<Bulge> bulges;
 };

@@ -26,7 +26,7 @@ struct TranslationInfluence {
     float dx, dy, dz;  // mm per FAP unit
 };
 
-// One rotational influence: the vertex moves by weight * (R - I)(p - pivot).
+// One rotational influence: the vertex moves by weight * ((R - I)(p - pivot) + t).
 struct RotationInfluence {
     uint channel;
     float weight;
@@ -35,9 +35,9 @@ struct RotationInfluence {
 // A rotation channel for one frame, stored as D = R - I by rows so that a zero angle gives
 // exactly zero displacement (R (p - c) + c - p would not round back to p).
 struct RotationChannel {
-    vec4 row0;   // xyz: first row of R - I
-    vec4 row1;
-    vec4 row2;
+    vec4 row0;   // xyz: first row of R - I; w: x of the translation t (the condylar glide)
+    vec4 row1;   // w: y of t
+    vec4 row2;   // w: z of t
     vec4 pivot;  // xyz: pivot in mm; w: 1 when the channel turns this frame, 0 when it is idle
 };
 

@@ -1,0 +1,128 @@
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "labbra/articulation.h"
+
+namespace labbra {
+namespace {
+
+FeaturePointId fpId(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)}; }
+
+struct FpVertices {
+    uint32_t upper, lower, left, right, chin;
+};
+
+FpVertices fpVertices(const Face& face) {
+    auto v = [&](int g, int i) { return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]); };
+    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1)};
+}
+
+ArticulatoryState measure(const Face& face, const FpVertices& fp, glm::vec3 upper, glm::vec3 lower, glm::vec3 left,
+                          glm::vec3 right, glm::vec3 chin) {
+    const auto& rest = face.mesh.positions;
+    ArticulatoryState s;
+    s[Articulator::UL] = upper.y - rest[fp.upper].y;
+    s[Articulator::LL] = rest[fp.lower].y - lower.y;
+    s[Articulator::LH] = s[Articulator::UL] + s[Articulator::LL];
+    s[Articulator::LW] = (left.x - right.x) - (rest[fp.left].x - rest[fp.right].x);
+    s[Articulator::UP] = upper.z - rest[fp.upper].z;
+    s[Articulator::LP] = lower.z - rest[fp.lower].z;
+    s[Articulator::JAW] = rest[fp.chin].y - chin.y;
+    return s;
+}
+
+// The six controls and the FAPs each drives (unit weight; inner and outer contours move together).
+constexpr int kControls = 6;  // jaw, upper vertical, lower vertical, width, upper protrusion, lower protrusion
+FapFrame framesOf(const std::array<double, kControls>& u) {
+    FapFrame f;
+    f[3] = static_cast<float>(std::max(0.0, u[0]));
+    for (int n : {4, 8, 9, 51, 55, 56}) f[n] = static_cast<float>(u[1]);   // + down
+    for (int n : {5, 10, 11, 52, 57, 58}) f[n] = static_cast<float>(u[2]);  // + up
+    for (int n : {6, 7, 53, 54}) f[n] = static_cast<float>(u[3]);          // + outward
+    f[17] = static_cast<float>(u[4]);
+    f[16] = static_cast<float>(u[5]);
+    return f;
+}
+
+// The articulators each control is solved against, in the same order.
+constexpr Articulator kSolved[kControls] = {Articulator::JAW, Articulator::UL, Articulator::LL,
+                                            Articulator::LW, Articulator::UP, Articulator::LP};
+
+bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<double, kControls>& x) {
+    // Gaussian elimination with partial pivoting; a * x = x (in place).
+    for (int c = 0; c < kControls; ++c) {
+        int p = c;
+        for (int r = c + 1; r < kControls; ++r)
+            if (std::fabs(a[r][c]) > std::fabs(a[p][c])) p = r;
+        if (std::fabs(a[p][c]) < 1e-12) return false;
+        std::swap(a[p], a[c]);
+        std::swap(x[p], x[c]);
+        for (int r = c + 1; r < kControls; ++r) {
+            const double f = a[r][c] / a[c][c];
+            for (int k = c; k < kControls; ++k) a[r][k] -= f * a[c][k];
+            x[r] -= f * x[c];
+        }
+    }
+    for (int c = kControls - 1; c >= 0; --c) {
+        for (int k = c + 1; k < kControls; ++k) x[c] -= a[c][k] * x[k];
+        x[c] /= a[c][c];
+    }
+    return true;
+}
+
+}  // namespace
+
+ArticulatoryState measureArticulation(const Face& face, std::span<const glm::vec3> positions) {
+    const FpVertices fp = fpVertices(face);
+    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin]);
+}
+
+Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
+                                    const ArticulationFapOptions& options) {
+    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}})
+        if (!face.hasFeaturePoint(fpId(g, i)))
+            return makeError(face.name + ": articulation needs feature point " + std::to_string(g) + "." + std::to_string(i));
+    for (int n : {3, 4, 5, 6, 7, 8, 9, 10, 11, 16, 17, 51, 52, 53, 54, 55, 56, 57, 58})
+        if (!face.implementsFap(n)) return makeError(face.name + ": articulation needs FAP " + std::to_string(n));
+    const FpVertices fp = fpVertices(face);
+    std::vector<glm::vec3> positions(rig.vertexCount);
+    // Only the feature-point vertices are evaluated: deformPositions works on vertex ranges.
+    auto state = [&](const std::array<double, kControls>& u) {
+        const gpu::FrameData data = makeFrameData(rig, framesOf(u));
+        for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin}) deformPositions(rig, data, positions, v, v + 1);
+        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin]);
+    };
+    std::array<double, kControls> u{};
+    // Start from the jaw alone: open_jaw moves 2.1 down by value x MNS (exactly, see deform.cpp).
+    u[0] = std::max(0.0, double(target[Articulator::JAW]) / face.fapu.mnsMm);
+    for (int it = 0; it < options.iterations; ++it) {
+        const ArticulatoryState s = state(u);
+        std::array<double, kControls> residual{};
+        double worst = 0.0;
+        for (int k = 0; k < kControls; ++k) {
+            residual[k] = target[kSolved[k]] - s[kSolved[k]];
+            if (k == 0 && u[0] <= 0.0 && residual[0] < 0.0) residual[0] = 0.0;  // the jaw is clamped at rest
+            worst = std::max(worst, std::fabs(residual[k]));
+        }
+        if (worst < options.toleranceMm) break;
+        // Jacobian by finite differences on the face's own deformation (50 FAP units per control).
+        std::array<std::array<double, kControls>, kControls> j{};
+        for (int c = 0; c < kControls; ++c) {
+            auto v = u;
+            const double h = c == 0 && u[0] < 50.0 ? 50.0 : (c == 0 ? -50.0 : 50.0);
+            v[c] += h;
+            const ArticulatoryState sv = state(v);
+            for (int k = 0; k < kControls; ++k) j[k][c] = (sv[kSolved[k]] - s[kSolved[k]]) / h;
+        }
+        if (std::getenv("LABBRA_DEBUG_ART")) for (int k = 0; k < kControls; ++k) std::fprintf(stderr, "J[%d] %g %g %g %g %g %g  r %g\n", k, j[k][0], j[k][1], j[k][2], j[k][3], j[k][4], j[k][5], residual[k]);
+        if (!solve(j, residual)) return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
+        for (int c = 0; c < kControls; ++c) u[c] += residual[c];
+        u[0] = std::max(0.0, u[0]);
+    }
+    return framesOf(u);
+}
+
+}  // namespace labbra
