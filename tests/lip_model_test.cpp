@@ -228,8 +228,13 @@ void roundTrip(const labbra::Face& face, const labbra::DeformRig& rig) {
         std::vector<glm::vec3> p, n;
         labbra::deform(rig, faps.value(), p, n);
         const labbra::ArticulatoryState measured = labbra::measureArticulation(face, p);
-        for (Articulator a : labbra::kArticulators)
+        for (Articulator a : {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL})
             EXPECT_NEAR(measured[a], t.target[a], 0.2) << labbra::toString(a);
+        // The jaw carries an opening lower lip: it opens, and the lower-lip FAPs stay at rest.
+        if (t.target[Articulator::LL] > 1.f) {
+            EXPECT_GT(faps.value()[3], 0.f);
+            EXPECT_EQ(faps.value()[52], 0.f);
+        }
     }
 }
 

@@ -95,31 +95,43 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
         for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin}) deformPositions(rig, data, positions, v, v + 1);
         return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin]);
     };
+    // The jaw carries the lower lip: when the lips open (LL >= 0) the jaw is solved from LL and
+    // the lower-lip FAPs stay at rest; for compression (LL < 0: the lower lip presses up) the jaw
+    // rests and the lower-lip FAPs raise the lip. JAW is therefore an output here (measured at
+    // 2.1): the table's JAW column is not a chin displacement that a real mandible reaches together
+    // with its LL (docs/lip_model.md).
+    const bool jawCarries = target[Articulator::LL] >= 0.f;
+    const std::array<int, 5> active = jawCarries ? std::array<int, 5>{0, 1, 3, 4, 5} : std::array<int, 5>{2, 1, 3, 4, 5};
+    constexpr Articulator kEquations[5] = {Articulator::LL, Articulator::UL, Articulator::LW, Articulator::UP, Articulator::LP};
     std::array<double, kControls> u{};
-    // Start from the jaw alone: open_jaw moves 2.1 down by value x MNS (exactly, see deform.cpp).
-    u[0] = std::max(0.0, double(target[Articulator::JAW]) / face.fapu.mnsMm);
+    if (jawCarries) u[0] = std::max(0.0, double(target[Articulator::LL]) / face.fapu.mnsMm * 0.6);
     for (int it = 0; it < options.iterations; ++it) {
         const ArticulatoryState s = state(u);
         std::array<double, kControls> residual{};
         double worst = 0.0;
-        for (int k = 0; k < kControls; ++k) {
-            residual[k] = target[kSolved[k]] - s[kSolved[k]];
-            if (k == 0 && u[0] <= 0.0 && residual[0] < 0.0) residual[0] = 0.0;  // the jaw is clamped at rest
-            worst = std::max(worst, std::fabs(residual[k]));
+        for (int k = 0; k < 5; ++k) {
+            residual[static_cast<size_t>(k)] = target[kEquations[k]] - s[kEquations[k]];
+            worst = std::max(worst, std::fabs(residual[static_cast<size_t>(k)]));
         }
         if (worst < options.toleranceMm) break;
         // Jacobian by finite differences on the face's own deformation (50 FAP units per control).
         std::array<std::array<double, kControls>, kControls> j{};
-        for (int c = 0; c < kControls; ++c) {
+        for (int k = 0; k < kControls; ++k) j[static_cast<size_t>(k)][static_cast<size_t>(k)] = 1.0;  // unused rows: identity
+        for (int c = 0; c < 5; ++c) {
             auto v = u;
-            const double h = c == 0 && u[0] < 50.0 ? 50.0 : (c == 0 ? -50.0 : 50.0);
-            v[c] += h;
+            const int control = active[static_cast<size_t>(c)];
+            v[static_cast<size_t>(control)] += 50.0;
             const ArticulatoryState sv = state(v);
-            for (int k = 0; k < kControls; ++k) j[k][c] = (sv[kSolved[k]] - s[kSolved[k]]) / h;
+            for (int k = 0; k < 5; ++k)
+                j[static_cast<size_t>(k)][static_cast<size_t>(c)] = (sv[kEquations[k]] - s[kEquations[k]]) / 50.0;
         }
-        if (std::getenv("LABBRA_DEBUG_ART")) for (int k = 0; k < kControls; ++k) std::fprintf(stderr, "J[%d] %g %g %g %g %g %g  r %g\n", k, j[k][0], j[k][1], j[k][2], j[k][3], j[k][4], j[k][5], residual[k]);
+        for (int k = 5; k < kControls; ++k) {
+            for (int c = 0; c < kControls; ++c) j[static_cast<size_t>(k)][static_cast<size_t>(c)] = c == k ? 1.0 : 0.0;
+            residual[static_cast<size_t>(k)] = 0.0;
+        }
+        for (int k = 0; k < 5; ++k) j[static_cast<size_t>(k)][5] = 0.0;
         if (!solve(j, residual)) return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
-        for (int c = 0; c < kControls; ++c) u[c] += residual[c];
+        for (int c = 0; c < 5; ++c) u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
         u[0] = std::max(0.0, u[0]);
     }
     return framesOf(u);

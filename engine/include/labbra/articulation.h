@@ -67,10 +67,11 @@ struct ArticulationFapOptions {
 };
 
 // The lip and jaw FAPs (3; 4, 5, 8-11, 51, 52, 55-58 vertical; 6, 7, 53, 54 width; 16, 17
-// protrusion) that put this face's lips at `target`, through its FAPUs and geometry: the same
-// millimetres give the same lip shape on heads of different sizes. Solved by Newton iterations on
-// the face's own deformer (only the feature-point vertices are evaluated), so the jaw rotation's
-// effect on the lower lip is accounted for. JAW < 0 is clamped (the jaw does not close past rest).
+// protrusion) that put this face's lips at `target` (UL, LL, LW, UP, LP; LH follows), through its
+// FAPUs and geometry: the same millimetres give the same lip shape on heads of different sizes.
+// Solved by Newton iterations on the face's own deformer (only the feature-point vertices are
+// evaluated). The jaw carries the lower lip (it is solved from LL; JAW is measured, not imposed);
+// for bilabial compression (LL < 0) the jaw rests and the lower-lip FAPs press the lip up.
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
                                     const ArticulationFapOptions& options = {});
 
