@@ -47,10 +47,6 @@ FapFrame framesOf(const std::array<double, kControls>& u) {
     return f;
 }
 
-// The articulators each control is solved against, in the same order.
-constexpr Articulator kSolved[kControls] = {Articulator::JAW, Articulator::UL, Articulator::LL,
-                                            Articulator::LW, Articulator::UP, Articulator::LP};
-
 bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<double, kControls>& x) {
     // Gaussian elimination with partial pivoting; a * x = x (in place).
     for (int c = 0; c < kControls; ++c) {
