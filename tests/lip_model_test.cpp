@@ -204,6 +204,30 @@ TEST(Fitter, FitsThePapersItemsAndRecoversTheConsonantTargets) {
     EXPECT_LT(std::sqrt(sq / double(n)), 0.3);
 }
 
+TEST(Fitter, TheModelSamplesAtAnyFrameRate) {
+    const auto& item = corpus().front();  // 'apa
+    labbra::fit::FitOptions options;
+    options.maxIterations = 600;
+    auto fit = labbra::fit::fitItem(item, options);
+    ASSERT_TRUE(fit.ok()) << fit.error().message;
+    const auto& lhFit = fit->parameters.front();
+    ASSERT_EQ(lhFit.articulator, Articulator::LH);
+    const auto& rep = item.repetitions[0];
+    for (double fps : {25.0, 30.0, 50.0, 60.0}) {
+        const auto samples = labbra::fit::sampleCurve(lhFit.curves[0], 0.0, rep.timeS.back(), fps);
+        ASSERT_EQ(samples.size(), static_cast<size_t>(std::floor(rep.timeS.back() * fps + 1e-9)) + 1);
+        for (size_t i = 0; i < samples.size(); ++i) {
+            const double t = double(i) / fps;
+            EXPECT_EQ(samples[i], static_cast<float>(lhFit.curves[0].evaluate(t)));
+            // And close to the recording between its 100 Hz samples (no resampling artefacts).
+            const size_t k = std::min(rep.timeS.size() - 2, static_cast<size_t>(t * 100.0));
+            const double u = (t - rep.timeS[k]) / (rep.timeS[k + 1] - rep.timeS[k]);
+            const double recorded = rep.mm[0][k] + (rep.mm[0][k + 1] - rep.mm[0][k]) * u;
+            EXPECT_NEAR(samples[i], recorded, 1.2) << fps << " fps, frame " << i;
+        }
+    }
+}
+
 TEST(Fitter, RefusesCurvesWithoutThreeExtrema) {
     labbra::fit::VcvItem item = corpus().front();
     // A consonant segment of 15 ms holds fewer than 3 samples at 100 Hz.

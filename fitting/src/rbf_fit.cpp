@@ -34,6 +34,15 @@ double CurveModel::evaluate(double t) const {
     return f;
 }
 
+std::vector<float> sampleCurve(const CurveModel& curve, double startS, double endS, double fps) {
+    std::vector<float> out;
+    if (!(fps > 0.0) || !(endS >= startS)) return out;
+    const auto n = static_cast<size_t>(std::floor((endS - startS) * fps + 1e-9)) + 1;
+    out.reserve(n);
+    for (size_t i = 0; i < n; ++i) out.push_back(static_cast<float>(curve.evaluate(startS + double(i) / fps)));
+    return out;
+}
+
 namespace {
 
 // Parametrisation, chosen for conditioning (engineering.md: free widths make amplitudes run away

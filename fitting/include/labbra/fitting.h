@@ -72,6 +72,10 @@ struct CurveModel {
     double evaluate(double t) const;
 };
 
+// Samples a fitted curve at any frame rate: frame i is evaluate(startS + i / fps), i.e. the
+// function itself, with no resampling of the 100 Hz data (a pure function of time).
+std::vector<float> sampleCurve(const CurveModel& curve, double startS, double endS, double fps);
+
 enum class Solver : uint8_t { Lbfgs, Bfgs };
 
 struct FitOptions {
