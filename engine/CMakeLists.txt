@@ -55,6 +55,7 @@ add_library(labbra
   src/scene.cpp
   src/articulation.cpp
   src/articulation_faps.cpp
+  src/lip_model.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)

@@ -9,6 +9,7 @@
 #include "labbra/animation.h"
 #include "labbra/articulation.h"
 #include "labbra/fitting.h"
+#include "labbra/lip_model.h"
 #include "labbra/face.h"
 #include "labbra/scene.h"
 #include "labbra/head.h"
@@ -100,7 +101,7 @@ TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
         const std::string bytes = ss.str();
         if (bytes.empty()) continue;
         const std::string text = bytes.substr(1);
-        switch (static_cast<unsigned char>(bytes[0]) % 7) {
+        switch (static_cast<unsigned char>(bytes[0]) % 8) {
             case 0: (void)labbra::parseZoneSet(text, "fuzz", d); break;
             case 1: (void)labbra::parseFaceDescription(text, "fuzz", 8); break;
             case 2: {
@@ -111,7 +112,8 @@ TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
             case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
             case 4: (void)labbra::parseScene(text, "fuzz"); break;
             case 5: (void)labbra::parsePhoneTargets(text, "fuzz"); break;
-            default: (void)labbra::fit::parseVcvRecording(text, "fuzz");
+            case 6: (void)labbra::fit::parseVcvRecording(text, "fuzz"); break;
+            default: (void)labbra::parseLipModel(text, "fuzz");
         }
         ++files;
     }

@@ -192,8 +192,15 @@ TEST(Fitter, FitsThePapersItemsAndRecoversTheConsonantTargets) {
             sq += pf.rmsMm * pf.rmsMm * double(samples);
             n += samples;
             if (pf.articulator == Articulator::LH) {
-                // The shared-consonant fit recovers the generator's target and its timing.
-                EXPECT_NEAR(pf.consonantValueMm, item.generatorConsonantTarget[Articulator::LH], 0.3);
+                // The shared-consonant fit recovers the generator's target where the consonant has
+                // an LH extremum of its own (for /l ʎ/ between /ˈa/ and /a/ LH only pauses on a
+                // falling slope, and the pause's time, hence its value, is not identifiable).
+                const float cLh = item.generatorConsonantTarget[Articulator::LH];
+                const bool clear = cLh < std::min(lh(item.v1.c_str()), lh(item.v2.c_str())) - 1.f ||
+                                   cLh > std::max(lh(item.v1.c_str()), lh(item.v2.c_str())) + 1.f;
+                if (clear) {
+                    EXPECT_NEAR(pf.consonantValueMm, cLh, 0.3);
+                }
                 // In the model's output too: its consonant kernels sit at the consonant target.
                 EXPECT_GE(pf.consonantFraction, 0.2 - 0.1);
                 EXPECT_LE(pf.consonantFraction, 0.45 + 0.1);
@@ -289,4 +296,35 @@ TEST(ArticulationToFaps, TheSameMillimetresOnASmallerHead) {
     auto rig = labbra::buildRig(face.value());
     ASSERT_TRUE(rig.ok());
     roundTrip(face.value(), rig.value());
+}
+
+#include "labbra/lip_model.h"
+
+TEST(LipModelFile, TheEngineLoadsWhatTheFitterWritesAndReproducesTheCurves) {
+    std::vector<labbra::fit::VcvItem> items = {corpus()[0]};  // 'apa
+    labbra::fit::FitOptions options;
+    options.maxIterations = 600;
+    auto fit = labbra::fit::fitItem(items[0], options);
+    ASSERT_TRUE(fit.ok()) << fit.error().message;
+    const std::string json = labbra::fit::modelJson({fit.value()}, items);
+    auto model = labbra::parseLipModel(json, "model.json");
+    ASSERT_TRUE(model.ok()) << model.error().message;
+    EXPECT_TRUE(model->syntheticCorpus);
+    ASSERT_EQ(model->items.count("'apa"), 1u);
+    // With each repetition's own segmentation, the shared model follows that repetition.
+    double sq = 0;
+    size_t n = 0;
+    for (const auto& rep : items[0].repetitions) {
+        const auto& s = rep.segmentation;
+        const std::array<double, 6> seg = {s.v1Start, s.v1End, s.cStart, s.cEnd, s.v2Start, s.v2End};
+        for (size_t i = 0; i < rep.timeS.size(); ++i) {
+            const double r = model->evaluate("'apa", Articulator::LH, seg, rep.timeS[i]) - rep.mm[0][i];
+            sq += r * r;
+            ++n;
+        }
+    }
+    EXPECT_LT(std::sqrt(sq / double(n)), 1.5);  // one shared curve for five varied repetitions
+    auto bad = labbra::parseLipModel(R"({"format":"labbra-lip-model","version":1,"items":[{"item":"x","v1":"a","c":"p","v2":"a","articulators":{"XX":{}}}]})", "m.json");
+    ASSERT_FALSE(bad.ok());
+    EXPECT_NE(bad.error().message.find("items[0].articulators.XX: unknown articulator"), std::string::npos);
 }

@@ -46,11 +46,18 @@ std::string modelJson(const std::vector<ItemFit>& fits, const std::vector<VcvIte
                     const double end = g == 0 ? s.v1End : g == 1 ? s.cEnd : s.v2End;
                     fraction += (pf.extremaS[r][static_cast<size_t>(g)] - start) / (end - start);
                 }
+                // One consistent fit: the consonant-shared one (its C kernels are common to all
+                // repetitions; its vowel kernels are averaged over them).
                 nlohmann::json kernels = nlohmann::json::array();
                 for (int k = 0; k < 3; ++k) {
-                    const Kernel& kk = pf.shared[static_cast<size_t>(g)][static_cast<size_t>(k)];
-                    kernels.push_back({{"offset_s", round6((k - 1) * step)}, {"lambda_mm", round6(kk.lambda)},
-                                       {"sigma_s", round6(kk.sigmaS)}});
+                    double lambda = 0.0, sigma = 0.0;
+                    for (const CurveModel& c : pf.curves) {
+                        lambda += c.kernels[static_cast<size_t>(3 * g + k)].lambda;
+                        sigma += c.kernels[static_cast<size_t>(3 * g + k)].sigmaS;
+                    }
+                    const double n = double(pf.curves.size());
+                    kernels.push_back({{"offset_s", round6((k - 1) * step)}, {"lambda_mm", round6(lambda / n)},
+                                       {"sigma_s", round6(sigma / n)}});
                 }
                 jp[groups[g]] = {{"extremum_fraction", round6(fraction / double(pf.extremaS.size()))}, {"kernels", kernels}};
             }

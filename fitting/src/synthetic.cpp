@@ -109,7 +109,11 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
                     {0.0, 0.0}, {tV1 - 0.17, 0.0}, {tV1, vary(tv1->target[ar])}, {tC, vary(ct[ar])},
                     {tV2, vary(tv2->target[ar])}, {tV2 + 0.2, 0.0}, {total + 1.0, 0.0}};
                 auto& out = rep.mm[static_cast<size_t>(ar)];
-                for (double t : rep.timeS) out.push_back(static_cast<float>(easeThrough(keys, t) + o.noiseMm * gauss(rng)));
+                // UL and LL are measured separately and LH is their sum: give each 1/sqrt(2) of
+                // the noise so that every channel, LH included, carries ~noiseMm.
+                const bool half = ar == Articulator::UL || ar == Articulator::LL;
+                const double sd = half ? o.noiseMm / std::sqrt(2.0) : o.noiseMm;
+                for (double t : rep.timeS) out.push_back(static_cast<float>(easeThrough(keys, t) + sd * gauss(rng)));
             }
             // LH is UL + LL by definition: keep the measured channels consistent (noise included).
             auto& lh = rep.mm[static_cast<size_t>(Articulator::LH)];

@@ -1,6 +1,6 @@
 // Fuzzes every parser of outside data: zones.json, regions.json, FAP assignments, animation
 // files, scene files, phone target tables and VCV recordings. The first byte picks the parser
-// (mod 7); the rest is the input.
+// (mod 8: ... 7 lip model); the rest is the input.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
@@ -8,6 +8,7 @@
 #include "labbra/animation.h"
 #include "labbra/articulation.h"
 #include "labbra/fitting.h"
+#include "labbra/lip_model.h"
 #include "labbra/face.h"
 #include "labbra/scene.h"
 #include "labbra/mpeg4.h"
@@ -31,7 +32,7 @@ const labbra::FaceDescription& smallDescription() {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (size == 0) return 0;
     const std::string_view text(reinterpret_cast<const char*>(data + 1), size - 1);
-    switch (data[0] % 7) {
+    switch (data[0] % 8) {
         case 0: (void)labbra::parseZoneSet(text, "fuzz", smallDescription()); break;
         case 1: (void)labbra::parseFaceDescription(text, "fuzz", 8); break;
         case 2: {
@@ -42,7 +43,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
         case 4: (void)labbra::parseScene(text, "fuzz"); break;
         case 5: (void)labbra::parsePhoneTargets(text, "fuzz"); break;
-        default: (void)labbra::fit::parseVcvRecording(text, "fuzz");
+        case 6: (void)labbra::fit::parseVcvRecording(text, "fuzz"); break;
+        default: (void)labbra::parseLipModel(text, "fuzz");
     }
     return 0;
 }

@@ -79,7 +79,9 @@ std::vector<float> sampleCurve(const CurveModel& curve, double startS, double en
 enum class Solver : uint8_t { Lbfgs, Bfgs };
 
 struct FitOptions {
-    Solver solver = Solver::Lbfgs;
+    // BFGS: 4x faster and more accurate than LBFGS on these 66-parameter problems
+    // (benchmarks/results/2026-12-13-fit-2vcpu.md).
+    Solver solver = Solver::Bfgs;
     int maxIterations = 2000;
     bool isValid(std::string* why) const;
 };
