@@ -12,24 +12,26 @@ namespace {
 FeaturePointId fpId(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)}; }
 
 struct FpVertices {
-    uint32_t upper, lower, left, right, chin;
+    uint32_t upper, lower, left, right, chin, innerUpper, innerLower;
 };
 
 FpVertices fpVertices(const Face& face) {
     auto v = [&](int g, int i) { return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]); };
-    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1)};
+    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3)};
 }
 
 ArticulatoryState measure(const Face& face, const FpVertices& fp, glm::vec3 upper, glm::vec3 lower, glm::vec3 left,
-                          glm::vec3 right, glm::vec3 chin) {
+                          glm::vec3 right, glm::vec3 chin, glm::vec3 innerUpper, glm::vec3 innerLower) {
     const auto& rest = face.mesh.positions;
     ArticulatoryState s;
     s[Articulator::UL] = upper.y - rest[fp.upper].y;
     s[Articulator::LL] = rest[fp.lower].y - lower.y;
     s[Articulator::LH] = s[Articulator::UL] + s[Articulator::LL];
     s[Articulator::LW] = (left.x - right.x) - (rest[fp.left].x - rest[fp.right].x);
-    s[Articulator::UP] = upper.z - rest[fp.upper].z;
-    s[Articulator::LP] = lower.z - rest[fp.lower].z;
+    // Protrusion of the lip body: the mean forward motion of its outer and inner midpoints (a marker
+    // on the vermilion sits between the two; the border alone would let the lip fold over it).
+    s[Articulator::UP] = 0.5f * ((upper.z - rest[fp.upper].z) + (innerUpper.z - rest[fp.innerUpper].z));
+    s[Articulator::LP] = 0.5f * ((lower.z - rest[fp.lower].z) + (innerLower.z - rest[fp.innerLower].z));
     s[Articulator::JAW] = rest[fp.chin].y - chin.y;
     return s;
 }
@@ -73,12 +75,13 @@ bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<do
 
 ArticulatoryState measureArticulation(const Face& face, std::span<const glm::vec3> positions) {
     const FpVertices fp = fpVertices(face);
-    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin]);
+    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin],
+                   positions[fp.innerUpper], positions[fp.innerLower]);
 }
 
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
                                     const ArticulationFapOptions& options) {
-    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}})
+    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}})
         if (!face.hasFeaturePoint(fpId(g, i)))
             return makeError(face.name + ": articulation needs feature point " + std::to_string(g) + "." + std::to_string(i));
     for (int n : {3, 4, 5, 6, 7, 8, 9, 10, 11, 16, 17, 51, 52, 53, 54, 55, 56, 57, 58})
@@ -88,8 +91,10 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     // Only the feature-point vertices are evaluated: deformPositions works on vertex ranges.
     auto state = [&](const std::array<double, kControls>& u) {
         const gpu::FrameData data = makeFrameData(rig, framesOf(u));
-        for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin}) deformPositions(rig, data, positions, v, v + 1);
-        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin]);
+        for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin, fp.innerUpper, fp.innerLower})
+            deformPositions(rig, data, positions, v, v + 1);
+        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin],
+                       positions[fp.innerUpper], positions[fp.innerLower]);
     };
     // The jaw carries the lower lip: when the lips open (LL >= 0) the jaw is solved from LL and
     // the lower-lip FAPs stay at rest; for compression (LL < 0: the lower lip presses up) the jaw

@@ -58,7 +58,8 @@ namespace labbra {
 
 // Measures the articulation of a deformed face from its feature points, relative to its neutral
 // face: UL = rise of 8.1 (outer upper lip midpoint), LL = drop of 8.2, LH = UL + LL, LW = change of
-// the 8.3-8.4 distance (outer corners), UP / LP = forward motion of 8.1 / 8.2, JAW = drop of 2.1.
+// the 8.3-8.4 distance (outer corners), UP / LP = mean forward motion of the outer and inner lip
+// midpoints (8.1 and 2.2 / 8.2 and 2.3: where a vermilion marker sits), JAW = drop of 2.1.
 ArticulatoryState measureArticulation(const Face& face, std::span<const glm::vec3> positions);
 
 struct ArticulationFapOptions {
