@@ -6,13 +6,10 @@
 
 #include <gtest/gtest.h>
 
-#include "labbra/animation.h"
-#include "labbra/articulation.h"
-#include "labbra/fitting.h"
-#include "labbra/lip_model.h"
 #include "labbra/face.h"
 #include "labbra/scene.h"
 #include "labbra/head.h"
+#include "fuzz/parse_any.h"
 #include "test_support.h"
 
 namespace {
@@ -87,35 +84,15 @@ TEST(FaceDescriptionFile, RoundTripsAndRejectsInconsistentData) {
 }
 
 TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
-    // The same dispatch as tests/fuzz/face_data_fuzzer.cpp: the first byte picks the parser.
-    labbra::FaceDescription d;
-    d.regionNames = {"upper_lip", "lower_lip", "eyeball_l"};
-    d.vertexRegion = {0, 0, 1, 1, 2, 2, 2, 2};
-    for (int i = 0; i < labbra::kFeaturePointCount; ++i) d.featurePointVertex[i] = i % 8;
-    d.pivots["eyeball_l"] = {32.f, 13.f, 70.f};
+    // The fuzzer's own dispatch (tests/fuzz/parse_any.h) over every seed and regression input.
     size_t files = 0;
     for (const auto& entry : std::filesystem::directory_iterator(std::string(LABBRA_SOURCE_DIR) + "/tests/fuzz/corpus")) {
         std::ifstream in(entry.path(), std::ios::binary);
         std::stringstream ss;
         ss << in.rdbuf();
         const std::string bytes = ss.str();
-        if (bytes.empty()) continue;
-        const std::string text = bytes.substr(1);
-        switch (static_cast<unsigned char>(bytes[0]) % 8) {
-            case 0: (void)labbra::parseZoneSet(text, "fuzz", d); break;
-            case 1: (void)labbra::parseFaceDescription(text, "fuzz", 8); break;
-            case 2: {
-                labbra::FapFrame frame;
-                (void)labbra::parseFapAssignment(text, frame);
-                break;
-            }
-            case 3: (void)labbra::parseAnimation(text, "fuzz"); break;
-            case 4: (void)labbra::parseScene(text, "fuzz"); break;
-            case 5: (void)labbra::parsePhoneTargets(text, "fuzz"); break;
-            case 6: (void)labbra::fit::parseVcvRecording(text, "fuzz"); break;
-            default: (void)labbra::parseLipModel(text, "fuzz");
-        }
+        labbra::fuzz::parseAny(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
         ++files;
     }
-    EXPECT_GE(files, 8u);
+    EXPECT_GE(files, 15u);
 }
