@@ -10,6 +10,23 @@
 
 using labbra::test::defaultHead;
 
+namespace {
+
+// A validating renderer with the default head's mesh and rig uploaded.
+std::unique_ptr<labbra::Renderer> riggedRenderer() {
+    const auto& head = defaultHead();
+    labbra::RendererOptions ro;
+    ro.validation = true;
+    auto renderer = labbra::Renderer::create(ro);
+    EXPECT_TRUE(renderer.ok()) << (renderer.ok() ? "" : renderer.error().message);
+    if (!renderer.ok()) return nullptr;
+    EXPECT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
+    EXPECT_TRUE(renderer.value()->setRig(head.rig).ok());
+    return std::move(renderer.value());
+}
+
+}  // namespace
+
 TEST(GpuDeform, BitExactWithTheCpuReference) {
     const auto& head = defaultHead();
     labbra::GpuCheckOptions options;
@@ -24,12 +41,8 @@ TEST(GpuDeform, BitExactWithTheCpuReference) {
 
 TEST(GpuDeform, RenderedFromTheComputeBufferEqualsTheCpuPath) {
     const auto& head = defaultHead();
-    labbra::RendererOptions ro;
-    ro.validation = true;
-    auto renderer = labbra::Renderer::create(ro);
-    ASSERT_TRUE(renderer.ok()) << renderer.error().message;
-    ASSERT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
-    ASSERT_TRUE(renderer.value()->setRig(head.rig).ok());
+    auto renderer = riggedRenderer();
+    ASSERT_TRUE(renderer);
     labbra::FapFrame frame;
     frame[3] = 500.f;
     frame[12] = frame[13] = 120.f;
@@ -39,19 +52,19 @@ TEST(GpuDeform, RenderedFromTheComputeBufferEqualsTheCpuPath) {
     o.width = o.height = 160;
     for (labbra::View view : {labbra::View::Front, labbra::View::Profile}) {
         o.view = view;
-        auto gpu = renderer.value()->renderFrame(frame, o);
+        auto gpu = renderer->renderFrame(frame, o);
         ASSERT_TRUE(gpu.ok()) << gpu.error().message;
         std::vector<glm::vec3> p, n;
         labbra::deform(head.rig, frame, p, n);
-        auto cpu = renderer.value()->render(p, n, o);
+        auto cpu = renderer->render(p, n, o);
         ASSERT_TRUE(cpu.ok());
         EXPECT_EQ(gpu->rgba, cpu->rgba);
         // Frames are identical run after run.
-        auto again = renderer.value()->renderFrame(frame, o);
+        auto again = renderer->renderFrame(frame, o);
         ASSERT_TRUE(again.ok());
         EXPECT_EQ(again->rgba, gpu->rgba);
     }
-    for (const auto& m : renderer.value()->validationMessages()) ADD_FAILURE() << "validation: " << m;
+    for (const auto& m : renderer->validationMessages()) ADD_FAILURE() << "validation: " << m;
 }
 
 TEST(GpuDeform, RefusesAMismatchedRig) {
@@ -70,13 +83,8 @@ TEST(GpuDeform, RefusesAMismatchedRig) {
 
 TEST(GpuDeform, BatchedFramesEqualSingleFrames) {
     // Up to 8 frames share one submission; each must equal the frame rendered alone.
-    const auto& head = defaultHead();
-    labbra::RendererOptions ro;
-    ro.validation = true;
-    auto renderer = labbra::Renderer::create(ro);
-    ASSERT_TRUE(renderer.ok()) << renderer.error().message;
-    ASSERT_TRUE(renderer.value()->setMesh(head.face.mesh).ok());
-    ASSERT_TRUE(renderer.value()->setRig(head.rig).ok());
+    auto renderer = riggedRenderer();
+    ASSERT_TRUE(renderer);
     std::vector<labbra::FapFrame> frames(11);
     for (size_t i = 0; i < frames.size(); ++i) {
         frames[i][3] = 60.f * float(i);
@@ -85,14 +93,14 @@ TEST(GpuDeform, BatchedFramesEqualSingleFrames) {
     }
     labbra::RenderOptions o;
     o.width = o.height = 96;
-    auto batch = renderer.value()->renderFrames(frames, o);
+    auto batch = renderer->renderFrames(frames, o);
     ASSERT_TRUE(batch.ok()) << batch.error().message;
     ASSERT_EQ(batch->size(), frames.size());
     for (size_t i = 0; i < frames.size(); ++i) {
-        auto single = renderer.value()->renderFrame(frames[i], o);
+        auto single = renderer->renderFrame(frames[i], o);
         ASSERT_TRUE(single.ok());
         EXPECT_EQ(single->rgba, batch.value()[i].rgba) << "frame " << i;
     }
     EXPECT_NE(batch.value()[0].rgba, batch.value()[10].rgba);
-    for (const auto& m : renderer.value()->validationMessages()) ADD_FAILURE() << "validation: " << m;
+    for (const auto& m : renderer->validationMessages()) ADD_FAILURE() << "validation: " << m;
 }

@@ -497,13 +497,8 @@ struct Renderer::Impl {
         LABBRA_VK(vkAllocateCommandBuffers(device, &cba, &commandBuffer), "vkAllocateCommandBuffers");
         VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
         LABBRA_VK(vkCreateFence(device, &fci, nullptr, &fence), "vkCreateFence");
-        VkShaderModuleCreateInfo sm{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
-        sm.codeSize = sizeof(face_vert_spv);
-        sm.pCode = face_vert_spv;
-        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &vert), "vkCreateShaderModule");
-        sm.codeSize = sizeof(face_frag_spv);
-        sm.pCode = face_frag_spv;
-        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &frag), "vkCreateShaderModule");
+        if (auto st = createModule(face_vert_spv, sizeof(face_vert_spv), vert); !st) return st;
+        if (auto st = createModule(face_frag_spv, sizeof(face_frag_spv), frag); !st) return st;
         VkPushConstantRange pc{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112};
         VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
         pl.pushConstantRangeCount = 1;
@@ -512,14 +507,17 @@ struct Renderer::Impl {
         return initCompute();
     }
 
-    Status initCompute() {
+    Status createModule(const uint32_t* code, size_t bytes, VkShaderModule& out) {
         VkShaderModuleCreateInfo sm{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
-        sm.codeSize = sizeof(deform_comp_spv);
-        sm.pCode = deform_comp_spv;
-        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &deformModule), "vkCreateShaderModule");
-        sm.codeSize = sizeof(normals_comp_spv);
-        sm.pCode = normals_comp_spv;
-        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &normalsModule), "vkCreateShaderModule");
+        sm.codeSize = bytes;
+        sm.pCode = code;
+        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &out), "vkCreateShaderModule");
+        return {};
+    }
+
+    Status initCompute() {
+        if (auto st = createModule(deform_comp_spv, sizeof(deform_comp_spv), deformModule); !st) return st;
+        if (auto st = createModule(normals_comp_spv, sizeof(normals_comp_spv), normalsModule); !st) return st;
         VkDescriptorSetLayoutBinding bindings[kComputeBindings]{};
         for (uint32_t i = 0; i < kComputeBindings; ++i)
             bindings[i] = {i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
@@ -535,12 +533,8 @@ struct Renderer::Impl {
         pl.pushConstantRangeCount = 1;
         pl.pPushConstantRanges = &pc;
         LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &computeLayout), "vkCreatePipelineLayout");
-        sm.codeSize = sizeof(face_normals_comp_spv);
-        sm.pCode = face_normals_comp_spv;
-        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &faceNormalsModule), "vkCreateShaderModule");
-        sm.codeSize = sizeof(morph_comp_spv);
-        sm.pCode = morph_comp_spv;
-        LABBRA_VK(vkCreateShaderModule(device, &sm, nullptr, &morphModule), "vkCreateShaderModule");
+        if (auto st = createModule(face_normals_comp_spv, sizeof(face_normals_comp_spv), faceNormalsModule); !st) return st;
+        if (auto st = createModule(morph_comp_spv, sizeof(morph_comp_spv), morphModule); !st) return st;
         for (auto [module, out] : {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline},
                                    std::pair{morphModule, &morphPipeline}, std::pair{faceNormalsModule, &faceNormalsPipeline}}) {
             VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
