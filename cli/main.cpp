@@ -2,6 +2,7 @@
 // arguments, calls one library function and prints its Summary. Errors go to stderr with a
 // non-zero exit code.
 #include <chrono>
+#include <functional>
 #include <cstdio>
 #include <filesystem>
 #include <cstring>
@@ -20,6 +21,7 @@
 #include "labbra/mpeg4.h"
 #include "labbra/pose.h"
 #include "labbra/scene.h"
+#include "labbra/speak.h"
 #include "labbra/video.h"
 
 #include <malloc.h>
@@ -35,6 +37,11 @@ usage:
   labbra render (ANIMATION.json | --demo SECONDS) [--scene SCENE.json] [--layout single|side-by-side]
               [--view V] [--size WxH] [--supersample N] [--fps F] [--audio A.wav] [--validate]
               -o OUT.mp4|OUT_DIR/
+  labbra say (TEXT | --text-file FILE|- | --align AUDIO.wav PHONES.(TextGrid|segs|pho|lab))
+             [--voice pc|lp] [--fps F] [--view front|profile|three-quarter|both] [--size WxH]
+             [--model rbf|cohen-massaro] [--slow F] [--captions phones|words] [--still] [--seed N]
+             [--scene SCENE.json] [--supersample N] [--validate]
+             -o OUT.mp4|OUT_DIR/ [--fap OUT.fap] [--tracks OUT.csv] [--wav OUT.wav]
   labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--scene SCENE.json] [--view front|profile|three-quarter]
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
@@ -93,6 +100,136 @@ std::string formatDuration(double s) {
     char b[32];
     std::snprintf(b, sizeof b, "%d:%02d", int(s) / 60, int(s) % 60);
     return b;
+}
+
+// A progress bar on stderr when it is a terminal.
+std::function<void(const labbra::RenderProgress&)> progressBar() {
+    const bool tty = isatty(2);
+    return [tty](const labbra::RenderProgress& p) {
+        if (!tty) return;
+        const double rate = p.elapsedS > 0 ? p.framesDone / p.elapsedS : 0.0;
+        const double left = rate > 0 ? (p.frameCount - p.framesDone) / rate : 0.0;
+        const int width = 30, filled = p.frameCount ? width * p.framesDone / p.frameCount : width;
+        std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f fps  %s left ", std::string(size_t(filled), '#').c_str(),
+                     std::string(size_t(width - filled), '.').c_str(), p.framesDone, p.frameCount, rate,
+                     formatDuration(left).c_str());
+        if (p.framesDone == p.frameCount) std::fputc('\n', stderr);
+    };
+}
+
+bool parseNumber(const std::string* v, double lo, double hi, double& out) {
+    if (!v) return false;
+    try {
+        size_t used = 0;
+        out = std::stod(*v, &used);
+        return used == v->size() && out >= lo && out <= hi;
+    } catch (...) {
+        return false;
+    }
+}
+
+int cmdSay(const std::vector<std::string>& args) {
+    auto scene = loadScene(args);
+    if (!scene) return fail(scene.error().message);
+    labbra::SayOptions options;
+    options.render = scene->render;
+    options.layout = scene->layout;
+    bool haveText = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        double number = 0;
+        if (a == "--scene") {
+            ++i;
+        } else if (a == "--voice") {
+            const std::string* v = value();
+            if (!v || (*v != "pc" && *v != "lp")) return fail("--voice must be pc (male) or lp (female)");
+            options.festival.voice = *v;
+        } else if (a == "--fps") {
+            if (!parseNumber(value(), 1, 240, number)) return fail("--fps expects a frame rate in [1, 240]");
+            options.fps = number;
+        } else if (a == "--view") {
+            const std::string* v = value();
+            if (v && *v == "both") {
+                options.layout = labbra::Layout::SideBySide;
+                continue;
+            }
+            auto view = v ? labbra::parseView(*v) : std::nullopt;
+            if (!view) return fail("--view must be front, profile, three-quarter or both");
+            options.layout = labbra::Layout::Single;
+            options.render.view = *view;
+        } else if (a == "--size") {
+            const std::string* v = value();
+            if (!v || !parseSize(*v, options.render.width, options.render.height)) return fail("--size expects WxH, e.g. 512x512");
+        } else if (a == "--supersample") {
+            if (!parseNumber(value(), 1, 4, number)) return fail("--supersample expects 1, 2, 3 or 4");
+            options.render.supersample = int(number);
+        } else if (a == "--model") {
+            const std::string* v = value();
+            if (v && *v == "rbf") options.coarticulation.model = labbra::CoarticulationModel::Rbf;
+            else if (v && *v == "cohen-massaro") options.coarticulation.model = labbra::CoarticulationModel::CohenMassaro;
+            else return fail("--model must be rbf or cohen-massaro");
+        } else if (a == "--slow") {
+            if (!parseNumber(value(), 0.1, 1.0, number)) return fail("--slow expects a fraction of the normal speed in [0.1, 1], e.g. 0.5");
+            options.slow = number;
+        } else if (a == "--captions") {
+            const std::string* v = value();
+            if (v && *v == "phones") options.captions = labbra::Captions::Phones;
+            else if (v && *v == "words") options.captions = labbra::Captions::Words;
+            else return fail("--captions must be phones or words");
+        } else if (a == "--still") {
+            options.still = true;
+        } else if (a == "--seed") {
+            if (!parseNumber(value(), 0, 4294967295.0, number) || number != double(uint32_t(number))) return fail("--seed expects a whole number");
+            options.liveliness.seed = uint32_t(number);
+        } else if (a == "--validate") {
+            options.validation = true;
+        } else if (a == "-o" || a == "--output") {
+            const std::string* v = value();
+            if (!v) return fail("-o needs an .mp4 file or a directory");
+            options.output = *v;
+        } else if (a == "--fap" || a == "--tracks" || a == "--wav") {
+            const std::string* v = value();
+            if (!v) return fail(a + " needs a file name");
+            (a == "--fap" ? options.fapPath : a == "--tracks" ? options.tracksPath : options.wavPath) = *v;
+        } else if (a == "--align") {
+            if (i + 2 >= args.size()) return fail("--align needs AUDIO.wav and PHONES.(TextGrid|segs|pho|lab)");
+            options.alignAudioPath = args[++i];
+            options.alignPath = args[++i];
+        } else if (a == "--text-file") {
+            const std::string* v = value();
+            if (!v) return fail("--text-file needs a file name, or - for standard input");
+            if (haveText) return fail("say: give the text once");
+            if (*v == "-") {
+                std::stringstream ss;
+                ss << std::cin.rdbuf();
+                options.text = ss.str();
+                options.textSource = "stdin";
+            } else {
+                std::string error;
+                auto text = readText(*v, error);
+                if (!text) return fail(error);
+                options.text = *text;
+                options.textSource = *v;
+            }
+            haveText = true;
+        } else if (!a.empty() && a[0] != '-' && !haveText) {
+            options.text = a;
+            haveText = true;
+        } else {
+            return fail("say: unknown argument '" + a + "'\n" + kUsage);
+        }
+    }
+    if (haveText && options.text.empty()) return fail(options.textSource + ": the text is empty (nothing to say)");
+    options.onProgress = progressBar();
+    auto summary = labbra::say(options);
+    if (!summary) return fail(summary.error().message);
+    for (const std::string& w : summary->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
+    std::printf("said %d phones in %d utterance%s: %.2f s of audio, %d frames at %g fps (%.2f s) in %.1f s (%s)\n",
+                summary->phones, summary->utterances, summary->utterances == 1 ? "" : "s", summary->audioS, summary->frames,
+                options.fps, summary->videoS, summary->wallS, summary->deviceName.c_str());
+    for (const std::string& f : summary->written) std::printf("wrote %s\n", f.c_str());
+    return 0;
 }
 
 int cmdRender(const std::vector<std::string>& args) {
@@ -169,17 +306,7 @@ int cmdRender(const std::vector<std::string>& args) {
     if (!animation) return fail("render: give an animation file (.json) or --demo SECONDS");
     options.animation = std::move(*animation);
     if (fps > 0.0) options.animation.fps = fps;
-    const bool tty = isatty(2);
-    options.onProgress = [tty](const labbra::RenderProgress& p) {
-        if (!tty) return;
-        const double rate = p.elapsedS > 0 ? p.framesDone / p.elapsedS : 0.0;
-        const double left = rate > 0 ? (p.frameCount - p.framesDone) / rate : 0.0;
-        const int width = 30, filled = p.frameCount ? width * p.framesDone / p.frameCount : width;
-        std::fprintf(stderr, "\r[%s%s] %d/%d frames  %.1f fps  %s left ", std::string(size_t(filled), '#').c_str(),
-                     std::string(size_t(width - filled), '.').c_str(), p.framesDone, p.frameCount, rate,
-                     formatDuration(left).c_str());
-        if (p.framesDone == p.frameCount) std::fputc('\n', stderr);
-    };
+    options.onProgress = progressBar();
     auto summary = labbra::renderAnimation(options);
     if (!summary) return fail(summary.error().message);
     std::printf("wrote %s: %d frames at %g fps in %.1f s (%.2fx real time, %s)\n", summary->output.c_str(),
@@ -468,6 +595,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> args(argv + 2, argv + argc);
     if (command == "pose") return cmdPose(args);
     if (command == "render") return cmdRender(args);
+    if (command == "say") return cmdSay(args);
     if (command == "faps") return cmdFaps(args);
     if (command == "generate-head") return cmdGenerateHead(args);
     if (command == "check") return cmdCheck(args);

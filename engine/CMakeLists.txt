@@ -19,7 +19,8 @@ set(LABBRA_EMBEDDED "")
 foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
              "default_head_regions_json=engine/data/default_head/regions.json"
              "default_scene_json=scenes/default.json"
-             "italian_targets_csv=engine/data/italian/targets.csv")
+             "italian_targets_csv=engine/data/italian/targets.csv"
+             "italian_lip_model_json=engine/data/italian/lip_model.json")
   string(REPLACE "=" ";" parts "${pair}")
   list(GET parts 0 symbol)
   list(GET parts 1 input)
@@ -36,7 +37,8 @@ set(embedded_header ${CMAKE_BINARY_DIR}/generated/embedded_data.h)
 file(WRITE ${embedded_header}.in
   "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n"
   "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n"
-  "#include \"default_scene_json.inc\"\n#include \"italian_targets_csv.inc\"\n}\n")
+  "#include \"default_scene_json.inc\"\n#include \"italian_targets_csv.inc\"\n"
+  "#include \"italian_lip_model_json.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 add_library(labbra
@@ -56,6 +58,12 @@ add_library(labbra
   src/articulation.cpp
   src/articulation_faps.cpp
   src/lip_model.cpp
+  src/alignment.cpp
+  src/italian_text.cpp
+  src/festival.cpp
+  src/coarticulation.cpp
+  src/fap_stream.cpp
+  src/speak.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)

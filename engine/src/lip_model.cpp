@@ -60,9 +60,10 @@ Result<LipModel> parseLipModel(std::string_view text, std::string_view source) {
                 for (int g = 0; g < 3; ++g) {
                     const std::string gp = json::join(ap, groups[g]);
                     const json::Json& jg = json::member(it.value(), groups[g], ap);
-                    json::onlyKeys(jg, gp, {"extremum_fraction", "kernels"});
+                    json::onlyKeys(jg, gp, {"extremum_fraction", "value_mm", "kernels"});
                     LipExtremum& e = extrema[static_cast<size_t>(g)];
                     e.fraction = json::numberIn(json::member(jg, "extremum_fraction", gp), json::join(gp, "extremum_fraction"), -1, 2);
+                    e.valueMm = json::numberIn(json::member(jg, "value_mm", gp), json::join(gp, "value_mm"), -200, 200);
                     const json::Json& ks = json::member(jg, "kernels", gp);
                     if (!ks.is_array() || ks.size() != 3) throw json::FieldError{json::join(gp, "kernels") + ": expected 3 kernels"};
                     for (size_t k = 0; k < 3; ++k) {

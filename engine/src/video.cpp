@@ -33,6 +33,7 @@ bool AnimationRenderOptions::isValid(std::string* why) const {
     if (auto st = animation.validate(); !st) return fail(st.error().message);
     if (crf < 0 || crf > 51) return fail("crf must be in [0, 51]");
     if (!audioPath.empty() && !output.ends_with(".mp4")) return fail("an audio track needs an .mp4 output");
+    if (!audioFilter.empty() && audioPath.empty()) return fail("an audio filter needs an audio track");
     return render.isValid(why);
 }
 
@@ -60,7 +61,11 @@ public:
                                          "-r", fpsText, "-i", "-"};
         if (!o.audioPath.empty()) args.insert(args.end(), {"-i", o.audioPath});
         args.insert(args.end(), {"-map", "0:v"});
-        if (!o.audioPath.empty()) args.insert(args.end(), {"-map", "1:a", "-c:a", "aac", "-b:a", "160k"});
+        if (!o.audioPath.empty()) {
+            args.insert(args.end(), {"-map", "1:a"});
+            if (!o.audioFilter.empty()) args.insert(args.end(), {"-af", o.audioFilter});
+            args.insert(args.end(), {"-c:a", "aac", "-b:a", "160k"});
+        }
         args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", std::to_string(o.crf),
                                  "-pix_fmt", "yuv420p", "-r", fpsText, "-movflags", "+faststart",
                                  "-f", "mp4", tmpPath});
@@ -139,9 +144,10 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
         fs::create_directories(options.output, ec);
         if (!fs::is_directory(options.output, ec)) return makeError(options.output + ": cannot create the directory");
     }
-    auto setup = makeFaceRenderer(options.zonesPath, options.validation);
-    if (!setup) return setup.error();
-    Renderer& renderer = *setup->renderer;
+    Result<FaceRenderer> setup = options.faceRenderer ? Result<FaceRenderer>(makeError("unused"))
+                                                      : makeFaceRenderer(options.zonesPath, options.validation);
+    if (!options.faceRenderer && !setup) return setup.error();
+    Renderer& renderer = options.faceRenderer ? *options.faceRenderer->renderer : *setup->renderer;
 
     const int frameCount = options.animation.frameCount();
     const int tileW = options.render.width, tileH = options.render.height;
@@ -191,7 +197,10 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
     for (int first = 0; first < frameCount && renderStatus.ok(); first += kBatch) {
         const int count = std::min(kBatch, frameCount - first);
         std::vector<FapFrame> frames;
-        for (int f = first; f < first + count; ++f) frames.push_back(options.animation.evaluate(options.animation.frameTime(f)));
+        for (int f = first; f < first + count; ++f) {
+            const double t = options.animation.frameTime(f);
+            frames.push_back(options.frames ? options.frames(t) : options.animation.evaluate(t));
+        }
         std::vector<Image> images;
         if (options.layout == Layout::SideBySide) {
             RenderOptions front = options.render, profile = options.render;
@@ -218,6 +227,8 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
             if (!a) { renderStatus = a.error(); break; }
             images = std::move(a.value());
         }
+        if (options.overlay)
+            for (int i = 0; i < count; ++i) options.overlay(first + i, options.animation.frameTime(first + i), images[size_t(i)]);
         for (int i = 0; i < count; ++i) {
             {
                 std::unique_lock lock(queue.mutex);

@@ -22,7 +22,8 @@ std::string modelJson(const std::vector<ItemFit>& fits, const std::vector<VcvIte
     root["comment"] =
         "RBF lip model (seed paper section 4): per item and articulator, for each extremum (V1, C, V2) the "
         "three kernels shared by the repetitions. offset_s is the kernel centre relative to the extremum; "
-        "extremum_fraction is where the extremum falls within its acoustic segment (mean of repetitions).";
+        "extremum_fraction is where the extremum falls within its acoustic segment and value_mm the fitted "
+        "curve there (means of repetitions).";
     bool synthetic = false;
     nlohmann::json jitems = nlohmann::json::array();
     for (size_t i = 0; i < fits.size(); ++i) {
@@ -56,10 +57,18 @@ std::string modelJson(const std::vector<ItemFit>& fits, const std::vector<VcvIte
                         sigma += c.kernels[static_cast<size_t>(3 * g + k)].sigmaS;
                     }
                     const double n = double(pf.curves.size());
+                    // A kernel the fit widened without bound is a constant baseline: at 1000 s it is
+                    // flat to 1e-6 over any utterance, and the file stays in range.
                     kernels.push_back({{"offset_s", round6((k - 1) * step)}, {"lambda_mm", round6(lambda / n)},
-                                       {"sigma_s", round6(sigma / n)}});
+                                       {"sigma_s", round6(std::min(sigma / n, 1000.0))}});
                 }
-                jp[groups[g]] = {{"extremum_fraction", round6(fraction / double(pf.extremaS.size()))}, {"kernels", kernels}};
+                // The fitted curve at the extremum (mean of repetitions): the phone's target in this
+                // context, which the coarticulation model places in any utterance.
+                double value = 0.0;
+                for (size_t r = 0; r < pf.curves.size(); ++r) value += pf.curves[r].evaluate(pf.extremaS[r][static_cast<size_t>(g)]);
+                jp[groups[g]] = {{"extremum_fraction", round6(fraction / double(pf.extremaS.size()))},
+                                 {"value_mm", round6(value / double(pf.curves.size()))},
+                                 {"kernels", kernels}};
             }
             params[std::string(toString(pf.articulator))] = jp;
         }

@@ -51,6 +51,10 @@ namespace {
 // nearly coincident kernels of an extremum (10 ms apart) from trading huge opposite amplitudes.
 constexpr double kSigma0 = 0.06;  // s
 constexpr double kRidge = 1e-3;   // per kernel, in mm^2 of cost per mm^2 of lambda
+// A weak prior on the log-width: without it a kernel centred on a sample can shrink to a spike
+// that fits that sample's noise (sigma -> 0), or widen into a constant (sigma -> infinity); with
+// it a width moves from kSigma0 only as far as the data pay for.
+constexpr double kWidthPrior = 0.02;  // mm^2 of cost per unit of s^2
 
 double sigmaOf(double s) { return kSigma0 * std::exp(s); }
 
@@ -108,8 +112,11 @@ public:
             }
         }
         for (int at = 0; at < n; at += 2) {
-            total += kRidge * p[at] * p[at];
-            if (gradient) gradient[at] += 2.0 * kRidge * p[at];
+            total += kRidge * p[at] * p[at] + kWidthPrior * p[at + 1] * p[at + 1];
+            if (gradient) {
+                gradient[at] += 2.0 * kRidge * p[at];
+                gradient[at + 1] += 2.0 * kWidthPrior * p[at + 1];
+            }
         }
         *cost = total;
         return std::isfinite(total);

@@ -18,6 +18,7 @@ struct LipKernel {
 
 struct LipExtremum {
     double fraction = 0.5;  // where the extremum falls in its acoustic segment (0..1)
+    double valueMm = 0.0;   // the fitted curve at the extremum: the phone's target in this context
     std::array<LipKernel, 3> kernels;
 };
 

@@ -11,6 +11,8 @@
 
 namespace labbra {
 
+struct FaceRenderer;  // pose.h
+
 enum class Layout : uint8_t {
     Single,      // the RenderOptions view
     SideBySide,  // front and profile next to each other (each RenderOptions' size)
@@ -23,13 +25,20 @@ struct RenderProgress {
 };
 
 struct AnimationRenderOptions {
+    // The FAPs of each frame: animation.evaluate(t), or `frames(t)` when set (a speech animation);
+    // animation.fps and animation.durationS give the frame count either way.
     FapAnimation animation;
+    std::function<FapFrame(double timeS)> frames;
+    // Drawn onto each finished frame (captions); frame index and its time.
+    std::function<void(int frame, double timeS, Image& image)> overlay;
     // A path ending in .mp4 (video through ffmpeg) or a directory (frame_00000.png, ...).
     std::string output;
     std::string audioPath;        // optional WAV muxed into the MP4
+    std::string audioFilter;      // optional ffmpeg audio filter, e.g. "atempo=0.5" (slow, same pitch)
     RenderOptions render;
     Layout layout = Layout::Single;
     std::string zonesPath;        // optional zones.json replacing the default head's
+    FaceRenderer* faceRenderer = nullptr;  // optional: render with this one instead of building the default head
     bool validation = false;
     int crf = 18;                 // x264 quality (lower is better)
     std::string ffmpegPath = "ffmpeg";

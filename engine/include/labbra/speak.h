@@ -1,0 +1,98 @@
+// The talking head: Italian text (through Festival) or a recording with its phone alignment ->
+// coarticulated lips -> FAPs on the default head, eyes and head kept alive -> an MP4 with the voice
+// in sync. The operation behind `labbra say`.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "labbra/coarticulation.h"
+#include "labbra/festival.h"
+#include "labbra/mpeg4.h"
+#include "labbra/pose.h"
+#include "labbra/render.h"
+#include "labbra/speech.h"
+#include "labbra/video.h"
+
+namespace labbra {
+
+// Blinks and small head motion, seeded and a pure function of time.
+struct LivelinessOptions {
+    bool blinks = true;
+    bool headMotion = true;
+    uint32_t seed = 1;
+    double meanBlinkIntervalS = 3.6;  // adults blink every 2-6 s in conversation
+    bool isValid(std::string* why) const;
+};
+
+class Liveliness {
+public:
+    static Liveliness make(double durationS, const LivelinessOptions& options);
+    // Adds the eyelid (19-22) and head (48-50) FAPs at time t.
+    void apply(double timeS, FapFrame& frame) const;
+    const std::vector<double>& blinkTimes() const { return blinks_; }
+
+private:
+    LivelinessOptions options_;
+    std::vector<double> blinks_;          // start of each blink (s)
+    std::array<double, 9> phases_{};      // head motion: three sinusoids per axis
+};
+
+// Speech on a face: the articulation of each instant converted to that face's lip and jaw FAPs
+// (articulation.h), plus liveliness.
+struct SpeechFrames {
+    double fps = 25.0;
+    std::vector<FapFrame> faps;                 // frame i at i / fps
+    std::vector<ArticulatoryState> articulation;
+};
+Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
+                                  const Liveliness* liveliness, double fps, double durationS);
+
+enum class Captions : uint8_t { None, Phones, Words };
+
+struct SayOptions {
+    // What to say: UTF-8 text through Festival, or a recording and its phone alignment.
+    std::string text;
+    std::string textSource = "text";  // names the text in errors (a file name, "stdin")
+    std::string alignAudioPath;       // WAV (16-bit PCM)
+    std::string alignPath;            // .segs, .pho, .lab or .TextGrid
+    FestivalOptions festival;
+    CoarticulationOptions coarticulation;
+    LivelinessOptions liveliness;
+    bool still = false;               // no blinks, no head motion
+
+    double fps = 25.0;
+    RenderOptions render;             // size, view, lighting
+    Layout layout = Layout::Single;   // Single (render.view) or SideBySide (front and profile)
+    std::string output;               // .mp4, or a directory for PNG frames
+    std::string fapPath;              // optional MPEG-4 .fap stream
+    std::string tracksPath;           // optional CSV: time, phone, LH LW UP LP UL LL JAW
+    std::string wavPath;              // optional copy of the audio
+    double slow = 1.0;                // playback at this fraction of speed (0.1-1), pitch kept
+    Captions captions = Captions::None;
+    bool validation = false;
+    std::string ffmpegPath = "ffmpeg";
+    std::function<void(const RenderProgress&)> onProgress;
+    bool isValid(std::string* why) const;
+};
+
+struct SaySummary {
+    std::string deviceName;
+    int utterances = 0;
+    int phones = 0;
+    int frames = 0;
+    double audioS = 0;
+    double videoS = 0;
+    double wallS = 0;
+    std::vector<std::string> warnings;  // replaced characters
+    std::vector<std::string> written;   // the files written
+};
+
+// With `festival` null, a Festival process is started for this call (and stopped after it).
+Result<SaySummary> say(const SayOptions& options, Festival* festival = nullptr);
+
+// The tracks CSV (time_s, frame, phone, then the seven parameters in mm).
+std::string tracksCsv(const ArticulatoryTrajectory& trajectory, const SpeechFrames& frames);
+
+}  // namespace labbra

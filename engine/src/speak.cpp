@@ -1,0 +1,391 @@
+// `labbra say`: speech timing -> coarticulation -> FAPs -> video with the voice (speak.h).
+#include "labbra/speak.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "atomic_file.h"
+#include "labbra/fap_stream.h"
+
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic ignored "-Wconversion"
+#pragma GCC diagnostic ignored "-Wsign-conversion"
+#pragma GCC diagnostic ignored "-Wold-style-cast"
+#pragma GCC diagnostic ignored "-Wcast-qual"
+#pragma GCC diagnostic ignored "-Wdouble-promotion"
+#pragma GCC diagnostic ignored "-Wuseless-cast"
+#endif
+#include <stb/stb_easy_font.h>
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
+namespace labbra {
+
+namespace fs = std::filesystem;
+
+bool LivelinessOptions::isValid(std::string* why) const {
+    if (!(meanBlinkIntervalS >= 1.0 && meanBlinkIntervalS <= 60.0)) {
+        if (why) *why = "meanBlinkIntervalS must be in [1, 60] s";
+        return false;
+    }
+    return true;
+}
+
+namespace {
+
+// splitmix64: a seeded generator whose sequence is the same on every platform (the standard
+// library's distributions are not).
+struct Random {
+    uint64_t state;
+    double uniform() {
+        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        z ^= z >> 31;
+        return double(z >> 11) * (1.0 / 9007199254740992.0);
+    }
+};
+
+constexpr double kBlinkCloseS = 0.08, kBlinkHoldS = 0.04, kBlinkOpenS = 0.16;
+
+}  // namespace
+
+Liveliness Liveliness::make(double durationS, const LivelinessOptions& o) {
+    Liveliness l;
+    l.options_ = o;
+    Random r{0x6C61627261ull ^ (uint64_t(o.seed) << 20)};
+    // Intervals: a refractory second plus an exponential tail (spontaneous blinking), capped.
+    for (double t = 0.4 + r.uniform() * 1.5; t < durationS; ) {
+        l.blinks_.push_back(t);
+        const double u = std::max(1e-9, r.uniform());
+        t += std::min(10.0, 1.0 + (o.meanBlinkIntervalS - 1.0) * -std::log(u)) + kBlinkCloseS + kBlinkHoldS + kBlinkOpenS;
+    }
+    for (double& p : l.phases_) p = 2.0 * M_PI * r.uniform();
+    return l;
+}
+
+void Liveliness::apply(double t, FapFrame& f) const {
+    if (options_.blinks) {
+        auto it = std::upper_bound(blinks_.begin(), blinks_.end(), t);
+        if (it != blinks_.begin()) {
+            const double s = t - *(it - 1);
+            double closed = 0.0;  // 0 open .. 1 closed, smooth in and out
+            if (s < kBlinkCloseS) closed = 0.5 - 0.5 * std::cos(M_PI * s / kBlinkCloseS);
+            else if (s < kBlinkCloseS + kBlinkHoldS) closed = 1.0;
+            else if (s < kBlinkCloseS + kBlinkHoldS + kBlinkOpenS) closed = 0.5 + 0.5 * std::cos(M_PI * (s - kBlinkCloseS - kBlinkHoldS) / kBlinkOpenS);
+            // close_t_*_eyelid: 1024 IRISD brings the upper lid down over the iris; the lower lid
+            // rises a little (close_b_*_eyelid).
+            f[19] += static_cast<float>(1024.0 * closed);
+            f[20] += static_cast<float>(1024.0 * closed);
+            f[21] += static_cast<float>(120.0 * closed);
+            f[22] += static_cast<float>(120.0 * closed);
+        }
+    }
+    if (options_.headMotion) {
+        // Slow, small and aperiodic: three incommensurate sinusoids per axis; amplitudes in AU
+        // (1e-5 rad): pitch ~1.1 deg, yaw ~1.4 deg, roll ~0.5 deg at most.
+        static constexpr double freq[3] = {0.13, 0.29, 0.47};
+        static constexpr double amp[3][3] = {{700, 400, 250}, {900, 500, 300}, {300, 200, 100}};
+        for (int axis = 0; axis < 3; ++axis) {
+            double v = 0;
+            for (int k = 0; k < 3; ++k) v += amp[axis][k] * std::sin(2.0 * M_PI * freq[k] * t + phases_[size_t(3 * axis + k)]);
+            f[48 + axis] += static_cast<float>(v);
+        }
+    }
+}
+
+Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
+                                  const Liveliness* liveliness, double fps, double durationS) {
+    if (!(fps > 0 && fps <= 1000)) return makeError("fps must be in (0, 1000]");
+    SpeechFrames out;
+    out.fps = fps;
+    const int count = static_cast<int>(std::ceil(durationS * fps - 1e-9));
+    out.faps.reserve(size_t(std::max(0, count)));
+    for (int i = 0; i < count; ++i) {
+        const double t = double(i) / fps;
+        const ArticulatoryState s = trajectory.evaluate(t);
+        auto faps = articulationToFaps(face, rig, s);
+        if (!faps) return makeError("frame " + std::to_string(i) + ": " + faps.error().message);
+        if (liveliness) liveliness->apply(t, faps.value());
+        out.faps.push_back(faps.value());
+        out.articulation.push_back(s);
+    }
+    return out;
+}
+
+std::string tracksCsv(const ArticulatoryTrajectory& trajectory, const SpeechFrames& frames) {
+    std::string out = "# labbra articulation tracks: millimetres relative to the lips at rest (docs/speech.md)\n"
+                      "time_s,frame,phone,LH,LW,UP,LP,UL,LL,JAW\n";
+    char line[256];
+    for (size_t i = 0; i < frames.articulation.size(); ++i) {
+        const double t = double(i) / frames.fps;
+        const ArticulatoryState& s = frames.articulation[i];
+        std::snprintf(line, sizeof line, "%.4f,%zu,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", t, i,
+                      std::string(trajectory.phoneAt(t)).c_str(), s[Articulator::LH], s[Articulator::LW], s[Articulator::UP],
+                      s[Articulator::LP], s[Articulator::UL], s[Articulator::LL], s[Articulator::JAW]);
+        out += line;
+    }
+    return out;
+}
+
+bool SayOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    const bool aligned = !alignAudioPath.empty() || !alignPath.empty();
+    if (aligned && (alignAudioPath.empty() || alignPath.empty())) return fail("--align needs both the WAV and the alignment file");
+    if (aligned && !text.empty()) return fail("give either text or --align AUDIO ALIGNMENT, not both");
+    if (!aligned && text.empty()) return fail("nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
+    if (output.empty()) return fail("an output is required (-o out.mp4, or -o frames_dir/)");
+    if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
+    if (!(slow >= 0.1 && slow <= 1.0)) return fail("slow must be in [0.1, 1] (a fraction of the normal speed)");
+    if (!aligned && !festival.isValid(why)) return false;
+    if (!coarticulation.isValid(why) || !liveliness.isValid(why)) return false;
+    return render.isValid(why);
+}
+
+namespace {
+
+// ASCII for the caption font: accented vowels as Italian writes them without accents (perché ->
+// perche').
+std::string captionAscii(std::string_view utf8) {
+    std::string out;
+    for (size_t i = 0; i < utf8.size(); ++i) {
+        const unsigned char c = static_cast<unsigned char>(utf8[i]);
+        if (c < 0x80) {
+            out += static_cast<char>(c);
+            continue;
+        }
+        if ((c & 0xE0) == 0xC0 && i + 1 < utf8.size()) {
+            const unsigned cp = ((c & 0x1Fu) << 6) | (static_cast<unsigned char>(utf8[i + 1]) & 0x3Fu);
+            ++i;
+            static constexpr const char* base = "AAAAAAACEEEEIIIIDNOOOOOxOUUUUYTsaaaaaaaceeeeiiiidnooooo/ouuuuyty";
+            if (cp >= 0xC0 && cp <= 0xFF) {
+                out += base[cp - 0xC0];
+                if ((cp >= 0xC0 && cp <= 0xC1) || (cp >= 0xC8 && cp <= 0xC9) || (cp >= 0xCC && cp <= 0xCD) ||
+                    (cp >= 0xD2 && cp <= 0xD3) || (cp >= 0xD9 && cp <= 0xDA) || (cp >= 0xE0 && cp <= 0xE1) ||
+                    (cp >= 0xE8 && cp <= 0xE9) || (cp >= 0xEC && cp <= 0xED) || (cp >= 0xF2 && cp <= 0xF3) ||
+                    (cp >= 0xF9 && cp <= 0xFA))
+                    out += '\'';
+                continue;
+            }
+        }
+        while (i + 1 < utf8.size() && (static_cast<unsigned char>(utf8[i + 1]) & 0xC0) == 0x80) ++i;
+        out += '?';
+    }
+    return out;
+}
+
+// Draws a caption centred near the bottom of the image: a dark band, then the text in white with
+// the current phone in yellow. The font is stb_easy_font's (axis-aligned quads), scaled.
+void drawCaption(Image& img, const std::string& before, const std::string& current, const std::string& after) {
+    const std::string all = before + current + after;
+    if (all.empty()) return;
+    const int scale = std::max(1, img.height / 160);
+    std::vector<char> buffer(all.size() * 270 + 1024);
+    const float width = float(stb_easy_font_width(const_cast<char*>(all.c_str())));
+    const int textW = int(width) * scale, textH = 12 * scale;
+    const int x0 = std::max(0, (img.width - textW) / 2), y0 = img.height - textH - 4 * scale;
+    auto blend = [&](int x, int y, const uint8_t rgb[3], int alpha) {
+        if (x < 0 || y < 0 || x >= img.width || y >= img.height) return;
+        uint8_t* p = &img.rgba[(size_t(y) * size_t(img.width) + size_t(x)) * 4];
+        for (int c = 0; c < 3; ++c) p[c] = static_cast<uint8_t>((p[c] * (255 - alpha) + rgb[c] * alpha) / 255);
+    };
+    static constexpr uint8_t kBand[3] = {0, 0, 0}, kWhite[3] = {255, 255, 255}, kYellow[3] = {255, 214, 64};
+    for (int y = y0 - 3 * scale; y < y0 + textH + scale; ++y)
+        for (int x = x0 - 4 * scale; x < x0 + textW + 4 * scale; ++x) blend(x, y, kBand, 150);
+    float penX = 0;
+    for (int part = 0; part < 3; ++part) {
+        const std::string& s = part == 0 ? before : part == 1 ? current : after;
+        if (s.empty()) continue;
+        const int quads = stb_easy_font_print(penX, 0, const_cast<char*>(s.c_str()), nullptr, buffer.data(), int(buffer.size()));
+        struct Vertex { float x, y, z; unsigned char c[4]; };
+        const Vertex* v = reinterpret_cast<const Vertex*>(buffer.data());
+        for (int q = 0; q < quads; ++q) {
+            const int qx0 = x0 + int(std::lround(v[4 * q].x * float(scale))), qy0 = y0 + int(std::lround(v[4 * q].y * float(scale)));
+            const int qx1 = x0 + int(std::lround(v[4 * q + 2].x * float(scale))), qy1 = y0 + int(std::lround(v[4 * q + 2].y * float(scale)));
+            for (int y = qy0; y < qy1; ++y)
+                for (int x = qx0; x < qx1; ++x) blend(x, y, part == 1 ? kYellow : kWhite, 255);
+        }
+        penX += float(stb_easy_font_width(const_cast<char*>(s.c_str())));
+    }
+}
+
+std::string atempoChain(double speed) {
+    // ffmpeg's atempo takes factors in [0.5, 100]; slower speeds chain several.
+    std::string chain;
+    while (speed < 0.5 - 1e-9) {
+        chain += "atempo=0.5,";
+        speed /= 0.5;
+    }
+    char last[32];
+    std::snprintf(last, sizeof last, "atempo=%.6f", speed);
+    return chain + last;
+}
+
+Result<std::string> readWholeFile(const std::string& path) { return readFile(path); }
+
+}  // namespace
+
+Result<SaySummary> say(const SayOptions& o, Festival* festival) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const auto start = std::chrono::steady_clock::now();
+    SaySummary summary;
+
+    // ---- 1. Audio and phone timing ----
+    Audio audio;
+    Alignment alignment;
+    if (!o.alignPath.empty()) {
+        auto format = alignmentFormatFromPath(o.alignPath);
+        if (!format) return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
+        auto wav = readWholeFile(o.alignAudioPath);
+        if (!wav) return wav.error();
+        auto parsedAudio = parseWav(*wav, o.alignAudioPath);
+        if (!parsedAudio) return parsedAudio.error();
+        audio = std::move(parsedAudio.value());
+        if (audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
+        auto text = readWholeFile(o.alignPath);
+        if (!text) return text.error();
+        auto parsed = parseAlignment(*text, o.alignPath, *format);
+        if (!parsed) return parsed.error();
+        alignment = std::move(parsed.value());
+        if (alignment.durationS() > audio.durationS() + 0.1)
+            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(alignment.durationS()) + " s, after the end of " +
+                             o.alignAudioPath + " (" + std::to_string(audio.durationS()) + " s)");
+        if (alignment.durationS() < audio.durationS()) alignment.phones.push_back({"#", alignment.durationS(), audio.durationS()});
+        summary.utterances = 1;
+    } else {
+        std::unique_ptr<Festival> own;
+        if (!festival) {
+            auto started = Festival::start(o.festival);
+            if (!started) return started.error();
+            own = std::move(started.value());
+            festival = own.get();
+        }
+        auto spoken = festival->say(o.text, o.textSource);
+        if (!spoken) return spoken.error();
+        audio = std::move(spoken->audio);
+        alignment = std::move(spoken->alignment);
+        summary.warnings = std::move(spoken->warnings);
+        summary.utterances = spoken->utterances;
+    }
+    for (const PhoneSegment& p : alignment.phones) summary.phones += p.phone != "#";
+    summary.audioS = audio.durationS();
+
+    // ---- 2. Coarticulated trajectories ----
+    auto table = italianTargets();
+    if (!table) return table.error();
+    auto model = italianLipModel();
+    if (!model) return model.error();
+    auto trajectory = coarticulate(alignment, *table, *model, o.coarticulation);
+    if (!trajectory) return trajectory.error();
+
+    // ---- 3. The face, its FAPs, the side outputs ----
+    auto setup = makeFaceRenderer("", o.validation);
+    if (!setup) return setup.error();
+    LivelinessOptions lively = o.liveliness;
+    if (o.still) lively.blinks = lively.headMotion = false;
+    const Liveliness liveliness = Liveliness::make(summary.audioS, lively);
+    auto frames = speechFrames(setup->face, setup->rig, *trajectory, &liveliness, o.fps, summary.audioS);
+    if (!frames) return frames.error();
+
+    // ---- 4. The video: frame n shows the speech at n / fps x slow ----
+    std::error_code ec;
+    std::string audioFile = o.wavPath;
+    const bool video = o.output.ends_with(".mp4");
+    const std::string wavBytesOut = wavBytes(audio);
+    std::string tmpAudio;
+    if (!o.wavPath.empty()) {
+        if (auto st = writeTextFile(o.wavPath, wavBytesOut); !st) return st.error();
+        summary.written.push_back(o.wavPath);
+    } else if (video) {
+        const fs::path out(o.output);
+        tmpAudio = ((out.has_parent_path() ? out.parent_path() : fs::path(".")) / ("." + out.filename().string() + ".audio.wav")).string();
+        if (auto st = writeTextFile(tmpAudio, wavBytesOut); !st) return st.error();
+        audioFile = tmpAudio;
+    }
+    AnimationRenderOptions ro;
+    ro.animation.fps = o.fps;
+    ro.animation.durationS = summary.audioS / o.slow;
+    ro.output = o.output;
+    ro.render = o.render;
+    ro.layout = o.layout;
+    ro.validation = o.validation;
+    ro.ffmpegPath = o.ffmpegPath;
+    ro.onProgress = o.onProgress;
+    ro.faceRenderer = &setup.value();
+    if (video) ro.audioPath = audioFile;
+    if (video && o.slow < 1.0) ro.audioFilter = atempoChain(o.slow);
+    Error frameError;
+    bool frameFailed = false;
+    const ArticulatoryTrajectory& tr = *trajectory;
+    const Face& face = setup->face;
+    const DeformRig& rig = setup->rig;
+    const SpeechFrames& fr = *frames;
+    ro.frames = [&](double videoT) -> FapFrame {
+        const double t = videoT * o.slow;
+        // At normal speed the frames are exactly the ones of the .fap stream.
+        const double index = t * o.fps;
+        if (o.slow == 1.0 && std::fabs(index - std::round(index)) < 1e-6 && size_t(std::lround(index)) < fr.faps.size())
+            return fr.faps[size_t(std::lround(index))];
+        auto f = articulationToFaps(face, rig, tr.evaluate(t));
+        if (!f) {
+            if (!frameFailed) frameError = f.error();
+            frameFailed = true;
+            return FapFrame{};
+        }
+        liveliness.apply(t, f.value());
+        return f.value();
+    };
+    if (o.captions != Captions::None) {
+        ro.overlay = [&](int, double videoT, Image& image) {
+            const double t = videoT * o.slow;
+            if (o.captions == Captions::Words) {
+                std::string word;
+                for (const WordSegment& w : alignment.words)
+                    if (t >= w.startS && t < w.endS + 0.15) word = captionAscii(w.word);
+                drawCaption(image, "", word, "");
+                return;
+            }
+            // Phones: the current one in the middle, three either side.
+            const auto& ph = alignment.phones;
+            auto it = std::upper_bound(ph.begin(), ph.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
+            if (it == ph.end()) return;
+            const size_t at = size_t(it - ph.begin());
+            std::string before, after;
+            for (size_t k = at >= 3 ? at - 3 : 0; k < at; ++k) before += ph[k].phone + " ";
+            for (size_t k = at + 1; k < std::min(ph.size(), at + 4); ++k) after += " " + ph[k].phone;
+            drawCaption(image, before, "[" + ph[at].phone + "]", after);
+        };
+    }
+    auto rendered = renderAnimation(ro);
+    if (!tmpAudio.empty()) fs::remove(tmpAudio, ec);
+    if (!rendered) return rendered.error();
+    if (frameFailed) {
+        fs::remove(o.output, ec);
+        return frameError;
+    }
+    summary.written.push_back(o.output);
+    if (!o.fapPath.empty()) {
+        const FapStream stream = makeFapStream(frames->faps, o.fps, fs::path(o.output).stem().string());
+        if (auto st = writeTextFile(o.fapPath, writeFapStream(stream)); !st) return st.error();
+        summary.written.push_back(o.fapPath);
+    }
+    if (!o.tracksPath.empty()) {
+        if (auto st = writeTextFile(o.tracksPath, tracksCsv(*trajectory, *frames)); !st) return st.error();
+        summary.written.push_back(o.tracksPath);
+    }
+    summary.deviceName = rendered->deviceName;
+    summary.frames = rendered->frames;
+    summary.videoS = rendered->frames / o.fps;
+    summary.wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return summary;
+}
+
+}  // namespace labbra
