@@ -37,14 +37,14 @@ const std::vector<labbra::fit::VcvItem>& corpus() {
 
 TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
     for (const char* p : {"a1", "E1", "e1", "i1", "O1", "o1", "u1", "a", "e", "i", "o", "u", "p", "b", "t", "d", "k", "g", "f",
-                          "v", "s", "z", "SS", "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r", "j", "w"})
+                          "v", "s", "z", "SS", "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r", "j", "w", "ng", "nf"})
         EXPECT_NE(labbra::findTarget(targets(), p), nullptr) << p;
     // /p b m/ negative LH (compression); /f v/ the smallest positive LH with the lower lip retracted.
     for (const char* p : {"p", "b", "m"}) EXPECT_LT(lh(p), 0.f) << p;
     float smallestOther = 1e9f;
     for (const auto& t : targets())
         if (t.kind == labbra::PhoneKind::Consonant && t.phone != "p" && t.phone != "b" && t.phone != "m" && t.phone != "f" &&
-            t.phone != "v")
+            t.phone != "v" && t.phone != "nf")  // nf: the labiodental allophone of /n/, an /f/ for the lips
             smallestOther = std::min(smallestOther, t.target[Articulator::LH]);
     for (const char* p : {"f", "v"}) {
         EXPECT_GT(lh(p), 0.f);
@@ -58,7 +58,7 @@ TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
     }
     for (auto [s, u] : {std::pair{"a1", "a"}, {"e1", "e"}, {"i1", "i"}, {"o1", "o"}, {"u1", "u"}}) EXPECT_GT(lh(s), lh(u)) << s;
     // Derived phonemes say how they were derived.
-    for (const char* p : {"ts", "dz", "dZ", "LL", "JJ", "j"})
+    for (const char* p : {"ts", "dz", "dZ", "LL", "JJ", "j", "ng", "nf"})
         EXPECT_EQ(labbra::findTarget(targets(), p)->provenance.rfind("derived", 0), 0u) << p;
 }
 

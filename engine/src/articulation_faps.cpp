@@ -138,4 +138,46 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     return framesOf(u);
 }
 
+float labiodentalWeight(const ArticulatoryState& s) {
+    const float back = std::clamp((-s[Articulator::LP] - 1.0f) / 1.2f, 0.0f, 1.0f);
+    const float closed = std::clamp(2.0f - s[Articulator::LL], 0.0f, 1.0f);
+    return back * closed;
+}
+
+Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, const FapFrame& faps, float weight) {
+    if (weight <= 0.f) return faps;
+    for (auto [g, i] : {std::pair{2, 3}, {9, 10}})
+        if (!face.hasFeaturePoint(fpId(g, i)))
+            return makeError(face.name + ": the labiodental contact needs feature point " + std::to_string(g) + "." + std::to_string(i));
+    for (int n : {5, 16})
+        if (!face.implementsFap(n)) return makeError(face.name + ": the labiodental contact needs FAP " + std::to_string(n));
+    const auto vertex = [&](int g, int i) { return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]); };
+    const uint32_t lip = vertex(2, 3), teeth = vertex(9, 10);
+    std::vector<glm::vec3> positions(rig.vertexCount);
+    auto place = [&](double push, double raise) {
+        FapFrame f = faps;
+        f[16] += static_cast<float>(push);
+        f[5] += static_cast<float>(raise);
+        const gpu::FrameData data = makeFrameData(rig, f);
+        for (uint32_t v : {lip, teeth}) deformPositions(rig, data, positions, v, v + 1);
+        // Residual: where the lip edge is against where it should touch (z: 1 mm in front).
+        return std::array<double, 2>{double(positions[lip].z - (positions[teeth].z + 1.0f)), double(positions[lip].y - positions[teeth].y)};
+    };
+    double push = 0, raise = 0;
+    for (int it = 0; it < 6; ++it) {
+        const auto r = place(push, raise);
+        if (std::fabs(r[0]) < 0.05 && std::fabs(r[1]) < 0.05) break;
+        const auto a = place(push + 20.0, raise), b = place(push, raise + 20.0);
+        const double j00 = (a[0] - r[0]) / 20.0, j10 = (a[1] - r[1]) / 20.0, j01 = (b[0] - r[0]) / 20.0, j11 = (b[1] - r[1]) / 20.0;
+        const double det = j00 * j11 - j01 * j10;
+        if (std::fabs(det) < 1e-12) return makeError(face.name + ": FAPs 16 and 5 cannot bring the lower lip to the teeth");
+        push -= (j11 * r[0] - j01 * r[1]) / det;
+        raise -= (-j10 * r[0] + j00 * r[1]) / det;
+    }
+    FapFrame out = faps;
+    out[16] += static_cast<float>(weight * push);
+    out[5] += static_cast<float>(weight * raise);
+    return out;
+}
+
 }  // namespace labbra

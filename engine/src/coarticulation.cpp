@@ -100,12 +100,13 @@ private:
 // undershoots): a tongue consonant's lips least (they only ride on the jaw), then vowels and
 // glides, then the lips at rest, then the protrusion of the postalveolars, and the labial holds
 // never.
+constexpr int kNeverYields = 5;
 int stiffness(const Gesture& g, Articulator a) {
     const PhoneInfo& p = *g.phone;
     if (p.phoneClass == PhoneClass::Pause) return 3;
     if (p.phoneClass == PhoneClass::Vowel || p.phoneClass == PhoneClass::Glide) return 2;
-    if (p.lipPlace == LipPlace::Bilabial && (a == Articulator::UL || a == Articulator::LL || a == Articulator::JAW)) return 5;
-    if (p.lipPlace == LipPlace::Labiodental && (a == Articulator::LL || a == Articulator::LP)) return 5;
+    if (p.lipPlace == LipPlace::Bilabial && (a == Articulator::UL || a == Articulator::LL || a == Articulator::JAW)) return kNeverYields;
+    if (p.lipPlace == LipPlace::Labiodental && (a == Articulator::LL || a == Articulator::LP)) return kNeverYields;
     if (p.lipPlace == LipPlace::Postalveolar && isRounding(a)) return 4;
     return 1;
 }
@@ -398,7 +399,7 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
         for (size_t j = 0; j < ks.size(); ++j) targets[j] = gs[owners[j]].target[a];
         const double limit = kMaxSpeedMmPerS[slot(a)];
         std::vector<char> dirty(ks.size(), 1);  // pairs (j, j + 1) to check this round
-        for (int round = 0; round < 8; ++round) {
+        for (int round = 0; round < 24; ++round) {
             // Amplitudes: the paper's lambda_j, solved so the curve passes through each target
             // (fixed-point iterations; the widths above keep the system diagonally dominant).
             // Cohen-Massaro keeps its targets as they are (its undershoot is the model).
@@ -411,7 +412,16 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
                         residual[j] = targets[j] - out.evaluateOne(k, ks[j].centreS);
                         worst = std::max(worst, std::fabs(residual[j]));
                     }
-                    for (size_t j = 0; j < ks.size(); ++j) ks[j].amplitude += residual[j];
+                    // An amplitude may move from its target by at most 30 % of the step to its
+                    // neighbours: beyond that the exact fit would overshoot between targets
+                    // (a vowel next to a labial bulging past its own opening).
+                    for (size_t j = 0; j < ks.size(); ++j) {
+                        double step = 0.0;
+                        if (j > 0) step = std::max(step, std::fabs(targets[j] - targets[j - 1]));
+                        if (j + 1 < ks.size()) step = std::max(step, std::fabs(targets[j] - targets[j + 1]));
+                        const double room = 0.3 * step + 0.05;
+                        ks[j].amplitude = std::clamp(ks[j].amplitude + residual[j], targets[j] - room, targets[j] + room);
+                    }
                     if (worst < 1e-4) break;
                 }
             // Speeds: between consecutive targets, where the curve moves faster than the
@@ -429,9 +439,18 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
                 }
                 if (fastest <= 0.97 * limit) continue;
                 const double shrink = 0.93 * limit / fastest;
-                const size_t yield = stiffness(gs[owners[j]], a) <= stiffness(gs[owners[j + 1]], a) ? j : j + 1;
-                const size_t keep = yield == j ? j + 1 : j;
-                targets[yield] = targets[keep] + (targets[yield] - targets[keep]) * shrink;
+                const int s0 = stiffness(gs[owners[j]], a), s1 = stiffness(gs[owners[j + 1]], a);
+                if (round < 6 || std::max(s0, s1) == kNeverYields) {
+                    const size_t yield = s0 <= s1 ? j : j + 1;
+                    const size_t keep = yield == j ? j + 1 : j;
+                    targets[yield] = targets[keep] + (targets[yield] - targets[keep]) * shrink;
+                } else {
+                    // A target squeezed from both sides cannot give way alone: both ends of the
+                    // transition meet half way.
+                    const double mid = 0.5 * (targets[j] + targets[j + 1]), half = 0.5 * (targets[j + 1] - targets[j]) * shrink;
+                    targets[j] = mid - half;
+                    targets[j + 1] = mid + half;
+                }
                 changed = true;
                 for (size_t m = j >= 3 ? j - 3 : 0; m < std::min(ks.size(), j + 4); ++m) next[m] = 1;
             }

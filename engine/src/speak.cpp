@@ -101,6 +101,15 @@ void Liveliness::apply(double t, FapFrame& f) const {
     }
 }
 
+namespace {
+// The lip and jaw FAPs of one instant: the articulation on this face, with the labiodental contact.
+Result<FapFrame> lipFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& s) {
+    auto lips = articulationToFaps(face, rig, s);
+    if (!lips) return lips;
+    return withLabiodentalContact(face, rig, *lips, labiodentalWeight(s));
+}
+}  // namespace
+
 Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
                                   const Liveliness* liveliness, double fps, double durationS) {
     if (!(fps > 0 && fps <= 1000)) return makeError("fps must be in (0, 1000]");
@@ -111,7 +120,7 @@ Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const 
     for (int i = 0; i < count; ++i) {
         const double t = double(i) / fps;
         const ArticulatoryState s = trajectory.evaluate(t);
-        auto faps = articulationToFaps(face, rig, s);
+        auto faps = lipFaps(face, rig, s);
         if (!faps) return makeError("frame " + std::to_string(i) + ": " + faps.error().message);
         if (liveliness) liveliness->apply(t, faps.value());
         out.faps.push_back(faps.value());
@@ -334,7 +343,7 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival) {
         const double index = t * o.fps;
         if (o.slow == 1.0 && std::fabs(index - std::round(index)) < 1e-6 && size_t(std::lround(index)) < fr.faps.size())
             return fr.faps[size_t(std::lround(index))];
-        auto f = articulationToFaps(face, rig, tr.evaluate(t));
+        auto f = lipFaps(face, rig, tr.evaluate(t));
         if (!f) {
             if (!frameFailed) frameError = f.error();
             frameFailed = true;

@@ -76,4 +76,14 @@ struct ArticulationFapOptions {
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
                                     const ArticulationFapOptions& options = {});
 
+// How labiodental an articulation is (0..1): the lower lip drawn back (LP <= -1 mm) with the lips
+// nearly closed (LL < 2 mm). Only /f v/ (and the allophone [ɱ]) produce it.
+float labiodentalWeight(const ArticulatoryState& s);
+
+// The labiodental contact: the marker data describe the lower lip's vermilion (LP), but in /f v/
+// the lip's inner edge rolls back and up against the upper incisors. Adds to `faps` the lower-lip
+// protrusion and raise (FAPs 16 and 5) that bring the inner lower lip midpoint (2.3) to 1 mm in
+// front of the upper incisal edge (9.10) on this face, scaled by `weight`.
+Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, const FapFrame& faps, float weight);
+
 }  // namespace labbra

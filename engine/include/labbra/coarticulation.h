@@ -27,9 +27,10 @@ enum class CoarticulationModel : uint8_t { Rbf, CohenMassaro };
 // The fastest each parameter moves in fluent speech (mm/s), in the order of kArticulators (LH LW
 // UP LP UL LL JAW). Peak velocities measured with articulography and optoelectronic systems
 // (ELITE among them) reach ~200-350 mm/s for the lower lip with the jaw at a bilabial release,
-// less for the upper lip, the jaw alone and the protrusions; lip opening (LH) combines both lips.
-// Targets a fast phone cannot reach at these speeds are undershot, as in fast speech.
-inline constexpr std::array<float, kArticulatorCount> kMaxSpeedMmPerS = {500.f, 150.f, 100.f, 150.f, 200.f, 350.f, 300.f};
+// less for the upper lip, the jaw alone and the protrusions. Lip opening (LH = UL + LL) is bounded
+// by the sum of the two lips' bounds. Targets a fast phone cannot reach at these speeds are
+// undershot, as in fast speech.
+inline constexpr std::array<float, kArticulatorCount> kMaxSpeedMmPerS = {550.f, 150.f, 100.f, 150.f, 200.f, 350.f, 300.f};
 
 struct CoarticulationOptions {
     CoarticulationModel model = CoarticulationModel::Rbf;
