@@ -213,7 +213,7 @@ int cmdSay(const std::vector<std::string>& args) {
                 options.textSource = *v;
             }
             haveText = true;
-        } else if (!a.empty() && a[0] != '-' && !haveText) {
+        } else if ((a.empty() || a[0] != '-') && !haveText) {
             options.text = a;
             haveText = true;
         } else {

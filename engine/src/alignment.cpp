@@ -343,7 +343,8 @@ Alignment parseTextGrid(std::string_view text) {
             const size_t line = lineAt();
             if (cls == "IntervalTier") {
                 const double s = num("interval xmin"), e = num("interval xmax");
-                tier.intervals.push_back({s, e, str("interval text"), line});
+                const size_t textLine = lineAt();  // errors about the phone name point at its text
+                tier.intervals.push_back({s, e, str("interval text"), textLine});
             } else if (cls == "TextTier") {
                 num("point time");
                 str("point mark");

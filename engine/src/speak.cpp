@@ -330,7 +330,12 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival) {
     ro.onProgress = o.onProgress;
     ro.faceRenderer = &setup.value();
     if (video) ro.audioPath = audioFile;
-    if (video && o.slow < 1.0) ro.audioFilter = atempoChain(o.slow);
+    if (video && o.slow < 1.0) {
+        // atempo ends a little early (its window): pad the slowed voice to the video's length.
+        char pad[64];
+        std::snprintf(pad, sizeof pad, ",apad=whole_dur=%.6f", ro.animation.frameCount() / o.fps);
+        ro.audioFilter = atempoChain(o.slow) + pad;
+    }
     Error frameError;
     bool frameFailed = false;
     const ArticulatoryTrajectory& tr = *trajectory;
