@@ -219,7 +219,7 @@ TEST(Alignment, MalformedFilesNameTheLine) {
         {"File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n1\n<exists>\n1\n\"IntervalTier\"\n\"p\"\n0\n1\n2\n0\n0.5\n\"a\"\n",
          AlignmentFormat::TextGrid, "x:14: expected interval xmin"},
         {"File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n1\n<exists>\n1\n\"IntervalTier\"\n\"p\"\n0\n1\n1\n0\n1\n\"q\"\n",
-         AlignmentFormat::TextGrid, "x:12: unknown phone 'q'"},
+         AlignmentFormat::TextGrid, "x:14: unknown phone 'q'"},
         {"#\n0.3 100 #\n", AlignmentFormat::FestivalSegs, "x: no phones"},
     };
     for (const Case& c : cases) {
@@ -698,7 +698,13 @@ TEST(Festival, TwoThousandWordsInBoundedMemory) {
     getrusage(RUSAGE_SELF, &after);
     // ~25 MB of 16 kHz audio and the alignment: the peak grows by far less than the text's
     // 13 minutes of 512x512 RGBA frames would take (~14 GB); video frames are never all held.
-    EXPECT_LT(after.ru_maxrss - before.ru_maxrss, 200 * 1024) << "kB";
+#if defined(__SANITIZE_ADDRESS__)
+    const long boundKb = 400 * 1024;  // AddressSanitizer's shadow and quarantine roughly double it
+#else
+    const long boundKb = 120 * 1024;  // measured: ~35 MB
+#endif
+    EXPECT_LT(after.ru_maxrss - before.ru_maxrss, boundKb) << "kB";
+    std::printf("2,000 words: %.0f s of speech, peak RSS grew by %ld MB\n", s->audio.durationS(), (after.ru_maxrss - before.ru_maxrss) / 1024);
 }
 
 // ---------------------------------------------------------------- on the face
