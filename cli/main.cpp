@@ -18,6 +18,7 @@
 #include "labbra/face.h"
 #include "labbra/fitting.h"
 #include "labbra/head.h"
+#include "labbra/high_level.h"
 #include "labbra/mpeg4.h"
 #include "labbra/pose.h"
 #include "labbra/scene.h"
@@ -34,7 +35,7 @@ namespace {
 constexpr const char* kUsage = R"(labbra: an MPEG-4 talking head that speaks Italian
 
 usage:
-  labbra render (ANIMATION.json | --demo SECONDS) [--scene SCENE.json] [--layout single|side-by-side]
+  labbra render (ANIMATION.json | STREAM.fap | --demo SECONDS) [--scene SCENE.json] [--layout single|side-by-side]
               [--view V] [--size WxH] [--supersample N] [--fps F] [--audio A.wav] [--validate]
               -o OUT.mp4|OUT_DIR/
   labbra say (TEXT | --text-file FILE|- | --align AUDIO.wav PHONES.(TextGrid|segs|pho|lab))
@@ -240,6 +241,7 @@ int cmdRender(const std::vector<std::string>& args) {
     options.layout = scene->layout;
     options.zonesPath = scene->zonesPath;
     std::optional<labbra::FapAnimation> animation;
+    std::unique_ptr<labbra::FaceRenderer> faceRenderer;  // built early for a .fap stream
     double fps = 0.0;
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
@@ -296,6 +298,20 @@ int cmdRender(const std::vector<std::string>& args) {
             std::string error;
             auto text = readText(a, error);
             if (!text) return fail(error);
+            if (a.ends_with(".fap")) {
+                // An MPEG-4 FAP stream: visemes and expressions resolve on the face it plays on.
+                auto stream = labbra::parseFapStream(*text, a);
+                if (!stream) return fail(stream.error().message);
+                auto setup = labbra::makeFaceRenderer(options.zonesPath, std::find(args.begin(), args.end(), "--validate") != args.end());
+                if (!setup) return fail(setup.error().message);
+                auto highLevel = labbra::defaultHighLevelFaps(setup->face, setup->rig);
+                if (!highLevel) return fail(highLevel.error().message);
+                auto parsed = labbra::fapStreamAnimation(*stream, *highLevel);
+                if (!parsed) return fail(a + ": " + parsed.error().message);
+                animation = std::move(parsed.value());
+                faceRenderer = std::make_unique<labbra::FaceRenderer>(std::move(setup.value()));
+                continue;
+            }
             auto parsed = labbra::parseAnimation(*text, a);
             if (!parsed) return fail(parsed.error().message);
             animation = std::move(parsed.value());
@@ -307,6 +323,7 @@ int cmdRender(const std::vector<std::string>& args) {
     options.animation = std::move(*animation);
     if (fps > 0.0) options.animation.fps = fps;
     options.onProgress = progressBar();
+    options.faceRenderer = faceRenderer.get();
     auto summary = labbra::renderAnimation(options);
     if (!summary) return fail(summary.error().message);
     std::printf("wrote %s: %d frames at %g fps in %.1f s (%.2fx real time, %s)\n", summary->output.c_str(),

@@ -18,6 +18,7 @@ endforeach()
 set(LABBRA_EMBEDDED "")
 foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
              "default_head_regions_json=engine/data/default_head/regions.json"
+             "default_head_high_level_json=engine/data/default_head/high_level.json"
              "default_scene_json=scenes/default.json"
              "italian_targets_csv=engine/data/italian/targets.csv"
              "italian_lip_model_json=engine/data/italian/lip_model.json")
@@ -38,7 +39,7 @@ file(WRITE ${embedded_header}.in
   "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n"
   "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n"
   "#include \"default_scene_json.inc\"\n#include \"italian_targets_csv.inc\"\n"
-  "#include \"italian_lip_model_json.inc\"\n}\n")
+  "#include \"italian_lip_model_json.inc\"\n#include \"default_head_high_level_json.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 add_library(labbra
@@ -64,6 +65,7 @@ add_library(labbra
   src/coarticulation.cpp
   src/fap_stream.cpp
   src/speak.cpp
+  src/high_level.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)

@@ -124,6 +124,8 @@ Result<FapStream> parseFapStream(std::string_view text, std::string_view source)
         double d;
         if (!parseNumber(v.tokens[0], d) || d < 0 || d != std::floor(d) || d > 1e9) return fail(v.number, "the frame number must be a whole number");
         f.number = static_cast<int>(d);
+        if (!s.frames.empty() && f.number <= s.frames.back().number)
+            return fail(v.number, "frame number " + std::to_string(f.number) + " does not follow " + std::to_string(s.frames.back().number));
         size_t at = 1;
         auto integer = [&](int& out, const char* what) -> Status {
             double x;

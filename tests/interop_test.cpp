@@ -1,0 +1,196 @@
+// Interoperability (issue 6): .fap streams from other players in their real-world variants, the
+// high-level FAPs (visemes and expressions) of the default head, and .fap playback.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "labbra/articulation.h"
+#include "labbra/deform.h"
+#include "labbra/fap_stream.h"
+#include "labbra/head.h"
+#include "labbra/high_level.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Setup {
+    labbra::Face face;
+    labbra::DeformRig rig;
+};
+const Setup& setup() {
+    static const Setup s = [] {
+        auto face = labbra::makeDefaultHead();
+        if (!face) std::abort();
+        auto rig = labbra::buildRig(*face);
+        if (!rig) std::abort();
+        return Setup{std::move(face.value()), std::move(rig.value())};
+    }();
+    return s;
+}
+const labbra::HighLevelFaps& highLevel() {
+    static const labbra::HighLevelFaps h = [] {
+        auto r = labbra::defaultHighLevelFaps(setup().face, setup().rig);
+        if (!r) {
+            ADD_FAILURE() << r.error().message;
+            std::abort();
+        }
+        return r.value();
+    }();
+    return h;
+}
+
+std::string mask(std::initializer_list<int> on, int tokens = 68) {
+    std::string m;
+    for (int n = 1; n <= tokens; ++n) {
+        bool set = false;
+        for (int k : on) set = set || k == n;
+        m += (n > 1 ? " " : "") + std::string(set ? "1" : "0");
+    }
+    return m;
+}
+
+labbra::ArticulatoryState articulationOf(const labbra::FapFrame& f) {
+    std::vector<glm::vec3> positions, normals;
+    labbra::deform(setup().rig, f, positions, normals);
+    return labbra::measureArticulation(setup().face, positions);
+}
+
+}  // namespace
+
+TEST(FapStream, ReadsTheQuirksOfRealWriters) {
+    // Greta: 69 mask tokens, trailing spaces, frame numbers relative to the first (here from 250).
+    const std::string greta = "2.1 AU_Interpolation 25 2\n" + mask({19, 20, 21, 22}, 69) + " \n250 512 512 0 0 \n" +
+                              mask({19, 20, 21, 22}, 69) + " \n251 1024 1024 0 0 \n";
+    auto g = labbra::parseFapStream(greta, "greta.fap");
+    ASSERT_TRUE(g) << g.error().message;
+    auto ga = labbra::fapStreamAnimation(*g, highLevel());
+    ASSERT_TRUE(ga) << ga.error().message;
+    EXPECT_FLOAT_EQ(ga->evaluate(0.0)[19], 512.f);
+    EXPECT_FLOAT_EQ(ga->evaluate(0.04)[19], 1024.f);
+    EXPECT_FLOAT_EQ(ga->evaluate(0.02)[19], 768.f);  // linear between frames
+    EXPECT_EQ(ga->frameCount(), 2);
+    // Xface: CRLF, comments between frames, floats, a mask that changes (a FAP left out holds).
+    const std::string xface = "# Xface\r\n2.1 C:\\faps\\joy.fap 25 3\r\n" + mask({3, 48}) + "\r\n0 100.5 2000\r\n# comment\r\n" +
+                              mask({48}) + "\r\n1 2500\r\n" + mask({3}) + "\r\n2 300\r\n";
+    auto x = labbra::parseFapStream(xface, "joy.fap");
+    ASSERT_TRUE(x) << x.error().message;
+    auto xa = labbra::fapStreamAnimation(*x, highLevel());
+    ASSERT_TRUE(xa) << xa.error().message;
+    EXPECT_FLOAT_EQ(xa->evaluate(0.04)[3], 100.5f);  // held through the frame without it
+    EXPECT_FLOAT_EQ(xa->evaluate(0.08)[48], 2500.f);
+    EXPECT_FLOAT_EQ(xa->evaluate(0.08)[3], 300.f);
+    // Real errors, with the line.
+    struct Case {
+        std::string text, expected;
+    };
+    const Case cases[] = {
+        {"2.1 x 25 1\n" + mask({3}) + "\n0 1 2\n", "bad.fap:3: expected 2 values"},
+        {"2.1 x 25 2\n" + mask({3}) + "\n5 1\n" + mask({3}) + "\n5 2\n", "bad.fap:5: frame number 5 does not follow 5"},
+        {"2.1 x -3 1\n" + mask({3}) + "\n0 1\n", "bad.fap:1: fps must be a number in (0, 1000]"},
+        {"2.1 x 25 1e12\n", "bad.fap:1: nframes must be a whole number"},
+        {"2.1 x 25 1\n" + mask({1}) + "\n0 1 2 x 0\n", "bad.fap:3: viseme (FAP 1) value 'x' must be an integer"},
+        {"2.1 x 25 1\n1 0 2" + mask({}).substr(5) + "\n0 1\n", "bad.fap:2: mask flag 3 must be 0 or 1"},
+    };
+    for (const Case& c : cases) {
+        auto r = labbra::parseFapStream(c.text, "bad.fap");
+        ASSERT_FALSE(r) << c.text;
+        EXPECT_NE(r.error().message.find(c.expected), std::string::npos) << r.error().message << "\n  expected: " << c.expected;
+    }
+}
+
+TEST(HighLevel, VisemesFollowTheItalianLipModelAndBlendAsTheStandardSays) {
+    const auto& h = highLevel();
+    EXPECT_EQ(h.visemeNames[1], "PP");
+    EXPECT_EQ(h.visemeNames[14], "ou");
+    EXPECT_EQ(h.expressionNames[1], "joy");
+    EXPECT_EQ(h.expressionNames[6], "surprise");
+    // PP closes the lips (compression), aa opens them, ou rounds and protrudes them, FF tucks the
+    // lower lip back.
+    const auto pp = articulationOf(h.visemes[1]), aa = articulationOf(h.visemes[10]), ou = articulationOf(h.visemes[14]),
+               ff = articulationOf(h.visemes[2]);
+    EXPECT_LT(pp[labbra::Articulator::LH], 0.f);
+    EXPECT_GT(aa[labbra::Articulator::LH], 15.f);
+    EXPECT_LT(ou[labbra::Articulator::LW], -2.f);
+    EXPECT_GT(ou[labbra::Articulator::UP], 1.f);
+    EXPECT_LT(ff[labbra::Articulator::LP], -2.f);
+    // viseme1 x blend/63 + viseme2 x (1 - blend/63).
+    labbra::FapStreamFrame f;
+    f.mask.set(0);
+    f.viseme = {1, 10, 21, 0};
+    const labbra::FapFrame mix = h.resolve(f);
+    for (int n = 3; n <= 68; ++n)
+        EXPECT_NEAR(mix[n], h.visemes[1][n] * 21.0 / 63.0 + h.visemes[10][n] * 42.0 / 63.0, 1e-3) << n;
+    // Expressions add with their intensities; the frame's own low-level FAPs add on top.
+    labbra::FapStreamFrame e;
+    e.mask.set(1);
+    e.mask.set(18);  // FAP 19
+    e.expression = {1, 63, 6, 32, 0, 0};
+    e.values[19] = 200.f;
+    const labbra::FapFrame both = h.resolve(e);
+    EXPECT_NEAR(both[41], h.expressions[1][41] + h.expressions[6][41] * 32.0 / 63.0, 1e-3);
+    EXPECT_NEAR(both[19], h.expressions[1][19] + h.expressions[6][19] * 32.0 / 63.0 + 200.0, 1e-3);
+    // Out-of-range selections count as neutral.
+    labbra::FapStreamFrame bad;
+    bad.mask.set(0);
+    bad.viseme = {99, -3, 63, 0};
+    for (int n = 3; n <= 68; ++n) EXPECT_EQ(h.resolve(bad)[n], 0.f);
+}
+
+TEST(HighLevel, TheFileIsCheckedFieldByField) {
+    auto targets = labbra::italianTargets();
+    ASSERT_TRUE(targets);
+    auto parse = [&](const std::string& json) {
+        return labbra::parseHighLevelFaps(json, "h.json", setup().face, setup().rig, *targets);
+    };
+    std::string visemes, expressions;
+    for (int n = 1; n <= 14; ++n) visemes += (n > 1 ? "," : "") + ("\"" + std::to_string(n) + "\":{\"name\":\"v\",\"phone\":\"a1\"}");
+    for (int n = 1; n <= 6; ++n) expressions += (n > 1 ? "," : "") + ("\"" + std::to_string(n) + "\":{\"name\":\"e\",\"faps\":{\"open_jaw\":10}}");
+    const std::string head = "{\"format\":\"labbra-high-level-faps\",\"version\":1,";
+    EXPECT_TRUE(parse(head + "\"visemes\":{" + visemes + "},\"expressions\":{" + expressions + "}}"));
+    auto missing = parse(head + "\"visemes\":{\"1\":{\"name\":\"v\",\"phone\":\"a1\"}},\"expressions\":{" + expressions + "}}");
+    ASSERT_FALSE(missing);
+    EXPECT_NE(missing.error().message.find("h.json: visemes.2: missing"), std::string::npos) << missing.error().message;
+    std::string badPhone = visemes;
+    badPhone.replace(badPhone.find("a1"), 2, "zz");
+    auto phone = parse(head + "\"visemes\":{" + badPhone + "},\"expressions\":{" + expressions + "}}");
+    ASSERT_FALSE(phone);
+    EXPECT_NE(phone.error().message.find("visemes.1.phone: 'zz' is not in the target table"), std::string::npos) << phone.error().message;
+    std::string badFap = expressions;
+    badFap.replace(badFap.find("open_jaw"), 8, "open_mouth");
+    auto fap = parse(head + "\"visemes\":{" + visemes + "},\"expressions\":{" + badFap + "}}");
+    ASSERT_FALSE(fap);
+    EXPECT_NE(fap.error().message.find("expressions.1.faps.open_mouth: unknown FAP"), std::string::npos) << fap.error().message;
+}
+
+TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "interop";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    // The mpeg4.md example: viseme PP fading into aa while the jaw opens, at 25 fps.
+    std::string example = "# bilabial release\n2.1 example_pa 10 3\n" + mask({1, 3, 4, 5}) + "\n0 1 10 63 0 0 0 0\n" +
+                          mask({1, 3, 4, 5}) + "\n1 1 10 32 0 150 -40 -60\n" + mask({3, 4, 5, 51, 52}) + "\n2 300 -80 -120 -80 -120\n";
+    std::ofstream(dir / "pa.fap") << example;
+    const std::string cmd = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' render pa.fap --size 96x96 --supersample 1 --validate -o frames/ > out.txt 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << [&] { std::ifstream in(dir / "out.txt"); std::stringstream s; s << in.rdbuf(); return s.str(); }();
+    int frames = 0;
+    for (const auto& e : fs::directory_iterator(dir / "frames")) frames += e.path().extension() == ".png";
+    EXPECT_EQ(frames, 3);
+    std::ifstream out(dir / "out.txt");
+    std::stringstream said;
+    said << out.rdbuf();
+    EXPECT_NE(said.str().find("3 frames at 10 fps"), std::string::npos) << said.str();
+    // A broken stream: the error names the file and line, nothing is written.
+    std::ofstream(dir / "bad.fap") << "2.1 x 25 1\n" + mask({3}) + "\n0 abc\n";
+    const std::string bad = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' render bad.fap -o bad/ > bad.txt 2>&1";
+    EXPECT_NE(std::system(bad.c_str()), 0);
+    std::ifstream badOut(dir / "bad.txt");
+    std::stringstream badSaid;
+    badSaid << badOut.rdbuf();
+    EXPECT_NE(badSaid.str().find("bad.fap:3: open_jaw (FAP 3) value 'abc'"), std::string::npos) << badSaid.str();
+    EXPECT_FALSE(fs::exists(dir / "bad"));
+}
