@@ -72,9 +72,27 @@ add_library(labbra::labbra ALIAS labbra)
 target_include_directories(labbra
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_BINARY_DIR}/generated src)
+# The header-only JSON library stays out of the installed interface (BUILD_INTERFACE); the static
+# library's link dependencies (Vulkan, Debian's libstb, threads) are found again by
+# labbraConfig.cmake.
 target_link_libraries(labbra
   PUBLIC glm::glm
-  PRIVATE Vulkan::Vulkan nlohmann_json::nlohmann_json PkgConfig::STB Threads::Threads)
+  PRIVATE Vulkan::Vulkan PkgConfig::STB Threads::Threads $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})
 set_target_properties(labbra PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# ---- the installable CMake package: find_package(labbra) -> labbra::labbra ----
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS labbra EXPORT labbraTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/labbra DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT labbraTargets NAMESPACE labbra:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)
+configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/labbraConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/labbraConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/labbraConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/labbraConfig.cmake ${CMAKE_BINARY_DIR}/labbraConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)
