@@ -20,6 +20,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 find_package(Threads REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
 
 # Warnings are errors on our targets (not globally: we are also a dependency).
 set(LABBRA_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers -Werror)

@@ -17,6 +17,7 @@
 #include "labbra/deform.h"
 #include "labbra/face.h"
 #include "labbra/fitting.h"
+#include "labbra/gltf.h"
 #include "labbra/head.h"
 #include "labbra/high_level.h"
 #include "labbra/mpeg4.h"
@@ -43,6 +44,8 @@ usage:
              [--model rbf|cohen-massaro] [--slow F] [--captions phones|words] [--still] [--seed N]
              [--scene SCENE.json] [--supersample N] [--validate]
              -o OUT.mp4|OUT_DIR/ [--fap OUT.fap] [--tracks OUT.csv] [--wav OUT.wav]
+  labbra export --gltf OUT.glb (--fap STREAM.fap | --say TEXT [--voice pc|lp] [--still] | ANIMATION.json)
+             [--fps F]     (the face, its FAPs as morph targets and the animation; --say writes OUT.wav too)
   labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--scene SCENE.json] [--view front|profile|three-quarter]
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
@@ -230,6 +233,94 @@ int cmdSay(const std::vector<std::string>& args) {
                 summary->phones, summary->utterances, summary->utterances == 1 ? "" : "s", summary->audioS, summary->frames,
                 options.fps, summary->videoS, summary->wallS, summary->deviceName.c_str());
     for (const std::string& f : summary->written) std::printf("wrote %s\n", f.c_str());
+    return 0;
+}
+
+int cmdExport(const std::vector<std::string>& args) {
+    labbra::GltfExportOptions options;
+    std::string fapPath, animationPath;
+    labbra::SayOptions speech;
+    bool haveSay = false, fpsGiven = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        double number = 0;
+        if (a == "--gltf") {
+            const std::string* v = value();
+            if (!v) return fail("--gltf needs an output .glb");
+            options.output = *v;
+        } else if (a == "--fap") {
+            const std::string* v = value();
+            if (!v) return fail("--fap needs a .fap file");
+            fapPath = *v;
+        } else if (a == "--say") {
+            const std::string* v = value();
+            if (!v) return fail("--say needs the Italian text");
+            speech.text = *v;
+            haveSay = true;
+        } else if (a == "--voice") {
+            const std::string* v = value();
+            if (!v || (*v != "pc" && *v != "lp")) return fail("--voice must be pc (male) or lp (female)");
+            speech.festival.voice = *v;
+        } else if (a == "--still") {
+            speech.still = true;
+        } else if (a == "--fps") {
+            if (!parseNumber(value(), 1, 240, number)) return fail("--fps expects a frame rate in [1, 240]");
+            speech.fps = number;
+            options.fps = number;
+            fpsGiven = true;
+        } else if (!a.empty() && a[0] != '-' && animationPath.empty()) {
+            animationPath = a;
+        } else {
+            return fail("export: unknown argument '" + a + "'\n" + kUsage);
+        }
+    }
+    if (int(!fapPath.empty()) + int(haveSay) + int(!animationPath.empty()) != 1)
+        return fail("export: give one of --fap STREAM.fap, --say TEXT or ANIMATION.json");
+    if (options.output.empty()) return fail("export: --gltf OUT.glb is required");
+    auto face = labbra::loadFace("");
+    if (!face) return fail(face.error().message);
+    auto rig = labbra::buildRig(*face);
+    if (!rig) return fail(rig.error().message);
+    std::string wavPath;
+    if (haveSay) {
+        if (speech.text.empty()) return fail("text: the text is empty (nothing to say)");
+        auto spoken = labbra::prepareSpeech(speech, *face, *rig);
+        if (!spoken) return fail(spoken.error().message);
+        for (const std::string& w : spoken->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
+        options.frames = spoken->frames.faps;
+        options.fps = speech.fps;
+        wavPath = std::filesystem::path(options.output).replace_extension(".wav").string();
+        if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st) return fail(st.error().message);
+    } else {
+        labbra::FapAnimation animation;
+        std::string error;
+        const std::string& path = fapPath.empty() ? animationPath : fapPath;
+        auto text = readText(path, error);
+        if (!text) return fail(error);
+        if (!fapPath.empty()) {
+            auto stream = labbra::parseFapStream(*text, fapPath);
+            if (!stream) return fail(stream.error().message);
+            auto highLevel = labbra::defaultHighLevelFaps(*face, *rig);
+            if (!highLevel) return fail(highLevel.error().message);
+            auto parsed = labbra::fapStreamAnimation(*stream, *highLevel);
+            if (!parsed) return fail(fapPath + ": " + parsed.error().message);
+            animation = std::move(parsed.value());
+        } else {
+            auto parsed = labbra::parseAnimation(*text, animationPath);
+            if (!parsed) return fail(parsed.error().message);
+            animation = std::move(parsed.value());
+        }
+        if (!fpsGiven) options.fps = animation.fps;  // the stream's own rate
+        for (int f = 0; f < int(std::ceil(animation.durationS * options.fps - 1e-9)); ++f)
+            options.frames.push_back(animation.evaluate(f / options.fps));
+    }
+    auto summary = labbra::exportGltf(*face, *rig, options);
+    if (!summary) return fail(summary.error().message);
+    std::printf("wrote %s: %d vertices, %d morph targets, %d frames at %g fps, %.1f MB; morph animation within %.3f mm of the engine\n",
+                options.output.c_str(), summary->vertices, summary->morphTargets, summary->frames, options.fps,
+                double(summary->bytes) / 1e6, summary->maxErrorMm);
+    if (!wavPath.empty()) std::printf("wrote %s\n", wavPath.c_str());
     return 0;
 }
 
@@ -613,6 +704,7 @@ int main(int argc, char** argv) {
     if (command == "pose") return cmdPose(args);
     if (command == "render") return cmdRender(args);
     if (command == "say") return cmdSay(args);
+    if (command == "export") return cmdExport(args);
     if (command == "faps") return cmdFaps(args);
     if (command == "generate-head") return cmdGenerateHead(args);
     if (command == "check") return cmdCheck(args);

@@ -66,6 +66,7 @@ add_library(labbra
   src/fap_stream.cpp
   src/speak.cpp
   src/high_level.cpp
+  src/gltf_export.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)
@@ -73,11 +74,11 @@ target_include_directories(labbra
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_BINARY_DIR}/generated src)
 # The header-only JSON library stays out of the installed interface (BUILD_INTERFACE); the static
-# library's link dependencies (Vulkan, Debian's libstb, threads) are found again by
-# labbraConfig.cmake.
+# library's link dependencies (Vulkan, Debian's libstb and libtinygltf, threads) are found again
+# by labbraConfig.cmake.
 target_link_libraries(labbra
   PUBLIC glm::glm
-  PRIVATE Vulkan::Vulkan PkgConfig::STB Threads::Threads $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  PRIVATE Vulkan::Vulkan PkgConfig::STB Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})
 set_target_properties(labbra PROPERTIES POSITION_INDEPENDENT_CODE ON)

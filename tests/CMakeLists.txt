@@ -35,4 +35,8 @@ if(LABBRA_BUILD_CLI)
   add_dependencies(say_test labbra_cli)
   labbra_test(interop_test)
   add_dependencies(interop_test labbra_cli)
+  target_link_libraries(interop_test PRIVATE TinyGLTF::TinyGLTF)
+  # The Khronos glTF-Validator, installed by .ci/setup with npm.
+  set(LABBRA_NODE_MODULES "${CMAKE_SOURCE_DIR}/build/tools/node_modules" CACHE PATH "node_modules holding gltf-validator")
+  target_compile_definitions(interop_test PRIVATE LABBRA_NODE_MODULES="${LABBRA_NODE_MODULES}")
 endif()

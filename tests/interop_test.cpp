@@ -4,8 +4,11 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+
+#include <glm/geometric.hpp>
 #include <sstream>
 
 #include "labbra/articulation.h"
@@ -193,4 +196,114 @@ TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
     badSaid << badOut.rdbuf();
     EXPECT_NE(badSaid.str().find("bad.fap:3: open_jaw (FAP 3) value 'abc'"), std::string::npos) << badSaid.str();
     EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
+// ---------------------------------------------------------------- glTF export
+
+#include <tiny_gltf.h>
+
+#include "labbra/gltf.h"
+
+namespace {
+
+bool validates(const fs::path& glb, std::string& report) {
+    const fs::path modules = LABBRA_NODE_MODULES;
+    if (!fs::exists(modules / "gltf-validator" / "package.json")) {
+        report = "the Khronos glTF-Validator is not installed in " + modules.string() + " (run .ci/setup)";
+        return false;
+    }
+    const fs::path out = glb.string() + ".report.txt";
+    const std::string cmd = "NODE_PATH='" + modules.string() + "' node '" + std::string(LABBRA_SOURCE_DIR) + "/tests/gltf/validate.js' '" +
+                            glb.string() + "' > '" + out.string() + "' 2>&1";
+    const int status = std::system(cmd.c_str());
+    std::ifstream in(out);
+    std::stringstream s;
+    s << in.rdbuf();
+    report = s.str();
+    return status == 0;
+}
+
+}  // namespace
+
+TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    // An animation with translations, rotations (jaw, eyelids, eyeballs, head) and their products.
+    std::vector<labbra::FapFrame> frames(25);
+    for (int i = 0; i < 25; ++i) {
+        const float s = std::sin(0.5f * float(i)), c = std::cos(0.3f * float(i));
+        labbra::FapFrame& f = frames[size_t(i)];
+        f[3] = 300.f * (0.5f + 0.5f * s);   // open_jaw
+        f[5] = -80.f * c;                   // raise_b_midlip
+        f[16] = 120.f * s;                  // push_b_lip
+        f[53] = f[54] = 70.f * c;           // outer corners
+        f[19] = f[20] = i == 12 ? 1024.f : 0.f;  // a blink
+        f[23] = f[24] = 6000.f * s;         // gaze
+        f[48] = 2500.f * c;                 // head pitch
+        f[49] = 3000.f * s;                 // head yaw
+    }
+    labbra::GltfExportOptions o;
+    o.output = (dir / "anim.glb").string();
+    o.frames = frames;
+    auto summary = labbra::exportGltf(setup().face, setup().rig, o);
+    ASSERT_TRUE(summary) << summary.error().message;
+    EXPECT_LT(summary->maxErrorMm, 0.15);  // the stated tolerance (docs/interop.md)
+    EXPECT_EQ(summary->frames, 25);
+    std::string report;
+    EXPECT_TRUE(validates(o.output, report)) << report;
+    EXPECT_NE(report.find(": 0 errors"), std::string::npos) << report;
+
+    // Read it back independently and play the morph animation at the frame times.
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
+    ASSERT_EQ(m.meshes.size(), 1u);
+    const tinygltf::Primitive& prim = m.meshes[0].primitives[0];
+    auto floats = [&](int accessor) {
+        const tinygltf::Accessor& a = m.accessors[size_t(accessor)];
+        const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+        const size_t components = a.type == TINYGLTF_TYPE_VEC3 ? 3 : 1;
+        std::vector<float> out(a.count * components);
+        std::memcpy(out.data(), m.buffers[size_t(v.buffer)].data.data() + v.byteOffset + a.byteOffset, out.size() * sizeof(float));
+        return out;
+    };
+    EXPECT_FALSE(m.accessors[size_t(prim.attributes.at("POSITION"))].minValues.empty());
+    const std::vector<float> base = floats(prim.attributes.at("POSITION"));
+    std::vector<std::vector<float>> targets;
+    for (const auto& t : prim.targets) targets.push_back(floats(t.at("POSITION")));
+    ASSERT_EQ(m.animations.size(), 1u);
+    const auto& sampler = m.animations[0].samplers[0];
+    const std::vector<float> times = floats(sampler.input), weights = floats(sampler.output);
+    ASSERT_EQ(times.size(), 25u);
+    ASSERT_EQ(weights.size(), 25u * targets.size());
+    double worst = 0;
+    for (int f : {0, 5, 12, 19, 24}) {
+        EXPECT_NEAR(times[size_t(f)], f / 25.0, 1e-6);
+        std::vector<glm::vec3> positions, normals;
+        labbra::deform(setup().rig, frames[size_t(f)], positions, normals);
+        for (size_t i = 0; i < positions.size(); ++i) {
+            glm::vec3 p(base[3 * i], base[3 * i + 1], base[3 * i + 2]);
+            for (size_t k = 0; k < targets.size(); ++k) {
+                const float w = weights[size_t(f) * targets.size() + k];
+                p += w * glm::vec3(targets[k][3 * i], targets[k][3 * i + 1], targets[k][3 * i + 2]);
+            }
+            worst = std::max(worst, double(glm::length(p * 1000.f - positions[i])));
+        }
+    }
+    EXPECT_LT(worst, 0.15) << "mm between the glTF morph animation and the engine";
+    EXPECT_LE(worst, summary->maxErrorMm + 1e-3);  // the summary's error covers every frame
+}
+
+TEST(GltfExport, TheCliExportsSpeechWithItsAudio) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    const std::string cmd = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf ciao.glb --say 'Ciao bella' > export.txt 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    EXPECT_TRUE(fs::exists(dir / "ciao.wav"));
+    std::string report;
+    EXPECT_TRUE(validates(dir / "ciao.glb", report)) << report;
+    const std::string bad = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf x.gltf --say 'Ciao' > bad.txt 2>&1";
+    EXPECT_NE(std::system(bad.c_str()), 0);
+    EXPECT_FALSE(fs::exists(dir / "x.gltf"));
 }

@@ -143,17 +143,22 @@ std::string tracksCsv(const ArticulatoryTrajectory& trajectory, const SpeechFram
     return out;
 }
 
-bool SayOptions::isValid(std::string* why) const {
+bool SayOptions::isValidSpeech(std::string* why) const {
     auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
     const bool aligned = !alignAudioPath.empty() || !alignPath.empty();
     if (aligned && (alignAudioPath.empty() || alignPath.empty())) return fail("--align needs both the WAV and the alignment file");
     if (aligned && !text.empty()) return fail("give either text or --align AUDIO ALIGNMENT, not both");
     if (!aligned && text.empty()) return fail("nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
-    if (output.empty()) return fail("an output is required (-o out.mp4, or -o frames_dir/)");
     if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
-    if (!(slow >= 0.1 && slow <= 1.0)) return fail("slow must be in [0.1, 1] (a fraction of the normal speed)");
     if (!aligned && !festival.isValid(why)) return false;
-    if (!coarticulation.isValid(why) || !liveliness.isValid(why)) return false;
+    return coarticulation.isValid(why) && liveliness.isValid(why);
+}
+
+bool SayOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    if (!isValidSpeech(why)) return false;
+    if (output.empty()) return fail("an output is required (-o out.mp4, or -o frames_dir/)");
+    if (!(slow >= 0.1 && slow <= 1.0)) return fail("slow must be in [0.1, 1] (a fraction of the normal speed)");
     return render.isValid(why);
 }
 
@@ -240,15 +245,12 @@ Result<std::string> readWholeFile(const std::string& path) { return readFile(pat
 
 }  // namespace
 
-Result<SaySummary> say(const SayOptions& o, Festival* festival) {
+Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const DeformRig& rig, Festival* festival) {
     std::string why;
-    if (!o.isValid(&why)) return makeError(why);
-    const auto start = std::chrono::steady_clock::now();
-    SaySummary summary;
+    if (!o.isValidSpeech(&why)) return makeError(why);
+    Speech sp;
 
     // ---- 1. Audio and phone timing ----
-    Audio audio;
-    Alignment alignment;
     if (!o.alignPath.empty()) {
         auto format = alignmentFormatFromPath(o.alignPath);
         if (!format) return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
@@ -256,18 +258,19 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival) {
         if (!wav) return wav.error();
         auto parsedAudio = parseWav(*wav, o.alignAudioPath);
         if (!parsedAudio) return parsedAudio.error();
-        audio = std::move(parsedAudio.value());
-        if (audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
+        sp.audio = std::move(parsedAudio.value());
+        if (sp.audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
         auto text = readWholeFile(o.alignPath);
         if (!text) return text.error();
         auto parsed = parseAlignment(*text, o.alignPath, *format);
         if (!parsed) return parsed.error();
-        alignment = std::move(parsed.value());
-        if (alignment.durationS() > audio.durationS() + 0.1)
-            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(alignment.durationS()) + " s, after the end of " +
-                             o.alignAudioPath + " (" + std::to_string(audio.durationS()) + " s)");
-        if (alignment.durationS() < audio.durationS()) alignment.phones.push_back({"#", alignment.durationS(), audio.durationS()});
-        summary.utterances = 1;
+        sp.alignment = std::move(parsed.value());
+        if (sp.alignment.durationS() > sp.audio.durationS() + 0.1)
+            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(sp.alignment.durationS()) + " s, after the end of " +
+                             o.alignAudioPath + " (" + std::to_string(sp.audio.durationS()) + " s)");
+        if (sp.alignment.durationS() < sp.audio.durationS())
+            sp.alignment.phones.push_back({"#", sp.alignment.durationS(), sp.audio.durationS()});
+        sp.utterances = 1;
     } else {
         std::unique_ptr<Festival> own;
         if (!festival) {
@@ -278,30 +281,49 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival) {
         }
         auto spoken = festival->say(o.text, o.textSource);
         if (!spoken) return spoken.error();
-        audio = std::move(spoken->audio);
-        alignment = std::move(spoken->alignment);
-        summary.warnings = std::move(spoken->warnings);
-        summary.utterances = spoken->utterances;
+        sp.audio = std::move(spoken->audio);
+        sp.alignment = std::move(spoken->alignment);
+        sp.warnings = std::move(spoken->warnings);
+        sp.utterances = spoken->utterances;
     }
-    for (const PhoneSegment& p : alignment.phones) summary.phones += p.phone != "#";
-    summary.audioS = audio.durationS();
 
     // ---- 2. Coarticulated trajectories ----
     auto table = italianTargets();
     if (!table) return table.error();
     auto model = italianLipModel();
     if (!model) return model.error();
-    auto trajectory = coarticulate(alignment, *table, *model, o.coarticulation);
+    auto trajectory = coarticulate(sp.alignment, *table, *model, o.coarticulation);
     if (!trajectory) return trajectory.error();
+    sp.trajectory = std::move(trajectory.value());
 
-    // ---- 3. The face, its FAPs, the side outputs ----
-    auto setup = makeFaceRenderer("", o.validation);
-    if (!setup) return setup.error();
+    // ---- 3. The FAPs on this face ----
     LivelinessOptions lively = o.liveliness;
     if (o.still) lively.blinks = lively.headMotion = false;
-    const Liveliness liveliness = Liveliness::make(summary.audioS, lively);
-    auto frames = speechFrames(setup->face, setup->rig, *trajectory, &liveliness, o.fps, summary.audioS);
+    sp.liveliness = Liveliness::make(sp.audio.durationS(), lively);
+    auto frames = speechFrames(face, rig, sp.trajectory, &sp.liveliness, o.fps, sp.audio.durationS());
     if (!frames) return frames.error();
+    sp.frames = std::move(frames.value());
+    return sp;
+}
+
+Result<SaySummary> say(const SayOptions& o, Festival* festival) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const auto start = std::chrono::steady_clock::now();
+    SaySummary summary;
+    auto setup = makeFaceRenderer("", o.validation);
+    if (!setup) return setup.error();
+    auto speech = prepareSpeech(o, setup->face, setup->rig, festival);
+    if (!speech) return speech.error();
+    const Audio& audio = speech->audio;
+    const Alignment& alignment = speech->alignment;
+    const Liveliness& liveliness = speech->liveliness;
+    const ArticulatoryTrajectory* trajectory = &speech->trajectory;
+    const SpeechFrames* frames = &speech->frames;
+    summary.warnings = speech->warnings;
+    summary.utterances = speech->utterances;
+    for (const PhoneSegment& p : alignment.phones) summary.phones += p.phone != "#";
+    summary.audioS = audio.durationS();
 
     // ---- 4. The video: frame n shows the speech at n / fps x slow ----
     std::error_code ec;

@@ -74,8 +74,24 @@ struct SayOptions {
     bool validation = false;
     std::string ffmpegPath = "ffmpeg";
     std::function<void(const RenderProgress&)> onProgress;
+    bool isValidSpeech(std::string* why) const;  // what prepareSpeech needs (no outputs)
     bool isValid(std::string* why) const;
 };
+
+// An utterance before it is rendered: the audio, its phones, the articulatory trajectories and
+// the FAP frames on a face at options.fps (eyes and head included).
+struct Speech {
+    Audio audio;
+    Alignment alignment;
+    ArticulatoryTrajectory trajectory;
+    Liveliness liveliness;
+    SpeechFrames frames;
+    std::vector<std::string> warnings;
+    int utterances = 0;
+};
+// Steps 1-3 of say(), for callers that want the animation without the video (glTF export, a
+// game driving its own renderer). With `festival` null a Festival process is started for the call.
+Result<Speech> prepareSpeech(const SayOptions& options, const Face& face, const DeformRig& rig, Festival* festival = nullptr);
 
 struct SaySummary {
     std::string deviceName;

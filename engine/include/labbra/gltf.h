@@ -1,0 +1,45 @@
+// A face and its animation as glTF 2.0 (binary .glb) for Blender, three.js and game engines.
+//
+// The FAP deformation is linear in each translational FAP (seed paper equation 1; the bulges of
+// equation 2 too), so each FAP the animation uses becomes one morph target: the displacement at a
+// reference value U, weight = value / U. Rotational FAPs (jaw, eyelids, eyeballs, head) are not
+// linear; each gets three targets, the first- to third-order terms of its motion (weights v/U,
+// (v/U)^2, (v/U)^3) through samples at U, U/2 and -U (U/4 for one-sided FAPs), and where a
+// rotation carries what another FAP displaced (the jaw the lower lip, the head everything) the
+// pair's bilinear term is a target too (weight (v1/U1)(v2/U2)). Sampling the exported morph
+// animation at the frame times reproduces the engine's vertices within the error the summary
+// reports (measured on the frames).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "labbra/deform.h"
+#include "labbra/face.h"
+#include "labbra/mpeg4.h"
+#include "labbra/result.h"
+
+namespace labbra {
+
+struct GltfExportOptions {
+    std::string output;          // .glb, written atomically
+    double fps = 25.0;
+    std::vector<FapFrame> frames;  // frame i at i / fps; empty: the neutral face, no animation
+    std::string name = "labbra face";
+    bool isValid(std::string* why) const;
+};
+
+struct GltfExportSummary {
+    int morphTargets = 0;
+    int frames = 0;
+    int vertices = 0;
+    size_t bytes = 0;
+    // The largest distance between the morph animation and the engine's deformation over all
+    // frames and vertices (mm), and the FAP where the second-order fit is worst.
+    double maxErrorMm = 0;
+    std::vector<std::string> targetNames;
+};
+
+Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& options);
+
+}  // namespace labbra
