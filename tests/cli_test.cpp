@@ -7,14 +7,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_support.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-    int code;
-    std::string out, err;
-};
+using labbra::test::CliRun;
+using labbra::test::slurp;
 
 fs::path workDir() {
     static fs::path dir = [] {
@@ -25,20 +25,7 @@ fs::path workDir() {
     return dir;
 }
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-CliRun run(const std::string& args, const std::string& env = "") {
-    const fs::path out = workDir() / "stdout.txt", err = workDir() / "stderr.txt";
-    const std::string cmd = std::string("cd '") + workDir().string() + "' && " + env + "'" + LABBRA_CLI + "' " + args + " >'" +
-                            out.string() + "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    return {WEXITSTATUS(status), slurp(out), slurp(err)};
-}
+CliRun run(const std::string& args, const std::string& env = "") { return labbra::test::runCli(workDir(), args, env); }
 
 void expectFailure(const std::string& args, const std::string& message) {
     fs::remove(workDir() / "bad.png");

@@ -16,25 +16,14 @@
 #include "labbra/fap_stream.h"
 #include "labbra/head.h"
 #include "labbra/high_level.h"
+#include "test_support.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Setup {
-    labbra::Face face;
-    labbra::DeformRig rig;
-};
-const Setup& setup() {
-    static const Setup s = [] {
-        auto face = labbra::makeDefaultHead();
-        if (!face) std::abort();
-        auto rig = labbra::buildRig(*face);
-        if (!rig) std::abort();
-        return Setup{std::move(face.value()), std::move(rig.value())};
-    }();
-    return s;
-}
+using Setup = labbra::test::DefaultHead;
+const Setup& setup() { return labbra::test::defaultHead(); }
 const labbra::HighLevelFaps& highLevel() {
     static const labbra::HighLevelFaps h = [] {
         auto r = labbra::defaultHighLevelFaps(setup().face, setup().rig);

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "cli_support.h"
 #include "labbra/fap_stream.h"
 #include "labbra/speech.h"
 
@@ -15,10 +16,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-    int code;
-    std::string out, err;
-};
+using labbra::test::CliRun;
+using labbra::test::slurp;
 
 fs::path workDir() {
     static fs::path dir = [] {
@@ -30,20 +29,7 @@ fs::path workDir() {
     return dir;
 }
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-CliRun run(const std::string& args) {
-    const fs::path out = workDir() / "stdout.txt", err = workDir() / "stderr.txt";
-    const std::string cmd = "cd '" + workDir().string() + "' && '" + LABBRA_CLI + "' " + args + " >'" + out.string() + "' 2>'" +
-                            err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    return {WEXITSTATUS(status), slurp(out), slurp(err)};
-}
+CliRun run(const std::string& args) { return labbra::test::runCli(workDir(), args); }
 
 // ffprobe's view of one stream: codec, frame rate, duration.
 struct Stream {

@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "labbra/speech.h"
+#include "text_tokens.h"
 
 namespace labbra {
 
@@ -131,25 +132,8 @@ struct ParseError {
     std::string message;
 };
 
-std::vector<std::string_view> words(std::string_view line) {
-    std::vector<std::string_view> out;
-    size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-        const size_t s = i;
-        while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
-        if (i > s) out.push_back(line.substr(s, i - s));
-    }
-    return out;
-}
-
-bool toDouble(std::string_view t, double& out) {
-    if (t.empty() || t.size() > 64) return false;
-    const std::string s(t);
-    char* end = nullptr;
-    out = std::strtod(s.c_str(), &end);
-    return end == s.c_str() + s.size() && std::isfinite(out);
-}
+using text::words;
+bool toDouble(std::string_view t, double& out) { return text::finiteNumber(t, out); }
 
 // A time in seconds within a sane range (a day): catches unit mix-ups and overflow alike.
 double seconds(std::string_view t, size_t line, const char* what) {

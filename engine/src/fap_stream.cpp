@@ -1,5 +1,7 @@
 #include "labbra/fap_stream.h"
 
+#include "text_tokens.h"
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -57,13 +59,7 @@ struct Line {
     std::vector<std::string_view> tokens;
 };
 
-bool parseNumber(std::string_view t, double& v) {
-    if (t.empty() || t.size() > 64) return false;
-    const std::string s(t);
-    char* end = nullptr;
-    v = std::strtod(s.c_str(), &end);
-    return end == s.c_str() + s.size() && std::isfinite(v);
-}
+bool parseNumber(std::string_view t, double& v) { return text::finiteNumber(t, v); }
 
 }  // namespace
 
@@ -75,16 +71,8 @@ Result<FapStream> parseFapStream(std::string_view text, std::string_view source)
         std::string_view line = text.substr(0, nl);
         text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
         ++lineNo;
-        size_t i = 0;
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-        if (i == line.size() || line[i] == '#') continue;
-        Line l{lineNo, {}};
-        while (i < line.size()) {
-            while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
-            const size_t s = i;
-            while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
-            if (i > s) l.tokens.push_back(line.substr(s, i - s));
-        }
+        Line l{lineNo, text::words(line)};
+        if (l.tokens.empty() || l.tokens.front().front() == '#') continue;
         lines.push_back(std::move(l));
     }
     auto fail = [&](size_t line, const std::string& m) { return makeError(std::string(source) + ":" + std::to_string(line) + ": " + m); };
