@@ -188,16 +188,14 @@ TEST(Fitter, FitsThePapersItemsAndRecoversTheConsonantTargets) {
             SCOPED_TRACE(item.name + " " + std::string(labbra::toString(pf.articulator)));
             EXPECT_LT(pf.rmsMm, 0.8);
             {
-                // Every parameter whose consonant target is an extremum of its curve: the fitted
-                // curve at the generator's consonant time is within 0.3 mm of the target (mean of
-                // the repetitions).
-                const float c = item.generatorConsonantTarget[pf.articulator];
-                const float v1 = val(item.v1.c_str(), pf.articulator), v2 = val(item.v2.c_str(), pf.articulator);
-                if (c < std::min(v1, v2) - 0.3f || c > std::max(v1, v2) + 0.3f) {
-                    double atTarget = 0;
-                    for (size_t r = 0; r < pf.curves.size(); ++r) atTarget += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]);
-                    EXPECT_NEAR(atTarget / double(pf.curves.size()), c, 0.3) << "the consonant target is not recovered";
-                }
+                // Every parameter, extremum or not: the fitted curve at the generator's consonant
+                // time is within 0.3 mm of the value the generator put there, on average over the
+                // repetitions (each repetition varies its targets by ~2 %, which one shared
+                // consonant kernel cannot follow, so the nominal target is not the reference).
+                double miss = 0;
+                for (size_t r = 0; r < pf.curves.size(); ++r)
+                    miss += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]) - item.generatorConsonantValues[r][pf.articulator];
+                EXPECT_LT(std::fabs(miss / double(pf.curves.size())), 0.3) << "the consonant target is not recovered";
             }
             size_t samples = 0;
             for (const auto& r : item.repetitions) samples += r.timeS.size();

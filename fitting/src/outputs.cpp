@@ -101,8 +101,18 @@ std::string reportJson(const std::vector<ItemFit>& fits, const std::vector<VcvIt
             jp["termination"] = pf.termination;
             jp["consonant_extremum_fraction"] = round6(pf.consonantFraction);
             jp["consonant_value_mm"] = round6(pf.consonantValueMm);
-            if (items[i].synthetic)
+            if (items[i].synthetic) {
                 jp["generator_consonant_target_mm"] = round6(items[i].generatorConsonantTarget[pf.articulator]);
+                // The fitted curves at the generator's consonant times minus what it put there,
+                // averaged over the repetitions: how well the shared consonant fit recovers it.
+                const VcvItem& item = items[i];
+                if (item.generatorConsonantValues.size() == pf.curves.size()) {
+                    double miss = 0;
+                    for (size_t r = 0; r < pf.curves.size(); ++r)
+                        miss += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]) - item.generatorConsonantValues[r][pf.articulator];
+                    jp["consonant_recovery_error_mm"] = round6(miss / double(pf.curves.size()));
+                }
+            }
             nlohmann::json curves = nlohmann::json::array();
             for (const CurveFitSummary& cs : pf.summaries)
                 curves.push_back({{"rms_mm", round6(cs.rmsMm)}, {"max_abs_mm", round6(cs.maxAbsMm)}, {"cost", round6(cs.finalCost)}});

@@ -102,12 +102,14 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
             item.generatorConsonantTimeS.push_back(tC);
             const int n = static_cast<int>(std::floor(total * o.rateHz)) + 1;
             for (int i = 0; i < n; ++i) rep.timeS.push_back(i / o.rateHz);
+            ArticulatoryState placed;
             for (Articulator ar : kArticulators) {
                 // Small target variability between repetitions (2 % plus 0.05 mm).
                 auto vary = [&](double v) { return v * (1.0 + 0.02 * gauss(rng)) + 0.05 * gauss(rng); };
+                const double keyV1 = vary(tv1->target[ar]), keyC = vary(ct[ar]), keyV2 = vary(tv2->target[ar]);
+                placed[ar] = static_cast<float>(keyC);
                 const std::vector<std::pair<double, double>> keys = {
-                    {0.0, 0.0}, {tV1 - 0.17, 0.0}, {tV1, vary(tv1->target[ar])}, {tC, vary(ct[ar])},
-                    {tV2, vary(tv2->target[ar])}, {tV2 + 0.2, 0.0}, {total + 1.0, 0.0}};
+                    {0.0, 0.0}, {tV1 - 0.17, 0.0}, {tV1, keyV1}, {tC, keyC}, {tV2, keyV2}, {tV2 + 0.2, 0.0}, {total + 1.0, 0.0}};
                 auto& out = rep.mm[static_cast<size_t>(ar)];
                 // UL and LL are measured separately and LH is their sum: give each 1/sqrt(2) of
                 // the noise so that every channel, LH included, carries ~noiseMm.
@@ -115,6 +117,8 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
                 const double sd = half ? o.noiseMm / std::sqrt(2.0) : o.noiseMm;
                 for (double t : rep.timeS) out.push_back(static_cast<float>(easeThrough(keys, t) + sd * gauss(rng)));
             }
+            placed[Articulator::LH] = placed[Articulator::UL] + placed[Articulator::LL];
+            item.generatorConsonantValues.push_back(placed);
             // LH is UL + LL by definition: keep the measured channels consistent (noise included).
             auto& lh = rep.mm[static_cast<size_t>(Articulator::LH)];
             for (size_t i = 0; i < lh.size(); ++i)

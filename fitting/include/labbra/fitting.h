@@ -35,6 +35,8 @@ struct VcvItem {
     // Synthetic items only: the consonant target the generator used (mm), for checking the fit.
     ArticulatoryState generatorConsonantTarget;
     std::vector<double> generatorConsonantTimeS;  // per repetition: when the generator put it
+    // Per repetition: the value it put there (the target with the repetition's variability).
+    std::vector<ArticulatoryState> generatorConsonantValues;
 };
 
 // The recording format (docs/lip_model.md): text, '#' comments, then
