@@ -226,6 +226,10 @@ int cmdSay(const std::vector<std::string>& args) {
     }
     if (haveText && options.text.empty()) return fail(options.textSource + ": the text is empty (nothing to say)");
     options.onProgress = progressBar();
+    if (isatty(2))
+        std::fprintf(stderr, "labbra: %s, coarticulating, converting to FAPs...\n",
+                     options.alignPath.empty() ? ("synthesising with Festival (voice " + options.festival.voice + ")").c_str()
+                                               : ("reading " + options.alignPath).c_str());
     auto summary = labbra::say(options);
     if (!summary) return fail(summary.error().message);
     for (const std::string& w : summary->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
