@@ -44,8 +44,9 @@ usage:
              [--model rbf|cohen-massaro] [--slow F] [--captions phones|words] [--still] [--seed N]
              [--scene SCENE.json] [--supersample N] [--validate]
              -o OUT.mp4|OUT_DIR/ [--fap OUT.fap] [--tracks OUT.csv] [--wav OUT.wav]
-  labbra export --gltf OUT.glb (--fap STREAM.fap | --say TEXT [--voice pc|lp] [--still] | ANIMATION.json)
-             [--fps F]     (the face, its FAPs as morph targets and the animation; --say writes OUT.wav too)
+  labbra export --gltf OUT.glb [--fap STREAM.fap | --say TEXT [--voice pc|lp] [--still] | ANIMATION.json]
+             [--fps F] [--face-description OUT.json]   (the face, its FAPs as morph targets and the
+             animation; --say writes OUT.wav too; none of the three: the neutral face)
   labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--scene SCENE.json] [--view front|profile|three-quarter]
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--validate] -o OUT.png
@@ -257,6 +258,10 @@ int cmdExport(const std::vector<std::string>& args) {
             const std::string* v = value();
             if (!v) return fail("--fap needs a .fap file");
             fapPath = *v;
+        } else if (a == "--face-description") {
+            const std::string* v = value();
+            if (!v) return fail("--face-description needs an output .json");
+            options.descriptionOutput = *v;
         } else if (a == "--say") {
             const std::string* v = value();
             if (!v) return fail("--say needs the Italian text");
@@ -279,8 +284,8 @@ int cmdExport(const std::vector<std::string>& args) {
             return fail("export: unknown argument '" + a + "'\n" + kUsage);
         }
     }
-    if (int(!fapPath.empty()) + int(haveSay) + int(!animationPath.empty()) != 1)
-        return fail("export: give one of --fap STREAM.fap, --say TEXT or ANIMATION.json");
+    if (int(!fapPath.empty()) + int(haveSay) + int(!animationPath.empty()) > 1)
+        return fail("export: give one of --fap STREAM.fap, --say TEXT or ANIMATION.json (or none: the neutral face)");
     if (options.output.empty()) return fail("export: --gltf OUT.glb is required");
     auto face = labbra::loadFace("");
     if (!face) return fail(face.error().message);
@@ -296,7 +301,7 @@ int cmdExport(const std::vector<std::string>& args) {
         options.fps = speech.fps;
         wavPath = std::filesystem::path(options.output).replace_extension(".wav").string();
         if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st) return fail(st.error().message);
-    } else {
+    } else if (!fapPath.empty() || !animationPath.empty()) {
         labbra::FapAnimation animation;
         std::string error;
         const std::string& path = fapPath.empty() ? animationPath : fapPath;

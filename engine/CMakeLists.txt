@@ -67,6 +67,7 @@ add_library(labbra
   src/speak.cpp
   src/high_level.cpp
   src/gltf_export.cpp
+  src/gltf_import.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)

@@ -192,6 +192,7 @@ TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
 #include <tiny_gltf.h>
 
 #include "labbra/gltf.h"
+#include "labbra/render.h"
 
 namespace {
 
@@ -277,7 +278,7 @@ TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
                 const float w = weights[size_t(f) * targets.size() + k];
                 p += w * glm::vec3(targets[k][3 * i], targets[k][3 * i + 1], targets[k][3 * i + 2]);
             }
-            worst = std::max(worst, double(glm::length(p * 1000.f - positions[i])));
+            worst = std::max(worst, double(glm::length(p - positions[i])));  // mm (the node scales to metres)
         }
     }
     EXPECT_LT(worst, 0.15) << "mm between the glTF morph animation and the engine";
@@ -295,4 +296,72 @@ TEST(GltfExport, TheCliExportsSpeechWithItsAudio) {
     const std::string bad = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf x.gltf --say 'Ciao' > bad.txt 2>&1";
     EXPECT_NE(std::system(bad.c_str()), 0);
     EXPECT_FALSE(fs::exists(dir / "x.gltf"));
+}
+
+TEST(GltfFaces, TheDefaultHeadRoundTripsThroughGlbToIdenticalRenders) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    labbra::GltfExportOptions o;
+    o.output = (dir / "head.glb").string();
+    o.descriptionOutput = (dir / "head.face.json").string();
+    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
+    std::string report;
+    EXPECT_TRUE(validates(o.output, report)) << report;
+    labbra::GltfFaceOptions in;
+    in.gltfPath = o.output;
+    in.descriptionPath = o.descriptionOutput;
+    auto face = labbra::loadGltfFace(in);
+    ASSERT_TRUE(face) << face.error().message;
+    EXPECT_EQ(face->mesh.positions, setup().face.mesh.positions);  // bit for bit
+    EXPECT_EQ(face->mesh.indices, setup().face.mesh.indices);
+    auto rig = labbra::buildRig(*face);
+    ASSERT_TRUE(rig) << rig.error().message;
+    labbra::RendererOptions ro;
+    ro.validation = true;
+    auto renderer = labbra::Renderer::create(ro);
+    ASSERT_TRUE(renderer) << renderer.error().message;
+    labbra::FapFrame f;
+    f[3] = 400.f;
+    f[53] = f[54] = 90.f;
+    f[31] = f[32] = 150.f;
+    labbra::RenderOptions view;
+    view.width = view.height = 160;
+    auto render = [&](const labbra::Face& x, const labbra::DeformRig& r) {
+        EXPECT_TRUE((*renderer)->setMesh(x.mesh));
+        EXPECT_TRUE((*renderer)->setRig(r));
+        auto image = (*renderer)->renderFrame(f, view);
+        EXPECT_TRUE(image);
+        return image ? image->rgba : std::vector<uint8_t>{};
+    };
+    const auto original = render(setup().face, setup().rig);
+    const auto reimported = render(*face, *rig);
+    ASSERT_FALSE(original.empty());
+    EXPECT_TRUE(original == reimported) << "the re-imported head renders differently";
+    EXPECT_TRUE((*renderer)->validationMessages().empty());
+}
+
+TEST(GltfFaces, BadFacesGetClearErrors) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    labbra::GltfFaceOptions in;
+    in.gltfPath = (dir / "missing.glb").string();
+    in.descriptionPath = (dir / "head.face.json").string();
+    auto missing = labbra::loadGltfFace(in);
+    ASSERT_FALSE(missing);
+    EXPECT_NE(missing.error().message.find("missing.glb: no such file"), std::string::npos);
+    std::ofstream(dir / "garbage.glb") << "not a glb at all";
+    in.gltfPath = (dir / "garbage.glb").string();
+    auto garbage = labbra::loadGltfFace(in);
+    ASSERT_FALSE(garbage);
+    EXPECT_NE(garbage.error().message.find("garbage.glb: not a readable glTF file"), std::string::npos) << garbage.error().message;
+    // A description for another mesh.
+    labbra::GltfExportOptions o;
+    o.output = (dir / "head2.glb").string();
+    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
+    std::ofstream(dir / "small.face.json") << R"({"format": "labbra-face-description"})";
+    in.gltfPath = o.output;
+    in.descriptionPath = (dir / "small.face.json").string();
+    auto wrong = labbra::loadGltfFace(in);
+    ASSERT_FALSE(wrong);
+    EXPECT_NE(wrong.error().message.find("small.face.json"), std::string::npos) << wrong.error().message;
 }

@@ -25,7 +25,9 @@ bool GltfExportOptions::isValid(std::string* why) const {
 
 namespace {
 
-constexpr float kMetresPerMm = 0.001f;  // glTF's unit is the metre
+// glTF's unit is the metre: the vertices stay in millimetres (bit for bit what the engine
+// deforms) and the node scales them by 0.001.
+constexpr double kMetresPerMm = 0.001;
 
 struct Target {
     std::string name;
@@ -234,13 +236,23 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     m.buffers.resize(1);
     tinygltf::Primitive prim;
     prim.mode = TINYGLTF_MODE_TRIANGLES;
-    prim.attributes["POSITION"] = addVec3Accessor(m, rest.positions, kMetresPerMm, true);
+    prim.attributes["POSITION"] = addVec3Accessor(m, rest.positions, 1.f, true);
     prim.attributes["NORMAL"] = addVec3Accessor(m, rest.normals, 1.f, false);
-    {
-        std::vector<glm::vec3> colors(n, glm::vec3(0.8f));
-        for (size_t i = 0; i < std::min(n, face.mesh.colors.size()); ++i) colors[i] = glm::vec3(face.mesh.colors[i]);
-        prim.attributes["COLOR_0"] = addVec3Accessor(m, colors, 1.f, false);
-    }
+    // COLOR_0: linear albedo, alpha = the specular weight (ignored by viewers: the material is
+    // opaque); _DETAILS: the per-fragment detail field of face.h (hairline, brows, nostrils).
+    auto addVec4 = [&](const std::vector<glm::vec4>& values, glm::vec4 fallback) {
+        std::vector<glm::vec4> v(n, fallback);
+        for (size_t i = 0; i < std::min(n, values.size()); ++i) v[i] = values[i];
+        tinygltf::Accessor a;
+        a.bufferView = addView(m, v.data(), v.size() * sizeof(glm::vec4), TINYGLTF_TARGET_ARRAY_BUFFER);
+        a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+        a.count = v.size();
+        a.type = TINYGLTF_TYPE_VEC4;
+        m.accessors.push_back(a);
+        return static_cast<int>(m.accessors.size() - 1);
+    };
+    prim.attributes["COLOR_0"] = addVec4(face.mesh.colors, glm::vec4(0.8f, 0.6f, 0.5f, 0.3f));
+    prim.attributes["_DETAILS"] = addVec4(face.mesh.details, glm::vec4(-100.f, 0.f, 10.f, 0.f));
     {
         tinygltf::Accessor a;
         a.bufferView = addView(m, face.mesh.indices.data(), face.mesh.indices.size() * sizeof(uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
@@ -253,7 +265,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     std::vector<tinygltf::Value> names;
     for (const Target& t : targets) {
         std::map<std::string, int> attributes;
-        attributes["POSITION"] = addVec3Accessor(m, t.position, kMetresPerMm, true);
+        attributes["POSITION"] = addVec3Accessor(m, t.position, 1.f, true);
         attributes["NORMAL"] = addVec3Accessor(m, t.normal, 1.f, false);
         prim.targets.push_back(attributes);
         names.emplace_back(t.name);
@@ -279,6 +291,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     tinygltf::Node node;
     node.name = o.name;
     node.mesh = 0;
+    node.scale = {kMetresPerMm, kMetresPerMm, kMetresPerMm};
     m.nodes.push_back(node);
     tinygltf::Scene scene;
     scene.nodes = {0};
@@ -335,6 +348,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         fs::remove(tmp, ec);
         return makeError(o.output + ": cannot move the finished file into place");
     }
+    if (!o.descriptionOutput.empty())
+        if (auto st = writeTextFile(o.descriptionOutput, writeFaceDescription(face.description)); !st) return st.error();
     summary.morphTargets = static_cast<int>(targets.size());
     summary.frames = static_cast<int>(o.frames.size());
     summary.vertices = static_cast<int>(n);

@@ -1,8 +1,8 @@
 // One dispatch over every parser of outside data, shared by the libFuzzer target and by the
-// regression test that replays tests/fuzz/corpus/: the first byte picks the parser (mod 15), the
+// regression test that replays tests/fuzz/corpus/: the first byte picks the parser (mod 16), the
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
-// 11 Praat TextGrid, 12 .fap stream, 13 WAV, 14 text for Festival.
+// 11 Praat TextGrid, 12 .fap stream, 13 WAV, 14 text for Festival, 15 a .glb face mesh.
 #pragma once
 
 #include <cstddef>
@@ -13,6 +13,7 @@
 #include "labbra/articulation.h"
 #include "labbra/face.h"
 #include "labbra/fap_stream.h"
+#include "labbra/gltf.h"
 #include "labbra/fitting.h"
 #include "labbra/lip_model.h"
 #include "labbra/mpeg4.h"
@@ -36,7 +37,7 @@ inline const FaceDescription& smallDescription() {
 inline void parseAny(const uint8_t* data, size_t size) {
     if (size == 0) return;
     const std::string_view text(reinterpret_cast<const char*>(data + 1), size - 1);
-    switch (data[0] % 15) {
+    switch (data[0] % 16) {
         case 0: (void)parseZoneSet(text, "fuzz", smallDescription()); break;
         case 1: (void)parseFaceDescription(text, "fuzz", 8); break;
         case 2: {
@@ -55,6 +56,7 @@ inline void parseAny(const uint8_t* data, size_t size) {
         case 11: (void)parseAlignment(text, "fuzz", AlignmentFormat::TextGrid); break;
         case 12: (void)parseFapStream(text, "fuzz"); break;
         case 13: (void)parseWav(text, "fuzz"); break;
+        case 15: (void)parseGlbFaceMesh(text, "fuzz", 100000); break;
         default: {
             auto t = toFestivalText(text, "fuzz");
             if (t) (void)splitUtterances(t->latin1, 40);

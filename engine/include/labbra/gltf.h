@@ -23,6 +23,7 @@ namespace labbra {
 
 struct GltfExportOptions {
     std::string output;          // .glb, written atomically
+    std::string descriptionOutput;  // optional: the face description (regions.json format) beside it
     double fps = 25.0;
     std::vector<FapFrame> frames;  // frame i at i / fps; empty: the neutral face, no animation
     std::string name = "labbra face";
@@ -41,5 +42,25 @@ struct GltfExportSummary {
 };
 
 Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& options);
+
+// ---- faces in ----
+
+struct GltfFaceOptions {
+    std::string gltfPath;         // .glb or .gltf: the first mesh of the scene is the face
+    std::string descriptionPath;  // the face description (the format of regions.json): feature
+                                  // points as vertex indices, the region of each vertex, pivots
+    std::string zonesPath;        // optional zones.json; default: the default head's zones
+    size_t maxVertices = 4'000'000;
+    bool isValid(std::string* why) const;
+};
+
+// Loads a face: positions from POSITION (glTF metres, times the node's uniform scale; labbra's own
+// files keep millimetres under a 0.001 scale, so they load bit for bit), COLOR_0 and _DETAILS when
+// present. Errors name the file: a missing or non-triangle mesh, indices out of range, degenerate
+// triangles, node transforms other than a uniform scale, too many vertices, a description that
+// does not fit the mesh, zones naming regions the description lacks. Normals are the engine's.
+Result<Face> loadGltfFace(const GltfFaceOptions& options);
+// The mesh part of loadGltfFace from the bytes of a .glb (fuzzed).
+Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000);
 
 }  // namespace labbra
