@@ -49,7 +49,7 @@ usage:
              animation; --say writes OUT.wav too; none of the three: the neutral face)
   labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--scene SCENE.json] [--view front|profile|three-quarter]
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
-              [--zones FILE.json] [--validate] -o OUT.png
+              [--zones FILE.json] [--face FACE.glb DESCRIPTION.json] [--validate] -o OUT.png
   labbra faps [--json]
   labbra fit [--corpus DIR] [-o model.json] [--plot DIR] [--report FILE.json] [--solver lbfgs|bfgs]
              [--write-corpus DIR]
@@ -493,6 +493,12 @@ int cmdPose(const std::vector<std::string>& args) {
             const std::string* v = next("--zones");
             if (!v) return fail("--zones needs a file");
             options.zonesPath = *v;
+        } else if (a == "--face") {
+            const std::string* face = next("--face");
+            const std::string* description = face ? next("--face") : nullptr;
+            if (!face || !description) return fail("--face needs FACE.glb and its DESCRIPTION.json");
+            options.gltfFacePath = *face;
+            options.faceDescriptionPath = *description;
         } else if (a == "--validate") {
             options.validation = true;
         } else if (a == "-o" || a == "--output") {

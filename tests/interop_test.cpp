@@ -365,3 +365,18 @@ TEST(GltfFaces, BadFacesGetClearErrors) {
     ASSERT_FALSE(wrong);
     EXPECT_NE(wrong.error().message.find("small.face.json"), std::string::npos) << wrong.error().message;
 }
+
+TEST(GltfFaces, TheCliPosesAnImportedFaceLikeTheOriginal) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    const std::string cli = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' ";
+    ASSERT_EQ(std::system((cli + "export --gltf cli_head.glb --face-description cli_head.face.json > e.txt 2>&1").c_str()), 0);
+    ASSERT_EQ(std::system((cli + "pose --face cli_head.glb cli_head.face.json --fap open_jaw=500 --size 96x96 -o a.png > p.txt 2>&1").c_str()), 0);
+    ASSERT_EQ(std::system((cli + "pose --fap open_jaw=500 --size 96x96 -o b.png > q.txt 2>&1").c_str()), 0);
+    std::ifstream a(dir / "a.png", std::ios::binary), b(dir / "b.png", std::ios::binary);
+    std::stringstream sa, sb;
+    sa << a.rdbuf();
+    sb << b.rdbuf();
+    EXPECT_GT(sa.str().size(), 1000u);
+    EXPECT_EQ(sa.str(), sb.str());
+}

@@ -2,6 +2,7 @@
 
 #include "atomic_file.h"
 #include "labbra/deform.h"
+#include "labbra/gltf.h"
 
 namespace labbra {
 
@@ -13,7 +14,15 @@ bool PoseOptions::isValid(std::string* why) const {
     return render.isValid(why);
 }
 
-Result<Face> loadFace(const std::string& zonesPath) {
+Result<Face> loadFace(const FaceSource& source) {
+    const std::string& zonesPath = source.zonesPath;
+    if (!source.gltfPath.empty()) {
+        GltfFaceOptions o;
+        o.gltfPath = source.gltfPath;
+        o.descriptionPath = source.descriptionPath;
+        o.zonesPath = zonesPath;
+        return loadGltfFace(o);
+    }
     auto face = makeDefaultHead();
     if (!face) return face.error();
     if (!zonesPath.empty()) {
@@ -27,8 +36,8 @@ Result<Face> loadFace(const std::string& zonesPath) {
     return face;
 }
 
-Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validation) {
-    auto face = loadFace(zonesPath);
+Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation) {
+    auto face = loadFace(source);
     if (!face) return face.error();
     auto rig = buildRig(face.value());
     if (!rig) return rig.error();
@@ -45,7 +54,7 @@ Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validat
 Result<PoseSummary> renderPose(const PoseOptions& options) {
     std::string why;
     if (!options.isValid(&why)) return makeError(why);
-    auto setup = makeFaceRenderer(options.zonesPath, options.validation);
+    auto setup = makeFaceRenderer(FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath}, options.validation);
     if (!setup) return setup.error();
     auto& face = setup->face;
     auto& renderer = setup->renderer;

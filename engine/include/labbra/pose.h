@@ -16,6 +16,8 @@ struct PoseOptions {
     RenderOptions render;
     std::string outputPath;        // PNG, written atomically
     std::string zonesPath;         // optional zones.json replacing the default head's
+    std::string gltfFacePath;      // optional: a glTF face instead of the default head...
+    std::string faceDescriptionPath;  // ...with its description
     bool validation = false;       // Vulkan validation + synchronization validation
     bool isValid(std::string* why) const;
 };
@@ -29,8 +31,15 @@ struct PoseSummary {
 
 Result<PoseSummary> renderPose(const PoseOptions& options);
 
-// The default head, optionally with another zones file (parsed against its region map).
-Result<Face> loadFace(const std::string& zonesPath);
+// Which face: the default head, or a glTF face with its description; optionally another zones
+// file (parsed against the face's region map).
+struct FaceSource {
+    std::string zonesPath;
+    std::string gltfPath;         // empty: the default head
+    std::string descriptionPath;  // with gltfPath: feature points and regions (gltf.h)
+};
+Result<Face> loadFace(const FaceSource& source);
+inline Result<Face> loadFace(const std::string& zonesPath) { return loadFace(FaceSource{zonesPath, "", ""}); }
 
 // The default head (see loadFace) compiled into a rig and uploaded to a new renderer, ready for
 // Renderer::renderFrame.
@@ -39,6 +48,9 @@ struct FaceRenderer {
     DeformRig rig;
     std::unique_ptr<Renderer> renderer;
 };
-Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validation);
+Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation);
+inline Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validation) {
+    return makeFaceRenderer(FaceSource{zonesPath, "", ""}, validation);
+}
 
 }  // namespace labbra
