@@ -10,6 +10,8 @@
 
 #include <glm/geometric.hpp>
 #include <sstream>
+#include <algorithm>
+#include <random>
 
 #include "labbra/articulation.h"
 #include "labbra/deform.h"
@@ -379,4 +381,134 @@ TEST(GltfFaces, TheCliPosesAnImportedFaceLikeTheOriginal) {
     sb << b.rdbuf();
     EXPECT_GT(sa.str().size(), 1000u);
     EXPECT_EQ(sa.str(), sb.str());
+}
+
+TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    // Another head: the default one stretched, shifted and with its vertices renumbered, as a
+    // plain glTF in metres, with a description that gives only feature points (half as vertex
+    // indices, half as positions).
+    const labbra::Face& original = setup().face;
+    const size_t n = original.mesh.vertexCount();
+    std::vector<uint32_t> order(n);  // new index -> old index
+    for (size_t i = 0; i < n; ++i) order[i] = uint32_t(i);
+    std::mt19937 rng(7);
+    std::shuffle(order.begin(), order.end(), rng);
+    std::vector<uint32_t> newIndex(n);
+    for (size_t i = 0; i < n; ++i) newIndex[order[i]] = uint32_t(i);
+    auto transform = [](glm::vec3 p) { return glm::vec3(0.92f * p.x + 3.f, 1.05f * p.y - 2.f, 0.95f * p.z + 5.f); };
+    std::vector<float> positions;
+    for (size_t i = 0; i < n; ++i) {
+        const glm::vec3 p = transform(original.mesh.positions[order[i]]) * 0.001f;
+        positions.insert(positions.end(), {p.x, p.y, p.z});
+    }
+    std::vector<uint32_t> indices;
+    for (uint32_t v : original.mesh.indices) indices.push_back(newIndex[v]);
+    tinygltf::Model m;
+    m.asset.version = "2.0";
+    m.buffers.resize(1);
+    auto& data = m.buffers[0].data;
+    data.resize(positions.size() * 4 + indices.size() * 4);
+    std::memcpy(data.data(), positions.data(), positions.size() * 4);
+    std::memcpy(data.data() + positions.size() * 4, indices.data(), indices.size() * 4);
+    m.bufferViews.push_back({});
+    m.bufferViews[0].buffer = 0;
+    m.bufferViews[0].byteLength = positions.size() * 4;
+    m.bufferViews.push_back({});
+    m.bufferViews[1].buffer = 0;
+    m.bufferViews[1].byteOffset = positions.size() * 4;
+    m.bufferViews[1].byteLength = indices.size() * 4;
+    tinygltf::Accessor pa;
+    pa.bufferView = 0;
+    pa.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    pa.type = TINYGLTF_TYPE_VEC3;
+    pa.count = n;
+    tinygltf::Accessor ia;
+    ia.bufferView = 1;
+    ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    ia.type = TINYGLTF_TYPE_SCALAR;
+    ia.count = indices.size();
+    m.accessors = {pa, ia};
+    tinygltf::Primitive prim;
+    prim.attributes["POSITION"] = 0;
+    prim.indices = 1;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    m.meshes.push_back({});
+    m.meshes[0].primitives.push_back(prim);
+    m.nodes.push_back({});
+    m.nodes[0].mesh = 0;
+    m.scenes.push_back({});
+    m.scenes[0].nodes = {0};
+    tinygltf::TinyGLTF writer;
+    const fs::path glb = dir / "other_head.glb";
+    ASSERT_TRUE(writer.WriteGltfSceneToFile(&m, glb.string(), true, true, false, true));
+    std::string fps = "{\"format\": \"labbra-face-description\", \"version\": 1, \"feature_points\": {";
+    int k = 0;
+    int given = 0;
+    for (const auto& info : labbra::featurePointTable()) {
+        if (!original.hasFeaturePoint(info.id)) continue;
+        // Leave out the tongue, teeth and ear points: a scanned head often lacks them.
+        if (info.id.group == 6 || info.id.group == 9 || info.id.group == 10) continue;
+        ++given;
+        const uint32_t old = uint32_t(original.description.featurePointVertex[info.id.denseIndex()]);
+        fps += (k ? ", " : "") + ("\"" + info.id.toString() + "\": ");
+        if (k++ % 2 == 0) {
+            fps += std::to_string(newIndex[old]);
+        } else {
+            // the position as the file stores it (metres -> mm), so it snaps to that very vertex
+            const float* p = &positions[3 * newIndex[old]];
+            char buf[128];
+            std::snprintf(buf, sizeof buf, "[%.9g, %.9g, %.9g]", double(p[0] * 1000.0), double(p[1] * 1000.0), double(p[2] * 1000.0));
+            fps += buf;
+        }
+    }
+    fps += "}}";
+    std::ofstream(dir / "other_head.face.json") << fps;
+
+    labbra::GltfFaceOptions in;
+    in.gltfPath = glb.string();
+    in.descriptionPath = (dir / "other_head.face.json").string();
+    labbra::GltfFaceSummary summary;
+    auto face = labbra::loadGltfFace(in, &summary);
+    ASSERT_TRUE(face) << face.error().message;
+    ASSERT_GE(summary.derived.size(), 4u);
+    bool placedReported = false;
+    for (const auto& line : summary.derived) placedReported = placedReported || line.find("placed by the warp") != std::string::npos;
+    EXPECT_TRUE(placedReported);
+    EXPECT_LT(given, 84);
+    for (const auto& info : labbra::featurePointTable())
+        if (original.hasFeaturePoint(info.id)) {
+            EXPECT_TRUE(face->hasFeaturePoint(info.id)) << info.id.toString();
+        }
+    for (const auto& line : summary.derived) std::printf("derived: %s\n", line.c_str());
+    // The regions match the original's on (nearly) every vertex.
+    size_t same = 0;
+    for (size_t i = 0; i < n; ++i)
+        same += face->description.regionNames[face->description.vertexRegion[i]] ==
+                original.description.regionNames[original.description.vertexRegion[order[i]]];
+    EXPECT_GT(double(same) / double(n), 0.99) << same << " of " << n;
+    // It animates: the jaw moves the chin down by the FAP's amount in this face's units.
+    auto rig = labbra::buildRig(*face);
+    ASSERT_TRUE(rig) << rig.error().message;
+    labbra::FapFrame f;
+    f[3] = 400.f;
+    std::vector<glm::vec3> moved, normals;
+    labbra::deform(*rig, f, moved, normals);
+    const size_t chin = size_t(face->description.featurePointVertex[labbra::FeaturePointId{2, 1}.denseIndex()]);
+    const float drop = face->mesh.positions[chin].y - moved[chin].y;
+    EXPECT_NEAR(drop, 400.f * face->fapu.mnsMm, 0.05f * 400.f * face->fapu.mnsMm);
+    labbra::RendererOptions ro;
+    ro.validation = true;
+    auto renderer = labbra::Renderer::create(ro);
+    ASSERT_TRUE(renderer);
+    ASSERT_TRUE((*renderer)->setMesh(face->mesh));
+    ASSERT_TRUE((*renderer)->setRig(*rig));
+    labbra::RenderOptions view;
+    view.width = view.height = 256;
+    f[53] = f[54] = 80.f;
+    auto image = (*renderer)->renderFrame(f, view);
+    ASSERT_TRUE(image);
+    EXPECT_TRUE(labbra::writePng(*image, (dir / "other_head.png").string()));
+    EXPECT_TRUE((*renderer)->validationMessages().empty());
 }

@@ -3,7 +3,12 @@
 #include <cstring>
 #include <filesystem>
 
+#include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <cstdio>
 #include <tiny_gltf.h>
 
 #include "atomic_file.h"
@@ -90,6 +95,234 @@ Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, s
     return out;
 }
 
+
+// ---- deriving a face description from feature points only ----
+
+// A 3-D thin-plate spline (kernel |r|, plus an affine part) through point pairs src -> dst.
+class ThinPlate {
+public:
+    static Result<ThinPlate> fit(const std::vector<glm::dvec3>& src, const std::vector<glm::dvec3>& dst) {
+        const size_t n = src.size();
+        if (n < 4) return makeError("at least 4 feature points are needed to place the face");
+        const size_t m = n + 4;
+        std::vector<double> a(m * m, 0.0), b(m * 3, 0.0);
+        double meanK = 0;
+        for (size_t i = 0; i < n; ++i)
+            for (size_t j = 0; j < n; ++j) {
+                a[i * m + j] = glm::length(src[i] - src[j]);
+                meanK += a[i * m + j];
+            }
+        meanK /= double(n * n);
+        for (size_t i = 0; i < n; ++i) {
+            a[i * m + i] += 1e-6 * meanK;  // a whisper of smoothing keeps coincident points solvable
+            const double p[4] = {1.0, src[i].x, src[i].y, src[i].z};
+            for (size_t k = 0; k < 4; ++k) {
+                a[i * m + n + k] = p[k];
+                a[(n + k) * m + i] = p[k];
+            }
+            for (int c = 0; c < 3; ++c) b[i * 3 + size_t(c)] = dst[i][c];
+        }
+        // Gaussian elimination with partial pivoting, three right-hand sides.
+        for (size_t c = 0; c < m; ++c) {
+            size_t piv = c;
+            for (size_t r = c + 1; r < m; ++r)
+                if (std::fabs(a[r * m + c]) > std::fabs(a[piv * m + c])) piv = r;
+            if (std::fabs(a[piv * m + c]) < 1e-12) return makeError("the feature points are degenerate (all on a plane or a line?)");
+            if (piv != c) {
+                for (size_t k = 0; k < m; ++k) std::swap(a[c * m + k], a[piv * m + k]);
+                for (size_t k = 0; k < 3; ++k) std::swap(b[c * 3 + k], b[piv * 3 + k]);
+            }
+            for (size_t r = c + 1; r < m; ++r) {
+                const double f = a[r * m + c] / a[c * m + c];
+                if (f == 0.0) continue;
+                for (size_t k = c; k < m; ++k) a[r * m + k] -= f * a[c * m + k];
+                for (size_t k = 0; k < 3; ++k) b[r * 3 + k] -= f * b[c * 3 + k];
+            }
+        }
+        for (size_t c = m; c-- > 0;) {
+            for (size_t k = c + 1; k < m; ++k)
+                for (size_t q = 0; q < 3; ++q) b[c * 3 + q] -= a[c * m + k] * b[k * 3 + q];
+            for (size_t q = 0; q < 3; ++q) b[c * 3 + q] /= a[c * m + c];
+        }
+        ThinPlate t;
+        t.src_ = src;
+        t.coefficients_ = std::move(b);
+        return t;
+    }
+    glm::dvec3 operator()(const glm::dvec3& x) const {
+        const size_t n = src_.size();
+        glm::dvec3 out(0.0);
+        for (size_t i = 0; i < n; ++i) {
+            const double k = glm::length(x - src_[i]);
+            out += k * glm::dvec3(coefficients_[i * 3], coefficients_[i * 3 + 1], coefficients_[i * 3 + 2]);
+        }
+        const double p[4] = {1.0, x.x, x.y, x.z};
+        for (size_t k = 0; k < 4; ++k)
+            out += p[k] * glm::dvec3(coefficients_[(n + k) * 3], coefficients_[(n + k) * 3 + 1], coefficients_[(n + k) * 3 + 2]);
+        return out;
+    }
+
+private:
+    std::vector<glm::dvec3> src_;
+    std::vector<double> coefficients_;
+};
+
+// Nearest vertex by a uniform grid (cells of `cellMm`), searched in growing shells.
+class NearestVertex {
+public:
+    NearestVertex(const std::vector<glm::vec3>& points, float cellMm) : points_(points), cell_(cellMm) {
+        lo_ = glm::vec3(1e30f);
+        glm::vec3 hi(-1e30f);
+        for (const glm::vec3& p : points) {
+            lo_ = glm::min(lo_, p);
+            hi = glm::max(hi, p);
+        }
+        dims_ = glm::ivec3(glm::floor((hi - lo_) / cell_)) + 1;
+        cells_.resize(size_t(dims_.x) * size_t(dims_.y) * size_t(dims_.z));
+        for (size_t i = 0; i < points.size(); ++i) cells_[index(cellOf(points[i]))].push_back(uint32_t(i));
+    }
+    uint32_t operator()(const glm::vec3& q) const {
+        const glm::ivec3 c = glm::clamp(cellOf(q), glm::ivec3(0), dims_ - 1);
+        float best = 1e30f;
+        uint32_t bestIndex = 0;
+        const int maxShell = std::max(dims_.x, std::max(dims_.y, dims_.z));
+        for (int r = 0; r <= maxShell; ++r) {
+            for (int x = c.x - r; x <= c.x + r; ++x)
+                for (int y = c.y - r; y <= c.y + r; ++y)
+                    for (int z = c.z - r; z <= c.z + r; ++z) {
+                        if (std::max(std::abs(x - c.x), std::max(std::abs(y - c.y), std::abs(z - c.z))) != r) continue;
+                        if (x < 0 || y < 0 || z < 0 || x >= dims_.x || y >= dims_.y || z >= dims_.z) continue;
+                        for (uint32_t i : cells_[index({x, y, z})]) {
+                            const glm::vec3 d = points_[i] - q;
+                            const float d2 = glm::dot(d, d);
+                            if (d2 < best || (d2 == best && i < bestIndex)) {
+                                best = d2;
+                                bestIndex = i;
+                            }
+                        }
+                    }
+            // Done once the shell searched is farther than the best found.
+            if (best < 1e30f && std::sqrt(best) < float(r) * cell_) break;
+        }
+        return bestIndex;
+    }
+
+private:
+    glm::ivec3 cellOf(const glm::vec3& p) const { return glm::ivec3(glm::floor((p - lo_) / cell_)); }
+    size_t index(const glm::ivec3& c) const { return (size_t(c.z) * size_t(dims_.y) + size_t(c.y)) * size_t(dims_.x) + size_t(c.x); }
+    const std::vector<glm::vec3>& points_;
+    float cell_;
+    glm::vec3 lo_;
+    glm::ivec3 dims_;
+    std::vector<std::vector<uint32_t>> cells_;
+};
+
+void scaleZones(ZoneSet& zones, float s) {
+    auto scaleZone = [&](Zone& z) {
+        z.offsetMm *= s;
+        z.radiiMm *= s;
+        if (z.blendMm > 0) z.blendMm *= s;
+    };
+    zones.blendDistanceMm *= s;
+    for (auto& rig : zones.faps) {
+        if (!rig) continue;
+        for (Zone& z : rig->zones) scaleZone(z);
+        for (Bulge& b : rig->bulges) {
+            scaleZone(b.zone);
+            b.borderPointOffsetMm *= s;
+            b.widthMm *= s;
+        }
+    }
+}
+
+// Feature points only: {"format", "version", "feature_points": {"G.I": index | [x, y, z]}}.
+Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view text, const std::string& source, const Face& reference,
+                                          std::vector<std::string>& derived) {
+    auto parsed = nlohmann::json::parse(text, nullptr, false);
+    if (parsed.is_discarded() || !parsed.is_object()) return makeError(source + ": not a JSON object");
+    if (!parsed.contains("feature_points") || !parsed["feature_points"].is_object())
+        return makeError(source + ": feature_points: expected an object of G.I: vertex index or [x, y, z]");
+    for (auto it = parsed.begin(); it != parsed.end(); ++it)
+        if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "comment")
+            return makeError(source + ": " + it.key() + ": not expected in a feature-points-only description");
+    FaceDescription d;
+    const NearestVertex nearestUser(mesh.positions, 4.f);
+    std::vector<glm::dvec3> userPoints, referencePoints;
+    int snapped = 0;
+    for (auto it = parsed["feature_points"].begin(); it != parsed["feature_points"].end(); ++it) {
+        const std::string p = "feature_points." + it.key();
+        auto id = FeaturePointId::parse(it.key());
+        if (!id) return makeError(source + ": " + p + ": not an MPEG-4 feature point name (expected G.I, e.g. 2.1)");
+        int32_t vertex = -1;
+        if (it.value().is_number_integer()) {
+            const int64_t v = it.value().get<int64_t>();
+            if (v < 0 || size_t(v) >= mesh.vertexCount())
+                return makeError(source + ": " + p + ": vertex " + std::to_string(v) + " is out of range (the mesh has " +
+                                 std::to_string(mesh.vertexCount()) + ")");
+            vertex = int32_t(v);
+        } else if (it.value().is_array() && it.value().size() == 3 && it.value()[0].is_number() && it.value()[1].is_number() &&
+                   it.value()[2].is_number()) {
+            const glm::vec3 q(it.value()[0].get<float>(), it.value()[1].get<float>(), it.value()[2].get<float>());
+            if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))) return makeError(source + ": " + p + ": not finite");
+            vertex = int32_t(nearestUser(q));
+            ++snapped;
+        } else {
+            return makeError(source + ": " + p + ": expected a vertex index or [x, y, z] in millimetres");
+        }
+        d.featurePointVertex[id->denseIndex()] = vertex;
+        if (reference.hasFeaturePoint(*id)) {
+            userPoints.push_back(glm::dvec3(mesh.positions[size_t(vertex)]));
+            referencePoints.push_back(glm::dvec3(reference.featurePoint(*id)));
+        }
+    }
+    auto toReference = ThinPlate::fit(userPoints, referencePoints);
+    if (!toReference) return makeError(source + ": " + toReference.error().message);
+    auto fromReference = ThinPlate::fit(referencePoints, userPoints);
+    if (!fromReference) return makeError(source + ": " + fromReference.error().message);
+    // Regions: each vertex takes the region of the default head's vertex nearest to its warped
+    // position.
+    const NearestVertex nearestReference(reference.mesh.positions, 4.f);
+    d.regionNames = reference.description.regionNames;
+    d.vertexRegion.resize(mesh.vertexCount());
+    for (size_t v = 0; v < mesh.vertexCount(); ++v) {
+        const glm::vec3 q((*toReference)(glm::dvec3(mesh.positions[v])));
+        d.vertexRegion[v] = reference.description.vertexRegion[nearestReference(q)];
+    }
+    for (const auto& [name, pivot] : reference.description.pivots) d.pivots[name] = glm::vec3((*fromReference)(glm::dvec3(pivot)));
+    // Feature points the description leaves out are placed by the warp (the default head's, carried
+    // over and snapped to the nearest vertex of the same region), so no FAP loses its point.
+    std::vector<std::string> placed;
+    for (const FeaturePointInfo& info : featurePointTable()) {
+        const size_t k = info.id.denseIndex();
+        if (d.featurePointVertex[k] >= 0 || !reference.hasFeaturePoint(info.id)) continue;
+        const glm::vec3 q((*fromReference)(glm::dvec3(reference.featurePoint(info.id))));
+        const uint16_t region = reference.description.vertexRegion[size_t(reference.description.featurePointVertex[k])];
+        float best = 1e30f;
+        int32_t bestVertex = -1;
+        for (size_t v = 0; v < mesh.vertexCount(); ++v) {
+            if (d.vertexRegion[v] != region) continue;
+            const glm::vec3 e = mesh.positions[v] - q;
+            if (glm::dot(e, e) < best) {
+                best = glm::dot(e, e);
+                bestVertex = int32_t(v);
+            }
+        }
+        if (bestVertex < 0) bestVertex = int32_t(nearestUser(q));
+        d.featurePointVertex[k] = bestVertex;
+        placed.push_back(info.id.toString());
+    }
+    if (!placed.empty()) {
+        std::string list;
+        for (size_t i = 0; i < placed.size(); ++i) list += (i ? " " : "") + placed[i];
+        derived.push_back(std::to_string(placed.size()) + " feature points placed by the warp (not in the description): " + list);
+    }
+    if (snapped > 0) derived.push_back(std::to_string(snapped) + " feature points snapped from positions to their nearest vertices");
+    derived.push_back("regions of all " + std::to_string(mesh.vertexCount()) + " vertices from the default head, through a thin-plate warp on " +
+                      std::to_string(userPoints.size()) + " feature points");
+    derived.push_back(std::to_string(d.pivots.size()) + " pivots (eyeballs, jaw hinge, head, tongue root) warped from the default head");
+    return d;
+}
+
 Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices) {
     // The face: the first node that holds a mesh.
     const tinygltf::Node* node = nullptr;
@@ -173,7 +406,7 @@ Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourc
     return parseGltfMesh(m, source, maxVertices);
 }
 
-Result<Face> loadGltfFace(const GltfFaceOptions& o) {
+Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     std::string why;
     if (!o.isValid(&why)) return makeError(why);
     const std::string& path = o.gltfPath;
@@ -193,9 +426,21 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o) {
     const size_t n = face.mesh.vertexCount();
     auto description = readFile(o.descriptionPath);
     if (!description) return description.error();
-    auto parsed = parseFaceDescription(*description, o.descriptionPath, n);
-    if (!parsed) return parsed.error();
-    face.description = std::move(parsed.value());
+    std::vector<std::string> derived;
+    std::optional<Face> reference;  // the default head, when the description is feature points only
+    const auto probe = nlohmann::json::parse(*description, nullptr, false);
+    if (probe.is_object() && !probe.contains("regions") && !probe.contains("vertex_regions_rle")) {
+        auto head = makeDefaultHead();
+        if (!head) return head.error();
+        reference = std::move(head.value());
+        auto d = deriveDescription(face.mesh, *description, o.descriptionPath, *reference, derived);
+        if (!d) return d.error();
+        face.description = std::move(d.value());
+    } else {
+        auto parsed = parseFaceDescription(*description, o.descriptionPath, n);
+        if (!parsed) return parsed.error();
+        face.description = std::move(parsed.value());
+    }
     auto fapu = measureFapu(face.mesh, face.description);
     if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);
     face.fapu = fapu.value();
@@ -212,6 +457,16 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o) {
     auto zones = parseZoneSet(zonesText, zonesName, face.description);
     if (!zones) return zones.error();
     face.zones = std::move(zones.value());
+    if (reference && o.zonesPath.empty()) {
+        // The default zones are in the default head's millimetres: scale them to this face.
+        const float s = (face.fapu.esMm / reference->fapu.esMm + face.fapu.mnsMm / reference->fapu.mnsMm +
+                         face.fapu.mwMm / reference->fapu.mwMm + face.fapu.ensMm / reference->fapu.ensMm) / 4.f;
+        scaleZones(face.zones, s);
+        char line[128];
+        std::snprintf(line, sizeof line, "the default head's zones, scaled by %.3f (the mean ratio of the FAPUs)", double(s));
+        derived.push_back(line);
+    }
+    if (summary) summary->derived = derived;
     if (auto st = validateFace(face); !st) return makeError(path + ": " + st.error().message);
     return face;
 }

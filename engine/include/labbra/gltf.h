@@ -48,7 +48,9 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
 struct GltfFaceOptions {
     std::string gltfPath;         // .glb or .gltf: the first mesh of the scene is the face
     std::string descriptionPath;  // the face description (the format of regions.json): feature
-                                  // points as vertex indices, the region of each vertex, pivots
+                                  // points as vertex indices, the region of each vertex, pivots;
+                                  // or feature points only (indices or [x, y, z] in mm): the rest
+                                  // is derived (see loadGltfFace)
     std::string zonesPath;        // optional zones.json; default: the default head's zones
     size_t maxVertices = 4'000'000;
     bool isValid(std::string* why) const;
@@ -59,7 +61,17 @@ struct GltfFaceOptions {
 // present. Errors name the file: a missing or non-triangle mesh, indices out of range, degenerate
 // triangles, node transforms other than a uniform scale, too many vertices, a description that
 // does not fit the mesh, zones naming regions the description lacks. Normals are the engine's.
-Result<Face> loadGltfFace(const GltfFaceOptions& options);
+//
+// A description with feature points only ({"format": "labbra-face-description", "version": 1,
+// "feature_points": {"2.1": 1234, "8.1": [0, -48, 96], ...}}; positions snap to the nearest
+// vertex) gets the rest from the default head: a thin-plate-spline warp fitted on the shared
+// feature points carries each vertex into the default head, where the nearest vertex gives its
+// region; the pivots (eyeballs, jaw hinge, head) are warped the other way; the default zones are
+// scaled by the ratio of the two faces' FAPUs. `summary` says what was derived.
+struct GltfFaceSummary {
+    std::vector<std::string> derived;  // one line per derived part of the face
+};
+Result<Face> loadGltfFace(const GltfFaceOptions& options, GltfFaceSummary* summary = nullptr);
 // The mesh part of loadGltfFace from the bytes of a .glb (fuzzed).
 Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000);
 
