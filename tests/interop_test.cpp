@@ -342,6 +342,46 @@ TEST(GltfFaces, TheDefaultHeadRoundTripsThroughGlbToIdenticalRenders) {
     EXPECT_TRUE((*renderer)->validationMessages().empty());
 }
 
+namespace {
+// A minimal .glb: positions (metres) and 32-bit triangle indices.
+void writeGlb(const fs::path& path, const std::vector<float>& positions, const std::vector<uint32_t>& indices) {
+    tinygltf::Model m;
+    m.asset.version = "2.0";
+    m.buffers.resize(1);
+    auto& data = m.buffers[0].data;
+    data.resize(positions.size() * 4 + indices.size() * 4);
+    std::memcpy(data.data(), positions.data(), positions.size() * 4);
+    std::memcpy(data.data() + positions.size() * 4, indices.data(), indices.size() * 4);
+    m.bufferViews.resize(2);
+    m.bufferViews[0].buffer = 0;
+    m.bufferViews[0].byteLength = positions.size() * 4;
+    m.bufferViews[1].buffer = 0;
+    m.bufferViews[1].byteOffset = positions.size() * 4;
+    m.bufferViews[1].byteLength = indices.size() * 4;
+    m.accessors.resize(2);
+    m.accessors[0].bufferView = 0;
+    m.accessors[0].componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    m.accessors[0].type = TINYGLTF_TYPE_VEC3;
+    m.accessors[0].count = positions.size() / 3;
+    m.accessors[1].bufferView = 1;
+    m.accessors[1].componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    m.accessors[1].type = TINYGLTF_TYPE_SCALAR;
+    m.accessors[1].count = indices.size();
+    tinygltf::Primitive prim;
+    prim.attributes["POSITION"] = 0;
+    prim.indices = 1;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    m.meshes.resize(1);
+    m.meshes[0].primitives.push_back(prim);
+    m.nodes.resize(1);
+    m.nodes[0].mesh = 0;
+    m.scenes.resize(1);
+    m.scenes[0].nodes = {0};
+    tinygltf::TinyGLTF writer;
+    ASSERT_TRUE(writer.WriteGltfSceneToFile(&m, path.string(), true, true, false, true));
+}
+}  // namespace
+
 TEST(GltfFaces, BadFacesGetClearErrors) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
@@ -366,6 +406,22 @@ TEST(GltfFaces, BadFacesGetClearErrors) {
     auto wrong = labbra::loadGltfFace(in);
     ASSERT_FALSE(wrong);
     EXPECT_NE(wrong.error().message.find("small.face.json"), std::string::npos) << wrong.error().message;
+    // Geometry: three triangles on one edge; a degenerate triangle; an index out of range.
+    const std::vector<float> p = {0, 0, 0, 0.01f, 0, 0, 0, 0.01f, 0, 0, 0, 0.01f, 0, -0.01f, 0};
+    struct Case {
+        std::vector<uint32_t> indices;
+        const char* expected;
+    };
+    const Case cases[] = {{{0, 1, 2, 1, 0, 3, 0, 1, 4}, "not manifold: the edge between vertices 0 and 1 is shared by 3 triangles"},
+                          {{0, 1, 2, 0, 0, 3}, "triangle 1 is degenerate"},
+                          {{0, 1, 2, 0, 1, 9}, "triangle 1 uses vertex 9, but the mesh has 5"}};
+    for (const Case& c : cases) {
+        writeGlb(dir / "bad_geometry.glb", p, c.indices);
+        in.gltfPath = (dir / "bad_geometry.glb").string();
+        auto r = labbra::loadGltfFace(in);
+        ASSERT_FALSE(r);
+        EXPECT_NE(r.error().message.find(c.expected), std::string::npos) << r.error().message;
+    }
 }
 
 TEST(GltfFaces, TheCliPosesAnImportedFaceLikeTheOriginal) {
@@ -463,7 +519,13 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
             fps += buf;
         }
     }
-    fps += "}}";
+    fps += "}, \"parts\": {\"upper_teeth\": [";
+    // The user labels the upper teeth themselves.
+    int labelled = 0;
+    const int upperTeeth = original.description.findRegion("upper_teeth");
+    for (size_t i = 0; i < n; ++i)
+        if (original.description.vertexRegion[order[i]] == upperTeeth) fps += (labelled++ ? ", " : "") + std::to_string(i);
+    fps += "]}}";
     std::ofstream(dir / "other_head.face.json") << fps;
 
     labbra::GltfFaceOptions in;
@@ -476,6 +538,10 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
     bool placedReported = false;
     for (const auto& line : summary.derived) placedReported = placedReported || line.find("placed by the warp") != std::string::npos;
     EXPECT_TRUE(placedReported);
+    EXPECT_GT(labelled, 10);
+    bool partsReported = false;
+    for (const auto& line : summary.derived) partsReported = partsReported || line.find("labelled by the description's parts") != std::string::npos;
+    EXPECT_TRUE(partsReported);
     EXPECT_LT(given, 84);
     for (const auto& info : labbra::featurePointTable())
         if (original.hasFeaturePoint(info.id)) {

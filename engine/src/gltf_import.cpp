@@ -1,4 +1,5 @@
 // glTF faces in (gltf.h): the mesh from a .glb/.gltf, the description and zones from JSON.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -243,7 +244,7 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
     if (!parsed.contains("feature_points") || !parsed["feature_points"].is_object())
         return makeError(source + ": feature_points: expected an object of G.I: vertex index or [x, y, z]");
     for (auto it = parsed.begin(); it != parsed.end(); ++it)
-        if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "comment")
+        if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "parts" && it.key() != "comment")
             return makeError(source + ": " + it.key() + ": not expected in a feature-points-only description");
     FaceDescription d;
     const NearestVertex nearestUser(mesh.positions, 4.f);
@@ -287,6 +288,30 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
     for (size_t v = 0; v < mesh.vertexCount(); ++v) {
         const glm::vec3 q((*toReference)(glm::dvec3(mesh.positions[v])));
         d.vertexRegion[v] = reference.description.vertexRegion[nearestReference(q)];
+    }
+    // Part labels the description gives ("parts": {"upper_teeth": [vertex, ...], ...}) override
+    // the warp for their vertices.
+    if (parsed.contains("parts")) {
+        const auto& parts = parsed["parts"];
+        if (!parts.is_object()) return makeError(source + ": parts: expected an object of region name: [vertex, ...]");
+        size_t labelled = 0;
+        for (auto it = parts.begin(); it != parts.end(); ++it) {
+            const std::string p = "parts." + it.key();
+            const int region = reference.description.findRegion(it.key());
+            if (region < 0) {
+                std::string names;
+                for (const auto& r : reference.description.regionNames) names += (names.empty() ? "" : ", ") + r;
+                return makeError(source + ": " + p + ": unknown region (one of: " + names + ")");
+            }
+            if (!it.value().is_array()) return makeError(source + ": " + p + ": expected an array of vertex indices");
+            for (const auto& v : it.value()) {
+                if (!v.is_number_integer() || v.get<int64_t>() < 0 || size_t(v.get<int64_t>()) >= mesh.vertexCount())
+                    return makeError(source + ": " + p + ": " + v.dump() + " is not a vertex of the mesh");
+                d.vertexRegion[size_t(v.get<int64_t>())] = uint16_t(region);
+                ++labelled;
+            }
+        }
+        derived.push_back(std::to_string(labelled) + " vertices labelled by the description's parts");
     }
     for (const auto& [name, pivot] : reference.description.pivots) d.pivots[name] = glm::vec3((*fromReference)(glm::dvec3(pivot)));
     // Feature points the description leaves out are placed by the warp (the default head's, carried
@@ -373,6 +398,26 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
         if (a == b || b == c || a == c || glm::length(glm::cross(e1, e2)) < 1e-9f)
             return makeError(path + ": triangle " + std::to_string(t) + " is degenerate (vertices " + std::to_string(a) + ", " +
                              std::to_string(b) + ", " + std::to_string(c) + ")");
+    }
+    // Non-manifold edges (shared by more than two triangles) break the deformer's geodesic region
+    // blending and the normals: refused, naming one.
+    {
+        std::vector<uint64_t> edges;
+        edges.reserve(mesh.indices.size());
+        for (size_t t = 0; t < mesh.indices.size() / 3; ++t)
+            for (int k = 0; k < 3; ++k) {
+                uint64_t a = mesh.indices[3 * t + size_t(k)], b = mesh.indices[3 * t + size_t((k + 1) % 3)];
+                if (a > b) std::swap(a, b);
+                edges.push_back(a << 32 | b);
+            }
+        std::sort(edges.begin(), edges.end());
+        for (size_t i = 0; i + 2 < edges.size(); ++i)
+            if (edges[i] == edges[i + 2]) {
+                size_t count = 3;
+                while (i + count < edges.size() && edges[i + count] == edges[i]) ++count;
+                return makeError(path + ": the mesh is not manifold: the edge between vertices " + std::to_string(edges[i] >> 32) + " and " +
+                                 std::to_string(edges[i] & 0xFFFFFFFFu) + " is shared by " + std::to_string(count) + " triangles");
+            }
     }
     auto vec4s = [&](const char* name, glm::vec4 fallback) -> Result<std::vector<glm::vec4>> {
         std::vector<glm::vec4> out(n, fallback);
