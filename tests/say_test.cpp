@@ -128,16 +128,16 @@ TEST(Say, RecordedVoiceWithATextGrid) {
 }
 
 TEST(Say, SlowPlaybackKeepsThePitchAndCaptionsShowThePhones) {
-    ASSERT_EQ(run("say \"Buongiorno\" --size 160x120 --supersample 1 --still -o normal.mp4 --wav normal.wav").code, 0);
-    const CliRun r = run("say \"Buongiorno\" --size 160x120 --supersample 1 --still --slow 0.5 --captions phones -o slow.mp4");
+    ASSERT_EQ(run("say \"Buongiorno\" --size 96x72 --supersample 1 --still -o normal.mp4 --wav normal.wav").code, 0);
+    const CliRun r = run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 --captions phones -o slow.mp4");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto normal = probe(workDir() / "normal.mp4"), slow = probe(workDir() / "slow.mp4");
     ASSERT_EQ(slow.size(), 2u);
     EXPECT_NEAR(slow[0].durationS, 2.0 * normal[0].durationS, 2.0 / 25.0);
     EXPECT_NEAR(slow[1].durationS, slow[0].durationS, 1.0 / 25.0);
     // Captions: frames of the captioned clip differ from the plain one in the bottom band only.
-    ASSERT_EQ(run("say \"Buongiorno\" --size 160x120 --supersample 1 --still --slow 0.5 -o plain/").code, 0);
-    ASSERT_EQ(run("say \"Buongiorno\" --size 160x120 --supersample 1 --still --slow 0.5 --captions words -o captioned/").code, 0);
+    ASSERT_EQ(run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 -o plain/").code, 0);
+    ASSERT_EQ(run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 --captions words -o captioned/").code, 0);
     EXPECT_NE(slurp(workDir() / "plain" / "frame_00020.png"), slurp(workDir() / "captioned" / "frame_00020.png"));
 }
 
@@ -174,7 +174,8 @@ TEST(Say, LongTextFromStandardInput) {
     std::string text;
     for (int i = 0; i < 12; ++i) text += "Oggi il cielo è sereno e il mare è calmo. ";
     std::ofstream(workDir() / "text.txt") << text;
-    const CliRun r = run("say --text-file - --size 64x64 --supersample 1 --still -o long/ --tracks long.csv < text.txt");
+    // 5 fps keeps the test quick (the long-text path is the synthesis and the memory, not the frames).
+    const CliRun r = run("say --text-file - --size 64x64 --supersample 1 --fps 5 --still -o long/ --tracks long.csv < text.txt");
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_NE(r.out.find("in 12 utterances"), std::string::npos) << r.out;
 }
