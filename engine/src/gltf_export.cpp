@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <map>
 
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
@@ -102,6 +103,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
 
     // ---- morph targets: one per translational FAP, two per rotational one ----
     std::vector<Target> targets;
+    // Each used FAP's reference value and its displacement there, kept for the cross terms below.
+    std::map<int, std::pair<float, Deformed>> single;
     for (int fap = kFirstLowLevelFap; fap <= kFapCount; ++fap) {
         float reference = 0.f;
         for (const FapFrame& f : o.frames) reference = std::max(reference, std::fabs(f[fap]));
@@ -117,7 +120,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
             }
             return d;
         };
-        const Deformed full = displacement(reference);
+        const Deformed& full = single.emplace(fap, std::make_pair(reference, displacement(reference))).first->second.second;
         const Deformed half = displacement(0.5f * reference);
         // Linear when the half-way sample lies on the straight line through the rest shape.
         double curvature = 0;
@@ -182,21 +185,20 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         for (int r : nonlinear)
             for (int k : all) {
                 if (k == r || (std::find(nonlinear.begin(), nonlinear.end(), k) != nonlinear.end() && k < r)) continue;
-                const float ur = targets[size_t(std::find_if(targets.begin(), targets.end(), [&](const Target& t) { return t.fap == r; }) - targets.begin())].reference;
-                const float uk = targets[size_t(std::find_if(targets.begin(), targets.end(), [&](const Target& t) { return t.fap == k; }) - targets.begin())].reference;
-                FapFrame fr, fk, both;
-                fr[r] = ur;
-                fk[k] = uk;
+                const auto& [ur, dr] = single.at(r);
+                const auto& [uk, dk] = single.at(k);
+                FapFrame both;
                 both[r] = ur;
                 both[k] = uk;
-                const Deformed dr = deformed(rig, fr), dk = deformed(rig, fk), db = deformed(rig, both);
+                const Deformed db = deformed(rig, both);
                 Target t{std::string(fapInfo(r).name) + "*" + std::string(fapInfo(k).name), r, 3, ur, k, uk, {}, {}};
                 t.position.resize(n);
                 t.normal.resize(n);
                 double largest = 0;
                 for (size_t i = 0; i < n; ++i) {
-                    t.position[i] = db.positions[i] - dr.positions[i] - dk.positions[i] + rest.positions[i];
-                    t.normal[i] = db.normals[i] - dr.normals[i] - dk.normals[i] + rest.normals[i];
+                    // both - rest - (single r displacement) - (single k displacement)
+                    t.position[i] = db.positions[i] - rest.positions[i] - dr.positions[i] - dk.positions[i];
+                    t.normal[i] = db.normals[i] - rest.normals[i] - dr.normals[i] - dk.normals[i];
                     largest = std::max(largest, double(glm::length(t.position[i])));
                 }
                 if (largest > kCrossMm) cross.emplace_back(largest, std::move(t));
