@@ -17,11 +17,7 @@ using labbra::test::CliRun;
 using labbra::test::slurp;
 
 fs::path workDir() {
-    static fs::path dir = [] {
-        fs::path d = fs::path(LABBRA_BINARY_DIR) / "test-output" / "cli";
-        fs::create_directories(d);
-        return d;
-    }();
+    static const fs::path dir = labbra::test::testDir("cli");
     return dir;
 }
 

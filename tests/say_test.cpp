@@ -20,12 +20,7 @@ using labbra::test::CliRun;
 using labbra::test::slurp;
 
 fs::path workDir() {
-    static fs::path dir = [] {
-        fs::path d = fs::path(LABBRA_BINARY_DIR) / "test-output" / "say";
-        fs::remove_all(d);
-        fs::create_directories(d);
-        return d;
-    }();
+    static const fs::path dir = labbra::test::testDir("say", true);
     return dir;
 }
 
