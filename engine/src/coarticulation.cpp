@@ -331,20 +331,19 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
 
     // ---- 3. Kernels per parameter, amplitudes solved, speeds bounded ----
     const bool cm = o.model == CoarticulationModel::CohenMassaro;
+    std::array<std::vector<size_t>, kParameters.size()> ownersOf;  // per parameter: the gestures that specify it
     for (size_t k = 0; k < kParameters.size(); ++k) {
         const Articulator a = kParameters[k];
-        std::vector<size_t> owners;
+        std::vector<size_t>& owners = ownersOf[k];
         for (size_t i = 0; i < gs.size(); ++i)
             if (gs[i].specified[slot(a)]) owners.push_back(i);
         std::vector<ArticulatoryTrajectory::Kernel>& ks = out.kernels_[k];
-        std::vector<double> targets(owners.size());
         for (size_t j = 0; j < owners.size(); ++j) {
             const Gesture& g = gs[owners[j]];
             ArticulatoryTrajectory::Kernel kern;
             kern.centreS = g.targetS;
             kern.holdS = holdsParameter(g, a) ? g.holdS : 0.0;
-            targets[j] = g.target[a];
-            kern.amplitude = targets[j];
+            kern.amplitude = g.target[a];
             ks.push_back(kern);
         }
         for (size_t j = 0; j < ks.size(); ++j) {
@@ -392,9 +391,7 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
     for (size_t k = 0; k < kParameters.size(); ++k) {
         const Articulator a = kParameters[k];
         std::vector<ArticulatoryTrajectory::Kernel>& ks = out.kernels_[k];
-        std::vector<size_t> owners;
-        for (size_t i = 0; i < gs.size(); ++i)
-            if (gs[i].specified[slot(a)]) owners.push_back(i);
+        const std::vector<size_t>& owners = ownersOf[k];
         std::vector<double> targets(ks.size());
         for (size_t j = 0; j < ks.size(); ++j) targets[j] = gs[owners[j]].target[a];
         const double limit = kMaxSpeedMmPerS[slot(a)];
