@@ -2,6 +2,7 @@
 // arguments, calls one library function and prints its Summary. Errors go to stderr with a
 // non-zero exit code.
 #include <chrono>
+#include <cmath>
 #include <functional>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +21,7 @@
 #include "labbra/gltf.h"
 #include "labbra/head.h"
 #include "labbra/high_level.h"
+#include "labbra/lipreading.h"
 #include "labbra/mpeg4.h"
 #include "labbra/pose.h"
 #include "labbra/scene.h"
@@ -53,6 +55,10 @@ usage:
   labbra faps [--json]
   labbra fit [--corpus DIR] [-o model.json] [--plot DIR] [--report FILE.json] [--solver lbfgs|bfgs]
              [--write-corpus DIR]
+  labbra evaluate lipreading [-o DIR] [--report FILE.json] [--consonants p,b,m,...] [--vowels a,i,u]
+             [--repetitions N] [--seed N] [--conditions front,profile,front-profile,front-small,mouth-small]
+             [--size N] [--small-size N] [--validate]   (render /'VCV/ items, read the lips from the
+             pixels, write confusion matrices, heat maps and report.json)
   labbra check gpu [--frames N] [--seed S] [--device NAME] [--validate]
   labbra generate-head [--regions OUT.json]
   labbra help
@@ -684,6 +690,78 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
     return 0;
 }
 
+std::vector<std::string> splitList(const std::string& text) {
+    std::vector<std::string> out;
+    size_t start = 0;
+    while (start <= text.size()) {
+        const size_t comma = text.find(',', start);
+        const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+        if (!item.empty()) out.push_back(item);
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    return out;
+}
+
+int cmdEvaluate(const std::vector<std::string>& args) {
+    if (args.empty() || args[0] != "lipreading") return fail("evaluate: the evaluation to run is 'lipreading' (labbra evaluate lipreading ...)");
+    labbra::LipreadingOptions options;
+    labbra::LipreadingOutputs outputs;
+    for (size_t i = 1; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        const std::string* v = nullptr;
+        double number = 0;
+        if ((a == "-o" || a == "--output") && (v = value())) outputs.directory = *v;
+        else if (a == "--report" && (v = value())) outputs.reportPath = *v;
+        else if (a == "--consonants" && (v = value())) options.consonants = splitList(*v);
+        else if (a == "--vowels" && (v = value())) options.vowels = splitList(*v);
+        else if (a == "--conditions" && (v = value())) options.conditions = splitList(*v);
+        else if (a == "--repetitions") {
+            if (!parseNumber(value(), 2, 50, number) || number != std::floor(number)) return fail("--repetitions takes a whole number 2-50");
+            options.repetitions = int(number);
+        } else if (a == "--seed") {
+            if (!parseNumber(value(), 0, 4294967295.0, number) || number != std::floor(number)) return fail("--seed takes a whole number");
+            options.seed = uint32_t(number);
+        } else if (a == "--size") {
+            if (!parseNumber(value(), 64, 2048, number) || number != std::floor(number)) return fail("--size takes a whole number of pixels 64-2048");
+            options.size = int(number);
+        } else if (a == "--small-size") {
+            if (!parseNumber(value(), 32, 2048, number) || number != std::floor(number)) return fail("--small-size takes a whole number of pixels 32-2048");
+            options.smallSize = int(number);
+        } else if (a == "--validate") options.validation = true;
+        else return fail("evaluate lipreading: unknown or incomplete argument '" + a + "'");
+    }
+    std::string why;
+    if (!options.isValid(&why)) return fail("evaluate lipreading: " + why);
+    const bool tty = isatty(2);
+    const auto start = std::chrono::steady_clock::now();
+    options.onProgress = [tty, start](int done, int total) {
+        if (!tty) return;
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const double left = done > 0 ? elapsed * (total - done) / done : 0.0;
+        const int width = 30, filled = total ? width * done / total : width;
+        std::fprintf(stderr, "\r[%s%s] %d/%d items rendered and read  %s left ", std::string(size_t(filled), '#').c_str(),
+                     std::string(size_t(width - filled), '.').c_str(), done, total, formatDuration(left).c_str());
+        if (done == total) std::fputc('\n', stderr);
+    };
+    auto report = labbra::evaluateLipreading(options);
+    if (!report) return fail(report.error().message);
+    auto written = labbra::writeLipreadingReport(*report, outputs);
+    if (!written) return fail(written.error().message);
+    std::printf("%d stimuli (%zu consonants x %zu vowels x %d repetitions), %d frames read in %.1f s on %s\n", report->stimuli,
+                report->consonants.size(), report->vowels.size(), report->repetitions, report->framesRendered, report->wallS,
+                report->deviceName.c_str());
+    std::printf("%-14s %9s %9s %13s %13s %12s\n", "condition", "correct", "groups", "p b m vs rest", "f v vs rest", "errors in grp");
+    for (const auto& c : report->conditions)
+        std::printf("%-14s %8.1f%% %8.1f%% %12.1f%% %12.1f%% %11.1f%%   (chance %.1f%%, %.1f%%, %.1f%%, %.1f%%, %.1f%%)\n", c.name.c_str(),
+                    100 * c.accuracy, 100 * c.groupAccuracy, 100 * c.bilabialVsRest.accuracy, 100 * c.labiodentalVsRest.accuracy,
+                    100 * c.errorsWithinGroups, 100 * c.chance, 100 * c.groupChance, 100 * c.bilabialVsRest.chance,
+                    100 * c.labiodentalVsRest.chance, 100 * c.errorsWithinGroupsChance);
+    for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
+    return 0;
+}
+
 int cmdGenerateHead(const std::vector<std::string>& args) {
     std::string regionsPath;
     for (size_t i = 0; i < args.size(); ++i) {
@@ -724,6 +802,7 @@ int main(int argc, char** argv) {
     if (command == "generate-head") return cmdGenerateHead(args);
     if (command == "check") return cmdCheck(args);
     if (command == "fit") return cmdFit(args, argv[0]);
+    if (command == "evaluate") return cmdEvaluate(args);
     if (command == "help" || command == "--help" || command == "-h") {
         std::fputs(kUsage, stdout);
         return 0;

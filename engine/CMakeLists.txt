@@ -65,6 +65,10 @@ add_library(labbra
   src/coarticulation.cpp
   src/fap_stream.cpp
   src/speak.cpp
+  src/image_draw.cpp
+  src/lipreading.cpp
+  src/lipreading_reader.cpp
+  src/lipreading_analysis.cpp
   src/high_level.cpp
   src/gltf_export.cpp
   src/gltf_import.cpp

@@ -40,11 +40,13 @@ namespace {
 
 constexpr const char* kInstallHint = "Debian: apt-get install festival festvox-itapc16k festvox-italp16k";
 
-// Synthesises one utterance, then writes its wave and a segment list: "P start end phone" for the
+// Synthesises one utterance at a duration stretch (Festival's Duration_Stretch, 1 = its own
+// rate), then writes its wave and a segment list: "P start end phone" for the
 // Segment relation and "W start end word" for the Word relation. (Utterance Text ...) does not
 // evaluate its argument, hence the eval (italian.md section 7).
 constexpr const char* kDefinitions = R"scm(
-(define (labbra-say text wavfile segfile)
+(define (labbra-say text stretch wavfile segfile)
+  (Parameter.set 'Duration_Stretch stretch)
   (let ((utt (eval (list 'Utterance 'Text text))) (fd nil))
     (utt.synth utt)
     (utt.save.wave utt wavfile 'riff)
@@ -55,6 +57,9 @@ constexpr const char* kDefinitions = R"scm(
             (utt.relation.items utt 'Word))
     (fclose fd)
     (format t "LABBRA-OK\n")))
+(define (labbra-say-word syllables stretch wavfile segfile)
+  (lex.add.entry (list "labbrastimolo" nil syllables))
+  (labbra-say "labbrastimolo" stretch wavfile segfile))
 )scm";
 
 // A Scheme string literal: only the quote and the backslash need escaping. Newlines become spaces.
@@ -218,6 +223,43 @@ Status appendSegments(std::string_view text, double offsetS, Alignment& out, std
 
 }  // namespace
 
+Status Festival::speakOne(const std::string& request, const std::string& shown, std::string_view sourceName, SpokenText& out) {
+    const std::string wav = (fs::path(workDir_) / "utterance.wav").string();
+    const std::string segs = (fs::path(workDir_) / "utterance.segs").string();
+    std::error_code ec;
+    fs::remove(wav, ec);
+    fs::remove(segs, ec);
+    auto reply = process_->request("(" + request + " " + schemeString(wav) + " " + schemeString(segs) + ")", options_.timeoutPerUtteranceS);
+    if (!reply) return makeError("festival: " + reply.error().message);
+    if (reply->find("LABBRA-OK") == std::string::npos) {
+        std::string said = *reply;
+        while (!said.empty() && (said.back() == '\n' || said.back() == ' ')) said.pop_back();
+        if (said.size() > 300) said = said.substr(0, 300) + "...";
+        return makeError(std::string(sourceName) + ": Festival could not say '" + shown + "'" +
+                         (said.empty() ? std::string() : ": " + latin1ToUtf8(said)));
+    }
+    auto bytes = readWhole(wav);
+    if (!bytes) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
+    auto audio = parseWav(*bytes, "Festival's wave");
+    if (!audio || audio->samples.empty()) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
+    if (out.audio.samples.empty()) out.audio.sampleRate = audio->sampleRate;
+    if (audio->sampleRate != out.audio.sampleRate) return makeError("festival: the voice changed its sample rate");
+    const double offset = out.audio.durationS();
+    auto segText = readWhole(segs);
+    if (!segText) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no segmentation");
+    if (auto st = appendSegments(*segText, offset, out.alignment, shown); !st) return st.error();
+    out.audio.samples.insert(out.audio.samples.end(), audio->samples.begin(), audio->samples.end());
+    // The wave runs a little past the last segment: the final pause takes it up, so the
+    // phones and the audio share one clock and one duration.
+    const double end = out.audio.durationS();
+    if (!out.alignment.phones.empty()) {
+        if (out.alignment.phones.back().phone == "#") out.alignment.phones.back().endS = end;
+        else out.alignment.phones.push_back({"#", out.alignment.phones.back().endS, end});
+    }
+    ++out.utterances;
+    return {};
+}
+
 Result<SpokenText> Festival::say(std::string_view utf8Text, std::string_view sourceName) {
     auto text = toFestivalText(utf8Text, sourceName);
     if (!text) return text.error();
@@ -225,47 +267,45 @@ Result<SpokenText> Festival::say(std::string_view utf8Text, std::string_view sou
     out.warnings = text->warnings;
     const std::vector<std::string> utterances = splitUtterances(text->latin1, options_.maxUtteranceChars);
     if (utterances.empty()) return makeError(std::string(sourceName) + ": the text is empty (nothing to say)");
-    const std::string wav = (fs::path(workDir_) / "utterance.wav").string();
-    const std::string segs = (fs::path(workDir_) / "utterance.segs").string();
     for (const std::string& u : utterances) {
-        std::error_code ec;
-        fs::remove(wav, ec);
-        fs::remove(segs, ec);
         const std::string shown = latin1ToUtf8(u.size() > 60 ? u.substr(0, 57) + "..." : u);
-        auto reply = process_->request("(labbra-say " + schemeString(u) + " " + schemeString(wav) + " " + schemeString(segs) + ")",
-                                       options_.timeoutPerUtteranceS);
-        if (!reply) return makeError("festival: " + reply.error().message);
-        if (reply->find("LABBRA-OK") == std::string::npos) {
-            std::string said = *reply;
-            while (!said.empty() && (said.back() == '\n' || said.back() == ' ')) said.pop_back();
-            if (said.size() > 300) said = said.substr(0, 300) + "...";
-            return makeError(std::string(sourceName) + ": Festival could not say '" + shown + "'" +
-                             (said.empty() ? std::string() : ": " + latin1ToUtf8(said)));
-        }
-        auto bytes = readWhole(wav);
-        if (!bytes) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
-        auto audio = parseWav(*bytes, "Festival's wave");
-        if (!audio || audio->samples.empty())
-            return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
-        if (out.audio.samples.empty()) out.audio.sampleRate = audio->sampleRate;
-        if (audio->sampleRate != out.audio.sampleRate) return makeError("festival: the voice changed its sample rate");
-        const double offset = out.audio.durationS();
-        auto segText = readWhole(segs);
-        if (!segText) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no segmentation");
-        if (auto st = appendSegments(*segText, offset, out.alignment, shown); !st) return st.error();
-        out.audio.samples.insert(out.audio.samples.end(), audio->samples.begin(), audio->samples.end());
-        // The wave runs a little past the last segment: the final pause takes it up, so the
-        // phones and the audio share one clock and one duration.
-        const double end = out.audio.durationS();
-        if (!out.alignment.phones.empty()) {
-            if (out.alignment.phones.back().phone == "#") out.alignment.phones.back().endS = end;
-            else out.alignment.phones.push_back({"#", out.alignment.phones.back().endS, end});
-        }
-        ++out.utterances;
+        if (auto st = speakOne("labbra-say " + schemeString(u) + " 1.0", shown, sourceName, out); !st) return st.error();
     }
     bool spoken = false;
     for (const PhoneSegment& p : out.alignment.phones) spoken = spoken || p.phone != "#";
     if (!spoken) return makeError(std::string(sourceName) + ": Festival produced no phones (nothing to say)");
+    return out;
+}
+
+Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllables, double durationStretch) {
+    if (syllables.empty()) return makeError("festival: a pronunciation needs at least one syllable");
+    if (!(durationStretch >= 0.25 && durationStretch <= 4.0))
+        return makeError("festival: durationStretch must be within 0.25-4, not " + std::to_string(durationStretch));
+    // Festival's lexical entry: (("p" "a") 1) per syllable, phones as symbols. Every name is checked
+    // against the phone set first, so nothing but known phones reaches the Scheme reader.
+    std::string entry = "'(", shown = "/";
+    int stressed = 0;
+    for (const Syllable& syllable : syllables) {
+        if (syllable.phones.empty()) return makeError("festival: a syllable of the pronunciation is empty");
+        entry += "((";
+        for (const std::string& phone : syllable.phones) {
+            const PhoneInfo* info = findPhone(phone);
+            if (!info || info->phoneClass == PhoneClass::Pause)
+                return makeError("festival: '" + phone + "' is not a phone of the Italian phone set");
+            entry += phone + " ";
+            shown += phone;
+        }
+        entry += syllable.stressed ? ") 1)" : ") 0)";
+        shown += syllable.stressed ? "'." : ".";
+        stressed += syllable.stressed;
+    }
+    if (stressed != 1) return makeError("festival: a pronunciation has exactly one stressed syllable, not " + std::to_string(stressed));
+    shown.back() = '/';
+    entry += ")";
+    SpokenText out;
+    char stretch[32];
+    std::snprintf(stretch, sizeof stretch, "%.6f", durationStretch);
+    if (auto st = speakOne("labbra-say-word " + entry + " " + stretch, shown, "pronunciation", out); !st) return st.error();
     return out;
 }
 

@@ -9,6 +9,8 @@
 #include <filesystem>
 
 #include "atomic_file.h"
+#include "image_draw.h"
+#include "random.h"
 #include "labbra/fap_stream.h"
 
 #if defined(__GNUC__)
@@ -20,7 +22,6 @@
 #pragma GCC diagnostic ignored "-Wcast-qual"
 #pragma GCC diagnostic ignored "-Wdouble-promotion"
 #endif
-#include <stb/stb_easy_font.h>
 #if defined(__GNUC__)
 #pragma GCC diagnostic pop
 #endif
@@ -38,19 +39,6 @@ bool LivelinessOptions::isValid(std::string* why) const {
 }
 
 namespace {
-
-// splitmix64: a seeded generator whose sequence is the same on every platform (the standard
-// library's distributions are not).
-struct Random {
-    uint64_t state;
-    double uniform() {
-        uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        z ^= z >> 31;
-        return double(z >> 11) * (1.0 / 9007199254740992.0);
-    }
-};
 
 constexpr double kBlinkCloseS = 0.08, kBlinkHoldS = 0.04, kBlinkOpenS = 0.16;
 
@@ -200,33 +188,12 @@ void drawCaption(Image& img, const std::string& before, const std::string& curre
     const std::string all = before + current + after;
     if (all.empty()) return;
     const int scale = std::max(1, img.height / 160);
-    std::vector<char> buffer(all.size() * 270 + 1024);
-    const float width = float(stb_easy_font_width(const_cast<char*>(all.c_str())));
-    const int textW = int(width) * scale, textH = 12 * scale;
+    const int textW = textWidth(all, scale), textH = 12 * scale;
     const int x0 = std::max(0, (img.width - textW) / 2), y0 = img.height - textH - 4 * scale;
-    auto blend = [&](int x, int y, const uint8_t rgb[3], int alpha) {
-        if (x < 0 || y < 0 || x >= img.width || y >= img.height) return;
-        uint8_t* p = &img.rgba[(size_t(y) * size_t(img.width) + size_t(x)) * 4];
-        for (int c = 0; c < 3; ++c) p[c] = static_cast<uint8_t>((p[c] * (255 - alpha) + rgb[c] * alpha) / 255);
-    };
-    static constexpr uint8_t kBand[3] = {0, 0, 0}, kWhite[3] = {255, 255, 255}, kYellow[3] = {255, 214, 64};
-    for (int y = y0 - 3 * scale; y < y0 + textH + scale; ++y)
-        for (int x = x0 - 4 * scale; x < x0 + textW + 4 * scale; ++x) blend(x, y, kBand, 150);
-    float penX = 0;
-    for (int part = 0; part < 3; ++part) {
-        const std::string& s = part == 0 ? before : part == 1 ? current : after;
-        if (s.empty()) continue;
-        const int quads = stb_easy_font_print(penX, 0, const_cast<char*>(s.c_str()), nullptr, buffer.data(), int(buffer.size()));
-        struct Vertex { float x, y, z; unsigned char c[4]; };
-        const Vertex* v = reinterpret_cast<const Vertex*>(buffer.data());
-        for (int q = 0; q < quads; ++q) {
-            const int qx0 = x0 + int(std::lround(v[4 * q].x * float(scale))), qy0 = y0 + int(std::lround(v[4 * q].y * float(scale)));
-            const int qx1 = x0 + int(std::lround(v[4 * q + 2].x * float(scale))), qy1 = y0 + int(std::lround(v[4 * q + 2].y * float(scale)));
-            for (int y = qy0; y < qy1; ++y)
-                for (int x = qx0; x < qx1; ++x) blend(x, y, part == 1 ? kYellow : kWhite, 255);
-        }
-        penX += float(stb_easy_font_width(const_cast<char*>(s.c_str())));
-    }
+    fillRect(img, x0 - 4 * scale, y0 - 3 * scale, x0 + textW + 4 * scale, y0 + textH + scale, {0, 0, 0}, 150);
+    int penX = drawText(img, x0, y0, before, {255, 255, 255}, scale);
+    penX = drawText(img, penX, y0, current, {255, 214, 64}, scale);
+    drawText(img, penX, y0, after, {255, 255, 255}, scale);
 }
 
 std::string atempoChain(double speed) {

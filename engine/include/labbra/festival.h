@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -29,6 +30,12 @@ struct SpokenText {
     int utterances = 0;
 };
 
+// One syllable of a word given by its pronunciation: Festival phone names ("a1" is a stressed /a/).
+struct Syllable {
+    std::vector<std::string> phones;
+    bool stressed = false;
+};
+
 class Festival {
 public:
     // Starts Festival with the voice. Errors say which package to install when Festival or the
@@ -41,10 +48,15 @@ public:
     // Synthesises UTF-8 text (sourceName names it in errors: "text", a file name). Empty text,
     // characters that cannot be spoken and synthesis without audio are errors.
     Result<SpokenText> say(std::string_view utf8Text, std::string_view sourceName = "text");
+    // Synthesises one word given by its syllables (exactly one stressed), bypassing the spelling:
+    // nonsense items such as /'aʎʎa/ for perception tests, timed by Festival's own duration model.
+    // durationStretch > 1 speaks slower (Festival's Duration_Stretch, 0.25-4).
+    Result<SpokenText> sayPronunciation(std::span<const Syllable> syllables, double durationStretch = 1.0);
     const FestivalOptions& options() const { return options_; }
 
 private:
     Festival() = default;
+    Status speakOne(const std::string& request, const std::string& shown, std::string_view sourceName, SpokenText& out);
     struct Process;
     std::unique_ptr<Process> process_;
     FestivalOptions options_;
