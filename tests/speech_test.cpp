@@ -591,6 +591,36 @@ TEST(Festival, TheFemaleVoiceGivesTheSamePhones) {
     EXPECT_EQ(joined(phonesOf(a->alignment)), joined(phonesOf(b->alignment)));
 }
 
+TEST(Festival, SaysAWordGivenByItsSyllablesAtAStretch) {
+    // /'aʎʎa/: Festival's spelling rules would read "aglia" as /aʎ'ʎia/; the pronunciation is exact.
+    const std::vector<labbra::Syllable> word = {{{"a1", "L"}, true}, {{"L", "a"}, false}};
+    auto normal = festival().sayPronunciation(word);
+    ASSERT_TRUE(normal) << normal.error().message;
+    EXPECT_EQ(joined(phonesOf(normal->alignment)), "a1 L L a");
+    ASSERT_EQ(normal->alignment.phones.front().phone, "#");
+    auto slow = festival().sayPronunciation(word, 1.2);
+    ASSERT_TRUE(slow) << slow.error().message;
+    ASSERT_EQ(slow->alignment.phones.size(), normal->alignment.phones.size());
+    for (size_t i = 1; i + 1 < slow->alignment.phones.size(); ++i) {
+        const auto& a = normal->alignment.phones[i];
+        const auto& b = slow->alignment.phones[i];
+        EXPECT_NEAR((b.endS - b.startS) / (a.endS - a.startS), 1.2, 0.02) << a.phone;
+    }
+    // The stretch does not stay behind: ordinary text afterwards is spoken at Festival's own rate.
+    auto after = festival().sayPronunciation(word);
+    ASSERT_TRUE(after);
+    EXPECT_NEAR(after->alignment.phones[1].endS - after->alignment.phones[1].startS,
+                normal->alignment.phones[1].endS - normal->alignment.phones[1].startS, 1e-6);
+
+    auto unknown = festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1", "x"}, true}});
+    ASSERT_FALSE(unknown);
+    EXPECT_NE(unknown.error().message.find("'x'"), std::string::npos) << unknown.error().message;
+    EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1"}, true}, {{"a1"}, true}}));  // two stresses
+    EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"#"}, true}}));                    // a pause is no phone
+    EXPECT_FALSE(festival().sayPronunciation(word, 10.0));
+    EXPECT_FALSE(festival().sayPronunciation({}));
+}
+
 TEST(Festival, MissingFestivalOrVoiceSaysWhatToInstall) {
     labbra::FestivalOptions o;
     o.festivalPath = "/nonexistent/festival";
