@@ -258,18 +258,24 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o) {
                 lively.headMotion = o.headMotion;
                 lively.seed = uint32_t(h >> 32);
                 const Liveliness liveliness = Liveliness::make(alignment.durationS(), lively);
-                auto frames = speechFrames(setup->face, setup->rig, *trajectory, &liveliness, o.fps, alignment.durationS());
-                if (!frames) return frames.error();
                 // The window: from the middle of the stressed vowel to the middle of the last one.
                 size_t first = 0, last = alignment.phones.size() - 1;
                 while (first < alignment.phones.size() && alignment.phones[first].phone == "#") ++first;
                 while (last > first && alignment.phones[last].phone == "#") --last;
                 const double from = 0.5 * (alignment.phones[first].startS + alignment.phones[first].endS);
                 const double to = 0.5 * (alignment.phones[last].startS + alignment.phones[last].endS);
-                s.frames.push_back(frames->faps.front());
-                for (size_t i = 0; i < frames->faps.size(); ++i) {
-                    const double ti = double(i) / o.fps;
-                    if (ti >= from - 0.5 / o.fps && ti <= to + 0.5 / o.fps) s.frames.push_back(frames->faps[i]);
+                // Frame 0 (the face at rest), then the frames of the window, at their times on the
+                // video's clock: only the frames the reader looks at are computed.
+                std::vector<double> times = {0.0};
+                const int frameCount = int(std::ceil(alignment.durationS() * o.fps - 1e-9));
+                for (int n = 1; n < frameCount; ++n) {
+                    const double tn = double(n) / o.fps;
+                    if (tn >= from - 0.5 / o.fps && tn <= to + 0.5 / o.fps) times.push_back(tn);
+                }
+                for (double tn : times) {
+                    auto faps = speechFapsAt(setup->face, setup->rig, *trajectory, &liveliness, tn);
+                    if (!faps) return makeError("lipreading: /" + key + "/ at " + std::to_string(tn) + " s: " + faps.error().message);
+                    s.frames.push_back(faps.value());
                 }
                 if (s.frames.size() < 3) return makeError("lipreading: /" + key + "/ is too short to read at " + std::to_string(o.fps) + " fps");
                 RenderOptions lights;

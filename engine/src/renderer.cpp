@@ -804,13 +804,25 @@ CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
 namespace {
 
 // Box filter in linear light: sRGB bytes -> linear (table) -> mean -> sRGB (nearest code).
+constexpr int kEncodeBuckets = 4096;
+
 void downsample(const uint8_t* src, int srcWidth, int ss, Image& image) {
     static const auto tables = [] {
-        struct T { float toLinear[256]; float thresholds[256]; } t{};
+        struct T { float toLinear[256]; float thresholds[257]; uint8_t start[kEncodeBuckets + 1]; } t{};
         auto decode = [](float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); };
         for (int i = 0; i < 256; ++i) t.toLinear[i] = decode(float(i) / 255.f);
-        // thresholds[i]: the linear value halfway between code i-1 and code i.
+        // thresholds[i]: the linear value halfway between code i-1 and code i (thresholds[256]
+        // stops the search). start[b]: how many thresholds lie at or below b / kEncodeBuckets, where
+        // the search for a value in bucket b begins; it then steps over the few thresholds inside
+        // the bucket. The same code as a binary search over all 255, in a step or two.
         for (int i = 1; i < 256; ++i) t.thresholds[i] = decode((float(i) - 0.5f) / 255.f);
+        t.thresholds[256] = 2.f;
+        for (int b = 0; b <= kEncodeBuckets; ++b) {
+            const float edge = float(b) / float(kEncodeBuckets);
+            int code = 0;
+            while (code < 255 && t.thresholds[code + 1] <= edge) ++code;
+            t.start[b] = static_cast<uint8_t>(code);
+        }
         return t;
     }();
     const float inv = 1.f / float(ss * ss);
@@ -828,8 +840,10 @@ void downsample(const uint8_t* src, int srcWidth, int ss, Image& image) {
                 if (c == 3) {
                     out = static_cast<uint8_t>(std::lround(mean * 255.f));
                 } else {
-                    const float* t = tables.thresholds;
-                    out = static_cast<uint8_t>(std::upper_bound(t + 1, t + 256, mean) - (t + 1));
+                    const int bucket = std::clamp(int(mean * float(kEncodeBuckets)), 0, kEncodeBuckets);
+                    int code = tables.start[bucket];
+                    while (tables.thresholds[code + 1] <= mean) ++code;
+                    out = static_cast<uint8_t>(code);
                 }
                 image.rgba[(size_t(y) * image.width + x) * 4 + c] = out;
             }

@@ -97,6 +97,14 @@ Result<FapFrame> lipFaps(const Face& face, const DeformRig& rig, const Articulat
 }
 }  // namespace
 
+Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
+                              const Liveliness* liveliness, double timeS) {
+    auto faps = lipFaps(face, rig, trajectory.evaluate(timeS));
+    if (!faps) return faps.error();
+    if (liveliness) liveliness->apply(timeS, faps.value());
+    return faps;
+}
+
 Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
                                   const Liveliness* liveliness, double fps, double durationS) {
     if (!(fps > 0 && fps <= 1000)) return makeError("fps must be in (0, 1000]");
@@ -106,12 +114,10 @@ Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const 
     out.faps.reserve(size_t(std::max(0, count)));
     for (int i = 0; i < count; ++i) {
         const double t = double(i) / fps;
-        const ArticulatoryState s = trajectory.evaluate(t);
-        auto faps = lipFaps(face, rig, s);
+        auto faps = speechFapsAt(face, rig, trajectory, liveliness, t);
         if (!faps) return makeError("frame " + std::to_string(i) + ": " + faps.error().message);
-        if (liveliness) liveliness->apply(t, faps.value());
         out.faps.push_back(faps.value());
-        out.articulation.push_back(s);
+        out.articulation.push_back(trajectory.evaluate(t));
     }
     return out;
 }

@@ -46,6 +46,9 @@ struct SpeechFrames {
     std::vector<FapFrame> faps;                 // frame i at i / fps
     std::vector<ArticulatoryState> articulation;
 };
+// The FAPs of one instant, as speechFrames computes each frame (a pure function of time).
+Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
+                              const Liveliness* liveliness, double timeS);
 Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
                                   const Liveliness* liveliness, double fps, double durationS);
 
