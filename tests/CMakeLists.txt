@@ -11,6 +11,10 @@ function(labbra_test name)
     LABBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     LABBRA_BINARY_DIR="${CMAKE_BINARY_DIR}"
     LABBRA_CLI="$<TARGET_FILE:labbra_cli>")
+  if(LABBRA_SANITIZE)
+    # Sanitized Debug builds run the heaviest end-to-end checks on smaller sets (same assertions).
+    target_compile_definitions(${name} PRIVATE LABBRA_SANITIZED=1)
+  endif()
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES TIMEOUT 600)
 endfunction()

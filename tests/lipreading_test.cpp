@@ -146,14 +146,18 @@ TEST(LipreadingScores, FromAKnownConfusionMatrix) {
 // group, all three vowels, five repetitions, front view at the default resolution.
 TEST(LipreadingEvaluation, BilabialsAndLabiodentalsAreUnmistakable) {
     labbra::LipreadingOptions o;
+#if LABBRA_SANITIZED
+    o.consonants = {"p", "f", "t"};
+    o.vowels = {"a", "u"};
+#else
     o.consonants = {"p", "m", "f", "v", "t", "S"};
+#endif
     o.conditions = {"front"};
-    o.validation = true;
-    auto r = labbra::evaluateLipreading(o);
+    auto r = labbra::evaluateLipreading(o, &faceRenderer());
     ASSERT_TRUE(r) << r.error().message;
     ASSERT_EQ(r->conditions.size(), 1u);
     const labbra::LipreadingCondition& front = r->conditions[0];
-    EXPECT_EQ(r->stimuli, 6 * 3 * 5);
+    EXPECT_EQ(r->stimuli, int(o.consonants.size() * o.vowels.size()) * 5);
     int total = 0;
     for (const auto& row : front.confusion)
         for (int v : row) total += v;
@@ -165,6 +169,7 @@ TEST(LipreadingEvaluation, BilabialsAndLabiodentalsAreUnmistakable) {
     EXPECT_GT(front.accuracy, 3 * front.chance);
     EXPECT_GT(front.errorsWithinGroups, front.errorsWithinGroupsChance);
     EXPECT_GT(r->keyFrames.width, 0);
+    EXPECT_TRUE(faceRenderer().renderer->validationMessages().empty());
 }
 
 TEST(LipreadingEvaluation, SameSeedSameMatrixOtherSeedOtherStimuli) {
@@ -173,14 +178,14 @@ TEST(LipreadingEvaluation, SameSeedSameMatrixOtherSeedOtherStimuli) {
     o.vowels = {"a"};
     o.repetitions = 2;
     o.conditions = {"front", "mouth-small"};
-    auto a = labbra::evaluateLipreading(o);
-    auto b = labbra::evaluateLipreading(o);
+    auto a = labbra::evaluateLipreading(o, &faceRenderer());
+    auto b = labbra::evaluateLipreading(o, &faceRenderer());
     ASSERT_TRUE(a) << a.error().message;
     ASSERT_TRUE(b) << b.error().message;
     for (size_t c = 0; c < a->conditions.size(); ++c) EXPECT_EQ(a->conditions[c].confusion, b->conditions[c].confusion);
     EXPECT_EQ(a->keyFrames.rgba, b->keyFrames.rgba);  // the very same pixels
     o.seed = 7;
-    auto other = labbra::evaluateLipreading(o);
+    auto other = labbra::evaluateLipreading(o, &faceRenderer());
     ASSERT_TRUE(other) << other.error().message;
     EXPECT_NE(a->keyFrames.rgba, other->keyFrames.rgba);  // other timings, head motion and lights
 }

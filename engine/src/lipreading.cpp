@@ -179,7 +179,7 @@ bool LipreadingOptions::isValid(std::string* why) const {
     return true;
 }
 
-Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o) {
+Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRenderer* faceRenderer) {
     std::string why;
     if (!o.isValid(&why)) return makeError("lipreading: " + why);
     const auto start = std::chrono::steady_clock::now();
@@ -213,8 +213,15 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o) {
         if (!f) return f.error();
         festivals[voice] = std::move(f.value());
     }
-    auto setup = makeFaceRenderer(o.face, o.validation);
-    if (!setup) return setup.error();
+    FaceRenderer own;
+    if (!faceRenderer) {
+        auto made = makeFaceRenderer(o.face, o.validation);
+        if (!made) return made.error();
+        own = std::move(made.value());
+        faceRenderer = &own;
+    }
+    FaceRenderer* const setup = faceRenderer;
+    const size_t messagesBefore = setup->renderer->validationMessages().size();
     report.deviceName = setup->renderer->deviceName();
     auto table = italianTargets();
     if (!table) return table.error();
@@ -331,10 +338,8 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o) {
             if (o.onProgress) o.onProgress(++done, int(stimuli.size()) * configsNeeded);
         }
     }
-    if (o.validation) {
-        const auto messages = setup->renderer->validationMessages();
-        if (!messages.empty()) return makeError("lipreading: Vulkan validation: " + messages.front());
-    }
+    if (const auto messages = setup->renderer->validationMessages(); messages.size() > messagesBefore)
+        return makeError("lipreading: Vulkan validation: " + messages[messagesBefore]);
     if (needed[kFront] || needed[kProfile]) {
         for (size_t c = 0; c < report.consonants.size(); ++c)
             drawText(sheet, 8, kSheetTop + int(c) * (kCellH + kGap) + kCellH / 2 - 6, report.consonants[c], {20, 20, 20}, 2);

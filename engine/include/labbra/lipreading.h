@@ -141,7 +141,9 @@ struct LipreadingReport {
     std::vector<std::string> warnings;
 };
 
-Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& options);
+// With `faceRenderer` given, its face and renderer are used (options.face and options.validation
+// are then ignored): a host evaluating many variants keeps one device.
+Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& options, FaceRenderer* faceRenderer = nullptr);
 
 // The scores of any confusion matrix ([presented][answered] counts over `consonants`, Festival
 // names), e.g. one from a perception test with people, computed as the evaluation computes its own.
