@@ -147,7 +147,7 @@ TEST(LipreadingScores, FromAKnownConfusionMatrix) {
 TEST(LipreadingEvaluation, BilabialsAndLabiodentalsAreUnmistakable) {
     labbra::LipreadingOptions o;
 #if LABBRA_SANITIZED
-    o.consonants = {"p", "f", "t"};
+    o.consonants = {"p", "m", "f", "v", "t"};
     o.vowels = {"a", "u"};
 #else
     o.consonants = {"p", "m", "f", "v", "t", "S"};
@@ -167,7 +167,9 @@ TEST(LipreadingEvaluation, BilabialsAndLabiodentalsAreUnmistakable) {
     EXPECT_GE(front.bilabialVsRest.balancedAccuracy, 0.95);
     EXPECT_GE(front.labiodentalVsRest.balancedAccuracy, 0.95);
     EXPECT_GT(front.accuracy, 3 * front.chance);
-    EXPECT_GT(front.errorsWithinGroups, front.errorsWithinGroupsChance);
+    if (front.errors > 0) {
+        EXPECT_GT(front.errorsWithinGroups, front.errorsWithinGroupsChance);
+    }
     EXPECT_GT(r->keyFrames.width, 0);
     EXPECT_TRUE(faceRenderer().renderer->validationMessages().empty());
 }
