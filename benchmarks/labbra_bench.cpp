@@ -22,6 +22,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "bench_support.h"
 #include "labbra/animation.h"
 #include "labbra/deform.h"
 #include "labbra/head.h"
@@ -156,9 +157,7 @@ RunResult runCommand(const std::vector<std::string>& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    // As the CLI does (cli/main.cpp): keep per-frame megabyte buffers off fresh mmaps.
-    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
+    labbra::bench::useTheCliHeapSettings();
     bool quick = false;
     std::string cli = "build/labbra", outPath;
     for (int i = 1; i < argc; ++i) {

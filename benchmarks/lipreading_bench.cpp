@@ -8,25 +8,14 @@
 #include <sstream>
 #include <string>
 
-#include <malloc.h>
-#include <sys/resource.h>
 
+#include "bench_support.h"
 #include "labbra/lipreading.h"
 
-namespace {
-
-long peakRssMb() {
-    rusage r{};
-    getrusage(RUSAGE_SELF, &r);
-    return r.ru_maxrss / 1024;
-}
-
-}  // namespace
+using labbra::bench::peakRssMb;
 
 int main(int argc, char** argv) {
-    // As the CLI does (see cli/main.cpp): frame buffers stay on the heap and it is not trimmed per frame.
-    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
+    labbra::bench::useTheCliHeapSettings();
     std::string outPath;
     for (int i = 1; i + 1 < argc; ++i)
         if (std::string(argv[i]) == "--out") outPath = argv[i + 1];

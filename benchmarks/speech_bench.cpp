@@ -10,9 +10,8 @@
 #include <sstream>
 #include <string>
 
-#include <malloc.h>
-#include <sys/resource.h>
 
+#include "bench_support.h"
 #include "labbra/coarticulation.h"
 #include "labbra/festival.h"
 #include "labbra/head.h"
@@ -23,19 +22,12 @@ namespace {
 double seconds(std::chrono::steady_clock::time_point since) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
-long peakRssMb() {
-    rusage r{};
-    getrusage(RUSAGE_SELF, &r);
-    return r.ru_maxrss / 1024;
-}
+using labbra::bench::peakRssMb;
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    // As the CLI does: frame buffers stay on the heap, and the heap is not trimmed after every
-    // frame (without both, page faults and trims cost ~35 ms per 512x512 frame: measured).
-    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
-    mallopt(M_TRIM_THRESHOLD, 64 * 1024 * 1024);
+    labbra::bench::useTheCliHeapSettings();
     std::string outPath;
     for (int i = 1; i + 1 < argc; ++i)
         if (std::string(argv[i]) == "--out") outPath = argv[i + 1];
