@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "labbra/batch.h"
 #include "labbra/check.h"
 #include "labbra/deform.h"
 #include "labbra/face.h"
@@ -45,7 +46,7 @@ usage:
              [--voice pc|lp] [--fps F] [--view front|profile|three-quarter|both] [--size WxH]
              [--model rbf|cohen-massaro] [--slow F] [--captions phones|words] [--still] [--seed N]
              [--scene SCENE.json] [--supersample N] [--validate]
-             -o OUT.mp4|OUT_DIR/ [--fap OUT.fap] [--tracks OUT.csv] [--wav OUT.wav]
+             -o OUT.mp4|OUT_DIR/ [--fap OUT.fap] [--tracks OUT.csv] [--wav OUT.wav] [--textgrid OUT.TextGrid]
   labbra export --gltf OUT.glb [--fap STREAM.fap | --say TEXT [--voice pc|lp] [--still] | ANIMATION.json]
              [--fps F] [--face-description OUT.json]   (the face, its FAPs as morph targets and the
              animation; --say writes OUT.wav too; none of the three: the neutral face)
@@ -55,6 +56,10 @@ usage:
   labbra faps [--json]
   labbra fit [--corpus DIR] [-o model.json] [--plot DIR] [--report FILE.json] [--solver lbfgs|bfgs]
              [--write-corpus DIR]
+  labbra batch MANIFEST.jsonl -o OUTDIR [--jobs K] [--shard I/N] [--validate]
+             (one folder per item: MP4, WAV, .fap, tracks, TextGrid, metadata; resumable; see docs/batch.md)
+  labbra batch --slurm-script MANIFEST.jsonl -o OUTDIR --shards N [--partition P] [--time T] [--mem M]
+             [--cpus C]   (an sbatch job-array script on stdout: sbatch it)
   labbra evaluate lipreading [-o DIR] [--report FILE.json] [--consonants p,b,m,...] [--vowels a,i,u]
              [--repetitions N] [--seed N] [--conditions front,profile,front-profile,front-small,mouth-small]
              [--size N] [--small-size N] [--validate]   (render /'VCV/ items, read the lips from the
@@ -199,10 +204,10 @@ int cmdSay(const std::vector<std::string>& args) {
             const std::string* v = value();
             if (!v) return fail("-o needs an .mp4 file or a directory");
             options.output = *v;
-        } else if (a == "--fap" || a == "--tracks" || a == "--wav") {
+        } else if (a == "--fap" || a == "--tracks" || a == "--wav" || a == "--textgrid") {
             const std::string* v = value();
             if (!v) return fail(a + " needs a file name");
-            (a == "--fap" ? options.fapPath : a == "--tracks" ? options.tracksPath : options.wavPath) = *v;
+            (a == "--fap" ? options.fapPath : a == "--tracks" ? options.tracksPath : a == "--wav" ? options.wavPath : options.textGridPath) = *v;
         } else if (a == "--align") {
             if (i + 2 >= args.size()) return fail("--align needs AUDIO.wav and PHONES.(TextGrid|segs|pho|lab)");
             options.alignAudioPath = args[++i];
@@ -703,6 +708,85 @@ std::vector<std::string> splitList(const std::string& text) {
     return out;
 }
 
+bool parseShard(const std::string& text, int& index, int& count) {
+    const size_t slash = text.find('/');
+    if (slash == std::string::npos) return false;
+    double i = 0, n = 0;
+    const std::string a = text.substr(0, slash), b = text.substr(slash + 1);
+    if (!parseNumber(&a, 1, 100000, i) || !parseNumber(&b, 1, 100000, n) || i != std::floor(i) || n != std::floor(n) || i > n) return false;
+    index = int(i), count = int(n);
+    return true;
+}
+
+int cmdBatch(const std::vector<std::string>& args, const char* argv0) {
+    labbra::BatchOptions options;
+    labbra::SlurmOptions slurm;
+    bool script = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        const std::string* v = nullptr;
+        double number = 0;
+        if ((a == "-o" || a == "--output") && (v = value())) options.outputDir = *v;
+        else if (a == "--slurm-script") script = true;
+        else if (a == "--jobs") {
+            if (!parseNumber(value(), 1, 64, number) || number != std::floor(number)) return fail("--jobs takes a whole number 1-64");
+            options.jobs = int(number);
+        } else if (a == "--shard") {
+            v = value();
+            if (!v || !parseShard(*v, options.shardIndex, options.shardCount))
+                return fail("--shard takes I/N with 1 <= I <= N (shard I of N, counted from 1)");
+        } else if (a == "--shards") {
+            if (!parseNumber(value(), 1, 100000, number) || number != std::floor(number)) return fail("--shards takes a whole number 1-100000");
+            slurm.shards = int(number);
+        } else if (a == "--cpus") {
+            if (!parseNumber(value(), 1, 256, number) || number != std::floor(number)) return fail("--cpus takes a whole number 1-256");
+            slurm.cpusPerTask = int(number);
+        } else if (a == "--partition" && (v = value())) slurm.partition = *v;
+        else if (a == "--time" && (v = value())) slurm.time = *v;
+        else if (a == "--mem" && (v = value())) slurm.memory = *v;
+        else if (a == "--validate") options.validation = true;
+        else if (!a.empty() && a[0] != '-' && options.manifestPath.empty()) options.manifestPath = a;
+        else return fail("batch: unknown or incomplete argument '" + a + "'");
+    }
+    if (script) {
+        slurm.manifestPath = options.manifestPath;
+        slurm.outputDir = options.outputDir;
+        std::error_code ec;
+        slurm.labbraPath = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+        if (ec) slurm.labbraPath = argv0;
+        if (!std::filesystem::exists(options.manifestPath)) return fail(options.manifestPath + ": no such manifest");
+        auto text = labbra::slurmScript(slurm);
+        if (!text) return fail(text.error().message);
+        // Slurm opens each task's log in OUTDIR before the task runs: the folder must exist.
+        std::filesystem::create_directories(options.outputDir, ec);
+        if (ec) return fail(options.outputDir + ": cannot create the output directory");
+        std::fputs(text->c_str(), stdout);
+        return 0;
+    }
+    std::string why;
+    if (!options.isValid(&why)) return fail("batch: " + why);
+    const bool tty = isatty(2);
+    options.onProgress = [tty](const labbra::BatchProgress& p) {
+        if (!tty) return;
+        const int finished = p.done + p.failed + p.skipped;
+        const double left = p.itemsPerS > 0 ? (p.total - finished) / p.itemsPerS : 0.0;
+        const int width = 30, filled = p.total ? width * finished / p.total : width;
+        std::fprintf(stderr, "\r[%s%s] %d/%d items (%d done, %d failed, %d already complete)  %.2f items/s  %s left ",
+                     std::string(size_t(filled), '#').c_str(), std::string(size_t(width - filled), '.').c_str(), finished, p.total, p.done,
+                     p.failed, p.skipped, p.itemsPerS, formatDuration(left).c_str());
+        if (finished == p.total) std::fputc('\n', stderr);
+    };
+    auto summary = labbra::runBatch(options);
+    if (!summary) return fail(summary.error().message);
+    for (const auto& f : summary->failures) std::fprintf(stderr, "labbra: %s\n", f.message.c_str());
+    std::printf("batch: %d items in this shard (%d of %d), %d rendered, %d already complete, %d failed; %.1f s of speech in %.1f s\n",
+                summary->items, options.shardIndex, options.shardCount, summary->rendered, summary->skipped, summary->failed,
+                summary->audioS, summary->wallS);
+    std::printf("wrote %s\nwrote %s\n", summary->indexPath.c_str(), summary->failuresPath.c_str());
+    return summary->failed > 0 ? 2 : 0;
+}
+
 int cmdEvaluate(const std::vector<std::string>& args) {
     if (args.empty() || args[0] != "lipreading") return fail("evaluate: the evaluation to run is 'lipreading' (labbra evaluate lipreading ...)");
     labbra::LipreadingOptions options;
@@ -803,6 +887,7 @@ int main(int argc, char** argv) {
     if (command == "check") return cmdCheck(args);
     if (command == "fit") return cmdFit(args, argv[0]);
     if (command == "evaluate") return cmdEvaluate(args);
+    if (command == "batch") return cmdBatch(args, argv[0]);
     if (command == "help" || command == "--help" || command == "-h") {
         std::fputs(kUsage, stdout);
         return 0;

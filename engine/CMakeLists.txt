@@ -69,6 +69,9 @@ add_library(labbra
   src/lipreading.cpp
   src/lipreading_reader.cpp
   src/lipreading_analysis.cpp
+  src/manifest.cpp
+  src/batch.cpp
+  src/sha256.cpp
   src/high_level.cpp
   src/gltf_export.cpp
   src/gltf_import.cpp
@@ -85,6 +88,7 @@ target_link_libraries(labbra
   PUBLIC glm::glm
   PRIVATE Vulkan::Vulkan PkgConfig::STB Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
+target_compile_definitions(labbra PRIVATE LABBRA_VERSION="${PROJECT_VERSION}")
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})
 set_target_properties(labbra PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -4,6 +4,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 
 #include "labbra/speech.h"
@@ -361,6 +362,50 @@ Alignment parseTextGrid(std::string_view text) {
 }
 
 }  // namespace
+
+std::string writeTextGrid(const Alignment& a) {
+    struct Interval { double s, e; std::string text; };
+    const double end = std::max(a.durationS(), a.words.empty() ? 0.0 : a.words.back().endS);
+    // Contiguous intervals over [0, end]: the labelled ones, with empty intervals in the gaps.
+    auto tier = [&](const auto& segments, auto label) {
+        std::vector<Interval> out;
+        double t = 0;
+        for (const auto& seg : segments) {
+            if (seg.endS <= seg.startS) continue;
+            if (seg.startS > t + 1e-9) out.push_back({t, seg.startS, ""});
+            out.push_back({std::max(t, seg.startS), seg.endS, label(seg)});
+            t = seg.endS;
+        }
+        if (end > t + 1e-9 || out.empty()) out.push_back({t, std::max(end, t + 1e-6), ""});
+        return out;
+    };
+    std::vector<std::pair<std::string, std::vector<Interval>>> tiers;
+    tiers.push_back({"phones", tier(a.phones, [](const PhoneSegment& p) { return p.phone == "#" ? std::string() : p.phone; })});
+    if (!a.words.empty()) tiers.push_back({"words", tier(a.words, [](const WordSegment& w) { return w.word; })});
+    auto quoted = [](const std::string& text) {
+        std::string out = "\"";
+        for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+        return out + "\"";
+    };
+    auto number = [](double v) {
+        char b[40];
+        std::snprintf(b, sizeof b, "%.6f", v);
+        return std::string(b);
+    };
+    const double xmax = std::max(end, tiers[0].second.back().e);
+    std::string out = "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = " + number(xmax) +
+                      "\ntiers? <exists>\nsize = " + std::to_string(tiers.size()) + "\nitem []:\n";
+    for (size_t i = 0; i < tiers.size(); ++i) {
+        const auto& [name, intervals] = tiers[i];
+        out += "    item [" + std::to_string(i + 1) + "]:\n        class = \"IntervalTier\"\n        name = " + quoted(name) +
+               "\n        xmin = 0\n        xmax = " + number(intervals.back().e) + "\n        intervals: size = " +
+               std::to_string(intervals.size()) + "\n";
+        for (size_t j = 0; j < intervals.size(); ++j)
+            out += "        intervals [" + std::to_string(j + 1) + "]:\n            xmin = " + number(intervals[j].s) +
+                   "\n            xmax = " + number(intervals[j].e) + "\n            text = " + quoted(intervals[j].text) + "\n";
+    }
+    return out;
+}
 
 Result<Alignment> parseAlignment(std::string_view text, std::string_view source, AlignmentFormat format) {
     try {

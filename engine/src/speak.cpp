@@ -279,13 +279,19 @@ Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const Deform
     return sp;
 }
 
-Result<SaySummary> say(const SayOptions& o, Festival* festival) {
+Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* faceRenderer) {
     std::string why;
     if (!o.isValid(&why)) return makeError(why);
     const auto start = std::chrono::steady_clock::now();
     SaySummary summary;
-    auto setup = makeFaceRenderer("", o.validation);
-    if (!setup) return setup.error();
+    FaceRenderer own;
+    if (!faceRenderer) {
+        auto made = makeFaceRenderer("", o.validation);
+        if (!made) return made.error();
+        own = std::move(made.value());
+        faceRenderer = &own;
+    }
+    FaceRenderer* const setup = faceRenderer;
     auto speech = prepareSpeech(o, setup->face, setup->rig, festival);
     if (!speech) return speech.error();
     const Audio& audio = speech->audio;
@@ -322,7 +328,8 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival) {
     ro.validation = o.validation;
     ro.ffmpegPath = o.ffmpegPath;
     ro.onProgress = o.onProgress;
-    ro.faceRenderer = &setup.value();
+    ro.faceRenderer = setup;
+    ro.encoderThreads = o.encoderThreads;
     if (video) ro.audioPath = audioFile;
     if (video && o.slow < 1.0) {
         // atempo ends a little early (its window): pad the slowed voice to the video's length.
@@ -389,6 +396,11 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival) {
         if (auto st = writeTextFile(o.tracksPath, tracksCsv(*trajectory, *frames)); !st) return st.error();
         summary.written.push_back(o.tracksPath);
     }
+    if (!o.textGridPath.empty()) {
+        if (auto st = writeTextFile(o.textGridPath, writeTextGrid(alignment)); !st) return st.error();
+        summary.written.push_back(o.textGridPath);
+    }
+    summary.alignment = alignment;
     summary.deviceName = rendered->deviceName;
     summary.frames = rendered->frames;
     summary.videoS = rendered->frames / o.fps;

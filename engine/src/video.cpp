@@ -32,6 +32,7 @@ bool AnimationRenderOptions::isValid(std::string* why) const {
     if (output.empty()) return fail("an output (-o out.mp4 or -o frames_dir/) is required");
     if (auto st = animation.validate(); !st) return fail(st.error().message);
     if (crf < 0 || crf > 51) return fail("crf must be in [0, 51]");
+    if (encoderThreads < 0 || encoderThreads > 64) return fail("encoderThreads must be in [0, 64]");
     if (!audioPath.empty() && !output.ends_with(".mp4")) return fail("an audio track needs an .mp4 output");
     if (!audioFilter.empty() && audioPath.empty()) return fail("an audio filter needs an audio track");
     return render.isValid(why);
@@ -66,6 +67,7 @@ public:
             if (!o.audioFilter.empty()) args.insert(args.end(), {"-af", o.audioFilter});
             args.insert(args.end(), {"-c:a", "aac", "-b:a", "160k"});
         }
+        if (o.encoderThreads > 0) args.insert(args.end(), {"-threads", std::to_string(o.encoderThreads)});
         args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", std::to_string(o.crf),
                                  "-pix_fmt", "yuv420p", "-r", fpsText, "-movflags", "+faststart",
                                  "-f", "mp4", tmpPath});

@@ -72,10 +72,12 @@ struct SayOptions {
     std::string fapPath;              // optional MPEG-4 .fap stream
     std::string tracksPath;           // optional CSV: time, phone, LH LW UP LP UL LL JAW
     std::string wavPath;              // optional copy of the audio
+    std::string textGridPath;         // optional Praat TextGrid of the phones and words
     double slow = 1.0;                // playback at this fraction of speed (0.1-1), pitch kept
     Captions captions = Captions::None;
     bool validation = false;
     std::string ffmpegPath = "ffmpeg";
+    int encoderThreads = 0;           // x264 threads; 0: ffmpeg's choice. Fixed, the MP4 is the same on any machine
     std::function<void(const RenderProgress&)> onProgress;
     bool isValidSpeech(std::string* why) const;  // what prepareSpeech needs (no outputs)
     bool isValid(std::string* why) const;
@@ -106,10 +108,12 @@ struct SaySummary {
     double wallS = 0;
     std::vector<std::string> warnings;  // replaced characters
     std::vector<std::string> written;   // the files written
+    Alignment alignment;                // the phones (and words) on the audio's clock
 };
 
-// With `festival` null, a Festival process is started for this call (and stopped after it).
-Result<SaySummary> say(const SayOptions& options, Festival* festival = nullptr);
+// With `festival` null, a Festival process is started for this call (and stopped after it); with
+// `faceRenderer` null, the default head and a renderer are built for it (a batch keeps one of each).
+Result<SaySummary> say(const SayOptions& options, Festival* festival = nullptr, FaceRenderer* faceRenderer = nullptr);
 
 // The tracks CSV (time_s, frame, phone, then the seven parameters in mm).
 std::string tracksCsv(const ArticulatoryTrajectory& trajectory, const SpeechFrames& frames);

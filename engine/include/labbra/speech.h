@@ -72,6 +72,11 @@ std::optional<AlignmentFormat> alignmentFormatFromPath(std::string_view path);
 // (a malformed line, an unknown phone, times that go backwards or overlap).
 Result<Alignment> parseAlignment(std::string_view text, std::string_view sourceName, AlignmentFormat format);
 
+// A Praat TextGrid (long text format) with a "phones" tier (Festival names, pauses as empty
+// intervals) and, when the alignment has words, a "words" tier; gaps become empty intervals, so
+// both tiers cover [0, duration]. parseAlignment reads it back to the same phones and words.
+std::string writeTextGrid(const Alignment& alignment);
+
 // ---- Text for Festival ----
 
 struct FestivalText {

@@ -41,6 +41,8 @@ struct AnimationRenderOptions {
     FaceRenderer* faceRenderer = nullptr;  // optional: render with this one instead of building the default head
     bool validation = false;
     int crf = 18;                 // x264 quality (lower is better)
+    int encoderThreads = 0;       // x264 threads; 0: ffmpeg's choice (by core count). A fixed count
+                                  // gives the same MP4 bytes on every machine
     std::string ffmpegPath = "ffmpeg";
     // Called after each frame from the rendering thread; the library itself never prints.
     std::function<void(const RenderProgress&)> onProgress;
