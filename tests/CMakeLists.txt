@@ -39,6 +39,13 @@ if(LABBRA_BUILD_CLI)
   add_dependencies(say_test labbra_cli)
   labbra_test(batch_test)
   add_dependencies(batch_test labbra_cli)
+  if(NOT LABBRA_SANITIZE)
+    # A real one-node Slurm (munge + slurm-wlm) running a job array of labbra batch shards. The
+    # daemons run the labbra binary, not test code: no point repeating it under the sanitizers.
+    add_test(NAME slurm_test COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/slurm_test.sh $<TARGET_FILE:labbra_cli>
+             ${CMAKE_BINARY_DIR}/test-output/slurm)
+    set_tests_properties(slurm_test PROPERTIES TIMEOUT 900)
+  endif()
   labbra_test(lipreading_test)
   add_dependencies(lipreading_test labbra_cli)
   labbra_test(interop_test)

@@ -388,9 +388,10 @@ std::string writeTextGrid(const Alignment& a) {
         return out + "\"";
     };
     auto number = [](double v) {
+        // The shortest decimal that reads back to the same double: times survive a round trip.
         char b[40];
-        std::snprintf(b, sizeof b, "%.6f", v);
-        return std::string(b);
+        const auto r = std::to_chars(b, b + sizeof b, v);
+        return std::string(b, r.ptr);
     };
     const double xmax = std::max(end, tiers[0].second.back().e);
     std::string out = "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = " + number(xmax) +

@@ -1,15 +1,18 @@
 // One dispatch over every parser of outside data, shared by the libFuzzer target and by the
-// regression test that replays tests/fuzz/corpus/: the first byte picks the parser (mod 16), the
+// regression test that replays tests/fuzz/corpus/: the first byte picks the parser (mod 32), the
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
-// 11 Praat TextGrid, 12 .fap stream, 13 WAV, 14 text for Festival, 15 a .glb face mesh.
+// 11 Praat TextGrid (and the writer: what it reads, written and read again, is the same),
+// 12 .fap stream, 13 WAV, 14 and 17-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
+#include <vector>
 
 #include "labbra/animation.h"
+#include "labbra/batch.h"
 #include "labbra/articulation.h"
 #include "labbra/face.h"
 #include "labbra/fap_stream.h"
@@ -37,7 +40,7 @@ inline const FaceDescription& smallDescription() {
 inline void parseAny(const uint8_t* data, size_t size) {
     if (size == 0) return;
     const std::string_view text(reinterpret_cast<const char*>(data + 1), size - 1);
-    switch (data[0] % 16) {
+    switch (data[0] % 32) {
         case 0: (void)parseZoneSet(text, "fuzz", smallDescription()); break;
         case 1: (void)parseFaceDescription(text, "fuzz", 8); break;
         case 2: {
@@ -53,10 +56,33 @@ inline void parseAny(const uint8_t* data, size_t size) {
         case 8: (void)parseAlignment(text, "fuzz", AlignmentFormat::FestivalSegs); break;
         case 9: (void)parseAlignment(text, "fuzz", AlignmentFormat::MbrolaPho); break;
         case 10: (void)parseAlignment(text, "fuzz", AlignmentFormat::HtkLab); break;
-        case 11: (void)parseAlignment(text, "fuzz", AlignmentFormat::TextGrid); break;
+        case 11: {
+            auto a = parseAlignment(text, "fuzz", AlignmentFormat::TextGrid);
+            if (a) {
+                // What was read, written and read again keeps its spoken phones and their times.
+                auto again = parseAlignment(writeTextGrid(*a), "fuzz (written back)", AlignmentFormat::TextGrid);
+                auto spoken = [](const Alignment& x) {
+                    std::vector<PhoneSegment> out;
+                    for (const PhoneSegment& p : x.phones)
+                        if (p.phone != "#" && p.endS > p.startS) out.push_back(p);
+                    return out;
+                };
+                if (!again) __builtin_trap();
+                const auto before = spoken(*a), after = spoken(*again);
+                if (before.size() != after.size()) __builtin_trap();
+                for (size_t i = 0; i < before.size(); ++i)
+                    if (before[i].phone != after[i].phone || before[i].startS != after[i].startS || before[i].endS != after[i].endS) __builtin_trap();
+            }
+            break;
+        }
         case 12: (void)parseFapStream(text, "fuzz"); break;
         case 13: (void)parseWav(text, "fuzz"); break;
         case 15: (void)parseGlbFaceMesh(text, "fuzz", 100000); break;
+        case 16: {
+            const Manifest m = parseManifest(text, "fuzz", "/base");
+            for (const BatchItem& item : m.items) (void)item.canonicalJson();
+            break;
+        }
         default: {
             auto t = toFestivalText(text, "fuzz");
             if (t) (void)splitUtterances(t->latin1, 40);
