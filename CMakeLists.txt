@@ -30,7 +30,9 @@ set(LABBRA_EXACT_FLAGS -ffp-contract=off -fno-fast-math)
 
 set(LABBRA_SANITIZER_FLAGS "")
 if(LABBRA_SANITIZE)
-  set(LABBRA_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # -O1, as the AddressSanitizer documentation advises: the checks are the same, and the
+  # end-to-end tests (a head built, speech rendered) run several times faster than at -O0.
+  set(LABBRA_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all -O1)
 endif()
 if(LABBRA_FUZZ)
   # The library itself carries the coverage instrumentation, so the fuzzer explores the parsers.
