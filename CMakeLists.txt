@@ -39,6 +39,10 @@ if(LABBRA_FUZZ)
   set(LABBRA_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
 endif()
 
+# The npm packages of engine/web/package.json (three.js for the web player, playwright-core and
+# the glTF validator for the tests), installed by .ci/setup.
+set(LABBRA_NODE_MODULES "${CMAKE_SOURCE_DIR}/build/tools/node_modules" CACHE PATH "node_modules of engine/web/package.json")
+
 add_subdirectory(engine)
 add_subdirectory(fitting)
 if(LABBRA_BUILD_CLI)

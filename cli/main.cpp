@@ -50,6 +50,9 @@ usage:
   labbra export --gltf OUT.glb [--fap STREAM.fap | --say TEXT [--voice pc|lp] [--still] | ANIMATION.json]
              [--fps F] [--face-description OUT.json]   (the face, its FAPs as morph targets and the
              animation; --say writes OUT.wav too; none of the three: the neutral face)
+  labbra export --web DIR (--say TEXT [--voice pc|lp] [--still] | --fap STREAM.fap [--audio A.wav])
+             [--size WxH] [--scene SCENE.json]   (a static web player: index.html, three.js, the glTF,
+             the voice, the tracks; serve DIR with any static server)
   labbra pose [--fap NAME_OR_NUMBER=VALUE ...] [--scene SCENE.json] [--view front|profile|three-quarter]
               [--size WxH] [--samples N] [--supersample N] [--zoom Z] [--look-at X,Y,Z]
               [--zones FILE.json] [--face FACE.glb DESCRIPTION.json] [--validate] -o OUT.png
@@ -256,7 +259,12 @@ int cmdExport(const std::vector<std::string>& args) {
     labbra::GltfExportOptions options;
     std::string fapPath, animationPath;
     labbra::SayOptions speech;
+    labbra::WebPlayerOptions web;
+    std::string audioPath;
     bool haveSay = false, fpsGiven = false;
+    auto scene = loadScene(args);
+    if (!scene) return fail(scene.error().message);
+    web.render = scene->render;
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
         auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
@@ -265,6 +273,19 @@ int cmdExport(const std::vector<std::string>& args) {
             const std::string* v = value();
             if (!v) return fail("--gltf needs an output .glb");
             options.output = *v;
+        } else if (a == "--web") {
+            const std::string* v = value();
+            if (!v) return fail("--web needs an output directory");
+            web.directory = *v;
+        } else if (a == "--audio") {
+            const std::string* v = value();
+            if (!v) return fail("--audio needs a WAV file");
+            audioPath = *v;
+        } else if (a == "--size") {
+            const std::string* v = value();
+            if (!v || !parseSize(*v, web.render.width, web.render.height)) return fail("--size expects WxH, e.g. 512x512");
+        } else if (a == "--scene") {
+            ++i;  // read by loadScene
         } else if (a == "--fap") {
             const std::string* v = value();
             if (!v) return fail("--fap needs a .fap file");
@@ -297,7 +318,8 @@ int cmdExport(const std::vector<std::string>& args) {
     }
     if (int(!fapPath.empty()) + int(haveSay) + int(!animationPath.empty()) > 1)
         return fail("export: give one of --fap STREAM.fap, --say TEXT or ANIMATION.json (or none: the neutral face)");
-    if (options.output.empty()) return fail("export: --gltf OUT.glb is required");
+    if (options.output.empty() && web.directory.empty()) return fail("export: --gltf OUT.glb or --web DIR is required");
+    if (!audioPath.empty() && fapPath.empty() && animationPath.empty()) return fail("export: --audio goes with --fap or an animation (--say makes its own)");
     auto face = labbra::loadFace("");
     if (!face) return fail(face.error().message);
     auto rig = labbra::buildRig(*face);
@@ -310,8 +332,13 @@ int cmdExport(const std::vector<std::string>& args) {
         for (const std::string& w : spoken->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
         options.frames = spoken->frames.faps;
         options.fps = speech.fps;
-        wavPath = std::filesystem::path(options.output).replace_extension(".wav").string();
-        if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st) return fail(st.error().message);
+        web.audio = spoken->audio;
+        web.phones = spoken->alignment.phones;
+        web.articulation = spoken->frames.articulation;
+        if (!options.output.empty()) {
+            wavPath = std::filesystem::path(options.output).replace_extension(".wav").string();
+            if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st) return fail(st.error().message);
+        }
     } else if (!fapPath.empty() || !animationPath.empty()) {
         labbra::FapAnimation animation;
         std::string error;
@@ -334,6 +361,24 @@ int cmdExport(const std::vector<std::string>& args) {
         if (!fpsGiven) options.fps = animation.fps;  // the stream's own rate
         for (int f = 0; f < int(std::ceil(animation.durationS * options.fps - 1e-9)); ++f)
             options.frames.push_back(animation.evaluate(f / options.fps));
+    }
+    if (!audioPath.empty()) {
+        std::string error;
+        auto bytes = readText(audioPath, error);
+        if (!bytes) return fail(error);
+        auto audio = labbra::parseWav(*bytes, audioPath);
+        if (!audio) return fail(audio.error().message);
+        web.audio = std::move(audio.value());
+    }
+    if (!web.directory.empty()) {
+        web.frames = options.frames;
+        web.fps = options.fps;
+        if (web.frames.empty()) web.frames.push_back({});  // the neutral face, still
+        auto player = labbra::exportWebPlayer(*face, *rig, web);
+        if (!player) return fail(player.error().message);
+        std::printf("wrote %s/: a web player (%zu files, %.1f s, %d morph targets; serve it, e.g. python3 -m http.server -d %s)\n",
+                    web.directory.c_str(), player->written.size(), player->durationS, player->gltf.morphTargets, web.directory.c_str());
+        if (options.output.empty()) return 0;
     }
     auto summary = labbra::exportGltf(*face, *rig, options);
     if (!summary) return fail(summary.error().message);

@@ -21,7 +21,9 @@ foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
              "default_head_high_level_json=engine/data/default_head/high_level.json"
              "default_scene_json=scenes/default.json"
              "italian_targets_csv=engine/data/italian/targets.csv"
-             "italian_lip_model_json=engine/data/italian/lip_model.json")
+             "italian_lip_model_json=engine/data/italian/lip_model.json"
+             "web_index_html=engine/web/index.html"
+             "web_player_js=engine/web/player.js")
   string(REPLACE "=" ";" parts "${pair}")
   list(GET parts 0 symbol)
   list(GET parts 1 input)
@@ -39,7 +41,8 @@ file(WRITE ${embedded_header}.in
   "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n"
   "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n"
   "#include \"default_scene_json.inc\"\n#include \"italian_targets_csv.inc\"\n"
-  "#include \"italian_lip_model_json.inc\"\n#include \"default_head_high_level_json.inc\"\n}\n")
+  "#include \"italian_lip_model_json.inc\"\n#include \"default_head_high_level_json.inc\"\n"
+  "#include \"web_index_html.inc\"\n#include \"web_player_js.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 add_library(labbra
@@ -72,6 +75,7 @@ add_library(labbra
   src/manifest.cpp
   src/batch.cpp
   src/sha256.cpp
+  src/web_export.cpp
   src/high_level.cpp
   src/gltf_export.cpp
   src/gltf_import.cpp
@@ -88,7 +92,7 @@ target_link_libraries(labbra
   PUBLIC glm::glm
   PRIVATE Vulkan::Vulkan PkgConfig::STB Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
-target_compile_definitions(labbra PRIVATE LABBRA_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(labbra PRIVATE LABBRA_VERSION="${PROJECT_VERSION}" LABBRA_THREE_DIR="${LABBRA_NODE_MODULES}/three")
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})
 set_target_properties(labbra PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -40,6 +40,11 @@ if(LABBRA_BUILD_CLI)
   labbra_test(batch_test)
   add_dependencies(batch_test labbra_cli)
   if(NOT LABBRA_SANITIZE)
+    # The web player in headless Chromium against the engine's renders. It runs the CLI and a
+    # browser, no test code worth sanitizing.
+    labbra_test(web_test)
+    add_dependencies(web_test labbra_cli)
+    target_compile_definitions(web_test PRIVATE LABBRA_NODE_MODULES="${LABBRA_NODE_MODULES}")
     # A real one-node Slurm (munge + slurm-wlm) running a job array of labbra batch shards. The
     # daemons run the labbra binary, not test code: no point repeating it under the sanitizers.
     add_test(NAME slurm_test COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/slurm_test.sh $<TARGET_FILE:labbra_cli>
@@ -52,6 +57,5 @@ if(LABBRA_BUILD_CLI)
   add_dependencies(interop_test labbra_cli)
   target_link_libraries(interop_test PRIVATE TinyGLTF::TinyGLTF)
   # The Khronos glTF-Validator, installed by .ci/setup with npm.
-  set(LABBRA_NODE_MODULES "${CMAKE_SOURCE_DIR}/build/tools/node_modules" CACHE PATH "node_modules holding gltf-validator")
   target_compile_definitions(interop_test PRIVATE LABBRA_NODE_MODULES="${LABBRA_NODE_MODULES}")
 endif()

@@ -774,14 +774,7 @@ Status Renderer::setMesh(const FaceMesh& mesh) {
     return {};
 }
 
-namespace {
-
-struct CameraSetup {
-    glm::mat4 viewProjection;
-    glm::vec3 eye;
-};
-
-CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
+CameraPose cameraPose(View view, float zoom, glm::vec3 target) {
     // A portrait lens: ~16 degrees vertical field of view, 1.15 m from the face; zoom narrows it.
     glm::vec3 eye;
     const float distance = 1150.f;
@@ -792,9 +785,21 @@ CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
             eye = target + glm::vec3(-distance * 0.62f, 60.f, distance * 0.78f);
             break;
     }
-    const glm::vec3 lookAt = target;
-    const glm::mat4 viewM = glm::lookAt(eye, lookAt, glm::vec3(0, 1, 0));
-    glm::mat4 proj = glm::perspective(2.f * std::atan(std::tan(glm::radians(8.f)) / zoom), aspect, 200.f, 3000.f);
+    return {eye, target, 2.f * std::atan(std::tan(glm::radians(8.f)) / zoom)};
+}
+
+namespace {
+
+struct CameraSetup {
+    glm::mat4 viewProjection;
+    glm::vec3 eye;
+};
+
+CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
+    const CameraPose pose = cameraPose(view, zoom, target);
+    const glm::mat4 viewM = glm::lookAt(pose.eyeMm, pose.targetMm, glm::vec3(0, 1, 0));
+    glm::mat4 proj = glm::perspective(pose.fovYRad, aspect, 200.f, 3000.f);
+    const glm::vec3 eye = pose.eyeMm;
     proj[1][1] *= -1.f;  // Vulkan clip space: y down
     return {proj * viewM, eye};
 }

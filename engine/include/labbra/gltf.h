@@ -14,10 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "labbra/articulation.h"
 #include "labbra/deform.h"
 #include "labbra/face.h"
 #include "labbra/mpeg4.h"
+#include "labbra/render.h"
 #include "labbra/result.h"
+#include "labbra/speech.h"
 
 namespace labbra {
 
@@ -42,6 +45,37 @@ struct GltfExportSummary {
 };
 
 Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& options);
+
+// ---- a web player ----
+
+// A self-contained static folder that plays the animation in any browser with WebGL, from any
+// static file server, with no network at run time: index.html and player.js (engine/web/), the
+// face as face.glb (exportGltf), the voice as speech.wav, the articulatory tracks and phones as
+// tracks.json, the camera, lights and backdrop of `render` as labbra.json, and three.js (the npm
+// package, pinned in engine/web/package.json) under lib/three/. The page draws the face with the
+// engine's own lighting equations and camera, so it matches the engine's render of a frame; the
+// audio clock drives the morph weights; play/pause, a scrubber, 0.25x-1x with the pitch kept,
+// front and profile cameras, phone captions and a live LH/LW/UP/LP plot. window.labbra.show(t,
+// view) draws one instant (for tests and embedding pages).
+struct WebPlayerOptions {
+    std::string directory;
+    double fps = 25.0;
+    std::vector<FapFrame> frames;                 // frame i at i / fps (at least one)
+    Audio audio;                                  // empty: silence as long as the animation
+    std::vector<PhoneSegment> phones;             // optional, for the captions
+    std::vector<ArticulatoryState> articulation;  // per frame; empty: measured on the deformed face
+    RenderOptions render;                         // size, camera (zoom, look-at), lights, backdrop
+    std::string threeDirectory;                   // the npm package "three"; empty: the one installed at build time
+    bool isValid(std::string* why) const;
+};
+
+struct WebPlayerSummary {
+    GltfExportSummary gltf;
+    double durationS = 0;
+    std::vector<std::string> written;
+};
+
+Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig, const WebPlayerOptions& options);
 
 // ---- faces in ----
 

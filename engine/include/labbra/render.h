@@ -41,6 +41,15 @@ struct RenderOptions {
     bool isValid(std::string* why) const;
 };
 
+// The camera of a view (face frame, mm, y up): the renderer's, for a host that draws the face
+// itself with the same framing (the web player does).
+struct CameraPose {
+    glm::vec3 eyeMm{0.f};
+    glm::vec3 targetMm{0.f};
+    float fovYRad = 0.f;  // vertical field of view
+};
+CameraPose cameraPose(View view, float zoom, glm::vec3 lookAtMm);
+
 struct RendererOptions {
     // Enable VK_LAYER_KHRONOS_validation with synchronization validation; messages are
     // collected (see Renderer::validationMessages), never printed.

@@ -1,0 +1,219 @@
+// The labbra web player: the exported glTF face (morph targets and their animation, labbra export
+// --gltf) drawn by three.js with the engine's own portrait lighting (shaders/face.frag, ported),
+// the camera of the engine's renderer (labbra.json), and the audio clock driving the morph
+// weights, so the face on the page matches the engine's render of the same frame.
+import * as THREE from 'three';
+import { GLTFLoader } from './lib/three/examples/jsm/loaders/GLTFLoader.js';
+
+const info = await (await fetch('labbra.json')).json();
+const tracks = await (await fetch('tracks.json')).json();
+
+const vertexShader = /* glsl */ `
+#include <common>
+#include <morphtarget_pars_vertex>
+attribute vec4 labbraColor;   // COLOR_0: linear albedo, alpha = specular weight
+attribute vec4 _details;      // _DETAILS: hairline distance (mm), eyebrow density, nostril
+varying vec3 vWorld;          // mm, as in the engine's shaders
+varying vec3 vNormal;
+varying vec4 vColor;
+varying vec4 vDetail;
+void main() {
+  #include <morphinstance_vertex>
+  #include <beginnormal_vertex>
+  #include <morphnormal_vertex>
+  #include <begin_vertex>
+  #include <morphtarget_vertex>
+  vec4 world = modelMatrix * vec4(transformed, 1.0);
+  vWorld = world.xyz * 1000.0;
+  vNormal = normalize(mat3(modelMatrix) * objectNormal);
+  vColor = labbraColor;
+  vDetail = _details;
+  gl_Position = projectionMatrix * viewMatrix * world;
+}`;
+
+// shaders/face.frag with the engine's constants; the output is encoded to sRGB here, as the
+// engine's sRGB render target does.
+const fragmentShader = /* glsl */ `
+uniform vec3 eyePosition;
+uniform vec4 keyLight;
+uniform vec4 fillLight;
+varying vec3 vWorld;
+varying vec3 vNormal;
+varying vec4 vColor;
+varying vec4 vDetail;
+const vec3 kKeyColor = vec3(1.05, 0.97, 0.88);
+const vec3 kFillColor = vec3(0.30, 0.34, 0.40);
+const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
+const vec3 kSky = vec3(0.26, 0.28, 0.32);
+const vec3 kGround = vec3(0.16, 0.13, 0.12);
+const vec3 kHair = vec3(0.046, 0.025, 0.016);
+const vec3 kBrow = vec3(0.040, 0.021, 0.013);
+const vec3 kNostril = vec3(0.035, 0.012, 0.010);
+float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
+vec3 toSrgb(vec3 c) {
+  c = clamp(c, 0.0, 1.0);
+  return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), c));
+}
+void main() {
+  vec3 kRimDir = normalize(vec3(0.2, 0.5, -0.9));
+  vec3 kKeyDir = normalize(keyLight.xyz);
+  vec3 kFillDir = normalize(fillLight.xyz);
+  vec3 keyColor = kKeyColor * keyLight.w;
+  vec3 fillColor = kFillColor * fillLight.w;
+  vec3 n = normalize(vNormal);
+  vec3 v = normalize(eyePosition - vWorld);
+  if (!gl_FrontFacing) n = -n;
+  vec3 albedo = vColor.rgb;
+  float spec = vColor.a;
+  float stipple = fract(sin(dot(floor(vWorld.xy * 3.5 + vWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
+  float hair = smoothstep(-1.2, 2.5, vDetail.x + (stipple - 0.5) * 2.0);
+  albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
+  float brow = vDetail.y * (0.85 + 0.3 * stipple);
+  albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
+  spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));
+  float nostril = 1.0 - smoothstep(0.55, 1.0, vDetail.z);
+  albedo = mix(albedo, kNostril, nostril);
+  vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
+  vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
+               + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
+  vec3 h = normalize(kKeyDir + v);
+  float s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55;
+  vec3 h2 = normalize(kFillDir + v);
+  s += pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
+  vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
+  color = color / (1.0 + 0.18 * color);
+  gl_FragColor = vec4(toSrgb(color * 1.12), 1.0);
+}`;
+
+THREE.ColorManagement.enabled = false;  // the shader writes sRGB itself; the backdrop is given in sRGB
+const canvas = document.getElementById('face');
+// Anti-aliasing as the engine does it: supersampled (2x2 at least), not MSAA, which leaves cracks
+// along the shared edges of thin triangles in software rasterisers (SwiftShader, lavapipe).
+const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+renderer.setPixelRatio(Math.max(2, window.devicePixelRatio || 1));
+renderer.setSize(info.width, info.height);
+renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
+const bg = info.background_srgb;
+renderer.setClearColor(new THREE.Color(bg[0] / 255, bg[1] / 255, bg[2] / 255), 1);
+
+const scene = new THREE.Scene();
+const camera = new THREE.PerspectiveCamera(info.camera.fov_y_deg, info.width / info.height, 0.2, 3.0);
+const material = new THREE.ShaderMaterial({
+  vertexShader, fragmentShader, side: THREE.DoubleSide,
+  uniforms: {
+    eyePosition: { value: new THREE.Vector3() },
+    keyLight: { value: new THREE.Vector4(...info.lights.key) },
+    fillLight: { value: new THREE.Vector4(...info.lights.fill) },
+  },
+});
+
+function setView(name) {
+  const view = info.camera.views[name];
+  camera.position.set(view.eye_mm[0] / 1000, view.eye_mm[1] / 1000, view.eye_mm[2] / 1000);
+  camera.up.set(0, 1, 0);
+  camera.lookAt(view.target_mm[0] / 1000, view.target_mm[1] / 1000, view.target_mm[2] / 1000);
+  material.uniforms.eyePosition.value.set(...view.eye_mm);
+  for (const b of ['front', 'profile']) document.getElementById(b).classList.toggle('on', b === name);
+}
+
+const gltf = await new GLTFLoader().loadAsync('face.glb');
+let mixer = null;
+gltf.scene.traverse((o) => {
+  if (!o.isMesh) return;
+  const g = o.geometry;
+  g.setAttribute('labbraColor', g.getAttribute('color'));
+  g.deleteAttribute('color');
+  o.material = material;
+  o.frustumCulled = false;  // morphs move the lips beyond the rest pose's bounds
+});
+scene.add(gltf.scene);
+if (gltf.animations.length) {
+  mixer = new THREE.AnimationMixer(gltf.scene);
+  mixer.clipAction(gltf.animations[0]).play();
+}
+setView('front');
+
+const audio = document.getElementById('audio');
+audio.preservesPitch = true;  // slow speech keeps its pitch (lip-reading practice)
+const scrub = document.getElementById('scrub');
+scrub.max = String(info.duration_s);
+const caption = document.getElementById('caption');
+const plot = document.getElementById('plot');
+const ctx = plot.getContext('2d');
+const series = [['LH', '#c0392b'], ['LW', '#2471a3'], ['UP', '#229954'], ['LP', '#b9770e']];
+
+function phoneAt(t) {
+  for (const p of tracks.phones) if (t >= p.start && t < p.end) return p.ipa || p.phone;
+  return '';
+}
+
+function drawPlot(t) {
+  const w = plot.width, h = plot.height, span = 2.0;  // two seconds around now
+  ctx.clearRect(0, 0, w, h);
+  let lo = Infinity, hi = -Infinity;
+  for (const [k] of series) for (const v of tracks[k]) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+  if (!(hi > lo)) { lo = -1; hi = 1; }
+  const y = (v) => h - 14 - (v - lo) / (hi - lo) * (h - 24);
+  for (const [k, colour] of series) {
+    ctx.strokeStyle = colour; ctx.beginPath();
+    tracks[k].forEach((v, i) => {
+      const x = ((i / tracks.fps) - t + span / 2) / span * w;
+      if (i === 0) ctx.moveTo(x, y(v)); else ctx.lineTo(x, y(v));
+    });
+    ctx.stroke();
+  }
+  ctx.strokeStyle = '#555'; ctx.beginPath(); ctx.moveTo(w / 2, 0); ctx.lineTo(w / 2, h); ctx.stroke();
+  ctx.font = '11px sans-serif';
+  series.forEach(([k, colour], i) => { ctx.fillStyle = colour; ctx.fillText(k, 6 + 28 * i, 11); });
+  ctx.fillStyle = '#555'; ctx.fillText(lo.toFixed(1) + '..' + hi.toFixed(1) + ' mm', w - 90, 11);
+}
+
+function draw(t) {
+  if (mixer) mixer.setTime(Math.min(t, info.duration_s));
+  renderer.render(scene, camera);
+  scrub.value = String(t);
+  document.getElementById('time').textContent = t.toFixed(2) + ' s';
+  caption.textContent = document.getElementById('captions').checked ? phoneAt(t) : '';
+  drawPlot(t);
+}
+
+// The page's clock: the audio's while it plays; where it was left (or sought to) while paused.
+let pausedAt = 0;
+const now = () => (audio.paused ? pausedAt : audio.currentTime);
+function seek(t) {
+  pausedAt = Math.max(0, Math.min(t, info.duration_s));
+  audio.currentTime = pausedAt;
+}
+function loop() {
+  draw(now());
+  if (!audio.paused) requestAnimationFrame(loop);
+}
+const play = document.getElementById('play');
+play.onclick = () => {
+  if (!audio.paused) { audio.pause(); return; }
+  if (pausedAt >= info.duration_s - 1e-3) seek(0);
+  audio.currentTime = pausedAt;
+  audio.play();
+};
+audio.onplay = () => { play.textContent = 'Pause'; requestAnimationFrame(loop); };
+audio.onpause = () => { pausedAt = audio.currentTime; play.textContent = 'Play'; draw(now()); };
+audio.onended = () => { pausedAt = info.duration_s; play.textContent = 'Play'; draw(now()); };
+scrub.oninput = () => { seek(Number(scrub.value)); draw(now()); };
+document.getElementById('speed').onchange = (e) => { audio.playbackRate = Number(e.target.value); };
+document.getElementById('front').onclick = () => { setView('front'); draw(now()); };
+document.getElementById('profile').onclick = () => { setView('profile'); draw(now()); };
+document.getElementById('captions').onchange = () => draw(now());
+draw(0);
+
+// For tests and embedding pages: show the face at time t (s) in a view, synchronously.
+window.labbra = {
+  info, tracks,
+  show(t, view = 'front') {
+    audio.pause();
+    seek(t);  // the page's clock follows, so the controls and captions agree
+    setView(view);
+    draw(now());
+    return true;
+  },
+  ready: true,
+};

@@ -1,0 +1,129 @@
+// The web player in a real browser: `labbra export --web` for "Buongiorno, come stai?", loaded in
+// headless Chromium (tests/web/player_test.cjs: no console errors), seeked to a bilabial closure
+// and to the widest opening; the screenshots are compared with the engine's Vulkan renders of the
+// same frames (`labbra say` to PNGs): the mouth regions must agree, the closure must show no
+// cavity and the opening must show one, to the pixel reader of the lip-reading evaluation.
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <stb/stb_image.h>
+
+#include "cli_support.h"
+#include "labbra/lipreading.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using labbra::test::runCli;
+using labbra::test::slurp;
+
+labbra::Image loadPng(const fs::path& p) {
+    int w = 0, h = 0, c = 0;
+    unsigned char* data = stbi_load(p.string().c_str(), &w, &h, &c, 4);
+    labbra::Image img;
+    if (!data) {
+        ADD_FAILURE() << "cannot read " << p;
+        return img;
+    }
+    img.width = w, img.height = h;
+    img.rgba.assign(data, data + size_t(w) * size_t(h) * 4);
+    stbi_image_free(data);
+    return img;
+}
+
+// Mean absolute difference per channel (0-255) inside the box, and the pixels darker than
+// 30 % of the skin (the cavity) in each image.
+struct Comparison {
+    double meanAbs = 0;
+    int darkA = 0, darkB = 0;
+};
+Comparison compare(const labbra::Image& a, const labbra::Image& b, const labbra::MouthReference& box) {
+    Comparison c;
+    double sum = 0;
+    int n = 0;
+    for (int y = box.y0; y < box.y1; ++y)
+        for (int x = box.x0; x < box.x1; ++x) {
+            const uint8_t* p = &a.rgba[(size_t(y) * size_t(a.width) + size_t(x)) * 4];
+            const uint8_t* q = &b.rgba[(size_t(y) * size_t(b.width) + size_t(x)) * 4];
+            for (int k = 0; k < 3; ++k) sum += std::abs(int(p[k]) - int(q[k]));
+            n += 3;
+            auto luma = [](const uint8_t* v) { return 0.299f * v[0] + 0.587f * v[1] + 0.114f * v[2]; };
+            c.darkA += luma(p) < 0.3f * box.skinLuma;
+            c.darkB += luma(q) < 0.3f * box.skinLuma;
+        }
+    c.meanAbs = n ? sum / n : 0;
+    return c;
+}
+
+TEST(WebPlayer, PlaysInChromiumAndMatchesTheEngine) {
+    const fs::path dir = labbra::test::testDir("web", true);
+    const std::string text = "Buongiorno, come stai?";
+    auto exported = runCli(dir, "export --web player --say \"" + text + "\"");
+    ASSERT_EQ(exported.code, 0) << exported.err;
+    for (const char* f : {"index.html", "player.js", "face.glb", "speech.wav", "tracks.json", "labbra.json", "lib/three/build/three.module.js",
+                          "lib/three/examples/jsm/loaders/GLTFLoader.js", "lib/three/LICENSE"})
+        EXPECT_TRUE(fs::exists(dir / "player" / f)) << f;
+    auto engine = runCli(dir, "say \"" + text + "\" -o engine/");
+    ASSERT_EQ(engine.code, 0) << engine.err;
+
+    // The frames to look at: the least open frame inside /m/ of "come", the most open overall.
+    const auto tracks = nlohmann::json::parse(slurp(dir / "player" / "tracks.json"));
+    const double fps = tracks["fps"].get<double>();
+    const auto lh = tracks["LH"].get<std::vector<double>>();
+    int closure = -1, open = 0;
+    for (const auto& p : tracks["phones"])
+        if (p["phone"] == "m")
+            for (int k = int(std::ceil(p["start"].get<double>() * fps)); k <= int(p["end"].get<double>() * fps) && k < int(lh.size()); ++k)
+                if (closure < 0 || lh[size_t(k)] < lh[size_t(closure)]) closure = k;
+    for (size_t k = 0; k < lh.size(); ++k)
+        if (lh[k] > lh[size_t(open)]) open = int(k);
+    ASSERT_GE(closure, 0) << "no /m/ in the tracks";
+    EXPECT_LE(lh[size_t(closure)], 0.0);  // the lips meet in that frame
+    EXPECT_GT(lh[size_t(open)], 8.0);
+
+    char shots[128];
+    std::snprintf(shots, sizeof shots, "closure=%.6f open=%.6f profile=%.6f@profile", closure / fps, open / fps, open / fps);
+    const std::string cmd = "node '" + std::string(LABBRA_SOURCE_DIR) + "/tests/web/player_test.cjs' '" + LABBRA_NODE_MODULES + "' '" +
+                            (dir / "player").string() + "' '" + (dir / "shots").string() + "' " + shots + " > '" +
+                            (dir / "node.txt").string() + "' 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir / "node.txt");
+    const auto result = nlohmann::json::parse(slurp(dir / "shots" / "result.json"));
+    EXPECT_TRUE(result["errors"].empty()) << result["errors"].dump();
+    EXPECT_TRUE(result["controls"]["preservesPitch"].get<bool>());
+    EXPECT_EQ(result["controls"]["speeds"], nlohmann::json::parse("[1, 0.75, 0.5, 0.25]"));
+    EXPECT_NEAR(result["controls"]["scrubMax"].get<double>(), lh.size() / fps, 0.1);
+    EXPECT_NEAR(result["audioDuration"].get<double>(), lh.size() / fps, 0.1);
+
+    char name[64];
+    auto engineFrame = [&](int k) {
+        std::snprintf(name, sizeof name, "frame_%05d.png", k);
+        return loadPng(dir / "engine" / name);
+    };
+    const labbra::Image rest = engineFrame(0);
+    auto mouth = labbra::locateMouth(rest, labbra::ReaderView::Front);
+    ASSERT_TRUE(mouth) << mouth.error().message;
+    const labbra::Image webClosure = loadPng(dir / "shots" / "closure.png"), webOpen = loadPng(dir / "shots" / "open.png");
+    ASSERT_EQ(webClosure.width, rest.width);
+    ASSERT_EQ(webClosure.height, rest.height);
+    const Comparison c = compare(webClosure, engineFrame(closure), *mouth);
+    const Comparison o = compare(webOpen, engineFrame(open), *mouth);
+    std::printf("mouth region %dx%d: closure mean |web - engine| %.2f/255, cavity pixels web %d engine %d; "
+                "opening %.2f/255, cavity web %d engine %d\n",
+                mouth->x1 - mouth->x0, mouth->y1 - mouth->y0, c.meanAbs, c.darkA, c.darkB, o.meanAbs, o.darkA, o.darkB);
+    // The stated tolerance: the two renderers share the lighting equations and the camera, and
+    // differ in rasterisation, the morph approximation (<= 0.15 mm) and the anti-aliasing filter.
+    EXPECT_LT(c.meanAbs, 6.0);
+    EXPECT_LT(o.meanAbs, 6.0);
+    const int area = (mouth->x1 - mouth->x0) * (mouth->y1 - mouth->y0);
+    EXPECT_LT(c.darkA, area / 500);  // closed: no cavity shows
+    EXPECT_GT(o.darkA, area / 100);  // open: it does
+    // And to the pixel reader: closed lips at the closure, an opening at the /a/-like frame.
+    const auto closed = labbra::readMouth(webClosure, *mouth), opened = labbra::readMouth(webOpen, *mouth);
+    EXPECT_LT(closed[2], 0.02f) << "opening height at the closure";
+    EXPECT_GT(opened[2], 0.12f) << "opening height at the widest frame";
+}
+
+}  // namespace
