@@ -11,6 +11,8 @@
 #include <stb/stb_image.h>
 
 #include "cli_support.h"
+#include "labbra/gltf.h"
+#include "labbra/head.h"
 #include "labbra/lipreading.h"
 
 namespace fs = std::filesystem;
@@ -124,6 +126,39 @@ TEST(WebPlayer, PlaysInChromiumAndMatchesTheEngine) {
     const auto closed = labbra::readMouth(webClosure, *mouth), opened = labbra::readMouth(webOpen, *mouth);
     EXPECT_LT(closed[2], 0.02f) << "opening height at the closure";
     EXPECT_GT(opened[2], 0.12f) << "opening height at the widest frame";
+}
+
+}  // namespace
+
+namespace {
+
+TEST(WebPlayer, RefusesWhatItCannotMake) {
+    const fs::path dir = labbra::test::testDir("web-errors", true);
+    auto noDir = runCli(dir, "export --web");
+    EXPECT_NE(noDir.code, 0);
+    EXPECT_NE(noDir.err.find("--web needs"), std::string::npos) << noDir.err;
+    auto stray = runCli(dir, "export --web out --say Ciao --audio voice.wav");
+    EXPECT_NE(stray.code, 0);
+    EXPECT_NE(stray.err.find("--audio"), std::string::npos) << stray.err;
+    auto badAudio = runCli(dir, "export --web out --fap missing.fap");
+    EXPECT_NE(badAudio.code, 0);
+    EXPECT_NE(badAudio.err.find("missing.fap"), std::string::npos) << badAudio.err;
+    EXPECT_FALSE(fs::exists(dir / "out" / "index.html"));  // nothing half-made
+
+    auto face = labbra::makeDefaultHead();
+    ASSERT_TRUE(face);
+    auto rig = labbra::buildRig(*face);
+    ASSERT_TRUE(rig);
+    labbra::WebPlayerOptions o;
+    o.directory = (dir / "lib-out").string();
+    o.frames.resize(3);
+    o.threeDirectory = (dir / "no-three-here").string();
+    auto r = labbra::exportWebPlayer(*face, *rig, o);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("three.js is not installed"), std::string::npos) << r.error().message;
+    o.threeDirectory.clear();
+    o.frames.clear();
+    EXPECT_FALSE(labbra::exportWebPlayer(*face, *rig, o));  // nothing to play
 }
 
 }  // namespace
