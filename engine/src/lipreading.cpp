@@ -214,13 +214,9 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
         festivals[voice] = std::move(f.value());
     }
     FaceRenderer own;
-    if (!faceRenderer) {
-        auto made = makeFaceRenderer(o.face, o.validation);
-        if (!made) return made.error();
-        own = std::move(made.value());
-        faceRenderer = &own;
-    }
-    FaceRenderer* const setup = faceRenderer;
+    auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, o.face, o.validation);
+    if (!chosen) return chosen.error();
+    FaceRenderer* const setup = *chosen;
     const size_t messagesBefore = setup->renderer->validationMessages().size();
     report.deviceName = setup->renderer->deviceName();
     auto table = italianTargets();

@@ -36,6 +36,14 @@ Result<Face> loadFace(const FaceSource& source) {
     return face;
 }
 
+Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source, bool validation) {
+    if (given) return given;
+    auto made = makeFaceRenderer(source, validation);
+    if (!made) return made.error();
+    own = std::move(made.value());
+    return &own;
+}
+
 Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation) {
     auto face = loadFace(source);
     if (!face) return face.error();

@@ -285,13 +285,9 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
     const auto start = std::chrono::steady_clock::now();
     SaySummary summary;
     FaceRenderer own;
-    if (!faceRenderer) {
-        auto made = makeFaceRenderer("", o.validation);
-        if (!made) return made.error();
-        own = std::move(made.value());
-        faceRenderer = &own;
-    }
-    FaceRenderer* const setup = faceRenderer;
+    auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, FaceSource{}, o.validation);
+    if (!chosen) return chosen.error();
+    FaceRenderer* const setup = *chosen;
     auto speech = prepareSpeech(o, setup->face, setup->rig, festival);
     if (!speech) return speech.error();
     const Audio& audio = speech->audio;

@@ -146,10 +146,10 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
         fs::create_directories(options.output, ec);
         if (!fs::is_directory(options.output, ec)) return makeError(options.output + ": cannot create the directory");
     }
-    Result<FaceRenderer> setup = options.faceRenderer ? Result<FaceRenderer>(makeError("unused"))
-                                                      : makeFaceRenderer(options.zonesPath, options.validation);
-    if (!options.faceRenderer && !setup) return setup.error();
-    Renderer& renderer = options.faceRenderer ? *options.faceRenderer->renderer : *setup->renderer;
+    FaceRenderer own;
+    auto setup = givenOrOwnFaceRenderer(options.faceRenderer, own, FaceSource{options.zonesPath, "", ""}, options.validation);
+    if (!setup) return setup.error();
+    Renderer& renderer = *(*setup)->renderer;
 
     const int frameCount = options.animation.frameCount();
     const int tileW = options.render.width, tileH = options.render.height;

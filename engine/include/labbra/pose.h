@@ -52,5 +52,8 @@ Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation)
 inline Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool validation) {
     return makeFaceRenderer(FaceSource{zonesPath, "", ""}, validation);
 }
+// The caller's face renderer when given (a batch or a host keeps one), else one built from
+// `source` into `own`, which must outlive its use.
+Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source, bool validation);
 
 }  // namespace labbra
