@@ -228,7 +228,7 @@ int main(int argc, char** argv) {
         row.name = level == 0 ? "default head" : "default head subdivided x" + std::to_string(level);
         row.vertices = rig->vertexCount;
         row.triangles = face->mesh.triangleCount();
-        std::vector<glm::vec3> p, n;
+        std::vector<labbra::Vec3> p, n;
         const int r = level >= 3 ? std::max(3, runs / 3) : runs;
         row.cpu1 = medianMs(r, [&] { labbra::deform(rig.value(), frame, p, n, {.threads = 1}); });
         row.cpuN = medianMs(r, [&] { labbra::deform(rig.value(), frame, p, n, {.threads = threads}); });

@@ -85,12 +85,12 @@ add_library(labbra::labbra ALIAS labbra)
 target_include_directories(labbra
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_BINARY_DIR}/generated src)
-# The header-only JSON library stays out of the installed interface (BUILD_INTERFACE); the static
+# The header-only libraries (GLM, JSON) stay out of the installed interface: no public header
+# includes them (labbra/vec.h is the API's vector type). The static
 # library's link dependencies (Vulkan, Debian's libstb and libtinygltf, threads) are found again
 # by labbraConfig.cmake.
 target_link_libraries(labbra
-  PUBLIC glm::glm
-  PRIVATE Vulkan::Vulkan PkgConfig::STB Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  PRIVATE $<BUILD_INTERFACE:glm::glm> Vulkan::Vulkan PkgConfig::STB Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
 target_compile_definitions(labbra PRIVATE LABBRA_VERSION="${PROJECT_VERSION}" LABBRA_THREE_DIR="${LABBRA_NODE_MODULES}/three")
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})

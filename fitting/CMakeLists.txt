@@ -1,4 +1,6 @@
 # The lip-model fitter: the only part of labbra that links Ceres (the engine loads its output).
+# Installed as the optional component `fitting` of the CMake package:
+#   find_package(labbra COMPONENTS fitting)  ->  labbra::fitting
 find_package(Ceres REQUIRED)
 add_library(labbra_fitting
   src/vcv_format.cpp
@@ -6,6 +8,18 @@ add_library(labbra_fitting
   src/rbf_fit.cpp
   src/outputs.cpp)
 add_library(labbra::fitting ALIAS labbra_fitting)
-target_include_directories(labbra_fitting PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(labbra_fitting PUBLIC labbra::labbra PRIVATE Ceres::ceres nlohmann_json::nlohmann_json)
+target_include_directories(labbra_fitting
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+# Ceres stays out of the public header; the static library's consumers link it (labbraConfig.cmake
+# finds it when the component is asked for). The JSON library is header-only and private.
+target_link_libraries(labbra_fitting PUBLIC labbra::labbra
+  PRIVATE Ceres::ceres $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra_fitting PRIVATE ${LABBRA_WARNINGS} ${LABBRA_SANITIZER_FLAGS})
+set_target_properties(labbra_fitting PROPERTIES EXPORT_NAME fitting POSITION_INDEPENDENT_CODE ON)
+
+include(GNUInstallDirs)
+install(TARGETS labbra_fitting EXPORT labbraFittingTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES include/labbra/fitting.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra)
+install(EXPORT labbraFittingTargets NAMESPACE labbra:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)

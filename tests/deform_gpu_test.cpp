@@ -8,6 +8,7 @@
 #include "labbra/render.h"
 #include "test_support.h"
 
+using labbra::Vec3;
 using labbra::test::defaultHead;
 
 namespace {
@@ -54,7 +55,7 @@ TEST(GpuDeform, RenderedFromTheComputeBufferEqualsTheCpuPath) {
         o.view = view;
         auto gpu = renderer->renderFrame(frame, o);
         ASSERT_TRUE(gpu.ok()) << gpu.error().message;
-        std::vector<glm::vec3> p, n;
+        std::vector<Vec3> p, n;
         labbra::deform(head.rig, frame, p, n);
         auto cpu = renderer->render(p, n, o);
         ASSERT_TRUE(cpu.ok());
@@ -72,7 +73,7 @@ TEST(GpuDeform, RefusesAMismatchedRig) {
     auto renderer = labbra::Renderer::create();
     ASSERT_TRUE(renderer.ok());
     labbra::FapFrame frame;
-    std::vector<glm::vec3> p, n;
+    std::vector<Vec3> p, n;
     EXPECT_FALSE(renderer.value()->deformOnGpu(frame, p, n).ok());
     EXPECT_FALSE(renderer.value()->setRig(head.rig).ok()) << "no mesh yet";
     labbra::DeformRig small;

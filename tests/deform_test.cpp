@@ -3,12 +3,11 @@
 // (seed paper equation 1); bulges and furrows (equation 2); determinism.
 #include <cstring>
 
-#include <glm/geometric.hpp>
-#include <glm/vec2.hpp>
 
 #include "labbra/deform.h"
 #include "test_support.h"
 
+using labbra::Vec3;
 using labbra::test::defaultHead;
 using labbra::test::deformed;
 using labbra::test::fp;
@@ -21,13 +20,13 @@ float testValue(const labbra::FapInfo& f) {
 }
 
 bool insideAnyZone(const labbra::Face& face, const labbra::FapRig& rig, uint32_t v) {
-    const glm::vec3 p = face.mesh.positions[v];
+    const Vec3 p = face.mesh.positions[v];
     const std::string& region = face.description.regionNames[face.description.vertexRegion[v]];
     auto inside = [&](const labbra::Zone& z) {
         for (const auto& r : z.rigidRegions)
             if (r == region) return true;
-        const glm::vec3 q = (p - (face.featurePoint(z.centre) + z.offsetMm)) / z.radiiMm;
-        return glm::dot(q, q) < 1.f;
+        const Vec3 q = (p - (face.featurePoint(z.centre) + z.offsetMm)) / z.radiiMm;
+        return dot(q, q) < 1.f;
     };
     for (const auto& z : rig.zones)
         if (inside(z)) return true;
@@ -50,8 +49,8 @@ bool weightedRegion(const labbra::Face& face, const labbra::FapRig& rig, uint32_
     return false;
 }
 
-float angleBetween(glm::vec3 a, glm::vec3 b) {
-    return std::acos(std::clamp(glm::dot(glm::normalize(a), glm::normalize(b)), -1.f, 1.f));
+float angleBetween(Vec3 a, Vec3 b) {
+    return std::acos(std::clamp(dot(normalize(a), normalize(b)), -1.f, 1.f));
 }
 
 void checkFap(int number, float value) {
@@ -65,20 +64,20 @@ void checkFap(int number, float value) {
     const auto moved = deformed(head.rig, frame);
     const auto& rest = face.mesh.positions;
     const uint32_t fv = static_cast<uint32_t>(face.description.featurePointVertex[info.featurePoint.denseIndex()]);
-    const glm::vec3 delta = moved[fv] - rest[fv];
+    const Vec3 delta = moved[fv] - rest[fv];
     const float unit = face.fapu.unitSize(info.unit);
 
     if (rig.motion == labbra::FapMotion::Rotate && info.unit == labbra::FapUnit::AU) {
         const bool headFap = number >= 48 && number <= 50;
-        const glm::vec3 pivot = face.description.pivots.at(rig.pivot);
+        const Vec3 pivot = face.description.pivots.at(rig.pivot);
         // A point in front of the pivot shows the sense of the rotation: the pupil centre for
         // the eyes, the nose tip for the head (and the top of the skull for the roll).
         const uint32_t probe = static_cast<uint32_t>(face.description.featurePointVertex[(
             headFap ? (number == 50 ? fp(11, 4) : fp(9, 3)) : info.featurePoint).denseIndex()]);
-        const glm::vec3 d = moved[probe] - rest[probe];
+        const Vec3 d = moved[probe] - rest[probe];
         // The angle about the rotation axis: compare the projections on the plane across it.
         const int axis = info.direction == labbra::FapDirection::Left ? 1 : info.direction == labbra::FapDirection::Down ? 0 : 2;
-        glm::vec3 a = rest[probe] - pivot, b = moved[probe] - pivot;
+        Vec3 a = rest[probe] - pivot, b = moved[probe] - pivot;
         a[axis] = 0.f;
         b[axis] = 0.f;
         EXPECT_NEAR(angleBetween(a, b), std::fabs(value) * 1e-5f, std::fabs(value) * 1e-5f * 0.01f);
@@ -96,19 +95,19 @@ void checkFap(int number, float value) {
         EXPECT_NEAR(delta.y, expected, std::fabs(expected) * 0.02f + 1e-3f);
     } else if (rig.motion == labbra::FapMotion::Pupil) {
         // The pupil rim (a third of the iris) grows radially by half of value x IRISD.
-        const glm::vec3 c = rest[fv];
+        const Vec3 c = rest[fv];
         const float rim = 11.7f / 6.f;
         int rimVertices = 0;
         for (uint32_t v = 0; v < rest.size(); ++v) {
-            const glm::vec2 r0{rest[v].x - c.x, rest[v].y - c.y};
-            if (rest[v].z < c.z - 1.f || std::fabs(glm::length(r0) - rim) > 0.1f * rim) continue;
+            const std::array<float, 2> r0{rest[v].x - c.x, rest[v].y - c.y};
+            if (rest[v].z < c.z - 1.f || std::fabs(std::hypot(r0[0], r0[1]) - rim) > 0.1f * rim) continue;
             if (face.description.vertexRegion[v] != face.description.vertexRegion[fv]) continue;
-            const glm::vec2 r1{moved[v].x - c.x, moved[v].y - c.y};
-            EXPECT_NEAR(glm::length(r1) - glm::length(r0), 0.5f * value * unit, std::fabs(0.5f * value * unit) * 0.1f);
+            const std::array<float, 2> r1{moved[v].x - c.x, moved[v].y - c.y};
+            EXPECT_NEAR(std::hypot(r1[0], r1[1]) - std::hypot(r0[0], r0[1]), 0.5f * value * unit, std::fabs(0.5f * value * unit) * 0.1f);
             ++rimVertices;
         }
         EXPECT_GE(rimVertices, 20);
-        EXPECT_LT(glm::length(delta), 1e-5f);  // the centre stays
+        EXPECT_LT(length(delta), 1e-5f);  // the centre stays
     } else if (number == 47) {
         // Tongue roll: the border rises by angle x its distance from the midline.
         const auto& z = rig.zones.front();
@@ -116,11 +115,11 @@ void checkFap(int number, float value) {
         EXPECT_NEAR(delta.y, value * 1e-5f * lever, std::fabs(value * 1e-5f * lever) * 0.05f);
         EXPECT_GT(lever, 5.f);
     } else {
-        const glm::vec3 dir = labbra::directionVector(info.direction);
+        const Vec3 dir = labbra::directionVector(info.direction);
         const float expected = value * unit;
-        const float along = glm::dot(delta, dir);
+        const float along = dot(delta, dir);
         EXPECT_NEAR(along, expected, std::fabs(expected) * 0.02f + 1e-3f);
-        EXPECT_LE(glm::length(delta - dir * along), std::fabs(expected) * 0.05f + 1e-3f);
+        EXPECT_LE(length(delta - dir * along), std::fabs(expected) * 0.05f + 1e-3f);
     }
     // Equation (1): W_j = 0 outside the zone, W_ki = 0 in unweighted regions: not a bit moves.
     size_t outside = 0, unweighted = 0;
@@ -130,7 +129,7 @@ void checkFap(int number, float value) {
         if (in && w) continue;
         if (!in) ++outside;
         if (!w) ++unweighted;
-        ASSERT_EQ(0, std::memcmp(&moved[v], &rest[v], sizeof(glm::vec3)))
+        ASSERT_EQ(0, std::memcmp(&moved[v], &rest[v], sizeof(Vec3)))
             << "vertex " << v << " moved though it is " << (in ? "in a zero-weight region" : "outside every zone");
     }
     EXPECT_GT(outside + unweighted, 0u);
@@ -142,7 +141,7 @@ TEST(Deform, NeutralFrameIsTheRestPose) {
     const auto& head = defaultHead();
     const auto p = deformed(head.rig, {});
     ASSERT_EQ(p.size(), head.face.mesh.positions.size());
-    EXPECT_EQ(0, std::memcmp(p.data(), head.face.mesh.positions.data(), p.size() * sizeof(glm::vec3)));
+    EXPECT_EQ(0, std::memcmp(p.data(), head.face.mesh.positions.data(), p.size() * sizeof(Vec3)));
 }
 
 TEST(Deform, AllSixtySixFapsAreImplemented) {
@@ -175,7 +174,7 @@ TEST(Deform, EyebrowFapsLeaveTheEyelidsUntouched) {
             size_t lidVertices = 0, movedBrow = 0;
             for (uint32_t i = 0; i < p.size(); ++i) {
                 const bool lid = std::find(lids.begin(), lids.end(), int(d.vertexRegion[i])) != lids.end();
-                const bool same = std::memcmp(&p[i], &head.face.mesh.positions[i], sizeof(glm::vec3)) == 0;
+                const bool same = std::memcmp(&p[i], &head.face.mesh.positions[i], sizeof(Vec3)) == 0;
                 if (lid) {
                     ++lidVertices;
                     ASSERT_TRUE(same) << "FAP " << n << " moved eyelid vertex " << i;
@@ -207,31 +206,31 @@ void checkBulges(const BulgeCase& c) {
         labbra::FapFrame f;
         f[c.fap] = v;
         const auto a = deformed(head.rig, f), b = deformed(flatRig.value(), f);
-        std::vector<glm::vec3> d(a.size());
+        std::vector<Vec3> d(a.size());
         for (size_t i = 0; i < a.size(); ++i) d[i] = a[i] - b[i];
         return d;
     };
     const auto d1 = bulgeOf(150.f), d2 = bulgeOf(300.f);
     const auto& rest = head.face.mesh.positions;
-    std::vector<glm::vec3> n;
+    std::vector<Vec3> n;
     deformed(head.rig, {}, &n);
     size_t bulged = 0, outward = 0, inward = 0;
     for (uint32_t v = 0; v < rest.size(); ++v) {
-        if (d1[v] == glm::vec3(0.f)) continue;
+        if (d1[v] == Vec3(0.f)) continue;
         ++bulged;
         // Only points of area B move: beyond the A/B border, within the width, inside W1's zone.
         bool inB = false;
         for (const auto& b : rig.bulges) {
-            const glm::vec3 centre = head.face.featurePoint(b.zone.centre) + b.zone.offsetMm;
-            const float into = glm::dot(rest[v] - (centre + b.borderPointOffsetMm), b.borderNormal);
-            const glm::vec3 q = (rest[v] - centre) / b.zone.radiiMm;
-            inB = inB || (into > 0.f && into < b.widthMm && glm::dot(q, q) < 1.f);
+            const Vec3 centre = head.face.featurePoint(b.zone.centre) + b.zone.offsetMm;
+            const float into = dot(rest[v] - (centre + b.borderPointOffsetMm), b.borderNormal);
+            const Vec3 q = (rest[v] - centre) / b.zone.radiiMm;
+            inB = inB || (into > 0.f && into < b.widthMm && dot(q, q) < 1.f);
         }
         EXPECT_TRUE(inB) << "vertex " << v << " bulged outside area B";
         // Along the normal, and linear in the FAP value.
-        const float along = glm::dot(d1[v], n[v]);
+        const float along = dot(d1[v], n[v]);
         (along > 0.f ? outward : inward)++;
-        EXPECT_NEAR(glm::length(d1[v] - n[v] * along), 0.f, 0.02f + 0.05f * std::fabs(along));
+        EXPECT_NEAR(length(d1[v] - n[v] * along), 0.f, 0.02f + 0.05f * std::fabs(along));
         EXPECT_NEAR(d2[v].x, 2.f * d1[v].x, 1e-3f);
         EXPECT_NEAR(d2[v].y, 2.f * d1[v].y, 1e-3f);
         EXPECT_NEAR(d2[v].z, 2.f * d1[v].z, 1e-3f);
@@ -261,7 +260,7 @@ TEST(Deform, ThreadedAndRepeatedRunsAreBitIdentical) {
     frame[23] = 8000.f;
     frame[41] = 200.f;
     frame[49] = -12000.f;
-    std::vector<glm::vec3> p1, n1, p2, n2, p3, n3;
+    std::vector<Vec3> p1, n1, p2, n2, p3, n3;
     labbra::deform(head.rig, frame, p1, n1);
     labbra::deform(head.rig, frame, p2, n2);
     labbra::deform(head.rig, frame, p3, n3, {.threads = 3});

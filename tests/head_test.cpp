@@ -4,11 +4,11 @@
 #include <fstream>
 #include <sstream>
 
-#include <glm/geometric.hpp>
 
 #include "labbra/head.h"
 #include "test_support.h"
 
+using labbra::Vec3;
 using labbra::test::defaultHead;
 using labbra::test::fp;
 
@@ -54,13 +54,13 @@ TEST(Head, AllFeaturePointsExist) {
 TEST(Head, NeutralFaceAsMpeg4DefinesIt) {
     const auto& face = defaultHead().face;
     // Lips in contact: the inner lip midpoints coincide.
-    EXPECT_LT(glm::length(face.featurePoint(fp(2, 2)) - face.featurePoint(fp(2, 3))), 0.05f);
+    EXPECT_LT(length(face.featurePoint(fp(2, 2)) - face.featurePoint(fp(2, 3))), 0.05f);
     // Teeth touching: the upper incisal edge (9.10) reaches below the lower one (9.11): overbite.
     EXPECT_LE(face.featurePoint(fp(9, 10)).y, face.featurePoint(fp(9, 11)).y);
     EXPECT_GT(face.featurePoint(fp(9, 10)).y, face.featurePoint(fp(9, 11)).y - 4.f);
     // Eyelids tangent to the iris (radius 5.85 mm).
     for (int s = 0; s < 2; ++s) {
-        const glm::vec3 pupil = face.featurePoint(fp(3, 5 + s));
+        const Vec3 pupil = face.featurePoint(fp(3, 5 + s));
         EXPECT_NEAR(face.featurePoint(fp(3, 1 + s)).y - pupil.y, 5.85f, 0.6f);
         EXPECT_NEAR(pupil.y - face.featurePoint(fp(3, 3 + s)).y, 5.85f, 0.6f);
     }
@@ -103,7 +103,7 @@ TEST(Head, HumanProportions) {
 
 TEST(Head, SkinNormalsPointOutward) {
     const auto& head = defaultHead();
-    std::vector<glm::vec3> n;
+    std::vector<Vec3> n;
     const auto p = labbra::test::deformed(head.rig, {}, &n);
     int skin = 0, outward = 0;
     const int scalp = head.face.description.findRegion("scalp"), neck = head.face.description.findRegion("neck");
@@ -111,8 +111,8 @@ TEST(Head, SkinNormalsPointOutward) {
         const int r = head.face.description.vertexRegion[v];
         if (r != scalp && r != neck) continue;
         ++skin;
-        const glm::vec3 axis{0.f, p[v].y, -8.f};
-        if (glm::dot(n[v], p[v] - axis) > 0.f) ++outward;
+        const Vec3 axis{0.f, p[v].y, -8.f};
+        if (dot(n[v], p[v] - axis) > 0.f) ++outward;
     }
     ASSERT_GT(skin, 1000);
     EXPECT_GT(double(outward) / skin, 0.97);

@@ -8,6 +8,7 @@
 #include "labbra/vulkan_interop.h"
 #include "test_support.h"
 
+using labbra::Vec3;
 namespace {
 
 std::vector<std::string> g_messages;  // test-only sink for the host's debug messenger
@@ -94,7 +95,7 @@ TEST(HostDevice, RendersAndDeformsOnTheHostsDeviceAndLeavesItAlive) {
         labbra::FapFrame frame;
         frame[3] = 400.f;
         frame[23] = 10000.f;
-        std::vector<glm::vec3> gp, gn, cp, cn;
+        std::vector<Vec3> gp, gn, cp, cn;
         ASSERT_TRUE(renderer.value()->deformOnGpu(frame, gp, gn).ok());
         labbra::deform(head.rig, frame, cp, cn);
         EXPECT_EQ(0, std::memcmp(gp.data(), cp.data(), gp.size() * 12));

@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <fstream>
 
-#include <glm/geometric.hpp>
 #include <sstream>
 #include <algorithm>
 #include <random>
@@ -22,6 +21,7 @@
 
 namespace fs = std::filesystem;
 
+using labbra::Vec3;
 namespace {
 
 using Setup = labbra::test::DefaultHead;
@@ -49,7 +49,7 @@ std::string mask(std::initializer_list<int> on, int tokens = 68) {
 }
 
 labbra::ArticulatoryState articulationOf(const labbra::FapFrame& f) {
-    std::vector<glm::vec3> positions, normals;
+    std::vector<Vec3> positions, normals;
     labbra::deform(setup().rig, f, positions, normals);
     return labbra::measureArticulation(setup().face, positions);
 }
@@ -272,15 +272,15 @@ TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
     double worst = 0;
     for (int f : {0, 5, 12, 19, 24}) {
         EXPECT_NEAR(times[size_t(f)], f / 25.0, 1e-6);
-        std::vector<glm::vec3> positions, normals;
+        std::vector<Vec3> positions, normals;
         labbra::deform(setup().rig, frames[size_t(f)], positions, normals);
         for (size_t i = 0; i < positions.size(); ++i) {
-            glm::vec3 p(base[3 * i], base[3 * i + 1], base[3 * i + 2]);
+            Vec3 p(base[3 * i], base[3 * i + 1], base[3 * i + 2]);
             for (size_t k = 0; k < targets.size(); ++k) {
                 const float w = weights[size_t(f) * targets.size() + k];
-                p += w * glm::vec3(targets[k][3 * i], targets[k][3 * i + 1], targets[k][3 * i + 2]);
+                p += w * Vec3(targets[k][3 * i], targets[k][3 * i + 1], targets[k][3 * i + 2]);
             }
-            worst = std::max(worst, double(glm::length(p - positions[i])));  // mm (the node scales to metres)
+            worst = std::max(worst, double(length(p - positions[i])));  // mm (the node scales to metres)
         }
     }
     EXPECT_LT(worst, 0.15) << "mm between the glTF morph animation and the engine";
@@ -453,10 +453,10 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
     std::shuffle(order.begin(), order.end(), rng);
     std::vector<uint32_t> newIndex(n);
     for (size_t i = 0; i < n; ++i) newIndex[order[i]] = uint32_t(i);
-    auto transform = [](glm::vec3 p) { return glm::vec3(0.92f * p.x + 3.f, 1.05f * p.y - 2.f, 0.95f * p.z + 5.f); };
+    auto transform = [](Vec3 p) { return Vec3(0.92f * p.x + 3.f, 1.05f * p.y - 2.f, 0.95f * p.z + 5.f); };
     std::vector<float> positions;
     for (size_t i = 0; i < n; ++i) {
-        const glm::vec3 p = transform(original.mesh.positions[order[i]]) * 0.001f;
+        const Vec3 p = transform(original.mesh.positions[order[i]]) * 0.001f;
         positions.insert(positions.end(), {p.x, p.y, p.z});
     }
     std::vector<uint32_t> indices;
@@ -523,7 +523,7 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
     ASSERT_TRUE(rig) << rig.error().message;
     labbra::FapFrame f;
     f[3] = 400.f;
-    std::vector<glm::vec3> moved, normals;
+    std::vector<Vec3> moved, normals;
     labbra::deform(*rig, f, moved, normals);
     const size_t chin = size_t(face->description.featurePointVertex[labbra::FeaturePointId{2, 1}.denseIndex()]);
     const float drop = face->mesh.positions[chin].y - moved[chin].y;

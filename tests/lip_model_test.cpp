@@ -8,6 +8,7 @@
 #include "labbra/articulation.h"
 #include "labbra/fitting.h"
 
+using labbra::Vec3;
 using labbra::Articulator;
 
 namespace {
@@ -266,7 +267,7 @@ void roundTrip(const labbra::Face& face, const labbra::DeformRig& rig) {
         SCOPED_TRACE(face.name + " phone " + t.phone);
         auto faps = labbra::articulationToFaps(face, rig, t.target);
         ASSERT_TRUE(faps.ok()) << faps.error().message;
-        std::vector<glm::vec3> p, n;
+        std::vector<Vec3> p, n;
         labbra::deform(rig, faps.value(), p, n);
         const labbra::ArticulatoryState measured = labbra::measureArticulation(face, p);
         for (Articulator a : {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL})
@@ -290,7 +291,7 @@ TEST(ArticulationToFaps, RoundTripsTheWholeItalianTableWithinATenthOfAMillimetre
     // Bilabial compression: negative LH is reached (the lips press past their rest contact).
     auto p = labbra::articulationToFaps(face.value(), rig.value(), labbra::findTarget(targets(), "p")->target);
     ASSERT_TRUE(p.ok());
-    std::vector<glm::vec3> pos, nrm;
+    std::vector<Vec3> pos, nrm;
     labbra::deform(rig.value(), p.value(), pos, nrm);
     EXPECT_LT(labbra::measureArticulation(face.value(), pos)[Articulator::LH], -3.f);
 }

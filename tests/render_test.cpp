@@ -11,6 +11,7 @@
 #include "labbra/render.h"
 #include "test_support.h"
 
+using labbra::Vec3;
 using labbra::test::defaultHead;
 
 namespace {
@@ -32,7 +33,7 @@ labbra::Renderer& renderer() {
 }
 
 labbra::Image renderPose(const labbra::FapFrame& frame, labbra::View view, int size = 256) {
-    std::vector<glm::vec3> n;
+    std::vector<Vec3> n;
     const auto p = labbra::test::deformed(defaultHead().rig, frame, &n);
     labbra::RenderOptions o;
     o.width = o.height = size;
@@ -131,7 +132,7 @@ TEST(Render, GoldenClosedEyes) {
 }
 
 TEST(Render, RejectsBadOptions) {
-    std::vector<glm::vec3> p(3), n(3);
+    std::vector<Vec3> p(3), n(3);
     labbra::RenderOptions o;
     o.width = 3;
     EXPECT_FALSE(renderer().render(p, n, o).ok());

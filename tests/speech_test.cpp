@@ -12,7 +12,6 @@
 
 #include <sys/resource.h>
 
-#include <glm/geometric.hpp>
 
 #include "labbra/coarticulation.h"
 #include "labbra/deform.h"
@@ -22,6 +21,7 @@
 #include "labbra/speak.h"
 #include "labbra/speech.h"
 
+using labbra::Vec3;
 namespace {
 
 using labbra::Alignment;
@@ -759,10 +759,10 @@ TEST(SpeechOnTheFace, LabiodentalsBringTheLowerLipToTheUpperTeeth) {
         ++labiodentals;
         double nearest = 1e9;
         for (int n = int(std::floor(g.startS * 25)); n <= int(std::ceil(g.endS * 25)); ++n) {
-            std::vector<glm::vec3> positions, normals;
+            std::vector<Vec3> positions, normals;
             labbra::deform(*rig, frames->faps[size_t(n)], positions, normals);
-            const glm::vec3 lip = positions[innerLower], teeth = positions[upperTeeth];
-            nearest = std::min(nearest, double(glm::length(lip - teeth)));
+            const Vec3 lip = positions[innerLower], teeth = positions[upperTeeth];
+            nearest = std::min(nearest, double(length(lip - teeth)));
         }
         // The inner lower lip within 3 mm of the upper incisors' edge.
         EXPECT_LT(nearest, 3.0) << g.label << " at " << g.startS;

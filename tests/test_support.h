@@ -34,9 +34,9 @@ inline const DefaultHead& defaultHead() {
     return head;
 }
 
-inline std::vector<glm::vec3> deformed(const DeformRig& rig, const FapFrame& frame,
-                                       std::vector<glm::vec3>* normals = nullptr) {
-    std::vector<glm::vec3> p, n;
+inline std::vector<Vec3> deformed(const DeformRig& rig, const FapFrame& frame,
+                                       std::vector<Vec3>* normals = nullptr) {
+    std::vector<Vec3> p, n;
     deform(rig, frame, p, n);
     if (normals) *normals = n;
     return p;

@@ -20,8 +20,8 @@ FpVertices fpVertices(const Face& face) {
     return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3)};
 }
 
-ArticulatoryState measure(const Face& face, const FpVertices& fp, glm::vec3 upper, glm::vec3 lower, glm::vec3 left,
-                          glm::vec3 right, glm::vec3 chin, glm::vec3 innerUpper, glm::vec3 innerLower) {
+ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Vec3 lower, Vec3 left,
+                          Vec3 right, Vec3 chin, Vec3 innerUpper, Vec3 innerLower) {
     const auto& rest = face.mesh.positions;
     ArticulatoryState s;
     s[Articulator::UL] = upper.y - rest[fp.upper].y;
@@ -73,7 +73,7 @@ bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<do
 
 }  // namespace
 
-ArticulatoryState measureArticulation(const Face& face, std::span<const glm::vec3> positions) {
+ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions) {
     const FpVertices fp = fpVertices(face);
     return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin],
                    positions[fp.innerUpper], positions[fp.innerLower]);
@@ -87,7 +87,7 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     for (int n : {3, 4, 5, 6, 7, 8, 9, 10, 11, 16, 17, 51, 52, 53, 54, 55, 56, 57, 58})
         if (!face.implementsFap(n)) return makeError(face.name + ": articulation needs FAP " + std::to_string(n));
     const FpVertices fp = fpVertices(face);
-    std::vector<glm::vec3> positions(rig.vertexCount);
+    std::vector<Vec3> positions(rig.vertexCount);
     // Only the feature-point vertices are evaluated: deformPositions works on vertex ranges.
     auto state = [&](const std::array<double, kControls>& u) {
         const gpu::FrameData data = makeFrameData(rig, framesOf(u));
@@ -153,7 +153,7 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
         if (!face.implementsFap(n)) return makeError(face.name + ": the labiodental contact needs FAP " + std::to_string(n));
     const auto vertex = [&](int g, int i) { return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]); };
     const uint32_t lip = vertex(2, 3), teeth = vertex(9, 10);
-    std::vector<glm::vec3> positions(rig.vertexCount);
+    std::vector<Vec3> positions(rig.vertexCount);
     auto place = [&](double push, double raise) {
         FapFrame f = faps;
         f[16] += static_cast<float>(push);

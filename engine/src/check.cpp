@@ -104,7 +104,7 @@ Result<GpuCheckSummary> checkGpuDeformation(const Face& face, const DeformRig& r
     if (auto st = renderer.value()->setRig(rig); !st) return st.error();
     GpuCheckSummary summary;
     summary.deviceName = renderer.value()->deviceName();
-    std::vector<glm::vec3> cpuP, cpuN, gpuP, gpuN;
+    std::vector<Vec3> cpuP, cpuN, gpuP, gpuN;
     for (const FapFrame& frame : gpuCheckFrames(options)) {
         deform(rig, frame, cpuP, cpuN);
         if (auto st = renderer.value()->deformOnGpu(frame, gpuP, gpuN); !st) return st.error();

@@ -13,6 +13,8 @@
 
 #include <glm/geometric.hpp>
 
+#include "glm_bridge.h"
+
 namespace labbra {
 namespace {
 
@@ -111,7 +113,7 @@ std::vector<float> blendedRegionWeights(const Face& face, const Graph& graph, co
             for (uint32_t k = graph.offsets[u]; k < graph.offsets[u + 1]; ++k) {
                 const uint32_t v = graph.neighbours[k];
                 if (!isCandidate[v] && weightOf(v) <= level) continue;
-                const float nd = du + glm::length(face.mesh.positions[u] - face.mesh.positions[v]);
+                const float nd = du + glm::length(toGlm(face.mesh.positions[u]) - toGlm(face.mesh.positions[v]));
                 if (nd < dist[v] && nd <= blend) {
                     dist[v] = nd;
                     queue.push({nd, v});
@@ -130,8 +132,8 @@ std::vector<float> blendedRegionWeights(const Face& face, const Graph& graph, co
 }
 
 void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<float>& out) {
-    std::vector<glm::vec3> pos(mesh.positions.begin(), mesh.positions.end());
-    std::vector<glm::vec3> nrm;
+    std::vector<Vec3> pos(mesh.positions.begin(), mesh.positions.end());
+    std::vector<Vec3> nrm;
     computeNormals(rig, pos, nrm);
     out.resize(pos.size() * 3);
     for (size_t i = 0; i < pos.size(); ++i) {
@@ -141,7 +143,7 @@ void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<
     }
 }
 
-glm::vec3 pivotPosition(const Face& face, const std::string& name) {
+Vec3 pivotPosition(const Face& face, const std::string& name) {
     auto it = face.description.pivots.find(name);
     if (it != face.description.pivots.end()) return it->second;
     return face.featurePoint(*FeaturePointId::parse(name));
@@ -204,7 +206,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
         for (uint32_t v = 0; v < n; ++v) {
             const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
-            if (isRigid || normalisedDistance(mesh.positions[v], centre, zone.radiiMm) < 1.f) out.push_back(v);
+            if (isRigid || normalisedDistance(toGlm(mesh.positions[v]), centre, toGlm(zone.radiiMm)) < 1.f) out.push_back(v);
         }
         return out;
     };
@@ -236,18 +238,18 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         }
         // Tongue roll (concave upward): both borders rise, by a lever arm (zone.leverX).
         const glm::vec3 dir = info.direction == FapDirection::ConcaveUpward ? glm::vec3(0.f, 1.f, 0.f)
-                                                                             : directionVector(info.direction);
+                                                                             : toGlm(directionVector(info.direction));
         for (const Zone& zone : fr->zones) {
-            const glm::vec3 centre = face.featurePoint(zone.centre) + zone.offsetMm;
+            const glm::vec3 centre = toGlm(face.featurePoint(zone.centre) + zone.offsetMm);
             const auto candidates = zoneCandidates(zone, centre);
             const auto regionW = blendedRegionWeights(face, graph, zone, candidates, zone.blendMm >= 0.f ? zone.blendMm : face.zones.blendDistanceMm);
             std::vector<int> rigid;
             for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
             for (uint32_t v : candidates) {
-                const glm::vec3 p = mesh.positions[v];
+                const glm::vec3 p = toGlm(mesh.positions[v]);
                 const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
                 // Equation (1): W_j (falloff) x W_ki (region weight).
-                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, zone.radiiMm), zone.core)) * regionW[v];
+                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core)) * regionW[v];
                 if (zone.leverX) w *= std::fabs(p.x - centre.x);
                 if (w == 0.f) continue;
                 rig.fapDriven[fapIndex] = true;
@@ -271,14 +273,14 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         }
         // Equation (2): bulges and furrows along the outward rest normal.
         for (const Bulge& bulge : fr->bulges) {
-            const glm::vec3 centre = face.featurePoint(bulge.zone.centre) + bulge.zone.offsetMm;
-            const glm::vec3 borderPoint = centre + bulge.borderPointOffsetMm;
+            const glm::vec3 centre = toGlm(face.featurePoint(bulge.zone.centre) + bulge.zone.offsetMm);
+            const glm::vec3 borderPoint = centre + toGlm(bulge.borderPointOffsetMm);
             const auto candidates = zoneCandidates(bulge.zone, centre);
             const auto regionW = blendedRegionWeights(face, graph, bulge.zone, candidates, bulge.zone.blendMm >= 0.f ? bulge.zone.blendMm : face.zones.blendDistanceMm);
             for (uint32_t v : candidates) {
-                const glm::vec3 p = mesh.positions[v];
-                const float w1 = falloff(normalisedDistance(p, centre, bulge.zone.radiiMm), bulge.zone.core);
-                const float intoB = glm::dot(p - borderPoint, bulge.borderNormal);
+                const glm::vec3 p = toGlm(mesh.positions[v]);
+                const float w1 = falloff(normalisedDistance(p, centre, toGlm(bulge.zone.radiiMm)), bulge.zone.core);
+                const float intoB = glm::dot(p - borderPoint, toGlm(bulge.borderNormal));
                 const float w2 = bulgeProfile(intoB / bulge.widthMm);
                 const float w = w1 * w2 * regionW[v] * bulge.k;
                 if (w == 0.f) continue;
@@ -356,7 +358,7 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
 }
 
 // The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
-void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<glm::vec3> positions,
+void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions,
                      uint32_t begin, uint32_t end) {
     for (uint32_t v = begin; v < end; ++v) {
         float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
@@ -386,19 +388,19 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
     }
 }
 
-void computeFaceNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> faceNormals,
+void computeFaceNormals(const DeformRig& rig, std::span<const Vec3> positions, std::span<Vec3> faceNormals,
                         uint32_t begin, uint32_t end) {
     for (uint32_t t = begin; t < end; ++t) {
-        const glm::vec3 a = positions[rig.triangles[t * 3]];
-        const glm::vec3 b = positions[rig.triangles[t * 3 + 1]];
-        const glm::vec3 c = positions[rig.triangles[t * 3 + 2]];
+        const Vec3 a = positions[rig.triangles[t * 3]];
+        const Vec3 b = positions[rig.triangles[t * 3 + 1]];
+        const Vec3 c = positions[rig.triangles[t * 3 + 2]];
         const float e1x = b.x - a.x, e1y = b.y - a.y, e1z = b.z - a.z;
         const float e2x = c.x - a.x, e2y = c.y - a.y, e2z = c.z - a.z;
         faceNormals[t] = {e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x};
     }
 }
 
-void gatherVertexNormals(const DeformRig& rig, std::span<const glm::vec3> faceNormals, std::span<glm::vec3> normals,
+void gatherVertexNormals(const DeformRig& rig, std::span<const Vec3> faceNormals, std::span<Vec3> normals,
                          uint32_t begin, uint32_t end) {
     for (uint32_t v = begin; v < end; ++v) {
         const uint32_t k0 = rig.adjacencyOffsets[v], k1 = rig.adjacencyOffsets[v + 1];
@@ -407,10 +409,10 @@ void gatherVertexNormals(const DeformRig& rig, std::span<const glm::vec3> faceNo
             continue;
         }
         // Start from the first term, not from 0 (x + 0.0 is folded on GPUs).
-        glm::vec3 first = faceNormals[rig.adjacentTriangles[k0]];
+        Vec3 first = faceNormals[rig.adjacentTriangles[k0]];
         float nx = first.x, ny = first.y, nz = first.z;
         for (uint32_t k = k0 + 1; k < k1; ++k) {
-            const glm::vec3 f = faceNormals[rig.adjacentTriangles[k]];
+            const Vec3 f = faceNormals[rig.adjacentTriangles[k]];
             nx = nx + f.x;
             ny = ny + f.y;
             nz = nz + f.z;
@@ -446,18 +448,18 @@ void parallelRanges(int threads, uint32_t count, Fn&& fn) {
 
 }  // namespace
 
-void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::vector<glm::vec3>& normals,
+void computeNormals(const DeformRig& rig, std::span<const Vec3> positions, std::vector<Vec3>& normals,
                     const DeformOptions& options) {
     const auto triangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
-    std::vector<glm::vec3> faces(triangleCount);
+    std::vector<Vec3> faces(triangleCount);
     normals.resize(rig.vertexCount);
     const int threads = std::max(1, options.threads);
     parallelRanges(threads, triangleCount, [&](uint32_t b, uint32_t e) { computeFaceNormals(rig, positions, faces, b, e); });
     parallelRanges(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) { gatherVertexNormals(rig, faces, normals, b, e); });
 }
 
-void deform(const DeformRig& rig, const FapFrame& frame, std::vector<glm::vec3>& positions,
-            std::vector<glm::vec3>& normals, const DeformOptions& options) {
+void deform(const DeformRig& rig, const FapFrame& frame, std::vector<Vec3>& positions,
+            std::vector<Vec3>& normals, const DeformOptions& options) {
     positions.resize(rig.vertexCount);
     const gpu::FrameData data = makeFrameData(rig, frame);
     const int threads = std::max(1, options.threads);

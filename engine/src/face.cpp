@@ -22,7 +22,7 @@ bool Face::hasFeaturePoint(FeaturePointId id) const {
     return id.valid() && description.featurePointVertex[id.denseIndex()] >= 0;
 }
 
-glm::vec3 Face::featurePoint(FeaturePointId id) const {
+Vec3 Face::featurePoint(FeaturePointId id) const {
     assert(hasFeaturePoint(id));
     return mesh.positions[static_cast<size_t>(description.featurePointVertex[id.denseIndex()])];
 }
@@ -32,7 +32,7 @@ bool Face::implementsFap(int number) const {
 }
 
 Result<Fapu> measureFapu(const FaceMesh& mesh, const FaceDescription& d) {
-    auto fp = [&](int g, int i) -> std::optional<glm::vec3> {
+    auto fp = [&](int g, int i) -> std::optional<Vec3> {
         const int v = d.featurePointVertex[FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()];
         if (v < 0 || static_cast<size_t>(v) >= mesh.positions.size()) return std::nullopt;
         return mesh.positions[static_cast<size_t>(v)];
@@ -264,7 +264,7 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
                         if (b.contains(key)) zoneJson[key] = b[key];
                     bulge.zone = parseZone(zoneJson, bp, d);
                     bulge.borderPointOffsetMm = json::vec3(json::member(b, "border_point_mm", bp), json::join(bp, "border_point_mm"), -500, 500);
-                    const glm::vec3 n = json::vec3(json::member(b, "border_normal", bp), json::join(bp, "border_normal"), -1, 1);
+                    const Vec3 n = json::vec3(json::member(b, "border_normal", bp), json::join(bp, "border_normal"), -1, 1);
                     const float len = std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
                     if (!(len > 0.1f)) throw FieldError{json::join(bp, "border_normal") + ": must be a non-zero direction"};
                     bulge.borderNormal = n / len;
@@ -321,7 +321,7 @@ Status validateFace(const Face& face) {
             return makeError(face.name + ": triangle index " + std::to_string(i) + " refers to vertex " +
                              std::to_string(face.mesh.indices[i]) + " of " + std::to_string(n));
     for (size_t i = 0; i < n; ++i) {
-        const glm::vec3 p = face.mesh.positions[i];
+        const Vec3 p = face.mesh.positions[i];
         if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
             return makeError(face.name + ": vertex " + std::to_string(i) + " is not finite");
     }

@@ -11,6 +11,7 @@
 #include <tiny_gltf.h>
 
 #include "labbra/gltf.h"
+#include "glm_bridge.h"
 
 namespace labbra {
 
@@ -37,11 +38,11 @@ struct Target {
     float reference = 1.f;
     int fap2 = 0;
     float reference2 = 1.f;
-    std::vector<glm::vec3> position, normal;  // displacement (mm) and normal change
+    std::vector<Vec3> position, normal;  // displacement (mm) and normal change
 };
 
 struct Deformed {
-    std::vector<glm::vec3> positions, normals;
+    std::vector<Vec3> positions, normals;
 };
 
 Deformed deformed(const DeformRig& rig, const FapFrame& f) {
@@ -64,11 +65,11 @@ int addView(tinygltf::Model& m, const void* data, size_t bytes, int target) {
     return static_cast<int>(m.bufferViews.size() - 1);
 }
 
-int addVec3Accessor(tinygltf::Model& m, const std::vector<glm::vec3>& values, float scale, bool bounds) {
+int addVec3Accessor(tinygltf::Model& m, const std::vector<Vec3>& values, float scale, bool bounds) {
     std::vector<float> flat(values.size() * 3);
     glm::vec3 lo(1e30f), hi(-1e30f);
     for (size_t i = 0; i < values.size(); ++i) {
-        const glm::vec3 v = values[i] * scale;
+        const glm::vec3 v = toGlm(values[i]) * scale;
         flat[3 * i] = v.x;
         flat[3 * i + 1] = v.y;
         flat[3 * i + 2] = v.z;
@@ -124,7 +125,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         const Deformed half = displacement(0.5f * reference);
         // Linear when the half-way sample lies on the straight line through the rest shape.
         double curvature = 0;
-        for (size_t i = 0; i < n; ++i) curvature = std::max(curvature, double(glm::length(half.positions[i] - 0.5f * full.positions[i])));
+        for (size_t i = 0; i < n; ++i) curvature = std::max(curvature, double(glm::length(toGlm(half.positions[i] - 0.5f * full.positions[i]))));
         Target first{std::string(fapInfo(fap).name), fap, 1, reference, 0, 1.f, {}, {}};
         if (curvature < 1e-4) {
             first.position = full.positions;
@@ -158,7 +159,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         Target* terms[3] = {&first, &second, &cubic};
         for (size_t i = 0; i < n; ++i)
             for (int j = 0; j < 3; ++j) {
-                glm::vec3 p(0.f), q(0.f);
+                Vec3 p(0.f), q(0.f);
                 for (int s2 = 0; s2 < 3; ++s2) {
                     p += static_cast<float>(inv[j][s2]) * samples[s2]->positions[i];
                     q += static_cast<float>(inv[j][s2]) * samples[s2]->normals[i];
@@ -199,7 +200,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
                     // both - rest - (single r displacement) - (single k displacement)
                     t.position[i] = db.positions[i] - rest.positions[i] - dr.positions[i] - dk.positions[i];
                     t.normal[i] = db.normals[i] - rest.normals[i] - dr.normals[i] - dk.normals[i];
-                    largest = std::max(largest, double(glm::length(t.position[i])));
+                    largest = std::max(largest, double(glm::length(toGlm(t.position[i]))));
                 }
                 if (largest > kCrossMm) cross.emplace_back(largest, std::move(t));
             }
@@ -224,10 +225,10 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         const Deformed engine = deformed(rig, o.frames[fi]);
         const std::vector<float> w = weightsOf(o.frames[fi]);
         for (size_t i = 0; i < n; ++i) {
-            glm::vec3 p = rest.positions[i];
+            Vec3 p = rest.positions[i];
             for (size_t k = 0; k < targets.size(); ++k)
                 if (w[k] != 0.f) p += w[k] * targets[k].position[i];
-            summary.maxErrorMm = std::max(summary.maxErrorMm, double(glm::length(p - engine.positions[i])));
+            summary.maxErrorMm = std::max(summary.maxErrorMm, double(glm::length(toGlm(p - engine.positions[i]))));
         }
     }
 
@@ -242,19 +243,19 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     prim.attributes["NORMAL"] = addVec3Accessor(m, rest.normals, 1.f, false);
     // COLOR_0: linear albedo, alpha = the specular weight (ignored by viewers: the material is
     // opaque); _DETAILS: the per-fragment detail field of face.h (hairline, brows, nostrils).
-    auto addVec4 = [&](const std::vector<glm::vec4>& values, glm::vec4 fallback) {
-        std::vector<glm::vec4> v(n, fallback);
+    auto addVec4 = [&](const std::vector<Vec4>& values, Vec4 fallback) {
+        std::vector<Vec4> v(n, fallback);
         for (size_t i = 0; i < std::min(n, values.size()); ++i) v[i] = values[i];
         tinygltf::Accessor a;
-        a.bufferView = addView(m, v.data(), v.size() * sizeof(glm::vec4), TINYGLTF_TARGET_ARRAY_BUFFER);
+        a.bufferView = addView(m, v.data(), v.size() * sizeof(Vec4), TINYGLTF_TARGET_ARRAY_BUFFER);
         a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
         a.count = v.size();
         a.type = TINYGLTF_TYPE_VEC4;
         m.accessors.push_back(a);
         return static_cast<int>(m.accessors.size() - 1);
     };
-    prim.attributes["COLOR_0"] = addVec4(face.mesh.colors, glm::vec4(0.8f, 0.6f, 0.5f, 0.3f));
-    prim.attributes["_DETAILS"] = addVec4(face.mesh.details, glm::vec4(-100.f, 0.f, 10.f, 0.f));
+    prim.attributes["COLOR_0"] = addVec4(face.mesh.colors, Vec4(0.8f, 0.6f, 0.5f, 0.3f));
+    prim.attributes["_DETAILS"] = addVec4(face.mesh.details, Vec4(-100.f, 0.f, 10.f, 0.f));
     {
         tinygltf::Accessor a;
         a.bufferView = addView(m, face.mesh.indices.data(), face.mesh.indices.size() * sizeof(uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);

@@ -13,6 +13,7 @@
 #include <tiny_gltf.h>
 
 #include "atomic_file.h"
+#include "glm_bridge.h"
 #include "labbra/gltf.h"
 #include "labbra/head.h"
 
@@ -171,16 +172,17 @@ private:
 // Nearest vertex by a uniform grid (cells of `cellMm`), searched in growing shells.
 class NearestVertex {
 public:
-    NearestVertex(const std::vector<glm::vec3>& points, float cellMm) : points_(points), cell_(cellMm) {
+    NearestVertex(const std::vector<Vec3>& points, float cellMm) : points_(points), cell_(cellMm) {
         lo_ = glm::vec3(1e30f);
         glm::vec3 hi(-1e30f);
-        for (const glm::vec3& p : points) {
+        for (const Vec3& point : points) {
+            const glm::vec3 p = toGlm(point);
             lo_ = glm::min(lo_, p);
             hi = glm::max(hi, p);
         }
         dims_ = glm::ivec3(glm::floor((hi - lo_) / cell_)) + 1;
         cells_.resize(size_t(dims_.x) * size_t(dims_.y) * size_t(dims_.z));
-        for (size_t i = 0; i < points.size(); ++i) cells_[index(cellOf(points[i]))].push_back(uint32_t(i));
+        for (size_t i = 0; i < points.size(); ++i) cells_[index(cellOf(toGlm(points[i])))].push_back(uint32_t(i));
     }
     uint32_t operator()(const glm::vec3& q) const {
         const glm::ivec3 c = glm::clamp(cellOf(q), glm::ivec3(0), dims_ - 1);
@@ -194,7 +196,7 @@ public:
                         if (std::max(std::abs(x - c.x), std::max(std::abs(y - c.y), std::abs(z - c.z))) != r) continue;
                         if (x < 0 || y < 0 || z < 0 || x >= dims_.x || y >= dims_.y || z >= dims_.z) continue;
                         for (uint32_t i : cells_[index({x, y, z})]) {
-                            const glm::vec3 d = points_[i] - q;
+                            const glm::vec3 d = toGlm(points_[i]) - q;
                             const float d2 = glm::dot(d, d);
                             if (d2 < best || (d2 == best && i < bestIndex)) {
                                 best = d2;
@@ -211,7 +213,7 @@ public:
 private:
     glm::ivec3 cellOf(const glm::vec3& p) const { return glm::ivec3(glm::floor((p - lo_) / cell_)); }
     size_t index(const glm::ivec3& c) const { return (size_t(c.z) * size_t(dims_.y) + size_t(c.y)) * size_t(dims_.x) + size_t(c.x); }
-    const std::vector<glm::vec3>& points_;
+    const std::vector<Vec3>& points_;
     float cell_;
     glm::vec3 lo_;
     glm::ivec3 dims_;
@@ -272,8 +274,8 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
         }
         d.featurePointVertex[id->denseIndex()] = vertex;
         if (reference.hasFeaturePoint(*id)) {
-            userPoints.push_back(glm::dvec3(mesh.positions[size_t(vertex)]));
-            referencePoints.push_back(glm::dvec3(reference.featurePoint(*id)));
+            userPoints.push_back(glm::dvec3(toGlm(mesh.positions[size_t(vertex)])));
+            referencePoints.push_back(glm::dvec3(toGlm(reference.featurePoint(*id))));
         }
     }
     auto toReference = ThinPlate::fit(userPoints, referencePoints);
@@ -286,7 +288,7 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
     d.regionNames = reference.description.regionNames;
     d.vertexRegion.resize(mesh.vertexCount());
     for (size_t v = 0; v < mesh.vertexCount(); ++v) {
-        const glm::vec3 q((*toReference)(glm::dvec3(mesh.positions[v])));
+        const glm::vec3 q((*toReference)(glm::dvec3(toGlm(mesh.positions[v]))));
         d.vertexRegion[v] = reference.description.vertexRegion[nearestReference(q)];
     }
     // Part labels the description gives ("parts": {"upper_teeth": [vertex, ...], ...}) override
@@ -313,20 +315,20 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
         }
         derived.push_back(std::to_string(labelled) + " vertices labelled by the description's parts");
     }
-    for (const auto& [name, pivot] : reference.description.pivots) d.pivots[name] = glm::vec3((*fromReference)(glm::dvec3(pivot)));
+    for (const auto& [name, pivot] : reference.description.pivots) d.pivots[name] = toVec3(glm::vec3((*fromReference)(glm::dvec3(toGlm(pivot)))));
     // Feature points the description leaves out are placed by the warp (the default head's, carried
     // over and snapped to the nearest vertex of the same region), so no FAP loses its point.
     std::vector<std::string> placed;
     for (const FeaturePointInfo& info : featurePointTable()) {
         const size_t k = info.id.denseIndex();
         if (d.featurePointVertex[k] >= 0 || !reference.hasFeaturePoint(info.id)) continue;
-        const glm::vec3 q((*fromReference)(glm::dvec3(reference.featurePoint(info.id))));
+        const glm::vec3 q((*fromReference)(glm::dvec3(toGlm(reference.featurePoint(info.id)))));
         const uint16_t region = reference.description.vertexRegion[size_t(reference.description.featurePointVertex[k])];
         float best = 1e30f;
         int32_t bestVertex = -1;
         for (size_t v = 0; v < mesh.vertexCount(); ++v) {
             if (d.vertexRegion[v] != region) continue;
-            const glm::vec3 e = mesh.positions[v] - q;
+            const glm::vec3 e = toGlm(mesh.positions[v]) - q;
             if (glm::dot(e, e) < best) {
                 best = glm::dot(e, e);
                 bestVertex = int32_t(v);
@@ -386,7 +388,7 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
         const glm::dvec3 p = glm::dvec3((*positions)[3 * i], (*positions)[3 * i + 1], (*positions)[3 * i + 2]) * mmPerUnit;
         if (!(std::fabs(p.x) < 1e6 && std::fabs(p.y) < 1e6 && std::fabs(p.z) < 1e6))
             return makeError(path + ": vertex " + std::to_string(i) + " is more than a kilometre away");
-        mesh.positions[i] = glm::vec3(p);
+        mesh.positions[i] = toVec3(glm::vec3(p));
     }
     auto indices = readIndices(m, prim.indices, n, path);
     if (!indices) return indices.error();
@@ -394,7 +396,7 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     if (mesh.indices.empty()) return makeError(path + ": the mesh has no triangles");
     for (size_t t = 0; t < mesh.indices.size() / 3; ++t) {
         const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
-        const glm::vec3 e1 = mesh.positions[b] - mesh.positions[a], e2 = mesh.positions[c] - mesh.positions[a];
+        const glm::vec3 e1 = toGlm(mesh.positions[b] - mesh.positions[a]), e2 = toGlm(mesh.positions[c] - mesh.positions[a]);
         if (a == b || b == c || a == c || glm::length(glm::cross(e1, e2)) < 1e-9f)
             return makeError(path + ": triangle " + std::to_string(t) + " is degenerate (vertices " + std::to_string(a) + ", " +
                              std::to_string(b) + ", " + std::to_string(c) + ")");
@@ -419,20 +421,20 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
                                  std::to_string(edges[i] & 0xFFFFFFFFu) + " is shared by " + std::to_string(count) + " triangles");
             }
     }
-    auto vec4s = [&](const char* name, glm::vec4 fallback) -> Result<std::vector<glm::vec4>> {
-        std::vector<glm::vec4> out(n, fallback);
+    auto vec4s = [&](const char* name, Vec4 fallback) -> Result<std::vector<Vec4>> {
+        std::vector<Vec4> out(n, fallback);
         auto at = prim.attributes.find(name);
         if (at == prim.attributes.end()) return out;
         auto f = readFloats(m, at->second, 4, path + ": " + name);
         if (!f) return f.error();
         if (f->size() != 4 * n) return makeError(path + ": " + name + " has a different count than POSITION");
-        for (size_t i = 0; i < n; ++i) out[i] = glm::vec4((*f)[4 * i], (*f)[4 * i + 1], (*f)[4 * i + 2], (*f)[4 * i + 3]);
+        for (size_t i = 0; i < n; ++i) out[i] = Vec4((*f)[4 * i], (*f)[4 * i + 1], (*f)[4 * i + 2], (*f)[4 * i + 3]);
         return out;
     };
-    auto colors = vec4s("COLOR_0", glm::vec4(0.8f, 0.6f, 0.5f, 0.3f));
+    auto colors = vec4s("COLOR_0", Vec4(0.8f, 0.6f, 0.5f, 0.3f));
     if (!colors) return colors.error();
     mesh.colors = std::move(colors.value());
-    auto details = vec4s("_DETAILS", glm::vec4(-100.f, 0.f, 10.f, 0.f));  // no hair, brows or nostrils
+    auto details = vec4s("_DETAILS", Vec4(-100.f, 0.f, 10.f, 0.f));  // no hair, brows or nostrils
     if (!details) return details.error();
     mesh.details = std::move(details.value());
     return mesh;

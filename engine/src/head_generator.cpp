@@ -22,6 +22,7 @@
 #include <glm/glm.hpp>
 
 #include "labbra/head.h"
+#include "glm_bridge.h"
 
 namespace labbra {
 namespace {
@@ -288,9 +289,9 @@ struct Builder {
     FaceMesh mesh;
     std::vector<uint16_t> region;
     uint32_t add(glm::vec3 p, glm::vec4 c, uint16_t r, glm::vec4 detail = {-100.f, 0.f, 9.f, 0.f}) {
-        mesh.positions.push_back(p);
-        mesh.colors.push_back(c);
-        mesh.details.push_back(detail);
+        mesh.positions.push_back(toVec3(p));
+        mesh.colors.push_back(toVec4(c));
+        mesh.details.push_back(toVec4(detail));
         region.push_back(r);
         return static_cast<uint32_t>(mesh.positions.size() - 1);
     }
@@ -300,7 +301,7 @@ struct Builder {
     // Quad a-b-c-d counter-clockwise seen from outside; split along the shorter diagonal.
     void quad(uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
         const auto& P = mesh.positions;
-        if (glm::length(P[a] - P[c]) <= glm::length(P[b] - P[d])) {
+        if (glm::length(toGlm(P[a]) - toGlm(P[c])) <= glm::length(toGlm(P[b]) - toGlm(P[d]))) {
             tri(a, b, c); tri(a, c, d);
         } else {
             tri(a, b, d); tri(b, c, d);
@@ -358,7 +359,7 @@ public:
         head.description.regionNames.assign(kRegionNames, kRegionNames + kRegionCount);
         head.description.vertexRegion = std::move(b_.region);
         head.description.featurePointVertex = fpVertex_;
-        head.description.pivots = pivots_;
+        for (const auto& [name, pivot] : pivots_) head.description.pivots[name] = toVec3(pivot);
         return head;
     }
 
@@ -762,7 +763,7 @@ private:
         for (size_t k = 0; k < steps.size(); ++k) {
             std::vector<uint32_t> ring;
             for (size_t i = 0; i < M; ++i) {
-                const glm::vec3 s0 = b_.mesh.positions[slit[i]];
+                const glm::vec3 s0 = toGlm(b_.mesh.positions[slit[i]]);
                 const bool up = mouthSpokesUpper_[i];
                 const float ax = std::fabs(mouthSlitX_[i]);
                 const float u = clamp01(ax / lm_.mouthHalfWidth);
@@ -793,7 +794,7 @@ private:
         }
         // Close the back of the throat with a fan.
         glm::vec3 centre{0.f};
-        for (uint32_t v : prev) centre += b_.mesh.positions[v];
+        for (uint32_t v : prev) centre += toGlm(b_.mesh.positions[v]);
         centre /= static_cast<float>(prev.size());
         const uint32_t back = b_.add(centre, {pal_.mouth * 0.6f, 0.f}, kMouthFloor);
         for (size_t i = 0; i < M; ++i) b_.tri(prev[(i + 1) % M], prev[i], back);
@@ -905,7 +906,7 @@ private:
         for (int k = 0; k < 2; ++k) {
             std::vector<uint32_t> ring;
             for (int i = 0; i < M; ++i) {
-                const glm::vec3 m = b_.mesh.positions[rings[0][static_cast<size_t>(i)]];
+                const glm::vec3 m = toGlm(b_.mesh.positions[rings[0][static_cast<size_t>(i)]]);
                 const float f = k == 0 ? 0.93f : 0.7f;
                 glm::vec3 p = c + (m - c) * f;
                 p.z -= k == 0 ? 0.8f : 2.f;
@@ -1233,7 +1234,7 @@ private:
         auto& m = b_.mesh;
         std::vector<glm::vec3> normals(m.positions.size(), glm::vec3(0.f));
         for (size_t t = 0; t < m.indices.size(); t += 3) {
-            const glm::vec3 a = m.positions[m.indices[t]], bb = m.positions[m.indices[t + 1]], c = m.positions[m.indices[t + 2]];
+            const glm::vec3 a = toGlm(m.positions[m.indices[t]]), bb = toGlm(m.positions[m.indices[t + 1]]), c = toGlm(m.positions[m.indices[t + 2]]);
             const glm::vec3 n = glm::cross(bb - a, c - a);
             for (int k = 0; k < 3; ++k) normals[m.indices[t + k]] += n;
         }
@@ -1246,19 +1247,19 @@ private:
             const glm::vec3 n = normals[v] / len;
             float occlusion = 0.f, weight = 0.5f;
             for (float h : {2.f, 5.f, 10.f, 18.f}) {
-                const float d = shape_.field(m.positions[v] + n * h);
+                const float d = shape_.field(toGlm(m.positions[v]) + n * h);
                 occlusion += weight * std::max(0.f, h - d) / h;
                 weight *= 0.55f;
             }
             float ao = std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
             // The jaw shades the front of the neck from the key light above (a baked soft shadow).
-            const glm::vec3 p = m.positions[v];
+            const glm::vec3 p = toGlm(m.positions[v]);
             {
                 const float below = smoothstep(lm_.mentonY + 2.f, lm_.mentonY - 7.f, p.y) *
                                     (1.f - smoothstep(lm_.mentonY - 7.f, lm_.mentonY - 50.f, p.y));
                 ao *= 1.f - 0.42f * below * smoothstep(-40.f, 0.f, p.z);
             }
-            m.colors[v] = glm::vec4(glm::vec3(m.colors[v]) * ao, m.colors[v].a);
+            m.colors[v] = toVec4(glm::vec4(glm::vec3(toGlm(m.colors[v])) * ao, m.colors[v].w));
         }
     }
 
@@ -1268,7 +1269,7 @@ private:
         float bestD = 1e30f;
         for (uint32_t v = 0; v < b_.mesh.positions.size(); ++v) {
             if (regions.size() && std::find(regions.begin(), regions.end(), b_.region[v]) == regions.end()) continue;
-            const float d = glm::length(b_.mesh.positions[v] - p);
+            const float d = glm::length(toGlm(b_.mesh.positions[v]) - p);
             if (d < bestD) { bestD = d; best = v; }
         }
         return best;
@@ -1279,7 +1280,7 @@ private:
         float bestD = 1e30f;
         for (size_t i = 0; i < ring.size(); ++i) {
             if (!extreme && upperFlags[i] != upper) continue;
-            const glm::vec3 p = b_.mesh.positions[ring[i]];
+            const glm::vec3 p = toGlm(b_.mesh.positions[ring[i]]);
             const float d = extreme ? -p.x * x : std::fabs(p.x - x);
             if (d < bestD) { bestD = d; best = ring[i]; }
         }

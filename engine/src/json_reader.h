@@ -6,7 +6,7 @@
 #include <string>
 #include <string_view>
 
-#include <glm/vec3.hpp>
+#include "labbra/vec.h"
 #include <nlohmann/json.hpp>
 
 #include "labbra/result.h"
@@ -88,7 +88,7 @@ inline std::string string(const Json& v, std::string_view path) {
     return v.get<std::string>();
 }
 
-inline glm::vec3 vec3(const Json& v, std::string_view path, double lo = -1e4, double hi = 1e4) {
+inline Vec3 vec3(const Json& v, std::string_view path, double lo = -1e4, double hi = 1e4) {
     if (!v.is_array() || v.size() != 3) throw FieldError{std::string(path) + ": expected an array of 3 numbers"};
     return {static_cast<float>(numberIn(v[0], join(path, 0), lo, hi)),
             static_cast<float>(numberIn(v[1], join(path, 1), lo, hi)),

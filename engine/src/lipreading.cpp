@@ -10,6 +10,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "glm_bridge.h"
 #include "image_draw.h"
 #include "lipreading_internal.h"
 #include "random.h"
@@ -44,14 +45,14 @@ struct Reading {
     std::array<MouthReference, kConfigCount> references{};
 };
 
-glm::vec3 turned(glm::vec3 direction, Random& random, double maxDeg) {
+Vec3 turned(Vec3 direction, Random& random, double maxDeg) {
     // A uniformly random axis and an angle up to maxDeg (Rodrigues' rotation).
     glm::vec3 axis(float(random.normal()), float(random.normal()), float(random.normal()));
     if (glm::length(axis) < 1e-6f) axis = {0, 1, 0};
     axis = glm::normalize(axis);
     const float angle = float(random.uniform(0.0, maxDeg) * 3.14159265358979 / 180.0);
-    const glm::vec3 d = glm::normalize(direction);
-    return d * std::cos(angle) + glm::cross(axis, d) * std::sin(angle) + axis * glm::dot(axis, d) * (1.f - std::cos(angle));
+    const glm::vec3 d = glm::normalize(toGlm(direction));
+    return toVec3(d * std::cos(angle) + glm::cross(axis, d) * std::sin(angle) + axis * glm::dot(axis, d) * (1.f - std::cos(angle)));
 }
 
 RenderOptions configOptions(Config config, const LipreadingOptions& o, const RenderOptions& lighting) {

@@ -127,7 +127,7 @@ std::span<const FeaturePointInfo, kFeaturePointCount> featurePointTable() {
     return std::span<const FeaturePointInfo, kFeaturePointCount>(kFeaturePointRows);
 }
 
-glm::vec3 directionVector(FapDirection direction) {
+Vec3 directionVector(FapDirection direction) {
     switch (direction) {
         case FapDirection::Up: return {0.f, 1.f, 0.f};
         case FapDirection::Down: return {0.f, -1.f, 0.f};

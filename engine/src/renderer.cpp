@@ -13,6 +13,7 @@
 #include <glm/mat4x4.hpp>
 #include <vulkan/vulkan.h>
 
+#include "glm_bridge.h"
 #include "deform_comp_spv.h"
 #include "face_frag_spv.h"
 #include "face_normals_comp_spv.h"
@@ -47,7 +48,7 @@ bool RenderOptions::isValid(std::string* why) const {
         return fail("samples must be 1, 2, 4 or 8");
     if (!(zoom >= 0.25f && zoom <= 50.f)) return fail("zoom must be in [0.25, 50]");
     if (supersample < 1 || supersample > 4) return fail("supersample must be 1, 2, 3 or 4");
-    for (glm::vec3 d : {keyLightDirection, fillLightDirection})
+    for (Vec3 d : {keyLightDirection, fillLightDirection})
         if (!(std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) > 1e-3f)) return fail("light directions must be non-zero");
     if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f && fillLightIntensity <= 10.f))
         return fail("light intensities must be in [0, 10]");
@@ -774,15 +775,15 @@ Status Renderer::setMesh(const FaceMesh& mesh) {
     return {};
 }
 
-CameraPose cameraPose(View view, float zoom, glm::vec3 target) {
+CameraPose cameraPose(View view, float zoom, Vec3 target) {
     // A portrait lens: ~16 degrees vertical field of view, 1.15 m from the face; zoom narrows it.
-    glm::vec3 eye;
+    Vec3 eye;
     const float distance = 1150.f;
     switch (view) {
-        case View::Front: eye = target + glm::vec3(0.f, 10.f, distance); break;
-        case View::Profile: eye = target + glm::vec3(-distance, 10.f, 0.f); break;
+        case View::Front: eye = target + Vec3(0.f, 10.f, distance); break;
+        case View::Profile: eye = target + Vec3(-distance, 10.f, 0.f); break;
         case View::ThreeQuarter:
-            eye = target + glm::vec3(-distance * 0.62f, 60.f, distance * 0.78f);
+            eye = target + Vec3(-distance * 0.62f, 60.f, distance * 0.78f);
             break;
     }
     return {eye, target, 2.f * std::atan(std::tan(glm::radians(8.f)) / zoom)};
@@ -795,11 +796,11 @@ struct CameraSetup {
     glm::vec3 eye;
 };
 
-CameraSetup makeCamera(View view, float aspect, float zoom, glm::vec3 target) {
+CameraSetup makeCamera(View view, float aspect, float zoom, Vec3 target) {
     const CameraPose pose = cameraPose(view, zoom, target);
-    const glm::mat4 viewM = glm::lookAt(pose.eyeMm, pose.targetMm, glm::vec3(0, 1, 0));
+    const glm::mat4 viewM = glm::lookAt(toGlm(pose.eyeMm), toGlm(pose.targetMm), glm::vec3(0, 1, 0));
     glm::mat4 proj = glm::perspective(pose.fovYRad, aspect, 200.f, 3000.f);
-    const glm::vec3 eye = pose.eyeMm;
+    const glm::vec3 eye = toGlm(pose.eyeMm);
     proj[1][1] *= -1.f;  // Vulkan clip space: y down
     return {proj * viewM, eye};
 }
@@ -879,13 +880,13 @@ static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOp
         glm::vec4 eye;
         glm::vec4 key;   // xyz direction (normalised in the shader), w intensity
         glm::vec4 fill;
-    } push{cam.viewProjection, glm::vec4(cam.eye, 1.f), glm::vec4(options.keyLightDirection, options.keyLightIntensity),
-           glm::vec4(options.fillLightDirection, options.fillLightIntensity)};
+    } push{cam.viewProjection, glm::vec4(cam.eye, 1.f), glm::vec4(toGlm(options.keyLightDirection), options.keyLightIntensity),
+           glm::vec4(toGlm(options.fillLightDirection), options.fillLightIntensity)};
     static_assert(sizeof(push) == 112);
     for (uint32_t slot = 0; slot < count; ++slot) {
         recordBefore(cmd, slot);
         VkClearValue clears[3]{};
-        clears[0].color = {{options.background.r, options.background.g, options.background.b, 1.f}};
+        clears[0].color = {{options.background.x, options.background.y, options.background.z, 1.f}};
         clears[1].depthStencil = {1.f, 0};
         clears[2].color = clears[0].color;
         VkRenderPassBeginInfo rpb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
@@ -934,7 +935,7 @@ static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOp
     return images;
 }
 
-Result<Image> Renderer::render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+Result<Image> Renderer::render(std::span<const Vec3> positions, std::span<const Vec3> normals,
                                const RenderOptions& options, RenderSummary* summary) {
     Impl& m = *impl_;
     std::string why;
@@ -1087,15 +1088,16 @@ Status Renderer::runDeformation(const FapFrame& frame) {
                                "runDeformation");
 }
 
-Status Renderer::deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals) {
+Status Renderer::deformOnGpu(const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals) {
     Impl& m = *impl_;
     if (auto st = m.computeFrame(frame, VK_ACCESS_HOST_READ_BIT, VK_PIPELINE_STAGE_HOST_BIT, "deformOnGpu"); !st) return st;
     positions.resize(m.rigVertexCount);
     normals.resize(m.rigVertexCount);
     const auto* src = static_cast<const float*>(m.vertexBuffer.mapped);
     for (uint32_t i = 0; i < m.rigVertexCount; ++i) {
-        std::memcpy(&positions[i], src + size_t(i) * 6, 12);
-        std::memcpy(&normals[i], src + size_t(i) * 6 + 3, 12);
+        const float* vertex = src + size_t(i) * 6;
+        positions[i] = {vertex[0], vertex[1], vertex[2]};
+        normals[i] = {vertex[3], vertex[4], vertex[5]};
     }
     return {};
 }

@@ -41,7 +41,7 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
         if (root.contains("supersample")) r.supersample = static_cast<int>(json::integer(root["supersample"], "supersample", 1, 4));
         if (root.contains("samples")) r.samples = static_cast<int>(json::integer(root["samples"], "samples", 1, 8));
         if (root.contains("background_srgb")) {
-            const glm::vec3 c = json::vec3(root["background_srgb"], "background_srgb", 0, 255);
+            const Vec3 c = json::vec3(root["background_srgb"], "background_srgb", 0, 255);
             auto lin = [](float v) { v /= 255.f; return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f); };
             r.background = {lin(c.x), lin(c.y), lin(c.z)};
         }
@@ -59,7 +59,7 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
                 const std::string p = std::string("lights.") + name;
                 const json::Json& light = l[name];
                 json::onlyKeys(light, p, {"direction", "intensity"});
-                glm::vec3& dir = std::string(name) == "key" ? r.keyLightDirection : r.fillLightDirection;
+                Vec3& dir = std::string(name) == "key" ? r.keyLightDirection : r.fillLightDirection;
                 float& intensity = std::string(name) == "key" ? r.keyLightIntensity : r.fillLightIntensity;
                 if (light.contains("direction")) dir = json::vec3(light["direction"], p + ".direction", -1, 1);
                 if (light.contains("intensity"))

@@ -79,7 +79,7 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     // The tracks: given, or measured on the face the page shows.
     std::vector<ArticulatoryState> articulation = o.articulation;
     if (articulation.empty()) {
-        std::vector<glm::vec3> positions, normals;
+        std::vector<Vec3> positions, normals;
         for (const FapFrame& f : o.frames) {
             deform(rig, f, positions, normals);
             articulation.push_back(measureArticulation(face, positions));
@@ -109,7 +109,7 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     info["height"] = o.render.height;
     info["fps"] = o.fps;
     info["duration_s"] = rounded(summary.durationS, 1e-4);
-    info["background_srgb"] = {srgbByte(o.render.background.r), srgbByte(o.render.background.g), srgbByte(o.render.background.b)};
+    info["background_srgb"] = {srgbByte(o.render.background.x), srgbByte(o.render.background.y), srgbByte(o.render.background.z)};
     nlohmann::ordered_json views;
     float fov = 0;
     for (View v : {View::Front, View::Profile}) {
@@ -119,7 +119,7 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
                                            {"target_mm", {pose.targetMm.x, pose.targetMm.y, pose.targetMm.z}}};
     }
     info["camera"] = {{"fov_y_deg", double(fov) * 180.0 / 3.14159265358979323846}, {"views", views}};
-    const glm::vec3 k = o.render.keyLightDirection, f = o.render.fillLightDirection;
+    const Vec3 k = o.render.keyLightDirection, f = o.render.fillLightDirection;
     info["lights"] = {{"key", {k.x, k.y, k.z, o.render.keyLightIntensity}}, {"fill", {f.x, f.y, f.z, o.render.fillLightIntensity}}};
     if (auto st = write("labbra.json", info.dump(1) + "\n"); !st) return st.error();
 

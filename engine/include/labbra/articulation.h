@@ -49,7 +49,7 @@ const PhoneTarget* findTarget(const std::vector<PhoneTarget>& table, std::string
 // ---- Articulation <-> FAPs on a given face (seed paper: "convert these parameters in FAPs") ----
 #include <span>
 
-#include <glm/vec3.hpp>
+#include "labbra/vec.h"
 
 #include "labbra/deform.h"
 #include "labbra/face.h"
@@ -60,7 +60,7 @@ namespace labbra {
 // face: UL = rise of 8.1 (outer upper lip midpoint), LL = drop of 8.2, LH = UL + LL, LW = change of
 // the 8.3-8.4 distance (outer corners), UP / LP = mean forward motion of the outer and inner lip
 // midpoints (8.1 and 2.2 / 8.2 and 2.3: where a vermilion marker sits), JAW = drop of 2.1.
-ArticulatoryState measureArticulation(const Face& face, std::span<const glm::vec3> positions);
+ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions);
 
 struct ArticulationFapOptions {
     int iterations = 6;          // Newton steps on the face's own deformation

@@ -7,7 +7,7 @@
 #include <span>
 #include <vector>
 
-#include <glm/vec3.hpp>
+#include "labbra/vec.h"
 
 #include "labbra/face.h"
 #include "labbra/gpu_shared.h"
@@ -19,12 +19,12 @@ namespace labbra {
 // How a rotating FAP turns its value into an angle.
 struct RotationChannelDef {
     int fapNumber = 0;
-    glm::vec3 pivot{0.f};
+    Vec3 pivot{0.f};
     int axis = 0;                 // 0 = x, 1 = y, 2 = z (face frame)
     // AU FAPs: angle = value * 1e-5 rad. Distance FAPs: the angle that moves the feature point
     // vertically by value * FAPU (solved per frame), so the FAP keeps its MPEG-4 meaning.
     bool solveFromFeaturePoint = false;
-    glm::vec3 featurePoint{0.f};  // neutral position, for solving
+    Vec3 featurePoint{0.f};  // neutral position, for solving
     float signedUnitMm = 0.f;     // vertical mm per FAP unit (+ up)
     // Beyond this angle the motion continues as a vertical translation of the whole rotating part
     // (the jaw: pure hinge rotation first, then the condyles glide; Posselt).
@@ -65,11 +65,11 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame);
 // of triangles [begin, end) from all positions; the normal of vertices [begin, end) from all face
 // normals, summed in ascending triangle order and normalised. Each is a pure function of its
 // inputs; safe to call from several threads on disjoint ranges.
-void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<glm::vec3> positions,
+void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions,
                      uint32_t begin, uint32_t end);
-void computeFaceNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::span<glm::vec3> faceNormals,
+void computeFaceNormals(const DeformRig& rig, std::span<const Vec3> positions, std::span<Vec3> faceNormals,
                         uint32_t begin, uint32_t end);
-void gatherVertexNormals(const DeformRig& rig, std::span<const glm::vec3> faceNormals, std::span<glm::vec3> normals,
+void gatherVertexNormals(const DeformRig& rig, std::span<const Vec3> faceNormals, std::span<Vec3> normals,
                          uint32_t begin, uint32_t end);
 
 struct DeformOptions {
@@ -77,10 +77,10 @@ struct DeformOptions {
 };
 
 // Convenience: the whole mesh for one FAP frame.
-void deform(const DeformRig& rig, const FapFrame& frame, std::vector<glm::vec3>& positions,
-            std::vector<glm::vec3>& normals, const DeformOptions& options = {});
+void deform(const DeformRig& rig, const FapFrame& frame, std::vector<Vec3>& positions,
+            std::vector<Vec3>& normals, const DeformOptions& options = {});
 // Normals of the whole mesh from positions (both passes).
-void computeNormals(const DeformRig& rig, std::span<const glm::vec3> positions, std::vector<glm::vec3>& normals,
+void computeNormals(const DeformRig& rig, std::span<const Vec3> positions, std::vector<Vec3>& normals,
                     const DeformOptions& options = {});
 
 }  // namespace labbra

@@ -10,8 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include <glm/vec3.hpp>
-#include <glm/vec4.hpp>
+#include "labbra/vec.h"
 
 #include "labbra/mpeg4.h"
 #include "labbra/result.h"
@@ -21,12 +20,12 @@ namespace labbra {
 // Triangle mesh of the neutral face, in millimetres, in the MPEG-4 face frame
 // (+x = the face's own left, +y up, +z forward out of the face).
 struct FaceMesh {
-    std::vector<glm::vec3> positions;
-    std::vector<glm::vec4> colors;  // linear RGB albedo, alpha = specular weight 0..1
+    std::vector<Vec3> positions;
+    std::vector<Vec4> colors;  // linear RGB albedo, alpha = specular weight 0..1
     // Surface detail resolved per fragment, so edges stay crisp at any vertex density:
     // x = signed distance to the hairline in mm (> 0: hair), y = eyebrow density 0..1,
     // z = nostril metric (< 1 inside an opening), w = 0.
-    std::vector<glm::vec4> details;
+    std::vector<Vec4> details;
     std::vector<uint32_t> indices;  // triangles, counter-clockwise seen from outside
     size_t vertexCount() const { return positions.size(); }
     size_t triangleCount() const { return indices.size() / 3; }
@@ -38,7 +37,7 @@ struct FaceDescription {
     std::vector<std::string> regionNames;
     std::vector<uint16_t> vertexRegion;  // per vertex, index into regionNames
     std::array<int32_t, kFeaturePointCount> featurePointVertex;  // -1 where the face lacks it
-    std::map<std::string, glm::vec3, std::less<>> pivots;
+    std::map<std::string, Vec3, std::less<>> pivots;
     FaceDescription() { featurePointVertex.fill(-1); }
 
     int findRegion(std::string_view name) const;  // -1 when absent
@@ -47,8 +46,8 @@ struct FaceDescription {
 // An ellipsoidal zone of influence (seed paper figure 2) around a feature point.
 struct Zone {
     FeaturePointId centre;
-    glm::vec3 offsetMm{0.f};   // centre = feature point + offset
-    glm::vec3 radiiMm{10.f};   // semi-axes along x, y, z
+    Vec3 offsetMm{0.f};   // centre = feature point + offset
+    Vec3 radiiMm{10.f};   // semi-axes along x, y, z
     float core = 0.f;          // normalised distance below which the falloff stays 1
     // W_ki of this FAP over each region (by name); regions not listed have weight 0.
     std::vector<std::pair<std::string, float>> regionWeights;
@@ -64,8 +63,8 @@ struct Zone {
 // border plane (area B) move along the outward rest normal by F * K * W1 * W2.
 struct Bulge {
     Zone zone;                     // W1: falloff of the ellipsoid; region weights apply too
-    glm::vec3 borderPointOffsetMm{0.f};  // a point of the A/B border, relative to the centre
-    glm::vec3 borderNormal{0.f, 1.f, 0.f};  // points from area A into area B
+    Vec3 borderPointOffsetMm{0.f};  // a point of the A/B border, relative to the centre
+    Vec3 borderNormal{0.f, 1.f, 0.f};  // points from area A into area B
     float widthMm = 10.f;          // W2 falls back to 0 this far into area B
     float k = 0.f;                 // K_i: bulge height per mm of FAP motion (< 0: furrow)
 };
@@ -99,7 +98,7 @@ struct Face {
     ZoneSet zones;
     Fapu fapu;
 
-    glm::vec3 featurePoint(FeaturePointId id) const;  // neutral position; asserts presence
+    Vec3 featurePoint(FeaturePointId id) const;  // neutral position; asserts presence
     bool hasFeaturePoint(FeaturePointId id) const;
     bool implementsFap(int number) const;  // the zone set drives this FAP
 };

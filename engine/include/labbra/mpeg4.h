@@ -10,7 +10,7 @@
 #include <string>
 #include <string_view>
 
-#include <glm/vec3.hpp>
+#include "labbra/vec.h"
 
 #include "labbra/result.h"
 
@@ -73,7 +73,7 @@ const FapInfo* findFap(std::string_view nameOrNumber);
 std::span<const FeaturePointInfo, kFeaturePointCount> featurePointTable();
 
 // Unit vector of a translational direction; zero for None/Growing/ConcaveUpward.
-glm::vec3 directionVector(FapDirection direction);
+Vec3 directionVector(FapDirection direction);
 
 // FAP units of one neutral face, in millimetres per unit (FAPU0 / 1024), and AU in radians.
 struct Fapu {

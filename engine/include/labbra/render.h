@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include <glm/vec3.hpp>
+#include "labbra/vec.h"
 
 #include "labbra/deform.h"
 #include "labbra/face.h"
@@ -30,13 +30,13 @@ struct RenderOptions {
     int samples = 1;                 // MSAA sample count: 1, 2, 4 or 8
     int supersample = 2;             // 1..4
     View view = View::Front;
-    glm::vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
+    Vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
     float zoom = 1.f;                  // 1 frames the whole head; 4 frames the mouth
-    glm::vec3 lookAtMm{0.f, -12.f, 40.f};  // the point the camera looks at, face frame (mm)
+    Vec3 lookAtMm{0.f, -12.f, 40.f};  // the point the camera looks at, face frame (mm)
     // Lights (face frame, toward the light): a warm key and a cool fill; intensities scale them.
-    glm::vec3 keyLightDirection{-0.55f, 0.55f, 0.75f};
+    Vec3 keyLightDirection{-0.55f, 0.55f, 0.75f};
     float keyLightIntensity = 1.f;
-    glm::vec3 fillLightDirection{0.7f, 0.05f, 0.55f};
+    Vec3 fillLightDirection{0.7f, 0.05f, 0.55f};
     float fillLightIntensity = 1.f;
     bool isValid(std::string* why) const;
 };
@@ -44,11 +44,11 @@ struct RenderOptions {
 // The camera of a view (face frame, mm, y up): the renderer's, for a host that draws the face
 // itself with the same framing (the web player does).
 struct CameraPose {
-    glm::vec3 eyeMm{0.f};
-    glm::vec3 targetMm{0.f};
+    Vec3 eyeMm{0.f};
+    Vec3 targetMm{0.f};
     float fovYRad = 0.f;  // vertical field of view
 };
-CameraPose cameraPose(View view, float zoom, glm::vec3 lookAtMm);
+CameraPose cameraPose(View view, float zoom, Vec3 lookAtMm);
 
 struct RendererOptions {
     // Enable VK_LAYER_KHRONOS_validation with synchronization validation; messages are
@@ -85,7 +85,7 @@ public:
     // Uploads the static part of a face (topology, colours). Positions come per frame.
     Status setMesh(const FaceMesh& mesh);
     // Renders one frame from deformed positions and normals (one per mesh vertex).
-    Result<Image> render(std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+    Result<Image> render(std::span<const Vec3> positions, std::span<const Vec3> normals,
                          const RenderOptions& options, RenderSummary* summary = nullptr);
 
     // GPU deformation. Uploads the flat rig once (its vertex count must match the mesh); then per
@@ -103,7 +103,7 @@ public:
     Status runDeformation(const FapFrame& frame);
     // Runs only the compute pass and reads positions and normals back (for checking against the
     // CPU reference, which must agree bit for bit on lavapipe).
-    Status deformOnGpu(const FapFrame& frame, std::vector<glm::vec3>& positions, std::vector<glm::vec3>& normals);
+    Status deformOnGpu(const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals);
 
     // The dense morph-target baseline of the benchmarks: `deltas` holds 66 full-mesh blend
     // shapes (FAPs 3..68), each vertexCount x 3 floats in mm per FAP unit. Positions only.
