@@ -191,6 +191,18 @@ public:
         return std::max(hn, 0.f) * smoothstep(base - 2.f, base + 0.5f, y);
     }
 
+    // The lower border of the mandible is parametrised by the angle around a point behind the
+    // chin: 0 at the menton, 1 (90 degrees) at the jaw angle.
+    static float mandibleAngle(glm::vec3 p) {
+        return std::atan2(std::fabs(p.x), std::max(p.z + 10.f, 1e-3f)) / (0.5f * kPi);
+    }
+    // Height of that border: from the menton it rises toward the jaw angles (gonion) and back
+    // toward the throat.
+    static float mandibleBorderY(glm::vec3 p) {
+        const float phi = mandibleAngle(p);
+        return -107.f + 42.f * phi * phi + 8.f * smoothstep(40.f, -12.f, p.z);
+    }
+
     // Signed distance-like field: negative inside the head.
     float field(glm::vec3 p) const {
         // Cranium: ellipsoid.
@@ -204,9 +216,9 @@ public:
         // (gonion) and back toward the throat; below it the neck takes over.
         // Parametrised by the angle around a point behind the chin: 0 at the menton, ~90 degrees
         // at the jaw angle.
-        const float phi = std::atan2(std::fabs(p.x), std::max(p.z + 10.f, 1e-3f)) / (0.5f * kPi);
-        const float floorY = -107.f + 42.f * phi * phi + 8.f * smoothstep(40.f, -12.f, p.z);
-        const float jaw = smax(jawBody, floorY - p.y, 5.f);
+        const float phi = mandibleAngle(p);
+        const float floorY = mandibleBorderY(p);
+        const float jaw = smax(jawBody, floorY - p.y, 12.f);
         // Neck: vertical elliptic cylinder.
         // Neck: an elliptic column leaning forward toward the chest and widening toward the
         // shoulders.
@@ -220,7 +232,13 @@ public:
         const float front = p.z - frontZ(p.x, p.y);
         // Only the top and bottom of the mask fade: a mask across x would leave ridges where
         // the height field stops. Laterally the falloff meets the sides of the head smoothly.
-        const float faceMask = smoothstep(-116.f, -106.f, p.y) * smoothstep(135.f, 110.f, p.y);
+        // The bottom follows the lower border of the mandible: the face ends there, and below it
+        // (at the sides from the jaw angle down) the neck keeps its own column. A horizontal cut
+        // at the menton's height carved a waist between neck and jaw.
+        // The ramp widens from the chin (where the profile shapes the menton) toward the jaw
+        // angles, so that the neck flows into the cheek instead of meeting it at a step.
+        const float rampMm = lerp(10.f, 34.f, std::min(phi, 1.f));
+        const float faceMask = smoothstep(floorY + 1.f - rampMm, floorY + 1.f, p.y) * smoothstep(135.f, 110.f, p.y);
         const float frontLimited = smax(head, front, 12.f);
         return lerp(head, frontLimited, faceMask);
     }
@@ -1252,11 +1270,13 @@ private:
                 weight *= 0.55f;
             }
             float ao = std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
-            // The jaw shades the front of the neck from the key light above (a baked soft shadow).
+            // The jaw shades the neck under its lower border from the key light above (a baked
+            // soft shadow), from the chin round to the jaw angles.
             const glm::vec3 p = toGlm(m.positions[v]);
             {
-                const float below = smoothstep(lm_.mentonY + 2.f, lm_.mentonY - 7.f, p.y) *
-                                    (1.f - smoothstep(lm_.mentonY - 7.f, lm_.mentonY - 50.f, p.y));
+                const float border = SkinShape::mandibleBorderY(p) + (lm_.mentonY + 107.f);
+                const float below = smoothstep(border + 2.f, border - 7.f, p.y) *
+                                    (1.f - smoothstep(border - 7.f, border - 50.f, p.y));
                 ao *= 1.f - 0.42f * below * smoothstep(-40.f, 0.f, p.z);
             }
             m.colors[v] = toVec4(glm::vec4(glm::vec3(toGlm(m.colors[v])) * ao, m.colors[v].w));
