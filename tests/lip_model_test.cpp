@@ -334,7 +334,9 @@ TEST(LipModelFile, TheEngineLoadsWhatTheFitterWritesAndReproducesTheCurves) {
             ++n;
         }
     }
-    EXPECT_LT(std::sqrt(sq / double(n)), 1.5);  // one shared curve for five varied repetitions
+    const double rmsMm = std::sqrt(sq / double(n));
+    std::printf("engine model vs the five repetitions of /'apa/, LH: RMS %.3f mm\n", rmsMm);
+    EXPECT_LT(rmsMm, 1.0);  // one shared curve for five varied repetitions (measured 0.74 mm)
     auto bad = labbra::parseLipModel(R"({"format":"labbra-lip-model","version":1,"items":[{"item":"x","v1":"a","c":"p","v2":"a","articulators":{"XX":{}}}]})", "m.json");
     ASSERT_FALSE(bad.ok());
     EXPECT_NE(bad.error().message.find("items[0].articulators.XX: unknown articulator"), std::string::npos);

@@ -1,25 +1,78 @@
 #include "labbra/lip_model.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "json_reader.h"
 
 namespace labbra {
 
+namespace {
+
+// The kernels of the item's three extrema, placed in this segmentation, summed at t.
+double kernelSum(const std::array<LipExtremum, 3>& extrema, const std::array<double, 3>& centres, double t) {
+    double f = 0.0;
+    for (size_t g = 0; g < 3; ++g)
+        for (const LipKernel& k : extrema[g].kernels) {
+            const double d = t - (centres[g] + k.offsetS);
+            f += k.lambdaMm * std::exp(-(d * d) / (k.sigmaS * k.sigmaS));
+        }
+    return f;
+}
+
+double medianWidthS(const LipExtremum& e) {
+    std::array<double, 3> s = {e.kernels[0].sigmaS, e.kernels[1].sigmaS, e.kernels[2].sigmaS};
+    std::sort(s.begin(), s.end());
+    return std::clamp(s[1], 0.02, 0.12);
+}
+
+}  // namespace
+
 double LipModel::evaluate(std::string_view item, Articulator a, const std::array<double, 6>& seg, double t) const {
     auto it = items.find(item);
     if (it == items.end()) return 0.0;
     auto at = it->second.articulators.find(a);
     if (at == it->second.articulators.end()) return 0.0;
-    double f = 0.0;
-    for (int g = 0; g < 3; ++g) {
-        const LipExtremum& e = at->second[static_cast<size_t>(g)];
-        const double start = seg[static_cast<size_t>(2 * g)], end = seg[static_cast<size_t>(2 * g + 1)];
-        const double centre = start + e.fraction * (end - start);
-        for (const LipKernel& k : e.kernels) {
-            const double d = t - (centre + k.offsetS);
-            f += k.lambdaMm * std::exp(-(d * d) / (k.sigmaS * k.sigmaS));
+    const auto& extrema = at->second;
+    std::array<double, 3> centres{};
+    for (size_t g = 0; g < 3; ++g) centres[g] = seg[2 * g] + extrema[g].fraction * (seg[2 * g + 1] - seg[2 * g]);
+    // The V1, C and V2 kernels come from three separate shared fits (rbf_fit.cpp), so their sum
+    // misses each fit's extremum: on /'apa/ it overshot the /p/ closure by 3 mm. One Gaussian per
+    // extremum, as wide as that extremum's kernels, takes the curve through the three fitted
+    // values (valueMm): a 3x3 solve per call keeps this a pure function of t.
+    std::array<std::array<double, 4>, 3> m{};
+    std::array<double, 3> width{};
+    for (size_t g = 0; g < 3; ++g) width[g] = medianWidthS(extrema[g]);
+    for (size_t g = 0; g < 3; ++g) {
+        for (size_t h = 0; h < 3; ++h) {
+            const double d = centres[g] - centres[h];
+            m[g][h] = std::exp(-(d * d) / (width[h] * width[h]));
         }
+        m[g][3] = extrema[g].valueMm - kernelSum(extrema, centres, centres[g]);
+    }
+    std::array<double, 3> correction{};
+    bool solvable = true;
+    for (size_t c = 0; c < 3 && solvable; ++c) {  // Gaussian elimination, partial pivoting
+        size_t p = c;
+        for (size_t r = c + 1; r < 3; ++r)
+            if (std::fabs(m[r][c]) > std::fabs(m[p][c])) p = r;
+        if (std::fabs(m[p][c]) < 1e-6) solvable = false;
+        std::swap(m[p], m[c]);
+        for (size_t r = c + 1; r < 3 && solvable; ++r) {
+            const double f = m[r][c] / m[c][c];
+            for (size_t k = c; k < 4; ++k) m[r][k] -= f * m[c][k];
+        }
+    }
+    if (solvable)
+        for (size_t c = 3; c-- > 0;) {
+            double v = m[c][3];
+            for (size_t k = c + 1; k < 3; ++k) v -= m[c][k] * correction[k];
+            correction[c] = v / m[c][c];
+        }
+    double f = kernelSum(extrema, centres, t);
+    for (size_t g = 0; g < 3; ++g) {
+        const double d = t - centres[g];
+        f += correction[g] * std::exp(-(d * d) / (width[g] * width[g]));
     }
     return f;
 }

@@ -79,6 +79,11 @@ int main(int argc, char** argv) {
     }
     const double rmsMm = std::sqrt(squared / double(rep.timeS.size()));
     std::printf("engine vs recording, /'apa/ LH repetition 1: RMS %.2f mm over %zu samples\n", rmsMm, rep.timeS.size());
+    // /p/ presses the lips as far as the recording does; /a/ opens them by a centimetre or more.
+    const double recordedClosure = *std::min_element(recorded.begin(), recorded.end());
+    if (!(std::fabs(closedLh - recordedClosure) < 1.0 && openLh > 8.0 && rmsMm < 1.5))
+        return fail("the fitted /'apa/ lip height runs " + std::to_string(closedLh) + ".." + std::to_string(openLh) +
+                    " mm (recorded closure " + std::to_string(recordedClosure) + " mm, RMS " + std::to_string(rmsMm) + " mm)");
     std::printf("labbra_fit_consumer: fitted %zu items; /'apa/ lip height %.1f..%.1f mm at 60 fps; wrote %s/model.json\n",
                 fits.size(), closedLh, openLh, outDir.c_str());
     return 0;
