@@ -770,4 +770,52 @@ TEST(SpeechOnTheFace, LabiodentalsBringTheLowerLipToTheUpperTeeth) {
     EXPECT_EQ(labiodentals, 3);  // f, v (fava), v (vino)
 }
 
+TEST(SpeechOnTheFace, TheTongueTipReachesTheRidgeForApicalsAndRestsForBilabials) {
+    auto face = labbra::makeDefaultHead();
+    ASSERT_TRUE(face) << face.error().message;
+    auto rig = labbra::buildRig(*face);
+    ASSERT_TRUE(rig) << rig.error().message;
+    // /'ala/ then /'apa/: the same vowels around a tongue consonant and a lip consonant.
+    Alignment a;
+    double t = 0;
+    for (auto [p, d] : std::vector<std::pair<const char*, double>>{
+             {"#", 0.3}, {"a1", 0.14}, {"l", 0.08}, {"a", 0.12}, {"#", 0.25}, {"a1", 0.14}, {"p", 0.09}, {"a", 0.12}, {"#", 0.3}}) {
+        a.phones.push_back({p, t, t + d});
+        t += d;
+    }
+    auto tr = labbra::coarticulate(a, table(), model());
+    ASSERT_TRUE(tr) << tr.error().message;
+    const auto& fpv = face->description.featurePointVertex;
+    const auto idx = [&](int g, int i) { return size_t(fpv[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]); };
+    const Vec3 incisor = face->mesh.positions[idx(9, 10)];
+    const float mns = face->fapu.unitSize(labbra::FapUnit::MNS) * 1024.f;
+    const float ridgeY = incisor.y + 0.42f * mns, ridgeZ = incisor.z - 0.28f * mns;
+    // The tip (6.1) and the lower incisors (9.11, carried by the jaw) at an instant.
+    const auto at = [&](double when) {
+        auto faps = labbra::speechFapsAt(*face, *rig, *tr, nullptr, when);
+        EXPECT_TRUE(faps) << faps.error().message;
+        std::vector<Vec3> positions, normals;
+        labbra::deform(*rig, *faps, positions, normals);
+        return std::make_pair(positions[idx(6, 1)], positions[idx(9, 11)]);
+    };
+    const auto& gs = tr->gestures();
+    ASSERT_EQ(gs[2].label, "l");
+    ASSERT_EQ(gs[6].label, "p");
+    const auto [tipL, jawL] = at(gs[2].targetS);
+    EXPECT_NEAR(tipL.y, ridgeY, 1.0f) << "the /l/ tip is not on the alveolar ridge";
+    EXPECT_NEAR(tipL.z, ridgeZ, 1.0f);
+    EXPECT_GT(tipL.y - jawL.y, 0.3f * mns) << "the /l/ tip did not leave the lower teeth";
+    // At /p/ the tongue goes where the vowels around it keep it: low, riding on the jaw.
+    const auto [tipP, jawP] = at(gs[6].targetS);
+    const Vec3 restTip = face->mesh.positions[idx(6, 1)], restJaw = face->mesh.positions[idx(9, 11)];
+    EXPECT_NEAR((tipP.y - jawP.y) - (restTip.y - restJaw.y), 0.f, 1.0f) << "the /p/ tongue left the jaw";
+    // A pure function of time.
+    const auto again = at(gs[2].targetS);
+    EXPECT_EQ(again.first, tipL);
+    // Through the open mouth the raised tip is seen from the front: at the /a/ after /l/ the tip is
+    // still on its way down (coarticulation), above where it is at the /a/ after /p/.
+    const double lTransition = 0.5 * (gs[2].targetS + gs[3].targetS), pTransition = 0.5 * (gs[6].targetS + gs[7].targetS);
+    EXPECT_GT(at(lTransition).first.y - at(lTransition).second.y, at(pTransition).first.y - at(pTransition).second.y + 2.f);
+}
+
 }  // namespace

@@ -17,32 +17,35 @@ namespace {
 constexpr PhoneClass V = PhoneClass::Vowel, G = PhoneClass::Glide, C = PhoneClass::Consonant;
 constexpr LipPlace None = LipPlace::None, Bil = LipPlace::Bilabial, Lab = LipPlace::Labiodental,
                    Post = LipPlace::Postalveolar, Oth = LipPlace::Other;
+constexpr TonguePlace Free = TonguePlace::Free, Low = TonguePlace::Low, Api = TonguePlace::Apical,
+                      Sib = TonguePlace::Sibilant, Post_ = TonguePlace::Postalveolar, Pal = TonguePlace::Palatal,
+                      Vel = TonguePlace::Velar;
 
 // Festival's italian_phoneset.scm, with the row of targets.csv that gives each phone its lips.
 // Unstressed E and O (almost never emitted) take the close vowels' unstressed rows; Z (never
 // emitted) takes dZ's; S J L are the table's SS JJ LL.
 constexpr std::array<PhoneInfo, 41> kPhones = {{
-    {"#", "", PhoneClass::Pause, None, false, ""},
-    {"a", "a", V, None, false, "a"},       {"a1", "ˈa", V, None, true, "a1"},
-    {"e", "e", V, None, false, "e"},       {"e1", "ˈe", V, None, true, "e1"},
-    {"E", "ɛ", V, None, false, "e"},       {"E1", "ˈɛ", V, None, true, "E1"},
-    {"i", "i", V, None, false, "i"},       {"i1", "ˈi", V, None, true, "i1"},
-    {"o", "o", V, None, false, "o"},       {"o1", "ˈo", V, None, true, "o1"},
-    {"O", "ɔ", V, None, false, "o"},       {"O1", "ˈɔ", V, None, true, "O1"},
-    {"u", "u", V, None, false, "u"},       {"u1", "ˈu", V, None, true, "u1"},
-    {"j", "j", G, None, false, "j"},       {"w", "w", G, Oth, false, "w"},
-    {"p", "p", C, Bil, false, "p"},        {"b", "b", C, Bil, false, "b"},
-    {"m", "m", C, Bil, false, "m"},        {"f", "f", C, Lab, false, "f"},
-    {"v", "v", C, Lab, false, "v"},        {"nf", "ɱ", C, Lab, false, "nf"},
-    {"t", "t", C, Oth, false, "t"},        {"d", "d", C, Oth, false, "d"},
-    {"k", "k", C, Oth, false, "k"},        {"g", "ɡ", C, Oth, false, "g"},
-    {"s", "s", C, Oth, false, "s"},        {"z", "z", C, Oth, false, "z"},
-    {"S", "ʃ", C, Post, false, "SS"},      {"Z", "ʒ", C, Post, false, "dZ"},
-    {"ts", "ts", C, Oth, false, "ts"},     {"dz", "dz", C, Oth, false, "dz"},
-    {"tS", "tʃ", C, Post, false, "tS"},    {"dZ", "dʒ", C, Post, false, "dZ"},
-    {"n", "n", C, Oth, false, "n"},        {"J", "ɲ", C, Oth, false, "JJ"},
-    {"ng", "ŋ", C, Oth, false, "ng"},      {"l", "l", C, Oth, false, "l"},
-    {"L", "ʎ", C, Oth, false, "LL"},       {"r", "r", C, Oth, false, "r"},
+    {"#", "", PhoneClass::Pause, None, false, "", Low},
+    {"a", "a", V, None, false, "a", Low},       {"a1", "ˈa", V, None, true, "a1", Low},
+    {"e", "e", V, None, false, "e", Low},       {"e1", "ˈe", V, None, true, "e1", Low},
+    {"E", "ɛ", V, None, false, "e", Low},       {"E1", "ˈɛ", V, None, true, "E1", Low},
+    {"i", "i", V, None, false, "i", Low},       {"i1", "ˈi", V, None, true, "i1", Low},
+    {"o", "o", V, None, false, "o", Low},       {"o1", "ˈo", V, None, true, "o1", Low},
+    {"O", "ɔ", V, None, false, "o", Low},       {"O1", "ˈɔ", V, None, true, "O1", Low},
+    {"u", "u", V, None, false, "u", Low},       {"u1", "ˈu", V, None, true, "u1", Low},
+    {"j", "j", G, None, false, "j", Pal},       {"w", "w", G, Oth, false, "w", Vel},
+    {"p", "p", C, Bil, false, "p", Free},        {"b", "b", C, Bil, false, "b", Free},
+    {"m", "m", C, Bil, false, "m", Free},        {"f", "f", C, Lab, false, "f", Free},
+    {"v", "v", C, Lab, false, "v", Free},        {"nf", "ɱ", C, Lab, false, "nf", Free},
+    {"t", "t", C, Oth, false, "t", Api},        {"d", "d", C, Oth, false, "d", Api},
+    {"k", "k", C, Oth, false, "k", Vel},        {"g", "ɡ", C, Oth, false, "g", Vel},
+    {"s", "s", C, Oth, false, "s", Sib},        {"z", "z", C, Oth, false, "z", Sib},
+    {"S", "ʃ", C, Post, false, "SS", Post_},      {"Z", "ʒ", C, Post, false, "dZ", Post_},
+    {"ts", "ts", C, Oth, false, "ts", Sib},     {"dz", "dz", C, Oth, false, "dz", Sib},
+    {"tS", "tʃ", C, Post, false, "tS", Post_},    {"dZ", "dʒ", C, Post, false, "dZ", Post_},
+    {"n", "n", C, Oth, false, "n", Api},        {"J", "ɲ", C, Oth, false, "JJ", Pal},
+    {"ng", "ŋ", C, Oth, false, "ng", Vel},      {"l", "l", C, Oth, false, "l", Api},
+    {"L", "ʎ", C, Oth, false, "LL", Pal},       {"r", "r", C, Oth, false, "r", Api},
 }};
 
 bool isPauseName(std::string_view n) {

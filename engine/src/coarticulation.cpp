@@ -2,6 +2,7 @@
 #include "labbra/coarticulation.h"
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <map>
 
@@ -172,6 +173,60 @@ ArticulatoryState ArticulatoryTrajectory::evaluate(double t) const {
     for (size_t p = 0; p < kParameters.size(); ++p) s[kParameters[p]] = static_cast<float>(evaluateOne(p, t));
     s[Articulator::LH] = s[Articulator::UL] + s[Articulator::LL];
     return s;
+}
+
+namespace {
+
+// Where each TonguePlace puts the tongue: tip raise, tip retraction (both as fractions of the way
+// to the alveolar ridge) and body raise (fraction of the way to the palate). Apical consonants
+// touch the ridge; sibilants stop just short of it; the postalveolars raise the blade behind it;
+// the palatals press the body up with the tip down; the velars raise only the back.
+// The dominance (Cohen & Massaro's alpha) says how strongly a phone holds the tongue against its
+// neighbours: a contact consonant must make its contact, as a bilabial must close, while a vowel
+// barely constrains the tip.
+struct TongueTarget {
+    TongueState state;
+    double dominance = 1.0;
+};
+std::optional<TongueTarget> tongueTarget(TonguePlace place) {
+    switch (place) {
+        case TonguePlace::Free: return std::nullopt;
+        case TonguePlace::Low: return TongueTarget{{0.f, 0.f, 0.f}, 1.0};
+        case TonguePlace::Apical: return TongueTarget{{1.f, 1.f, 0.2f}, 12.0};
+        case TonguePlace::Sibilant: return TongueTarget{{0.8f, 0.5f, 0.2f}, 8.0};
+        case TonguePlace::Postalveolar: return TongueTarget{{0.75f, 1.f, 0.4f}, 8.0};
+        case TonguePlace::Palatal: return TongueTarget{{0.15f, 0.f, 1.f}, 6.0};
+        case TonguePlace::Velar: return TongueTarget{{0.f, 0.f, 0.5f}, 3.0};
+    }
+    return std::nullopt;
+}
+
+}  // namespace
+
+TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
+    const auto& gestures = trajectory.gestures();
+    // Gestures are in time order; those ending long before t or starting long after weigh < e^-30.
+    constexpr double kReachS = 0.6;
+    auto it = std::lower_bound(gestures.begin(), gestures.end(), t - kReachS,
+                               [](const Gesture& g, double v) { return g.endS < v; });
+    double weightSum = 0, tip = 0, back = 0, body = 0;
+    for (; it != gestures.end() && it->startS <= t + kReachS; ++it) {
+        if (!it->phone) continue;
+        const auto target = tongueTarget(it->phone->tongue);
+        if (!target) continue;
+        // Flat over the middle half of the phone, then a Gaussian as wide as half the phone.
+        const double duration = it->endS - it->startS;
+        const double middle = 0.5 * (it->startS + it->endS);
+        const double outside = std::max(0.0, std::fabs(t - middle) - 0.25 * duration);
+        const double width = std::max(0.03, 0.5 * duration);
+        const double w = target->dominance * std::exp(-(outside * outside) / (width * width));
+        weightSum += w;
+        tip += w * target->state.tipRaise;
+        back += w * target->state.tipBack;
+        body += w * target->state.bodyRaise;
+    }
+    if (weightSum < 1e-9) return {};
+    return {static_cast<float>(tip / weightSum), static_cast<float>(back / weightSum), static_cast<float>(body / weightSum)};
 }
 
 std::string_view ArticulatoryTrajectory::phoneAt(double t) const {

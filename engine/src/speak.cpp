@@ -95,12 +95,55 @@ Result<FapFrame> lipFaps(const Face& face, const DeformRig& rig, const Articulat
     if (!lips) return lips;
     return withLabiodentalContact(face, rig, *lips, labiodentalWeight(s));
 }
+
+// Where the deformer puts one vertex for these FAPs (the CPU reference on that vertex alone).
+Vec3 deformedVertex(const DeformRig& rig, const FapFrame& faps, uint32_t vertex) {
+    std::vector<Vec3> positions(size_t(vertex) + 1);
+    deformPositions(rig, makeFrameData(rig, faps), positions, vertex, vertex + 1);
+    return positions[vertex];
+}
+
+// The tongue's FAPs (43-47 exist on the face; the lip data says nothing of them) for the lips'
+// and jaw's FAPs of the same instant. The jaw carries the tongue, so how far the tip must rise to
+// reach the alveolar ridge depends on how open the jaw is: the tip (feature point 6.1) is placed
+// by solving FAPs 44 (raise) and 45 (thrust) on this face's rig. The deformation is affine in
+// them for a fixed jaw (translation, then the jaw's rotation), so two probes give it exactly.
+void addTongueFaps(const Face& face, const DeformRig& rig, const TongueState& tongue, FapFrame& faps) {
+    const FeaturePointId tipId{6, 1}, incisorId{9, 10};
+    if (!face.hasFeaturePoint(tipId) || !face.hasFeaturePoint(incisorId)) return;
+    if (!rig.fapDriven[43] || !rig.fapDriven[44]) return;  // FAPs 44 and 45
+    const auto tip = static_cast<uint32_t>(face.description.featurePointVertex[size_t(tipId.denseIndex())]);
+    // The alveolar ridge behind the upper incisors: about 0.42 MNS above the incisal edge (crown
+    // and gum) and 0.28 MNS behind it, 9 and 6 mm on an adult.
+    const float mns = face.fapu.unitSize(FapUnit::MNS) * 1024.f;
+    const Vec3 incisor = face.featurePoint(incisorId);
+    const float ridgeY = incisor.y + 0.42f * mns, ridgeZ = incisor.z - 0.28f * mns;
+
+    faps[44] = faps[45] = 0.f;
+    const Vec3 base = deformedVertex(rig, faps, tip);
+    constexpr float kProbe = 100.f;
+    FapFrame probe = faps;
+    probe[44] = kProbe;
+    const Vec3 perRaise = (deformedVertex(rig, probe, tip) - base) / kProbe;
+    probe = faps;
+    probe[45] = kProbe;
+    const Vec3 perThrust = (deformedVertex(rig, probe, tip) - base) / kProbe;
+    const float wantY = tongue.tipRaise * (ridgeY - base.y);
+    const float wantZ = tongue.tipBack * (ridgeZ - base.z);
+    const float det = perRaise.y * perThrust.z - perThrust.y * perRaise.z;
+    if (std::fabs(det) < 1e-12f) return;
+    faps[44] = (wantY * perThrust.z - perThrust.y * wantZ) / det;
+    faps[45] = (perRaise.y * wantZ - wantY * perRaise.z) / det;
+    // The body toward the palate: at most 0.3 MNS (6 mm on an adult).
+    if (rig.fapDriven[45]) faps[46] = tongue.bodyRaise * 0.3f * 1024.f;
+}
 }  // namespace
 
 Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
                               const Liveliness* liveliness, double timeS) {
     auto faps = lipFaps(face, rig, trajectory.evaluate(timeS));
     if (!faps) return faps.error();
+    addTongueFaps(face, rig, tongueAt(trajectory, timeS), faps.value());
     if (liveliness) liveliness->apply(timeS, faps.value());
     return faps;
 }
@@ -345,13 +388,12 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
         const double index = t * o.fps;
         if (o.slow == 1.0 && std::fabs(index - std::round(index)) < 1e-6 && size_t(std::lround(index)) < fr.faps.size())
             return fr.faps[size_t(std::lround(index))];
-        auto f = lipFaps(face, rig, tr.evaluate(t));
+        auto f = speechFapsAt(face, rig, tr, &liveliness, t);
         if (!f) {
             if (!frameFailed) frameError = f.error();
             frameFailed = true;
             return FapFrame{};
         }
-        liveliness.apply(t, f.value());
         return f.value();
     };
     if (o.captions != Captions::None) {

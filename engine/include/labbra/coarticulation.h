@@ -85,6 +85,21 @@ private:
 Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const std::vector<PhoneTarget>& table,
                                             const LipModel& model, const CoarticulationOptions& options = {});
 
+// The tongue of an utterance (the face has one, the lip data does not): how far the tip is raised
+// to its place, 0 (resting behind the lower incisors, carried by the jaw) to 1 (on the alveolar
+// ridge), how far back it goes (0..1 of the way to the ridge's depth), and how far the body rises
+// to the palate (0..1). Each phone with a TonguePlace pulls toward its place with a dominance
+// that is flat over its hold and falls off as a Gaussian as wide as half the phone, stronger for
+// the contact consonants than for the vowels (Cohen-Massaro, as for the lips); phones the
+// lips make (TonguePlace::Free) leave the tongue to their neighbours, so the tip of /ala/ stays
+// up through a following /m/ only as far as the vowels let it. A pure function of time.
+struct TongueState {
+    float tipRaise = 0.f;
+    float tipBack = 0.f;
+    float bodyRaise = 0.f;
+};
+TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double timeS);
+
 // The default lip model: `labbra fit` on the default synthetic corpus, embedded
 // (engine/data/italian/lip_model.json).
 Result<LipModel> italianLipModel();

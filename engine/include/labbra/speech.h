@@ -18,6 +18,17 @@ namespace labbra {
 enum class PhoneClass : uint8_t { Pause, Vowel, Glide, Consonant };
 // How the lips take part in a consonant (what coarticulation must respect).
 enum class LipPlace : uint8_t { None, Bilabial, Labiodental, Postalveolar /* protruded ʃ tʃ dʒ */, Other };
+// What the tongue does in a phone, as far as a viewer can see it through the open mouth
+// (italian.md: the apical /t d n l r/ are the tongue consonants a lip reader can catch).
+enum class TonguePlace : uint8_t {
+    Free,          // the lips make the phone; the tongue goes where its neighbours take it
+    Low,           // vowels and pauses: the tip rests behind the lower incisors
+    Apical,        // t d n l r: the tip on the alveolar ridge
+    Sibilant,      // s z ts dz: the tip close behind the upper incisors, grooved
+    Postalveolar,  // ʃ ʒ tʃ dʒ: the blade raised, the tip back
+    Palatal,       // ɲ ʎ j: the body on the hard palate, the tip down
+    Velar,         // k g ŋ w: the back raised, out of sight
+};
 
 struct PhoneInfo {
     std::string_view festival;  // Festival's name: "a1", "E", "tS", "J", "#"
@@ -26,6 +37,7 @@ struct PhoneInfo {
     LipPlace lipPlace = LipPlace::Other;
     bool stressed = false;
     std::string_view target;    // the row of engine/data/italian/targets.csv that gives its lips
+    TonguePlace tongue = TonguePlace::Free;
 };
 
 // Festival's 41 phones (stressed and unstressed vowels, glides, consonants, allophones
