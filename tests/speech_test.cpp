@@ -409,6 +409,17 @@ std::string violations(const ArticulatoryTrajectory& tr, double fps, double phas
 
 // Random Italian-like utterances with Festival's duration ranges (italian.md section 7):
 // syllables CV, CCV, CVC with geminates, homorganic clusters, and pauses.
+// Phones back to back from their durations (s).
+Alignment consecutivePhones(const std::vector<std::pair<const char*, double>>& phones) {
+    Alignment a;
+    double t = 0;
+    for (auto [p, d] : phones) {
+        a.phones.push_back({p, t, t + d});
+        t += d;
+    }
+    return a;
+}
+
 Alignment randomUtterance(std::mt19937& rng) {
     std::vector<std::string> consonants, vowels;
     for (const auto& p : labbra::italianPhones()) {
@@ -471,13 +482,8 @@ TEST(Coarticulation, GuaranteesHoldOnManyUtterancesForBothModels) {
 }
 
 TEST(Coarticulation, GeminatesAreOneGestureAndRoundingAnticipates) {
-    Alignment a;
-    double t = 0;
-    for (auto [p, d] : std::vector<std::pair<const char*, double>>{
-             {"#", 0.3}, {"a1", 0.1}, {"p", 0.07}, {"p", 0.07}, {"a", 0.08}, {"s", 0.07}, {"t", 0.06}, {"u1", 0.1}, {"#", 0.3}}) {
-        a.phones.push_back({p, t, t + d});
-        t += d;
-    }
+    const Alignment a = consecutivePhones(
+        {{"#", 0.3}, {"a1", 0.1}, {"p", 0.07}, {"p", 0.07}, {"a", 0.08}, {"s", 0.07}, {"t", 0.06}, {"u1", 0.1}, {"#", 0.3}});
     auto tr = labbra::coarticulate(a, table(), model());
     ASSERT_TRUE(tr) << tr.error().message;
     std::vector<std::string> labels;
@@ -776,13 +782,8 @@ TEST(SpeechOnTheFace, TheTongueTipReachesTheRidgeForApicalsAndRestsForBilabials)
     auto rig = labbra::buildRig(*face);
     ASSERT_TRUE(rig) << rig.error().message;
     // /'ala/ then /'apa/: the same vowels around a tongue consonant and a lip consonant.
-    Alignment a;
-    double t = 0;
-    for (auto [p, d] : std::vector<std::pair<const char*, double>>{
-             {"#", 0.3}, {"a1", 0.14}, {"l", 0.08}, {"a", 0.12}, {"#", 0.25}, {"a1", 0.14}, {"p", 0.09}, {"a", 0.12}, {"#", 0.3}}) {
-        a.phones.push_back({p, t, t + d});
-        t += d;
-    }
+    const Alignment a = consecutivePhones(
+        {{"#", 0.3}, {"a1", 0.14}, {"l", 0.08}, {"a", 0.12}, {"#", 0.25}, {"a1", 0.14}, {"p", 0.09}, {"a", 0.12}, {"#", 0.3}});
     auto tr = labbra::coarticulate(a, table(), model());
     ASSERT_TRUE(tr) << tr.error().message;
     const auto& fpv = face->description.featurePointVertex;
