@@ -268,36 +268,30 @@ int cmdExport(const std::vector<std::string>& args) {
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
         auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
+        // The next argument into `out`; false when there is none.
+        auto take = [&](std::string& out) {
+            const std::string* v = value();
+            if (v) out = *v;
+            return v != nullptr;
+        };
         double number = 0;
         if (a == "--gltf") {
-            const std::string* v = value();
-            if (!v) return fail("--gltf needs an output .glb");
-            options.output = *v;
+            if (!take(options.output)) return fail("--gltf needs an output .glb");
         } else if (a == "--web") {
-            const std::string* v = value();
-            if (!v) return fail("--web needs an output directory");
-            web.directory = *v;
+            if (!take(web.directory)) return fail("--web needs an output directory");
         } else if (a == "--audio") {
-            const std::string* v = value();
-            if (!v) return fail("--audio needs a WAV file");
-            audioPath = *v;
+            if (!take(audioPath)) return fail("--audio needs a WAV file");
         } else if (a == "--size") {
             const std::string* v = value();
             if (!v || !parseSize(*v, web.render.width, web.render.height)) return fail("--size expects WxH, e.g. 512x512");
         } else if (a == "--scene") {
             ++i;  // read by loadScene
         } else if (a == "--fap") {
-            const std::string* v = value();
-            if (!v) return fail("--fap needs a .fap file");
-            fapPath = *v;
+            if (!take(fapPath)) return fail("--fap needs a .fap file");
         } else if (a == "--face-description") {
-            const std::string* v = value();
-            if (!v) return fail("--face-description needs an output .json");
-            options.descriptionOutput = *v;
+            if (!take(options.descriptionOutput)) return fail("--face-description needs an output .json");
         } else if (a == "--say") {
-            const std::string* v = value();
-            if (!v) return fail("--say needs the Italian text");
-            speech.text = *v;
+            if (!take(speech.text)) return fail("--say needs the Italian text");
             haveSay = true;
         } else if (a == "--voice") {
             const std::string* v = value();
