@@ -40,13 +40,6 @@ struct ModelFacts {
     double valueMm = 0, fraction = 0.5, widthS = 0.06;
 };
 
-double kernelWidth(const LipExtremum& e) {
-    // The median of the three kernel widths: one kernel may be a wide baseline (rbf_fit.cpp).
-    std::array<double, 3> s = {e.kernels[0].sigmaS, e.kernels[1].sigmaS, e.kernels[2].sigmaS};
-    std::sort(s.begin(), s.end());
-    return std::clamp(s[1], 0.02, 0.12);
-}
-
 class ModelView {
 public:
     explicit ModelView(const LipModel& m) : model_(m) {}
@@ -75,7 +68,7 @@ public:
             const LipExtremum& e = at->second[static_cast<size_t>(group)];
             value += e.valueMm;
             fraction += e.fraction;
-            width += kernelWidth(e);
+            width += e.widthS();
             ++n;
         }
         if (n == 0) return f;
@@ -86,7 +79,7 @@ public:
         auto at = item->articulators.find(a);
         if (at == item->articulators.end()) return {};
         const LipExtremum& e = at->second[1];
-        return {true, e.valueMm, e.fraction, kernelWidth(e)};
+        return {true, e.valueMm, e.fraction, e.widthS()};
     }
     static double vowelOf(const LipItemModel* item, Articulator a, int group) {
         auto at = item->articulators.find(a);

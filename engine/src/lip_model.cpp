@@ -20,13 +20,13 @@ double kernelSum(const std::array<LipExtremum, 3>& extrema, const std::array<dou
     return f;
 }
 
-double medianWidthS(const LipExtremum& e) {
-    std::array<double, 3> s = {e.kernels[0].sigmaS, e.kernels[1].sigmaS, e.kernels[2].sigmaS};
+}  // namespace
+
+double LipExtremum::widthS() const {
+    std::array<double, 3> s = {kernels[0].sigmaS, kernels[1].sigmaS, kernels[2].sigmaS};
     std::sort(s.begin(), s.end());
     return std::clamp(s[1], 0.02, 0.12);
 }
-
-}  // namespace
 
 double LipModel::evaluate(std::string_view item, Articulator a, const std::array<double, 6>& seg, double t) const {
     auto it = items.find(item);
@@ -42,7 +42,7 @@ double LipModel::evaluate(std::string_view item, Articulator a, const std::array
     // values (valueMm): a 3x3 solve per call keeps this a pure function of t.
     std::array<std::array<double, 4>, 3> m{};
     std::array<double, 3> width{};
-    for (size_t g = 0; g < 3; ++g) width[g] = medianWidthS(extrema[g]);
+    for (size_t g = 0; g < 3; ++g) width[g] = extrema[g].widthS();
     for (size_t g = 0; g < 3; ++g) {
         for (size_t h = 0; h < 3; ++h) {
             const double d = centres[g] - centres[h];

@@ -97,8 +97,8 @@ Result<FapFrame> lipFaps(const Face& face, const DeformRig& rig, const Articulat
 }
 
 // Where the deformer puts one vertex for these FAPs (the CPU reference on that vertex alone).
-Vec3 deformedVertex(const DeformRig& rig, const FapFrame& faps, uint32_t vertex) {
-    std::vector<Vec3> positions(size_t(vertex) + 1);
+// `positions` is scratch space, at least vertex + 1 long; only its element `vertex` is written.
+Vec3 deformedVertex(const DeformRig& rig, const FapFrame& faps, uint32_t vertex, std::span<Vec3> positions) {
     deformPositions(rig, makeFrameData(rig, faps), positions, vertex, vertex + 1);
     return positions[vertex];
 }
@@ -120,14 +120,15 @@ void addTongueFaps(const Face& face, const DeformRig& rig, const TongueState& to
     const float ridgeY = incisor.y + 0.42f * mns, ridgeZ = incisor.z - 0.28f * mns;
 
     faps[44] = faps[45] = 0.f;
-    const Vec3 base = deformedVertex(rig, faps, tip);
+    std::vector<Vec3> scratch(size_t(tip) + 1);
+    const Vec3 base = deformedVertex(rig, faps, tip, scratch);
     constexpr float kProbe = 100.f;
     FapFrame probe = faps;
     probe[44] = kProbe;
-    const Vec3 perRaise = (deformedVertex(rig, probe, tip) - base) / kProbe;
+    const Vec3 perRaise = (deformedVertex(rig, probe, tip, scratch) - base) / kProbe;
     probe = faps;
     probe[45] = kProbe;
-    const Vec3 perThrust = (deformedVertex(rig, probe, tip) - base) / kProbe;
+    const Vec3 perThrust = (deformedVertex(rig, probe, tip, scratch) - base) / kProbe;
     const float wantY = tongue.tipRaise * (ridgeY - base.y);
     const float wantZ = tongue.tipBack * (ridgeZ - base.z);
     const float det = perRaise.y * perThrust.z - perThrust.y * perRaise.z;

@@ -20,6 +20,9 @@ struct LipExtremum {
     double fraction = 0.5;  // where the extremum falls in its acoustic segment (0..1)
     double valueMm = 0.0;   // the fitted curve at the extremum: the phone's target in this context
     std::array<LipKernel, 3> kernels;
+    // How wide the extremum's gesture is: the median of its three kernel widths (one kernel may
+    // be a wide baseline, rbf_fit.cpp), kept within 20-120 ms.
+    double widthS() const;
 };
 
 // One /V1 C V2/ item: per articulator, the kernels of its three extrema.
