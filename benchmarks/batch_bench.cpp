@@ -17,12 +17,26 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kSentences[] = {
-    "La pappa col pomodoro è buona.", "Il gatto dorme sul divano.", "Domani andremo al mare.", "Perché non vieni a cena?",
-    "Ventitré persone hanno visto la partita.", "Buongiorno a tutti.", "Ciao, come stai?", "La frutta fresca è più buona.",
-    "Mi piace leggere la sera.", "Il treno parte alle otto.", "Vorrei un caffè, per favore.", "Oggi piove a Padova.",
-    "La bambina gioca nel parco.", "Abbiamo comprato il pane.", "Il libro è sul tavolo.", "Fa freddo questa mattina.",
-    "Mia sorella vive a Milano.", "Chiudi la finestra, per piacere.", "Il cane abbaia ai passanti.", "Ci vediamo domani sera."};
+const char* kSentences[] = {"La pappa col pomodoro è buona.",
+                            "Il gatto dorme sul divano.",
+                            "Domani andremo al mare.",
+                            "Perché non vieni a cena?",
+                            "Ventitré persone hanno visto la partita.",
+                            "Buongiorno a tutti.",
+                            "Ciao, come stai?",
+                            "La frutta fresca è più buona.",
+                            "Mi piace leggere la sera.",
+                            "Il treno parte alle otto.",
+                            "Vorrei un caffè, per favore.",
+                            "Oggi piove a Padova.",
+                            "La bambina gioca nel parco.",
+                            "Abbiamo comprato il pane.",
+                            "Il libro è sul tavolo.",
+                            "Fa freddo questa mattina.",
+                            "Mia sorella vive a Milano.",
+                            "Chiudi la finestra, per piacere.",
+                            "Il cane abbaia ai passanti.",
+                            "Ci vediamo domani sera."};
 
 std::string jsonString(const std::string& s) {
     std::string out = "\"";
@@ -43,12 +57,15 @@ int main(int argc, char** argv) {
     fs::remove_all(work);
     fs::create_directories(work);
     std::string manifest;
-    for (int i = 0; i < 20; ++i) manifest += "{\"id\": \"s" + std::to_string(i + 1) + "\", \"text\": " + jsonString(kSentences[i]) + "}\n";
+    for (int i = 0; i < 20; ++i)
+        manifest += "{\"id\": \"s" + std::to_string(i + 1) + "\", \"text\": " + jsonString(kSentences[i]) + "}\n";
     std::ofstream(work / "twenty.jsonl") << manifest;
 
     std::ostringstream md;
-    md << "# Batch benchmark\n\n## 20 short sentences (default head, 512x512, supersample 2, 25 fps, MP4 + WAV + FAP + tracks + TextGrid)\n\n"
-       << "| workers | items | speech | wall | items per hour | speech per wall second | peak RSS |\n|---|---|---|---|---|---|---|\n";
+    md << "# Batch benchmark\n\n## 20 short sentences (default head, 512x512, supersample 2, 25 fps, MP4 + WAV + FAP + "
+          "tracks + TextGrid)\n\n"
+       << "| workers | items | speech | wall | items per hour | speech per wall second | peak RSS "
+          "|\n|---|---|---|---|---|---|---|\n";
     double itemsPerHour[3] = {0, 0, 0};
     for (int jobs : {1, 2}) {
         labbra::BatchOptions o;
@@ -57,21 +74,24 @@ int main(int argc, char** argv) {
         o.jobs = jobs;
         auto s = labbra::runBatch(o);
         if (!s || s->failed) {
-            std::fprintf(stderr, "batch_bench: %s\n", s ? s->failures.front().message.c_str() : s.error().message.c_str());
+            std::fprintf(stderr, "batch_bench: %s\n",
+                         s ? s->failures.front().message.c_str() : s.error().message.c_str());
             return 1;
         }
         itemsPerHour[jobs] = 3600.0 * s->rendered / s->wallS;
         char row[256];
-        std::snprintf(row, sizeof row, "| %d | %d | %.1f s | %.1f s | %.0f | %.2fx | %ld MiB |\n", jobs, s->rendered, s->audioS, s->wallS,
-                      itemsPerHour[jobs], s->audioS / s->wallS, labbra::bench::peakRssMb());
+        std::snprintf(row, sizeof row, "| %d | %d | %.1f s | %.1f s | %.0f | %.2fx | %ld MiB |\n", jobs, s->rendered,
+                      s->audioS, s->wallS, itemsPerHour[jobs], s->audioS / s->wallS, labbra::bench::peakRssMb());
         md << row;
         std::fputs(row, stdout);
     }
     char ratio[128];
-    std::snprintf(ratio, sizeof ratio, "\n2 workers / 1 worker: %.2fx the items per hour.\n", itemsPerHour[2] / itemsPerHour[1]);
+    std::snprintf(ratio, sizeof ratio, "\n2 workers / 1 worker: %.2fx the items per hour.\n",
+                  itemsPerHour[2] / itemsPerHour[1]);
     md << ratio;
 
-    md << "\n## One item against its length (1 worker)\n\n| words | speech | wall | wall per second of speech |\n|---|---|---|---|\n";
+    md << "\n## One item against its length (1 worker)\n\n| words | speech | wall | wall per second of speech "
+          "|\n|---|---|---|---|\n";
     for (int words : {2, 24, 150}) {
         std::string text;
         int n = 0;
@@ -86,15 +106,18 @@ int main(int argc, char** argv) {
         o.outputDir = (work / id).string();
         auto s = labbra::runBatch(o);
         if (!s || s->failed) {
-            std::fprintf(stderr, "batch_bench: %s\n", s ? s->failures.front().message.c_str() : s.error().message.c_str());
+            std::fprintf(stderr, "batch_bench: %s\n",
+                         s ? s->failures.front().message.c_str() : s.error().message.c_str());
             return 1;
         }
         char row[256];
-        std::snprintf(row, sizeof row, "| %d | %.1f s | %.1f s | %.2f s |\n", words, s->audioS, s->wallS, s->wallS / s->audioS);
+        std::snprintf(row, sizeof row, "| %d | %.1f s | %.1f s | %.2f s |\n", words, s->audioS, s->wallS,
+                      s->wallS / s->audioS);
         md << row;
         std::fputs(row, stdout);
     }
-    md << "\nWall times include starting Festival and building the default head and its Vulkan device (per worker, ~1-2 s), "
+    md << "\nWall times include starting Festival and building the default head and its Vulkan device (per worker, "
+          "~1-2 s), "
           "which the short items pay for in the first run.\n";
     if (!outPath.empty()) std::ofstream(outPath) << md.str();
     fs::remove_all(work);

@@ -44,8 +44,9 @@ int main(int argc, char** argv) {
         }
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         char line[256];
-        std::snprintf(line, sizeof line, "| %s | %.1f s | %.1f | %.3f mm | %.0f |\n", solver == labbra::fit::Solver::Lbfgs ? "LBFGS" : "BFGS",
-                      wall, curves / wall, std::sqrt(sq / double(n)), its / double(params));
+        std::snprintf(line, sizeof line, "| %s | %.1f s | %.1f | %.3f mm | %.0f |\n",
+                      solver == labbra::fit::Solver::Lbfgs ? "LBFGS" : "BFGS", wall, curves / wall,
+                      std::sqrt(sq / double(n)), its / double(params));
         md << line;
         std::fputs(line, stderr);
     }

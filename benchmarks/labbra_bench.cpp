@@ -15,9 +15,9 @@
 #include <thread>
 #include <vector>
 
-#include <spawn.h>
 #include <fcntl.h>
 #include <malloc.h>
+#include <spawn.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -162,9 +162,12 @@ int main(int argc, char** argv) {
     std::string cli = "build/labbra", outPath;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--quick") quick = true;
-        else if (a == "--labbra" && i + 1 < argc) cli = argv[++i];
-        else if (a == "--out" && i + 1 < argc) outPath = argv[++i];
+        if (a == "--quick")
+            quick = true;
+        else if (a == "--labbra" && i + 1 < argc)
+            cli = argv[++i];
+        else if (a == "--out" && i + 1 < argc)
+            outPath = argv[++i];
         else {
             std::fprintf(stderr, "usage: labbra_bench [--quick] [--labbra CLI] [--out FILE.md]\n");
             return 1;
@@ -176,7 +179,8 @@ int main(int argc, char** argv) {
     const double seconds = quick ? 4.0 : 10.0;
     const std::string mp4 = "/tmp/labbra_bench.mp4";
     std::ostringstream e2e;
-    e2e << "## End to end: `labbra render --demo " << seconds << "` to MP4 at 25 fps (a separate process, run first so "
+    e2e << "## End to end: `labbra render --demo " << seconds
+        << "` to MP4 at 25 fps (a separate process, run first so "
            "its peak RSS is its own)\n\n";
     e2e << "| size | supersample | wall | real-time factor | peak RSS |\n|---|---|---|---|---|\n";
     for (int ss : {1, 2}) {
@@ -186,8 +190,10 @@ int main(int argc, char** argv) {
             e2e << "| 512x512 | " << ss << " | failed (" << cli << " exit " << r.status << ") | | |\n";
             continue;
         }
-        e2e << "| 512x512 | " << ss << " | " << r.wallS << " s | " << seconds / r.wallS << "x | " << r.maxRssKb / 1024 << " MiB |\n";
-        std::fprintf(stderr, "end to end ss%d: %.1f s (%.2fx real time), %ld MiB\n", ss, r.wallS, seconds / r.wallS, r.maxRssKb / 1024);
+        e2e << "| 512x512 | " << ss << " | " << r.wallS << " s | " << seconds / r.wallS << "x | " << r.maxRssKb / 1024
+            << " MiB |\n";
+        std::fprintf(stderr, "end to end ss%d: %.1f s (%.2fx real time), %ld MiB\n", ss, r.wallS, seconds / r.wallS,
+                     r.maxRssKb / 1024);
     }
     std::remove(mp4.c_str());
     std::ostringstream md;
@@ -199,7 +205,8 @@ int main(int argc, char** argv) {
     // Without a Vulkan device the CPU paths are still measured; the GPU columns say why not.
     auto created = labbra::Renderer::create();
     labbra::Renderer* gpu = created ? created.value().get() : nullptr;
-    if (!gpu) std::fprintf(stderr, "no Vulkan device (%s): measuring the CPU paths only\n", created.error().message.c_str());
+    if (!gpu)
+        std::fprintf(stderr, "no Vulkan device (%s): measuring the CPU paths only\n", created.error().message.c_str());
     md << "# labbra benchmark results\n\n";
     md << "- CPU: " << cpuName() << ", " << threads << " hardware threads\n";
     md << "- Vulkan device: " << (gpu ? gpu->deviceName() : "none (" + created.error().message + ")") << "\n";
@@ -235,7 +242,8 @@ int main(int argc, char** argv) {
         {
             const labbra::gpu::FrameData data = labbra::makeFrameData(rig.value(), frame);
             row.positionsN = medianMs(r, [&] {
-                parallelFor(threads, rig->vertexCount, [&](uint32_t b, uint32_t e) { labbra::deformPositions(rig.value(), data, p, b, e); });
+                parallelFor(threads, rig->vertexCount,
+                            [&](uint32_t b, uint32_t e) { labbra::deformPositions(rig.value(), data, p, b, e); });
             });
         }
         if (gpu) {
@@ -252,7 +260,8 @@ int main(int argc, char** argv) {
             const auto deltas = denseDeltas(rig.value());
             std::vector<float> out(size_t(rig->vertexCount) * 3);
             row.denseCpu = medianMs(r, [&] {
-                parallelFor(threads, rig->vertexCount, [&](uint32_t b, uint32_t e) { denseMorph(rig.value(), deltas, frame, out, b, e); });
+                parallelFor(threads, rig->vertexCount,
+                            [&](uint32_t b, uint32_t e) { denseMorph(rig.value(), deltas, frame, out, b, e); });
             });
             if (gpu) {
                 if (auto st = gpu->setMorphTargets(deltas); !st) return 1;
@@ -261,26 +270,32 @@ int main(int argc, char** argv) {
         } else {
             row.denseMeasured = false;
         }
-        std::fprintf(stderr, "%s: %zu vertices: cpu1 %.2f ms, cpu%d %.2f ms, gpu %.2f ms, dense cpu %.2f ms, dense gpu %.2f ms\n",
-                     row.name.c_str(), row.vertices, row.cpu1, threads, row.cpuN, row.gpu, row.denseCpu, row.denseGpu);
+        std::fprintf(
+            stderr,
+            "%s: %zu vertices: cpu1 %.2f ms, cpu%d %.2f ms, gpu %.2f ms, dense cpu %.2f ms, dense gpu %.2f ms\n",
+            row.name.c_str(), row.vertices, row.cpu1, threads, row.cpuN, row.gpu, row.denseCpu, row.denseGpu);
         rows.push_back(row);
     }
     md << "## Deformation throughput (one FAP frame of the demo animation; sparse = positions + normals, "
           "dense morph targets = positions only)\n\n";
-    md << "| mesh | vertices | CPU 1 thread | CPU " << threads << " threads | of which positions | Vulkan compute | dense CPU "
-       << threads << " thr | dense Vulkan | CPU " << threads << "thr Mvert/s | sparse CPU " << threads
+    md << "| mesh | vertices | CPU 1 thread | CPU " << threads
+       << " threads | of which positions | Vulkan compute | dense CPU " << threads << " thr | dense Vulkan | CPU "
+       << threads << "thr Mvert/s | sparse CPU " << threads
        << "thr bandwidth | dense/sparse (CPU) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& r : rows) {
         char line[512];
-        std::snprintf(line, sizeof line,
-                      "| %s | %zu | %.2f ms | %.2f ms | %.2f ms | %s | %s | %s | %.0f | %.1f GB/s (%.0f %% of triad) | %s |\n",
-                      r.name.c_str(), r.vertices, r.cpu1, r.cpuN, r.positionsN,
-                      gpu ? (std::to_string(r.gpu).substr(0, 6) + " ms").c_str() : "no device",
-                      r.denseMeasured ? (std::to_string(r.denseCpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
-                      !gpu ? "no device" : r.denseMeasured ? (std::to_string(r.denseGpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
-                      double(r.vertices) / (r.cpuN * 1e3), r.sparseBytes / (r.cpuN * 1e6),
-                      100.0 * (r.sparseBytes / (r.cpuN * 1e6)) / bwN,
-                      r.denseMeasured ? (std::to_string(r.denseCpu / r.cpuN).substr(0, 4) + "x").c_str() : "-");
+        std::snprintf(
+            line, sizeof line,
+            "| %s | %zu | %.2f ms | %.2f ms | %.2f ms | %s | %s | %s | %.0f | %.1f GB/s (%.0f %% of triad) | %s |\n",
+            r.name.c_str(), r.vertices, r.cpu1, r.cpuN, r.positionsN,
+            gpu ? (std::to_string(r.gpu).substr(0, 6) + " ms").c_str() : "no device",
+            r.denseMeasured ? (std::to_string(r.denseCpu).substr(0, 6) + " ms").c_str() : "not run (memory)",
+            !gpu              ? "no device"
+            : r.denseMeasured ? (std::to_string(r.denseGpu).substr(0, 6) + " ms").c_str()
+                              : "not run (memory)",
+            double(r.vertices) / (r.cpuN * 1e3), r.sparseBytes / (r.cpuN * 1e6),
+            100.0 * (r.sparseBytes / (r.cpuN * 1e6)) / bwN,
+            r.denseMeasured ? (std::to_string(r.denseCpu / r.cpuN).substr(0, 4) + "x").c_str() : "-");
         md << line;
     }
     md << "\nBandwidth counts the compulsory bytes of each path (rig data read once, positions and "
@@ -289,20 +304,21 @@ int main(int argc, char** argv) {
     // Render throughput (the default head: compute deformation + raster + readback).
     auto rig0 = labbra::buildRig(face0.value());
     if (gpu) {
-    labbra::Renderer& renderer = *gpu;
-    if (auto st = renderer.setMesh(face0->mesh); !st) return 1;
-    if (auto st = renderer.setRig(rig0.value()); !st) return 1;
-    md << "## Render throughput (default head, deformation + raster + readback)\n\n| size | supersample | ms/frame | fps |\n|---|---|---|---|\n";
-    for (int size : {512, 1024})
-        for (int ss : {1, 2}) {
-            labbra::RenderOptions o;
-            o.width = o.height = size;
-            o.supersample = ss;
-            const double ms = medianMs(quick ? 5 : 10, [&] { (void)renderer.renderFrame(frame, o); });
-            md << "| " << size << "x" << size << " | " << ss << " | " << ms << " | " << 1000.0 / ms << " |\n";
-            std::fprintf(stderr, "render %dx%d ss%d: %.1f ms\n", size, size, ss, ms);
-        }
-    md << "\n";
+        labbra::Renderer& renderer = *gpu;
+        if (auto st = renderer.setMesh(face0->mesh); !st) return 1;
+        if (auto st = renderer.setRig(rig0.value()); !st) return 1;
+        md << "## Render throughput (default head, deformation + raster + readback)\n\n| size | supersample | ms/frame "
+              "| fps |\n|---|---|---|---|\n";
+        for (int size : {512, 1024})
+            for (int ss : {1, 2}) {
+                labbra::RenderOptions o;
+                o.width = o.height = size;
+                o.supersample = ss;
+                const double ms = medianMs(quick ? 5 : 10, [&] { (void)renderer.renderFrame(frame, o); });
+                md << "| " << size << "x" << size << " | " << ss << " | " << ms << " | " << 1000.0 / ms << " |\n";
+                std::fprintf(stderr, "render %dx%d ss%d: %.1f ms\n", size, size, ss, ms);
+            }
+        md << "\n";
     }
 
     md << e2e.str() << "\n";

@@ -8,7 +8,6 @@
 #include <sstream>
 #include <string>
 
-
 #include "bench_support.h"
 #include "labbra/lipreading.h"
 
@@ -21,7 +20,8 @@ int main(int argc, char** argv) {
         if (std::string(argv[i]) == "--out") outPath = argv[i + 1];
     std::ostringstream md;
     md << "# Lip-reading evaluation benchmark\n\n"
-       << "| run | stimuli | frames rendered and read | wall | ms per frame | peak RSS | front: correct | p b m vs rest | f v vs rest |\n"
+       << "| run | stimuli | frames rendered and read | wall | ms per frame | peak RSS | front: correct | p b m vs "
+          "rest | f v vs rest |\n"
        << "|---|---|---|---|---|---|---|---|---|\n";
     std::string device;
     for (int run = 0; run < 2; ++run) {
@@ -38,14 +38,15 @@ int main(int argc, char** argv) {
         const labbra::LipreadingCondition& front = report->conditions.front();
         char row[512];
         std::snprintf(row, sizeof row, "| %s | %d | %d | %.1f s | %.1f | %ld MiB | %.1f %% | %.1f %% | %.1f %% |\n",
-                      run == 0 ? "full (5 conditions)" : "front view only", report->stimuli, report->framesRendered, wall,
-                      1000.0 * wall / report->framesRendered, peakRssMb(), 100 * front.accuracy, 100 * front.bilabialVsRest.accuracy,
-                      100 * front.labiodentalVsRest.accuracy);
+                      run == 0 ? "full (5 conditions)" : "front view only", report->stimuli, report->framesRendered,
+                      wall, 1000.0 * wall / report->framesRendered, peakRssMb(), 100 * front.accuracy,
+                      100 * front.bilabialVsRest.accuracy, 100 * front.labiodentalVsRest.accuracy);
         md << row;
         std::fputs(row, stdout);
     }
     md << "\nDevice: " << device << ". Wall time includes Festival (both voices), the stimuli, the renders "
-       << "(512x512 and 128x128, supersample 2), the reader and the classifier. Peak RSS is the process's, cumulative.\n";
+       << "(512x512 and 128x128, supersample 2), the reader and the classifier. Peak RSS is the process's, "
+          "cumulative.\n";
     if (!outPath.empty()) {
         std::ofstream out(outPath);
         out << md.str();

@@ -10,7 +10,6 @@
 #include <sstream>
 #include <string>
 
-
 #include "bench_support.h"
 #include "labbra/coarticulation.h"
 #include "labbra/festival.h"
@@ -32,7 +31,8 @@ int main(int argc, char** argv) {
     for (int i = 1; i + 1 < argc; ++i)
         if (std::string(argv[i]) == "--out") outPath = argv[i + 1];
     const char* sentences[] = {"La pappa col pomodoro è buona.", "Il gatto dorme sul divano, vicino alla finestra.",
-                               "Domani andremo al mare con gli amici di Francesca.", "Perché non vieni a cena da noi stasera?",
+                               "Domani andremo al mare con gli amici di Francesca.",
+                               "Perché non vieni a cena da noi stasera?",
                                "Ventitré persone hanno visto la partita allo stadio."};
     std::string text;
     int words = 0;
@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
         return 1;
     }
     const double speechS = spoken->audio.durationS(), synthS = seconds(t);
-    std::snprintf(row, sizeof row, "| synthesis, 2,000 words (%d utterances, %.0f s of speech) | %.2f s | %.0fx real time | %ld MB |\n",
+    std::snprintf(row, sizeof row,
+                  "| synthesis, 2,000 words (%d utterances, %.0f s of speech) | %.2f s | %.0fx real time | %ld MB |\n",
                   spoken->utterances, speechS, synthS, speechS / synthS, peakRssMb());
     md << row;
 
@@ -79,8 +80,8 @@ int main(int argc, char** argv) {
         if (!tr) return 1;
         const double s = seconds(t);
         std::snprintf(row, sizeof row, "| coarticulation, %s (%zu phones) | %.2f s | %.0fx real time | %ld MB |\n",
-                      m == labbra::CoarticulationModel::Rbf ? "rbf" : "cohen-massaro", spoken->alignment.phones.size(), s, speechS / s,
-                      peakRssMb());
+                      m == labbra::CoarticulationModel::Rbf ? "rbf" : "cohen-massaro", spoken->alignment.phones.size(),
+                      s, speechS / s, peakRssMb());
         md << row;
         if (m == labbra::CoarticulationModel::Rbf) trajectory = std::move(tr.value());
     }
@@ -100,7 +101,8 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(dir);
     for (int ss : {1, 2}) {
         labbra::SayOptions o;
-        o.text = "Nel mezzo del cammin di nostra vita mi ritrovai per una selva oscura, ché la diritta via era smarrita.";
+        o.text =
+            "Nel mezzo del cammin di nostra vita mi ritrovai per una selva oscura, ché la diritta via era smarrita.";
         o.output = (dir / "sentence.mp4").string();
         o.render.width = o.render.height = 512;
         o.render.supersample = ss;
@@ -111,8 +113,10 @@ int main(int argc, char** argv) {
             return 1;
         }
         const double s = seconds(t);
-        std::snprintf(row, sizeof row, "| say to MP4, one sentence (%.1f s), 512x512, supersample %d | %.2f s | %.2fx real time | %ld MB |\n",
-                      summary->audioS, ss, s, summary->audioS / s, peakRssMb());
+        std::snprintf(
+            row, sizeof row,
+            "| say to MP4, one sentence (%.1f s), 512x512, supersample %d | %.2f s | %.2fx real time | %ld MB |\n",
+            summary->audioS, ss, s, summary->audioS / s, peakRssMb());
         md << row;
     }
     std::filesystem::remove_all(dir);

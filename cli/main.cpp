@@ -3,10 +3,10 @@
 // non-zero exit code.
 #include <chrono>
 #include <cmath>
-#include <functional>
 #include <cstdio>
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
+#include <functional>
 #include <iostream>
 #include <string>
 #include <string_view>
@@ -179,27 +179,36 @@ int cmdSay(const std::vector<std::string>& args) {
             options.render.view = *view;
         } else if (a == "--size") {
             const std::string* v = value();
-            if (!v || !parseSize(*v, options.render.width, options.render.height)) return fail("--size expects WxH, e.g. 512x512");
+            if (!v || !parseSize(*v, options.render.width, options.render.height))
+                return fail("--size expects WxH, e.g. 512x512");
         } else if (a == "--supersample") {
             if (!parseNumber(value(), 1, 4, number)) return fail("--supersample expects 1, 2, 3 or 4");
             options.render.supersample = int(number);
         } else if (a == "--model") {
             const std::string* v = value();
-            if (v && *v == "rbf") options.coarticulation.model = labbra::CoarticulationModel::Rbf;
-            else if (v && *v == "cohen-massaro") options.coarticulation.model = labbra::CoarticulationModel::CohenMassaro;
-            else return fail("--model must be rbf or cohen-massaro");
+            if (v && *v == "rbf")
+                options.coarticulation.model = labbra::CoarticulationModel::Rbf;
+            else if (v && *v == "cohen-massaro")
+                options.coarticulation.model = labbra::CoarticulationModel::CohenMassaro;
+            else
+                return fail("--model must be rbf or cohen-massaro");
         } else if (a == "--slow") {
-            if (!parseNumber(value(), 0.1, 1.0, number)) return fail("--slow expects a fraction of the normal speed in [0.1, 1], e.g. 0.5");
+            if (!parseNumber(value(), 0.1, 1.0, number))
+                return fail("--slow expects a fraction of the normal speed in [0.1, 1], e.g. 0.5");
             options.slow = number;
         } else if (a == "--captions") {
             const std::string* v = value();
-            if (v && *v == "phones") options.captions = labbra::Captions::Phones;
-            else if (v && *v == "words") options.captions = labbra::Captions::Words;
-            else return fail("--captions must be phones or words");
+            if (v && *v == "phones")
+                options.captions = labbra::Captions::Phones;
+            else if (v && *v == "words")
+                options.captions = labbra::Captions::Words;
+            else
+                return fail("--captions must be phones or words");
         } else if (a == "--still") {
             options.still = true;
         } else if (a == "--seed") {
-            if (!parseNumber(value(), 0, 4294967295.0, number) || number != double(uint32_t(number))) return fail("--seed expects a whole number");
+            if (!parseNumber(value(), 0, 4294967295.0, number) || number != double(uint32_t(number)))
+                return fail("--seed expects a whole number");
             options.liveliness.seed = uint32_t(number);
         } else if (a == "--validate") {
             options.validation = true;
@@ -210,7 +219,10 @@ int cmdSay(const std::vector<std::string>& args) {
         } else if (a == "--fap" || a == "--tracks" || a == "--wav" || a == "--textgrid") {
             const std::string* v = value();
             if (!v) return fail(a + " needs a file name");
-            (a == "--fap" ? options.fapPath : a == "--tracks" ? options.tracksPath : a == "--wav" ? options.wavPath : options.textGridPath) = *v;
+            (a == "--fap"      ? options.fapPath
+             : a == "--tracks" ? options.tracksPath
+             : a == "--wav"    ? options.wavPath
+                               : options.textGridPath) = *v;
         } else if (a == "--align") {
             if (i + 2 >= args.size()) return fail("--align needs AUDIO.wav and PHONES.(TextGrid|segs|pho|lab)");
             options.alignAudioPath = args[++i];
@@ -243,14 +255,15 @@ int cmdSay(const std::vector<std::string>& args) {
     options.onProgress = progressBar();
     if (isatty(2))
         std::fprintf(stderr, "labbra: %s, coarticulating, converting to FAPs...\n",
-                     options.alignPath.empty() ? ("synthesising with Festival (voice " + options.festival.voice + ")").c_str()
-                                               : ("reading " + options.alignPath).c_str());
+                     options.alignPath.empty()
+                         ? ("synthesising with Festival (voice " + options.festival.voice + ")").c_str()
+                         : ("reading " + options.alignPath).c_str());
     auto summary = labbra::say(options);
     if (!summary) return fail(summary.error().message);
     for (const std::string& w : summary->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
     std::printf("said %d phones in %d utterance%s: %.2f s of audio, %d frames at %g fps (%.2f s) in %.1f s (%s)\n",
-                summary->phones, summary->utterances, summary->utterances == 1 ? "" : "s", summary->audioS, summary->frames,
-                options.fps, summary->videoS, summary->wallS, summary->deviceName.c_str());
+                summary->phones, summary->utterances, summary->utterances == 1 ? "" : "s", summary->audioS,
+                summary->frames, options.fps, summary->videoS, summary->wallS, summary->deviceName.c_str());
     for (const std::string& f : summary->written) std::printf("wrote %s\n", f.c_str());
     return 0;
 }
@@ -283,7 +296,8 @@ int cmdExport(const std::vector<std::string>& args) {
             if (!take(audioPath)) return fail("--audio needs a WAV file");
         } else if (a == "--size") {
             const std::string* v = value();
-            if (!v || !parseSize(*v, web.render.width, web.render.height)) return fail("--size expects WxH, e.g. 512x512");
+            if (!v || !parseSize(*v, web.render.width, web.render.height))
+                return fail("--size expects WxH, e.g. 512x512");
         } else if (a == "--scene") {
             ++i;  // read by loadScene
         } else if (a == "--fap") {
@@ -313,7 +327,8 @@ int cmdExport(const std::vector<std::string>& args) {
     if (int(!fapPath.empty()) + int(haveSay) + int(!animationPath.empty()) > 1)
         return fail("export: give one of --fap STREAM.fap, --say TEXT or ANIMATION.json (or none: the neutral face)");
     if (options.output.empty() && web.directory.empty()) return fail("export: --gltf OUT.glb or --web DIR is required");
-    if (!audioPath.empty() && fapPath.empty() && animationPath.empty()) return fail("export: --audio goes with --fap or an animation (--say makes its own)");
+    if (!audioPath.empty() && fapPath.empty() && animationPath.empty())
+        return fail("export: --audio goes with --fap or an animation (--say makes its own)");
     auto face = labbra::loadFace("");
     if (!face) return fail(face.error().message);
     auto rig = labbra::buildRig(*face);
@@ -331,7 +346,8 @@ int cmdExport(const std::vector<std::string>& args) {
         web.articulation = spoken->frames.articulation;
         if (!options.output.empty()) {
             wavPath = std::filesystem::path(options.output).replace_extension(".wav").string();
-            if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st) return fail(st.error().message);
+            if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st)
+                return fail(st.error().message);
         }
     } else if (!fapPath.empty() || !animationPath.empty()) {
         labbra::FapAnimation animation;
@@ -370,15 +386,20 @@ int cmdExport(const std::vector<std::string>& args) {
         if (web.frames.empty()) web.frames.push_back({});  // the neutral face, still
         auto player = labbra::exportWebPlayer(*face, *rig, web);
         if (!player) return fail(player.error().message);
-        std::printf("wrote %s/: a web player (%zu files, %.1f s, %d morph targets; serve it, e.g. python3 -m http.server -d %s)\n",
-                    web.directory.c_str(), player->written.size(), player->durationS, player->gltf.morphTargets, web.directory.c_str());
+        std::printf(
+            "wrote %s/: a web player (%zu files, %.1f s, %d morph targets; serve it, e.g. python3 -m http.server -d "
+            "%s)\n",
+            web.directory.c_str(), player->written.size(), player->durationS, player->gltf.morphTargets,
+            web.directory.c_str());
         if (options.output.empty()) return 0;
     }
     auto summary = labbra::exportGltf(*face, *rig, options);
     if (!summary) return fail(summary.error().message);
-    std::printf("wrote %s: %d vertices, %d morph targets, %d frames at %g fps, %.1f MB; morph animation within %.3f mm of the engine\n",
-                options.output.c_str(), summary->vertices, summary->morphTargets, summary->frames, options.fps,
-                double(summary->bytes) / 1e6, summary->maxErrorMm);
+    std::printf(
+        "wrote %s: %d vertices, %d morph targets, %d frames at %g fps, %.1f MB; morph animation within %.3f mm of the "
+        "engine\n",
+        options.output.c_str(), summary->vertices, summary->morphTargets, summary->frames, options.fps,
+        double(summary->bytes) / 1e6, summary->maxErrorMm);
     if (!wavPath.empty()) std::printf("wrote %s\n", wavPath.c_str());
     return 0;
 }
@@ -403,15 +424,17 @@ int cmdRender(const std::vector<std::string>& args) {
             double seconds = 0.0;
             try {
                 seconds = v ? std::stod(*v) : 0.0;
-            } catch (...) {
-            }
+            } catch (...) {}
             if (!(seconds > 0.0 && seconds <= 3600.0)) return fail("--demo expects a duration in seconds (0, 3600]");
             animation = labbra::demoAnimation(seconds);
         } else if (a == "--layout") {
             const std::string* v = value();
-            if (v && *v == "single") options.layout = labbra::Layout::Single;
-            else if (v && *v == "side-by-side") options.layout = labbra::Layout::SideBySide;
-            else return fail("--layout must be single or side-by-side");
+            if (v && *v == "single")
+                options.layout = labbra::Layout::Single;
+            else if (v && *v == "side-by-side")
+                options.layout = labbra::Layout::SideBySide;
+            else
+                return fail("--layout must be single or side-by-side");
         } else if (a == "--view") {
             const std::string* v = value();
             auto view = v ? labbra::parseView(*v) : std::nullopt;
@@ -419,7 +442,8 @@ int cmdRender(const std::vector<std::string>& args) {
             options.render.view = *view;
         } else if (a == "--size") {
             const std::string* v = value();
-            if (!v || !parseSize(*v, options.render.width, options.render.height)) return fail("--size expects WxH, e.g. 512x512");
+            if (!v || !parseSize(*v, options.render.width, options.render.height))
+                return fail("--size expects WxH, e.g. 512x512");
         } else if (a == "--supersample") {
             const std::string* v = value();
             try {
@@ -431,8 +455,7 @@ int cmdRender(const std::vector<std::string>& args) {
             const std::string* v = value();
             try {
                 fps = v ? std::stod(*v) : 0.0;
-            } catch (...) {
-            }
+            } catch (...) {}
             if (!(fps > 0.0 && fps <= 1000.0)) return fail("--fps expects a frame rate in (0, 1000]");
         } else if (a == "--audio") {
             const std::string* v = value();
@@ -452,7 +475,8 @@ int cmdRender(const std::vector<std::string>& args) {
                 // An MPEG-4 FAP stream: visemes and expressions resolve on the face it plays on.
                 auto stream = labbra::parseFapStream(*text, a);
                 if (!stream) return fail(stream.error().message);
-                auto setup = labbra::makeFaceRenderer(options.zonesPath, std::find(args.begin(), args.end(), "--validate") != args.end());
+                auto setup = labbra::makeFaceRenderer(options.zonesPath,
+                                                      std::find(args.begin(), args.end(), "--validate") != args.end());
                 if (!setup) return fail(setup.error().message);
                 auto highLevel = labbra::defaultHighLevelFaps(setup->face, setup->rig);
                 if (!highLevel) return fail(highLevel.error().message);
@@ -537,7 +561,8 @@ int cmdPose(const std::vector<std::string>& args) {
         } else if (a == "--look-at") {
             const std::string* v = next("--look-at");
             float x = 0, y = 0, z = 0;
-            if (!v || std::sscanf(v->c_str(), "%f,%f,%f", &x, &y, &z) != 3) return fail("--look-at expects X,Y,Z in mm");
+            if (!v || std::sscanf(v->c_str(), "%f,%f,%f", &x, &y, &z) != 3)
+                return fail("--look-at expects X,Y,Z in mm");
             options.render.lookAtMm = {x, y, z};
         } else if (a == "--zones") {
             const std::string* v = next("--zones");
@@ -571,8 +596,10 @@ int cmdPose(const std::vector<std::string>& args) {
 int cmdFaps(const std::vector<std::string>& args) {
     bool asJson = false;
     for (const auto& a : args) {
-        if (a == "--json") asJson = true;
-        else return fail("faps: unknown argument '" + a + "'");
+        if (a == "--json")
+            asJson = true;
+        else
+            return fail("faps: unknown argument '" + a + "'");
     }
     auto face = labbra::makeDefaultHead();
     if (!face) return fail(face.error().message);
@@ -587,7 +614,8 @@ int cmdFaps(const std::vector<std::string>& args) {
             row["unit"] = labbra::toString(f.unit);
             row["bidirectional"] = f.bidirectional;
             row["direction"] = labbra::toString(f.direction);
-            row["feature_point"] = f.featurePoint.valid() ? nlohmann::json(f.featurePoint.toString()) : nlohmann::json(nullptr);
+            row["feature_point"] =
+                f.featurePoint.valid() ? nlohmann::json(f.featurePoint.toString()) : nlohmann::json(nullptr);
             row["quantiser_step"] = f.quantiserStep;
             row["description"] = f.description;
             row["implemented"] = face->implementsFap(f.number);
@@ -661,16 +689,25 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
         const std::string& a = args[i];
         auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
         const std::string* v = nullptr;
-        if (a == "--corpus" && (v = value())) corpusDir = *v;
-        else if ((a == "-o" || a == "--output") && (v = value())) modelPath = *v;
-        else if (a == "--plot" && (v = value())) plotDir = *v;
-        else if (a == "--report" && (v = value())) reportPath = *v;
-        else if (a == "--write-corpus" && (v = value())) writeCorpus = *v;
+        if (a == "--corpus" && (v = value()))
+            corpusDir = *v;
+        else if ((a == "-o" || a == "--output") && (v = value()))
+            modelPath = *v;
+        else if (a == "--plot" && (v = value()))
+            plotDir = *v;
+        else if (a == "--report" && (v = value()))
+            reportPath = *v;
+        else if (a == "--write-corpus" && (v = value()))
+            writeCorpus = *v;
         else if (a == "--solver" && (v = value())) {
-            if (*v == "lbfgs") options.solver = labbra::fit::Solver::Lbfgs;
-            else if (*v == "bfgs") options.solver = labbra::fit::Solver::Bfgs;
-            else return fail("--solver must be lbfgs or bfgs");
-        } else return fail("fit: unknown or incomplete argument '" + a + "'");
+            if (*v == "lbfgs")
+                options.solver = labbra::fit::Solver::Lbfgs;
+            else if (*v == "bfgs")
+                options.solver = labbra::fit::Solver::Bfgs;
+            else
+                return fail("--solver must be lbfgs or bfgs");
+        } else
+            return fail("fit: unknown or incomplete argument '" + a + "'");
     }
     labbra::fit::initializeCeresLogging(argv0);
     std::vector<labbra::fit::VcvItem> items;
@@ -691,7 +728,9 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
         std::error_code ec;
         std::filesystem::create_directories(writeCorpus, ec);
         for (const auto& item : items)
-            if (auto st = labbra::writeTextFile(writeCorpus + "/" + fileSafe(item.name) + ".vcv", labbra::fit::writeVcvRecording(item)); !st)
+            if (auto st = labbra::writeTextFile(writeCorpus + "/" + fileSafe(item.name) + ".vcv",
+                                                labbra::fit::writeVcvRecording(item));
+                !st)
                 return fail(st.error().message);
     }
     const auto start = std::chrono::steady_clock::now();
@@ -706,10 +745,12 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
     for (const auto& f : fits) curves += f.parameters.size() * items.front().repetitions.size();
     const std::string report = labbra::fit::reportJson(fits, items);
     const auto parsed = nlohmann::json::parse(report);
-    std::printf("fitted %zu items (%zu curves) in %.2f s (%.0f curves/s), overall RMS %.3f mm, max %.3f mm\n", fits.size(),
-                curves, seconds, curves / seconds, parsed["rms_mm"].get<double>(), parsed["max_abs_mm"].get<double>());
+    std::printf("fitted %zu items (%zu curves) in %.2f s (%.0f curves/s), overall RMS %.3f mm, max %.3f mm\n",
+                fits.size(), curves, seconds, curves / seconds, parsed["rms_mm"].get<double>(),
+                parsed["max_abs_mm"].get<double>());
     if (!modelPath.empty()) {
-        if (auto st = labbra::writeTextFile(modelPath, labbra::fit::modelJson(fits, items)); !st) return fail(st.error().message);
+        if (auto st = labbra::writeTextFile(modelPath, labbra::fit::modelJson(fits, items)); !st)
+            return fail(st.error().message);
         std::printf("wrote %s\n", modelPath.c_str());
     }
     if (!reportPath.empty()) {
@@ -725,8 +766,10 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
                 if (pf.articulator != labbra::Articulator::LH && pf.articulator != labbra::Articulator::LW &&
                     pf.articulator != labbra::Articulator::UP && pf.articulator != labbra::Articulator::LP)
                     continue;
-                const std::string path = plotDir + "/" + fileSafe(items[i].name) + "_" + std::string(labbra::toString(pf.articulator)) + ".svg";
-                if (auto st = labbra::writeTextFile(path, labbra::fit::plotSvg(items[i], pf)); !st) return fail(st.error().message);
+                const std::string path = plotDir + "/" + fileSafe(items[i].name) + "_" +
+                                         std::string(labbra::toString(pf.articulator)) + ".svg";
+                if (auto st = labbra::writeTextFile(path, labbra::fit::plotSvg(items[i], pf)); !st)
+                    return fail(st.error().message);
                 ++written;
             }
         std::printf("wrote %zu figures to %s\n", written, plotDir.c_str());
@@ -752,7 +795,9 @@ bool parseShard(const std::string& text, int& index, int& count) {
     if (slash == std::string::npos) return false;
     double i = 0, n = 0;
     const std::string a = text.substr(0, slash), b = text.substr(slash + 1);
-    if (!parseNumber(&a, 1, 100000, i) || !parseNumber(&b, 1, 100000, n) || i != std::floor(i) || n != std::floor(n) || i > n) return false;
+    if (!parseNumber(&a, 1, 100000, i) || !parseNumber(&b, 1, 100000, n) || i != std::floor(i) || n != std::floor(n) ||
+        i > n)
+        return false;
     index = int(i), count = int(n);
     return true;
 }
@@ -766,27 +811,38 @@ int cmdBatch(const std::vector<std::string>& args, const char* argv0) {
         auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
         const std::string* v = nullptr;
         double number = 0;
-        if ((a == "-o" || a == "--output") && (v = value())) options.outputDir = *v;
-        else if (a == "--slurm-script") script = true;
+        if ((a == "-o" || a == "--output") && (v = value()))
+            options.outputDir = *v;
+        else if (a == "--slurm-script")
+            script = true;
         else if (a == "--jobs") {
-            if (!parseNumber(value(), 1, 64, number) || number != std::floor(number)) return fail("--jobs takes a whole number 1-64");
+            if (!parseNumber(value(), 1, 64, number) || number != std::floor(number))
+                return fail("--jobs takes a whole number 1-64");
             options.jobs = int(number);
         } else if (a == "--shard") {
             v = value();
             if (!v || !parseShard(*v, options.shardIndex, options.shardCount))
                 return fail("--shard takes I/N with 1 <= I <= N (shard I of N, counted from 1)");
         } else if (a == "--shards") {
-            if (!parseNumber(value(), 1, 100000, number) || number != std::floor(number)) return fail("--shards takes a whole number 1-100000");
+            if (!parseNumber(value(), 1, 100000, number) || number != std::floor(number))
+                return fail("--shards takes a whole number 1-100000");
             slurm.shards = int(number);
         } else if (a == "--cpus") {
-            if (!parseNumber(value(), 1, 256, number) || number != std::floor(number)) return fail("--cpus takes a whole number 1-256");
+            if (!parseNumber(value(), 1, 256, number) || number != std::floor(number))
+                return fail("--cpus takes a whole number 1-256");
             slurm.cpusPerTask = int(number);
-        } else if (a == "--partition" && (v = value())) slurm.partition = *v;
-        else if (a == "--time" && (v = value())) slurm.time = *v;
-        else if (a == "--mem" && (v = value())) slurm.memory = *v;
-        else if (a == "--validate") options.validation = true;
-        else if (!a.empty() && a[0] != '-' && options.manifestPath.empty()) options.manifestPath = a;
-        else return fail("batch: unknown or incomplete argument '" + a + "'");
+        } else if (a == "--partition" && (v = value()))
+            slurm.partition = *v;
+        else if (a == "--time" && (v = value()))
+            slurm.time = *v;
+        else if (a == "--mem" && (v = value()))
+            slurm.memory = *v;
+        else if (a == "--validate")
+            options.validation = true;
+        else if (!a.empty() && a[0] != '-' && options.manifestPath.empty())
+            options.manifestPath = a;
+        else
+            return fail("batch: unknown or incomplete argument '" + a + "'");
     }
     if (script) {
         slurm.manifestPath = options.manifestPath;
@@ -812,22 +868,25 @@ int cmdBatch(const std::vector<std::string>& args, const char* argv0) {
         const double left = p.itemsPerS > 0 ? (p.total - finished) / p.itemsPerS : 0.0;
         const int width = 30, filled = p.total ? width * finished / p.total : width;
         std::fprintf(stderr, "\r[%s%s] %d/%d items (%d done, %d failed, %d already complete)  %.2f items/s  %s left ",
-                     std::string(size_t(filled), '#').c_str(), std::string(size_t(width - filled), '.').c_str(), finished, p.total, p.done,
-                     p.failed, p.skipped, p.itemsPerS, formatDuration(left).c_str());
+                     std::string(size_t(filled), '#').c_str(), std::string(size_t(width - filled), '.').c_str(),
+                     finished, p.total, p.done, p.failed, p.skipped, p.itemsPerS, formatDuration(left).c_str());
         if (finished == p.total) std::fputc('\n', stderr);
     };
     auto summary = labbra::runBatch(options);
     if (!summary) return fail(summary.error().message);
     for (const auto& f : summary->failures) std::fprintf(stderr, "labbra: %s\n", f.message.c_str());
-    std::printf("batch: %d items in this shard (%d of %d), %d rendered, %d already complete, %d failed; %.1f s of speech in %.1f s\n",
-                summary->items, options.shardIndex, options.shardCount, summary->rendered, summary->skipped, summary->failed,
-                summary->audioS, summary->wallS);
+    std::printf(
+        "batch: %d items in this shard (%d of %d), %d rendered, %d already complete, %d failed; %.1f s of speech in "
+        "%.1f s\n",
+        summary->items, options.shardIndex, options.shardCount, summary->rendered, summary->skipped, summary->failed,
+        summary->audioS, summary->wallS);
     std::printf("wrote %s\nwrote %s\n", summary->indexPath.c_str(), summary->failuresPath.c_str());
     return summary->failed > 0 ? 2 : 0;
 }
 
 int cmdEvaluate(const std::vector<std::string>& args) {
-    if (args.empty() || args[0] != "lipreading") return fail("evaluate: the evaluation to run is 'lipreading' (labbra evaluate lipreading ...)");
+    if (args.empty() || args[0] != "lipreading")
+        return fail("evaluate: the evaluation to run is 'lipreading' (labbra evaluate lipreading ...)");
     labbra::LipreadingOptions options;
     labbra::LipreadingOutputs outputs;
     for (size_t i = 1; i < args.size(); ++i) {
@@ -835,25 +894,36 @@ int cmdEvaluate(const std::vector<std::string>& args) {
         auto value = [&]() -> const std::string* { return i + 1 < args.size() ? &args[++i] : nullptr; };
         const std::string* v = nullptr;
         double number = 0;
-        if ((a == "-o" || a == "--output") && (v = value())) outputs.directory = *v;
-        else if (a == "--report" && (v = value())) outputs.reportPath = *v;
-        else if (a == "--consonants" && (v = value())) options.consonants = splitList(*v);
-        else if (a == "--vowels" && (v = value())) options.vowels = splitList(*v);
-        else if (a == "--conditions" && (v = value())) options.conditions = splitList(*v);
+        if ((a == "-o" || a == "--output") && (v = value()))
+            outputs.directory = *v;
+        else if (a == "--report" && (v = value()))
+            outputs.reportPath = *v;
+        else if (a == "--consonants" && (v = value()))
+            options.consonants = splitList(*v);
+        else if (a == "--vowels" && (v = value()))
+            options.vowels = splitList(*v);
+        else if (a == "--conditions" && (v = value()))
+            options.conditions = splitList(*v);
         else if (a == "--repetitions") {
-            if (!parseNumber(value(), 2, 50, number) || number != std::floor(number)) return fail("--repetitions takes a whole number 2-50");
+            if (!parseNumber(value(), 2, 50, number) || number != std::floor(number))
+                return fail("--repetitions takes a whole number 2-50");
             options.repetitions = int(number);
         } else if (a == "--seed") {
-            if (!parseNumber(value(), 0, 4294967295.0, number) || number != std::floor(number)) return fail("--seed takes a whole number");
+            if (!parseNumber(value(), 0, 4294967295.0, number) || number != std::floor(number))
+                return fail("--seed takes a whole number");
             options.seed = uint32_t(number);
         } else if (a == "--size") {
-            if (!parseNumber(value(), 64, 2048, number) || number != std::floor(number)) return fail("--size takes a whole number of pixels 64-2048");
+            if (!parseNumber(value(), 64, 2048, number) || number != std::floor(number))
+                return fail("--size takes a whole number of pixels 64-2048");
             options.size = int(number);
         } else if (a == "--small-size") {
-            if (!parseNumber(value(), 32, 2048, number) || number != std::floor(number)) return fail("--small-size takes a whole number of pixels 32-2048");
+            if (!parseNumber(value(), 32, 2048, number) || number != std::floor(number))
+                return fail("--small-size takes a whole number of pixels 32-2048");
             options.smallSize = int(number);
-        } else if (a == "--validate") options.validation = true;
-        else return fail("evaluate lipreading: unknown or incomplete argument '" + a + "'");
+        } else if (a == "--validate")
+            options.validation = true;
+        else
+            return fail("evaluate lipreading: unknown or incomplete argument '" + a + "'");
     }
     std::string why;
     if (!options.isValid(&why)) return fail("evaluate lipreading: " + why);
@@ -864,23 +934,26 @@ int cmdEvaluate(const std::vector<std::string>& args) {
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         const double left = done > 0 ? elapsed * (total - done) / done : 0.0;
         const int width = 30, filled = total ? width * done / total : width;
-        std::fprintf(stderr, "\r[%s%s] %d/%d items rendered and read  %s left ", std::string(size_t(filled), '#').c_str(),
-                     std::string(size_t(width - filled), '.').c_str(), done, total, formatDuration(left).c_str());
+        std::fprintf(stderr, "\r[%s%s] %d/%d items rendered and read  %s left ",
+                     std::string(size_t(filled), '#').c_str(), std::string(size_t(width - filled), '.').c_str(), done,
+                     total, formatDuration(left).c_str());
         if (done == total) std::fputc('\n', stderr);
     };
     auto report = labbra::evaluateLipreading(options);
     if (!report) return fail(report.error().message);
     auto written = labbra::writeLipreadingReport(*report, outputs);
     if (!written) return fail(written.error().message);
-    std::printf("%d stimuli (%zu consonants x %zu vowels x %d repetitions), %d frames read in %.1f s on %s\n", report->stimuli,
-                report->consonants.size(), report->vowels.size(), report->repetitions, report->framesRendered, report->wallS,
-                report->deviceName.c_str());
-    std::printf("%-14s %9s %9s %13s %13s %12s\n", "condition", "correct", "groups", "p b m vs rest", "f v vs rest", "errors in grp");
+    std::printf("%d stimuli (%zu consonants x %zu vowels x %d repetitions), %d frames read in %.1f s on %s\n",
+                report->stimuli, report->consonants.size(), report->vowels.size(), report->repetitions,
+                report->framesRendered, report->wallS, report->deviceName.c_str());
+    std::printf("%-14s %9s %9s %13s %13s %12s\n", "condition", "correct", "groups", "p b m vs rest", "f v vs rest",
+                "errors in grp");
     for (const auto& c : report->conditions)
-        std::printf("%-14s %8.1f%% %8.1f%% %12.1f%% %12.1f%% %11.1f%%   (chance %.1f%%, %.1f%%, %.1f%%, %.1f%%, %.1f%%)\n", c.name.c_str(),
-                    100 * c.accuracy, 100 * c.groupAccuracy, 100 * c.bilabialVsRest.accuracy, 100 * c.labiodentalVsRest.accuracy,
-                    100 * c.errorsWithinGroups, 100 * c.chance, 100 * c.groupChance, 100 * c.bilabialVsRest.chance,
-                    100 * c.labiodentalVsRest.chance, 100 * c.errorsWithinGroupsChance);
+        std::printf(
+            "%-14s %8.1f%% %8.1f%% %12.1f%% %12.1f%% %11.1f%%   (chance %.1f%%, %.1f%%, %.1f%%, %.1f%%, %.1f%%)\n",
+            c.name.c_str(), 100 * c.accuracy, 100 * c.groupAccuracy, 100 * c.bilabialVsRest.accuracy,
+            100 * c.labiodentalVsRest.accuracy, 100 * c.errorsWithinGroups, 100 * c.chance, 100 * c.groupChance,
+            100 * c.bilabialVsRest.chance, 100 * c.labiodentalVsRest.chance, 100 * c.errorsWithinGroupsChance);
     for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
     return 0;
 }
@@ -888,8 +961,10 @@ int cmdEvaluate(const std::vector<std::string>& args) {
 int cmdGenerateHead(const std::vector<std::string>& args) {
     std::string regionsPath;
     for (size_t i = 0; i < args.size(); ++i) {
-        if (args[i] == "--regions" && i + 1 < args.size()) regionsPath = args[++i];
-        else return fail("generate-head: unknown argument '" + args[i] + "'");
+        if (args[i] == "--regions" && i + 1 < args.size())
+            regionsPath = args[++i];
+        else
+            return fail("generate-head: unknown argument '" + args[i] + "'");
     }
     auto head = labbra::generateHeadGeometry();
     if (!head) return fail(head.error().message);

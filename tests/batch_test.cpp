@@ -10,11 +10,11 @@
 #include <set>
 #include <thread>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include "cli_support.h"
 #include "labbra/batch.h"
@@ -32,9 +32,7 @@ fs::path workDir() {
     return dir;
 }
 
-void write(const fs::path& p, const std::string& text) {
-    std::ofstream(p, std::ios::binary) << text;
-}
+void write(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 
 // Every regular file under a directory, by relative path, with its bytes.
 std::map<std::string, std::string> tree(const fs::path& root, bool withFailures = false) {
@@ -54,7 +52,9 @@ const fs::path& inputs() {
     static const fs::path dir = [] {
         const fs::path d = workDir() / "inputs";
         fs::create_directories(d);
-        auto r = runCli(d, "say \"Ciao, come stai?\" --size 128x128 -o made.mp4 --wav rec.wav --fap anim.fap --textgrid rec.TextGrid");
+        auto r = runCli(
+            d,
+            "say \"Ciao, come stai?\" --size 128x128 -o made.mp4 --wav rec.wav --fap anim.fap --textgrid rec.TextGrid");
         EXPECT_EQ(r.code, 0) << r.err;
         return d;
     }();
@@ -65,11 +65,16 @@ const fs::path& inputs() {
 std::string manifest() {
     const std::string in = inputs().string();
     return "{\"id\": \"t1\", \"text\": \"Ciao.\", \"size\": \"128x128\"}\n"
-           "{\"id\": \"t2\", \"text\": \"Buongiorno a tutti.\", \"voice\": \"lp\", \"size\": [128, 96], \"view\": \"both\"}\n"
+           "{\"id\": \"t2\", \"text\": \"Buongiorno a tutti.\", \"voice\": \"lp\", \"size\": [128, 96], \"view\": "
+           "\"both\"}\n"
            "{\"id\": \"bad\", \"text\": \"Ciao.\", \"vioce\": \"lp\"}\n"
-           "{\"id\": \"f1\", \"fap\": \"" + in + "/anim.fap\", \"wav\": \"" + in + "/rec.wav\", \"size\": \"128x128\"}\n"
+           "{\"id\": \"f1\", \"fap\": \"" +
+           in + "/anim.fap\", \"wav\": \"" + in +
+           "/rec.wav\", \"size\": \"128x128\"}\n"
            "\n"
-           "{\"id\": \"a1\", \"wav\": \"" + in + "/rec.wav\", \"alignment\": \"" + in + "/rec.TextGrid\", \"size\": \"128x128\", \"model\": \"cohen-massaro\"}\n"
+           "{\"id\": \"a1\", \"wav\": \"" +
+           in + "/rec.wav\", \"alignment\": \"" + in +
+           "/rec.TextGrid\", \"size\": \"128x128\", \"model\": \"cohen-massaro\"}\n"
            "{\"text\": \"no id\"}\n"
            "{\"id\": \"t3\", \"text\": \"La pappa col pomodoro.\", \"size\": \"128x128\", \"fps\": 30, \"seed\": 9}\n"
            "{\"id\": \"t1\", \"text\": \"again\"}\n"
@@ -109,7 +114,8 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
         "{\"id\": \"fps\", \"text\": \"Ciao\", \"fps\": \"fast\"}\n"
         "{\"id\": \"seed\", \"text\": \"Ciao\", \"seed\": -1}\n"
         "{\"id\": \"ok\", \"text\": \"again\"}\n"
-        "{\"id\": \"rec\", \"wav\": \"r/a.wav\", \"alignment\": \"/abs/a.TextGrid\", \"view\": \"both\", \"size\": [320, 240]}\r\n"
+        "{\"id\": \"rec\", \"wav\": \"r/a.wav\", \"alignment\": \"/abs/a.TextGrid\", \"view\": \"both\", \"size\": "
+        "[320, 240]}\r\n"
         "{\"id\": \"empty\", \"text\": \"\"}\n"
         "{\"id\": \"model\", \"text\": \"Ciao\", \"model\": \"lstm\"}\n";
     const labbra::Manifest m = labbra::parseManifest(text, "m.jsonl", "/data");
@@ -117,14 +123,16 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
     EXPECT_EQ(m.items[0].id, "ok");
     EXPECT_EQ(m.items[1].id, "rec");
     EXPECT_EQ(m.items[1].line, 12);
-    EXPECT_EQ(m.items[1].wavPath, "/data/r/a.wav");         // relative to the manifest's folder
+    EXPECT_EQ(m.items[1].wavPath, "/data/r/a.wav");          // relative to the manifest's folder
     EXPECT_EQ(m.items[1].alignmentPath, "/abs/a.TextGrid");  // absolute kept
     EXPECT_EQ(m.items[1].width, 320);
     EXPECT_EQ(m.items[1].view, "both");
-    const std::map<int, std::string> expected = {{2, "not valid JSON"}, {3, "JSON object"}, {4, "id 'x y'"}, {5, "voice 'zz'"},
-                                                 {6, "one input"},      {7, "'wav' needs"},  {8, "'size'"},   {9, "'fps'"},
-                                                 {10, "'seed'"},        {11, "already used on line 1"},       {13, "'text' is empty"},
-                                                 {14, "model 'lstm'"}};
+    const std::map<int, std::string> expected = {{2, "not valid JSON"},   {3, "JSON object"},
+                                                 {4, "id 'x y'"},         {5, "voice 'zz'"},
+                                                 {6, "one input"},        {7, "'wav' needs"},
+                                                 {8, "'size'"},           {9, "'fps'"},
+                                                 {10, "'seed'"},          {11, "already used on line 1"},
+                                                 {13, "'text' is empty"}, {14, "model 'lstm'"}};
     ASSERT_EQ(m.problems.size(), expected.size());
     for (const auto& p : m.problems) {
         ASSERT_TRUE(expected.count(p.line)) << p.message;
@@ -148,7 +156,8 @@ TEST(Batch, EveryKindOfItemWithItsFilesChecksumsAndIndex) {
     for (const char* id : {"t1", "t2", "t3", "t4", "a1"})
         for (const char* ext : {".mp4", ".wav", ".fap", ".tracks.csv", ".TextGrid", ".json"})
             EXPECT_TRUE(fs::exists(out / id / (std::string(id) + ext))) << id << ext;
-    for (const char* ext : {".mp4", ".wav", ".fap", ".json"}) EXPECT_TRUE(fs::exists(out / "f1" / (std::string("f1") + ext))) << ext;
+    for (const char* ext : {".mp4", ".wav", ".fap", ".json"})
+        EXPECT_TRUE(fs::exists(out / "f1" / (std::string("f1") + ext))) << ext;
     EXPECT_FALSE(fs::exists(out / "bad"));
     // The metadata's checksums are the ones sha256sum computes.
     const auto meta = nlohmann::json::parse(slurp(out / "t2" / "t2.json"));
@@ -156,13 +165,15 @@ TEST(Batch, EveryKindOfItemWithItsFilesChecksumsAndIndex) {
     EXPECT_GT(meta["duration_s"].get<double>(), 0.5);
     ASSERT_EQ(meta["files"].size(), 5u);
     for (const auto& [name, info] : meta["files"].items()) {
-        const std::string cmd = "sha256sum '" + (out / "t2" / name).string() + "' > '" + (workDir() / "sum.txt").string() + "'";
+        const std::string cmd =
+            "sha256sum '" + (out / "t2" / name).string() + "' > '" + (workDir() / "sum.txt").string() + "'";
         ASSERT_EQ(std::system(cmd.c_str()), 0);
         EXPECT_EQ(slurp(workDir() / "sum.txt").substr(0, 64), info["sha256"].get<std::string>()) << name;
         EXPECT_EQ(fs::file_size(out / "t2" / name), info["bytes"].get<uint64_t>()) << name;
     }
     // The TextGrid reads back to the phones the metadata lists.
-    auto grid = labbra::parseAlignment(slurp(out / "t2" / "t2.TextGrid"), "t2.TextGrid", labbra::AlignmentFormat::TextGrid);
+    auto grid =
+        labbra::parseAlignment(slurp(out / "t2" / "t2.TextGrid"), "t2.TextGrid", labbra::AlignmentFormat::TextGrid);
     ASSERT_TRUE(grid) << grid.error().message;
     std::vector<std::string> phones;
     for (const auto& p : grid->phones) phones.push_back(p.phone);
@@ -170,7 +181,8 @@ TEST(Batch, EveryKindOfItemWithItsFilesChecksumsAndIndex) {
     // failures.jsonl: the three bad lines, by line.
     std::vector<int> failedLines;
     std::istringstream failures(slurp(out / "failures.jsonl"));
-    for (std::string line; std::getline(failures, line);) failedLines.push_back(nlohmann::json::parse(line)["line"].get<int>());
+    for (std::string line; std::getline(failures, line);)
+        failedLines.push_back(nlohmann::json::parse(line)["line"].get<int>());
     EXPECT_EQ(failedLines, (std::vector<int>{3, 7, 9}));
     // index.jsonl: the six items in manifest order, with paths that exist.
     std::vector<std::string> ids;
@@ -178,7 +190,8 @@ TEST(Batch, EveryKindOfItemWithItsFilesChecksumsAndIndex) {
     for (std::string line; std::getline(index, line);) {
         const auto j = nlohmann::json::parse(line);
         ids.push_back(j["id"]);
-        for (const auto& [kind, path] : j["paths"].items()) EXPECT_TRUE(fs::exists(out / path.get<std::string>())) << path;
+        for (const auto& [kind, path] : j["paths"].items())
+            EXPECT_TRUE(fs::exists(out / path.get<std::string>())) << path;
         EXPECT_EQ(j["phones"].empty(), j["id"] == "f1");  // a .fap stream has no phones
     }
     EXPECT_EQ(ids, (std::vector<std::string>{"t1", "t2", "f1", "a1", "t3", "t4"}));
@@ -209,7 +222,8 @@ TEST(Batch, AKilledBatchLosesOnlyTheItemsInFlight) {
         setpgid(0, 0);
         const int devnull = ::open("/dev/null", O_WRONLY);
         dup2(devnull, 1), dup2(devnull, 2);
-        execl(LABBRA_CLI, LABBRA_CLI, "batch", manifestPath().c_str(), "-o", out.c_str(), "--jobs", "1", static_cast<char*>(nullptr));
+        execl(LABBRA_CLI, LABBRA_CLI, "batch", manifestPath().c_str(), "-o", out.c_str(), "--jobs", "1",
+              static_cast<char*>(nullptr));
         _exit(127);
     }
     // Wait until two items are complete, then kill -9 mid-way through the next ones.
@@ -217,7 +231,8 @@ TEST(Batch, AKilledBatchLosesOnlyTheItemsInFlight) {
     for (int waited = 0; waited < 600 && complete < 2; ++waited) {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
         complete = 0;
-        for (const char* id : {"t1", "t2", "f1", "a1", "t3", "t4"}) complete += fs::exists(out / id / (std::string(id) + ".json"));
+        for (const char* id : {"t1", "t2", "f1", "a1", "t3", "t4"})
+            complete += fs::exists(out / id / (std::string(id) + ".json"));
     }
     ASSERT_GE(complete, 2);
     kill(-pid, SIGKILL);
@@ -226,9 +241,12 @@ TEST(Batch, AKilledBatchLosesOnlyTheItemsInFlight) {
     waitpid(pid, &status, 0);
     ASSERT_TRUE(WIFSIGNALED(status));
     complete = 0;
-    for (const char* id : {"t1", "t2", "f1", "a1", "t3", "t4"}) complete += fs::exists(out / id / (std::string(id) + ".json"));
+    for (const char* id : {"t1", "t2", "f1", "a1", "t3", "t4"})
+        complete += fs::exists(out / id / (std::string(id) + ".json"));
     auto resumed = runCli(workDir(), "batch '" + manifestPath().string() + "' -o '" + out.string() + "'");
-    EXPECT_NE(resumed.out.find(std::to_string(6 - complete) + " rendered, " + std::to_string(complete) + " already complete"), std::string::npos)
+    EXPECT_NE(
+        resumed.out.find(std::to_string(6 - complete) + " rendered, " + std::to_string(complete) + " already complete"),
+        std::string::npos)
         << resumed.out << " (complete before the resume: " << complete << ")";
     EXPECT_EQ(tree(out), tree(reference()));
 }
@@ -238,10 +256,12 @@ TEST(Batch, ShardsTogetherAreTheSingleRun) {
     fs::remove_all(out);
     std::set<std::string> failureLines;
     for (int i = 1; i <= 3; ++i) {
-        auto r = runCli(workDir(), "batch '" + manifestPath().string() + "' -o '" + out.string() + "' --shard " + std::to_string(i) + "/3");
+        auto r = runCli(workDir(), "batch '" + manifestPath().string() + "' -o '" + out.string() + "' --shard " +
+                                       std::to_string(i) + "/3");
         EXPECT_TRUE(r.code == 0 || r.code == 2) << r.err;
         std::istringstream f(slurp(out / ("failures.shard-" + std::to_string(i) + "-of-3.jsonl")));
-        for (std::string line; std::getline(f, line);) EXPECT_TRUE(failureLines.insert(line).second) << "reported twice: " << line;
+        for (std::string line; std::getline(f, line);)
+            EXPECT_TRUE(failureLines.insert(line).second) << "reported twice: " << line;
     }
     EXPECT_EQ(tree(out), tree(reference()));  // every item, index.jsonl included, bit for bit
     EXPECT_EQ(failureLines.size(), 3u);       // each bad line reported by exactly one shard
@@ -261,15 +281,16 @@ TEST(Batch, SlurmScriptRunsOneShardPerArrayTask) {
     o.outputDir = "/scratch/it's";
     auto s = labbra::slurmScript(o);
     ASSERT_TRUE(s) << s.error().message;
-    for (const char* line : {"#!/bin/bash\n", "#SBATCH --array=1-8\n", "#SBATCH --partition=gpu\n", "#SBATCH --time=01:30:00\n",
-                             "#SBATCH --mem=8G\n", "#SBATCH --cpus-per-task=2\n", "--shard \"${SLURM_ARRAY_TASK_ID}/8\"",
-                             "'/opt/labbra/bin/labbra' batch '", "-o '/scratch/it'\\''s'"})
+    for (const char* line :
+         {"#!/bin/bash\n", "#SBATCH --array=1-8\n", "#SBATCH --partition=gpu\n", "#SBATCH --time=01:30:00\n",
+          "#SBATCH --mem=8G\n", "#SBATCH --cpus-per-task=2\n", "--shard \"${SLURM_ARRAY_TASK_ID}/8\"",
+          "'/opt/labbra/bin/labbra' batch '", "-o '/scratch/it'\\''s'"})
         EXPECT_NE(s->find(line), std::string::npos) << line << "\n" << *s;
     o.partition = "gpu; rm -rf /";
     EXPECT_FALSE(labbra::slurmScript(o));
 
-    auto cli = runCli(workDir(), "batch --slurm-script '" + manifestPath().string() + "' -o '" + (workDir() / "slurm-out").string() +
-                                     "' --shards 3 --time 00:10:00");
+    auto cli = runCli(workDir(), "batch --slurm-script '" + manifestPath().string() + "' -o '" +
+                                     (workDir() / "slurm-out").string() + "' --shards 3 --time 00:10:00");
     ASSERT_EQ(cli.code, 0) << cli.err;
     EXPECT_NE(cli.out.find("#SBATCH --array=1-3"), std::string::npos) << cli.out;
     EXPECT_TRUE(fs::is_directory(workDir() / "slurm-out"));  // Slurm opens the task logs there

@@ -33,8 +33,8 @@ inline std::filesystem::path testDir(const std::string& name, bool clean = false
 // `env` is prepended to the command line (e.g. "VAR=1 "); `args` may hold shell redirections.
 inline CliRun runCli(const std::filesystem::path& dir, const std::string& args, const std::string& env = "") {
     const std::filesystem::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string cmd = "cd '" + dir.string() + "' && " + env + "'" + LABBRA_CLI + "' " + args + " >'" + out.string() + "' 2>'" +
-                            err.string() + "'";
+    const std::string cmd = "cd '" + dir.string() + "' && " + env + "'" + LABBRA_CLI + "' " + args + " >'" +
+                            out.string() + "' 2>'" + err.string() + "'";
     const int status = std::system(cmd.c_str());
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
 }

@@ -58,7 +58,8 @@ TEST(Cli, PoseRejectsBadInput) {
     expectFailure("pose --samples 3", "samples must be");
     expectFailure("pose --frobnicate", "unknown argument '--frobnicate'");
     {
-        std::ofstream(workDir() / "broken.json") << "{\n  \"format\": \"labbra-zones\",\n  \"version\": 1,\n  \"faps\": {\n    \"open_jaw\": \n}\n";
+        std::ofstream(workDir() / "broken.json")
+            << "{\n  \"format\": \"labbra-zones\",\n  \"version\": 1,\n  \"faps\": {\n    \"open_jaw\": \n}\n";
         expectFailure("pose --zones broken.json", "broken.json:6");
     }
     {
@@ -95,7 +96,8 @@ TEST(Cli, FapsJsonListsAll68) {
 }
 
 TEST(Cli, NoVulkanDriverGivesAnInstallHint) {
-    const CliRun r = run("pose -o nogpu.png", "VK_DRIVER_FILES=/nonexistent/icd.json VK_ICD_FILENAMES=/nonexistent/icd.json ");
+    const CliRun r =
+        run("pose -o nogpu.png", "VK_DRIVER_FILES=/nonexistent/icd.json VK_ICD_FILENAMES=/nonexistent/icd.json ");
     EXPECT_NE(r.code, 0);
     EXPECT_NE(r.err.find("mesa-vulkan-drivers"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(workDir() / "nogpu.png"));

@@ -3,7 +3,6 @@
 // (seed paper equation 1); bulges and furrows (equation 2); determinism.
 #include <cstring>
 
-
 #include "labbra/deform.h"
 #include "test_support.h"
 
@@ -49,9 +48,7 @@ bool weightedRegion(const labbra::Face& face, const labbra::FapRig& rig, uint32_
     return false;
 }
 
-float angleBetween(Vec3 a, Vec3 b) {
-    return std::acos(std::clamp(dot(normalize(a), normalize(b)), -1.f, 1.f));
-}
+float angleBetween(Vec3 a, Vec3 b) { return std::acos(std::clamp(dot(normalize(a), normalize(b)), -1.f, 1.f)); }
 
 void checkFap(int number, float value) {
     const auto& head = defaultHead();
@@ -72,11 +69,14 @@ void checkFap(int number, float value) {
         const Vec3 pivot = face.description.pivots.at(rig.pivot);
         // A point in front of the pivot shows the sense of the rotation: the pupil centre for
         // the eyes, the nose tip for the head (and the top of the skull for the roll).
-        const uint32_t probe = static_cast<uint32_t>(face.description.featurePointVertex[(
-            headFap ? (number == 50 ? fp(11, 4) : fp(9, 3)) : info.featurePoint).denseIndex()]);
+        const uint32_t probe = static_cast<uint32_t>(
+            face.description.featurePointVertex[(headFap ? (number == 50 ? fp(11, 4) : fp(9, 3)) : info.featurePoint)
+                                                    .denseIndex()]);
         const Vec3 d = moved[probe] - rest[probe];
         // The angle about the rotation axis: compare the projections on the plane across it.
-        const int axis = info.direction == labbra::FapDirection::Left ? 1 : info.direction == labbra::FapDirection::Down ? 0 : 2;
+        const int axis = info.direction == labbra::FapDirection::Left   ? 1
+                         : info.direction == labbra::FapDirection::Down ? 0
+                                                                        : 2;
         Vec3 a = rest[probe] - pivot, b = moved[probe] - pivot;
         a[axis] = 0.f;
         b[axis] = 0.f;
@@ -103,7 +103,8 @@ void checkFap(int number, float value) {
             if (rest[v].z < c.z - 1.f || std::fabs(std::hypot(r0[0], r0[1]) - rim) > 0.1f * rim) continue;
             if (face.description.vertexRegion[v] != face.description.vertexRegion[fv]) continue;
             const std::array<float, 2> r1{moved[v].x - c.x, moved[v].y - c.y};
-            EXPECT_NEAR(std::hypot(r1[0], r1[1]) - std::hypot(r0[0], r0[1]), 0.5f * value * unit, std::fabs(0.5f * value * unit) * 0.1f);
+            EXPECT_NEAR(std::hypot(r1[0], r1[1]) - std::hypot(r0[0], r0[1]), 0.5f * value * unit,
+                        std::fabs(0.5f * value * unit) * 0.1f);
             ++rimVertices;
         }
         EXPECT_GE(rimVertices, 20);
@@ -165,7 +166,8 @@ TEST(Deform, EyebrowFapsLeaveTheEyelidsUntouched) {
     const auto& head = defaultHead();
     const auto& d = head.face.description;
     std::vector<int> lids;
-    for (const char* r : {"upper_eyelid_l", "upper_eyelid_r", "lower_eyelid_l", "lower_eyelid_r"}) lids.push_back(d.findRegion(r));
+    for (const char* r : {"upper_eyelid_l", "upper_eyelid_r", "lower_eyelid_l", "lower_eyelid_r"})
+        lids.push_back(d.findRegion(r));
     for (int n = 31; n <= 38; ++n)
         for (float v : {300.f, -300.f}) {
             labbra::FapFrame frame;
@@ -236,8 +238,10 @@ void checkBulges(const BulgeCase& c) {
         EXPECT_NEAR(d2[v].z, 2.f * d1[v].z, 1e-3f);
     }
     EXPECT_GT(bulged, 15u) << "FAP " << c.fap;
-    if (c.onlyOutward) EXPECT_EQ(inward, 0u);
-    else EXPECT_GT(inward, 0u);  // a furrow sinks as the bulge beside it rises
+    if (c.onlyOutward)
+        EXPECT_EQ(inward, 0u);
+    else
+        EXPECT_GT(inward, 0u);  // a furrow sinks as the bulge beside it rises
     EXPECT_GT(outward, 0u);
 }
 

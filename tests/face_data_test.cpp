@@ -6,10 +6,10 @@
 
 #include <gtest/gtest.h>
 
-#include "labbra/face.h"
-#include "labbra/scene.h"
-#include "labbra/head.h"
 #include "fuzz/parse_any.h"
+#include "labbra/face.h"
+#include "labbra/head.h"
+#include "labbra/scene.h"
 #include "test_support.h"
 
 namespace {
@@ -25,36 +25,51 @@ const char* kHeader = R"({"format":"labbra-zones","version":1,"faps":)";
 }  // namespace
 
 TEST(ZonesFile, DefaultZonesParseAndCoverAllLowLevelFaps) {
-    auto r = labbra::parseZoneSet(labbra::defaultZonesJson(), "zones.json", labbra::test::defaultHead().face.description);
+    auto r =
+        labbra::parseZoneSet(labbra::defaultZonesJson(), "zones.json", labbra::test::defaultHead().face.description);
     ASSERT_TRUE(r.ok()) << r.error().message;
     for (int n = 3; n <= 68; ++n) EXPECT_TRUE(r->faps[n - 1].has_value()) << n;
 }
 
 TEST(ZonesFile, ErrorsNameTheLineOrTheField) {
-    EXPECT_NE(zonesError("{\n\"format\": \"labbra-zones\",\n\"version\": 1,\n\"faps\": {,}\n}").find("zones.json:4"), std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"nope":{"zones":[]}}})").find("faps.nope: unknown FAP"), std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"open_jaw":{"zones":[{"centre":"2.1","radii_mm":[1,1,1],"regions":{"mars":1}}]}}})")
+    EXPECT_NE(zonesError("{\n\"format\": \"labbra-zones\",\n\"version\": 1,\n\"faps\": {,}\n}").find("zones.json:4"),
+              std::string::npos);
+    EXPECT_NE(zonesError(std::string(kHeader) + R"({"nope":{"zones":[]}}})").find("faps.nope: unknown FAP"),
+              std::string::npos);
+    EXPECT_NE(zonesError(std::string(kHeader) +
+                         R"({"open_jaw":{"zones":[{"centre":"2.1","radii_mm":[1,1,1],"regions":{"mars":1}}]}}})")
                   .find("faps.open_jaw.zones[0].regions.mars: the face has no region 'mars'"),
               std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"4":{"zones":[{"centre":"2.99","radii_mm":[1,1,1],"regions":{}}]}}})")
-                  .find("zones[0].centre"),
-              std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"4":{"zones":[{"centre":"2.2","radii_mm":[1,-1,1],"regions":{}}]}}})")
-                  .find("radii_mm[1]"),
-              std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"4":{"zones":[{"centre":"2.2","radii_mm":[1,1,1],"regions":{},"colour":3}]}}})")
+    EXPECT_NE(
+        zonesError(std::string(kHeader) + R"({"4":{"zones":[{"centre":"2.99","radii_mm":[1,1,1],"regions":{}}]}}})")
+            .find("zones[0].centre"),
+        std::string::npos);
+    EXPECT_NE(
+        zonesError(std::string(kHeader) + R"({"4":{"zones":[{"centre":"2.2","radii_mm":[1,-1,1],"regions":{}}]}}})")
+            .find("radii_mm[1]"),
+        std::string::npos);
+    EXPECT_NE(zonesError(std::string(kHeader) +
+                         R"({"4":{"zones":[{"centre":"2.2","radii_mm":[1,1,1],"regions":{},"colour":3}]}}})")
                   .find("zones[0].colour: unknown field"),
               std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"6":{"motion":"rotate","pivot":"eyeball_l","zones":[{"centre":"2.4","radii_mm":[1,1,1],"regions":{}}]}}})")
-                  .find("cannot be a rotation"),
-              std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"3":{"motion":"rotate","pivot":"elbow","zones":[{"centre":"2.1","radii_mm":[1,1,1],"regions":{}}]}}})")
-                  .find("pivot: 'elbow'"),
-              std::string::npos);
+    EXPECT_NE(
+        zonesError(
+            std::string(kHeader) +
+            R"({"6":{"motion":"rotate","pivot":"eyeball_l","zones":[{"centre":"2.4","radii_mm":[1,1,1],"regions":{}}]}}})")
+            .find("cannot be a rotation"),
+        std::string::npos);
+    EXPECT_NE(
+        zonesError(
+            std::string(kHeader) +
+            R"({"3":{"motion":"rotate","pivot":"elbow","zones":[{"centre":"2.1","radii_mm":[1,1,1],"regions":{}}]}}})")
+            .find("pivot: 'elbow'"),
+        std::string::npos);
     EXPECT_NE(zonesError(std::string(kHeader) + R"({"4":{"zones":[]}}})").find("non-empty"), std::string::npos);
-    EXPECT_NE(zonesError(std::string(kHeader) + R"({"4":{"zones":[{"centre":"2.2","radii_mm":[1,1,1],"regions":{"tongue":1},"rigid":["lips"]}]}}})")
-                  .find("rigid[0]"),
-              std::string::npos);
+    EXPECT_NE(
+        zonesError(std::string(kHeader) +
+                   R"({"4":{"zones":[{"centre":"2.2","radii_mm":[1,1,1],"regions":{"tongue":1},"rigid":["lips"]}]}}})")
+            .find("rigid[0]"),
+        std::string::npos);
     EXPECT_NE(zonesError(R"({"format":"labbra-zones","version":2,"faps":{}})").find("version"), std::string::npos);
     EXPECT_NE(zonesError(R"([1,2,3])").find("expected an object"), std::string::npos);
     // Regression (fuzzer): a number beyond double range threw out of the parser.
@@ -86,7 +101,8 @@ TEST(FaceDescriptionFile, RoundTripsAndRejectsInconsistentData) {
 TEST(FuzzCorpus, EveryCorpusAndRegressionInputParsesWithoutCrashing) {
     // The fuzzer's own dispatch (tests/fuzz/parse_any.h) over every seed and regression input.
     size_t files = 0;
-    for (const auto& entry : std::filesystem::directory_iterator(std::string(LABBRA_SOURCE_DIR) + "/tests/fuzz/corpus")) {
+    for (const auto& entry :
+         std::filesystem::directory_iterator(std::string(LABBRA_SOURCE_DIR) + "/tests/fuzz/corpus")) {
         std::ifstream in(entry.path(), std::ios::binary);
         std::stringstream ss;
         ss << in.rdbuf();

@@ -4,7 +4,6 @@
 #include <fstream>
 #include <sstream>
 
-
 #include "labbra/head.h"
 #include "test_support.h"
 
@@ -73,8 +72,8 @@ TEST(Head, NeutralFaceAsMpeg4DefinesIt) {
 TEST(Head, HumanProportions) {
     const auto& face = defaultHead().face;
     auto P = [&](int g, int i) { return face.featurePoint(fp(g, i)); };
-    const float hairline = P(11, 1).y, brow = 0.5f * (P(4, 1).y + P(4, 2).y), noseBase = P(9, 15).y,
-                chin = P(2, 1).y, top = P(11, 4).y;
+    const float hairline = P(11, 1).y, brow = 0.5f * (P(4, 1).y + P(4, 2).y), noseBase = P(9, 15).y, chin = P(2, 1).y,
+                top = P(11, 4).y;
     const float total = hairline - chin;
     // Thirds (Farkas: 34 : 28 : 37 % in men; the canon says equal).
     for (float third : {hairline - brow, brow - noseBase, noseBase - chin}) {

@@ -14,7 +14,8 @@ namespace {
 std::vector<std::string> g_messages;  // test-only sink for the host's debug messenger
 std::mutex g_mutex;
 
-VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT,
+VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                         VkDebugUtilsMessageTypeFlagsEXT,
                                          const VkDebugUtilsMessengerCallbackDataEXT* data, void*) {
     if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
         std::lock_guard lock(g_mutex);
@@ -51,11 +52,13 @@ Host makeHost() {
     ici.ppEnabledExtensionNames = extensions;
     EXPECT_EQ(vkCreateInstance(&ici, nullptr, &h.instance), VK_SUCCESS);
     VkDebugUtilsMessengerCreateInfoEXT dbg{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    dbg.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    dbg.messageSeverity =
+        VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     dbg.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                       VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
     dbg.pfnUserCallback = &onMessage;
-    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(vkGetInstanceProcAddr(h.instance, "vkCreateDebugUtilsMessengerEXT"));
+    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(h.instance, "vkCreateDebugUtilsMessengerEXT"));
     EXPECT_EQ(create(h.instance, &dbg, nullptr, &h.messenger), VK_SUCCESS);
     uint32_t count = 1;
     vkEnumeratePhysicalDevices(h.instance, &count, &h.physical);
@@ -64,7 +67,8 @@ Host makeHost() {
     std::vector<VkQueueFamilyProperties> props(families);
     vkGetPhysicalDeviceQueueFamilyProperties(h.physical, &families, props.data());
     for (uint32_t i = 0; i < families; ++i)
-        if ((props[i].queueFlags & (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) == (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) {
+        if ((props[i].queueFlags & (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) ==
+            (VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT)) {
             h.family = i;
             break;
         }
@@ -112,7 +116,8 @@ TEST(HostDevice, RendersAndDeformsOnTheHostsDeviceAndLeavesItAlive) {
     EXPECT_EQ(vkDeviceWaitIdle(h.device), VK_SUCCESS);
     EXPECT_EQ(vkQueueWaitIdle(h.queue), VK_SUCCESS);
     vkDestroyDevice(h.device, nullptr);
-    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(vkGetInstanceProcAddr(h.instance, "vkDestroyDebugUtilsMessengerEXT"));
+    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(h.instance, "vkDestroyDebugUtilsMessengerEXT"));
     destroy(h.instance, h.messenger, nullptr);
     vkDestroyInstance(h.instance, nullptr);
     for (const auto& m : g_messages) ADD_FAILURE() << "validation: " << m;

@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include <sstream>
 #include <algorithm>
 #include <random>
+#include <sstream>
 
 #include "labbra/articulation.h"
 #include "labbra/deform.h"
@@ -69,8 +69,9 @@ TEST(FapStream, ReadsTheQuirksOfRealWriters) {
     EXPECT_FLOAT_EQ(ga->evaluate(0.02)[19], 768.f);  // linear between frames
     EXPECT_EQ(ga->frameCount(), 2);
     // Xface: CRLF, comments between frames, floats, a mask that changes (a FAP left out holds).
-    const std::string xface = "# Xface\r\n2.1 C:\\faps\\joy.fap 25 3\r\n" + mask({3, 48}) + "\r\n0 100.5 2000\r\n# comment\r\n" +
-                              mask({48}) + "\r\n1 2500\r\n" + mask({3}) + "\r\n2 300\r\n";
+    const std::string xface = "# Xface\r\n2.1 C:\\faps\\joy.fap 25 3\r\n" + mask({3, 48}) +
+                              "\r\n0 100.5 2000\r\n# comment\r\n" + mask({48}) + "\r\n1 2500\r\n" + mask({3}) +
+                              "\r\n2 300\r\n";
     auto x = labbra::parseFapStream(xface, "joy.fap");
     ASSERT_TRUE(x) << x.error().message;
     auto xa = labbra::fapStreamAnimation(*x, highLevel());
@@ -93,7 +94,8 @@ TEST(FapStream, ReadsTheQuirksOfRealWriters) {
     for (const Case& c : cases) {
         auto r = labbra::parseFapStream(c.text, "bad.fap");
         ASSERT_FALSE(r) << c.text;
-        EXPECT_NE(r.error().message.find(c.expected), std::string::npos) << r.error().message << "\n  expected: " << c.expected;
+        EXPECT_NE(r.error().message.find(c.expected), std::string::npos)
+            << r.error().message << "\n  expected: " << c.expected;
     }
 }
 
@@ -105,8 +107,8 @@ TEST(HighLevel, VisemesFollowTheItalianLipModelAndBlendAsTheStandardSays) {
     EXPECT_EQ(h.expressionNames[6], "surprise");
     // PP closes the lips (compression), aa opens them, ou rounds and protrudes them, FF tucks the
     // lower lip back.
-    const auto pp = articulationOf(h.visemes[1]), aa = articulationOf(h.visemes[10]), ou = articulationOf(h.visemes[14]),
-               ff = articulationOf(h.visemes[2]);
+    const auto pp = articulationOf(h.visemes[1]), aa = articulationOf(h.visemes[10]),
+               ou = articulationOf(h.visemes[14]), ff = articulationOf(h.visemes[2]);
     EXPECT_LT(pp[labbra::Articulator::LH], 0.f);
     EXPECT_GT(aa[labbra::Articulator::LH], 15.f);
     EXPECT_LT(ou[labbra::Articulator::LW], -2.f);
@@ -142,23 +144,29 @@ TEST(HighLevel, TheFileIsCheckedFieldByField) {
         return labbra::parseHighLevelFaps(json, "h.json", setup().face, setup().rig, *targets);
     };
     std::string visemes, expressions;
-    for (int n = 1; n <= 14; ++n) visemes += (n > 1 ? "," : "") + ("\"" + std::to_string(n) + "\":{\"name\":\"v\",\"phone\":\"a1\"}");
-    for (int n = 1; n <= 6; ++n) expressions += (n > 1 ? "," : "") + ("\"" + std::to_string(n) + "\":{\"name\":\"e\",\"faps\":{\"open_jaw\":10}}");
+    for (int n = 1; n <= 14; ++n)
+        visemes += (n > 1 ? "," : "") + ("\"" + std::to_string(n) + "\":{\"name\":\"v\",\"phone\":\"a1\"}");
+    for (int n = 1; n <= 6; ++n)
+        expressions +=
+            (n > 1 ? "," : "") + ("\"" + std::to_string(n) + "\":{\"name\":\"e\",\"faps\":{\"open_jaw\":10}}");
     const std::string head = "{\"format\":\"labbra-high-level-faps\",\"version\":1,";
     EXPECT_TRUE(parse(head + "\"visemes\":{" + visemes + "},\"expressions\":{" + expressions + "}}"));
-    auto missing = parse(head + "\"visemes\":{\"1\":{\"name\":\"v\",\"phone\":\"a1\"}},\"expressions\":{" + expressions + "}}");
+    auto missing =
+        parse(head + "\"visemes\":{\"1\":{\"name\":\"v\",\"phone\":\"a1\"}},\"expressions\":{" + expressions + "}}");
     ASSERT_FALSE(missing);
     EXPECT_NE(missing.error().message.find("h.json: visemes.2: missing"), std::string::npos) << missing.error().message;
     std::string badPhone = visemes;
     badPhone.replace(badPhone.find("a1"), 2, "zz");
     auto phone = parse(head + "\"visemes\":{" + badPhone + "},\"expressions\":{" + expressions + "}}");
     ASSERT_FALSE(phone);
-    EXPECT_NE(phone.error().message.find("visemes.1.phone: 'zz' is not in the target table"), std::string::npos) << phone.error().message;
+    EXPECT_NE(phone.error().message.find("visemes.1.phone: 'zz' is not in the target table"), std::string::npos)
+        << phone.error().message;
     std::string badFap = expressions;
     badFap.replace(badFap.find("open_jaw"), 8, "open_mouth");
     auto fap = parse(head + "\"visemes\":{" + visemes + "},\"expressions\":{" + badFap + "}}");
     ASSERT_FALSE(fap);
-    EXPECT_NE(fap.error().message.find("expressions.1.faps.open_mouth: unknown FAP"), std::string::npos) << fap.error().message;
+    EXPECT_NE(fap.error().message.find("expressions.1.faps.open_mouth: unknown FAP"), std::string::npos)
+        << fap.error().message;
 }
 
 TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
@@ -167,10 +175,17 @@ TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
     fs::create_directories(dir);
     // The mpeg4.md example: viseme PP fading into aa while the jaw opens, at 25 fps.
     std::string example = "# bilabial release\n2.1 example_pa 10 3\n" + mask({1, 3, 4, 5}) + "\n0 1 10 63 0 0 0 0\n" +
-                          mask({1, 3, 4, 5}) + "\n1 1 10 32 0 150 -40 -60\n" + mask({3, 4, 5, 51, 52}) + "\n2 300 -80 -120 -80 -120\n";
+                          mask({1, 3, 4, 5}) + "\n1 1 10 32 0 150 -40 -60\n" + mask({3, 4, 5, 51, 52}) +
+                          "\n2 300 -80 -120 -80 -120\n";
     std::ofstream(dir / "pa.fap") << example;
-    const std::string cmd = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' render pa.fap --size 96x96 --supersample 1 --validate -o frames/ > out.txt 2>&1";
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << [&] { std::ifstream in(dir / "out.txt"); std::stringstream s; s << in.rdbuf(); return s.str(); }();
+    const std::string cmd = "cd '" + dir.string() + "' && '" + LABBRA_CLI +
+                            "' render pa.fap --size 96x96 --supersample 1 --validate -o frames/ > out.txt 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << [&] {
+        std::ifstream in(dir / "out.txt");
+        std::stringstream s;
+        s << in.rdbuf();
+        return s.str();
+    }();
     int frames = 0;
     for (const auto& e : fs::directory_iterator(dir / "frames")) frames += e.path().extension() == ".png";
     EXPECT_EQ(frames, 3);
@@ -205,8 +220,8 @@ bool validates(const fs::path& glb, std::string& report) {
         return false;
     }
     const fs::path out = glb.string() + ".report.txt";
-    const std::string cmd = "NODE_PATH='" + modules.string() + "' node '" + std::string(LABBRA_SOURCE_DIR) + "/tests/gltf/validate.js' '" +
-                            glb.string() + "' > '" + out.string() + "' 2>&1";
+    const std::string cmd = "NODE_PATH='" + modules.string() + "' node '" + std::string(LABBRA_SOURCE_DIR) +
+                            "/tests/gltf/validate.js' '" + glb.string() + "' > '" + out.string() + "' 2>&1";
     const int status = std::system(cmd.c_str());
     std::ifstream in(out);
     std::stringstream s;
@@ -225,14 +240,14 @@ TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
     for (int i = 0; i < 25; ++i) {
         const float s = std::sin(0.5f * float(i)), c = std::cos(0.3f * float(i));
         labbra::FapFrame& f = frames[size_t(i)];
-        f[3] = 300.f * (0.5f + 0.5f * s);   // open_jaw
-        f[5] = -80.f * c;                   // raise_b_midlip
-        f[16] = 120.f * s;                  // push_b_lip
-        f[53] = f[54] = 70.f * c;           // outer corners
+        f[3] = 300.f * (0.5f + 0.5f * s);        // open_jaw
+        f[5] = -80.f * c;                        // raise_b_midlip
+        f[16] = 120.f * s;                       // push_b_lip
+        f[53] = f[54] = 70.f * c;                // outer corners
         f[19] = f[20] = i == 12 ? 1024.f : 0.f;  // a blink
-        f[23] = f[24] = 6000.f * s;         // gaze
-        f[48] = 2500.f * c;                 // head pitch
-        f[49] = 3000.f * s;                 // head yaw
+        f[23] = f[24] = 6000.f * s;              // gaze
+        f[48] = 2500.f * c;                      // head pitch
+        f[49] = 3000.f * s;                      // head yaw
     }
     labbra::GltfExportOptions o;
     o.output = (dir / "anim.glb").string();
@@ -257,7 +272,8 @@ TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
         const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
         const size_t components = a.type == TINYGLTF_TYPE_VEC3 ? 3 : 1;
         std::vector<float> out(a.count * components);
-        std::memcpy(out.data(), m.buffers[size_t(v.buffer)].data.data() + v.byteOffset + a.byteOffset, out.size() * sizeof(float));
+        std::memcpy(out.data(), m.buffers[size_t(v.buffer)].data.data() + v.byteOffset + a.byteOffset,
+                    out.size() * sizeof(float));
         return out;
     };
     EXPECT_FALSE(m.accessors[size_t(prim.attributes.at("POSITION"))].minValues.empty());
@@ -290,12 +306,14 @@ TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
 TEST(GltfExport, TheCliExportsSpeechWithItsAudio) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
-    const std::string cmd = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf ciao.glb --say 'Ciao bella' > export.txt 2>&1";
+    const std::string cmd =
+        "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf ciao.glb --say 'Ciao bella' > export.txt 2>&1";
     ASSERT_EQ(std::system(cmd.c_str()), 0);
     EXPECT_TRUE(fs::exists(dir / "ciao.wav"));
     std::string report;
     EXPECT_TRUE(validates(dir / "ciao.glb", report)) << report;
-    const std::string bad = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf x.gltf --say 'Ciao' > bad.txt 2>&1";
+    const std::string bad =
+        "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' export --gltf x.gltf --say 'Ciao' > bad.txt 2>&1";
     EXPECT_NE(std::system(bad.c_str()), 0);
     EXPECT_FALSE(fs::exists(dir / "x.gltf"));
 }
@@ -395,7 +413,8 @@ TEST(GltfFaces, BadFacesGetClearErrors) {
     in.gltfPath = (dir / "garbage.glb").string();
     auto garbage = labbra::loadGltfFace(in);
     ASSERT_FALSE(garbage);
-    EXPECT_NE(garbage.error().message.find("garbage.glb: not a readable glTF file"), std::string::npos) << garbage.error().message;
+    EXPECT_NE(garbage.error().message.find("garbage.glb: not a readable glTF file"), std::string::npos)
+        << garbage.error().message;
     // A description for another mesh.
     labbra::GltfExportOptions o;
     o.output = (dir / "head2.glb").string();
@@ -412,9 +431,10 @@ TEST(GltfFaces, BadFacesGetClearErrors) {
         std::vector<uint32_t> indices;
         const char* expected;
     };
-    const Case cases[] = {{{0, 1, 2, 1, 0, 3, 0, 1, 4}, "not manifold: the edge between vertices 0 and 1 is shared by 3 triangles"},
-                          {{0, 1, 2, 0, 0, 3}, "triangle 1 is degenerate"},
-                          {{0, 1, 2, 0, 1, 9}, "triangle 1 uses vertex 9, but the mesh has 5"}};
+    const Case cases[] = {
+        {{0, 1, 2, 1, 0, 3, 0, 1, 4}, "not manifold: the edge between vertices 0 and 1 is shared by 3 triangles"},
+        {{0, 1, 2, 0, 0, 3}, "triangle 1 is degenerate"},
+        {{0, 1, 2, 0, 1, 9}, "triangle 1 uses vertex 9, but the mesh has 5"}};
     for (const Case& c : cases) {
         writeGlb(dir / "bad_geometry.glb", p, c.indices);
         in.gltfPath = (dir / "bad_geometry.glb").string();
@@ -428,8 +448,14 @@ TEST(GltfFaces, TheCliPosesAnImportedFaceLikeTheOriginal) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
     const std::string cli = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' ";
-    ASSERT_EQ(std::system((cli + "export --gltf cli_head.glb --face-description cli_head.face.json > e.txt 2>&1").c_str()), 0);
-    ASSERT_EQ(std::system((cli + "pose --face cli_head.glb cli_head.face.json --fap open_jaw=500 --size 96x96 -o a.png > p.txt 2>&1").c_str()), 0);
+    ASSERT_EQ(
+        std::system((cli + "export --gltf cli_head.glb --face-description cli_head.face.json > e.txt 2>&1").c_str()),
+        0);
+    ASSERT_EQ(
+        std::system(
+            (cli + "pose --face cli_head.glb cli_head.face.json --fap open_jaw=500 --size 96x96 -o a.png > p.txt 2>&1")
+                .c_str()),
+        0);
     ASSERT_EQ(std::system((cli + "pose --fap open_jaw=500 --size 96x96 -o b.png > q.txt 2>&1").c_str()), 0);
     std::ifstream a(dir / "a.png", std::ios::binary), b(dir / "b.png", std::ios::binary);
     std::stringstream sa, sb;
@@ -479,7 +505,8 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
             // the position as the file stores it (metres -> mm), so it snaps to that very vertex
             const float* p = &positions[3 * newIndex[old]];
             char buf[128];
-            std::snprintf(buf, sizeof buf, "[%.9g, %.9g, %.9g]", double(p[0] * 1000.0), double(p[1] * 1000.0), double(p[2] * 1000.0));
+            std::snprintf(buf, sizeof buf, "[%.9g, %.9g, %.9g]", double(p[0] * 1000.0), double(p[1] * 1000.0),
+                          double(p[2] * 1000.0));
             fps += buf;
         }
     }
@@ -488,7 +515,8 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
     int labelled = 0;
     const int upperTeeth = original.description.findRegion("upper_teeth");
     for (size_t i = 0; i < n; ++i)
-        if (original.description.vertexRegion[order[i]] == upperTeeth) fps += (labelled++ ? ", " : "") + std::to_string(i);
+        if (original.description.vertexRegion[order[i]] == upperTeeth)
+            fps += (labelled++ ? ", " : "") + std::to_string(i);
     fps += "]}}";
     std::ofstream(dir / "other_head.face.json") << fps;
 
@@ -500,11 +528,13 @@ TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) 
     ASSERT_TRUE(face) << face.error().message;
     ASSERT_GE(summary.derived.size(), 4u);
     bool placedReported = false;
-    for (const auto& line : summary.derived) placedReported = placedReported || line.find("placed by the warp") != std::string::npos;
+    for (const auto& line : summary.derived)
+        placedReported = placedReported || line.find("placed by the warp") != std::string::npos;
     EXPECT_TRUE(placedReported);
     EXPECT_GT(labelled, 10);
     bool partsReported = false;
-    for (const auto& line : summary.derived) partsReported = partsReported || line.find("labelled by the description's parts") != std::string::npos;
+    for (const auto& line : summary.derived)
+        partsReported = partsReported || line.find("labelled by the description's parts") != std::string::npos;
     EXPECT_TRUE(partsReported);
     EXPECT_LT(given, 84);
     for (const auto& info : labbra::featurePointTable())

@@ -8,8 +8,8 @@
 #include "labbra/articulation.h"
 #include "labbra/fitting.h"
 
-using labbra::Vec3;
 using labbra::Articulator;
+using labbra::Vec3;
 
 namespace {
 
@@ -37,15 +37,17 @@ const std::vector<labbra::fit::VcvItem>& corpus() {
 }  // namespace
 
 TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
-    for (const char* p : {"a1", "E1", "e1", "i1", "O1", "o1", "u1", "a", "e", "i", "o", "u", "p", "b", "t", "d", "k", "g", "f",
-                          "v", "s", "z", "SS", "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r", "j", "w", "ng", "nf"})
+    for (const char* p :
+         {"a1", "E1", "e1", "i1", "O1", "o1", "u1", "a",  "e", "i", "o",  "u", "p",  "b", "t", "d", "k",  "g", "f",
+          "v",  "s",  "z",  "SS", "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r", "j", "w", "ng", "nf"})
         EXPECT_NE(labbra::findTarget(targets(), p), nullptr) << p;
     // /p b m/ negative LH (compression); /f v/ the smallest positive LH with the lower lip retracted.
     for (const char* p : {"p", "b", "m"}) EXPECT_LT(lh(p), 0.f) << p;
     float smallestOther = 1e9f;
     for (const auto& t : targets())
-        if (t.kind == labbra::PhoneKind::Consonant && t.phone != "p" && t.phone != "b" && t.phone != "m" && t.phone != "f" &&
-            t.phone != "v" && t.phone != "nf")  // nf: the labiodental allophone of /n/, an /f/ for the lips
+        if (t.kind == labbra::PhoneKind::Consonant && t.phone != "p" && t.phone != "b" && t.phone != "m" &&
+            t.phone != "f" && t.phone != "v" &&
+            t.phone != "nf")  // nf: the labiodental allophone of /n/, an /f/ for the lips
             smallestOther = std::min(smallestOther, t.target[Articulator::LH]);
     for (const char* p : {"f", "v"}) {
         EXPECT_GT(lh(p), 0.f);
@@ -57,7 +59,8 @@ TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
         EXPECT_LT(val(p, Articulator::LW), 0.f) << p;
         EXPECT_GT(val(p, Articulator::UP), 0.f) << p;
     }
-    for (auto [s, u] : {std::pair{"a1", "a"}, {"e1", "e"}, {"i1", "i"}, {"o1", "o"}, {"u1", "u"}}) EXPECT_GT(lh(s), lh(u)) << s;
+    for (auto [s, u] : {std::pair{"a1", "a"}, {"e1", "e"}, {"i1", "i"}, {"o1", "o"}, {"u1", "u"}})
+        EXPECT_GT(lh(s), lh(u)) << s;
     // Derived phonemes say how they were derived.
     for (const char* p : {"ts", "dz", "dZ", "LL", "JJ", "j", "ng", "nf"})
         EXPECT_EQ(labbra::findTarget(targets(), p)->provenance.rfind("derived", 0), 0u) << p;
@@ -113,7 +116,8 @@ TEST(Corpus, SyntheticItemsAreThePapersWithTheConsonantAt20To45Percent) {
             EXPECT_LE(fraction, 0.45 + 0.1) << item.name << " rep " << r;
         }
     }
-    for (const char* n : {"'apa", "'afa", "'ata", "'asa", "'ala", "'aLLa", "'aSa", "'ipi", "'uLLu", "'uSu"}) EXPECT_TRUE(names.count(n)) << n;
+    for (const char* n : {"'apa", "'afa", "'ata", "'asa", "'ala", "'aLLa", "'aSa", "'ipi", "'uLLu", "'uSu"})
+        EXPECT_TRUE(names.count(n)) << n;
     // Deterministic for a seed, different for another.
     auto again = labbra::fit::generateSyntheticCorpus(targets());
     ASSERT_TRUE(again.ok());
@@ -139,13 +143,16 @@ TEST(VcvFormat, RoundTripsAndReportsBadInputWithTheLine) {
         EXPECT_FALSE(r.ok()) << t;
         return r.ok() ? std::string() : r.error().message;
     };
-    const std::string head = "labbra-vcv 1\nitem 'apa v1 a1 c p v2 a rate_hz 100\nrepetition 1 segmentation 0.01 0.03 0.03 0.05 0.05 0.07\n";
+    const std::string head =
+        "labbra-vcv 1\nitem 'apa v1 a1 c p v2 a rate_hz 100\nrepetition 1 segmentation 0.01 0.03 0.03 0.05 0.05 0.07\n";
     EXPECT_NE(err(head + "columns time_s LH LW UP\n").find("x.vcv:4: missing column LP"), std::string::npos);
     EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3 x\n").find("x.vcv:5: LP value 'x'"), std::string::npos);
-    EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3 4\n0 1 2 3 4\n").find("x.vcv:6: time must increase"), std::string::npos);
+    EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3 4\n0 1 2 3 4\n").find("x.vcv:6: time must increase"),
+              std::string::npos);
     EXPECT_NE(err(head + "columns time_s LH LW UP LP\n0 1 2 3\n").find("expected 5 values"), std::string::npos);
-    std::string outside = "labbra-vcv 1\nitem 'apa v1 a1 c p v2 a rate_hz 100\nrepetition 1 segmentation 0.01 0.03 0.03 0.05 0.05 0.2\n"
-                          "columns time_s LH LW UP LP\n";
+    std::string outside =
+        "labbra-vcv 1\nitem 'apa v1 a1 c p v2 a rate_hz 100\nrepetition 1 segmentation 0.01 0.03 0.03 0.05 0.05 0.2\n"
+        "columns time_s LH LW UP LP\n";
     for (int i = 0; i < 9; ++i) outside += std::to_string(i * 0.01) + " 1 2 3 4\n";
     EXPECT_NE(err(outside).find("outside its samples"), std::string::npos);
     EXPECT_NE(err("labbra-vcv 2\n").find("x.vcv:1"), std::string::npos);
@@ -156,10 +163,12 @@ TEST(Fitter, AnalyticGradientsMatchCentralDifferences) {
     std::vector<double> t, y;
     for (int i = 0; i < 60; ++i) {
         t.push_back(i * 0.01);
-        y.push_back(8.0 * std::exp(-std::pow((i * 0.01 - 0.2) / 0.07, 2)) - 3.0 * std::exp(-std::pow((i * 0.01 - 0.35) / 0.03, 2)));
+        y.push_back(8.0 * std::exp(-std::pow((i * 0.01 - 0.2) / 0.07, 2)) -
+                    3.0 * std::exp(-std::pow((i * 0.01 - 0.35) / 0.03, 2)));
     }
     const std::array<double, 9> centres = {0.19, 0.2, 0.21, 0.34, 0.35, 0.36, 0.49, 0.5, 0.51};
-    std::vector<double> p = {2.5, 0.1, 2.6, -0.2, 2.4, 0.05, -1.0, -0.6, -1.1, -0.4, -0.9, -0.5, 0.3, 0.2, 0.2, 0.1, 0.4, -0.1};
+    std::vector<double> p = {2.5,  0.1,  2.6,  -0.2, 2.4, 0.05, -1.0, -0.6, -1.1,
+                             -0.4, -0.9, -0.5, 0.3,  0.2, 0.2,  0.1,  0.4,  -0.1};
     std::vector<double> g;
     labbra::fit::curveCostAndGradient(t, y, centres, p, &g);
     for (size_t k = 0; k < p.size(); ++k) {
@@ -182,7 +191,9 @@ TEST(Fitter, FitsThePapersItemsAndRecoversTheConsonantTargets) {
     size_t n = 0;
     for (const auto& item : corpus()) {
         if (item.v1 != "a1") continue;
-        if (item.c != "p" && item.c != "f" && item.c != "t" && item.c != "s" && item.c != "l" && item.c != "LL" && item.c != "SS") continue;
+        if (item.c != "p" && item.c != "f" && item.c != "t" && item.c != "s" && item.c != "l" && item.c != "LL" &&
+            item.c != "SS")
+            continue;
         auto fit = labbra::fit::fitItem(item, options);
         ASSERT_TRUE(fit.ok()) << fit.error().message;
         for (const auto& pf : fit->parameters) {
@@ -195,7 +206,8 @@ TEST(Fitter, FitsThePapersItemsAndRecoversTheConsonantTargets) {
                 // consonant kernel cannot follow, so the nominal target is not the reference).
                 double miss = 0;
                 for (size_t r = 0; r < pf.curves.size(); ++r)
-                    miss += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]) - item.generatorConsonantValues[r][pf.articulator];
+                    miss += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]) -
+                            item.generatorConsonantValues[r][pf.articulator];
                 EXPECT_LT(std::fabs(miss / double(pf.curves.size())), 0.3) << "the consonant target is not recovered";
             }
             size_t samples = 0;
@@ -270,7 +282,8 @@ void roundTrip(const labbra::Face& face, const labbra::DeformRig& rig) {
         std::vector<Vec3> p, n;
         labbra::deform(rig, faps.value(), p, n);
         const labbra::ArticulatoryState measured = labbra::measureArticulation(face, p);
-        for (Articulator a : {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL})
+        for (Articulator a :
+             {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL})
             EXPECT_NEAR(measured[a], t.target[a], 0.2) << labbra::toString(a);
         // The jaw carries an opening lower lip: it opens, and the lower-lip FAPs stay at rest.
         if (t.target[Articulator::LL] > 1.f) {
@@ -337,7 +350,9 @@ TEST(LipModelFile, TheEngineLoadsWhatTheFitterWritesAndReproducesTheCurves) {
     const double rmsMm = std::sqrt(sq / double(n));
     std::printf("engine model vs the five repetitions of /'apa/, LH: RMS %.3f mm\n", rmsMm);
     EXPECT_LT(rmsMm, 1.0);  // one shared curve for five varied repetitions (measured 0.74 mm)
-    auto bad = labbra::parseLipModel(R"({"format":"labbra-lip-model","version":1,"items":[{"item":"x","v1":"a","c":"p","v2":"a","articulators":{"XX":{}}}]})", "m.json");
+    auto bad = labbra::parseLipModel(
+        R"({"format":"labbra-lip-model","version":1,"items":[{"item":"x","v1":"a","c":"p","v2":"a","articulators":{"XX":{}}}]})",
+        "m.json");
     ASSERT_FALSE(bad.ok());
     EXPECT_NE(bad.error().message.find("items[0].articulators.XX: unknown articulator"), std::string::npos);
 }

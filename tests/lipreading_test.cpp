@@ -105,15 +105,15 @@ TEST(LipReader, NamesWhatItCannotFind) {
 TEST(LipreadingScores, FromAKnownConfusionMatrix) {
     // p b m confused among themselves, f v perfect, t mistaken for l once in four.
     const std::vector<std::string> c = {"p", "b", "m", "f", "v", "t", "l"};
-    const std::vector<std::vector<int>> m = {
-        {2, 1, 1, 0, 0, 0, 0}, {1, 2, 1, 0, 0, 0, 0}, {1, 1, 2, 0, 0, 0, 0}, {0, 0, 0, 4, 0, 0, 0},
-        {0, 0, 0, 0, 4, 0, 0}, {0, 0, 0, 0, 0, 3, 1}, {0, 0, 0, 0, 0, 0, 4}};
+    const std::vector<std::vector<int>> m = {{2, 1, 1, 0, 0, 0, 0}, {1, 2, 1, 0, 0, 0, 0}, {1, 1, 2, 0, 0, 0, 0},
+                                             {0, 0, 0, 4, 0, 0, 0}, {0, 0, 0, 0, 4, 0, 0}, {0, 0, 0, 0, 0, 3, 1},
+                                             {0, 0, 0, 0, 0, 0, 4}};
     auto s = labbra::scoreConfusions(m, c);
     ASSERT_TRUE(s) << s.error().message;
     EXPECT_NEAR(s->accuracy, 21.0 / 28.0, 1e-12);
     EXPECT_NEAR(s->chance, 1.0 / 7.0, 1e-12);
     EXPECT_EQ(s->errors, 7);
-    EXPECT_NEAR(s->errorsWithinGroups, 6.0 / 7.0, 1e-12);   // only t -> l leaves its group
+    EXPECT_NEAR(s->errorsWithinGroups, 6.0 / 7.0, 1e-12);  // only t -> l leaves its group
     EXPECT_NEAR(s->bilabialVsRest.accuracy, 1.0, 1e-12);
     EXPECT_NEAR(s->bilabialVsRest.chance, 16.0 / 28.0, 1e-12);
     EXPECT_NEAR(s->labiodentalVsRest.accuracy, 1.0, 1e-12);
@@ -127,9 +127,9 @@ TEST(LipreadingScores, FromAKnownConfusionMatrix) {
     EXPECT_LT(s->adjustedRandIndex, 1.0);
     EXPECT_GT(s->adjustedRandIndex, 0.3);
     // A matrix that confuses exactly within the groups recovers them: ARI 1.
-    const std::vector<std::vector<int>> grouped = {
-        {2, 1, 1, 0, 0, 0, 0}, {1, 2, 1, 0, 0, 0, 0}, {1, 1, 2, 0, 0, 0, 0}, {0, 0, 0, 2, 2, 0, 0},
-        {0, 0, 0, 2, 2, 0, 0}, {0, 0, 0, 0, 0, 4, 0}, {0, 0, 0, 0, 0, 0, 4}};
+    const std::vector<std::vector<int>> grouped = {{2, 1, 1, 0, 0, 0, 0}, {1, 2, 1, 0, 0, 0, 0}, {1, 1, 2, 0, 0, 0, 0},
+                                                   {0, 0, 0, 2, 2, 0, 0}, {0, 0, 0, 2, 2, 0, 0}, {0, 0, 0, 0, 0, 4, 0},
+                                                   {0, 0, 0, 0, 0, 0, 4}};
     auto g = labbra::scoreConfusions(grouped, c);
     ASSERT_TRUE(g);
     EXPECT_NEAR(g->adjustedRandIndex, 1.0, 1e-12);
@@ -213,13 +213,17 @@ TEST(LipreadingEvaluation, RefusesBadOptions) {
 
 TEST(LipreadingCli, WritesTheReportAndRefusesBadArguments) {
     const fs::path out = workDir() / "report";
-    auto run = labbra::test::runCli(workDir(), "evaluate lipreading --consonants p,f,l --vowels a,i --repetitions 2 --conditions front,profile -o '" +
-                                                   out.string() + "'");
+    auto run = labbra::test::runCli(
+        workDir(),
+        "evaluate lipreading --consonants p,f,l --vowels a,i --repetitions 2 --conditions front,profile -o '" +
+            out.string() + "'");
     ASSERT_EQ(run.code, 0) << run.err;
-    for (const char* f : {"confusion_front.csv", "confusion_front.png", "confusion_profile.csv", "confusion_profile.png", "key_frames.png", "report.json"})
+    for (const char* f : {"confusion_front.csv", "confusion_front.png", "confusion_profile.csv",
+                          "confusion_profile.png", "key_frames.png", "report.json"})
         EXPECT_TRUE(fs::exists(out / f)) << f;
     const auto json = nlohmann::json::parse(labbra::test::slurp(out / "report.json"));
-    for (const char* key : {"accuracy", "chance", "group_accuracy", "bilabial_vs_rest", "labiodental_vs_rest", "errors_within_groups", "conditions"})
+    for (const char* key : {"accuracy", "chance", "group_accuracy", "bilabial_vs_rest", "labiodental_vs_rest",
+                            "errors_within_groups", "conditions"})
         EXPECT_TRUE(json.contains(key)) << key;
     EXPECT_EQ(json["condition"], "front");
     EXPECT_EQ(json["stimuli"], 12);

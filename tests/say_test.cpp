@@ -33,8 +33,8 @@ struct Stream {
 };
 std::vector<Stream> probe(const fs::path& file) {
     const fs::path out = workDir() / "probe.txt";
-    const std::string cmd = "ffprobe -v error -show_entries stream=codec_name,r_frame_rate,duration -of csv=p=0 '" + file.string() +
-                            "' >'" + out.string() + "'";
+    const std::string cmd = "ffprobe -v error -show_entries stream=codec_name,r_frame_rate,duration -of csv=p=0 '" +
+                            file.string() + "' >'" + out.string() + "'";
     EXPECT_EQ(std::system(cmd.c_str()), 0);
     std::vector<Stream> streams;
     std::istringstream in(slurp(out));
@@ -55,8 +55,9 @@ std::vector<Stream> probe(const fs::path& file) {
 }  // namespace
 
 TEST(Say, ItalianTextToAnMp4WithTheVoiceInSync) {
-    const CliRun r = run("say \"La pappa col pomodoro.\" --size 128x128 --supersample 1 --validate -o pappa.mp4 --fap pappa.fap "
-                         "--tracks pappa.csv --wav pappa.wav");
+    const CliRun r =
+        run("say \"La pappa col pomodoro.\" --size 128x128 --supersample 1 --validate -o pappa.mp4 --fap pappa.fap "
+            "--tracks pappa.csv --wav pappa.wav");
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_NE(r.out.find("wrote pappa.mp4"), std::string::npos) << r.out;
     const auto streams = probe(workDir() / "pappa.mp4");
@@ -99,9 +100,12 @@ TEST(Say, RecordedVoiceWithATextGrid) {
     // A recording (here: Festival's, saved) and a forced-aligner TextGrid in IPA.
     ASSERT_EQ(run("say \"ciao\" --size 64x64 --supersample 1 -o ciao.mp4 --wav ciao.wav").code, 0);
     std::ofstream(workDir() / "ciao.TextGrid")
-        << "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n0.95\n<exists>\n1\n\"IntervalTier\"\n\"phones\"\n0\n0.95\n5\n"
-           "0\n0.3\n\"\"\n0.3\n0.39\n\"t\u0361\u0283\"\n0.39\n0.47\n\"\u02C8a\"\n0.47\n0.55\n\"o\"\n0.55\n0.95\n\"sil\"\n";
-    const CliRun r = run("say --align ciao.wav ciao.TextGrid --size 64x64 --supersample 1 --still -o aligned.mp4 --tracks aligned.csv");
+        << "File type = \"ooTextFile\"\nObject class = "
+           "\"TextGrid\"\n0\n0.95\n<exists>\n1\n\"IntervalTier\"\n\"phones\"\n0\n0.95\n5\n"
+           "0\n0.3\n\"\"\n0.3\n0.39\n\"t\u0361\u0283\"\n0.39\n0.47\n\"\u02C8a\"\n0.47\n0.55\n\"o\"\n0.55\n0."
+           "95\n\"sil\"\n";
+    const CliRun r = run(
+        "say --align ciao.wav ciao.TextGrid --size 64x64 --supersample 1 --still -o aligned.mp4 --tracks aligned.csv");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto streams = probe(workDir() / "aligned.mp4");
     ASSERT_EQ(streams.size(), 2u);
@@ -109,8 +113,9 @@ TEST(Say, RecordedVoiceWithATextGrid) {
     EXPECT_NE(tracks.find(",tS,"), std::string::npos);
     EXPECT_NE(tracks.find(",a1,"), std::string::npos);
     // A malformed alignment names its line; nothing is written.
-    std::ofstream(workDir() / "bad.TextGrid") << "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n1\n<exists>\n1\n"
-                                                  "\"IntervalTier\"\n\"phones\"\n0\n1\n1\n0\n1\n\"xyz\"\n";
+    std::ofstream(workDir() / "bad.TextGrid")
+        << "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n1\n<exists>\n1\n"
+           "\"IntervalTier\"\n\"phones\"\n0\n1\n1\n0\n1\n\"xyz\"\n";
     const CliRun bad = run("say --align ciao.wav bad.TextGrid -o bad.mp4");
     EXPECT_NE(bad.code, 0);
     EXPECT_NE(bad.err.find("bad.TextGrid:14: unknown phone 'xyz'"), std::string::npos) << bad.err;
@@ -124,7 +129,8 @@ TEST(Say, RecordedVoiceWithATextGrid) {
 
 TEST(Say, SlowPlaybackKeepsThePitchAndCaptionsShowThePhones) {
     ASSERT_EQ(run("say \"Buongiorno\" --size 96x72 --supersample 1 --still -o normal.mp4 --wav normal.wav").code, 0);
-    const CliRun r = run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 --captions phones -o slow.mp4");
+    const CliRun r =
+        run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 --captions phones -o slow.mp4");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto normal = probe(workDir() / "normal.mp4"), slow = probe(workDir() / "slow.mp4");
     ASSERT_EQ(slow.size(), 2u);
@@ -132,7 +138,9 @@ TEST(Say, SlowPlaybackKeepsThePitchAndCaptionsShowThePhones) {
     EXPECT_NEAR(slow[1].durationS, slow[0].durationS, 1.0 / 25.0);
     // Captions: frames of the captioned clip differ from the plain one in the bottom band only.
     ASSERT_EQ(run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 -o plain/").code, 0);
-    ASSERT_EQ(run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 --captions words -o captioned/").code, 0);
+    ASSERT_EQ(
+        run("say \"Buongiorno\" --size 96x72 --supersample 1 --still --slow 0.5 --captions words -o captioned/").code,
+        0);
     EXPECT_NE(slurp(workDir() / "plain" / "frame_00020.png"), slurp(workDir() / "captioned" / "frame_00020.png"));
 }
 
@@ -170,7 +178,8 @@ TEST(Say, LongTextFromStandardInput) {
     for (int i = 0; i < 12; ++i) text += "Oggi il cielo è sereno e il mare è calmo. ";
     std::ofstream(workDir() / "text.txt") << text;
     // 5 fps keeps the test quick (the long-text path is the synthesis and the memory, not the frames).
-    const CliRun r = run("say --text-file - --size 64x64 --supersample 1 --fps 5 --still -o long/ --tracks long.csv < text.txt");
+    const CliRun r =
+        run("say --text-file - --size 64x64 --supersample 1 --fps 5 --still -o long/ --tracks long.csv < text.txt");
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_NE(r.out.find("in 12 utterances"), std::string::npos) << r.out;
 }

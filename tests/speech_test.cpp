@@ -12,7 +12,6 @@
 
 #include <sys/resource.h>
 
-
 #include "labbra/coarticulation.h"
 #include "labbra/deform.h"
 #include "labbra/fap_stream.h"
@@ -80,10 +79,14 @@ TEST(Phones, EveryFestivalPhoneAndItsSampaAndIpaSpellings) {
         ASSERT_TRUE(c) << p.festival;
         EXPECT_EQ(c->info, &p);
         if (p.phoneClass != labbra::PhoneClass::Pause) {
-            EXPECT_NE(labbra::findTarget(table(), p.target), nullptr) << p.festival << " has no target row " << p.target;
+            EXPECT_NE(labbra::findTarget(table(), p.target), nullptr)
+                << p.festival << " has no target row " << p.target;
         }
     }
-    auto name = [](const char* n) { auto c = labbra::canonicalPhone(n); return c ? std::string(c->info->festival) : std::string("?"); };
+    auto name = [](const char* n) {
+        auto c = labbra::canonicalPhone(n);
+        return c ? std::string(c->info->festival) : std::string("?");
+    };
     EXPECT_EQ(name("ɛ"), "E");
     EXPECT_EQ(name("ˈɛ"), "E1");
     EXPECT_EQ(name("\"E"), "E1");
@@ -107,8 +110,8 @@ TEST(Phones, EveryFestivalPhoneAndItsSampaAndIpaSpellings) {
 }
 
 TEST(Alignment, ReadsTheFourFormats) {
-    auto segs = labbra::parseAlignment("#\n0.3000 100 #\n0.3936 100 tS\n0.4730 100 a1\n0.5451 100 o\n0.9 100 #\n", "x.segs",
-                                       AlignmentFormat::FestivalSegs);
+    auto segs = labbra::parseAlignment("#\n0.3000 100 #\n0.3936 100 tS\n0.4730 100 a1\n0.5451 100 o\n0.9 100 #\n",
+                                       "x.segs", AlignmentFormat::FestivalSegs);
     ASSERT_TRUE(segs) << segs.error().message;
     EXPECT_EQ(joined(phonesOf(*segs)), "tS a1 o");
     EXPECT_DOUBLE_EQ(segs->phones[1].startS, 0.3);
@@ -121,8 +124,8 @@ TEST(Alignment, ReadsTheFourFormats) {
     EXPECT_NEAR(pho->phones[2].startS, 0.394, 1e-9);
     EXPECT_NEAR(pho->durationS(), 0.9, 1e-9);
 
-    auto htk = labbra::parseAlignment("0 3000000 sil\n3000000 3936000 tS\n3936000 4730000 a1\n4730000 5451000 o\n.\n", "x.lab",
-                                      AlignmentFormat::HtkLab);
+    auto htk = labbra::parseAlignment("0 3000000 sil\n3000000 3936000 tS\n3936000 4730000 a1\n4730000 5451000 o\n.\n",
+                                      "x.lab", AlignmentFormat::HtkLab);
     ASSERT_TRUE(htk) << htk.error().message;
     EXPECT_EQ(joined(phonesOf(*htk)), "tS a1 o");
     EXPECT_NEAR(htk->phones[1].startS, 0.3, 1e-9);
@@ -189,8 +192,9 @@ item []:
     EXPECT_EQ(joined(phonesOf(*grid)), "tS a1 o");
     ASSERT_EQ(grid->words.size(), 1u);
     EXPECT_EQ(grid->words[0].word, "ciao");
-    const std::string shortGrid = "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n0.9\n<exists>\n1\n\"IntervalTier\"\n"
-                                  "\"phones\"\n0\n0.9\n3\n0\n0.3\n\"\"\n0.3\n0.6\n\"p\"\n0.6\n0.9\n\"a\"\n";
+    const std::string shortGrid =
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n0.9\n<exists>\n1\n\"IntervalTier\"\n"
+        "\"phones\"\n0\n0.9\n3\n0\n0.3\n\"\"\n0.3\n0.6\n\"p\"\n0.6\n0.9\n\"a\"\n";
     auto shortParsed = labbra::parseAlignment(shortGrid, "s.TextGrid", AlignmentFormat::TextGrid);
     ASSERT_TRUE(shortParsed) << shortParsed.error().message;
     EXPECT_EQ(joined(phonesOf(*shortParsed)), "p a");
@@ -216,16 +220,19 @@ TEST(Alignment, MalformedFilesNameTheLine) {
         {"0 100 a\n50 200 p\n", AlignmentFormat::HtkLab, "x:2: the segment starts before the previous one ends"},
         {"0 100\n", AlignmentFormat::HtkLab, "x:1: expected 'START END LABEL'"},
         {"File type = \"ooTextFile\"\nObject class = \"Pitch\"\n", AlignmentFormat::TextGrid, "x:1: not a TextGrid"},
-        {"File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n1\n<exists>\n1\n\"IntervalTier\"\n\"p\"\n0\n1\n2\n0\n0.5\n\"a\"\n",
+        {"File type = \"ooTextFile\"\nObject class = "
+         "\"TextGrid\"\n0\n1\n<exists>\n1\n\"IntervalTier\"\n\"p\"\n0\n1\n2\n0\n0.5\n\"a\"\n",
          AlignmentFormat::TextGrid, "x:14: expected interval xmin"},
-        {"File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0\n1\n<exists>\n1\n\"IntervalTier\"\n\"p\"\n0\n1\n1\n0\n1\n\"q\"\n",
+        {"File type = \"ooTextFile\"\nObject class = "
+         "\"TextGrid\"\n0\n1\n<exists>\n1\n\"IntervalTier\"\n\"p\"\n0\n1\n1\n0\n1\n\"q\"\n",
          AlignmentFormat::TextGrid, "x:14: unknown phone 'q'"},
         {"#\n0.3 100 #\n", AlignmentFormat::FestivalSegs, "x: no phones"},
     };
     for (const Case& c : cases) {
         auto r = labbra::parseAlignment(c.text, "x", c.format);
         ASSERT_FALSE(r) << c.text;
-        EXPECT_NE(r.error().message.find(c.expected), std::string::npos) << r.error().message << "\n  expected: " << c.expected;
+        EXPECT_NE(r.error().message.find(c.expected), std::string::npos)
+            << r.error().message << "\n  expected: " << c.expected;
     }
 }
 
@@ -244,7 +251,8 @@ TEST(FestivalText, KeepsAccentsReplacesTypographyAndRefusesTheUnsayable) {
     EXPECT_EQ(g->warnings.size(), 2u);
     auto emoji = labbra::toFestivalText("Ciao\nbella \xF0\x9F\x98\x80", "msg.txt");
     ASSERT_FALSE(emoji);
-    EXPECT_NE(emoji.error().message.find("msg.txt:2:7: '\xF0\x9F\x98\x80' (U+1F600) cannot be spoken"), std::string::npos)
+    EXPECT_NE(emoji.error().message.find("msg.txt:2:7: '\xF0\x9F\x98\x80' (U+1F600) cannot be spoken"),
+              std::string::npos)
         << emoji.error().message;
     auto cyrillic = labbra::toFestivalText("да", "t");
     ASSERT_FALSE(cyrillic);
@@ -290,7 +298,8 @@ TEST(Wav, RoundTripsAndRejectsWhatItCannotRead) {
     EXPECT_EQ(back->samples, a.samples);
     EXPECT_EQ(back->sampleRate, 16000);
     EXPECT_NEAR(back->durationS(), 1000.0 / 16000.0, 1e-12);
-    EXPECT_NE(labbra::parseWav("not a wav", "b.wav").error().message.find("b.wav: not a RIFF/WAVE file"), std::string::npos);
+    EXPECT_NE(labbra::parseWav("not a wav", "b.wav").error().message.find("b.wav: not a RIFF/WAVE file"),
+              std::string::npos);
     std::string eightBit = labbra::wavBytes(a);
     eightBit[34] = 8;  // bits per sample
     EXPECT_NE(labbra::parseWav(eightBit, "c.wav").error().message.find("only 16-bit PCM"), std::string::npos);
@@ -311,7 +320,8 @@ TEST(FapStream, WritesAndReadsBackTheSameFramesAndReadsOtherWriters) {
     EXPECT_EQ(back->fps, 25);
     for (int i = 0; i < 5; ++i) {
         EXPECT_EQ(back->frames[size_t(i)].number, i);
-        for (int n = 3; n <= 68; ++n) EXPECT_EQ(back->frames[size_t(i)].values[n], std::round(frames[size_t(i)][n])) << n;
+        for (int n = 3; n <= 68; ++n)
+            EXPECT_EQ(back->frames[size_t(i)].values[n], std::round(frames[size_t(i)][n])) << n;
     }
     EXPECT_EQ(back->frames[0].mask.count(), 3u);
     // The mpeg4.md example: FAP 1 with 4 tokens, CRLF, a changing mask; Greta's 69-token mask.
@@ -343,7 +353,8 @@ TEST(FapStream, WritesAndReadsBackTheSameFramesAndReadsOtherWriters) {
     for (const Case& c : cases) {
         auto r = labbra::parseFapStream(c.text, "bad.fap");
         ASSERT_FALSE(r) << c.text;
-        EXPECT_NE(r.error().message.find(c.expected), std::string::npos) << r.error().message << "\n  expected: " << c.expected;
+        EXPECT_NE(r.error().message.find(c.expected), std::string::npos)
+            << r.error().message << "\n  expected: " << c.expected;
     }
 }
 
@@ -362,9 +373,11 @@ std::string violations(const ArticulatoryTrajectory& tr, double fps, double phas
         if (g.phone->lipPlace == LipPlace::Bilabial) {
             bool closed = false;
             for (double t : times)
-                if (t >= g.startS - window && t <= g.endS + window && tr.evaluate(t)[Articulator::LH] <= 0.f) closed = true;
+                if (t >= g.startS - window && t <= g.endS + window && tr.evaluate(t)[Articulator::LH] <= 0.f)
+                    closed = true;
             if (!closed) {
-                std::snprintf(buf, sizeof buf, "/%s/ at %.3f-%.3f never closes at %.0f fps (phase %.3f)", g.label.c_str(), g.startS, g.endS, fps, phase);
+                std::snprintf(buf, sizeof buf, "/%s/ at %.3f-%.3f never closes at %.0f fps (phase %.3f)",
+                              g.label.c_str(), g.startS, g.endS, fps, phase);
                 return buf;
             }
         }
@@ -377,7 +390,8 @@ std::string violations(const ArticulatoryTrajectory& tr, double fps, double phas
                 if (s[Articulator::LL] <= 1.0f && s[Articulator::LP] <= -1.5f) contact = true;
             }
             if (!contact) {
-                std::snprintf(buf, sizeof buf, "/%s/ at %.3f-%.3f never reaches the teeth", g.label.c_str(), g.startS, g.endS);
+                std::snprintf(buf, sizeof buf, "/%s/ at %.3f-%.3f never reaches the teeth", g.label.c_str(), g.startS,
+                              g.endS);
                 return buf;
             }
         }
@@ -397,8 +411,8 @@ std::string violations(const ArticulatoryTrajectory& tr, double fps, double phas
             if (a == Articulator::JAW) continue;
             const double speed = std::fabs(s[a] - previous[a]) / 0.001;
             if (speed > 1.03 * labbra::kMaxSpeedMmPerS[size_t(a)]) {
-                std::snprintf(buf, sizeof buf, "%s moves at %.0f mm/s at %.3f s (bound %.0f)", std::string(toString(a)).c_str(), speed, t,
-                              double(labbra::kMaxSpeedMmPerS[size_t(a)]));
+                std::snprintf(buf, sizeof buf, "%s moves at %.0f mm/s at %.3f s (bound %.0f)",
+                              std::string(toString(a)).c_str(), speed, t, double(labbra::kMaxSpeedMmPerS[size_t(a)]));
                 return buf;
             }
         }
@@ -423,7 +437,8 @@ Alignment consecutivePhones(const std::vector<std::pair<const char*, double>>& p
 Alignment randomUtterance(std::mt19937& rng) {
     std::vector<std::string> consonants, vowels;
     for (const auto& p : labbra::italianPhones()) {
-        if (p.phoneClass == labbra::PhoneClass::Consonant && p.festival != "ng" && p.festival != "nf" && p.festival != "Z")
+        if (p.phoneClass == labbra::PhoneClass::Consonant && p.festival != "ng" && p.festival != "nf" &&
+            p.festival != "Z")
             consonants.emplace_back(p.festival);
         if (p.phoneClass == labbra::PhoneClass::Vowel) vowels.emplace_back(p.festival);
     }
@@ -472,8 +487,12 @@ TEST(Coarticulation, GuaranteesHoldOnManyUtterancesForBothModels) {
             ASSERT_TRUE(tr) << tr.error().message;
             for (double phase : {0.0, 0.013, 0.027}) {
                 const std::string v = violations(*tr, 25.0, phase);
-                ASSERT_EQ(v, "") << "utterance " << u << (m == CoarticulationModel::Rbf ? " (rbf)" : " (cohen-massaro)") << ": "
-                                 << [&] { std::string s; for (auto& p : a.phones) s += p.phone + " "; return s; }();
+                ASSERT_EQ(v, "") << "utterance " << u << (m == CoarticulationModel::Rbf ? " (rbf)" : " (cohen-massaro)")
+                                 << ": " << [&] {
+                                        std::string s;
+                                        for (auto& p : a.phones) s += p.phone + " ";
+                                        return s;
+                                    }();
             }
             ++checked;
         }
@@ -482,8 +501,15 @@ TEST(Coarticulation, GuaranteesHoldOnManyUtterancesForBothModels) {
 }
 
 TEST(Coarticulation, GeminatesAreOneGestureAndRoundingAnticipates) {
-    const Alignment a = consecutivePhones(
-        {{"#", 0.3}, {"a1", 0.1}, {"p", 0.07}, {"p", 0.07}, {"a", 0.08}, {"s", 0.07}, {"t", 0.06}, {"u1", 0.1}, {"#", 0.3}});
+    const Alignment a = consecutivePhones({{"#", 0.3},
+                                           {"a1", 0.1},
+                                           {"p", 0.07},
+                                           {"p", 0.07},
+                                           {"a", 0.08},
+                                           {"s", 0.07},
+                                           {"t", 0.06},
+                                           {"u1", 0.1},
+                                           {"#", 0.3}});
     auto tr = labbra::coarticulate(a, table(), model());
     ASSERT_TRUE(tr) << tr.error().message;
     std::vector<std::string> labels;
@@ -550,14 +576,10 @@ TEST(Festival, AccentsApostrophesNumbersPunctuationAndUpperCase) {
         const char* phones;
     };
     const Case cases[] = {
-        {"caffè", "k a f f E1"},       // the Latin-1 grave keeps the open vowel
-        {"perché", "p e r k e1"},      // the acute the closed one
-        {"però", "p e r O1"},
-        {"città", "tS i t t a1"},
-        {"l'acqua", "l a1 k k w a"},
-        {"23", "v e n t i t r E1"},
-        {"ROMA", "r o1 m a"},
-        {"Ciao, come stai?", "tS a1 o k o1 m e s t a1 i"},
+        {"caffè", "k a f f E1"},   // the Latin-1 grave keeps the open vowel
+        {"perché", "p e r k e1"},  // the acute the closed one
+        {"però", "p e r O1"},       {"città", "tS i t t a1"}, {"l'acqua", "l a1 k k w a"},
+        {"23", "v e n t i t r E1"}, {"ROMA", "r o1 m a"},     {"Ciao, come stai?", "tS a1 o k o1 m e s t a1 i"},
     };
     for (const Case& c : cases) {
         auto s = festival().say(c.text);
@@ -621,8 +643,9 @@ TEST(Festival, SaysAWordGivenByItsSyllablesAtAStretch) {
     auto unknown = festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1", "x"}, true}});
     ASSERT_FALSE(unknown);
     EXPECT_NE(unknown.error().message.find("'x'"), std::string::npos) << unknown.error().message;
-    EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1"}, true}, {{"a1"}, true}}));  // two stresses
-    EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"#"}, true}}));                    // a pause is no phone
+    EXPECT_FALSE(
+        festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1"}, true}, {{"a1"}, true}}));  // two stresses
+    EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"#"}, true}}));  // a pause is no phone
     EXPECT_FALSE(festival().sayPronunciation(word, 10.0));
     EXPECT_FALSE(festival().sayPronunciation({}));
 }
@@ -632,7 +655,8 @@ TEST(Festival, MissingFestivalOrVoiceSaysWhatToInstall) {
     o.festivalPath = "/nonexistent/festival";
     auto missing = labbra::Festival::start(o);
     ASSERT_FALSE(missing);
-    EXPECT_NE(missing.error().message.find("apt-get install festival festvox-itapc16k festvox-italp16k"), std::string::npos)
+    EXPECT_NE(missing.error().message.find("apt-get install festival festvox-itapc16k festvox-italp16k"),
+              std::string::npos)
         << missing.error().message;
     // A Festival without the Italian voice: a stand-in that answers every request with Festival's
     // own error for an unknown voice.
@@ -647,7 +671,8 @@ TEST(Festival, MissingFestivalOrVoiceSaysWhatToInstall) {
     o.festivalPath = fake;
     auto noVoice = labbra::Festival::start(o);
     ASSERT_FALSE(noVoice);
-    EXPECT_NE(noVoice.error().message.find("apt-get install festvox-itapc16k"), std::string::npos) << noVoice.error().message;
+    EXPECT_NE(noVoice.error().message.find("apt-get install festvox-itapc16k"), std::string::npos)
+        << noVoice.error().message;
     o.voice = "xx";
     EXPECT_FALSE(labbra::Festival::start(o));
 }
@@ -707,7 +732,8 @@ TEST(Festival, GuaranteesHoldOnRealItalianSentences) {
 
 TEST(Festival, TwoThousandWordsInBoundedMemory) {
     const char* sentences[] = {"La pappa col pomodoro è buona.", "Il gatto dorme sul divano, vicino alla finestra.",
-                               "Domani andremo al mare con gli amici di Francesca.", "Perché non vieni a cena da noi stasera?",
+                               "Domani andremo al mare con gli amici di Francesca.",
+                               "Perché non vieni a cena da noi stasera?",
                                "Ventitré persone hanno visto la partita allo stadio."};
     std::string text;
     int words = 0;
@@ -728,7 +754,8 @@ TEST(Festival, TwoThousandWordsInBoundedMemory) {
     auto tr = labbra::coarticulate(s->alignment, table(), model());
     ASSERT_TRUE(tr) << tr.error().message;
     double maxLh = 0;
-    for (double t = 0; t < tr->durationS(); t += 0.04) maxLh = std::max(maxLh, double(tr->evaluate(t)[Articulator::LH]));
+    for (double t = 0; t < tr->durationS(); t += 0.04)
+        maxLh = std::max(maxLh, double(tr->evaluate(t)[Articulator::LH]));
     EXPECT_GT(maxLh, 8.0);
     rusage after{};
     getrusage(RUSAGE_SELF, &after);
@@ -740,7 +767,8 @@ TEST(Festival, TwoThousandWordsInBoundedMemory) {
     const long boundKb = 120 * 1024;  // measured: ~35 MB
 #endif
     EXPECT_LT(after.ru_maxrss - before.ru_maxrss, boundKb) << "kB";
-    std::printf("2,000 words: %.0f s of speech, peak RSS grew by %ld MB\n", s->audio.durationS(), (after.ru_maxrss - before.ru_maxrss) / 1024);
+    std::printf("2,000 words: %.0f s of speech, peak RSS grew by %ld MB\n", s->audio.durationS(),
+                (after.ru_maxrss - before.ru_maxrss) / 1024);
 }
 
 // ---------------------------------------------------------------- on the face
@@ -757,7 +785,9 @@ TEST(SpeechOnTheFace, LabiodentalsBringTheLowerLipToTheUpperTeeth) {
     auto frames = labbra::speechFrames(*face, *rig, *tr, nullptr, 25.0, tr->durationS());
     ASSERT_TRUE(frames) << frames.error().message;
     const auto& fpv = face->description.featurePointVertex;
-    const auto idx = [&](int g, int i) { return size_t(fpv[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]); };
+    const auto idx = [&](int g, int i) {
+        return size_t(fpv[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]);
+    };
     const size_t innerLower = idx(2, 3), upperTeeth = idx(9, 10);
     int labiodentals = 0;
     for (const auto& g : tr->gestures()) {
@@ -782,12 +812,21 @@ TEST(SpeechOnTheFace, TheTongueTipReachesTheRidgeForApicalsAndRestsForBilabials)
     auto rig = labbra::buildRig(*face);
     ASSERT_TRUE(rig) << rig.error().message;
     // /'ala/ then /'apa/: the same vowels around a tongue consonant and a lip consonant.
-    const Alignment a = consecutivePhones(
-        {{"#", 0.3}, {"a1", 0.14}, {"l", 0.08}, {"a", 0.12}, {"#", 0.25}, {"a1", 0.14}, {"p", 0.09}, {"a", 0.12}, {"#", 0.3}});
+    const Alignment a = consecutivePhones({{"#", 0.3},
+                                           {"a1", 0.14},
+                                           {"l", 0.08},
+                                           {"a", 0.12},
+                                           {"#", 0.25},
+                                           {"a1", 0.14},
+                                           {"p", 0.09},
+                                           {"a", 0.12},
+                                           {"#", 0.3}});
     auto tr = labbra::coarticulate(a, table(), model());
     ASSERT_TRUE(tr) << tr.error().message;
     const auto& fpv = face->description.featurePointVertex;
-    const auto idx = [&](int g, int i) { return size_t(fpv[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]); };
+    const auto idx = [&](int g, int i) {
+        return size_t(fpv[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]);
+    };
     const Vec3 incisor = face->mesh.positions[idx(9, 10)];
     const float mns = face->fapu.unitSize(labbra::FapUnit::MNS) * 1024.f;
     const float ridgeY = incisor.y + 0.42f * mns, ridgeZ = incisor.z - 0.28f * mns;
@@ -815,8 +854,10 @@ TEST(SpeechOnTheFace, TheTongueTipReachesTheRidgeForApicalsAndRestsForBilabials)
     EXPECT_EQ(again.first, tipL);
     // Through the open mouth the raised tip is seen from the front: at the /a/ after /l/ the tip is
     // still on its way down (coarticulation), above where it is at the /a/ after /p/.
-    const double lTransition = 0.5 * (gs[2].targetS + gs[3].targetS), pTransition = 0.5 * (gs[6].targetS + gs[7].targetS);
-    EXPECT_GT(at(lTransition).first.y - at(lTransition).second.y, at(pTransition).first.y - at(pTransition).second.y + 2.f);
+    const double lTransition = 0.5 * (gs[2].targetS + gs[3].targetS),
+                 pTransition = 0.5 * (gs[6].targetS + gs[7].targetS);
+    EXPECT_GT(at(lTransition).first.y - at(lTransition).second.y,
+              at(pTransition).first.y - at(pTransition).second.y + 2.f);
 }
 
 }  // namespace

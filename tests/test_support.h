@@ -34,8 +34,7 @@ inline const DefaultHead& defaultHead() {
     return head;
 }
 
-inline std::vector<Vec3> deformed(const DeformRig& rig, const FapFrame& frame,
-                                       std::vector<Vec3>* normals = nullptr) {
+inline std::vector<Vec3> deformed(const DeformRig& rig, const FapFrame& frame, std::vector<Vec3>* normals = nullptr) {
     std::vector<Vec3> p, n;
     deform(rig, frame, p, n);
     if (normals) *normals = n;

@@ -40,7 +40,13 @@ void writeWav(const fs::path& path, double seconds) {
     out.write("RIFF", 4);
     u32(36 + n * 2);
     out.write("WAVEfmt ", 8);
-    u32(16); u16(1); u16(1); u32(rate); u32(rate * 2); u16(2); u16(16);
+    u32(16);
+    u16(1);
+    u16(1);
+    u32(rate);
+    u32(rate * 2);
+    u16(2);
+    u16(16);
     out.write("data", 4);
     u32(n * 2);
     for (int i = 0; i < n; ++i) u16(static_cast<uint16_t>(int16_t(8000 * std::sin(2 * 3.14159265 * 220 * i / rate))));
@@ -48,8 +54,9 @@ void writeWav(const fs::path& path, double seconds) {
 
 std::string probe(const fs::path& file, const std::string& entries, const std::string& stream) {
     const fs::path out = file.string() + ".probe";
-    const std::string cmd = "ffprobe -v error -select_streams " + stream + " -count_frames -show_entries stream=" +
-                            entries + " -of default=nw=1 '" + file.string() + "' > '" + out.string() + "'";
+    const std::string cmd = "ffprobe -v error -select_streams " + stream +
+                            " -count_frames -show_entries stream=" + entries + " -of default=nw=1 '" + file.string() +
+                            "' > '" + out.string() + "'";
     EXPECT_EQ(std::system(cmd.c_str()), 0);
     return slurp(out);
 }
@@ -93,11 +100,15 @@ TEST(Animation, ParserReportsFields) {
         return r.ok() ? std::string() : r.error().message;
     };
     const std::string head = R"({"format":"labbra-animation","version":1,"fps":25,"duration_s":1,"tracks":)";
-    EXPECT_NE(err(head + R"({"open_jaws":{"keys":[[0,1]]}}})").find("tracks.open_jaws: unknown FAP"), std::string::npos);
-    EXPECT_NE(err(head + R"({"open_jaw":{"keys":[[0,1],[0,2]]}}})").find("keys[1][0]: key times must increase"), std::string::npos);
+    EXPECT_NE(err(head + R"({"open_jaws":{"keys":[[0,1]]}}})").find("tracks.open_jaws: unknown FAP"),
+              std::string::npos);
+    EXPECT_NE(err(head + R"({"open_jaw":{"keys":[[0,1],[0,2]]}}})").find("keys[1][0]: key times must increase"),
+              std::string::npos);
     EXPECT_NE(err(head + R"({"open_jaw":{"keys":[[0,-1]]}}})").find("unidirectional"), std::string::npos);
-    EXPECT_NE(err(head + R"({"open_jaw":{"keys":[[0,"x"]]}}})").find("keys[0][1]: expected a number"), std::string::npos);
-    EXPECT_NE(err(R"({"format":"labbra-animation","version":1,"fps":0,"duration_s":1,"tracks":{}})").find("fps"), std::string::npos);
+    EXPECT_NE(err(head + R"({"open_jaw":{"keys":[[0,"x"]]}}})").find("keys[0][1]: expected a number"),
+              std::string::npos);
+    EXPECT_NE(err(R"({"format":"labbra-animation","version":1,"fps":0,"duration_s":1,"tracks":{}})").find("fps"),
+              std::string::npos);
     EXPECT_NE(err("{\n\"format\": \n}").find("a.json:3"), std::string::npos);
 }
 
@@ -105,7 +116,8 @@ TEST(Animation, DefaultSceneParses) {
     auto scene = labbra::parseScene(labbra::defaultSceneJson(), "scenes/default.json");
     ASSERT_TRUE(scene.ok()) << scene.error().message;
     EXPECT_EQ(scene->render.width, 512);
-    auto bad = labbra::parseScene(R"({"format":"labbra-scene","version":1,"lights":{"key":{"direction":[0,0,0]}}})", "s.json");
+    auto bad =
+        labbra::parseScene(R"({"format":"labbra-scene","version":1,"lights":{"key":{"direction":[0,0,0]}}})", "s.json");
     ASSERT_FALSE(bad.ok());
     EXPECT_NE(bad.error().message.find("light directions"), std::string::npos);
 }
@@ -151,7 +163,8 @@ TEST(Video, Mp4IsH264AtTheRequestedFpsWithAudio) {
     EXPECT_NE(v.find("width=192"), std::string::npos) << v;  // front and profile side by side
     const std::string aud = probe(o.output, "codec_type", "a:0");
     EXPECT_NE(aud.find("codec_type=audio"), std::string::npos) << aud;
-    for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos);
+    for (const auto& e : fs::directory_iterator(dir))
+        EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos);
 }
 
 TEST(Video, BadOutputsFailCleanly) {

@@ -7,8 +7,8 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <stb/stb_image.h>
+#include <nlohmann/json.hpp>
 
 #include "cli_support.h"
 #include "labbra/gltf.h"
@@ -65,8 +65,9 @@ TEST(WebPlayer, PlaysInChromiumAndMatchesTheEngine) {
     const std::string text = "Buongiorno, come stai?";
     auto exported = runCli(dir, "export --web player --say \"" + text + "\"");
     ASSERT_EQ(exported.code, 0) << exported.err;
-    for (const char* f : {"index.html", "player.js", "face.glb", "speech.wav", "tracks.json", "labbra.json", "lib/three/build/three.module.js",
-                          "lib/three/examples/jsm/loaders/GLTFLoader.js", "lib/three/LICENSE"})
+    for (const char* f :
+         {"index.html", "player.js", "face.glb", "speech.wav", "tracks.json", "labbra.json",
+          "lib/three/build/three.module.js", "lib/three/examples/jsm/loaders/GLTFLoader.js", "lib/three/LICENSE"})
         EXPECT_TRUE(fs::exists(dir / "player" / f)) << f;
     auto engine = runCli(dir, "say \"" + text + "\" -o engine/");
     ASSERT_EQ(engine.code, 0) << engine.err;
@@ -78,7 +79,8 @@ TEST(WebPlayer, PlaysInChromiumAndMatchesTheEngine) {
     int closure = -1, open = 0;
     for (const auto& p : tracks["phones"])
         if (p["phone"] == "m")
-            for (int k = int(std::ceil(p["start"].get<double>() * fps)); k <= int(p["end"].get<double>() * fps) && k < int(lh.size()); ++k)
+            for (int k = int(std::ceil(p["start"].get<double>() * fps));
+                 k <= int(p["end"].get<double>() * fps) && k < int(lh.size()); ++k)
                 if (closure < 0 || lh[size_t(k)] < lh[size_t(closure)]) closure = k;
     for (size_t k = 0; k < lh.size(); ++k)
         if (lh[k] > lh[size_t(open)]) open = int(k);
@@ -87,10 +89,11 @@ TEST(WebPlayer, PlaysInChromiumAndMatchesTheEngine) {
     EXPECT_GT(lh[size_t(open)], 8.0);
 
     char shots[128];
-    std::snprintf(shots, sizeof shots, "closure=%.6f open=%.6f profile=%.6f@profile", closure / fps, open / fps, open / fps);
-    const std::string cmd = "node '" + std::string(LABBRA_SOURCE_DIR) + "/tests/web/player_test.cjs' '" + LABBRA_NODE_MODULES + "' '" +
-                            (dir / "player").string() + "' '" + (dir / "shots").string() + "' " + shots + " > '" +
-                            (dir / "node.txt").string() + "' 2>&1";
+    std::snprintf(shots, sizeof shots, "closure=%.6f open=%.6f profile=%.6f@profile", closure / fps, open / fps,
+                  open / fps);
+    const std::string cmd = "node '" + std::string(LABBRA_SOURCE_DIR) + "/tests/web/player_test.cjs' '" +
+                            LABBRA_NODE_MODULES + "' '" + (dir / "player").string() + "' '" + (dir / "shots").string() +
+                            "' " + shots + " > '" + (dir / "node.txt").string() + "' 2>&1";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir / "node.txt");
     const auto result = nlohmann::json::parse(slurp(dir / "shots" / "result.json"));
     EXPECT_TRUE(result["errors"].empty()) << result["errors"].dump();
@@ -107,14 +110,16 @@ TEST(WebPlayer, PlaysInChromiumAndMatchesTheEngine) {
     const labbra::Image rest = engineFrame(0);
     auto mouth = labbra::locateMouth(rest, labbra::ReaderView::Front);
     ASSERT_TRUE(mouth) << mouth.error().message;
-    const labbra::Image webClosure = loadPng(dir / "shots" / "closure.png"), webOpen = loadPng(dir / "shots" / "open.png");
+    const labbra::Image webClosure = loadPng(dir / "shots" / "closure.png"),
+                        webOpen = loadPng(dir / "shots" / "open.png");
     ASSERT_EQ(webClosure.width, rest.width);
     ASSERT_EQ(webClosure.height, rest.height);
     const Comparison c = compare(webClosure, engineFrame(closure), *mouth);
     const Comparison o = compare(webOpen, engineFrame(open), *mouth);
-    std::printf("mouth region %dx%d: closure mean |web - engine| %.2f/255, cavity pixels web %d engine %d; "
-                "opening %.2f/255, cavity web %d engine %d\n",
-                mouth->x1 - mouth->x0, mouth->y1 - mouth->y0, c.meanAbs, c.darkA, c.darkB, o.meanAbs, o.darkA, o.darkB);
+    std::printf(
+        "mouth region %dx%d: closure mean |web - engine| %.2f/255, cavity pixels web %d engine %d; "
+        "opening %.2f/255, cavity web %d engine %d\n",
+        mouth->x1 - mouth->x0, mouth->y1 - mouth->y0, c.meanAbs, c.darkA, c.darkB, o.meanAbs, o.darkA, o.darkB);
     // The stated tolerance: the two renderers share the lighting equations and the camera, and
     // differ in rasterisation, the morph approximation (<= 0.15 mm) and the anti-aliasing filter.
     EXPECT_LT(c.meanAbs, 6.0);

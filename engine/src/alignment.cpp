@@ -26,31 +26,51 @@ constexpr TonguePlace Free = TonguePlace::Free, Low = TonguePlace::Low, Api = To
 // emitted) takes dZ's; S J L are the table's SS JJ LL.
 constexpr std::array<PhoneInfo, 41> kPhones = {{
     {"#", "", PhoneClass::Pause, None, false, "", Low},
-    {"a", "a", V, None, false, "a", Low},       {"a1", "ˈa", V, None, true, "a1", Low},
-    {"e", "e", V, None, false, "e", Low},       {"e1", "ˈe", V, None, true, "e1", Low},
-    {"E", "ɛ", V, None, false, "e", Low},       {"E1", "ˈɛ", V, None, true, "E1", Low},
-    {"i", "i", V, None, false, "i", Low},       {"i1", "ˈi", V, None, true, "i1", Low},
-    {"o", "o", V, None, false, "o", Low},       {"o1", "ˈo", V, None, true, "o1", Low},
-    {"O", "ɔ", V, None, false, "o", Low},       {"O1", "ˈɔ", V, None, true, "O1", Low},
-    {"u", "u", V, None, false, "u", Low},       {"u1", "ˈu", V, None, true, "u1", Low},
-    {"j", "j", G, None, false, "j", Pal},       {"w", "w", G, Oth, false, "w", Vel},
-    {"p", "p", C, Bil, false, "p", Free},        {"b", "b", C, Bil, false, "b", Free},
-    {"m", "m", C, Bil, false, "m", Free},        {"f", "f", C, Lab, false, "f", Free},
-    {"v", "v", C, Lab, false, "v", Free},        {"nf", "ɱ", C, Lab, false, "nf", Free},
-    {"t", "t", C, Oth, false, "t", Api},        {"d", "d", C, Oth, false, "d", Api},
-    {"k", "k", C, Oth, false, "k", Vel},        {"g", "ɡ", C, Oth, false, "g", Vel},
-    {"s", "s", C, Oth, false, "s", Sib},        {"z", "z", C, Oth, false, "z", Sib},
-    {"S", "ʃ", C, Post, false, "SS", Post_},      {"Z", "ʒ", C, Post, false, "dZ", Post_},
-    {"ts", "ts", C, Oth, false, "ts", Sib},     {"dz", "dz", C, Oth, false, "dz", Sib},
-    {"tS", "tʃ", C, Post, false, "tS", Post_},    {"dZ", "dʒ", C, Post, false, "dZ", Post_},
-    {"n", "n", C, Oth, false, "n", Api},        {"J", "ɲ", C, Oth, false, "JJ", Pal},
-    {"ng", "ŋ", C, Oth, false, "ng", Vel},      {"l", "l", C, Oth, false, "l", Api},
-    {"L", "ʎ", C, Oth, false, "LL", Pal},       {"r", "r", C, Oth, false, "r", Api},
+    {"a", "a", V, None, false, "a", Low},
+    {"a1", "ˈa", V, None, true, "a1", Low},
+    {"e", "e", V, None, false, "e", Low},
+    {"e1", "ˈe", V, None, true, "e1", Low},
+    {"E", "ɛ", V, None, false, "e", Low},
+    {"E1", "ˈɛ", V, None, true, "E1", Low},
+    {"i", "i", V, None, false, "i", Low},
+    {"i1", "ˈi", V, None, true, "i1", Low},
+    {"o", "o", V, None, false, "o", Low},
+    {"o1", "ˈo", V, None, true, "o1", Low},
+    {"O", "ɔ", V, None, false, "o", Low},
+    {"O1", "ˈɔ", V, None, true, "O1", Low},
+    {"u", "u", V, None, false, "u", Low},
+    {"u1", "ˈu", V, None, true, "u1", Low},
+    {"j", "j", G, None, false, "j", Pal},
+    {"w", "w", G, Oth, false, "w", Vel},
+    {"p", "p", C, Bil, false, "p", Free},
+    {"b", "b", C, Bil, false, "b", Free},
+    {"m", "m", C, Bil, false, "m", Free},
+    {"f", "f", C, Lab, false, "f", Free},
+    {"v", "v", C, Lab, false, "v", Free},
+    {"nf", "ɱ", C, Lab, false, "nf", Free},
+    {"t", "t", C, Oth, false, "t", Api},
+    {"d", "d", C, Oth, false, "d", Api},
+    {"k", "k", C, Oth, false, "k", Vel},
+    {"g", "ɡ", C, Oth, false, "g", Vel},
+    {"s", "s", C, Oth, false, "s", Sib},
+    {"z", "z", C, Oth, false, "z", Sib},
+    {"S", "ʃ", C, Post, false, "SS", Post_},
+    {"Z", "ʒ", C, Post, false, "dZ", Post_},
+    {"ts", "ts", C, Oth, false, "ts", Sib},
+    {"dz", "dz", C, Oth, false, "dz", Sib},
+    {"tS", "tʃ", C, Post, false, "tS", Post_},
+    {"dZ", "dʒ", C, Post, false, "dZ", Post_},
+    {"n", "n", C, Oth, false, "n", Api},
+    {"J", "ɲ", C, Oth, false, "JJ", Pal},
+    {"ng", "ŋ", C, Oth, false, "ng", Vel},
+    {"l", "l", C, Oth, false, "l", Api},
+    {"L", "ʎ", C, Oth, false, "LL", Pal},
+    {"r", "r", C, Oth, false, "r", Api},
 }};
 
 bool isPauseName(std::string_view n) {
-    static constexpr std::string_view names[] = {"#", "_", "sil", "SIL", "sp", "SP", "pau", "PAU", "<p:>", "<p>",
-                                                 "<sil>", "h#", "", "silence"};
+    static constexpr std::string_view names[] = {"#",   "_",    "sil", "SIL",   "sp", "SP", "pau",
+                                                 "PAU", "<p:>", "<p>", "<sil>", "h#", "",   "silence"};
     return std::find(std::begin(names), std::end(names), n) != std::end(names);
 }
 
@@ -98,9 +118,9 @@ std::optional<CanonicalPhone> canonicalPhone(std::string_view raw) {
     }
     // IPA and SAMPA spellings that differ from Festival's.
     static constexpr std::pair<std::string_view, std::string_view> aliases[] = {
-        {"ɛ", "E"}, {"ɔ", "O"}, {"ʃ", "S"}, {"ʒ", "Z"}, {"tʃ", "tS"}, {"ʧ", "tS"}, {"dʒ", "dZ"}, {"ʤ", "dZ"},
-        {"ʦ", "ts"}, {"ʣ", "dz"}, {"ɲ", "J"}, {"ŋ", "ng"}, {"N", "ng"}, {"ɱ", "nf"}, {"F", "nf"}, {"ʎ", "L"},
-        {"ɡ", "g"}, {"ɾ", "r"}, {"tS", "tS"}, {"dZ", "dZ"}};
+        {"ɛ", "E"},  {"ɔ", "O"},  {"ʃ", "S"},  {"ʒ", "Z"}, {"tʃ", "tS"}, {"ʧ", "tS"}, {"dʒ", "dZ"},
+        {"ʤ", "dZ"}, {"ʦ", "ts"}, {"ʣ", "dz"}, {"ɲ", "J"}, {"ŋ", "ng"},  {"N", "ng"}, {"ɱ", "nf"},
+        {"F", "nf"}, {"ʎ", "L"},  {"ɡ", "g"},  {"ɾ", "r"}, {"tS", "tS"}, {"dZ", "dZ"}};
     for (const auto& [from, to] : aliases)
         if (n == from) {
             n = std::string(to);
@@ -143,7 +163,8 @@ bool toDouble(std::string_view t, double& out) { return text::finiteNumber(t, ou
 double seconds(std::string_view t, size_t line, const char* what) {
     double v;
     if (!toDouble(t, v)) throw ParseError{line, std::string(what) + " '" + std::string(t) + "' is not a number"};
-    if (v < 0 || v > 86400.0) throw ParseError{line, std::string(what) + " " + std::string(t) + " is out of range (0 to 86400 s)"};
+    if (v < 0 || v > 86400.0)
+        throw ParseError{line, std::string(what) + " " + std::string(t) + " is out of range (0 to 86400 s)"};
     return v;
 }
 
@@ -159,7 +180,8 @@ void addPhone(Alignment& a, std::string phone, double start, double end, size_t 
     if (!(end > start)) throw ParseError{line, "the segment ends before it starts"};
     if (!a.phones.empty() && start < a.phones.back().endS - 1e-6)
         throw ParseError{line, "the segment starts before the previous one ends"};
-    if (!a.phones.empty() && start > a.phones.back().endS + 1e-6) a.phones.push_back({"#", a.phones.back().endS, start});
+    if (!a.phones.empty() && start > a.phones.back().endS + 1e-6)
+        a.phones.push_back({"#", a.phones.back().endS, start});
     if (a.phones.empty() && start > 1e-6) a.phones.push_back({"#", 0.0, start});
     a.phones.push_back({std::move(phone), start, end});
 }
@@ -206,11 +228,13 @@ Alignment parsePho(std::string_view text) {
         if (w.empty()) return;
         if (w.size() < 2 || w.size() % 2 != 0) throw ParseError{n, "expected 'PHONE DURATION_MS [POSITION PITCH]...'"};
         double ms;
-        if (!toDouble(w[1], ms) || ms <= 0 || ms > 60000) throw ParseError{n, "duration '" + std::string(w[1]) + "' is not a positive number of milliseconds"};
+        if (!toDouble(w[1], ms) || ms <= 0 || ms > 60000)
+            throw ParseError{n, "duration '" + std::string(w[1]) + "' is not a positive number of milliseconds"};
         for (size_t k = 2; k < w.size(); k += 2) {
             double pos, hz;
             if (!toDouble(w[k], pos) || !toDouble(w[k + 1], hz) || pos < 0 || pos > 100 || hz <= 0)
-                throw ParseError{n, "pitch point '" + std::string(w[k]) + " " + std::string(w[k + 1]) + "' is not 'POSITION_PERCENT PITCH_HZ'"};
+                throw ParseError{n, "pitch point '" + std::string(w[k]) + " " + std::string(w[k + 1]) +
+                                        "' is not 'POSITION_PERCENT PITCH_HZ'"};
         }
         addPhone(a, phoneOf(w[0], n), t, t + ms / 1000.0, n);
         t += ms / 1000.0;
@@ -226,8 +250,8 @@ Alignment parseLab(std::string_view text) {
         if (w.empty() || w[0] == "." || w[0].front() == '#') return;  // ".": HTK's end of a label list
         if (w.size() < 3) throw ParseError{n, "expected 'START END LABEL'"};
         // HTK writes integers in 100 ns units; Wavesurfer/Audacity-style labels write seconds.
-        const bool htkUnits = w[0].find_first_of(".eE") == std::string_view::npos &&
-                              w[1].find_first_of(".eE") == std::string_view::npos;
+        const bool htkUnits =
+            w[0].find_first_of(".eE") == std::string_view::npos && w[1].find_first_of(".eE") == std::string_view::npos;
         double s = 0, e = 0;
         if (htkUnits) {
             if (!toDouble(w[0], s) || !toDouble(w[1], e)) throw ParseError{n, "start and end must be numbers"};
@@ -257,8 +281,15 @@ std::vector<Token> textGridTokens(std::string_view text) {
     if (text.starts_with("\xEF\xBB\xBF")) i = 3;  // UTF-8 byte order mark
     while (i < text.size()) {
         const char c = text[i];
-        if (c == '\n') { ++line; ++i; continue; }
-        if (c == ' ' || c == '\t' || c == '\r') { ++i; continue; }
+        if (c == '\n') {
+            ++line;
+            ++i;
+            continue;
+        }
+        if (c == ' ' || c == '\t' || c == '\r') {
+            ++i;
+            continue;
+        }
         if (c == '!') {  // comment to the end of the line (short format)
             while (i < text.size() && text[i] != '\n') ++i;
             continue;
@@ -269,7 +300,11 @@ std::vector<Token> textGridTokens(std::string_view text) {
             for (;;) {
                 if (i >= text.size()) throw ParseError{t.line, "unterminated string"};
                 if (text[i] == '"') {
-                    if (i + 1 < text.size() && text[i + 1] == '"') { t.text += '"'; i += 2; continue; }
+                    if (i + 1 < text.size() && text[i + 1] == '"') {
+                        t.text += '"';
+                        i += 2;
+                        continue;
+                    }
                     ++i;
                     break;
                 }
@@ -285,7 +320,9 @@ std::vector<Token> textGridTokens(std::string_view text) {
             continue;
         }
         const size_t s = i;
-        while (i < text.size() && text[i] != ' ' && text[i] != '\t' && text[i] != '\r' && text[i] != '\n' && text[i] != '"') ++i;
+        while (i < text.size() && text[i] != ' ' && text[i] != '\t' && text[i] != '\r' && text[i] != '\n' &&
+               text[i] != '"')
+            ++i;
         const std::string_view word = text.substr(s, i - s);
         double v;
         if (toDouble(word, v)) out.push_back({Token::Number, std::string(word), v, line});
@@ -299,26 +336,37 @@ Alignment parseTextGrid(std::string_view text) {
     size_t k = 0;
     auto lineAt = [&] { return k < t.size() ? t[k].line : (t.empty() ? 1 : t.back().line); };
     auto str = [&](const char* what) -> const std::string& {
-        if (k >= t.size() || t[k].kind != Token::String) throw ParseError{lineAt(), std::string("expected ") + what + " (a quoted string)"};
+        if (k >= t.size() || t[k].kind != Token::String)
+            throw ParseError{lineAt(), std::string("expected ") + what + " (a quoted string)"};
         return t[k++].text;
     };
     auto num = [&](const char* what) {
-        if (k >= t.size() || t[k].kind != Token::Number) throw ParseError{lineAt(), std::string("expected ") + what + " (a number)"};
+        if (k >= t.size() || t[k].kind != Token::Number)
+            throw ParseError{lineAt(), std::string("expected ") + what + " (a number)"};
         return t[k++].number;
     };
     auto count = [&](const char* what) {
         const size_t line = lineAt();
         const double v = num(what);
-        if (v < 0 || v > 1e6 || v != std::floor(v)) throw ParseError{line, std::string(what) + " must be a whole number"};
+        if (v < 0 || v > 1e6 || v != std::floor(v))
+            throw ParseError{line, std::string(what) + " must be a whole number"};
         return static_cast<size_t>(v);
     };
-    if (str("File type") != "ooTextFile") throw ParseError{1, "not a Praat text file (File type must be \"ooTextFile\")"};
+    if (str("File type") != "ooTextFile")
+        throw ParseError{1, "not a Praat text file (File type must be \"ooTextFile\")"};
     if (str("Object class") != "TextGrid") throw ParseError{1, "not a TextGrid (Object class must be \"TextGrid\")"};
     num("xmin");
     num("xmax");
     const size_t tiers = count("the number of tiers");
-    struct Interval { double s, e; std::string text; size_t line; };
-    struct Tier { std::string name; std::vector<Interval> intervals; };
+    struct Interval {
+        double s, e;
+        std::string text;
+        size_t line;
+    };
+    struct Tier {
+        std::string name;
+        std::vector<Interval> intervals;
+    };
     std::vector<Tier> interval;
     for (size_t n = 0; n < tiers; ++n) {
         const std::string& cls = str("the tier class");
@@ -367,7 +415,10 @@ Alignment parseTextGrid(std::string_view text) {
 }  // namespace
 
 std::string writeTextGrid(const Alignment& a) {
-    struct Interval { double s, e; std::string text; };
+    struct Interval {
+        double s, e;
+        std::string text;
+    };
     const double end = std::max(a.durationS(), a.words.empty() ? 0.0 : a.words.back().endS);
     // Contiguous intervals over [0, end]: the labelled ones, with empty intervals in the gaps.
     auto tier = [&](const auto& segments, auto label) {
@@ -383,7 +434,8 @@ std::string writeTextGrid(const Alignment& a) {
         return out;
     };
     std::vector<std::pair<std::string, std::vector<Interval>>> tiers;
-    tiers.push_back({"phones", tier(a.phones, [](const PhoneSegment& p) { return p.phone == "#" ? std::string() : p.phone; })});
+    tiers.push_back(
+        {"phones", tier(a.phones, [](const PhoneSegment& p) { return p.phone == "#" ? std::string() : p.phone; })});
     if (!a.words.empty()) tiers.push_back({"words", tier(a.words, [](const WordSegment& w) { return w.word; })});
     auto quoted = [](const std::string& text) {
         std::string out = "\"";
@@ -401,12 +453,14 @@ std::string writeTextGrid(const Alignment& a) {
                       "\ntiers? <exists>\nsize = " + std::to_string(tiers.size()) + "\nitem []:\n";
     for (size_t i = 0; i < tiers.size(); ++i) {
         const auto& [name, intervals] = tiers[i];
-        out += "    item [" + std::to_string(i + 1) + "]:\n        class = \"IntervalTier\"\n        name = " + quoted(name) +
-               "\n        xmin = 0\n        xmax = " + number(intervals.back().e) + "\n        intervals: size = " +
-               std::to_string(intervals.size()) + "\n";
+        out += "    item [" + std::to_string(i + 1) +
+               "]:\n        class = \"IntervalTier\"\n        name = " + quoted(name) +
+               "\n        xmin = 0\n        xmax = " + number(intervals.back().e) +
+               "\n        intervals: size = " + std::to_string(intervals.size()) + "\n";
         for (size_t j = 0; j < intervals.size(); ++j)
             out += "        intervals [" + std::to_string(j + 1) + "]:\n            xmin = " + number(intervals[j].s) +
-                   "\n            xmax = " + number(intervals[j].e) + "\n            text = " + quoted(intervals[j].text) + "\n";
+                   "\n            xmax = " + number(intervals[j].e) +
+                   "\n            text = " + quoted(intervals[j].text) + "\n";
     }
     return out;
 }

@@ -11,7 +11,8 @@ float FapTrack::evaluate(double t) const {
     if (keys.empty()) return 0.f;
     if (t <= keys.front().timeS) return keys.front().value;
     if (t >= keys.back().timeS) return keys.back().value;
-    const auto it = std::upper_bound(keys.begin(), keys.end(), t, [](double v, const FapKey& k) { return v < k.timeS; });
+    const auto it =
+        std::upper_bound(keys.begin(), keys.end(), t, [](double v, const FapKey& k) { return v < k.timeS; });
     const size_t i = static_cast<size_t>(it - keys.begin());  // keys[i-1].t <= t < keys[i].t
     const FapKey& a = keys[i - 1];
     const FapKey& b = keys[i];
@@ -35,9 +36,7 @@ FapFrame FapAnimation::evaluate(double t) const {
     return frame;
 }
 
-int FapAnimation::frameCount() const {
-    return static_cast<int>(std::ceil(durationS * fps - 1e-9));
-}
+int FapAnimation::frameCount() const { return static_cast<int>(std::ceil(durationS * fps - 1e-9)); }
 
 Status FapAnimation::validate() const {
     if (!(fps > 0.0 && fps <= 1000.0)) return makeError("animation: fps must be in (0, 1000]");
@@ -78,20 +77,27 @@ Result<FapAnimation> parseAnimation(std::string_view text, std::string_view sour
             json::onlyKeys(t, path, {"interpolation", "keys"});
             if (t.contains("interpolation")) {
                 const std::string interp = json::string(t["interpolation"], json::join(path, "interpolation"));
-                if (interp == "linear") track.interpolation = Interpolation::Linear;
-                else if (interp == "smooth") track.interpolation = Interpolation::Smooth;
-                else throw json::FieldError{json::join(path, "interpolation") + ": expected linear or smooth"};
+                if (interp == "linear")
+                    track.interpolation = Interpolation::Linear;
+                else if (interp == "smooth")
+                    track.interpolation = Interpolation::Smooth;
+                else
+                    throw json::FieldError{json::join(path, "interpolation") + ": expected linear or smooth"};
             }
             const json::Json& keys = json::member(t, "keys", path);
-            if (!keys.is_array() || keys.empty()) throw json::FieldError{json::join(path, "keys") + ": expected [[time_s, value], ...]"};
+            if (!keys.is_array() || keys.empty())
+                throw json::FieldError{json::join(path, "keys") + ": expected [[time_s, value], ...]"};
             for (size_t i = 0; i < keys.size(); ++i) {
                 const std::string kp = json::join(json::join(path, "keys"), i);
-                if (!keys[i].is_array() || keys[i].size() != 2) throw json::FieldError{kp + ": expected [time_s, value]"};
+                if (!keys[i].is_array() || keys[i].size() != 2)
+                    throw json::FieldError{kp + ": expected [time_s, value]"};
                 FapKey k;
                 k.timeS = json::numberIn(keys[i][0], kp + "[0]", 0, 24 * 3600);
-                k.value = static_cast<float>(json::numberIn(keys[i][1], kp + "[1]", -kMaxFapMagnitude, kMaxFapMagnitude));
+                k.value =
+                    static_cast<float>(json::numberIn(keys[i][1], kp + "[1]", -kMaxFapMagnitude, kMaxFapMagnitude));
                 if (!info->bidirectional && k.value < 0.f)
-                    throw json::FieldError{kp + "[1]: " + std::string(info->name) + " is unidirectional; values must be >= 0"};
+                    throw json::FieldError{kp + "[1]: " + std::string(info->name) +
+                                           " is unidirectional; values must be >= 0"};
                 if (!track.keys.empty() && !(k.timeS > track.keys.back().timeS))
                     throw json::FieldError{kp + "[0]: key times must increase"};
                 track.keys.push_back(k);

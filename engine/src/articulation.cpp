@@ -40,7 +40,8 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
     std::vector<PhoneTarget> out;
     size_t lineNo = 0;
     bool header = false;
-    static constexpr std::string_view kHeader = "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,provenance";
+    static constexpr std::string_view kHeader =
+        "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,provenance";
     while (!csv.empty()) {
         const size_t nl = csv.find('\n');
         std::string_view line = csv.substr(0, nl);
@@ -60,10 +61,14 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
         t.phone = std::string(f[0]);
         t.ipa = std::string(f[1]);
         if (t.phone.empty()) return makeError(where() + "empty phone name");
-        if (f[2] == "vowel") t.kind = PhoneKind::Vowel;
-        else if (f[2] == "consonant") t.kind = PhoneKind::Consonant;
-        else if (f[2] == "glide") t.kind = PhoneKind::Glide;
-        else return makeError(where() + "kind must be vowel, consonant or glide");
+        if (f[2] == "vowel")
+            t.kind = PhoneKind::Vowel;
+        else if (f[2] == "consonant")
+            t.kind = PhoneKind::Consonant;
+        else if (f[2] == "glide")
+            t.kind = PhoneKind::Glide;
+        else
+            return makeError(where() + "kind must be vowel, consonant or glide");
         if (f[3] != "0" && f[3] != "1") return makeError(where() + "stressed must be 0 or 1");
         t.stressed = f[3] == "1";
         auto number = [&](std::string_view text, const char* field, float& value) -> Status {
@@ -81,7 +86,8 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
         for (int k = 0; k < 7; ++k)
             if (auto st = number(f[4 + k], columns[k], t.target[order[k]]); !st) return st.error();
         if (auto st = number(f[11], "apex_fraction", t.apexFraction); !st) return st.error();
-        if (!(t.apexFraction >= 0.f && t.apexFraction <= 1.f)) return makeError(where() + "apex_fraction must be in [0, 1]");
+        if (!(t.apexFraction >= 0.f && t.apexFraction <= 1.f))
+            return makeError(where() + "apex_fraction must be in [0, 1]");
         if (std::fabs(t.target[Articulator::LH] - t.target[Articulator::UL] - t.target[Articulator::LL]) > 0.01f)
             return makeError(where() + "LH must equal UL + LL");
         t.provenance = std::string(f[12]);

@@ -16,12 +16,14 @@ struct FpVertices {
 };
 
 FpVertices fpVertices(const Face& face) {
-    auto v = [&](int g, int i) { return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]); };
+    auto v = [&](int g, int i) {
+        return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
+    };
     return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3)};
 }
 
-ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Vec3 lower, Vec3 left,
-                          Vec3 right, Vec3 chin, Vec3 innerUpper, Vec3 innerLower) {
+ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Vec3 lower, Vec3 left, Vec3 right,
+                          Vec3 chin, Vec3 innerUpper, Vec3 innerLower) {
     const auto& rest = face.mesh.positions;
     ArticulatoryState s;
     s[Articulator::UL] = upper.y - rest[fp.upper].y;
@@ -41,9 +43,9 @@ constexpr int kControls = 6;  // jaw, upper vertical, lower vertical, width, upp
 FapFrame framesOf(const std::array<double, kControls>& u) {
     FapFrame f;
     f[3] = static_cast<float>(std::max(0.0, u[0]));
-    for (int n : {4, 8, 9, 51, 55, 56}) f[n] = static_cast<float>(u[1]);   // + down
+    for (int n : {4, 8, 9, 51, 55, 56}) f[n] = static_cast<float>(u[1]);    // + down
     for (int n : {5, 10, 11, 52, 57, 58}) f[n] = static_cast<float>(u[2]);  // + up
-    for (int n : {6, 7, 53, 54}) f[n] = static_cast<float>(u[3]);          // + outward
+    for (int n : {6, 7, 53, 54}) f[n] = static_cast<float>(u[3]);           // + outward
     f[17] = static_cast<float>(u[4]);
     f[16] = static_cast<float>(u[5]);
     return f;
@@ -75,15 +77,16 @@ bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<do
 
 ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions) {
     const FpVertices fp = fpVertices(face);
-    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin],
-                   positions[fp.innerUpper], positions[fp.innerLower]);
+    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
+                   positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
 }
 
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
                                     const ArticulationFapOptions& options) {
     for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}})
         if (!face.hasFeaturePoint(fpId(g, i)))
-            return makeError(face.name + ": articulation needs feature point " + std::to_string(g) + "." + std::to_string(i));
+            return makeError(face.name + ": articulation needs feature point " + std::to_string(g) + "." +
+                             std::to_string(i));
     for (int n : {3, 4, 5, 6, 7, 8, 9, 10, 11, 16, 17, 51, 52, 53, 54, 55, 56, 57, 58})
         if (!face.implementsFap(n)) return makeError(face.name + ": articulation needs FAP " + std::to_string(n));
     const FpVertices fp = fpVertices(face);
@@ -93,8 +96,8 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
         const gpu::FrameData data = makeFrameData(rig, framesOf(u));
         for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin, fp.innerUpper, fp.innerLower})
             deformPositions(rig, data, positions, v, v + 1);
-        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right], positions[fp.chin],
-                       positions[fp.innerUpper], positions[fp.innerLower]);
+        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
+                       positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
     };
     // The jaw carries the lower lip: when the lips open (LL >= 0) the jaw is solved from LL and
     // the lower-lip FAPs stay at rest; for compression (LL < 0: the lower lip presses up) the jaw
@@ -102,8 +105,10 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     // 2.1): the table's JAW column is not a chin displacement that a real mandible reaches together
     // with its LL (docs/lip_model.md).
     const bool jawCarries = target[Articulator::LL] >= 0.f;
-    const std::array<int, 5> active = jawCarries ? std::array<int, 5>{0, 1, 3, 4, 5} : std::array<int, 5>{2, 1, 3, 4, 5};
-    constexpr Articulator kEquations[5] = {Articulator::LL, Articulator::UL, Articulator::LW, Articulator::UP, Articulator::LP};
+    const std::array<int, 5> active =
+        jawCarries ? std::array<int, 5>{0, 1, 3, 4, 5} : std::array<int, 5>{2, 1, 3, 4, 5};
+    constexpr Articulator kEquations[5] = {Articulator::LL, Articulator::UL, Articulator::LW, Articulator::UP,
+                                           Articulator::LP};
     std::array<double, kControls> u{};
     if (jawCarries) u[0] = std::max(0.0, double(target[Articulator::LL]) / face.fapu.mnsMm * 0.6);
     for (int it = 0; it < options.iterations; ++it) {
@@ -117,7 +122,8 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
         if (worst < options.toleranceMm) break;
         // Jacobian by finite differences on the face's own deformation (50 FAP units per control).
         std::array<std::array<double, kControls>, kControls> j{};
-        for (int k = 0; k < kControls; ++k) j[static_cast<size_t>(k)][static_cast<size_t>(k)] = 1.0;  // unused rows: identity
+        for (int k = 0; k < kControls; ++k)
+            j[static_cast<size_t>(k)][static_cast<size_t>(k)] = 1.0;  // unused rows: identity
         for (int c = 0; c < 5; ++c) {
             auto v = u;
             const int control = active[static_cast<size_t>(c)];
@@ -131,8 +137,10 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
             residual[static_cast<size_t>(k)] = 0.0;
         }
         for (int k = 0; k < 5; ++k) j[static_cast<size_t>(k)][5] = 0.0;
-        if (!solve(j, residual)) return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
-        for (int c = 0; c < 5; ++c) u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
+        if (!solve(j, residual))
+            return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
+        for (int c = 0; c < 5; ++c)
+            u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
         u[0] = std::max(0.0, u[0]);
     }
     return framesOf(u);
@@ -148,10 +156,14 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
     if (weight <= 0.f) return faps;
     for (auto [g, i] : {std::pair{2, 3}, {9, 10}})
         if (!face.hasFeaturePoint(fpId(g, i)))
-            return makeError(face.name + ": the labiodental contact needs feature point " + std::to_string(g) + "." + std::to_string(i));
+            return makeError(face.name + ": the labiodental contact needs feature point " + std::to_string(g) + "." +
+                             std::to_string(i));
     for (int n : {5, 16})
-        if (!face.implementsFap(n)) return makeError(face.name + ": the labiodental contact needs FAP " + std::to_string(n));
-    const auto vertex = [&](int g, int i) { return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]); };
+        if (!face.implementsFap(n))
+            return makeError(face.name + ": the labiodental contact needs FAP " + std::to_string(n));
+    const auto vertex = [&](int g, int i) {
+        return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
+    };
     const uint32_t lip = vertex(2, 3), teeth = vertex(9, 10);
     std::vector<Vec3> positions(rig.vertexCount);
     auto place = [&](double push, double raise) {
@@ -161,16 +173,19 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
         const gpu::FrameData data = makeFrameData(rig, f);
         for (uint32_t v : {lip, teeth}) deformPositions(rig, data, positions, v, v + 1);
         // Residual: where the lip edge is against where it should touch (z: 1 mm in front).
-        return std::array<double, 2>{double(positions[lip].z - (positions[teeth].z + 1.0f)), double(positions[lip].y - positions[teeth].y)};
+        return std::array<double, 2>{double(positions[lip].z - (positions[teeth].z + 1.0f)),
+                                     double(positions[lip].y - positions[teeth].y)};
     };
     double push = 0, raise = 0;
     for (int it = 0; it < 6; ++it) {
         const auto r = place(push, raise);
         if (std::fabs(r[0]) < 0.05 && std::fabs(r[1]) < 0.05) break;
         const auto a = place(push + 20.0, raise), b = place(push, raise + 20.0);
-        const double j00 = (a[0] - r[0]) / 20.0, j10 = (a[1] - r[1]) / 20.0, j01 = (b[0] - r[0]) / 20.0, j11 = (b[1] - r[1]) / 20.0;
+        const double j00 = (a[0] - r[0]) / 20.0, j10 = (a[1] - r[1]) / 20.0, j01 = (b[0] - r[0]) / 20.0,
+                     j11 = (b[1] - r[1]) / 20.0;
         const double det = j00 * j11 - j01 * j10;
-        if (std::fabs(det) < 1e-12) return makeError(face.name + ": FAPs 16 and 5 cannot bring the lower lip to the teeth");
+        if (std::fabs(det) < 1e-12)
+            return makeError(face.name + ": FAPs 16 and 5 cannot bring the lower lip to the teeth");
         push -= (j11 * r[0] - j01 * r[1]) / det;
         raise -= (-j10 * r[0] + j00 * r[1]) / det;
     }

@@ -19,12 +19,12 @@
 #include <nlohmann/json.hpp>
 
 #include "atomic_file.h"
-#include "sha256.h"
 #include "labbra/fap_stream.h"
 #include "labbra/high_level.h"
 #include "labbra/scene.h"
 #include "labbra/speak.h"
 #include "labbra/video.h"
+#include "sha256.h"
 
 #ifndef LABBRA_VERSION
 #define LABBRA_VERSION "unknown"
@@ -37,12 +37,16 @@ namespace fs = std::filesystem;
 std::string_view labbraVersion() { return LABBRA_VERSION; }
 
 bool BatchOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (manifestPath.empty()) return fail("no manifest (labbra batch MANIFEST.jsonl -o OUTDIR)");
     if (outputDir.empty()) return fail("no output directory (-o OUTDIR)");
     if (jobs < 1 || jobs > 64) return fail("jobs must be 1-64");
     if (shardCount < 1 || shardCount > 100000) return fail("the shard count must be 1-100000");
-    if (shardIndex < 1 || shardIndex > shardCount) return fail("the shard index must be 1-" + std::to_string(shardCount) + " (--shard I/N counts from 1)");
+    if (shardIndex < 1 || shardIndex > shardCount)
+        return fail("the shard index must be 1-" + std::to_string(shardCount) + " (--shard I/N counts from 1)");
     if (encoderThreads < 0 || encoderThreads > 64) return fail("encoderThreads must be 0-64");
     return true;
 }
@@ -54,7 +58,8 @@ struct ItemFiles {
     std::string mp4, wav, fap, tracks, textGrid, metadata;
 };
 ItemFiles itemFiles(const BatchItem& item) {
-    return {item.id + ".mp4", item.id + ".wav", item.id + ".fap", item.id + ".tracks.csv", item.id + ".TextGrid", item.id + ".json"};
+    return {item.id + ".mp4",        item.id + ".wav",      item.id + ".fap",
+            item.id + ".tracks.csv", item.id + ".TextGrid", item.id + ".json"};
 }
 
 // What the outputs depend on: the item as written (resolved), the contents of its input files
@@ -78,7 +83,9 @@ bool itemComplete(const BatchItem& item, const fs::path& dir) {
     auto text = readFile((dir / itemFiles(item).metadata).string());
     if (!text) return false;
     const auto j = nlohmann::json::parse(*text, nullptr, false);
-    if (j.is_discarded() || !j.is_object() || !j.contains("fingerprint") || !j.contains("files") || !j["files"].is_object()) return false;
+    if (j.is_discarded() || !j.is_object() || !j.contains("fingerprint") || !j.contains("files") ||
+        !j["files"].is_object())
+        return false;
     auto fingerprint = itemFingerprint(item, nullptr);
     if (!fingerprint || j["fingerprint"] != *fingerprint) return false;
     for (const auto& [name, info] : j["files"].items()) {
@@ -101,7 +108,8 @@ struct ItemResult {
     double audioS = 0;
 };
 
-Result<ItemResult> renderItem(const BatchItem& item, const fs::path& dir, Worker& worker, const BatchOptions& o, const Scene& scene) {
+Result<ItemResult> renderItem(const BatchItem& item, const fs::path& dir, Worker& worker, const BatchOptions& o,
+                              const Scene& scene) {
     // Whatever an interrupted run left behind goes: the item is made again from scratch.
     std::error_code ec;
     fs::remove_all(dir, ec);
@@ -116,8 +124,10 @@ Result<ItemResult> renderItem(const BatchItem& item, const fs::path& dir, Worker
     render.width = item.width;
     render.height = item.height;
     Layout layout = Layout::Single;
-    if (item.view == "both") layout = Layout::SideBySide;
-    else render.view = *parseView(item.view);
+    if (item.view == "both")
+        layout = Layout::SideBySide;
+    else
+        render.view = *parseView(item.view);
 
     ItemResult result;
     nlohmann::ordered_json meta;
@@ -290,7 +300,8 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
     if (!scene) return scene.error();
 
     BatchSummary summary;
-    summary.manifestLines = int(std::count(text->begin(), text->end(), '\n') + (!text->empty() && text->back() != '\n'));
+    summary.manifestLines =
+        int(std::count(text->begin(), text->end(), '\n') + (!text->empty() && text->back() != '\n'));
     // A bad line belongs to the shard of its id, or to shard 1 when it has none: every shard's
     // report together lists each bad line once.
     for (const ManifestProblem& p : manifest.problems)
@@ -299,8 +310,10 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
     for (const BatchItem& item : manifest.items) {
         if (!inShard(item.id, o.shardIndex, o.shardCount)) continue;
         ++summary.items;
-        if (itemComplete(item, out / item.id)) ++summary.skipped;
-        else todo.push_back(&item);
+        if (itemComplete(item, out / item.id))
+            ++summary.skipped;
+        else
+            todo.push_back(&item);
     }
 
     std::mutex mutex;
@@ -341,8 +354,10 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
                 summary.audioS += done->audioS;
             } else {
                 ++progress.failed;
-                itemFailures.push_back({item.line, {item.line, item.id, o.manifestPath + ":" + std::to_string(item.line) + ": " + item.id + ": " +
-                                                                            done.error().message}});
+                itemFailures.push_back({item.line,
+                                        {item.line, item.id,
+                                         o.manifestPath + ":" + std::to_string(item.line) + ": " + item.id + ": " +
+                                             done.error().message}});
             }
             report();
         }
@@ -356,7 +371,8 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
 
     std::sort(itemFailures.begin(), itemFailures.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     for (auto& f : itemFailures) summary.failures.push_back(f.second);
-    std::sort(summary.failures.begin(), summary.failures.end(), [](const auto& a, const auto& b) { return a.line < b.line; });
+    std::sort(summary.failures.begin(), summary.failures.end(),
+              [](const auto& a, const auto& b) { return a.line < b.line; });
     summary.rendered = progress.done;
     summary.failed = int(summary.failures.size());
 
@@ -371,7 +387,8 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
         failures += j.dump() + "\n";
     }
     const std::string failuresName = o.shardCount == 1 ? "failures.jsonl"
-                                                       : "failures.shard-" + std::to_string(o.shardIndex) + "-of-" + std::to_string(o.shardCount) + ".jsonl";
+                                                       : "failures.shard-" + std::to_string(o.shardIndex) + "-of-" +
+                                                             std::to_string(o.shardCount) + ".jsonl";
     summary.failuresPath = (out / failuresName).string();
     if (auto st = writeFileAtomically(summary.failuresPath, failures); !st) return st.error();
     if (auto st = writeIndex(manifest, out); !st) return st.error();
@@ -383,12 +400,18 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
 // ---- Slurm ----
 
 bool SlurmOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (manifestPath.empty() || outputDir.empty()) return fail("the Slurm script needs the manifest and -o OUTDIR");
     if (shards < 1 || shards > 100000) return fail("--shards must be 1-100000");
     if (cpusPerTask < 1 || cpusPerTask > 256) return fail("--cpus must be 1-256");
     auto plain = [](const std::string& s) {
-        return std::all_of(s.begin(), s.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || std::string_view("-_.:,+").find(c) != std::string_view::npos; });
+        return std::all_of(s.begin(), s.end(), [](char c) {
+            return std::isalnum(static_cast<unsigned char>(c)) ||
+                   std::string_view("-_.:,+").find(c) != std::string_view::npos;
+        });
     };
     if (!plain(partition) || !plain(time) || !plain(memory) || !plain(jobName) || jobName.empty())
         return fail("partition, time, memory and job name may hold only letters, digits and - _ . : , +");
@@ -409,9 +432,11 @@ Result<std::string> slurmScript(const SlurmOptions& o) {
     const std::string outDir = fs::absolute(o.outputDir).lexically_normal().string();
     const std::string labbra = fs::absolute(o.labbraPath).lexically_normal().string();
     if (outDir.find_first_of(" \t\n") != std::string::npos)
-        return makeError("slurm: the output directory '" + outDir + "' contains white space, which #SBATCH --output cannot hold");
+        return makeError("slurm: the output directory '" + outDir +
+                         "' contains white space, which #SBATCH --output cannot hold");
     std::string s = "#!/bin/bash\n";
-    s += "# labbra batch as a Slurm job array: task i of " + std::to_string(o.shards) + " renders shard i (labbra " + std::string(labbraVersion()) + ").\n";
+    s += "# labbra batch as a Slurm job array: task i of " + std::to_string(o.shards) + " renders shard i (labbra " +
+         std::string(labbraVersion()) + ").\n";
     s += "#SBATCH --job-name=" + o.jobName + "\n";
     s += "#SBATCH --array=1-" + std::to_string(o.shards) + "\n";
     s += "#SBATCH --cpus-per-task=" + std::to_string(o.cpusPerTask) + "\n";
@@ -421,8 +446,9 @@ Result<std::string> slurmScript(const SlurmOptions& o) {
     if (!o.memory.empty()) s += "#SBATCH --mem=" + o.memory + "\n";
     s += "set -euo pipefail\n";
     s += "mkdir -p " + quoted(outDir) + "\n";
-    s += "exec " + quoted(labbra) + " batch " + quoted(manifest) + " -o " + quoted(outDir) + " --shard \"${SLURM_ARRAY_TASK_ID}/" +
-         std::to_string(o.shards) + "\" --jobs \"${SLURM_CPUS_PER_TASK:-" + std::to_string(o.cpusPerTask) + "}\"\n";
+    s += "exec " + quoted(labbra) + " batch " + quoted(manifest) + " -o " + quoted(outDir) +
+         " --shard \"${SLURM_ARRAY_TASK_ID}/" + std::to_string(o.shards) + "\" --jobs \"${SLURM_CPUS_PER_TASK:-" +
+         std::to_string(o.cpusPerTask) + "}\"\n";
     return s;
 }
 

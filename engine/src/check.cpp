@@ -120,10 +120,10 @@ Result<GpuCheckSummary> checkGpuDeformation(const Face& face, const DeformRig& r
                 if (summary.firstMismatch.empty()) {
                     std::ostringstream out;
                     out.precision(9);
-                    out << "vertex " << v << " " << (k < 3 ? "position" : "normal") << "." << "xyz"[k % 3]
-                        << ": cpu " << a << " gpu " << b << " (cpu position " << cpuP[v].x << " " << cpuP[v].y << " "
-                        << cpuP[v].z << ", gpu " << gpuP[v].x << " " << gpuP[v].y << " " << gpuP[v].z
-                        << ") in frame " << summary.frames - 1 << ": " << describeFrame(frame);
+                    out << "vertex " << v << " " << (k < 3 ? "position" : "normal") << "."
+                        << "xyz"[k % 3] << ": cpu " << a << " gpu " << b << " (cpu position " << cpuP[v].x << " "
+                        << cpuP[v].y << " " << cpuP[v].z << ", gpu " << gpuP[v].x << " " << gpuP[v].y << " "
+                        << gpuP[v].z << ") in frame " << summary.frames - 1 << ": " << describeFrame(frame);
                     summary.firstMismatch = out.str();
                 }
             }

@@ -2,23 +2,28 @@
 #include "labbra/coarticulation.h"
 
 #include <algorithm>
-#include <optional>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "embedded_data.h"
 
 namespace labbra {
 
 bool CoarticulationOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (!(minHoldS >= 0.0 && minHoldS <= 0.2)) return fail("minHoldS must be in [0, 0.2] s");
     if (!(consonantTargetMin >= 0.0 && consonantTargetMin <= consonantTargetMax && consonantTargetMax <= 1.0))
         return fail("consonant target fractions must satisfy 0 <= min <= max <= 1");
     return true;
 }
 
-Result<LipModel> italianLipModel() { return parseLipModel(embedded::italian_lip_model_json(), "engine/data/italian/lip_model.json"); }
+Result<LipModel> italianLipModel() {
+    return parseLipModel(embedded::italian_lip_model_json(), "engine/data/italian/lip_model.json");
+}
 
 namespace {
 
@@ -99,7 +104,8 @@ int stiffness(const Gesture& g, Articulator a) {
     const PhoneInfo& p = *g.phone;
     if (p.phoneClass == PhoneClass::Pause) return 3;
     if (p.phoneClass == PhoneClass::Vowel || p.phoneClass == PhoneClass::Glide) return 2;
-    if (p.lipPlace == LipPlace::Bilabial && (a == Articulator::UL || a == Articulator::LL || a == Articulator::JAW)) return kNeverYields;
+    if (p.lipPlace == LipPlace::Bilabial && (a == Articulator::UL || a == Articulator::LL || a == Articulator::JAW))
+        return kNeverYields;
     if (p.lipPlace == LipPlace::Labiodental && (a == Articulator::LL || a == Articulator::LP)) return kNeverYields;
     if (p.lipPlace == LipPlace::Postalveolar && isRounding(a)) return 4;
     return 1;
@@ -107,7 +113,8 @@ int stiffness(const Gesture& g, Articulator a) {
 
 bool holdsParameter(const Gesture& g, Articulator a) {
     if (g.phone->phoneClass == PhoneClass::Pause) return true;
-    if (g.phone->lipPlace == LipPlace::Bilabial) return a == Articulator::UL || a == Articulator::LL || a == Articulator::JAW;
+    if (g.phone->lipPlace == LipPlace::Bilabial)
+        return a == Articulator::UL || a == Articulator::LL || a == Articulator::JAW;
     if (g.phone->lipPlace == LipPlace::Labiodental) return a == Articulator::LL || a == Articulator::LP;
     return false;
 }
@@ -119,10 +126,14 @@ double ArticulatoryTrajectory::evaluateOne(size_t p, double t) const {
     if (ks.empty()) return 0.0;
     // Kernels are sorted by centre; only those within reach contribute (weights below e^-30 are
     // left out the same way at every time, so the function stays a pure function of t).
-    auto first = std::lower_bound(ks.begin(), ks.end(), t - maxReachS_, [](const Kernel& k, double v) { return k.centreS < v; });
-    auto last = std::upper_bound(ks.begin(), ks.end(), t + maxReachS_, [](double v, const Kernel& k) { return v < k.centreS; });
-    if (first == last) return t < ks.front().centreS ? ks.front().amplitude : t > ks.back().centreS ? ks.back().amplitude
-                                                                                                        : first->amplitude;
+    auto first =
+        std::lower_bound(ks.begin(), ks.end(), t - maxReachS_, [](const Kernel& k, double v) { return k.centreS < v; });
+    auto last =
+        std::upper_bound(ks.begin(), ks.end(), t + maxReachS_, [](double v, const Kernel& k) { return v < k.centreS; });
+    if (first == last)
+        return t < ks.front().centreS  ? ks.front().amplitude
+               : t > ks.back().centreS ? ks.back().amplitude
+                                       : first->amplitude;
     const bool cm = model_ == CoarticulationModel::CohenMassaro;
     auto distance = [&](const Kernel& k) { return std::max(0.0, std::fabs(t - k.centreS) - k.holdS); };
     // Cohen-Massaro resistance (Cosi et al. 2002): D'_r = D_r prod_{s != r} (1 - R_s(t)), R_s the
@@ -219,12 +230,14 @@ TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
         body += w * target->state.bodyRaise;
     }
     if (weightSum < 1e-9) return {};
-    return {static_cast<float>(tip / weightSum), static_cast<float>(back / weightSum), static_cast<float>(body / weightSum)};
+    return {static_cast<float>(tip / weightSum), static_cast<float>(back / weightSum),
+            static_cast<float>(body / weightSum)};
 }
 
 std::string_view ArticulatoryTrajectory::phoneAt(double t) const {
     if (phones_.empty()) return "#";
-    auto it = std::upper_bound(phones_.begin(), phones_.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
+    auto it =
+        std::upper_bound(phones_.begin(), phones_.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
     if (it == phones_.end()) return "#";
     return t < it->startS ? std::string_view("#") : std::string_view(it->phone);
 }
@@ -244,15 +257,19 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
     for (size_t i = 0; i < alignment.phones.size(); ++i) {
         const PhoneSegment& seg = alignment.phones[i];
         const PhoneInfo* info = findPhone(seg.phone);
-        if (!info) return makeError("coarticulation: phone " + std::to_string(i + 1) + " '" + seg.phone + "' is not an Italian phone");
+        if (!info)
+            return makeError("coarticulation: phone " + std::to_string(i + 1) + " '" + seg.phone +
+                             "' is not an Italian phone");
         if (!(seg.endS > seg.startS) || (i > 0 && seg.startS < alignment.phones[i - 1].endS - 1e-6))
-            return makeError("coarticulation: phone " + std::to_string(i + 1) + " '" + seg.phone + "' has times out of order");
+            return makeError("coarticulation: phone " + std::to_string(i + 1) + " '" + seg.phone +
+                             "' has times out of order");
         if (!gs.empty()) {
             Gesture& prev = gs.back();
             const bool contiguous = seg.startS <= prev.endS + 1e-6;
             const bool samePause = info->phoneClass == PhoneClass::Pause && prev.phone->phoneClass == PhoneClass::Pause;
             const bool geminate = info->phoneClass == PhoneClass::Consonant && prev.phone == info;
-            const bool homorganic = info->phoneClass == PhoneClass::Consonant && prev.phone->phoneClass == PhoneClass::Consonant &&
+            const bool homorganic = info->phoneClass == PhoneClass::Consonant &&
+                                    prev.phone->phoneClass == PhoneClass::Consonant &&
                                     (info->lipPlace == LipPlace::Bilabial || info->lipPlace == LipPlace::Labiodental) &&
                                     prev.phone->lipPlace == info->lipPlace;
             if (contiguous && (samePause || geminate || homorganic)) {
@@ -299,7 +316,9 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
             continue;
         }
         const PhoneTarget* t = findTarget(table, p.target);
-        if (!t) return makeError("coarticulation: the target table has no row '" + std::string(p.target) + "' for phone '" + g.label + "'");
+        if (!t)
+            return makeError("coarticulation: the target table has no row '" + std::string(p.target) + "' for phone '" +
+                             g.label + "'");
         g.target = t->target;
         for (Articulator a : kArticulators) g.specified[slot(a)] = true;
         double fraction = t->apexFraction, width = 0.06;
@@ -327,7 +346,8 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
             const Gesture* after = neighbourVowel(i, +1);
             const char vb = before ? vowelLetter(before->phone) : 0, va = after ? vowelLetter(after->phone) : 0;
             const LipItemModel* item = view.consonantItem(p.target, vb, va);
-            const bool exactContext = item && item->v1.size() && item->v1[0] == vb && item->v2.size() && item->v2[0] == va;
+            const bool exactContext =
+                item && item->v1.size() && item->v1[0] == vb && item->v2.size() && item->v2[0] == va;
             int n = 0;
             double f = 0;
             for (size_t k = 0; k < kParameters.size(); ++k) {
@@ -340,7 +360,8 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
                 // A tongue consonant rides on its vowels' jaw: outside the fitted contexts its
                 // opening is the /aCa/ value scaled by the neighbouring vowels' opening (a pause
                 // counts as closed).
-                if (!exactContext && opening && p.lipPlace != LipPlace::Bilabial && p.lipPlace != LipPlace::Labiodental) {
+                if (!exactContext && opening && p.lipPlace != LipPlace::Bilabial &&
+                    p.lipPlace != LipPlace::Labiodental) {
                     const double aOpening = 0.5 * (ModelView::vowelOf(item, a, 0) + ModelView::vowelOf(item, a, 2));
                     auto openingOf = [&](const Gesture* v) { return v ? double(v->target[a]) : 0.0; };
                     const double context = 0.5 * (openingOf(before) + openingOf(after));
@@ -408,8 +429,10 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
                 const bool labial = holdsParameter(g, a) && g.phone->phoneClass != PhoneClass::Pause;
                 ks[j].widthBeforeS = ks[j].widthAfterS = g.phone->phoneClass == PhoneClass::Vowel ? 0.06 : 0.04;
                 if (rounded) ks[j].widthBeforeS = 0.12;
-                ks[j].dominance = labial || rounded ? 1.0 : g.phone->phoneClass == PhoneClass::Vowel ? 0.8
-                                                          : g.phone->phoneClass == PhoneClass::Pause ? 0.6 : 0.5;
+                ks[j].dominance = labial || rounded                          ? 1.0
+                                  : g.phone->phoneClass == PhoneClass::Vowel ? 0.8
+                                  : g.phone->phoneClass == PhoneClass::Pause ? 0.6
+                                                                             : 0.5;
                 ks[j].resistance = labial ? 0.98 : 0.0;
                 continue;
             }
@@ -465,7 +488,8 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
                         if (j > 0) step = std::max(step, std::fabs(targets[j] - targets[j - 1]));
                         if (j + 1 < ks.size()) step = std::max(step, std::fabs(targets[j] - targets[j + 1]));
                         const double room = 0.3 * step + 0.05;
-                        ks[j].amplitude = std::clamp(ks[j].amplitude + residual[j], targets[j] - room, targets[j] + room);
+                        ks[j].amplitude =
+                            std::clamp(ks[j].amplitude + residual[j], targets[j] - room, targets[j] + room);
                     }
                     if (worst < 1e-4) break;
                 }
@@ -492,7 +516,8 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
                 } else {
                     // A target squeezed from both sides cannot give way alone: both ends of the
                     // transition meet half way.
-                    const double mid = 0.5 * (targets[j] + targets[j + 1]), half = 0.5 * (targets[j + 1] - targets[j]) * shrink;
+                    const double mid = 0.5 * (targets[j] + targets[j + 1]),
+                                 half = 0.5 * (targets[j + 1] - targets[j]) * shrink;
                     targets[j] = mid - half;
                     targets[j + 1] = mid + half;
                 }

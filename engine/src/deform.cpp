@@ -206,7 +206,8 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
         for (uint32_t v = 0; v < n; ++v) {
             const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
-            if (isRigid || normalisedDistance(toGlm(mesh.positions[v]), centre, toGlm(zone.radiiMm)) < 1.f) out.push_back(v);
+            if (isRigid || normalisedDistance(toGlm(mesh.positions[v]), centre, toGlm(zone.radiiMm)) < 1.f)
+                out.push_back(v);
         }
         return out;
     };
@@ -232,24 +233,27 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                 def.maxAngleRad = fr->maxAngleDeg * 3.14159265f / 180.f;
             }
             if (rig.channels.size() >= gpu::kMaxRotationChannels)
-                return makeError(face.name + ": more than " + std::to_string(gpu::kMaxRotationChannels) + " rotating FAPs");
+                return makeError(face.name + ": more than " + std::to_string(gpu::kMaxRotationChannels) +
+                                 " rotating FAPs");
             channel = static_cast<int>(rig.channels.size());
             rig.channels.push_back(def);
         }
         // Tongue roll (concave upward): both borders rise, by a lever arm (zone.leverX).
         const glm::vec3 dir = info.direction == FapDirection::ConcaveUpward ? glm::vec3(0.f, 1.f, 0.f)
-                                                                             : toGlm(directionVector(info.direction));
+                                                                            : toGlm(directionVector(info.direction));
         for (const Zone& zone : fr->zones) {
             const glm::vec3 centre = toGlm(face.featurePoint(zone.centre) + zone.offsetMm);
             const auto candidates = zoneCandidates(zone, centre);
-            const auto regionW = blendedRegionWeights(face, graph, zone, candidates, zone.blendMm >= 0.f ? zone.blendMm : face.zones.blendDistanceMm);
+            const auto regionW = blendedRegionWeights(face, graph, zone, candidates,
+                                                      zone.blendMm >= 0.f ? zone.blendMm : face.zones.blendDistanceMm);
             std::vector<int> rigid;
             for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
             for (uint32_t v : candidates) {
                 const glm::vec3 p = toGlm(mesh.positions[v]);
                 const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
                 // Equation (1): W_j (falloff) x W_ki (region weight).
-                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core)) * regionW[v];
+                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core)) *
+                          regionW[v];
                 if (zone.leverX) w *= std::fabs(p.x - centre.x);
                 if (w == 0.f) continue;
                 rig.fapDriven[fapIndex] = true;
@@ -276,7 +280,9 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
             const glm::vec3 centre = toGlm(face.featurePoint(bulge.zone.centre) + bulge.zone.offsetMm);
             const glm::vec3 borderPoint = centre + toGlm(bulge.borderPointOffsetMm);
             const auto candidates = zoneCandidates(bulge.zone, centre);
-            const auto regionW = blendedRegionWeights(face, graph, bulge.zone, candidates, bulge.zone.blendMm >= 0.f ? bulge.zone.blendMm : face.zones.blendDistanceMm);
+            const auto regionW =
+                blendedRegionWeights(face, graph, bulge.zone, candidates,
+                                     bulge.zone.blendMm >= 0.f ? bulge.zone.blendMm : face.zones.blendDistanceMm);
             for (uint32_t v : candidates) {
                 const glm::vec3 p = toGlm(mesh.positions[v]);
                 const float w1 = falloff(normalisedDistance(p, centre, toGlm(bulge.zone.radiiMm)), bulge.zone.core);
@@ -358,8 +364,8 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
 }
 
 // The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
-void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions,
-                     uint32_t begin, uint32_t end) {
+void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
+                     uint32_t end) {
     for (uint32_t v = begin; v < end; ++v) {
         float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
         // Equations (1) and (2): sum of value x (precomputed displacement per unit).
@@ -454,16 +460,19 @@ void computeNormals(const DeformRig& rig, std::span<const Vec3> positions, std::
     std::vector<Vec3> faces(triangleCount);
     normals.resize(rig.vertexCount);
     const int threads = std::max(1, options.threads);
-    parallelRanges(threads, triangleCount, [&](uint32_t b, uint32_t e) { computeFaceNormals(rig, positions, faces, b, e); });
-    parallelRanges(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) { gatherVertexNormals(rig, faces, normals, b, e); });
+    parallelRanges(threads, triangleCount,
+                   [&](uint32_t b, uint32_t e) { computeFaceNormals(rig, positions, faces, b, e); });
+    parallelRanges(threads, rig.vertexCount,
+                   [&](uint32_t b, uint32_t e) { gatherVertexNormals(rig, faces, normals, b, e); });
 }
 
-void deform(const DeformRig& rig, const FapFrame& frame, std::vector<Vec3>& positions,
-            std::vector<Vec3>& normals, const DeformOptions& options) {
+void deform(const DeformRig& rig, const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals,
+            const DeformOptions& options) {
     positions.resize(rig.vertexCount);
     const gpu::FrameData data = makeFrameData(rig, frame);
     const int threads = std::max(1, options.threads);
-    parallelRanges(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) { deformPositions(rig, data, positions, b, e); });
+    parallelRanges(threads, rig.vertexCount,
+                   [&](uint32_t b, uint32_t e) { deformPositions(rig, data, positions, b, e); });
     computeNormals(rig, positions, normals, options);
 }
 

@@ -56,8 +56,8 @@ Result<Fapu> measureFapu(const FaceMesh& mesh, const FaceDescription& d) {
     u.ensMm = (fp(3, 5)->y - fp(9, 15)->y) / 1024.f;
     u.mnsMm = (fp(9, 15)->y - fp(2, 2)->y) / 1024.f;
     u.mwMm = (fp(8, 3)->x - fp(8, 4)->x) / 1024.f;
-    for (auto [name, value] : {std::pair{"ES", u.esMm}, {"IRISD", u.irisdMm}, {"ENS", u.ensMm}, {"MNS", u.mnsMm},
-                               {"MW", u.mwMm}})
+    for (auto [name, value] :
+         {std::pair{"ES", u.esMm}, {"IRISD", u.irisdMm}, {"ENS", u.ensMm}, {"MNS", u.mnsMm}, {"MW", u.mwMm}})
         if (!(value > 0.f))
             return makeError(std::string("FAPU ") + name + " is not positive on this face: check the feature points");
     return u;
@@ -69,15 +69,16 @@ Result<FaceDescription> parseFaceDescription(std::string_view text, std::string_
     if (!parsed) return parsed.error();
     const Json& root = parsed.value();
     try {
-        json::onlyKeys(root, "", {"format", "version", "vertex_count", "regions", "vertex_regions_rle",
-                                  "feature_points", "pivots", "generator"});
+        json::onlyKeys(root, "",
+                       {"format", "version", "vertex_count", "regions", "vertex_regions_rle", "feature_points",
+                        "pivots", "generator"});
         if (json::string(json::member(root, "format", ""), "format") != "labbra-face-description")
             throw FieldError{"format: expected \"labbra-face-description\""};
         json::integer(json::member(root, "version", ""), "version", 1, 1);
         const auto count = json::integer(json::member(root, "vertex_count", ""), "vertex_count", 1, 50'000'000);
         if (static_cast<size_t>(count) != vertexCount)
-            throw FieldError{"vertex_count: the file describes " + std::to_string(count) + " vertices but the mesh has " +
-                             std::to_string(vertexCount)};
+            throw FieldError{"vertex_count: the file describes " + std::to_string(count) +
+                             " vertices but the mesh has " + std::to_string(vertexCount)};
         FaceDescription d;
         const Json& regions = json::member(root, "regions", "");
         if (!regions.is_array() || regions.empty() || regions.size() > 1000)
@@ -86,7 +87,8 @@ Result<FaceDescription> parseFaceDescription(std::string_view text, std::string_
         for (size_t i = 0; i < regions.size(); ++i) {
             std::string name = json::string(regions[i], json::join("regions", i));
             if (name.empty()) throw FieldError{json::join("regions", i) + ": empty name"};
-            if (!seen.insert(name).second) throw FieldError{json::join("regions", i) + ": duplicate region '" + name + "'"};
+            if (!seen.insert(name).second)
+                throw FieldError{json::join("regions", i) + ": duplicate region '" + name + "'"};
             d.regionNames.push_back(std::move(name));
         }
         const Json& rle = json::member(root, "vertex_regions_rle", "");
@@ -160,7 +162,8 @@ std::string writeFaceDescription(const FaceDescription& d) {
 namespace {
 
 Zone parseZone(const Json& z, const std::string& path, const FaceDescription& d) {
-    json::onlyKeys(z, path, {"centre", "offset_mm", "radii_mm", "core", "regions", "rigid", "lever_x", "blend_mm", "comment"});
+    json::onlyKeys(z, path,
+                   {"centre", "offset_mm", "radii_mm", "core", "regions", "rigid", "lever_x", "blend_mm", "comment"});
     Zone zone;
     const std::string c = json::string(json::member(z, "centre", path), json::join(path, "centre"));
     auto id = FeaturePointId::parse(c);
@@ -170,7 +173,8 @@ Zone parseZone(const Json& z, const std::string& path, const FaceDescription& d)
     zone.centre = *id;
     if (z.contains("offset_mm")) zone.offsetMm = json::vec3(z["offset_mm"], json::join(path, "offset_mm"), -500, 500);
     zone.radiiMm = json::vec3(json::member(z, "radii_mm", path), json::join(path, "radii_mm"), 0.1, 2000);
-    if (z.contains("core")) zone.core = static_cast<float>(json::numberIn(z["core"], json::join(path, "core"), 0, 0.95));
+    if (z.contains("core"))
+        zone.core = static_cast<float>(json::numberIn(z["core"], json::join(path, "core"), 0, 0.95));
     const Json& regions = json::member(z, "regions", path);
     if (!regions.is_object()) throw FieldError{json::join(path, "regions") + ": expected an object of region weights"};
     for (auto it = regions.begin(); it != regions.end(); ++it) {
@@ -191,7 +195,8 @@ Zone parseZone(const Json& z, const std::string& path, const FaceDescription& d)
             zone.rigidRegions.push_back(std::move(name));
         }
     }
-    if (z.contains("blend_mm")) zone.blendMm = static_cast<float>(json::numberIn(z["blend_mm"], json::join(path, "blend_mm"), 0, 100));
+    if (z.contains("blend_mm"))
+        zone.blendMm = static_cast<float>(json::numberIn(z["blend_mm"], json::join(path, "blend_mm"), 0, 100));
     if (z.contains("lever_x")) {
         if (!z["lever_x"].is_boolean()) throw FieldError{json::join(path, "lever_x") + ": expected true or false"};
         zone.leverX = z["lever_x"].get<bool>();
@@ -212,7 +217,8 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
         json::integer(json::member(root, "version", ""), "version", 1, 1);
         ZoneSet set;
         if (root.contains("blend_distance_mm"))
-            set.blendDistanceMm = static_cast<float>(json::numberIn(root["blend_distance_mm"], "blend_distance_mm", 0, 100));
+            set.blendDistanceMm =
+                static_cast<float>(json::numberIn(root["blend_distance_mm"], "blend_distance_mm", 0, 100));
         const Json& faps = json::member(root, "faps", "");
         if (!faps.is_object()) throw FieldError{"faps: expected an object keyed by FAP name or number"};
         for (auto it = faps.begin(); it != faps.end(); ++it) {
@@ -220,34 +226,46 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
             const FapInfo* info = findFap(it.key());
             if (!info) throw FieldError{path + ": unknown FAP '" + it.key() + "'"};
             if (info->number < kFirstLowLevelFap) throw FieldError{path + ": FAP " + it.key() + " is high-level"};
-            if (set.faps[info->number - 1]) throw FieldError{path + ": FAP " + std::to_string(info->number) + " given twice"};
+            if (set.faps[info->number - 1])
+                throw FieldError{path + ": FAP " + std::to_string(info->number) + " given twice"};
             const Json& f = it.value();
             json::onlyKeys(f, path, {"motion", "pivot", "max_angle_deg", "zones", "bulges", "comment"});
             FapRig rig;
-            const std::string motion = f.contains("motion") ? json::string(f["motion"], json::join(path, "motion")) : "translate";
-            if (motion == "translate") rig.motion = FapMotion::Translate;
-            else if (motion == "rotate") rig.motion = FapMotion::Rotate;
-            else if (motion == "pupil") rig.motion = FapMotion::Pupil;
-            else throw FieldError{json::join(path, "motion") + ": expected translate, rotate or pupil"};
+            const std::string motion =
+                f.contains("motion") ? json::string(f["motion"], json::join(path, "motion")) : "translate";
+            if (motion == "translate")
+                rig.motion = FapMotion::Translate;
+            else if (motion == "rotate")
+                rig.motion = FapMotion::Rotate;
+            else if (motion == "pupil")
+                rig.motion = FapMotion::Pupil;
+            else
+                throw FieldError{json::join(path, "motion") + ": expected translate, rotate or pupil"};
             if (rig.motion == FapMotion::Rotate) {
                 rig.pivot = json::string(json::member(f, "pivot", path), json::join(path, "pivot"));
                 const bool isPivot = d.pivots.count(rig.pivot) > 0;
                 auto fpId = FeaturePointId::parse(rig.pivot);
                 const bool isFp = fpId && d.featurePointVertex[fpId->denseIndex()] >= 0;
                 if (!isPivot && !isFp)
-                    throw FieldError{json::join(path, "pivot") + ": '" + rig.pivot + "' is neither a pivot nor a feature point of the face"};
-                const bool rotatable = info->unit == FapUnit::AU
-                                           ? (info->direction == FapDirection::Left || info->direction == FapDirection::Down ||
-                                              info->direction == FapDirection::Right)
-                                           : (info->direction == FapDirection::Up || info->direction == FapDirection::Down);
-                if (!rotatable) throw FieldError{json::join(path, "motion") + ": FAP " + std::string(info->name) + " cannot be a rotation"};
+                    throw FieldError{json::join(path, "pivot") + ": '" + rig.pivot +
+                                     "' is neither a pivot nor a feature point of the face"};
+                const bool rotatable =
+                    info->unit == FapUnit::AU
+                        ? (info->direction == FapDirection::Left || info->direction == FapDirection::Down ||
+                           info->direction == FapDirection::Right)
+                        : (info->direction == FapDirection::Up || info->direction == FapDirection::Down);
+                if (!rotatable)
+                    throw FieldError{json::join(path, "motion") + ": FAP " + std::string(info->name) +
+                                     " cannot be a rotation"};
             }
             if (f.contains("max_angle_deg"))
-                rig.maxAngleDeg = static_cast<float>(json::numberIn(f["max_angle_deg"], json::join(path, "max_angle_deg"), 1, 170));
+                rig.maxAngleDeg =
+                    static_cast<float>(json::numberIn(f["max_angle_deg"], json::join(path, "max_angle_deg"), 1, 170));
             if (rig.motion == FapMotion::Pupil && info->direction != FapDirection::Growing)
                 throw FieldError{json::join(path, "motion") + ": only the pupil FAPs can use motion 'pupil'"};
             const Json& zones = json::member(f, "zones", path);
-            if (!zones.is_array() || zones.empty()) throw FieldError{json::join(path, "zones") + ": expected a non-empty array"};
+            if (!zones.is_array() || zones.empty())
+                throw FieldError{json::join(path, "zones") + ": expected a non-empty array"};
             for (size_t i = 0; i < zones.size(); ++i)
                 rig.zones.push_back(parseZone(zones[i], json::join(json::join(path, "zones"), i), d));
             if (f.contains("bulges")) {
@@ -256,20 +274,26 @@ Result<ZoneSet> parseZoneSet(std::string_view text, std::string_view source, con
                 for (size_t i = 0; i < bulges.size(); ++i) {
                     const std::string bp = json::join(json::join(path, "bulges"), i);
                     const Json& b = bulges[i];
-                    json::onlyKeys(b, bp, {"centre", "offset_mm", "radii_mm", "core", "regions", "blend_mm", "border_point_mm",
-                                           "border_normal", "width_mm", "k", "comment"});
+                    json::onlyKeys(b, bp,
+                                   {"centre", "offset_mm", "radii_mm", "core", "regions", "blend_mm", "border_point_mm",
+                                    "border_normal", "width_mm", "k", "comment"});
                     Bulge bulge;
                     Json zoneJson = Json::object();
                     for (const char* key : {"centre", "offset_mm", "radii_mm", "core", "regions", "blend_mm"})
                         if (b.contains(key)) zoneJson[key] = b[key];
                     bulge.zone = parseZone(zoneJson, bp, d);
-                    bulge.borderPointOffsetMm = json::vec3(json::member(b, "border_point_mm", bp), json::join(bp, "border_point_mm"), -500, 500);
-                    const Vec3 n = json::vec3(json::member(b, "border_normal", bp), json::join(bp, "border_normal"), -1, 1);
+                    bulge.borderPointOffsetMm = json::vec3(json::member(b, "border_point_mm", bp),
+                                                           json::join(bp, "border_point_mm"), -500, 500);
+                    const Vec3 n =
+                        json::vec3(json::member(b, "border_normal", bp), json::join(bp, "border_normal"), -1, 1);
                     const float len = std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
-                    if (!(len > 0.1f)) throw FieldError{json::join(bp, "border_normal") + ": must be a non-zero direction"};
+                    if (!(len > 0.1f))
+                        throw FieldError{json::join(bp, "border_normal") + ": must be a non-zero direction"};
                     bulge.borderNormal = n / len;
-                    bulge.widthMm = static_cast<float>(json::numberIn(json::member(b, "width_mm", bp), json::join(bp, "width_mm"), 0.1, 200));
-                    bulge.k = static_cast<float>(json::numberIn(json::member(b, "k", bp), json::join(bp, "k"), -10, 10));
+                    bulge.widthMm = static_cast<float>(
+                        json::numberIn(json::member(b, "width_mm", bp), json::join(bp, "width_mm"), 0.1, 200));
+                    bulge.k =
+                        static_cast<float>(json::numberIn(json::member(b, "k", bp), json::join(bp, "k"), -10, 10));
                     rig.bulges.push_back(std::move(bulge));
                 }
             }

@@ -75,23 +75,29 @@ Result<FapStream> parseFapStream(std::string_view text, std::string_view source)
         if (l.tokens.empty() || l.tokens.front().front() == '#') continue;
         lines.push_back(std::move(l));
     }
-    auto fail = [&](size_t line, const std::string& m) { return makeError(std::string(source) + ":" + std::to_string(line) + ": " + m); };
-    if (lines.empty()) return makeError(std::string(source) + ": empty FAP file (expected the header 'version name fps nframes')");
+    auto fail = [&](size_t line, const std::string& m) {
+        return makeError(std::string(source) + ":" + std::to_string(line) + ": " + m);
+    };
+    if (lines.empty())
+        return makeError(std::string(source) + ": empty FAP file (expected the header 'version name fps nframes')");
     const Line& h = lines[0];
     if (h.tokens.size() != 4) return fail(h.number, "expected the header 'version name fps nframes'");
     FapStream s;
     double version, fps, count;
-    if (!parseNumber(h.tokens[0], version)) return fail(h.number, "version '" + std::string(h.tokens[0]) + "' is not a number");
+    if (!parseNumber(h.tokens[0], version))
+        return fail(h.number, "version '" + std::string(h.tokens[0]) + "' is not a number");
     s.version = std::string(h.tokens[0]);
     s.name = std::string(h.tokens[1]);
-    if (!parseNumber(h.tokens[2], fps) || !(fps > 0 && fps <= 1000)) return fail(h.number, "fps must be a number in (0, 1000]");
+    if (!parseNumber(h.tokens[2], fps) || !(fps > 0 && fps <= 1000))
+        return fail(h.number, "fps must be a number in (0, 1000]");
     s.fps = fps;
     if (!parseNumber(h.tokens[3], count) || count < 0 || count != std::floor(count) || count > 1e8)
         return fail(h.number, "nframes must be a whole number");
     const size_t frames = static_cast<size_t>(count);
     if ((lines.size() - 1) % 2 != 0) return fail(lines.back().number, "a mask line without its value line");
     if ((lines.size() - 1) / 2 != frames)
-        return fail(h.number, "the header says " + std::to_string(frames) + " frames, the file has " + std::to_string((lines.size() - 1) / 2));
+        return fail(h.number, "the header says " + std::to_string(frames) + " frames, the file has " +
+                                  std::to_string((lines.size() - 1) / 2));
     s.frames.reserve(frames);
     for (size_t k = 1; k < lines.size(); k += 2) {
         const Line& m = lines[k];
@@ -99,26 +105,32 @@ Result<FapStream> parseFapStream(std::string_view text, std::string_view source)
         FapStreamFrame f;
         // A robust reader takes the mask to the end of its line and uses the first 68 flags
         // (Greta writes 69).
-        if (m.tokens.size() < size_t(kFapCount)) return fail(m.number, "a mask line needs 68 flags, found " + std::to_string(m.tokens.size()));
+        if (m.tokens.size() < size_t(kFapCount))
+            return fail(m.number, "a mask line needs 68 flags, found " + std::to_string(m.tokens.size()));
         for (size_t n = 0; n < m.tokens.size(); ++n) {
-            if (m.tokens[n] != "0" && m.tokens[n] != "1") return fail(m.number, "mask flag " + std::to_string(n + 1) + " must be 0 or 1");
+            if (m.tokens[n] != "0" && m.tokens[n] != "1")
+                return fail(m.number, "mask flag " + std::to_string(n + 1) + " must be 0 or 1");
             if (n < size_t(kFapCount) && m.tokens[n] == "1") f.mask.set(n);
         }
         size_t expected = 1 + (f.mask.test(0) ? 4 : 0) + (f.mask.test(1) ? 6 : 0);
         for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) expected += f.mask.test(static_cast<size_t>(n - 1));
         if (v.tokens.size() != expected)
-            return fail(v.number, "expected " + std::to_string(expected) + " values (the frame number and one per masked FAP), found " +
+            return fail(v.number, "expected " + std::to_string(expected) +
+                                      " values (the frame number and one per masked FAP), found " +
                                       std::to_string(v.tokens.size()));
         double d;
-        if (!parseNumber(v.tokens[0], d) || d < 0 || d != std::floor(d) || d > 1e9) return fail(v.number, "the frame number must be a whole number");
+        if (!parseNumber(v.tokens[0], d) || d < 0 || d != std::floor(d) || d > 1e9)
+            return fail(v.number, "the frame number must be a whole number");
         f.number = static_cast<int>(d);
         if (!s.frames.empty() && f.number <= s.frames.back().number)
-            return fail(v.number, "frame number " + std::to_string(f.number) + " does not follow " + std::to_string(s.frames.back().number));
+            return fail(v.number, "frame number " + std::to_string(f.number) + " does not follow " +
+                                      std::to_string(s.frames.back().number));
         size_t at = 1;
         auto integer = [&](int& out, const char* what) -> Status {
             double x;
             if (!parseNumber(v.tokens[at], x) || x != std::floor(x) || std::fabs(x) > 1e6)
-                return fail(v.number, std::string(what) + " value '" + std::string(v.tokens[at]) + "' must be an integer");
+                return fail(v.number,
+                            std::string(what) + " value '" + std::string(v.tokens[at]) + "' must be an integer");
             out = static_cast<int>(x);
             ++at;
             return {};
@@ -133,8 +145,8 @@ Result<FapStream> parseFapStream(std::string_view text, std::string_view source)
             if (!f.mask.test(static_cast<size_t>(n - 1))) continue;
             double x;
             if (!parseNumber(v.tokens[at], x) || std::fabs(x) > kMaxFapMagnitude)
-                return fail(v.number, std::string(fapInfo(n).name) + " (FAP " + std::to_string(n) + ") value '" + std::string(v.tokens[at]) +
-                                          "' is not a number of FAP units");
+                return fail(v.number, std::string(fapInfo(n).name) + " (FAP " + std::to_string(n) + ") value '" +
+                                          std::string(v.tokens[at]) + "' is not a number of FAP units");
             f.values[n] = static_cast<float>(x);
             ++at;
         }

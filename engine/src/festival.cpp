@@ -28,7 +28,10 @@ namespace labbra {
 namespace fs = std::filesystem;
 
 bool FestivalOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (voice != "pc" && voice != "lp") return fail("voice must be 'pc' (male) or 'lp' (female), not '" + voice + "'");
     if (festivalPath.empty()) return fail("festivalPath is empty");
     if (!(timeoutPerUtteranceS > 0)) return fail("timeoutPerUtteranceS must be positive");
@@ -88,7 +91,10 @@ struct Festival::Process {
         if (pid > 0) {
             // Give Festival a moment to quit on its own, then stop it.
             for (int i = 0; i < 50; ++i) {
-                if (waitpid(pid, nullptr, WNOHANG) == pid) { pid = -1; break; }
+                if (waitpid(pid, nullptr, WNOHANG) == pid) {
+                    pid = -1;
+                    break;
+                }
                 usleep(10000);
             }
             if (pid > 0) {
@@ -154,7 +160,8 @@ Result<std::unique_ptr<Festival>> Festival::start(const FestivalOptions& options
     f->workDir_ = templ;
 
     int sv[2];
-    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) return makeError("festival: cannot create a socket pair");
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
+        return makeError("festival: cannot create a socket pair");
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_adddup2(&actions, sv[1], 0);
@@ -174,7 +181,8 @@ Result<std::unique_ptr<Festival>> Festival::start(const FestivalOptions& options
         return makeError("festival: cannot start '" + options.festivalPath + "' (" + std::strerror(rc) +
                          "): Festival is not installed (" + kInstallHint + ")");
     }
-    auto reply = process->request(std::string(kDefinitions) + "\n(voice_" + options.voice + "_diphone)\n(format t \"LABBRA-VOICE\\n\")", 60.0);
+    auto reply = process->request(
+        std::string(kDefinitions) + "\n(voice_" + options.voice + "_diphone)\n(format t \"LABBRA-VOICE\\n\")", 60.0);
     if (!reply) return makeError("festival: " + reply.error().message + " (" + kInstallHint + ")");
     if (reply->find("LABBRA-VOICE") == std::string::npos || reply->find("SIOD ERROR") != std::string::npos) {
         const std::string pkg = options.voice == "pc" ? "festvox-itapc16k" : "festvox-italp16k";
@@ -207,13 +215,18 @@ Status appendSegments(std::string_view text, double offsetS, Alignment& out, std
     std::string kind, name;
     double s = 0, e = 0;
     while (in >> kind >> s >> e >> name) {
-        if (!std::isfinite(s) || !std::isfinite(e) || e < s) return makeError("Festival returned a malformed segment for '" + std::string(utterance) + "'");
+        if (!std::isfinite(s) || !std::isfinite(e) || e < s)
+            return makeError("Festival returned a malformed segment for '" + std::string(utterance) + "'");
         if (kind == "P") {
             auto c = canonicalPhone(name);
-            if (!c) return makeError("Festival returned the unknown phone '" + name + "' for '" + std::string(utterance) + "'");
+            if (!c)
+                return makeError("Festival returned the unknown phone '" + name + "' for '" + std::string(utterance) +
+                                 "'");
             std::string phone(c->info->festival);
-            if (phone == "#" && !out.phones.empty() && out.phones.back().phone == "#") out.phones.back().endS = offsetS + e;
-            else out.phones.push_back({phone, offsetS + s, offsetS + e});
+            if (phone == "#" && !out.phones.empty() && out.phones.back().phone == "#")
+                out.phones.back().endS = offsetS + e;
+            else
+                out.phones.push_back({phone, offsetS + s, offsetS + e});
         } else if (kind == "W") {
             out.words.push_back({latin1ToUtf8(name), offsetS + s, offsetS + e});
         }
@@ -223,13 +236,15 @@ Status appendSegments(std::string_view text, double offsetS, Alignment& out, std
 
 }  // namespace
 
-Status Festival::speakOne(const std::string& request, const std::string& shown, std::string_view sourceName, SpokenText& out) {
+Status Festival::speakOne(const std::string& request, const std::string& shown, std::string_view sourceName,
+                          SpokenText& out) {
     const std::string wav = (fs::path(workDir_) / "utterance.wav").string();
     const std::string segs = (fs::path(workDir_) / "utterance.segs").string();
     std::error_code ec;
     fs::remove(wav, ec);
     fs::remove(segs, ec);
-    auto reply = process_->request("(" + request + " " + schemeString(wav) + " " + schemeString(segs) + ")", options_.timeoutPerUtteranceS);
+    auto reply = process_->request("(" + request + " " + schemeString(wav) + " " + schemeString(segs) + ")",
+                                   options_.timeoutPerUtteranceS);
     if (!reply) return makeError("festival: " + reply.error().message);
     if (reply->find("LABBRA-OK") == std::string::npos) {
         std::string said = *reply;
@@ -241,7 +256,8 @@ Status Festival::speakOne(const std::string& request, const std::string& shown, 
     auto bytes = readWhole(wav);
     if (!bytes) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
     auto audio = parseWav(*bytes, "Festival's wave");
-    if (!audio || audio->samples.empty()) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
+    if (!audio || audio->samples.empty())
+        return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
     if (out.audio.samples.empty()) out.audio.sampleRate = audio->sampleRate;
     if (audio->sampleRate != out.audio.sampleRate) return makeError("festival: the voice changed its sample rate");
     const double offset = out.audio.durationS();
@@ -253,8 +269,10 @@ Status Festival::speakOne(const std::string& request, const std::string& shown, 
     // phones and the audio share one clock and one duration.
     const double end = out.audio.durationS();
     if (!out.alignment.phones.empty()) {
-        if (out.alignment.phones.back().phone == "#") out.alignment.phones.back().endS = end;
-        else out.alignment.phones.push_back({"#", out.alignment.phones.back().endS, end});
+        if (out.alignment.phones.back().phone == "#")
+            out.alignment.phones.back().endS = end;
+        else
+            out.alignment.phones.push_back({"#", out.alignment.phones.back().endS, end});
     }
     ++out.utterances;
     return {};
@@ -269,7 +287,8 @@ Result<SpokenText> Festival::say(std::string_view utf8Text, std::string_view sou
     if (utterances.empty()) return makeError(std::string(sourceName) + ": the text is empty (nothing to say)");
     for (const std::string& u : utterances) {
         const std::string shown = latin1ToUtf8(u.size() > 60 ? u.substr(0, 57) + "..." : u);
-        if (auto st = speakOne("labbra-say " + schemeString(u) + " 1.0", shown, sourceName, out); !st) return st.error();
+        if (auto st = speakOne("labbra-say " + schemeString(u) + " 1.0", shown, sourceName, out); !st)
+            return st.error();
     }
     bool spoken = false;
     for (const PhoneSegment& p : out.alignment.phones) spoken = spoken || p.phone != "#";
@@ -299,13 +318,16 @@ Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllable
         shown += syllable.stressed ? "'." : ".";
         stressed += syllable.stressed;
     }
-    if (stressed != 1) return makeError("festival: a pronunciation has exactly one stressed syllable, not " + std::to_string(stressed));
+    if (stressed != 1)
+        return makeError("festival: a pronunciation has exactly one stressed syllable, not " +
+                         std::to_string(stressed));
     shown.back() = '/';
     entry += ")";
     SpokenText out;
     char stretch[32];
     std::snprintf(stretch, sizeof stretch, "%.6f", durationStretch);
-    if (auto st = speakOne("labbra-say-word " + entry + " " + stretch, shown, "pronunciation", out); !st) return st.error();
+    if (auto st = speakOne("labbra-say-word " + entry + " " + stretch, shown, "pronunciation", out); !st)
+        return st.error();
     return out;
 }
 

@@ -6,19 +6,22 @@
 #include <filesystem>
 #include <map>
 
+#include <tiny_gltf.h>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
-#include <tiny_gltf.h>
 
-#include "labbra/gltf.h"
 #include "glm_bridge.h"
+#include "labbra/gltf.h"
 
 namespace labbra {
 
 namespace fs = std::filesystem;
 
 bool GltfExportOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (output.empty()) return fail("an output .glb is required");
     if (!output.ends_with(".glb")) return fail(output + ": the glTF export writes binary glTF (.glb)");
     if (!(fps > 0 && fps <= 1000)) return fail("fps must be in (0, 1000]");
@@ -60,7 +63,8 @@ int addView(tinygltf::Model& m, const void* data, size_t bytes, int target) {
     v.byteOffset = buffer.size();
     v.byteLength = bytes;
     if (target) v.target = target;
-    buffer.insert(buffer.end(), static_cast<const unsigned char*>(data), static_cast<const unsigned char*>(data) + bytes);
+    buffer.insert(buffer.end(), static_cast<const unsigned char*>(data),
+                  static_cast<const unsigned char*>(data) + bytes);
     m.bufferViews.push_back(v);
     return static_cast<int>(m.bufferViews.size() - 1);
 }
@@ -121,11 +125,13 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
             }
             return d;
         };
-        const Deformed& full = single.emplace(fap, std::make_pair(reference, displacement(reference))).first->second.second;
+        const Deformed& full =
+            single.emplace(fap, std::make_pair(reference, displacement(reference))).first->second.second;
         const Deformed half = displacement(0.5f * reference);
         // Linear when the half-way sample lies on the straight line through the rest shape.
         double curvature = 0;
-        for (size_t i = 0; i < n; ++i) curvature = std::max(curvature, double(glm::length(toGlm(half.positions[i] - 0.5f * full.positions[i]))));
+        for (size_t i = 0; i < n; ++i)
+            curvature = std::max(curvature, double(glm::length(toGlm(half.positions[i] - 0.5f * full.positions[i]))));
         Target first{std::string(fapInfo(fap).name), fap, 1, reference, 0, 1.f, {}, {}};
         if (curvature < 1e-4) {
             first.position = full.positions;
@@ -141,7 +147,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         double m[3][3], inv[3][3];
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) m[r][c] = std::pow(ws[r], c + 1);
-        const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+        const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                           m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
                            m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) {
@@ -205,14 +212,18 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
                 if (largest > kCrossMm) cross.emplace_back(largest, std::move(t));
             }
         std::sort(cross.begin(), cross.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-        for (size_t c = 0; c < std::min(cross.size(), kMaxCrossTargets); ++c) targets.push_back(std::move(cross[c].second));
+        for (size_t c = 0; c < std::min(cross.size(), kMaxCrossTargets); ++c)
+            targets.push_back(std::move(cross[c].second));
     }
     auto weightsOf = [&](const FapFrame& f) {
         std::vector<float> w(targets.size());
         for (size_t k = 0; k < targets.size(); ++k) {
             const double x = f[targets[k].fap] / targets[k].reference;
             const int order = targets[k].order;
-            w[k] = static_cast<float>(order == 1 ? x : order == 2 ? x * x : order == 4 ? x * x * x : x * (f[targets[k].fap2] / targets[k].reference2));
+            w[k] = static_cast<float>(order == 1   ? x
+                                      : order == 2 ? x * x
+                                      : order == 4 ? x * x * x
+                                                   : x * (f[targets[k].fap2] / targets[k].reference2));
         }
         return w;
     };
@@ -258,7 +269,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     prim.attributes["_DETAILS"] = addVec4(face.mesh.details, Vec4(-100.f, 0.f, 10.f, 0.f));
     {
         tinygltf::Accessor a;
-        a.bufferView = addView(m, face.mesh.indices.data(), face.mesh.indices.size() * sizeof(uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        a.bufferView = addView(m, face.mesh.indices.data(), face.mesh.indices.size() * sizeof(uint32_t),
+                               TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
         a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
         a.count = face.mesh.indices.size();
         a.type = TINYGLTF_TYPE_SCALAR;
@@ -352,7 +364,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         return makeError(o.output + ": cannot move the finished file into place");
     }
     if (!o.descriptionOutput.empty())
-        if (auto st = writeTextFile(o.descriptionOutput, writeFaceDescription(face.description)); !st) return st.error();
+        if (auto st = writeTextFile(o.descriptionOutput, writeFaceDescription(face.description)); !st)
+            return st.error();
     summary.morphTargets = static_cast<int>(targets.size());
     summary.frames = static_cast<int>(o.frames.size());
     summary.vertices = static_cast<int>(n);

@@ -4,13 +4,13 @@
 #include <cstring>
 #include <filesystem>
 
+#include <tiny_gltf.h>
+#include <cstdio>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <cstdio>
-#include <tiny_gltf.h>
 
 #include "atomic_file.h"
 #include "glm_bridge.h"
@@ -20,7 +20,10 @@
 namespace labbra {
 
 bool GltfFaceOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (gltfPath.empty()) return fail("a glTF file is required");
     if (descriptionPath.empty()) return fail(gltfPath + ": a face description (feature points, regions) is required");
     if (maxVertices < 3) return fail("maxVertices must be at least 3");
@@ -35,8 +38,10 @@ Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int c
     if (index < 0 || size_t(index) >= m.accessors.size()) return makeError(what + ": no such accessor");
     const tinygltf::Accessor& a = m.accessors[size_t(index)];
     const int have = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
-    if (have != components && !(components == 4 && have == 3)) return makeError(what + ": expected " + std::to_string(components) + " components");
-    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size()) return makeError(what + ": accessor without a buffer view");
+    if (have != components && !(components == 4 && have == 3))
+        return makeError(what + ": expected " + std::to_string(components) + " components");
+    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size())
+        return makeError(what + ": accessor without a buffer view");
     const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
     if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) return makeError(what + ": buffer view without a buffer");
     const auto& data = m.buffers[size_t(v.buffer)].data;
@@ -63,16 +68,19 @@ Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int c
                 }
                 default: return makeError(what + ": unsupported component type " + std::to_string(a.componentType));
             }
-            if (!std::isfinite(x)) return makeError(what + ": element " + std::to_string(i) + " is not a finite number");
+            if (!std::isfinite(x))
+                return makeError(what + ": element " + std::to_string(i) + " is not a finite number");
             out[i * size_t(components) + size_t(c)] = x;
         }
     return out;
 }
 
-Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, size_t vertexCount, const std::string& what) {
+Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, size_t vertexCount,
+                                          const std::string& what) {
     if (index < 0 || size_t(index) >= m.accessors.size()) return makeError(what + ": the mesh has no triangle indices");
     const tinygltf::Accessor& a = m.accessors[size_t(index)];
-    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size()) return makeError(what + ": index accessor without a buffer view");
+    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size())
+        return makeError(what + ": index accessor without a buffer view");
     const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
     if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) return makeError(what + ": buffer view without a buffer");
     const auto& data = m.buffers[size_t(v.buffer)].data;
@@ -80,23 +88,28 @@ Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, s
     if (bytes != 1 && bytes != 2 && bytes != 4) return makeError(what + ": indices must be unsigned integers");
     const size_t stride = v.byteStride ? v.byteStride : size_t(bytes);
     const size_t begin = v.byteOffset + a.byteOffset;
-    if (a.count > 0 && begin + (a.count - 1) * stride + size_t(bytes) > data.size()) return makeError(what + ": indices run past their buffer");
+    if (a.count > 0 && begin + (a.count - 1) * stride + size_t(bytes) > data.size())
+        return makeError(what + ": indices run past their buffer");
     if (a.count % 3 != 0) return makeError(what + ": the index count is not a multiple of 3");
     std::vector<uint32_t> out(a.count);
     for (size_t i = 0; i < a.count; ++i) {
         const unsigned char* p = data.data() + begin + i * stride;
         uint32_t x = 0;
-        if (bytes == 1) x = *p;
-        else if (bytes == 2) { uint16_t u; std::memcpy(&u, p, 2); x = u; }
-        else std::memcpy(&x, p, 4);
+        if (bytes == 1)
+            x = *p;
+        else if (bytes == 2) {
+            uint16_t u;
+            std::memcpy(&u, p, 2);
+            x = u;
+        } else
+            std::memcpy(&x, p, 4);
         if (x >= vertexCount)
-            return makeError(what + ": triangle " + std::to_string(i / 3) + " uses vertex " + std::to_string(x) + ", but the mesh has " +
-                             std::to_string(vertexCount));
+            return makeError(what + ": triangle " + std::to_string(i / 3) + " uses vertex " + std::to_string(x) +
+                             ", but the mesh has " + std::to_string(vertexCount));
         out[i] = x;
     }
     return out;
 }
-
 
 // ---- deriving a face description from feature points only ----
 
@@ -129,7 +142,8 @@ public:
             size_t piv = c;
             for (size_t r = c + 1; r < m; ++r)
                 if (std::fabs(a[r * m + c]) > std::fabs(a[piv * m + c])) piv = r;
-            if (std::fabs(a[piv * m + c]) < 1e-12) return makeError("the feature points are degenerate (all on a plane or a line?)");
+            if (std::fabs(a[piv * m + c]) < 1e-12)
+                return makeError("the feature points are degenerate (all on a plane or a line?)");
             if (piv != c) {
                 for (size_t k = 0; k < m; ++k) std::swap(a[c * m + k], a[piv * m + k]);
                 for (size_t k = 0; k < 3; ++k) std::swap(b[c * 3 + k], b[piv * 3 + k]);
@@ -160,7 +174,8 @@ public:
         }
         const double p[4] = {1.0, x.x, x.y, x.z};
         for (size_t k = 0; k < 4; ++k)
-            out += p[k] * glm::dvec3(coefficients_[(n + k) * 3], coefficients_[(n + k) * 3 + 1], coefficients_[(n + k) * 3 + 2]);
+            out += p[k] * glm::dvec3(coefficients_[(n + k) * 3], coefficients_[(n + k) * 3 + 1],
+                                     coefficients_[(n + k) * 3 + 2]);
         return out;
     }
 
@@ -212,7 +227,9 @@ public:
 
 private:
     glm::ivec3 cellOf(const glm::vec3& p) const { return glm::ivec3(glm::floor((p - lo_) / cell_)); }
-    size_t index(const glm::ivec3& c) const { return (size_t(c.z) * size_t(dims_.y) + size_t(c.y)) * size_t(dims_.x) + size_t(c.x); }
+    size_t index(const glm::ivec3& c) const {
+        return (size_t(c.z) * size_t(dims_.y) + size_t(c.y)) * size_t(dims_.x) + size_t(c.x);
+    }
     const std::vector<Vec3>& points_;
     float cell_;
     glm::vec3 lo_;
@@ -239,14 +256,15 @@ void scaleZones(ZoneSet& zones, float s) {
 }
 
 // Feature points only: {"format", "version", "feature_points": {"G.I": index | [x, y, z]}}.
-Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view text, const std::string& source, const Face& reference,
-                                          std::vector<std::string>& derived) {
+Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view text, const std::string& source,
+                                          const Face& reference, std::vector<std::string>& derived) {
     auto parsed = nlohmann::json::parse(text, nullptr, false);
     if (parsed.is_discarded() || !parsed.is_object()) return makeError(source + ": not a JSON object");
     if (!parsed.contains("feature_points") || !parsed["feature_points"].is_object())
         return makeError(source + ": feature_points: expected an object of G.I: vertex index or [x, y, z]");
     for (auto it = parsed.begin(); it != parsed.end(); ++it)
-        if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "parts" && it.key() != "comment")
+        if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "parts" &&
+            it.key() != "comment")
             return makeError(source + ": " + it.key() + ": not expected in a feature-points-only description");
     FaceDescription d;
     const NearestVertex nearestUser(mesh.positions, 4.f);
@@ -260,13 +278,14 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
         if (it.value().is_number_integer()) {
             const int64_t v = it.value().get<int64_t>();
             if (v < 0 || size_t(v) >= mesh.vertexCount())
-                return makeError(source + ": " + p + ": vertex " + std::to_string(v) + " is out of range (the mesh has " +
-                                 std::to_string(mesh.vertexCount()) + ")");
+                return makeError(source + ": " + p + ": vertex " + std::to_string(v) +
+                                 " is out of range (the mesh has " + std::to_string(mesh.vertexCount()) + ")");
             vertex = int32_t(v);
-        } else if (it.value().is_array() && it.value().size() == 3 && it.value()[0].is_number() && it.value()[1].is_number() &&
-                   it.value()[2].is_number()) {
+        } else if (it.value().is_array() && it.value().size() == 3 && it.value()[0].is_number() &&
+                   it.value()[1].is_number() && it.value()[2].is_number()) {
             const glm::vec3 q(it.value()[0].get<float>(), it.value()[1].get<float>(), it.value()[2].get<float>());
-            if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))) return makeError(source + ": " + p + ": not finite");
+            if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z)))
+                return makeError(source + ": " + p + ": not finite");
             vertex = int32_t(nearestUser(q));
             ++snapped;
         } else {
@@ -315,7 +334,8 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
         }
         derived.push_back(std::to_string(labelled) + " vertices labelled by the description's parts");
     }
-    for (const auto& [name, pivot] : reference.description.pivots) d.pivots[name] = toVec3(glm::vec3((*fromReference)(glm::dvec3(toGlm(pivot)))));
+    for (const auto& [name, pivot] : reference.description.pivots)
+        d.pivots[name] = toVec3(glm::vec3((*fromReference)(glm::dvec3(toGlm(pivot)))));
     // Feature points the description leaves out are placed by the warp (the default head's, carried
     // over and snapped to the nearest vertex of the same region), so no FAP loses its point.
     std::vector<std::string> placed;
@@ -341,12 +361,16 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
     if (!placed.empty()) {
         std::string list;
         for (size_t i = 0; i < placed.size(); ++i) list += (i ? " " : "") + placed[i];
-        derived.push_back(std::to_string(placed.size()) + " feature points placed by the warp (not in the description): " + list);
+        derived.push_back(std::to_string(placed.size()) +
+                          " feature points placed by the warp (not in the description): " + list);
     }
-    if (snapped > 0) derived.push_back(std::to_string(snapped) + " feature points snapped from positions to their nearest vertices");
-    derived.push_back("regions of all " + std::to_string(mesh.vertexCount()) + " vertices from the default head, through a thin-plate warp on " +
+    if (snapped > 0)
+        derived.push_back(std::to_string(snapped) + " feature points snapped from positions to their nearest vertices");
+    derived.push_back("regions of all " + std::to_string(mesh.vertexCount()) +
+                      " vertices from the default head, through a thin-plate warp on " +
                       std::to_string(userPoints.size()) + " feature points");
-    derived.push_back(std::to_string(d.pivots.size()) + " pivots (eyeballs, jaw hinge, head, tongue root) warped from the default head");
+    derived.push_back(std::to_string(d.pivots.size()) +
+                      " pivots (eyeballs, jaw hinge, head, tongue root) warped from the default head");
     return d;
 }
 
@@ -361,23 +385,26 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     if (!node || size_t(node->mesh) >= m.meshes.size() || m.meshes[size_t(node->mesh)].primitives.empty())
         return makeError(path + ": no mesh");
     if (!node->matrix.empty() || !node->rotation.empty() || !node->translation.empty())
-        return makeError(path + ": the face node has a rotation, translation or matrix; only a uniform scale is supported "
-                                "(apply the transform to the mesh)");
+        return makeError(path +
+                         ": the face node has a rotation, translation or matrix; only a uniform scale is supported "
+                         "(apply the transform to the mesh)");
     double scale = 1.0;
     if (!node->scale.empty()) {
-        if (node->scale.size() != 3 || node->scale[0] != node->scale[1] || node->scale[1] != node->scale[2] || !(node->scale[0] > 0) ||
-            !std::isfinite(node->scale[0]))
+        if (node->scale.size() != 3 || node->scale[0] != node->scale[1] || node->scale[1] != node->scale[2] ||
+            !(node->scale[0] > 0) || !std::isfinite(node->scale[0]))
             return makeError(path + ": the face node's scale must be uniform and positive");
         scale = node->scale[0];
     }
     const double mmPerUnit = scale * 1000.0;  // glTF metres; exactly 1 for labbra's mm under 0.001
     const tinygltf::Primitive& prim = m.meshes[size_t(node->mesh)].primitives[0];
-    if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) return makeError(path + ": the mesh is not made of triangles");
+    if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
+        return makeError(path + ": the mesh is not made of triangles");
     auto pos = prim.attributes.find("POSITION");
     if (pos == prim.attributes.end()) return makeError(path + ": the mesh has no POSITION");
-    if (pos->second >= 0 && size_t(pos->second) < m.accessors.size() && m.accessors[size_t(pos->second)].count > maxVertices)
-        return makeError(path + ": " + std::to_string(m.accessors[size_t(pos->second)].count) + " vertices is more than the limit of " +
-                         std::to_string(maxVertices));
+    if (pos->second >= 0 && size_t(pos->second) < m.accessors.size() &&
+        m.accessors[size_t(pos->second)].count > maxVertices)
+        return makeError(path + ": " + std::to_string(m.accessors[size_t(pos->second)].count) +
+                         " vertices is more than the limit of " + std::to_string(maxVertices));
     auto positions = readFloats(m, pos->second, 3, path + ": POSITION");
     if (!positions) return positions.error();
     const size_t n = positions->size() / 3;
@@ -385,7 +412,8 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     FaceMesh mesh;
     mesh.positions.resize(n);
     for (size_t i = 0; i < n; ++i) {
-        const glm::dvec3 p = glm::dvec3((*positions)[3 * i], (*positions)[3 * i + 1], (*positions)[3 * i + 2]) * mmPerUnit;
+        const glm::dvec3 p =
+            glm::dvec3((*positions)[3 * i], (*positions)[3 * i + 1], (*positions)[3 * i + 2]) * mmPerUnit;
         if (!(std::fabs(p.x) < 1e6 && std::fabs(p.y) < 1e6 && std::fabs(p.z) < 1e6))
             return makeError(path + ": vertex " + std::to_string(i) + " is more than a kilometre away");
         mesh.positions[i] = toVec3(glm::vec3(p));
@@ -396,10 +424,11 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     if (mesh.indices.empty()) return makeError(path + ": the mesh has no triangles");
     for (size_t t = 0; t < mesh.indices.size() / 3; ++t) {
         const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
-        const glm::vec3 e1 = toGlm(mesh.positions[b] - mesh.positions[a]), e2 = toGlm(mesh.positions[c] - mesh.positions[a]);
+        const glm::vec3 e1 = toGlm(mesh.positions[b] - mesh.positions[a]),
+                        e2 = toGlm(mesh.positions[c] - mesh.positions[a]);
         if (a == b || b == c || a == c || glm::length(glm::cross(e1, e2)) < 1e-9f)
-            return makeError(path + ": triangle " + std::to_string(t) + " is degenerate (vertices " + std::to_string(a) + ", " +
-                             std::to_string(b) + ", " + std::to_string(c) + ")");
+            return makeError(path + ": triangle " + std::to_string(t) + " is degenerate (vertices " +
+                             std::to_string(a) + ", " + std::to_string(b) + ", " + std::to_string(c) + ")");
     }
     // Non-manifold edges (shared by more than two triangles) break the deformer's geodesic region
     // blending and the normals: refused, naming one.
@@ -417,8 +446,9 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
             if (edges[i] == edges[i + 2]) {
                 size_t count = 3;
                 while (i + count < edges.size() && edges[i + count] == edges[i]) ++count;
-                return makeError(path + ": the mesh is not manifold: the edge between vertices " + std::to_string(edges[i] >> 32) + " and " +
-                                 std::to_string(edges[i] & 0xFFFFFFFFu) + " is shared by " + std::to_string(count) + " triangles");
+                return makeError(path + ": the mesh is not manifold: the edge between vertices " +
+                                 std::to_string(edges[i] >> 32) + " and " + std::to_string(edges[i] & 0xFFFFFFFFu) +
+                                 " is shared by " + std::to_string(count) + " triangles");
             }
     }
     auto vec4s = [&](const char* name, Vec4 fallback) -> Result<std::vector<Vec4>> {
@@ -463,8 +493,10 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     tinygltf::TinyGLTF loader;
     std::string err, warn;
     const bool binary = path.ends_with(".glb");
-    const bool loaded = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
-    if (!loaded) return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
+    const bool loaded =
+        binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
+    if (!loaded)
+        return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
     auto mesh = parseGltfMesh(m, path, o.maxVertices);
     if (!mesh) return mesh.error();
     Face face;
@@ -507,10 +539,12 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     if (reference && o.zonesPath.empty()) {
         // The default zones are in the default head's millimetres: scale them to this face.
         const float s = (face.fapu.esMm / reference->fapu.esMm + face.fapu.mnsMm / reference->fapu.mnsMm +
-                         face.fapu.mwMm / reference->fapu.mwMm + face.fapu.ensMm / reference->fapu.ensMm) / 4.f;
+                         face.fapu.mwMm / reference->fapu.mwMm + face.fapu.ensMm / reference->fapu.ensMm) /
+                        4.f;
         scaleZones(face.zones, s);
         char line[128];
-        std::snprintf(line, sizeof line, "the default head's zones, scaled by %.3f (the mean ratio of the FAPUs)", double(s));
+        std::snprintf(line, sizeof line, "the default head's zones, scaled by %.3f (the mean ratio of the FAPUs)",
+                      double(s));
         derived.push_back(line);
     }
     if (summary) summary->derived = derived;

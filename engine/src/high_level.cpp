@@ -49,8 +49,8 @@ FapFrame parseFaps(const json::Json& faps, const std::string& path) {
 
 }  // namespace
 
-Result<HighLevelFaps> parseHighLevelFaps(std::string_view text, std::string_view source, const Face& face, const DeformRig& rig,
-                                         const std::vector<PhoneTarget>& targets) {
+Result<HighLevelFaps> parseHighLevelFaps(std::string_view text, std::string_view source, const Face& face,
+                                         const DeformRig& rig, const std::vector<PhoneTarget>& targets) {
     auto parsed = json::parseText(text, source);
     if (!parsed) return parsed.error();
     const json::Json& root = parsed.value();
@@ -67,14 +67,17 @@ Result<HighLevelFaps> parseHighLevelFaps(std::string_view text, std::string_view
             if (!object.is_object()) throw json::FieldError{std::string(key) + ": expected an object keyed by number"};
             for (int n = 1; n < count; ++n) {
                 const std::string k = std::to_string(n);
-                if (!object.contains(k)) throw json::FieldError{json::join(key, k) + ": missing (every one of 1.." + std::to_string(count - 1) + " is needed)"};
+                if (!object.contains(k))
+                    throw json::FieldError{json::join(key, k) + ": missing (every one of 1.." +
+                                           std::to_string(count - 1) + " is needed)"};
                 each(n, object[k], json::join(key, k));
             }
             for (auto it = object.begin(); it != object.end(); ++it) {
                 const std::string& k = it.key();
-                const bool known = !k.empty() && k.size() <= 2 && std::all_of(k.begin(), k.end(), ::isdigit) && std::stoi(k) >= 1 &&
-                                   std::stoi(k) < count && std::to_string(std::stoi(k)) == k;
-                if (!known) throw json::FieldError{json::join(key, k) + ": not a number in 1.." + std::to_string(count - 1)};
+                const bool known = !k.empty() && k.size() <= 2 && std::all_of(k.begin(), k.end(), ::isdigit) &&
+                                   std::stoi(k) >= 1 && std::stoi(k) < count && std::to_string(std::stoi(k)) == k;
+                if (!known)
+                    throw json::FieldError{json::join(key, k) + ": not a number in 1.." + std::to_string(count - 1)};
             }
         };
         entries("visemes", kVisemeCount, [&](int n, const json::Json& v, const std::string& p) {
@@ -112,7 +115,8 @@ Result<HighLevelFaps> parseHighLevelFaps(std::string_view text, std::string_view
 Result<HighLevelFaps> defaultHighLevelFaps(const Face& face, const DeformRig& rig) {
     auto targets = italianTargets();
     if (!targets) return targets.error();
-    return parseHighLevelFaps(embedded::default_head_high_level_json(), "engine/data/default_head/high_level.json", face, rig, *targets);
+    return parseHighLevelFaps(embedded::default_head_high_level_json(), "engine/data/default_head/high_level.json",
+                              face, rig, *targets);
 }
 
 Result<FapAnimation> fapStreamAnimation(const FapStream& stream, const HighLevelFaps& highLevel) {
@@ -127,8 +131,9 @@ Result<FapAnimation> fapStreamAnimation(const FapStream& stream, const HighLevel
     for (size_t i = 0; i < stream.frames.size(); ++i) {
         const FapStreamFrame& f = stream.frames[i];
         if (i > 0 && f.number <= stream.frames[i - 1].number)
-            return makeError("frame " + std::to_string(i + 1) + " of the stream: frame number " + std::to_string(f.number) +
-                             " does not follow " + std::to_string(stream.frames[i - 1].number));
+            return makeError("frame " + std::to_string(i + 1) + " of the stream: frame number " +
+                             std::to_string(f.number) + " does not follow " +
+                             std::to_string(stream.frames[i - 1].number));
         FapFrame lowLevel = held;
         for (int n = kFirstLowLevelFap; n <= kFapCount; ++n)
             if (f.mask.test(size_t(n - 1))) lowLevel[n] = f.values[n];

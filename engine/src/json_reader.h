@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "labbra/vec.h"
 #include <nlohmann/json.hpp>
+#include "labbra/vec.h"
 
 #include "labbra/result.h"
 
@@ -27,7 +27,8 @@ inline Result<Json> parseText(std::string_view text, std::string_view source) {
         // e.g. a number too large for a double (found by the fuzzer: "77777777E7776").
         std::string what = e.what();
         const size_t pos = what.find("number overflow");
-        return makeError(std::string(source) + ": invalid JSON: " + (pos != std::string::npos ? what.substr(pos) : what));
+        return makeError(std::string(source) +
+                         ": invalid JSON: " + (pos != std::string::npos ? what.substr(pos) : what));
     } catch (const Json::parse_error& e) {
         // Translate the byte offset into a line number.
         size_t line = 1;

@@ -88,7 +88,8 @@ Result<LipModel> parseLipModel(std::string_view text, std::string_view source) {
         json::integer(json::member(root, "version", ""), "version", 1, 1);
         LipModel model;
         if (root.contains("synthetic_corpus")) {
-            if (!root["synthetic_corpus"].is_boolean()) throw json::FieldError{"synthetic_corpus: expected true or false"};
+            if (!root["synthetic_corpus"].is_boolean())
+                throw json::FieldError{"synthetic_corpus: expected true or false"};
             model.syntheticCorpus = root["synthetic_corpus"].get<bool>();
         }
         const json::Json& items = json::member(root, "items", "");
@@ -115,21 +116,28 @@ Result<LipModel> parseLipModel(std::string_view text, std::string_view source) {
                     const json::Json& jg = json::member(it.value(), groups[g], ap);
                     json::onlyKeys(jg, gp, {"extremum_fraction", "value_mm", "kernels"});
                     LipExtremum& e = extrema[static_cast<size_t>(g)];
-                    e.fraction = json::numberIn(json::member(jg, "extremum_fraction", gp), json::join(gp, "extremum_fraction"), -1, 2);
+                    e.fraction = json::numberIn(json::member(jg, "extremum_fraction", gp),
+                                                json::join(gp, "extremum_fraction"), -1, 2);
                     e.valueMm = json::numberIn(json::member(jg, "value_mm", gp), json::join(gp, "value_mm"), -200, 200);
                     const json::Json& ks = json::member(jg, "kernels", gp);
-                    if (!ks.is_array() || ks.size() != 3) throw json::FieldError{json::join(gp, "kernels") + ": expected 3 kernels"};
+                    if (!ks.is_array() || ks.size() != 3)
+                        throw json::FieldError{json::join(gp, "kernels") + ": expected 3 kernels"};
                     for (size_t k = 0; k < 3; ++k) {
                         const std::string kp = json::join(json::join(gp, "kernels"), k);
                         json::onlyKeys(ks[k], kp, {"offset_s", "lambda_mm", "sigma_s"});
-                        e.kernels[k].offsetS = json::numberIn(json::member(ks[k], "offset_s", kp), json::join(kp, "offset_s"), -1, 1);
-                        e.kernels[k].lambdaMm = json::numberIn(json::member(ks[k], "lambda_mm", kp), json::join(kp, "lambda_mm"), -1e4, 1e4);
-                        e.kernels[k].sigmaS = json::numberIn(json::member(ks[k], "sigma_s", kp), json::join(kp, "sigma_s"), 1e-4, 1e4);  // a very wide kernel is a legitimate baseline
+                        e.kernels[k].offsetS =
+                            json::numberIn(json::member(ks[k], "offset_s", kp), json::join(kp, "offset_s"), -1, 1);
+                        e.kernels[k].lambdaMm = json::numberIn(json::member(ks[k], "lambda_mm", kp),
+                                                               json::join(kp, "lambda_mm"), -1e4, 1e4);
+                        e.kernels[k].sigmaS =
+                            json::numberIn(json::member(ks[k], "sigma_s", kp), json::join(kp, "sigma_s"), 1e-4,
+                                           1e4);  // a very wide kernel is a legitimate baseline
                     }
                 }
                 item.articulators[a] = extrema;
             }
-            if (!model.items.emplace(name, std::move(item)).second) throw json::FieldError{json::join(p, "item") + ": '" + name + "' appears twice"};
+            if (!model.items.emplace(name, std::move(item)).second)
+                throw json::FieldError{json::join(p, "item") + ": '" + name + "' appears twice"};
         }
         return model;
     } catch (const json::FieldError& e) {

@@ -12,17 +12,18 @@
 
 #include "glm_bridge.h"
 #include "image_draw.h"
-#include "lipreading_internal.h"
-#include "random.h"
 #include "labbra/coarticulation.h"
 #include "labbra/festival.h"
 #include "labbra/speak.h"
+#include "lipreading_internal.h"
+#include "random.h"
 
 namespace labbra {
 
 namespace {
 
-constexpr std::array<std::string_view, 5> kConditionNames = {"front", "profile", "front-profile", "front-small", "mouth-small"};
+constexpr std::array<std::string_view, 5> kConditionNames = {"front", "profile", "front-profile", "front-small",
+                                                             "mouth-small"};
 
 // Italian /ʎ ɲ ʃ ts dz/ are always long between vowels (italian.md section 7): the item is
 // /'aʎʎa/, as a speaker says it, with the consonant split across the syllables as Festival's
@@ -52,7 +53,8 @@ Vec3 turned(Vec3 direction, Random& random, double maxDeg) {
     axis = glm::normalize(axis);
     const float angle = float(random.uniform(0.0, maxDeg) * 3.14159265358979 / 180.0);
     const glm::vec3 d = glm::normalize(toGlm(direction));
-    return toVec3(d * std::cos(angle) + glm::cross(axis, d) * std::sin(angle) + axis * glm::dot(axis, d) * (1.f - std::cos(angle)));
+    return toVec3(d * std::cos(angle) + glm::cross(axis, d) * std::sin(angle) +
+                  axis * glm::dot(axis, d) * (1.f - std::cos(angle)));
 }
 
 RenderOptions configOptions(Config config, const LipreadingOptions& o, const RenderOptions& lighting) {
@@ -110,8 +112,10 @@ std::vector<float> conditionVector(std::string_view condition, const Reading& r)
         appendItemFeatures(r.frames[kFront], frontKey, {0, 2, 7}, v);
         appendItemFeatures(r.frames[kProfile], frontKey, {0, 1}, v);
     }
-    if (condition == "front-small") appendItemFeatures(r.frames[kFrontSmall], frontKeyFrame(r.frames[kFrontSmall]), {0, 2, 7}, v);
-    if (condition == "mouth-small") appendItemFeatures(r.frames[kMouthSmall], frontKeyFrame(r.frames[kMouthSmall]), {0, 2, 7}, v);
+    if (condition == "front-small")
+        appendItemFeatures(r.frames[kFrontSmall], frontKeyFrame(r.frames[kFrontSmall]), {0, 2, 7}, v);
+    if (condition == "mouth-small")
+        appendItemFeatures(r.frames[kMouthSmall], frontKeyFrame(r.frames[kMouthSmall]), {0, 2, 7}, v);
     return v;
 }
 
@@ -134,7 +138,8 @@ void blitCrop(const Image& src, float x0, float y0, float x1, float y1, Image& d
             float sum[3] = {0, 0, 0};
             int count = 0;
             for (int yy = int(std::floor(sy0)); yy < std::max(int(std::floor(sy0)) + 1, int(std::ceil(sy1))); ++yy)
-                for (int xx = int(std::floor(sx0)); xx < std::max(int(std::floor(sx0)) + 1, int(std::ceil(sx1))); ++xx) {
+                for (int xx = int(std::floor(sx0)); xx < std::max(int(std::floor(sx0)) + 1, int(std::ceil(sx1)));
+                     ++xx) {
                     const int cx = std::clamp(xx, 0, src.width - 1), cy = std::clamp(yy, 0, src.height - 1);
                     const uint8_t* p = &src.rgba[(size_t(cy) * size_t(src.width) + size_t(cx)) * 4];
                     for (int c = 0; c < 3; ++c) sum[c] += p[c];
@@ -150,31 +155,39 @@ constexpr int kCellW = 108, kCellH = 72, kSheetLeft = 44, kSheetTop = 22, kGap =
 }  // namespace
 
 bool LipreadingOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     for (const std::string& c : consonants)
         if (std::find(lipreadingConsonants().begin(), lipreadingConsonants().end(), c) == lipreadingConsonants().end())
-            return fail("consonants: '" + c + "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s z ts dz l r L J S tS dZ)");
+            return fail("consonants: '" + c +
+                        "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s z ts dz l r "
+                        "L J S tS dZ)");
     if (vowels.empty()) return fail("vowels: at least one vowel is needed");
     for (const std::string& v : vowels) {
         const PhoneInfo* plain = findPhone(v);
         if (!plain || plain->phoneClass != PhoneClass::Vowel || plain->stressed || !findPhone(v + "1"))
             return fail("vowels: '" + v + "' is not an unstressed Italian vowel (a e E i o O u)");
     }
-    if (repetitions < 2 || repetitions > 50) return fail("repetitions must be 2-50 (held-out repetitions need at least two)");
+    if (repetitions < 2 || repetitions > 50)
+        return fail("repetitions must be 2-50 (held-out repetitions need at least two)");
     if (voices.empty()) return fail("voices: at least one voice is needed");
     for (const std::string& v : voices)
         if (v != "pc" && v != "lp") return fail("voices: '" + v + "' is not an Italian voice (pc, lp)");
     if (!(rateJitter >= 0 && rateJitter <= 0.5)) return fail("rateJitter must be within 0-0.5");
     if (!(segmentJitter >= 0 && segmentJitter <= 0.5)) return fail("segmentJitter must be within 0-0.5");
     if (!(lightJitterDeg >= 0 && lightJitterDeg <= 45)) return fail("lightJitterDeg must be within 0-45");
-    if (!(lightIntensityJitter >= 0 && lightIntensityJitter <= 0.5)) return fail("lightIntensityJitter must be within 0-0.5");
+    if (!(lightIntensityJitter >= 0 && lightIntensityJitter <= 0.5))
+        return fail("lightIntensityJitter must be within 0-0.5");
     if (size < 64 || size > 2048) return fail("size must be 64-2048 pixels");
     if (smallSize < 32 || smallSize > 2048) return fail("smallSize must be 32-2048 pixels");
     if (supersample < 1 || supersample > 4) return fail("supersample must be 1-4");
     if (!(fps >= 10 && fps <= 120)) return fail("fps must be 10-120");
     for (const std::string& c : conditions)
         if (std::find(kConditionNames.begin(), kConditionNames.end(), c) == kConditionNames.end())
-            return fail("conditions: '" + c + "' is not one of front, profile, front-profile, front-small, mouth-small");
+            return fail("conditions: '" + c +
+                        "' is not one of front, profile, front-profile, front-small, mouth-small");
     if (!(shrinkage >= 0 && shrinkage <= 1)) return fail("shrinkage must be within 0-1");
     if (!(clusterThreshold > 0 && clusterThreshold <= 1)) return fail("clusterThreshold must be within (0, 1]");
     return true;
@@ -194,7 +207,8 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
     if (report.consonants.size() < 2) return makeError("lipreading: at least two consonants are needed");
     std::vector<std::string> conditions;
     for (std::string_view c : kConditionNames)
-        if (o.conditions.empty() || std::find(o.conditions.begin(), o.conditions.end(), c) != o.conditions.end()) conditions.emplace_back(c);
+        if (o.conditions.empty() || std::find(o.conditions.begin(), o.conditions.end(), c) != o.conditions.end())
+            conditions.emplace_back(c);
     std::array<bool, kConfigCount> needed{};
     for (const std::string& c : conditions) {
         if (c == "front" || c == "front-profile") needed[kFront] = true;
@@ -243,8 +257,10 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
                 // Rates stratified over the repetitions: each covers its own slice of 1 +- jitter.
                 s.stretch = 1.0 + o.rateJitter * (2.0 * (double(r) + random.uniform()) / double(o.repetitions) - 1.0);
                 std::vector<Syllable> word;
-                if (intrinsicallyLong(consonant)) word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
-                else word = {{{vowel + "1"}, true}, {{consonant, vowel}, false}};
+                if (intrinsicallyLong(consonant))
+                    word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
+                else
+                    word = {{{vowel + "1"}, true}, {{consonant, vowel}, false}};
                 auto spoken = festivals[s.voice]->sayPronunciation(word, s.stretch);
                 if (!spoken) return spoken.error();
                 Alignment alignment = std::move(spoken->alignment);
@@ -278,15 +294,21 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
                 }
                 for (double tn : times) {
                     auto faps = speechFapsAt(setup->face, setup->rig, *trajectory, &liveliness, tn);
-                    if (!faps) return makeError("lipreading: /" + key + "/ at " + std::to_string(tn) + " s: " + faps.error().message);
+                    if (!faps)
+                        return makeError("lipreading: /" + key + "/ at " + std::to_string(tn) +
+                                         " s: " + faps.error().message);
                     s.frames.push_back(faps.value());
                 }
-                if (s.frames.size() < 3) return makeError("lipreading: /" + key + "/ is too short to read at " + std::to_string(o.fps) + " fps");
+                if (s.frames.size() < 3)
+                    return makeError("lipreading: /" + key + "/ is too short to read at " + std::to_string(o.fps) +
+                                     " fps");
                 RenderOptions lights;
                 lights.keyLightDirection = turned(lights.keyLightDirection, random, o.lightJitterDeg);
                 lights.fillLightDirection = turned(lights.fillLightDirection, random, o.lightJitterDeg);
-                lights.keyLightIntensity *= float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
-                lights.fillLightIntensity *= float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
+                lights.keyLightIntensity *=
+                    float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
+                lights.fillLightIntensity *=
+                    float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
                 s.lighting = lights;
                 stimuli.push_back(std::move(s));
             }
@@ -312,25 +334,29 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
             const ReaderView view = config == kProfile ? ReaderView::Profile : ReaderView::Front;
             auto reference = locateMouth(images->front(), view, configSearch(Config(config)));
             if (!reference)
-                return makeError(reference.error().message + " (/" + report.consonants[size_t(s.consonant)] + "/ in /" + o.vowels[size_t(s.vowel)] +
-                                 "/, repetition " + std::to_string(s.repetition) + ")");
+                return makeError(reference.error().message + " (/" + report.consonants[size_t(s.consonant)] + "/ in /" +
+                                 o.vowels[size_t(s.vowel)] + "/, repetition " + std::to_string(s.repetition) + ")");
             Reading& reading = readings[i];
             reading.references[size_t(config)] = *reference;
-            for (size_t f = 1; f < images->size(); ++f) reading.frames[size_t(config)].push_back(readMouth((*images)[f], *reference));
+            for (size_t f = 1; f < images->size(); ++f)
+                reading.frames[size_t(config)].push_back(readMouth((*images)[f], *reference));
             // The sheet: the frame the reader picks, for the first repetition of every item.
             if (s.repetition == 0 && (config == kFront || config == kProfile)) {
                 // The profile shows the instant the front view's key frame shows.
-                const size_t key = reading.frames[kFront].empty() ? profileKeyFrame(reading.frames[kProfile]) : frontKeyFrame(reading.frames[kFront]);
+                const size_t key = reading.frames[kFront].empty() ? profileKeyFrame(reading.frames[kProfile])
+                                                                  : frontKeyFrame(reading.frames[kFront]);
                 const Image& image = (*images)[key + 1];
                 const MouthReference& m = *reference;
                 const int dx = kSheetLeft + (int(s.vowel) * 2 + (config == kProfile)) * (kCellW + kGap);
                 const int dy = kSheetTop + s.consonant * (kCellH + kGap);
                 if (config == kFront)
-                    blitCrop(image, m.centreX - 0.9f * m.scalePx, float(m.y0) - 0.1f * m.scalePx, m.centreX + 0.9f * m.scalePx,
-                             float(m.y0) + 1.1f * m.scalePx, sheet, dx, dy, kCellW, kCellH);
+                    blitCrop(image, m.centreX - 0.9f * m.scalePx, float(m.y0) - 0.1f * m.scalePx,
+                             m.centreX + 0.9f * m.scalePx, float(m.y0) + 1.1f * m.scalePx, sheet, dx, dy, kCellW,
+                             kCellH);
                 else
-                    blitCrop(image, m.centreX - 1.0f * m.scalePx, float(m.y0) + 0.15f * m.scalePx, m.centreX + 0.2f * m.scalePx,
-                             float(m.y0) + 0.95f * m.scalePx, sheet, dx, dy, kCellW, kCellH);
+                    blitCrop(image, m.centreX - 1.0f * m.scalePx, float(m.y0) + 0.15f * m.scalePx,
+                             m.centreX + 0.2f * m.scalePx, float(m.y0) + 0.95f * m.scalePx, sheet, dx, dy, kCellW,
+                             kCellH);
             }
             if (o.onProgress) o.onProgress(++done, int(stimuli.size()) * configsNeeded);
         }
@@ -339,10 +365,13 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
         return makeError("lipreading: Vulkan validation: " + messages[messagesBefore]);
     if (needed[kFront] || needed[kProfile]) {
         for (size_t c = 0; c < report.consonants.size(); ++c)
-            drawText(sheet, 8, kSheetTop + int(c) * (kCellH + kGap) + kCellH / 2 - 6, report.consonants[c], {20, 20, 20}, 2);
+            drawText(sheet, 8, kSheetTop + int(c) * (kCellH + kGap) + kCellH / 2 - 6, report.consonants[c],
+                     {20, 20, 20}, 2);
         for (size_t v = 0; v < vowelCount; ++v) {
-            drawText(sheet, kSheetLeft + int(v) * 2 * (kCellW + kGap) + 4, 4, "/" + o.vowels[v] + "/ front", {20, 20, 20}, 1);
-            drawText(sheet, kSheetLeft + (int(v) * 2 + 1) * (kCellW + kGap) + 4, 4, "/" + o.vowels[v] + "/ profile", {20, 20, 20}, 1);
+            drawText(sheet, kSheetLeft + int(v) * 2 * (kCellW + kGap) + 4, 4, "/" + o.vowels[v] + "/ front",
+                     {20, 20, 20}, 1);
+            drawText(sheet, kSheetLeft + (int(v) * 2 + 1) * (kCellW + kGap) + 4, 4, "/" + o.vowels[v] + "/ profile",
+                     {20, 20, 20}, 1);
         }
         report.keyFrames = std::move(sheet);
     }
@@ -365,7 +394,8 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
                     classes.push_back(stimuli[i].consonant * int(vowelCount) + stimuli[i].vowel);
                 }
             lipreading::ShrinkageLda lda;
-            if (auto st = lda.train(train, classes, classCount, o.shrinkage); !st) return makeError("lipreading: " + st.error().message);
+            if (auto st = lda.train(train, classes, classCount, o.shrinkage); !st)
+                return makeError("lipreading: " + st.error().message);
             for (size_t i = 0; i < stimuli.size(); ++i)
                 if (stimuli[i].repetition == held) {
                     const int answer = lda.predict(vectors[i]) / int(vowelCount);

@@ -20,8 +20,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr std::array<std::string_view, 21> kConsonants = {"p", "b", "m", "f", "v", "t", "d", "n", "k", "g", "s",
-                                                         "z", "ts", "dz", "l", "r", "L", "J", "S", "tS", "dZ"};
+constexpr std::array<std::string_view, 21> kConsonants = {"p", "b",  "m",  "f", "v", "t", "d", "n", "k",  "g", "s",
+                                                          "z", "ts", "dz", "l", "r", "L", "J", "S", "tS", "dZ"};
 
 const std::vector<ConsonantGroup>& groups() {
     static const std::vector<ConsonantGroup> kGroups = {
@@ -52,8 +52,8 @@ int groupOf(std::string_view consonant) {
 
 // ---- the classifier: linear discriminant analysis with a shrunk pooled covariance ----
 
-Status ShrinkageLda::train(const std::vector<std::vector<float>>& samples, const std::vector<int>& classes, int classCount,
-                           double shrinkage) {
+Status ShrinkageLda::train(const std::vector<std::vector<float>>& samples, const std::vector<int>& classes,
+                           int classCount, double shrinkage) {
     if (samples.empty() || samples.size() != classes.size()) return makeError("lda: no training samples");
     const size_t d = samples[0].size(), n = samples.size();
     mean_.assign(d, 0.0);
@@ -94,8 +94,10 @@ Status ShrinkageLda::train(const std::vector<std::vector<float>>& samples, const
     for (double& c : cov) c /= dof;
     for (size_t a = 0; a < d; ++a)
         for (size_t b = 0; b < d; ++b) {
-            if (a != b) cov[a * d + b] *= 1.0 - shrinkage;
-            else cov[a * d + b] += 1e-6;
+            if (a != b)
+                cov[a * d + b] *= 1.0 - shrinkage;
+            else
+                cov[a * d + b] += 1e-6;
         }
     // Cholesky factor L (lower): distances are |L^-1 (x - m)|^2.
     chol_.assign(d * d, 0.0);
@@ -143,8 +145,10 @@ DetectionScore detection(const std::vector<std::vector<int>>& confusion, const s
     for (size_t i = 0; i < confusion.size(); ++i)
         for (size_t j = 0; j < confusion.size(); ++j) {
             const double c = confusion[i][j];
-            if (positive[i]) p += c, tp += positive[j] ? c : 0;
-            else n += c, tn += positive[j] ? 0 : c;
+            if (positive[i])
+                p += c, tp += positive[j] ? c : 0;
+            else
+                n += c, tn += positive[j] ? 0 : c;
         }
     DetectionScore s;
     const double total = p + n;
@@ -263,19 +267,27 @@ void scoreCondition(LipreadingCondition& c, const std::vector<std::string>& cons
 
 }  // namespace lipreading
 
-Result<LipreadingCondition> scoreConfusions(const std::vector<std::vector<int>>& confusion, const std::vector<std::string>& consonants,
-                                            double clusterThreshold) {
+Result<LipreadingCondition> scoreConfusions(const std::vector<std::vector<int>>& confusion,
+                                            const std::vector<std::string>& consonants, double clusterThreshold) {
     if (consonants.size() < 2) return makeError("confusion: at least two consonants are needed");
     for (const std::string& c : consonants)
-        if (lipreading::groupOf(c) < 0) return makeError("confusion: '" + c + "' is not one of the 21 Italian consonants (Festival names)");
-    if (confusion.size() != consonants.size()) return makeError("confusion: " + std::to_string(confusion.size()) + " rows for " + std::to_string(consonants.size()) + " consonants");
+        if (lipreading::groupOf(c) < 0)
+            return makeError("confusion: '" + c + "' is not one of the 21 Italian consonants (Festival names)");
+    if (confusion.size() != consonants.size())
+        return makeError("confusion: " + std::to_string(confusion.size()) + " rows for " +
+                         std::to_string(consonants.size()) + " consonants");
     for (size_t i = 0; i < confusion.size(); ++i) {
         if (confusion[i].size() != consonants.size())
-            return makeError("confusion: row " + std::to_string(i + 1) + " (" + consonants[i] + ") has " + std::to_string(confusion[i].size()) + " columns, not " + std::to_string(consonants.size()));
+            return makeError("confusion: row " + std::to_string(i + 1) + " (" + consonants[i] + ") has " +
+                             std::to_string(confusion[i].size()) + " columns, not " +
+                             std::to_string(consonants.size()));
         for (int v : confusion[i])
-            if (v < 0) return makeError("confusion: row " + std::to_string(i + 1) + " (" + consonants[i] + ") has a negative count");
+            if (v < 0)
+                return makeError("confusion: row " + std::to_string(i + 1) + " (" + consonants[i] +
+                                 ") has a negative count");
     }
-    if (!(clusterThreshold > 0 && clusterThreshold <= 1)) return makeError("confusion: the cluster threshold must be within (0, 1]");
+    if (!(clusterThreshold > 0 && clusterThreshold <= 1))
+        return makeError("confusion: the cluster threshold must be within (0, 1]");
     LipreadingCondition c;
     c.name = "confusions";
     c.confusion = confusion;
@@ -293,8 +305,8 @@ Image confusionHeatMap(const LipreadingCondition& c, std::span<const std::string
     img.rgba.assign(size_t(img.width) * size_t(img.height) * 4, 255);
     const Rgb black{20, 20, 20}, grey{110, 110, 110}, orange{230, 120, 20};
     char title[200];
-    std::snprintf(title, sizeof title, "%s: %.1f%% correct (chance %.1f%%), groups %.1f%% (chance %.1f%%)", c.name.c_str(),
-                  100 * c.accuracy, 100 * c.chance, 100 * c.groupAccuracy, 100 * c.groupChance);
+    std::snprintf(title, sizeof title, "%s: %.1f%% correct (chance %.1f%%), groups %.1f%% (chance %.1f%%)",
+                  c.name.c_str(), 100 * c.accuracy, 100 * c.chance, 100 * c.groupAccuracy, 100 * c.groupChance);
     drawText(img, 8, 8, title, black, 1);
     drawText(img, left, 30, "answered ->", grey, 1);
     drawText(img, 8, top - 16, "presented", grey, 1);
@@ -302,7 +314,8 @@ Image confusionHeatMap(const LipreadingCondition& c, std::span<const std::string
         // White to a dark blue, linear in the fraction answered.
         const Rgb lo{255, 255, 255}, hi{8, 48, 107};
         Rgb out{};
-        for (size_t k = 0; k < 3; ++k) out[k] = static_cast<uint8_t>(std::lround(lo[k] + (hi[k] - lo[k]) * std::clamp(f, 0.0, 1.0)));
+        for (size_t k = 0; k < 3; ++k)
+            out[k] = static_cast<uint8_t>(std::lround(lo[k] + (hi[k] - lo[k]) * std::clamp(f, 0.0, 1.0)));
         return out;
     };
     for (int i = 0; i < n; ++i) {
@@ -315,7 +328,8 @@ Image confusionHeatMap(const LipreadingCondition& c, std::span<const std::string
             fillRect(img, left + j * cell, top + i * cell, left + (j + 1) * cell, top + (i + 1) * cell, colour(f));
             if (f > 0) {
                 const std::string pct = std::to_string(int(std::lround(100 * f)));
-                drawText(img, left + j * cell + (cell - textWidth(pct, 1)) / 2, top + i * cell + 10, pct, f > 0.5 ? Rgb{255, 255, 255} : black, 1);
+                drawText(img, left + j * cell + (cell - textWidth(pct, 1)) / 2, top + i * cell + 10, pct,
+                         f > 0.5 ? Rgb{255, 255, 255} : black, 1);
             }
         }
     }
@@ -335,11 +349,13 @@ Image confusionHeatMap(const LipreadingCondition& c, std::span<const std::string
     }
     // Legend: the colour scale, and the outline's meaning.
     const int lx = left + n * cell + 20;
-    for (int y = 0; y < n * cell; ++y) fillRect(img, lx, top + y, lx + 16, top + y + 1, colour(1.0 - double(y) / double(n * cell - 1)));
+    for (int y = 0; y < n * cell; ++y)
+        fillRect(img, lx, top + y, lx + 16, top + y + 1, colour(1.0 - double(y) / double(n * cell - 1)));
     drawText(img, lx + 20, top, "100%", black, 1);
     drawText(img, lx + 20, top + n * cell - 10, "0%", black, 1);
     fillRect(img, left, top + n * cell + 18, left + 16, top + n * cell + 20, orange);
-    drawText(img, left + 22, top + n * cell + 13, "Italian homophenous groups (italian.md 5e); rows: % of each presented consonant", black, 1);
+    drawText(img, left + 22, top + n * cell + 13,
+             "Italian homophenous groups (italian.md 5e); rows: % of each presented consonant", black, 1);
     return img;
 }
 
@@ -350,7 +366,9 @@ namespace {
 double rounded(double v) { return std::round(v * 1e4) / 1e4; }
 
 nlohmann::ordered_json detectionJson(const DetectionScore& d) {
-    return {{"accuracy", rounded(d.accuracy)}, {"chance", rounded(d.chance)}, {"balanced_accuracy", rounded(d.balancedAccuracy)}};
+    return {{"accuracy", rounded(d.accuracy)},
+            {"chance", rounded(d.chance)},
+            {"balanced_accuracy", rounded(d.balancedAccuracy)}};
 }
 
 nlohmann::ordered_json conditionJson(const LipreadingCondition& c, const std::vector<std::string>& consonants) {
@@ -359,13 +377,15 @@ nlohmann::ordered_json conditionJson(const LipreadingCondition& c, const std::ve
     j["accuracy"] = rounded(c.accuracy);
     j["chance"] = rounded(c.chance);
     nlohmann::ordered_json groupsJson = nlohmann::ordered_json::object();
-    for (const GroupScore& g : c.groups) groupsJson[g.name] = {{"accuracy", rounded(g.accuracy)}, {"chance", rounded(g.chance)}};
+    for (const GroupScore& g : c.groups)
+        groupsJson[g.name] = {{"accuracy", rounded(g.accuracy)}, {"chance", rounded(g.chance)}};
     j["group_accuracy"] = groupsJson;
     j["group_accuracy_overall"] = {{"accuracy", rounded(c.groupAccuracy)}, {"chance", rounded(c.groupChance)}};
     j["bilabial_vs_rest"] = detectionJson(c.bilabialVsRest);
     j["labiodental_vs_rest"] = detectionJson(c.labiodentalVsRest);
     j["errors"] = c.errors;
-    j["errors_within_groups"] = {{"fraction", rounded(c.errorsWithinGroups)}, {"chance", rounded(c.errorsWithinGroupsChance)}};
+    j["errors_within_groups"] = {{"fraction", rounded(c.errorsWithinGroups)},
+                                 {"chance", rounded(c.errorsWithinGroupsChance)}};
     nlohmann::ordered_json per = nlohmann::ordered_json::object();
     for (size_t i = 0; i < consonants.size(); ++i) per[consonants[i]] = rounded(c.perConsonant[i]);
     j["per_consonant"] = per;
@@ -396,8 +416,9 @@ std::string lipreadingJson(const LipreadingReport& r) {
     if (!r.conditions.empty()) {
         const nlohmann::ordered_json headline = conditionJson(r.conditions.front(), r.consonants);
         j["condition"] = r.conditions.front().name;
-        for (const char* key : {"accuracy", "chance", "group_accuracy", "group_accuracy_overall", "bilabial_vs_rest", "labiodental_vs_rest",
-                                "errors_within_groups", "per_consonant", "clusters", "adjusted_rand_index"})
+        for (const char* key :
+             {"accuracy", "chance", "group_accuracy", "group_accuracy_overall", "bilabial_vs_rest",
+              "labiodental_vs_rest", "errors_within_groups", "per_consonant", "clusters", "adjusted_rand_index"})
             j[key] = headline[key];
     }
     j["consonants"] = r.consonants;

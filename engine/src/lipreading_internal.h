@@ -17,7 +17,8 @@ int groupOf(std::string_view consonant);
 // nearest in Mahalanobis distance (equal priors).
 class ShrinkageLda {
 public:
-    Status train(const std::vector<std::vector<float>>& samples, const std::vector<int>& classes, int classCount, double shrinkage);
+    Status train(const std::vector<std::vector<float>>& samples, const std::vector<int>& classes, int classCount,
+                 double shrinkage);
     int predict(const std::vector<float>& sample) const;
 
 private:
@@ -28,6 +29,7 @@ private:
 };
 
 // Fills every score of a condition from its confusion matrix.
-void scoreCondition(LipreadingCondition& condition, const std::vector<std::string>& consonants, double clusterThreshold);
+void scoreCondition(LipreadingCondition& condition, const std::vector<std::string>& consonants,
+                    double clusterThreshold);
 
 }  // namespace labbra::lipreading

@@ -65,7 +65,8 @@ Component largestLipComponent(const Image& image, const Box& box) {
     const int w = box.x1 - box.x0, h = box.y1 - box.y0;
     std::vector<uint8_t> state(size_t(std::max(w, 0)) * size_t(std::max(h, 0)), 0);  // 0 unseen, 1 lip, 2 done
     for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) state[size_t(y) * size_t(w) + size_t(x)] = isLipColoured(pixelAt(image, box.x0 + x, box.y0 + y));
+        for (int x = 0; x < w; ++x)
+            state[size_t(y) * size_t(w) + size_t(x)] = isLipColoured(pixelAt(image, box.x0 + x, box.y0 + y));
     Component best;
     std::vector<int> stack;
     for (int start = 0; start < w * h; ++start) {
@@ -79,7 +80,8 @@ Component largestLipComponent(const Image& image, const Box& box) {
             stack.pop_back();
             const int x = i % w, y = i / w;
             ++c.pixels;
-            c.box = {std::min(c.box.x0, x), std::min(c.box.y0, y), std::max(c.box.x1, x + 1), std::max(c.box.y1, y + 1)};
+            c.box = {std::min(c.box.x0, x), std::min(c.box.y0, y), std::max(c.box.x1, x + 1),
+                     std::max(c.box.y1, y + 1)};
             const int next[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
             for (const auto& d : next) {
                 const int nx = x + d[0], ny = y + d[1];
@@ -156,7 +158,8 @@ Result<MouthReference> locateProfile(const Image& image, const MouthSearch& sear
     if (noseX < 0) return makeError("lip reader: no face silhouette in the neutral profile frame");
     // The lips: lip-coloured pixels below the nose, near the silhouette's front.
     const int reach = std::max(4, image.height / 10);
-    const Box lipsBox{std::max(0, noseX - reach), noseY + 1, std::min(image.width, noseX + 2), std::min(image.height, box.y1)};
+    const Box lipsBox{std::max(0, noseX - reach), noseY + 1, std::min(image.width, noseX + 2),
+                      std::min(image.height, box.y1)};
     const Component lips = largestLipComponent(image, lipsBox);
     if (lips.pixels < 4) return makeError("lip reader: no lips found in the neutral profile frame");
     ref.scalePx = float(std::max(1, lips.box.y1 - noseY));
@@ -208,9 +211,12 @@ std::vector<float> readFront(const Image& image, const MouthReference& ref) {
         const float middle = 0.5f * float(upper.second + lower.first);
         for (int y = upper.second; y < lower.first; ++y) {
             const Pixel p = pixelAt(image, x, y);
-            if (isTooth(p, ref.skinLuma)) (float(y) + 0.5f < middle ? upperTeeth : lowerTeeth) += 1;
-            else if (isDark(p, ref.skinLuma)) ++dark;
-            else if (isLipColoured(p)) ++innerRed;
+            if (isTooth(p, ref.skinLuma))
+                (float(y) + 0.5f < middle ? upperTeeth : lowerTeeth) += 1;
+            else if (isDark(p, ref.skinLuma))
+                ++dark;
+            else if (isLipColoured(p))
+                ++innerRed;
         }
     }
     f[0] = maxX >= minX ? float(maxX - minX + 1) / s : 0.f;
@@ -277,16 +283,20 @@ std::vector<float> readProfile(const Image& image, const MouthReference& ref) {
 }  // namespace
 
 Result<MouthReference> locateMouth(const Image& neutral, ReaderView view, const MouthSearch& search) {
-    if (neutral.width <= 8 || neutral.height <= 8 || neutral.rgba.size() != size_t(neutral.width) * size_t(neutral.height) * 4)
+    if (neutral.width <= 8 || neutral.height <= 8 ||
+        neutral.rgba.size() != size_t(neutral.width) * size_t(neutral.height) * 4)
         return makeError("lip reader: the neutral frame is not an RGBA image of at least 9x9 pixels");
-    if (!(search.x0 >= 0 && search.x0 < search.x1 && search.x1 <= 1 && search.y0 >= 0 && search.y0 < search.y1 && search.y1 <= 1))
+    if (!(search.x0 >= 0 && search.x0 < search.x1 && search.x1 <= 1 && search.y0 >= 0 && search.y0 < search.y1 &&
+          search.y1 <= 1))
         return makeError("lip reader: the mouth search box must lie within [0, 1] with x0 < x1 and y0 < y1");
     return view == ReaderView::Front ? locateFront(neutral, search) : locateProfile(neutral, search);
 }
 
 std::vector<float> readMouth(const Image& frame, const MouthReference& reference) {
-    if (frame.rgba.size() != size_t(frame.width) * size_t(frame.height) * 4 || reference.x1 > frame.width || reference.y1 > frame.height)
-        return std::vector<float>(reference.view == ReaderView::Front ? kFrontFeatureNames.size() : kProfileFeatureNames.size(), 0.f);
+    if (frame.rgba.size() != size_t(frame.width) * size_t(frame.height) * 4 || reference.x1 > frame.width ||
+        reference.y1 > frame.height)
+        return std::vector<float>(
+            reference.view == ReaderView::Front ? kFrontFeatureNames.size() : kProfileFeatureNames.size(), 0.f);
     return reference.view == ReaderView::Front ? readFront(frame, reference) : readProfile(frame, reference);
 }
 

@@ -16,14 +16,16 @@ namespace fs = std::filesystem;
 namespace {
 
 const std::set<std::string>& knownKeys() {
-    static const std::set<std::string> kKeys = {"id", "text", "voice", "fap", "wav", "alignment", "view", "size", "fps", "model", "seed"};
+    static const std::set<std::string> kKeys = {"id",   "text", "voice", "fap",   "wav", "alignment",
+                                                "view", "size", "fps",   "model", "seed"};
     return kKeys;
 }
 
 bool validId(const std::string& id) {
     if (id.empty() || id.size() > 128 || id == "." || id == "..") return false;
     return std::all_of(id.begin(), id.end(), [](char c) {
-        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
+        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' ||
+               c == '-';
     });
 }
 
@@ -40,7 +42,8 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
     if (!j.is_object()) throw LineError{"a line must be a JSON object ({\"id\": ..., \"text\": ...})"};
     for (const auto& [key, value] : j.items())
         if (!knownKeys().count(key))
-            throw LineError{"unknown key '" + key + "' (known: id, text, voice, fap, wav, alignment, view, size, fps, model, seed)"};
+            throw LineError{"unknown key '" + key +
+                            "' (known: id, text, voice, fap, wav, alignment, view, size, fps, model, seed)"};
     auto string = [&](const char* key) -> std::string {
         if (!j.contains(key)) return {};
         if (!j[key].is_string()) throw LineError{std::string("'") + key + "' must be a string"};
@@ -51,7 +54,8 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
     BatchItem item;
     if (!j.contains("id")) throw LineError{"no 'id'"};
     item.id = string("id");
-    if (!validId(item.id)) throw LineError{"id '" + item.id + "' must be 1-128 characters of A-Z a-z 0-9 . _ - (it names a folder)"};
+    if (!validId(item.id))
+        throw LineError{"id '" + item.id + "' must be 1-128 characters of A-Z a-z 0-9 . _ - (it names a folder)"};
     item.text = string("text");
     const std::string fap = string("fap"), wav = string("wav"), alignment = string("alignment");
     if (!item.text.empty()) {
@@ -59,11 +63,14 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
             throw LineError{"give one input: 'text', or 'fap' (+ 'wav'), or 'wav' + 'alignment'"};
         if (j.contains("voice")) {
             item.voice = string("voice");
-            if (item.voice != "pc" && item.voice != "lp") throw LineError{"voice '" + item.voice + "' must be pc or lp"};
+            if (item.voice != "pc" && item.voice != "lp")
+                throw LineError{"voice '" + item.voice + "' must be pc or lp"};
         }
     } else {
-        if (j.contains("voice")) throw LineError{"'voice' goes with 'text' (a recording or a .fap stream has its own voice)"};
-        if (!fap.empty() && !alignment.empty()) throw LineError{"give one input: 'fap' (+ 'wav') or 'wav' + 'alignment', not both"};
+        if (j.contains("voice"))
+            throw LineError{"'voice' goes with 'text' (a recording or a .fap stream has its own voice)"};
+        if (!fap.empty() && !alignment.empty())
+            throw LineError{"give one input: 'fap' (+ 'wav') or 'wav' + 'alignment', not both"};
         if (fap.empty() && alignment.empty())
             throw LineError{wav.empty() ? "no input: give 'text', or 'fap' (+ 'wav'), or 'wav' + 'alignment'"
                                         : "'wav' needs 'alignment' (a recording and its phones) or 'fap'"};
@@ -103,11 +110,13 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
     }
     if (j.contains("model")) {
         item.model = string("model");
-        if (item.model != "rbf" && item.model != "cohen-massaro") throw LineError{"model '" + item.model + "' must be rbf or cohen-massaro"};
+        if (item.model != "rbf" && item.model != "cohen-massaro")
+            throw LineError{"model '" + item.model + "' must be rbf or cohen-massaro"};
     }
     if (j.contains("seed")) {
         const auto& s = j["seed"];
-        if (!(s.is_number_unsigned() || (s.is_number_integer() && s.get<int64_t>() >= 0)) || s.get<uint64_t>() > 4294967295ull)
+        if (!(s.is_number_unsigned() || (s.is_number_integer() && s.get<int64_t>() >= 0)) ||
+            s.get<uint64_t>() > 4294967295ull)
             throw LineError{"'seed' must be a whole number 0-4294967295"};
         item.seed = uint32_t(s.get<uint64_t>());
     }
@@ -150,7 +159,8 @@ Manifest parseManifest(std::string_view text, std::string_view sourceName, const
             const std::string where = std::string(sourceName) + ":" + std::to_string(lineNumber) + ": ";
             const auto j = nlohmann::json::parse(line, nullptr, false);
             std::string id;
-            if (!j.is_discarded() && j.is_object() && j.contains("id") && j["id"].is_string()) id = j["id"].get<std::string>();
+            if (!j.is_discarded() && j.is_object() && j.contains("id") && j["id"].is_string())
+                id = j["id"].get<std::string>();
             if (j.is_discarded()) {
                 m.problems.push_back({lineNumber, "", where + "not valid JSON"});
             } else {
@@ -158,7 +168,9 @@ Manifest parseManifest(std::string_view text, std::string_view sourceName, const
                     BatchItem item = parseItem(j, base);
                     item.line = lineNumber;
                     if (auto it = seen.find(item.id); it != seen.end()) {
-                        m.problems.push_back({lineNumber, item.id, where + "id '" + item.id + "' is already used on line " + std::to_string(it->second)});
+                        m.problems.push_back(
+                            {lineNumber, item.id,
+                             where + "id '" + item.id + "' is already used on line " + std::to_string(it->second)});
                     } else {
                         seen[item.id] = lineNumber;
                         m.items.push_back(std::move(item));
@@ -166,7 +178,8 @@ Manifest parseManifest(std::string_view text, std::string_view sourceName, const
                 } catch (const LineError& e) {
                     m.problems.push_back({lineNumber, validId(id) ? id : "", where + e.message});
                 } catch (const nlohmann::json::exception& e) {
-                    m.problems.push_back({lineNumber, validId(id) ? id : "", where + "malformed value (" + e.what() + ")"});
+                    m.problems.push_back(
+                        {lineNumber, validId(id) ? id : "", where + "malformed value (" + e.what() + ")"});
                 }
             }
         }

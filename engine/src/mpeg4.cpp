@@ -30,8 +30,7 @@ constexpr bool tableIsConsistent() {
     int dense = 0;
     for (int g = 2; g <= 11; ++g)
         for (int i = 1; i <= kGroupSize[g]; ++i, ++dense)
-            if (kFeaturePointRows[dense].id.group != g || kFeaturePointRows[dense].id.index != i)
-                return false;
+            if (kFeaturePointRows[dense].id.group != g || kFeaturePointRows[dense].id.index != i) return false;
     return dense == kFeaturePointCount;
 }
 static_assert(tableIsConsistent(), "fap_table.inc or feature_point_table.inc is out of order");
@@ -65,13 +64,9 @@ std::string_view toString(FapDirection direction) {
     return "?";
 }
 
-bool FeaturePointId::valid() const {
-    return group >= 2 && group <= 11 && index >= 1 && index <= kGroupSize[group];
-}
+bool FeaturePointId::valid() const { return group >= 2 && group <= 11 && index >= 1 && index <= kGroupSize[group]; }
 
-std::string FeaturePointId::toString() const {
-    return std::to_string(group) + "." + std::to_string(index);
-}
+std::string FeaturePointId::toString() const { return std::to_string(group) + "." + std::to_string(index); }
 
 std::optional<FeaturePointId> FeaturePointId::parse(std::string_view text) {
     const size_t dot = text.find('.');
@@ -81,8 +76,7 @@ std::optional<FeaturePointId> FeaturePointId::parse(std::string_view text) {
     const char* iEnd = text.data() + text.size();
     auto rg = std::from_chars(text.data(), gEnd, g);
     auto ri = std::from_chars(gEnd + 1, iEnd, i);
-    if (rg.ec != std::errc{} || rg.ptr != gEnd || ri.ec != std::errc{} || ri.ptr != iEnd)
-        return std::nullopt;
+    if (rg.ec != std::errc{} || rg.ptr != gEnd || ri.ec != std::errc{} || ri.ptr != iEnd) return std::nullopt;
     if (g < 0 || g > 255 || i < 0 || i > 255) return std::nullopt;
     FeaturePointId id{static_cast<uint8_t>(g), static_cast<uint8_t>(i)};
     if (!id.valid()) return std::nullopt;
@@ -154,8 +148,7 @@ float Fapu::unitSize(FapUnit unit) const {
 Status parseFapAssignment(std::string_view assignment, FapFrame& frame) {
     const std::string quoted = "'" + std::string(assignment) + "'";
     const size_t eq = assignment.find('=');
-    if (eq == std::string_view::npos)
-        return makeError("FAP assignment " + quoted + ": expected NAME_OR_NUMBER=VALUE");
+    if (eq == std::string_view::npos) return makeError("FAP assignment " + quoted + ": expected NAME_OR_NUMBER=VALUE");
     const std::string_view key = assignment.substr(0, eq);
     const std::string valueText(assignment.substr(eq + 1));
     const FapInfo* fap = findFap(key);
@@ -165,14 +158,12 @@ Status parseFapAssignment(std::string_view assignment, FapFrame& frame) {
     if (fap->number < kFirstLowLevelFap)
         return makeError("FAP assignment " + quoted + ": FAP " + std::to_string(fap->number) + " (" +
                          std::string(fap->name) + ") is high-level and takes no single value");
-    if (valueText.empty())
-        return makeError("FAP assignment " + quoted + ": missing value");
+    if (valueText.empty()) return makeError("FAP assignment " + quoted + ": missing value");
     char* end = nullptr;
     const double value = std::strtod(valueText.c_str(), &end);
     if (end != valueText.c_str() + valueText.size())
         return makeError("FAP assignment " + quoted + ": value '" + valueText + "' is not a number");
-    if (!std::isfinite(value))
-        return makeError("FAP assignment " + quoted + ": value must be finite");
+    if (!std::isfinite(value)) return makeError("FAP assignment " + quoted + ": value must be finite");
     if (std::fabs(value) > kMaxFapMagnitude)
         return makeError("FAP assignment " + quoted + ": value out of range (|value| <= 1e6 " +
                          std::string(toString(fap->unit)) + ")");

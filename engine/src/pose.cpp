@@ -36,7 +36,8 @@ Result<Face> loadFace(const FaceSource& source) {
     return face;
 }
 
-Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source, bool validation) {
+Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source,
+                                             bool validation) {
     if (given) return given;
     auto made = makeFaceRenderer(source, validation);
     if (!made) return made.error();
@@ -62,7 +63,8 @@ Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation)
 Result<PoseSummary> renderPose(const PoseOptions& options) {
     std::string why;
     if (!options.isValid(&why)) return makeError(why);
-    auto setup = makeFaceRenderer(FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath}, options.validation);
+    auto setup = makeFaceRenderer(FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath},
+                                  options.validation);
     if (!setup) return setup.error();
     auto& face = setup->face;
     auto& renderer = setup->renderer;

@@ -9,15 +9,15 @@
 #include <mutex>
 #include <optional>
 
+#include <vulkan/vulkan.h>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
-#include <vulkan/vulkan.h>
 
-#include "glm_bridge.h"
 #include "deform_comp_spv.h"
 #include "face_frag_spv.h"
 #include "face_normals_comp_spv.h"
 #include "face_vert_spv.h"
+#include "glm_bridge.h"
 #include "morph_comp_spv.h"
 #include "normals_comp_spv.h"
 
@@ -40,17 +40,21 @@ std::optional<View> parseView(std::string_view text) {
 }
 
 bool RenderOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (width < 16 || height < 16 || width > 8192 || height > 8192)
         return fail("size must be between 16x16 and 8192x8192, got " + std::to_string(width) + "x" +
                     std::to_string(height));
-    if (samples != 1 && samples != 2 && samples != 4 && samples != 8)
-        return fail("samples must be 1, 2, 4 or 8");
+    if (samples != 1 && samples != 2 && samples != 4 && samples != 8) return fail("samples must be 1, 2, 4 or 8");
     if (!(zoom >= 0.25f && zoom <= 50.f)) return fail("zoom must be in [0.25, 50]");
     if (supersample < 1 || supersample > 4) return fail("supersample must be 1, 2, 3 or 4");
     for (Vec3 d : {keyLightDirection, fillLightDirection})
-        if (!(std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) > 1e-3f)) return fail("light directions must be non-zero");
-    if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f && fillLightIntensity <= 10.f))
+        if (!(std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) > 1e-3f))
+            return fail("light directions must be non-zero");
+    if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f &&
+          fillLightIntensity <= 10.f))
         return fail("light intensities must be in [0, 10]");
     if (width * supersample > 8192 || height * supersample > 8192) return fail("size x supersample exceeds 8192");
     return true;
@@ -62,9 +66,9 @@ std::string vkErr(const char* what, VkResult r) {
     return std::string(what) + " failed (VkResult " + std::to_string(static_cast<int>(r)) + ")";
 }
 
-#define LABBRA_VK(call, what)                                   \
-    do {                                                        \
-        VkResult r_ = (call);                                   \
+#define LABBRA_VK(call, what)                                    \
+    do {                                                         \
+        VkResult r_ = (call);                                    \
         if (r_ != VK_SUCCESS) return makeError(vkErr(what, r_)); \
     } while (0)
 
@@ -124,8 +128,8 @@ struct Renderer::Impl {
     VkPipeline deformPipeline = VK_NULL_HANDLE, normalsPipeline = VK_NULL_HANDLE, faceNormalsPipeline = VK_NULL_HANDLE;
     VkDescriptorPool descriptorPool = VK_NULL_HANDLE;
     VkDescriptorSet computeSet = VK_NULL_HANDLE;
-    Buffer rest, translationOffsets, translations, rotationOffsets, rotations, frameData, triangles,
-        adjacencyOffsets, adjacentTriangles, faceNormals;
+    Buffer rest, translationOffsets, translations, rotationOffsets, rotations, frameData, triangles, adjacencyOffsets,
+        adjacentTriangles, faceNormals;
     uint32_t rigTriangleCount = 0;
     DeformRig rigChannels;  // only the rotation channel definitions (for makeFrameData)
     VkShaderModule morphModule = VK_NULL_HANDLE;
@@ -136,8 +140,7 @@ struct Renderer::Impl {
 
     static VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                     VkDebugUtilsMessageTypeFlagsEXT,
-                                                    const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                                    void* user) {
+                                                    const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
         if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) return VK_FALSE;
         auto* self = static_cast<Impl*>(user);
         std::lock_guard lock(self->messageMutex);
@@ -159,8 +162,8 @@ struct Renderer::Impl {
         LABBRA_VK(vkCreateBuffer(device, &info, nullptr, &b.buffer), "vkCreateBuffer");
         VkMemoryRequirements req;
         vkGetBufferMemoryRequirements(device, b.buffer, &req);
-        auto type = memoryType(req.memoryTypeBits,
-                               VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+        auto type =
+            memoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
         if (!type) return makeError("no host-visible coherent memory type");
         VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
         alloc.allocationSize = req.size;
@@ -239,13 +242,21 @@ struct Renderer::Impl {
         const VkFormat depthFormat = VK_FORMAT_D32_SFLOAT;
         const bool msaa = s > 1;
         if (msaa) {
-            if (auto st = createImage(color, colorFormat, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSIENT_ATTACHMENT_BIT,
-                                      sampleBits, VK_IMAGE_ASPECT_COLOR_BIT); !st) return st;
+            if (auto st = createImage(color, colorFormat,
+                                      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSIENT_ATTACHMENT_BIT,
+                                      sampleBits, VK_IMAGE_ASPECT_COLOR_BIT);
+                !st)
+                return st;
         }
-        if (auto st = createImage(resolve, colorFormat, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
-                                  VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT); !st) return st;
+        if (auto st =
+                createImage(resolve, colorFormat, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                            VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+            !st)
+            return st;
         if (auto st = createImage(depth, depthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, sampleBits,
-                                  VK_IMAGE_ASPECT_DEPTH_BIT); !st) return st;
+                                  VK_IMAGE_ASPECT_DEPTH_BIT);
+            !st)
+            return st;
         // Room for a batch of frames, within 64 MiB (at least one frame).
         const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(w) * h * 4;
         readbackSlots = static_cast<uint32_t>(std::clamp<VkDeviceSize>((64u << 20) / frameBytes, 1, kMaxBatch));
@@ -294,10 +305,11 @@ struct Renderer::Impl {
                                VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
         deps[0].srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT |
                                 VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
-        deps[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT |
-                               VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+        deps[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT |
+                               VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
         deps[0].dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_COLOR_ATTACHMENT_READ_BIT |
-                                VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT;
+                                VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT |
+                                VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT;
         deps[1].srcSubpass = 0;
         deps[1].dstSubpass = VK_SUBPASS_EXTERNAL;
         deps[1].srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
@@ -362,8 +374,8 @@ struct Renderer::Impl {
         ds.depthWriteEnable = VK_TRUE;
         ds.depthCompareOp = VK_COMPARE_OP_LESS;
         VkPipelineColorBlendAttachmentState cba{};
-        cba.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT |
-                             VK_COLOR_COMPONENT_A_BIT;
+        cba.colorWriteMask =
+            VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
         VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
         cb.attachmentCount = 1;
         cb.pAttachments = &cba;
@@ -400,7 +412,8 @@ struct Renderer::Impl {
         features.enabledValidationFeatureCount = 1;
         features.pEnabledValidationFeatures = enables;
         VkDebugUtilsMessengerCreateInfoEXT dbg{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-        dbg.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+        dbg.messageSeverity =
+            VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
         dbg.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                           VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
         dbg.pfnUserCallback = &Impl::onMessage;
@@ -416,8 +429,9 @@ struct Renderer::Impl {
                 return std::strcmp(p.layerName, "VK_LAYER_KHRONOS_validation") == 0;
             });
             if (!found)
-                return makeError("Vulkan validation requested but VK_LAYER_KHRONOS_validation is not installed "
-                                 "(Debian: apt-get install vulkan-validationlayers)");
+                return makeError(
+                    "Vulkan validation requested but VK_LAYER_KHRONOS_validation is not installed "
+                    "(Debian: apt-get install vulkan-validationlayers)");
             layers.push_back("VK_LAYER_KHRONOS_validation");
             extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
             features.pNext = &dbg;
@@ -441,15 +455,17 @@ struct Renderer::Impl {
         uint32_t count = 0;
         vkEnumeratePhysicalDevices(instance, &count, nullptr);
         if (count == 0)
-            return makeError("no Vulkan device found. Install Mesa's software driver lavapipe "
-                             "(Debian: apt-get install mesa-vulkan-drivers)");
+            return makeError(
+                "no Vulkan device found. Install Mesa's software driver lavapipe "
+                "(Debian: apt-get install mesa-vulkan-drivers)");
         std::vector<VkPhysicalDevice> devices(count);
         vkEnumeratePhysicalDevices(instance, &count, devices.data());
         physical = devices[0];
         for (VkPhysicalDevice d : devices) {
             VkPhysicalDeviceProperties p;
             vkGetPhysicalDeviceProperties(d, &p);
-            if (!options.preferredDevice.empty() && std::string(p.deviceName).find(options.preferredDevice) != std::string::npos) {
+            if (!options.preferredDevice.empty() &&
+                std::string(p.deviceName).find(options.preferredDevice) != std::string::npos) {
                 physical = d;
                 break;
             }
@@ -521,8 +537,9 @@ struct Renderer::Impl {
         if (auto st = createModule(normals_comp_spv, sizeof(normals_comp_spv), normalsModule); !st) return st;
         VkDescriptorSetLayoutBinding bindings[kComputeBindings]{};
         for (uint32_t i = 0; i < kComputeBindings; ++i)
-            bindings[i] = {i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-                           1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+            bindings[i] = {
+                i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
         VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
         dl.bindingCount = kComputeBindings;
         dl.pBindings = bindings;
@@ -534,17 +551,20 @@ struct Renderer::Impl {
         pl.pushConstantRangeCount = 1;
         pl.pPushConstantRanges = &pc;
         LABBRA_VK(vkCreatePipelineLayout(device, &pl, nullptr, &computeLayout), "vkCreatePipelineLayout");
-        if (auto st = createModule(face_normals_comp_spv, sizeof(face_normals_comp_spv), faceNormalsModule); !st) return st;
+        if (auto st = createModule(face_normals_comp_spv, sizeof(face_normals_comp_spv), faceNormalsModule); !st)
+            return st;
         if (auto st = createModule(morph_comp_spv, sizeof(morph_comp_spv), morphModule); !st) return st;
-        for (auto [module, out] : {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline},
-                                   std::pair{morphModule, &morphPipeline}, std::pair{faceNormalsModule, &faceNormalsPipeline}}) {
+        for (auto [module, out] :
+             {std::pair{deformModule, &deformPipeline}, std::pair{normalsModule, &normalsPipeline},
+              std::pair{morphModule, &morphPipeline}, std::pair{faceNormalsModule, &faceNormalsPipeline}}) {
             VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
             ci.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
             ci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
             ci.stage.module = module;
             ci.stage.pName = "main";
             ci.layout = computeLayout;
-            LABBRA_VK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, out), "vkCreateComputePipelines");
+            LABBRA_VK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, out),
+                      "vkCreateComputePipelines");
         }
         VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2 * kComputeBindings},
                                          {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC, 2}};
@@ -580,7 +600,8 @@ struct Renderer::Impl {
 
     template <class T>
     Status upload(Buffer& b, const std::vector<T>& data) {
-        if (auto st = createBuffer(b, VkDeviceSize(data.size() * sizeof(T)), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
+        if (auto st = createBuffer(b, VkDeviceSize(data.size() * sizeof(T)), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
+            return st;
         if (!data.empty()) std::memcpy(b.mapped, data.data(), data.size() * sizeof(T));
         return {};
     }
@@ -607,8 +628,9 @@ struct Renderer::Impl {
             }
         };
         auto computeBarrier = [&](VkBuffer buffer) {
-            bufferBarrier(cmd, buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT,
-                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
+            bufferBarrier(cmd, buffer, VK_ACCESS_SHADER_WRITE_BIT,
+                          VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                          VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT);
         };
         dispatchAll(deformPipeline, rigVertexCount);  // positions
         computeBarrier(vertexBuffer.buffer);
@@ -641,7 +663,8 @@ struct Renderer::Impl {
 
     // Uploads the frame, runs the compute passes alone and waits; the barrier makes the result
     // visible to `dstStage` (vertex input for a host that draws, host reads for readback).
-    Status computeFrame(const FapFrame& frame, VkAccessFlags dstAccess, VkPipelineStageFlags dstStage, const char* caller) {
+    Status computeFrame(const FapFrame& frame, VkAccessFlags dstAccess, VkPipelineStageFlags dstStage,
+                        const char* caller) {
         if (rigVertexCount == 0) return makeError(std::string(caller) + ": no rig set (Renderer::setRig)");
         writeFrameData(0, frame);
         if (auto st = beginCommands(); !st) return st;
@@ -763,9 +786,15 @@ Status Renderer::setMesh(const FaceMesh& mesh) {
     m.destroyBuffer(m.indexBuffer);
     m.vertexCount = static_cast<uint32_t>(mesh.positions.size());
     m.indexCount = static_cast<uint32_t>(mesh.indices.size());
-    if (auto st = m.createBuffer(m.vertexBuffer, VkDeviceSize(m.vertexCount) * 24, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
-    if (auto st = m.createBuffer(m.colorBuffer, VkDeviceSize(m.vertexCount) * 32, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st) return st;
-    if (auto st = m.createBuffer(m.indexBuffer, VkDeviceSize(m.indexCount) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st) return st;
+    if (auto st = m.createBuffer(m.vertexBuffer, VkDeviceSize(m.vertexCount) * 24,
+                                 VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+        !st)
+        return st;
+    if (auto st = m.createBuffer(m.colorBuffer, VkDeviceSize(m.vertexCount) * 32, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+        !st)
+        return st;
+    if (auto st = m.createBuffer(m.indexBuffer, VkDeviceSize(m.indexCount) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st)
+        return st;
     auto* attrs = static_cast<float*>(m.colorBuffer.mapped);
     for (size_t i = 0; i < mesh.colors.size(); ++i) {
         std::memcpy(attrs + i * 8, &mesh.colors[i], 16);
@@ -782,9 +811,7 @@ CameraPose cameraPose(View view, float zoom, Vec3 target) {
     switch (view) {
         case View::Front: eye = target + Vec3(0.f, 10.f, distance); break;
         case View::Profile: eye = target + Vec3(-distance, 10.f, 0.f); break;
-        case View::ThreeQuarter:
-            eye = target + Vec3(-distance * 0.62f, 60.f, distance * 0.78f);
-            break;
+        case View::ThreeQuarter: eye = target + Vec3(-distance * 0.62f, 60.f, distance * 0.78f); break;
     }
     return {eye, target, 2.f * std::atan(std::tan(glm::radians(8.f)) / zoom)};
 }
@@ -814,7 +841,11 @@ constexpr int kEncodeBuckets = 4096;
 
 void downsample(const uint8_t* src, int srcWidth, int ss, Image& image) {
     static const auto tables = [] {
-        struct T { float toLinear[256]; float thresholds[257]; uint8_t start[kEncodeBuckets + 1]; } t{};
+        struct T {
+            float toLinear[256];
+            float thresholds[257];
+            uint8_t start[kEncodeBuckets + 1];
+        } t{};
         auto decode = [](float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); };
         for (int i = 0; i < 256; ++i) t.toLinear[i] = decode(float(i) / 255.f);
         // thresholds[i]: the linear value halfway between code i-1 and code i (thresholds[256]
@@ -868,8 +899,9 @@ static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOp
         vkDeviceWaitIdle(m.device);
         if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st) return st.error();
     }
-    if (count == 0 || count > m.readbackSlots) return makeError("rasterFrames: batch of " + std::to_string(count) +
-                                                                " frames exceeds " + std::to_string(m.readbackSlots));
+    if (count == 0 || count > m.readbackSlots)
+        return makeError("rasterFrames: batch of " + std::to_string(count) + " frames exceeds " +
+                         std::to_string(m.readbackSlots));
     const auto start = std::chrono::steady_clock::now();
     if (auto st = m.beginCommands(); !st) return st.error();
     VkCommandBuffer cmd = m.commandBuffer;
@@ -878,9 +910,10 @@ static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOp
     struct {
         glm::mat4 vp;
         glm::vec4 eye;
-        glm::vec4 key;   // xyz direction (normalised in the shader), w intensity
+        glm::vec4 key;  // xyz direction (normalised in the shader), w intensity
         glm::vec4 fill;
-    } push{cam.viewProjection, glm::vec4(cam.eye, 1.f), glm::vec4(toGlm(options.keyLightDirection), options.keyLightIntensity),
+    } push{cam.viewProjection, glm::vec4(cam.eye, 1.f),
+           glm::vec4(toGlm(options.keyLightDirection), options.keyLightIntensity),
            glm::vec4(toGlm(options.fillLightDirection), options.fillLightIntensity)};
     static_assert(sizeof(push) == 112);
     for (uint32_t slot = 0; slot < count; ++slot) {
@@ -901,7 +934,8 @@ static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOp
         VkRect2D scissor{{0, 0}, {static_cast<uint32_t>(m.width), static_cast<uint32_t>(m.height)}};
         vkCmdSetViewport(cmd, 0, 1, &viewport);
         vkCmdSetScissor(cmd, 0, 1, &scissor);
-        vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112, &push);
+        vkCmdPushConstants(cmd, m.pipelineLayout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, 112,
+                           &push);
         VkBuffer vbs[2] = {m.vertexBuffer.buffer, m.colorBuffer.buffer};
         VkDeviceSize offs[2] = {0, 0};
         vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
@@ -924,8 +958,10 @@ static Result<std::vector<Image>> rasterFrames(Renderer::Impl& m, const RenderOp
         image.height = options.height;
         image.rgba.resize(static_cast<size_t>(options.width) * options.height * 4);
         const auto* src = static_cast<const uint8_t*>(m.readback.mapped) + slot * frameBytes;
-        if (ss == 1) std::memcpy(image.rgba.data(), src, image.rgba.size());
-        else downsample(src, m.width, ss, image);
+        if (ss == 1)
+            std::memcpy(image.rgba.data(), src, image.rgba.size());
+        else
+            downsample(src, m.width, ss, image);
     }
     if (summary) {
         summary->deviceName = m.deviceName;
@@ -973,14 +1009,18 @@ Status Renderer::setRig(const DeformRig& rig) {
     if (auto st = m.upload(m.triangles, rig.triangles); !st) return st;
     if (auto st = m.upload(m.adjacencyOffsets, rig.adjacencyOffsets); !st) return st;
     if (auto st = m.upload(m.adjacentTriangles, rig.adjacentTriangles); !st) return st;
-    m.frameStride = (sizeof(gpu::FrameData) + m.minStorageAlignment - 1) / m.minStorageAlignment * m.minStorageAlignment;
-    if (auto st = m.createBuffer(m.frameData, m.frameStride * Impl::kMaxBatch, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st) return st;
-    m.rigTriangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
-    if (auto st = m.createBuffer(m.faceNormals, VkDeviceSize(m.rigTriangleCount) * 12, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
+    m.frameStride =
+        (sizeof(gpu::FrameData) + m.minStorageAlignment - 1) / m.minStorageAlignment * m.minStorageAlignment;
+    if (auto st = m.createBuffer(m.frameData, m.frameStride * Impl::kMaxBatch, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
         return st;
-    const Buffer* buffers[Impl::kComputeBindings] = {&m.rest, &m.translationOffsets, &m.translations, &m.rotationOffsets,
-                                                     &m.rotations, &m.frameData, &m.vertexBuffer, &m.triangles,
-                                                     &m.adjacencyOffsets, &m.adjacentTriangles, &m.faceNormals};
+    m.rigTriangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
+    if (auto st =
+            m.createBuffer(m.faceNormals, VkDeviceSize(m.rigTriangleCount) * 12, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+        !st)
+        return st;
+    const Buffer* buffers[Impl::kComputeBindings] = {
+        &m.rest,         &m.translationOffsets, &m.translations,     &m.rotationOffsets,   &m.rotations,  &m.frameData,
+        &m.vertexBuffer, &m.triangles,          &m.adjacencyOffsets, &m.adjacentTriangles, &m.faceNormals};
     VkDescriptorBufferInfo infos[Impl::kComputeBindings];
     VkWriteDescriptorSet writes[Impl::kComputeBindings];
     for (uint32_t i = 0; i < Impl::kComputeBindings; ++i) {
@@ -990,7 +1030,8 @@ Status Renderer::setRig(const DeformRig& rig) {
         writes[i].dstSet = m.computeSet;
         writes[i].dstBinding = i;
         writes[i].descriptorCount = 1;
-        writes[i].descriptorType = frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[i].descriptorType =
+            frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         writes[i].pBufferInfo = &infos[i];
     }
     vkUpdateDescriptorSets(m.device, Impl::kComputeBindings, writes, 0, nullptr);
@@ -1019,9 +1060,11 @@ Result<std::vector<Image>> Renderer::renderFrames(std::span<const FapFrame> fram
         const int ss = options.supersample;
         if (m.width != options.width * ss || m.height != options.height * ss || m.samples != options.samples) {
             vkDeviceWaitIdle(m.device);
-            if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st) return st.error();
+            if (auto st = m.createTarget(options.width * ss, options.height * ss, options.samples); !st)
+                return st.error();
         }
-        const auto count = static_cast<uint32_t>(std::min<size_t>(frames.size() - first, std::min(m.readbackSlots, Impl::kMaxBatch)));
+        const auto count =
+            static_cast<uint32_t>(std::min<size_t>(frames.size() - first, std::min(m.readbackSlots, Impl::kMaxBatch)));
         for (uint32_t slot = 0; slot < count; ++slot) m.writeFrameData(slot, frames[first + slot]);
         auto images = rasterFrames(m, options, count, summary, [&](VkCommandBuffer cmd, uint32_t slot) {
             m.recordCompute(cmd, slot);
@@ -1054,7 +1097,8 @@ Status Renderer::setMorphTargets(const std::vector<float>& deltas) {
         writes[i].dstSet = m.morphSet;
         writes[i].dstBinding = bindings[i];
         writes[i].descriptorCount = 1;
-        writes[i].descriptorType = frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        writes[i].descriptorType =
+            frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         writes[i].pBufferInfo = &infos[i];
     }
     vkUpdateDescriptorSets(m.device, 4, writes, 0, nullptr);
@@ -1067,8 +1111,9 @@ Status Renderer::runMorphTargets(const FapFrame& frame) {
     m.writeFrameData(0, frame);
     if (auto st = m.beginCommands(); !st) return st;
     VkCommandBuffer cmd = m.commandBuffer;
-    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
+    vkCmdPipelineBarrier(
+        cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
     const uint32_t zeroOffset = 0;
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.computeLayout, 0, 1, &m.morphSet, 1, &zeroOffset);
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.morphPipeline);
@@ -1090,7 +1135,8 @@ Status Renderer::runDeformation(const FapFrame& frame) {
 
 Status Renderer::deformOnGpu(const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals) {
     Impl& m = *impl_;
-    if (auto st = m.computeFrame(frame, VK_ACCESS_HOST_READ_BIT, VK_PIPELINE_STAGE_HOST_BIT, "deformOnGpu"); !st) return st;
+    if (auto st = m.computeFrame(frame, VK_ACCESS_HOST_READ_BIT, VK_PIPELINE_STAGE_HOST_BIT, "deformOnGpu"); !st)
+        return st;
     positions.resize(m.rigVertexCount);
     normals.resize(m.rigVertexCount);
     const auto* src = static_cast<const float*>(m.vertexBuffer.mapped);

@@ -14,8 +14,9 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
     if (!parsed) return parsed.error();
     const json::Json& root = parsed.value();
     try {
-        json::onlyKeys(root, "", {"format", "version", "comment", "view", "layout", "size", "supersample", "samples",
-                                  "background_srgb", "camera", "lights", "head"});
+        json::onlyKeys(root, "",
+                       {"format", "version", "comment", "view", "layout", "size", "supersample", "samples",
+                        "background_srgb", "camera", "lights", "head"});
         if (json::string(json::member(root, "format", ""), "format") != "labbra-scene")
             throw json::FieldError{"format: expected \"labbra-scene\""};
         json::integer(json::member(root, "version", ""), "version", 1, 1);
@@ -28,9 +29,12 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
         }
         if (root.contains("layout")) {
             const std::string l = json::string(root["layout"], "layout");
-            if (l == "single") scene.layout = Layout::Single;
-            else if (l == "side-by-side") scene.layout = Layout::SideBySide;
-            else throw json::FieldError{"layout: expected single or side-by-side"};
+            if (l == "single")
+                scene.layout = Layout::Single;
+            else if (l == "side-by-side")
+                scene.layout = Layout::SideBySide;
+            else
+                throw json::FieldError{"layout: expected single or side-by-side"};
         }
         if (root.contains("size")) {
             const json::Json& s = root["size"];
@@ -38,11 +42,15 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
             r.width = static_cast<int>(json::integer(s[0], "size[0]", 16, 8192));
             r.height = static_cast<int>(json::integer(s[1], "size[1]", 16, 8192));
         }
-        if (root.contains("supersample")) r.supersample = static_cast<int>(json::integer(root["supersample"], "supersample", 1, 4));
+        if (root.contains("supersample"))
+            r.supersample = static_cast<int>(json::integer(root["supersample"], "supersample", 1, 4));
         if (root.contains("samples")) r.samples = static_cast<int>(json::integer(root["samples"], "samples", 1, 8));
         if (root.contains("background_srgb")) {
             const Vec3 c = json::vec3(root["background_srgb"], "background_srgb", 0, 255);
-            auto lin = [](float v) { v /= 255.f; return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f); };
+            auto lin = [](float v) {
+                v /= 255.f;
+                return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+            };
             r.background = {lin(c.x), lin(c.y), lin(c.z)};
         }
         if (root.contains("camera")) {

@@ -10,8 +10,8 @@
 
 #include "atomic_file.h"
 #include "image_draw.h"
-#include "random.h"
 #include "labbra/fap_stream.h"
+#include "random.h"
 
 #if defined(__GNUC__)
 #pragma GCC diagnostic push
@@ -49,10 +49,11 @@ Liveliness Liveliness::make(double durationS, const LivelinessOptions& o) {
     l.options_ = o;
     Random r{0x6C61627261ull ^ (uint64_t(o.seed) << 20)};
     // Intervals: a refractory second plus an exponential tail (spontaneous blinking), capped.
-    for (double t = 0.4 + r.uniform() * 1.5; t < durationS; ) {
+    for (double t = 0.4 + r.uniform() * 1.5; t < durationS;) {
         l.blinks_.push_back(t);
         const double u = std::max(1e-9, r.uniform());
-        t += std::min(10.0, 1.0 + (o.meanBlinkIntervalS - 1.0) * -std::log(u)) + kBlinkCloseS + kBlinkHoldS + kBlinkOpenS;
+        t += std::min(10.0, 1.0 + (o.meanBlinkIntervalS - 1.0) * -std::log(u)) + kBlinkCloseS + kBlinkHoldS +
+             kBlinkOpenS;
     }
     for (double& p : l.phases_) p = 2.0 * M_PI * r.uniform();
     return l;
@@ -64,9 +65,12 @@ void Liveliness::apply(double t, FapFrame& f) const {
         if (it != blinks_.begin()) {
             const double s = t - *(it - 1);
             double closed = 0.0;  // 0 open .. 1 closed, smooth in and out
-            if (s < kBlinkCloseS) closed = 0.5 - 0.5 * std::cos(M_PI * s / kBlinkCloseS);
-            else if (s < kBlinkCloseS + kBlinkHoldS) closed = 1.0;
-            else if (s < kBlinkCloseS + kBlinkHoldS + kBlinkOpenS) closed = 0.5 + 0.5 * std::cos(M_PI * (s - kBlinkCloseS - kBlinkHoldS) / kBlinkOpenS);
+            if (s < kBlinkCloseS)
+                closed = 0.5 - 0.5 * std::cos(M_PI * s / kBlinkCloseS);
+            else if (s < kBlinkCloseS + kBlinkHoldS)
+                closed = 1.0;
+            else if (s < kBlinkCloseS + kBlinkHoldS + kBlinkOpenS)
+                closed = 0.5 + 0.5 * std::cos(M_PI * (s - kBlinkCloseS - kBlinkHoldS) / kBlinkOpenS);
             // close_t_*_eyelid: 1024 IRISD brings the upper lid down over the iris; the lower lid
             // rises a little (close_b_*_eyelid).
             f[19] += static_cast<float>(1024.0 * closed);
@@ -82,7 +86,8 @@ void Liveliness::apply(double t, FapFrame& f) const {
         static constexpr double amp[3][3] = {{700, 400, 250}, {900, 500, 300}, {300, 200, 100}};
         for (int axis = 0; axis < 3; ++axis) {
             double v = 0;
-            for (int k = 0; k < 3; ++k) v += amp[axis][k] * std::sin(2.0 * M_PI * freq[k] * t + phases_[size_t(3 * axis + k)]);
+            for (int k = 0; k < 3; ++k)
+                v += amp[axis][k] * std::sin(2.0 * M_PI * freq[k] * t + phases_[size_t(3 * axis + k)]);
             f[48 + axis] += static_cast<float>(v);
         }
     }
@@ -167,24 +172,30 @@ Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const 
 }
 
 std::string tracksCsv(const ArticulatoryTrajectory& trajectory, const SpeechFrames& frames) {
-    std::string out = "# labbra articulation tracks: millimetres relative to the lips at rest (docs/speech.md)\n"
-                      "time_s,frame,phone,LH,LW,UP,LP,UL,LL,JAW\n";
+    std::string out =
+        "# labbra articulation tracks: millimetres relative to the lips at rest (docs/speech.md)\n"
+        "time_s,frame,phone,LH,LW,UP,LP,UL,LL,JAW\n";
     char line[256];
     for (size_t i = 0; i < frames.articulation.size(); ++i) {
         const double t = double(i) / frames.fps;
         const ArticulatoryState& s = frames.articulation[i];
         std::snprintf(line, sizeof line, "%.4f,%zu,%s,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", t, i,
-                      std::string(trajectory.phoneAt(t)).c_str(), s[Articulator::LH], s[Articulator::LW], s[Articulator::UP],
-                      s[Articulator::LP], s[Articulator::UL], s[Articulator::LL], s[Articulator::JAW]);
+                      std::string(trajectory.phoneAt(t)).c_str(), s[Articulator::LH], s[Articulator::LW],
+                      s[Articulator::UP], s[Articulator::LP], s[Articulator::UL], s[Articulator::LL],
+                      s[Articulator::JAW]);
         out += line;
     }
     return out;
 }
 
 bool SayOptions::isValidSpeech(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     const bool aligned = !alignAudioPath.empty() || !alignPath.empty();
-    if (aligned && (alignAudioPath.empty() || alignPath.empty())) return fail("--align needs both the WAV and the alignment file");
+    if (aligned && (alignAudioPath.empty() || alignPath.empty()))
+        return fail("--align needs both the WAV and the alignment file");
     if (aligned && !text.empty()) return fail("give either text or --align AUDIO ALIGNMENT, not both");
     if (!aligned && text.empty()) return fail("nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
     if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
@@ -193,7 +204,10 @@ bool SayOptions::isValidSpeech(std::string* why) const {
 }
 
 bool SayOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (!isValidSpeech(why)) return false;
     if (output.empty()) return fail("an output is required (-o out.mp4, or -o frames_dir/)");
     if (!(slow >= 0.1 && slow <= 1.0)) return fail("slow must be in [0.1, 1] (a fraction of the normal speed)");
@@ -270,7 +284,8 @@ Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const Deform
     // ---- 1. Audio and phone timing ----
     if (!o.alignPath.empty()) {
         auto format = alignmentFormatFromPath(o.alignPath);
-        if (!format) return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
+        if (!format)
+            return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
         auto wav = readWholeFile(o.alignAudioPath);
         if (!wav) return wav.error();
         auto parsedAudio = parseWav(*wav, o.alignAudioPath);
@@ -283,8 +298,9 @@ Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const Deform
         if (!parsed) return parsed.error();
         sp.alignment = std::move(parsed.value());
         if (sp.alignment.durationS() > sp.audio.durationS() + 0.1)
-            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(sp.alignment.durationS()) + " s, after the end of " +
-                             o.alignAudioPath + " (" + std::to_string(sp.audio.durationS()) + " s)");
+            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(sp.alignment.durationS()) +
+                             " s, after the end of " + o.alignAudioPath + " (" + std::to_string(sp.audio.durationS()) +
+                             " s)");
         if (sp.alignment.durationS() < sp.audio.durationS())
             sp.alignment.phones.push_back({"#", sp.alignment.durationS(), sp.audio.durationS()});
         sp.utterances = 1;
@@ -355,7 +371,9 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
         summary.written.push_back(o.wavPath);
     } else if (video) {
         const fs::path out(o.output);
-        tmpAudio = ((out.has_parent_path() ? out.parent_path() : fs::path(".")) / ("." + out.filename().string() + ".audio.wav")).string();
+        tmpAudio = ((out.has_parent_path() ? out.parent_path() : fs::path(".")) /
+                    ("." + out.filename().string() + ".audio.wav"))
+                       .string();
         if (auto st = writeTextFile(tmpAudio, wavBytesOut); !st) return st.error();
         audioFile = tmpAudio;
     }
@@ -409,7 +427,8 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
             }
             // Phones: the current one in the middle, three either side.
             const auto& ph = alignment.phones;
-            auto it = std::upper_bound(ph.begin(), ph.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
+            auto it =
+                std::upper_bound(ph.begin(), ph.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
             if (it == ph.end()) return;
             const size_t at = size_t(it - ph.begin());
             std::string before, after;

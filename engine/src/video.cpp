@@ -28,7 +28,10 @@ namespace labbra {
 namespace fs = std::filesystem;
 
 bool AnimationRenderOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (output.empty()) return fail("an output (-o out.mp4 or -o frames_dir/) is required");
     if (auto st = animation.validate(); !st) return fail(st.error().message);
     if (crf < 0 || crf > 51) return fail("crf must be in [0, 51]");
@@ -56,10 +59,21 @@ public:
         posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
         char fpsText[32];
         std::snprintf(fpsText, sizeof fpsText, "%.6g", o.animation.fps);
-        std::vector<std::string> args = {o.ffmpegPath, "-nostdin", "-y", "-loglevel", "error",
-                                         "-f", "rawvideo", "-pix_fmt", "rgba",
-                                         "-s", std::to_string(width) + "x" + std::to_string(height),
-                                         "-r", fpsText, "-i", "-"};
+        std::vector<std::string> args = {o.ffmpegPath,
+                                         "-nostdin",
+                                         "-y",
+                                         "-loglevel",
+                                         "error",
+                                         "-f",
+                                         "rawvideo",
+                                         "-pix_fmt",
+                                         "rgba",
+                                         "-s",
+                                         std::to_string(width) + "x" + std::to_string(height),
+                                         "-r",
+                                         fpsText,
+                                         "-i",
+                                         "-"};
         if (!o.audioPath.empty()) args.insert(args.end(), {"-i", o.audioPath});
         args.insert(args.end(), {"-map", "0:v"});
         if (!o.audioPath.empty()) {
@@ -68,9 +82,8 @@ public:
             args.insert(args.end(), {"-c:a", "aac", "-b:a", "160k"});
         }
         if (o.encoderThreads > 0) args.insert(args.end(), {"-threads", std::to_string(o.encoderThreads)});
-        args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", std::to_string(o.crf),
-                                 "-pix_fmt", "yuv420p", "-r", fpsText, "-movflags", "+faststart",
-                                 "-f", "mp4", tmpPath});
+        args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", std::to_string(o.crf), "-pix_fmt",
+                                 "yuv420p", "-r", fpsText, "-movflags", "+faststart", "-f", "mp4", tmpPath});
         std::vector<char*> argv;
         for (auto& a : args) argv.push_back(a.data());
         argv.push_back(nullptr);
@@ -138,8 +151,10 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
     const bool video = isVideoPath(options.output);
     std::error_code ec;
     if (video) {
-        const fs::path parent = fs::path(options.output).has_parent_path() ? fs::path(options.output).parent_path() : ".";
-        if (!fs::is_directory(parent, ec)) return makeError(options.output + ": directory " + parent.string() + " does not exist");
+        const fs::path parent =
+            fs::path(options.output).has_parent_path() ? fs::path(options.output).parent_path() : ".";
+        if (!fs::is_directory(parent, ec))
+            return makeError(options.output + ": directory " + parent.string() + " does not exist");
         if (!options.audioPath.empty() && !fs::is_regular_file(options.audioPath, ec))
             return makeError(options.audioPath + ": no such audio file");
     } else {
@@ -147,7 +162,8 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
         if (!fs::is_directory(options.output, ec)) return makeError(options.output + ": cannot create the directory");
     }
     FaceRenderer own;
-    auto setup = givenOrOwnFaceRenderer(options.faceRenderer, own, FaceSource{options.zonesPath, "", ""}, options.validation);
+    auto setup =
+        givenOrOwnFaceRenderer(options.faceRenderer, own, FaceSource{options.zonesPath, "", ""}, options.validation);
     if (!setup) return setup.error();
     Renderer& renderer = *(*setup)->renderer;
 
@@ -155,7 +171,8 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
     const int tileW = options.render.width, tileH = options.render.height;
     const int outW = options.layout == Layout::SideBySide ? 2 * tileW : tileW;
     const std::string tmpVideo = video ? (fs::path(options.output).parent_path() /
-                                          ("." + fs::path(options.output).filename().string() + ".tmp.mp4")).string()
+                                          ("." + fs::path(options.output).filename().string() + ".tmp.mp4"))
+                                             .string()
                                        : std::string();
     FfmpegPipe ffmpeg;
     if (video)
@@ -209,16 +226,23 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
             front.view = View::Front;
             profile.view = View::Profile;
             auto a = renderer.renderFrames(frames, front);
-            if (!a) { renderStatus = a.error(); break; }
+            if (!a) {
+                renderStatus = a.error();
+                break;
+            }
             auto b = renderer.renderFrames(frames, profile);
-            if (!b) { renderStatus = b.error(); break; }
+            if (!b) {
+                renderStatus = b.error();
+                break;
+            }
             for (int i = 0; i < count; ++i) {
                 Image out;
                 out.width = outW;
                 out.height = tileH;
                 out.rgba.resize(size_t(outW) * tileH * 4);
                 for (int y = 0; y < tileH; ++y) {
-                    std::memcpy(&out.rgba[size_t(y) * outW * 4], &a.value()[i].rgba[size_t(y) * tileW * 4], size_t(tileW) * 4);
+                    std::memcpy(&out.rgba[size_t(y) * outW * 4], &a.value()[i].rgba[size_t(y) * tileW * 4],
+                                size_t(tileW) * 4);
                     std::memcpy(&out.rgba[(size_t(y) * outW + tileW) * 4], &b.value()[i].rgba[size_t(y) * tileW * 4],
                                 size_t(tileW) * 4);
                 }
@@ -226,11 +250,15 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
             }
         } else {
             auto a = renderer.renderFrames(frames, options.render);
-            if (!a) { renderStatus = a.error(); break; }
+            if (!a) {
+                renderStatus = a.error();
+                break;
+            }
             images = std::move(a.value());
         }
         if (options.overlay)
-            for (int i = 0; i < count; ++i) options.overlay(first + i, options.animation.frameTime(first + i), images[size_t(i)]);
+            for (int i = 0; i < count; ++i)
+                options.overlay(first + i, options.animation.frameTime(first + i), images[size_t(i)]);
         for (int i = 0; i < count; ++i) {
             {
                 std::unique_lock lock(queue.mutex);

@@ -18,11 +18,15 @@ namespace labbra {
 namespace fs = std::filesystem;
 
 bool WebPlayerOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) { if (why) *why = m; return false; };
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
     if (directory.empty()) return fail("no output directory (--web DIR)");
     if (frames.empty()) return fail("nothing to play: the animation has no frames");
     if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
-    if (!articulation.empty() && articulation.size() != frames.size()) return fail("one articulatory state per frame, or none");
+    if (!articulation.empty() && articulation.size() != frames.size())
+        return fail("one articulatory state per frame, or none");
     return render.isValid(why);
 }
 
@@ -44,8 +48,12 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     const fs::path dir(o.directory);
     const fs::path three(o.threeDirectory.empty() ? std::string(LABBRA_THREE_DIR) : o.threeDirectory);
     // three.js as the page imports it: the module build, the glTF loader and its two helpers.
-    const char* threeFiles[] = {"build/three.module.js", "build/three.core.js", "examples/jsm/loaders/GLTFLoader.js",
-                                "examples/jsm/utils/BufferGeometryUtils.js", "examples/jsm/utils/SkeletonUtils.js", "LICENSE"};
+    const char* threeFiles[] = {"build/three.module.js",
+                                "build/three.core.js",
+                                "examples/jsm/loaders/GLTFLoader.js",
+                                "examples/jsm/utils/BufferGeometryUtils.js",
+                                "examples/jsm/utils/SkeletonUtils.js",
+                                "LICENSE"};
     for (const char* f : threeFiles)
         if (!fs::exists(three / f))
             return makeError("web player: three.js is not installed (" + (three / f).string() +
@@ -96,7 +104,9 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     for (const PhoneSegment& p : o.phones)
         if (p.phone != "#") {
             const PhoneInfo* info = findPhone(p.phone);
-            phones.push_back({{"phone", p.phone}, {"ipa", info ? std::string(info->ipa) : p.phone}, {"start", rounded(p.startS, 1e-4)},
+            phones.push_back({{"phone", p.phone},
+                              {"ipa", info ? std::string(info->ipa) : p.phone},
+                              {"start", rounded(p.startS, 1e-4)},
                               {"end", rounded(p.endS, 1e-4)}});
         }
     tracks["phones"] = phones;
@@ -109,7 +119,8 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     info["height"] = o.render.height;
     info["fps"] = o.fps;
     info["duration_s"] = rounded(summary.durationS, 1e-4);
-    info["background_srgb"] = {srgbByte(o.render.background.x), srgbByte(o.render.background.y), srgbByte(o.render.background.z)};
+    info["background_srgb"] = {srgbByte(o.render.background.x), srgbByte(o.render.background.y),
+                               srgbByte(o.render.background.z)};
     nlohmann::ordered_json views;
     float fov = 0;
     for (View v : {View::Front, View::Profile}) {
@@ -120,7 +131,8 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     }
     info["camera"] = {{"fov_y_deg", double(fov) * 180.0 / 3.14159265358979323846}, {"views", views}};
     const Vec3 k = o.render.keyLightDirection, f = o.render.fillLightDirection;
-    info["lights"] = {{"key", {k.x, k.y, k.z, o.render.keyLightIntensity}}, {"fill", {f.x, f.y, f.z, o.render.fillLightIntensity}}};
+    info["lights"] = {{"key", {k.x, k.y, k.z, o.render.keyLightIntensity}},
+                      {"fill", {f.x, f.y, f.z, o.render.fillLightIntensity}}};
     if (auto st = write("labbra.json", info.dump(1) + "\n"); !st) return st.error();
 
     if (auto st = write("index.html", embedded::web_index_html()); !st) return st.error();

@@ -59,13 +59,15 @@ std::string modelJson(const std::vector<ItemFit>& fits, const std::vector<VcvIte
                     const double n = double(pf.curves.size());
                     // A kernel the fit widened without bound is a constant baseline: at 1000 s it is
                     // flat to 1e-6 over any utterance, and the file stays in range.
-                    kernels.push_back({{"offset_s", round6((k - 1) * step)}, {"lambda_mm", round6(lambda / n)},
+                    kernels.push_back({{"offset_s", round6((k - 1) * step)},
+                                       {"lambda_mm", round6(lambda / n)},
                                        {"sigma_s", round6(std::min(sigma / n, 1000.0))}});
                 }
                 // The fitted curve at the extremum (mean of repetitions): the phone's target in this
                 // context, which the coarticulation model places in any utterance.
                 double value = 0.0;
-                for (size_t r = 0; r < pf.curves.size(); ++r) value += pf.curves[r].evaluate(pf.extremaS[r][static_cast<size_t>(g)]);
+                for (size_t r = 0; r < pf.curves.size(); ++r)
+                    value += pf.curves[r].evaluate(pf.extremaS[r][static_cast<size_t>(g)]);
                 jp[groups[g]] = {{"extremum_fraction", round6(fraction / double(pf.extremaS.size()))},
                                  {"value_mm", round6(value / double(pf.curves.size()))},
                                  {"kernels", kernels}};
@@ -109,13 +111,16 @@ std::string reportJson(const std::vector<ItemFit>& fits, const std::vector<VcvIt
                 if (item.generatorConsonantValues.size() == pf.curves.size()) {
                     double miss = 0;
                     for (size_t r = 0; r < pf.curves.size(); ++r)
-                        miss += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]) - item.generatorConsonantValues[r][pf.articulator];
+                        miss += pf.curves[r].evaluate(item.generatorConsonantTimeS[r]) -
+                                item.generatorConsonantValues[r][pf.articulator];
                     jp["consonant_recovery_error_mm"] = round6(miss / double(pf.curves.size()));
                 }
             }
             nlohmann::json curves = nlohmann::json::array();
             for (const CurveFitSummary& cs : pf.summaries)
-                curves.push_back({{"rms_mm", round6(cs.rmsMm)}, {"max_abs_mm", round6(cs.maxAbsMm)}, {"cost", round6(cs.finalCost)}});
+                curves.push_back({{"rms_mm", round6(cs.rmsMm)},
+                                  {"max_abs_mm", round6(cs.maxAbsMm)},
+                                  {"cost", round6(cs.finalCost)}});
             jp["curves"] = curves;
             params[std::string(toString(pf.articulator))] = jp;
             size_t n = 0;
@@ -153,49 +158,60 @@ std::string plotSvg(const VcvItem& item, const ParameterFit& fit) {
     auto Y = [&](double v) { return top + (y1 - v) / (y1 - y0) * (H - top - bottom); };
     std::ostringstream o;
     o.precision(5);
-    o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' font-family='sans-serif' font-size='12'>\n";
+    o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H
+      << "' font-family='sans-serif' font-size='12'>\n";
     o << "<rect width='100%' height='100%' fill='white'/>\n";
-    o << "<text x='" << W / 2 << "' y='22' text-anchor='middle' font-size='15'>" << toString(fit.articulator) << " of /" << item.name
-      << "/" << (item.synthetic ? " (synthetic corpus)" : "") << ": " << item.repetitions.size()
-      << " repetitions (grey) and RBF fits (colour), RMS " << std::fixed << std::setprecision(2) << fit.rmsMm << " mm</text>\n";
+    o << "<text x='" << W / 2 << "' y='22' text-anchor='middle' font-size='15'>" << toString(fit.articulator) << " of /"
+      << item.name << "/" << (item.synthetic ? " (synthetic corpus)" : "") << ": " << item.repetitions.size()
+      << " repetitions (grey) and RBF fits (colour), RMS " << std::fixed << std::setprecision(2) << fit.rmsMm
+      << " mm</text>\n";
     o.unsetf(std::ios::fixed);
     o << std::setprecision(6);
     // Axes and ticks.
-    o << "<line x1='" << left << "' y1='" << H - bottom << "' x2='" << W - right << "' y2='" << H - bottom << "' stroke='black'/>\n";
-    o << "<line x1='" << left << "' y1='" << top << "' x2='" << left << "' y2='" << H - bottom << "' stroke='black'/>\n";
+    o << "<line x1='" << left << "' y1='" << H - bottom << "' x2='" << W - right << "' y2='" << H - bottom
+      << "' stroke='black'/>\n";
+    o << "<line x1='" << left << "' y1='" << top << "' x2='" << left << "' y2='" << H - bottom
+      << "' stroke='black'/>\n";
     for (double t = std::ceil(t0 * 10) / 10; t <= t1 + 1e-9; t += 0.1)
         o << "<line x1='" << X(t) << "' y1='" << H - bottom << "' x2='" << X(t) << "' y2='" << H - bottom + 5
-          << "' stroke='black'/><text x='" << X(t) << "' y='" << H - bottom + 18 << "' text-anchor='middle'>" << std::round(t * 10) / 10
-          << "</text>\n";
+          << "' stroke='black'/><text x='" << X(t) << "' y='" << H - bottom + 18 << "' text-anchor='middle'>"
+          << std::round(t * 10) / 10 << "</text>\n";
     const double ystep = (y1 - y0) > 12 ? 4.0 : (y1 - y0) > 5 ? 2.0 : (y1 - y0) > 2 ? 1.0 : 0.5;
     for (double v = std::ceil(y0 / ystep) * ystep; v <= y1 + 1e-9; v += ystep)
-        o << "<line x1='" << left - 5 << "' y1='" << Y(v) << "' x2='" << left << "' y2='" << Y(v) << "' stroke='black'/><text x='"
-          << left - 8 << "' y='" << Y(v) + 4 << "' text-anchor='end'>" << v << "</text>\n";
+        o << "<line x1='" << left - 5 << "' y1='" << Y(v) << "' x2='" << left << "' y2='" << Y(v)
+          << "' stroke='black'/><text x='" << left - 8 << "' y='" << Y(v) + 4 << "' text-anchor='end'>" << v
+          << "</text>\n";
     o << "<text x='" << (left + W - right) / 2 << "' y='" << H - 12 << "' text-anchor='middle'>time (s)</text>\n";
-    o << "<text x='18' y='" << (top + H - bottom) / 2 << "' text-anchor='middle' transform='rotate(-90 18 " << (top + H - bottom) / 2
-      << ")'>" << toString(fit.articulator) << " (mm, relative to rest)</text>\n";
+    o << "<text x='18' y='" << (top + H - bottom) / 2 << "' text-anchor='middle' transform='rotate(-90 18 "
+      << (top + H - bottom) / 2 << ")'>" << toString(fit.articulator) << " (mm, relative to rest)</text>\n";
     if (y0 < 0 && y1 > 0)
-        o << "<line x1='" << left << "' y1='" << Y(0) << "' x2='" << W - right << "' y2='" << Y(0) << "' stroke='#ccc'/>\n";
+        o << "<line x1='" << left << "' y1='" << Y(0) << "' x2='" << W - right << "' y2='" << Y(0)
+          << "' stroke='#ccc'/>\n";
     static constexpr const char* colours[] = {"#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
     // Segmentation of the first repetition (the others are similar): V1 | C | V2.
     const Segmentation& s = item.repetitions.front().segmentation;
     for (double t : {s.v1Start, s.cStart, s.cEnd, s.v2End})
         o << "<line x1='" << X(t) << "' y1='" << top << "' x2='" << X(t) << "' y2='" << H - bottom
           << "' stroke='#555' stroke-dasharray='4 3'/>\n";
-    o << "<text x='" << X(0.5 * (s.v1Start + s.cStart)) << "' y='" << top + 12 << "' text-anchor='middle'>" << item.v1 << "</text>";
-    o << "<text x='" << X(0.5 * (s.cStart + s.cEnd)) << "' y='" << top + 12 << "' text-anchor='middle'>" << item.c << "</text>";
-    o << "<text x='" << X(0.5 * (s.cEnd + s.v2End)) << "' y='" << top + 12 << "' text-anchor='middle'>" << item.v2 << "</text>\n";
+    o << "<text x='" << X(0.5 * (s.v1Start + s.cStart)) << "' y='" << top + 12 << "' text-anchor='middle'>" << item.v1
+      << "</text>";
+    o << "<text x='" << X(0.5 * (s.cStart + s.cEnd)) << "' y='" << top + 12 << "' text-anchor='middle'>" << item.c
+      << "</text>";
+    o << "<text x='" << X(0.5 * (s.cEnd + s.v2End)) << "' y='" << top + 12 << "' text-anchor='middle'>" << item.v2
+      << "</text>\n";
     for (size_t r = 0; r < item.repetitions.size(); ++r) {
         const auto& rep = item.repetitions[r];
         const auto& y = rep.mm[static_cast<size_t>(fit.articulator)];
         o << "<polyline fill='none' stroke='#999' stroke-width='1' points='";
         for (size_t i = 0; i < rep.timeS.size(); ++i) o << X(rep.timeS[i]) << "," << Y(y[i]) << " ";
         o << "'/>\n<polyline fill='none' stroke='" << colours[r % 6] << "' stroke-width='1.6' points='";
-        for (double t = rep.timeS.front(); t <= rep.timeS.back(); t += 0.004) o << X(t) << "," << Y(fit.curves[r].evaluate(t)) << " ";
+        for (double t = rep.timeS.front(); t <= rep.timeS.back(); t += 0.004)
+            o << X(t) << "," << Y(fit.curves[r].evaluate(t)) << " ";
         o << "'/>\n";
         for (int g = 0; g < 3; ++g)
             o << "<circle cx='" << X(fit.extremaS[r][static_cast<size_t>(g)]) << "' cy='"
-              << Y(fit.curves[r].evaluate(fit.extremaS[r][static_cast<size_t>(g)])) << "' r='2.5' fill='" << colours[r % 6] << "'/>\n";
+              << Y(fit.curves[r].evaluate(fit.extremaS[r][static_cast<size_t>(g)])) << "' r='2.5' fill='"
+              << colours[r % 6] << "'/>\n";
     }
     o << "</svg>\n";
     return o.str();

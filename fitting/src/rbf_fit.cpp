@@ -127,12 +127,15 @@ private:
     int group_;
 };
 
-std::string where(const VcvItem& item, size_t rep) { return "item " + item.name + ", repetition " + std::to_string(rep + 1); }
+std::string where(const VcvItem& item, size_t rep) {
+    return "item " + item.name + ", repetition " + std::to_string(rep + 1);
+}
 
 }  // namespace
 
-double curveCostAndGradient(const std::vector<double>& t, const std::vector<double>& y, const std::array<double, 9>& centres,
-                            const std::vector<double>& parameters, std::vector<double>* gradient) {
+double curveCostAndGradient(const std::vector<double>& t, const std::vector<double>& y,
+                            const std::array<double, 9>& centres, const std::vector<double>& parameters,
+                            std::vector<double>* gradient) {
     // The single-curve problem is the joint problem with one curve, V1 "shared" (trivially).
     std::vector<float> yf(y.begin(), y.end());
     JointProblem problem({Curve{&t, &yf, centres}}, 0);
@@ -250,8 +253,9 @@ Result<ItemFit> fitItem(const VcvItem& item, const FitOptions& options) {
             // Start: each kernel a third of the curve's value at its extremum, sigma = kSigma0.
             for (size_t c = 0; c < curves.size(); ++c)
                 for (int k = 0; k < 9; ++k) {
-                    const size_t sample = std::lower_bound(curves[c].t->begin(), curves[c].t->end(), curves[c].centres[k]) -
-                                          curves[c].t->begin();
+                    const size_t sample =
+                        std::lower_bound(curves[c].t->begin(), curves[c].t->end(), curves[c].centres[k]) -
+                        curves[c].t->begin();
                     const double v = (*curves[c].y)[std::min(sample, curves[c].y->size() - 1)];
                     const int at = problem->index(c, k);
                     p[static_cast<size_t>(at)] = v / 3.0;
@@ -273,12 +277,13 @@ Result<ItemFit> fitItem(const VcvItem& item, const FitOptions& options) {
             for (size_t c = 0; c < curves.size(); ++c)
                 for (int k = 0; k < 9; ++k) {
                     const int at = jp.index(c, k);
-                    ms[c].kernels[static_cast<size_t>(k)] = {curves[c].centres[static_cast<size_t>(k)], p[static_cast<size_t>(at)],
+                    ms[c].kernels[static_cast<size_t>(k)] = {curves[c].centres[static_cast<size_t>(k)],
+                                                             p[static_cast<size_t>(at)],
                                                              sigmaOf(p[static_cast<size_t>(at) + 1])};
                 }
             for (int k = 0; k < 3; ++k)
-                pf.shared[static_cast<size_t>(group)][static_cast<size_t>(k)] = {0.0, p[static_cast<size_t>(2 * k)],
-                                                                                  sigmaOf(p[static_cast<size_t>(2 * k + 1)])};
+                pf.shared[static_cast<size_t>(group)][static_cast<size_t>(k)] = {
+                    0.0, p[static_cast<size_t>(2 * k)], sigmaOf(p[static_cast<size_t>(2 * k + 1)])};
             if (group == 1) {
                 pf.iterations = static_cast<int>(summary.iterations.size());
                 pf.termination = ceres::TerminationTypeToString(summary.termination_type);

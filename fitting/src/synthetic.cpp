@@ -8,7 +8,10 @@
 namespace labbra::fit {
 
 bool SyntheticOptions::isValid(std::string* why) const {
-    auto fail = [&](const char* m) { if (why) *why = m; return false; };
+    auto fail = [&](const char* m) {
+        if (why) *why = m;
+        return false;
+    };
     if (repetitions < 1 || repetitions > 50) return fail("repetitions must be in [1, 50]");
     if (!(rateHz >= 50 && rateHz <= 1000)) return fail("rateHz must be in [50, 1000]");
     if (!(noiseMm >= 0 && noiseMm <= 2)) return fail("noiseMm must be in [0, 2]");
@@ -19,7 +22,8 @@ bool SyntheticOptions::isValid(std::string* why) const {
 std::vector<std::array<std::string, 3>> defaultItems() {
     std::vector<std::array<std::string, 3>> items;
     // The 21 Italian consonants in /'aCa/ (seed paper, figure 10).
-    for (const char* c : {"p", "b", "t", "d", "k", "g", "f", "v", "s", "z", "SS", "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r"})
+    for (const char* c : {"p",  "b",  "t",  "d",  "k", "g", "f",  "v", "s",  "z", "SS",
+                          "ts", "dz", "tS", "dZ", "m", "n", "JJ", "l", "LL", "r"})
         items.push_back({"a1", c, "a"});
     // The preferred consonants of the identification tests in /i/ and /u/ contexts.
     for (const char* v : {"i", "u"})
@@ -52,7 +56,8 @@ double easeThrough(const std::vector<std::pair<double, double>>& keys, double t)
 
 }  // namespace
 
-Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarget>& targets, const SyntheticOptions& o) {
+Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarget>& targets,
+                                                     const SyntheticOptions& o) {
     std::string why;
     if (!o.isValid(&why)) return makeError("SyntheticOptions: " + why);
     std::mt19937 rng(o.seed);
@@ -65,7 +70,8 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
         const PhoneTarget* tv1 = findTarget(targets, v1);
         const PhoneTarget* tc = findTarget(targets, c);
         const PhoneTarget* tv2 = findTarget(targets, v2);
-        if (!tv1 || !tc || !tv2) return makeError("synthetic corpus: the target table lacks " + v1 + ", " + c + " or " + v2);
+        if (!tv1 || !tc || !tv2)
+            return makeError("synthetic corpus: the target table lacks " + v1 + ", " + c + " or " + v2);
         VcvItem item;
         item.name = "'" + v1.substr(0, 1) + (c == "SS" ? "S" : c) + v2;
         item.v1 = v1;
@@ -76,7 +82,8 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
         // The consonant's target in this vowel context (lips coarticulate with the vowel).
         ArticulatoryState ct = tc->target;
         for (Articulator ar : kArticulators) {
-            const double k = coarticulation(c) * (ar == Articulator::LH || ar == Articulator::UL || ar == Articulator::LL ? 0.3 : 1.0);
+            const double k = coarticulation(c) *
+                             (ar == Articulator::LH || ar == Articulator::UL || ar == Articulator::LL ? 0.3 : 1.0);
             ct[ar] = static_cast<float>(tc->target[ar] + k * (tv2->target[ar] - a->target[ar]));
         }
         ct[Articulator::LH] = ct[Articulator::UL] + ct[Articulator::LL];
@@ -84,8 +91,9 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
         for (int r = 0; r < o.repetitions; ++r) {
             auto jitter = [&](double d) { return d * (1.0 + o.durationJitter * (2.0 * unit(rng) - 1.0)); };
             // Stressed V1 ~200 ms, singleton C ~110 ms (longer for the affricates), V2 ~160 ms.
-            const double lead = jitter(0.18), d1 = jitter(0.20), dc = jitter(c == "ts" || c == "dz" || c == "tS" || c == "dZ" ? 0.14 : 0.11),
-                         d2 = jitter(0.16), tail = jitter(0.2);
+            const double lead = jitter(0.18), d1 = jitter(0.20),
+                         dc = jitter(c == "ts" || c == "dz" || c == "tS" || c == "dZ" ? 0.14 : 0.11), d2 = jitter(0.16),
+                         tail = jitter(0.2);
             Segmentation s;
             s.v1Start = lead;
             s.v1End = s.cStart = lead + d1;
@@ -109,7 +117,8 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
                 const double keyV1 = vary(tv1->target[ar]), keyC = vary(ct[ar]), keyV2 = vary(tv2->target[ar]);
                 placed[ar] = static_cast<float>(keyC);
                 const std::vector<std::pair<double, double>> keys = {
-                    {0.0, 0.0}, {tV1 - 0.17, 0.0}, {tV1, keyV1}, {tC, keyC}, {tV2, keyV2}, {tV2 + 0.2, 0.0}, {total + 1.0, 0.0}};
+                    {0.0, 0.0},   {tV1 - 0.17, 0.0}, {tV1, keyV1},      {tC, keyC},
+                    {tV2, keyV2}, {tV2 + 0.2, 0.0},  {total + 1.0, 0.0}};
                 auto& out = rep.mm[static_cast<size_t>(ar)];
                 // UL and LL are measured separately and LH is their sum: give each 1/sqrt(2) of
                 // the noise so that every channel, LH included, carries ~noiseMm.
@@ -122,7 +131,8 @@ Result<std::vector<VcvItem>> generateSyntheticCorpus(const std::vector<PhoneTarg
             // LH is UL + LL by definition: keep the measured channels consistent (noise included).
             auto& lh = rep.mm[static_cast<size_t>(Articulator::LH)];
             for (size_t i = 0; i < lh.size(); ++i)
-                lh[i] = rep.mm[static_cast<size_t>(Articulator::UL)][i] + rep.mm[static_cast<size_t>(Articulator::LL)][i];
+                lh[i] =
+                    rep.mm[static_cast<size_t>(Articulator::UL)][i] + rep.mm[static_cast<size_t>(Articulator::LL)][i];
             item.repetitions.push_back(std::move(rep));
         }
         corpus.push_back(std::move(item));

@@ -62,8 +62,8 @@ int main(int argc, char** argv) {
     auto model = labbra::parseLipModel(modelJson, "model.json");
     if (!model) return fail(model.error().message);
     const auto& rep = items[0].repetitions[0];
-    const std::array<double, 6> seg{rep.segmentation.v1Start, rep.segmentation.v1End, rep.segmentation.cStart,
-                                    rep.segmentation.cEnd, rep.segmentation.v2Start, rep.segmentation.v2End};
+    const std::array<double, 6> seg{rep.segmentation.v1Start, rep.segmentation.v1End,   rep.segmentation.cStart,
+                                    rep.segmentation.cEnd,    rep.segmentation.v2Start, rep.segmentation.v2End};
     double closedLh = 1e9, openLh = -1e9;
     for (double t = seg[0]; t <= seg[5]; t += 1.0 / 60.0) {
         const double lh = model->evaluate(items[0].name, labbra::Articulator::LH, seg, t);
@@ -83,8 +83,10 @@ int main(int argc, char** argv) {
     const double recordedClosure = *std::min_element(recorded.begin(), recorded.end());
     if (!(std::fabs(closedLh - recordedClosure) < 1.0 && openLh > 8.0 && rmsMm < 1.5))
         return fail("the fitted /'apa/ lip height runs " + std::to_string(closedLh) + ".." + std::to_string(openLh) +
-                    " mm (recorded closure " + std::to_string(recordedClosure) + " mm, RMS " + std::to_string(rmsMm) + " mm)");
-    std::printf("labbra_fit_consumer: fitted %zu items; /'apa/ lip height %.1f..%.1f mm at 60 fps; wrote %s/model.json\n",
-                fits.size(), closedLh, openLh, outDir.c_str());
+                    " mm (recorded closure " + std::to_string(recordedClosure) + " mm, RMS " + std::to_string(rmsMm) +
+                    " mm)");
+    std::printf(
+        "labbra_fit_consumer: fitted %zu items; /'apa/ lip height %.1f..%.1f mm at 60 fps; wrote %s/model.json\n",
+        fits.size(), closedLh, openLh, outDir.c_str());
     return 0;
 }

@@ -15,7 +15,8 @@ namespace {
 
 int validationMessages = 0;
 
-VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity, VkDebugUtilsMessageTypeFlagsEXT,
+VKAPI_ATTR VkBool32 VKAPI_CALL onMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                         VkDebugUtilsMessageTypeFlagsEXT,
                                          const VkDebugUtilsMessengerCallbackDataEXT* data, void*) {
     if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
         std::fprintf(stderr, "validation: %s\n", data->pMessage);
@@ -52,13 +53,17 @@ int main(int argc, char** argv) {
     VkInstance instance = VK_NULL_HANDLE;
     if (vkCreateInstance(&ici, nullptr, &instance) != VK_SUCCESS) return fail("cannot create a Vulkan instance");
     VkDebugUtilsMessengerCreateInfoEXT dbg{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    dbg.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    dbg.messageSeverity =
+        VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     dbg.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT;
     dbg.pfnUserCallback = &onMessage;
-    auto createMessenger = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
-    auto destroyMessenger = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
+    auto createMessenger = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
+    auto destroyMessenger = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));
     VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
-    if (!createMessenger || createMessenger(instance, &dbg, nullptr, &messenger) != VK_SUCCESS) return fail("no debug messenger");
+    if (!createMessenger || createMessenger(instance, &dbg, nullptr, &messenger) != VK_SUCCESS)
+        return fail("no debug messenger");
     uint32_t count = 1;
     VkPhysicalDevice physical = VK_NULL_HANDLE;
     vkEnumeratePhysicalDevices(instance, &count, &physical);
@@ -95,14 +100,15 @@ int main(int argc, char** argv) {
         auto rig = labbra::buildRig(*face);
         if (!rig || !(*renderer)->setRig(*rig)) return fail("the rig failed");
         labbra::FapFrame faps;
-        faps[3] = 500.f;  // open_jaw
+        faps[3] = 500.f;             // open_jaw
         faps[53] = faps[54] = 80.f;  // stretch the outer lip corners
         labbra::RenderOptions ro;
         ro.width = ro.height = 256;
         auto image = (*renderer)->renderFrame(faps, ro);
         if (!image) return fail(image.error().message.c_str());
         if (auto st = labbra::writePng(*image, argv[1]); !st) return fail(st.error().message.c_str());
-        std::printf("labbra_consumer: rendered %dx%d on %s into %s\n", image->width, image->height, (*renderer)->deviceName().c_str(), argv[1]);
+        std::printf("labbra_consumer: rendered %dx%d on %s into %s\n", image->width, image->height,
+                    (*renderer)->deviceName().c_str(), argv[1]);
     }
     // The engine is gone; the host's device still works.
     if (vkDeviceWaitIdle(device) != VK_SUCCESS) status = fail("the host's device is broken");

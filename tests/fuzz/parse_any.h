@@ -12,12 +12,12 @@
 #include <vector>
 
 #include "labbra/animation.h"
-#include "labbra/batch.h"
 #include "labbra/articulation.h"
+#include "labbra/batch.h"
 #include "labbra/face.h"
 #include "labbra/fap_stream.h"
-#include "labbra/gltf.h"
 #include "labbra/fitting.h"
+#include "labbra/gltf.h"
 #include "labbra/lip_model.h"
 #include "labbra/mpeg4.h"
 #include "labbra/scene.h"
@@ -71,7 +71,9 @@ inline void parseAny(const uint8_t* data, size_t size) {
                 const auto before = spoken(*a), after = spoken(*again);
                 if (before.size() != after.size()) __builtin_trap();
                 for (size_t i = 0; i < before.size(); ++i)
-                    if (before[i].phone != after[i].phone || before[i].startS != after[i].startS || before[i].endS != after[i].endS) __builtin_trap();
+                    if (before[i].phone != after[i].phone || before[i].startS != after[i].startS ||
+                        before[i].endS != after[i].endS)
+                        __builtin_trap();
             }
             break;
         }

@@ -19,8 +19,8 @@ struct FapKey {
 };
 
 struct FapTrack {
-    int fapNumber = 0;             // 3..68
-    std::vector<FapKey> keys;      // strictly increasing times
+    int fapNumber = 0;         // 3..68
+    std::vector<FapKey> keys;  // strictly increasing times
     Interpolation interpolation = Interpolation::Smooth;
     float evaluate(double timeS) const;  // holds the first/last key outside the keyed range
 };

@@ -16,7 +16,8 @@ namespace labbra {
 enum class Articulator : uint8_t { LH, LW, UP, LP, UL, LL, JAW };
 inline constexpr int kArticulatorCount = 7;
 inline constexpr std::array<Articulator, kArticulatorCount> kArticulators = {
-    Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL, Articulator::JAW};
+    Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP,
+    Articulator::UL, Articulator::LL, Articulator::JAW};
 std::string_view toString(Articulator a);
 bool parseArticulator(std::string_view name, Articulator& out);
 
@@ -29,13 +30,13 @@ struct ArticulatoryState {
 enum class PhoneKind : uint8_t { Vowel, Consonant, Glide };
 
 struct PhoneTarget {
-    std::string phone;       // Festival/Greta name, e.g. "a1", "p", "SS", "LL"
-    std::string ipa;         // e.g. "ˈa", "p", "ʃ", "ʎ"
+    std::string phone;  // Festival/Greta name, e.g. "a1", "p", "SS", "LL"
+    std::string ipa;    // e.g. "ˈa", "p", "ʃ", "ʎ"
     PhoneKind kind = PhoneKind::Consonant;
     bool stressed = false;
     ArticulatoryState target;
     float apexFraction = 0.5f;  // time of the LH apex as a fraction of the phone
-    std::string provenance;  // where the numbers come from, or how they were derived
+    std::string provenance;     // where the numbers come from, or how they were derived
 };
 
 // Parses a target table (the format of engine/data/italian/targets.csv). Errors name the line.
@@ -63,8 +64,8 @@ namespace labbra {
 ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions);
 
 struct ArticulationFapOptions {
-    int iterations = 6;          // Newton steps on the face's own deformation
-    float toleranceMm = 0.01f;   // stop when every articulator is this close
+    int iterations = 6;         // Newton steps on the face's own deformation
+    float toleranceMm = 0.01f;  // stop when every articulator is this close
 };
 
 // The lip and jaw FAPs (3; 4, 5, 8-11, 51, 52, 55-58 vertical; 6, 7, 53, 54 width; 16, 17

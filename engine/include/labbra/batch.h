@@ -23,12 +23,12 @@ namespace labbra {
 // "model" (rbf, cohen-massaro) and "seed". Relative paths are relative to the manifest's folder.
 // Blank lines are skipped.
 struct BatchItem {
-    int line = 0;        // 1-based line in the manifest
-    std::string id;      // [A-Za-z0-9._-], 1-128 characters, unique; names the item's folder
-    std::string text;    // UTF-8 text for Festival...
+    int line = 0;      // 1-based line in the manifest
+    std::string id;    // [A-Za-z0-9._-], 1-128 characters, unique; names the item's folder
+    std::string text;  // UTF-8 text for Festival...
     std::string voice = "pc";
-    std::string fapPath;        // ...or an MPEG-4 .fap stream (optionally with wavPath)...
-    std::string wavPath;        // ...or a recording with alignmentPath
+    std::string fapPath;  // ...or an MPEG-4 .fap stream (optionally with wavPath)...
+    std::string wavPath;  // ...or a recording with alignmentPath
     std::string alignmentPath;
     std::string view = "front";
     int width = 512, height = 512;
@@ -69,24 +69,24 @@ struct BatchProgress {
 struct BatchOptions {
     std::string manifestPath;
     std::string outputDir;
-    int jobs = 1;                     // workers, each with its own Festival process and Vulkan device
+    int jobs = 1;  // workers, each with its own Festival process and Vulkan device
     int shardIndex = 1, shardCount = 1;
-    bool validation = false;          // Vulkan validation + synchronization validation
+    bool validation = false;  // Vulkan validation + synchronization validation
     std::string festivalPath = "festival";
     std::string ffmpegPath = "ffmpeg";
-    int encoderThreads = 2;           // fixed, so the MP4s are the same bytes on every machine
+    int encoderThreads = 2;                                // fixed, so the MP4s are the same bytes on every machine
     std::function<void(const BatchProgress&)> onProgress;  // from the workers, serialised
     bool isValid(std::string* why) const;
 };
 
 struct BatchSummary {
     int manifestLines = 0;
-    int items = 0;        // in this shard
-    int rendered = 0;     // completed by this run
-    int skipped = 0;      // already complete (verified against their metadata and checksums)
-    int failed = 0;       // items that failed plus the manifest's bad lines (in failures.jsonl)
+    int items = 0;     // in this shard
+    int rendered = 0;  // completed by this run
+    int skipped = 0;   // already complete (verified against their metadata and checksums)
+    int failed = 0;    // items that failed plus the manifest's bad lines (in failures.jsonl)
     double wallS = 0;
-    double audioS = 0;    // seconds of speech rendered by this run
+    double audioS = 0;  // seconds of speech rendered by this run
     std::vector<ManifestProblem> failures;
     std::string indexPath, failuresPath;
 };
@@ -110,7 +110,7 @@ struct SlurmOptions {
     std::string memory;                   // e.g. "8G"
     int cpusPerTask = 2;                  // also the workers per task (--jobs)
     std::string jobName = "labbra-batch";
-    std::string labbraPath;               // the labbra executable (made absolute)
+    std::string labbraPath;  // the labbra executable (made absolute)
     bool isValid(std::string* why) const;
 };
 // An sbatch script for a job array running one shard per task.

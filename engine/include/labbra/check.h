@@ -22,10 +22,10 @@ struct GpuCheckOptions {
 struct GpuCheckSummary {
     std::string deviceName;
     size_t frames = 0;
-    size_t floatsCompared = 0;    // positions and normals
+    size_t floatsCompared = 0;  // positions and normals
     size_t mismatchingFloats = 0;
-    uint32_t maxUlp = 0;          // largest distance in units in the last place
-    std::string firstMismatch;    // vertex, CPU and GPU values, and the FAP frame
+    uint32_t maxUlp = 0;        // largest distance in units in the last place
+    std::string firstMismatch;  // vertex, CPU and GPU values, and the FAP frame
     std::vector<std::string> validationMessages;
 
     bool bitExact() const { return mismatchingFloats == 0 && floatsCompared > 0; }

@@ -30,7 +30,8 @@ enum class CoarticulationModel : uint8_t { Rbf, CohenMassaro };
 // less for the upper lip, the jaw alone and the protrusions. Lip opening (LH = UL + LL) is bounded
 // by the sum of the two lips' bounds. Targets a fast phone cannot reach at these speeds are
 // undershot, as in fast speech.
-inline constexpr std::array<float, kArticulatorCount> kMaxSpeedMmPerS = {550.f, 150.f, 100.f, 150.f, 200.f, 350.f, 300.f};
+inline constexpr std::array<float, kArticulatorCount> kMaxSpeedMmPerS = {550.f, 150.f, 100.f, 150.f,
+                                                                         200.f, 350.f, 300.f};
 
 struct CoarticulationOptions {
     CoarticulationModel model = CoarticulationModel::Rbf;
@@ -42,12 +43,12 @@ struct CoarticulationOptions {
 
 // One articulatory gesture: a phone, or a geminate / homorganic pair merged into one.
 struct Gesture {
-    std::string label;           // the phones it covers, e.g. "p p" or "nf f"
+    std::string label;  // the phones it covers, e.g. "p p" or "nf f"
     const PhoneInfo* phone = nullptr;
-    double startS = 0, endS = 0;  // the acoustic span
-    double targetS = 0;           // when the target is reached (the middle of the hold)
-    double holdS = 0;             // half-length of a held target (closure, contact); 0 when none
-    ArticulatoryState target;     // mm; LH = UL + LL
+    double startS = 0, endS = 0;                      // the acoustic span
+    double targetS = 0;                               // when the target is reached (the middle of the hold)
+    double holdS = 0;                                 // half-length of a held target (closure, contact); 0 when none
+    ArticulatoryState target;                         // mm; LH = UL + LL
     std::array<bool, kArticulatorCount> specified{};  // which parameters the gesture constrains
 };
 
@@ -69,8 +70,8 @@ public:
     };
 
 private:
-    friend Result<ArticulatoryTrajectory> coarticulate(const Alignment&, const std::vector<PhoneTarget>&, const LipModel&,
-                                                       const CoarticulationOptions&);
+    friend Result<ArticulatoryTrajectory> coarticulate(const Alignment&, const std::vector<PhoneTarget>&,
+                                                       const LipModel&, const CoarticulationOptions&);
     double evaluateOne(size_t parameter, double timeS) const;
     CoarticulationModel model_ = CoarticulationModel::Rbf;
     std::vector<Gesture> gestures_;

@@ -35,7 +35,7 @@ struct FaceMesh {
 // of each feature point, and named pivots (eyeball centres, jaw hinge).
 struct FaceDescription {
     std::vector<std::string> regionNames;
-    std::vector<uint16_t> vertexRegion;  // per vertex, index into regionNames
+    std::vector<uint16_t> vertexRegion;                          // per vertex, index into regionNames
     std::array<int32_t, kFeaturePointCount> featurePointVertex;  // -1 where the face lacks it
     std::map<std::string, Vec3, std::less<>> pivots;
     FaceDescription() { featurePointVertex.fill(-1); }
@@ -46,9 +46,9 @@ struct FaceDescription {
 // An ellipsoidal zone of influence (seed paper figure 2) around a feature point.
 struct Zone {
     FeaturePointId centre;
-    Vec3 offsetMm{0.f};   // centre = feature point + offset
-    Vec3 radiiMm{10.f};   // semi-axes along x, y, z
-    float core = 0.f;          // normalised distance below which the falloff stays 1
+    Vec3 offsetMm{0.f};  // centre = feature point + offset
+    Vec3 radiiMm{10.f};  // semi-axes along x, y, z
+    float core = 0.f;    // normalised distance below which the falloff stays 1
     // W_ki of this FAP over each region (by name); regions not listed have weight 0.
     std::vector<std::pair<std::string, float>> regionWeights;
     // Regions moved rigidly: W_j = 1 whatever the distance (teeth, tongue, eyeballs).
@@ -62,11 +62,11 @@ struct Zone {
 // A bulge or furrow (seed paper equation 2, figures 5-8): the zone's points beyond the A/B
 // border plane (area B) move along the outward rest normal by F * K * W1 * W2.
 struct Bulge {
-    Zone zone;                     // W1: falloff of the ellipsoid; region weights apply too
-    Vec3 borderPointOffsetMm{0.f};  // a point of the A/B border, relative to the centre
+    Zone zone;                         // W1: falloff of the ellipsoid; region weights apply too
+    Vec3 borderPointOffsetMm{0.f};     // a point of the A/B border, relative to the centre
     Vec3 borderNormal{0.f, 1.f, 0.f};  // points from area A into area B
-    float widthMm = 10.f;          // W2 falls back to 0 this far into area B
-    float k = 0.f;                 // K_i: bulge height per mm of FAP motion (< 0: furrow)
+    float widthMm = 10.f;              // W2 falls back to 0 this far into area B
+    float k = 0.f;                     // K_i: bulge height per mm of FAP motion (< 0: furrow)
 };
 
 enum class FapMotion : uint8_t {
@@ -107,10 +107,8 @@ struct Face {
 Result<Fapu> measureFapu(const FaceMesh& mesh, const FaceDescription& description);
 
 // Parsers of the face data files. `sourceName` names the file in error messages.
-Result<FaceDescription> parseFaceDescription(std::string_view json, std::string_view sourceName,
-                                             size_t vertexCount);
-Result<ZoneSet> parseZoneSet(std::string_view json, std::string_view sourceName,
-                             const FaceDescription& description);
+Result<FaceDescription> parseFaceDescription(std::string_view json, std::string_view sourceName, size_t vertexCount);
+Result<ZoneSet> parseZoneSet(std::string_view json, std::string_view sourceName, const FaceDescription& description);
 std::string writeFaceDescription(const FaceDescription& description);
 
 // Loop-free midpoint subdivision (each triangle into four), `levels` times: a denser version of a

@@ -15,11 +15,11 @@
 namespace labbra {
 
 struct FapStreamFrame {
-    int number = 0;                       // as written in the file
-    std::bitset<kFapCount> mask;          // bit n-1: FAP n present
-    FapFrame values;                      // FAPs 3..68 (FAP units); absent ones 0
-    std::array<int, 4> viseme{};          // FAP 1: select1 select2 blend def
-    std::array<int, 6> expression{};      // FAP 2: select1 intensity1 select2 intensity2 init_face def
+    int number = 0;                   // as written in the file
+    std::bitset<kFapCount> mask;      // bit n-1: FAP n present
+    FapFrame values;                  // FAPs 3..68 (FAP units); absent ones 0
+    std::array<int, 4> viseme{};      // FAP 1: select1 select2 blend def
+    std::array<int, 6> expression{};  // FAP 2: select1 intensity1 select2 intensity2 init_face def
 };
 
 struct FapStream {

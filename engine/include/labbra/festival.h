@@ -16,7 +16,7 @@
 namespace labbra {
 
 struct FestivalOptions {
-    std::string voice = "pc";             // "pc" (male, festvox-itapc16k) or "lp" (female, festvox-italp16k)
+    std::string voice = "pc";  // "pc" (male, festvox-itapc16k) or "lp" (female, festvox-italp16k)
     std::string festivalPath = "festival";
     double timeoutPerUtteranceS = 120.0;  // a stuck Festival is an error, never a hang
     size_t maxUtteranceChars = 300;       // longer sentences are split (splitUtterances)

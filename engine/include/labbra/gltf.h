@@ -25,7 +25,7 @@
 namespace labbra {
 
 struct GltfExportOptions {
-    std::string output;          // .glb, written atomically
+    std::string output;             // .glb, written atomically
     std::string descriptionOutput;  // optional: the face description (regions.json format) beside it
     double fps = 25.0;
     std::vector<FapFrame> frames;  // frame i at i / fps; empty: the neutral face, no animation

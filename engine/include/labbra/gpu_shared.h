@@ -7,7 +7,9 @@
 #include <cstdint>
 namespace labbra::gpu {
 using uint = uint32_t;
-struct vec4 { float x, y, z, w; };
+struct vec4 {
+    float x, y, z, w;
+};
 #define LABBRA_CONST inline constexpr
 #else
 #define LABBRA_CONST const
@@ -22,7 +24,7 @@ LABBRA_CONST uint kMaxRotationChannels = 16u;
 // per FAP unit, already multiplied by the falloff W_j, the region weight W_ki, the FAPU and the
 // direction (or, for a bulge, by K_i * W1_j * W2_j * FAPU along the rest normal).
 struct TranslationInfluence {
-    uint fapIndex;  // FAP number - 1
+    uint fapIndex;     // FAP number - 1
     float dx, dy, dz;  // mm per FAP unit
 };
 

@@ -13,18 +13,18 @@ namespace labbra {
 // Anthropometric targets of the generated head, in millimetres. Defaults: a young adult man,
 // caliper-style values (Farkas NAW, ANSUR II White 18-30), see docs/default_head.md.
 struct HeadOptions {
-    float interpupillaryMm = 64.f;      // IPD
-    float intercanthalMm = 33.f;        // en-en
-    float fissureLengthMm = 29.f;       // ex-en (surface, slightly below caliper 31)
-    float irisDiameterMm = 11.7f;       // white-to-white
+    float interpupillaryMm = 64.f;  // IPD
+    float intercanthalMm = 33.f;    // en-en
+    float fissureLengthMm = 29.f;   // ex-en (surface, slightly below caliper 31)
+    float irisDiameterMm = 11.7f;   // white-to-white
     float eyeballRadiusMm = 12.f;
-    float mouthWidthMm = 52.f;          // ch-ch
-    float upperVermilionMm = 8.f;       // ls-sto
-    float lowerVermilionMm = 9.2f;      // sto-li
-    float noseWidthMm = 35.f;           // al-al
+    float mouthWidthMm = 52.f;      // ch-ch
+    float upperVermilionMm = 8.f;   // ls-sto
+    float lowerVermilionMm = 9.2f;  // sto-li
+    float noseWidthMm = 35.f;       // al-al
     // Vertex budget: the lips need >= 64 vertices on each contour.
-    int lipContourVertices = 96;        // vertices on the inner (and outer) lip contour loop
-    float skinSpacingMm = 5.5f;         // target edge length away from the mouth and eyes
+    int lipContourVertices = 96;  // vertices on the inner (and outer) lip contour loop
+    float skinSpacingMm = 5.5f;   // target edge length away from the mouth and eyes
 
     bool isValid(std::string* why) const;
     friend bool operator==(const HeadOptions&, const HeadOptions&) = default;

@@ -37,7 +37,8 @@ struct LipModel {
 
     // The articulator at time t (s) for an utterance of the item with this segmentation: the nine
     // kernels placed at each extremum's fraction of its segment. 0 when the item or articulator is absent.
-    double evaluate(std::string_view item, Articulator a, const std::array<double, 6>& segmentation, double timeS) const;
+    double evaluate(std::string_view item, Articulator a, const std::array<double, 6>& segmentation,
+                    double timeS) const;
 };
 
 // Errors name the source and the JSON path.

@@ -51,7 +51,7 @@ struct MouthSearch {
 // skin's brightness (the thresholds follow the lighting).
 struct MouthReference {
     ReaderView view = ReaderView::Front;
-    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // the region the frames are read in (pixels)
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;   // the region the frames are read in (pixels)
     float scalePx = 1;                    // front: lip width at rest; profile: nose tip to lower lip
     float skinLuma = 1;                   // 0-255
     float centreX = 0;                    // front: the mouth's centre column
@@ -61,8 +61,8 @@ Result<MouthReference> locateMouth(const Image& neutral, ReaderView view, const 
 
 // The measurements of one frame, in units of MouthReference::scalePx (areas in its square).
 inline constexpr std::array<std::string_view, 12> kFrontFeatureNames = {
-    "lip_width", "lip_height", "opening_height", "opening_width", "opening_area", "upper_lip_thickness",
-    "lower_lip_thickness", "upper_teeth", "lower_teeth", "dark_cavity", "inner_red", "lip_area"};
+    "lip_width",           "lip_height",  "opening_height", "opening_width", "opening_area", "upper_lip_thickness",
+    "lower_lip_thickness", "upper_teeth", "lower_teeth",    "dark_cavity",   "inner_red",    "lip_area"};
 inline constexpr std::array<std::string_view, 6> kProfileFeatureNames = {
     "upper_lip_protrusion", "lower_lip_protrusion", "lip_top", "lip_bottom", "open_rows", "lip_contact_depth"};
 std::vector<float> readMouth(const Image& frame, const MouthReference& reference);
@@ -76,10 +76,10 @@ struct LipreadingOptions {
     uint32_t seed = 1;
     // Variability between repetitions (each repetition differs in all of these):
     std::vector<std::string> voices{"pc", "lp"};  // repetition r is timed by voices[r % size]
-    double rateJitter = 0.20;        // Festival's Duration_Stretch in 1 +- this, stratified over the repetitions
-    double segmentJitter = 0.08;     // each segment's duration times exp(N(0, this))
-    bool headMotion = true;          // the small aperiodic head motion of `labbra say`, seeded per item
-    double lightJitterDeg = 8.0;     // key and fill lights turned by up to this
+    double rateJitter = 0.20;     // Festival's Duration_Stretch in 1 +- this, stratified over the repetitions
+    double segmentJitter = 0.08;  // each segment's duration times exp(N(0, this))
+    bool headMotion = true;       // the small aperiodic head motion of `labbra say`, seeded per item
+    double lightJitterDeg = 8.0;  // key and fill lights turned by up to this
     double lightIntensityJitter = 0.10;
     // Rendering: front and profile at `size` (the default resolution), and two small conditions at
     // `smallSize`: the whole head, and a mouth crop.
@@ -94,7 +94,7 @@ struct LipreadingOptions {
     double clusterThreshold = 0.10;  // consonants whose mutual confusion is at least this are grouped
     FaceSource face;                 // default: the default head
     std::string festivalPath = "festival";
-    bool validation = false;         // Vulkan validation + synchronization validation
+    bool validation = false;                              // Vulkan validation + synchronization validation
     std::function<void(int done, int total)> onProgress;  // items rendered and read
     bool isValid(std::string* why) const;
 };
@@ -112,18 +112,18 @@ struct GroupScore {
 };
 
 struct LipreadingCondition {
-    std::string name;         // "front", "profile", "front-profile", "front-small", "mouth-small"
-    std::string description;  // what the reader sees
+    std::string name;                         // "front", "profile", "front-profile", "front-small", "mouth-small"
+    std::string description;                  // what the reader sees
     std::vector<std::vector<int>> confusion;  // [presented][answered], counts, in `consonants` order
     double accuracy = 0, chance = 0;
     std::vector<double> perConsonant;
-    std::vector<GroupScore> groups;          // per italianConsonantGroups() (those with a tested member)
+    std::vector<GroupScore> groups;  // per italianConsonantGroups() (those with a tested member)
     double groupAccuracy = 0, groupChance = 0;
     DetectionScore bilabialVsRest, labiodentalVsRest;
     int errors = 0;
     double errorsWithinGroups = 0, errorsWithinGroupsChance = 0;  // fraction of the wrong answers
-    std::vector<std::vector<std::string>> clusters;  // groups found by clustering the confusions
-    double adjustedRandIndex = 0;            // clusters against italianConsonantGroups (1 = the same)
+    std::vector<std::vector<std::string>> clusters;               // groups found by clustering the confusions
+    double adjustedRandIndex = 0;  // clusters against italianConsonantGroups (1 = the same)
 };
 
 struct LipreadingReport {
@@ -148,8 +148,8 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& options, Fa
 // The scores of any confusion matrix ([presented][answered] counts over `consonants`, Festival
 // names), e.g. one from a perception test with people, computed as the evaluation computes its own.
 // Errors: a matrix that is not square over the consonants, negative counts, an unknown consonant.
-Result<LipreadingCondition> scoreConfusions(const std::vector<std::vector<int>>& confusion, const std::vector<std::string>& consonants,
-                                            double clusterThreshold = 0.10);
+Result<LipreadingCondition> scoreConfusions(const std::vector<std::vector<int>>& confusion,
+                                            const std::vector<std::string>& consonants, double clusterThreshold = 0.10);
 
 // The report's files: for each condition confusion_<name>.csv and confusion_<name>.png (a heat map
 // with the phone labels, the reference groups outlined), key_frames.png, and the JSON report
@@ -159,7 +159,8 @@ struct LipreadingOutputs {
     std::string directory = "lipreading";
     std::string reportPath;  // default: <directory>/report.json
 };
-Result<std::vector<std::string>> writeLipreadingReport(const LipreadingReport& report, const LipreadingOutputs& outputs);
+Result<std::vector<std::string>> writeLipreadingReport(const LipreadingReport& report,
+                                                       const LipreadingOutputs& outputs);
 std::string lipreadingJson(const LipreadingReport& report);
 Image confusionHeatMap(const LipreadingCondition& condition, std::span<const std::string> consonants);
 

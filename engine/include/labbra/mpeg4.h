@@ -16,10 +16,10 @@
 
 namespace labbra {
 
-inline constexpr int kFapCount = 68;            // FAP 1..68
-inline constexpr int kFirstLowLevelFap = 3;     // FAPs 3..68 are the 66 low-level FAPs
-inline constexpr int kFeaturePointCount = 84;   // groups 2..11
-inline constexpr float kAngleUnitRad = 1e-5f;   // AU: ISO/IEC 14496-2, FAPU table
+inline constexpr int kFapCount = 68;           // FAP 1..68
+inline constexpr int kFirstLowLevelFap = 3;    // FAPs 3..68 are the 66 low-level FAPs
+inline constexpr int kFeaturePointCount = 84;  // groups 2..11
+inline constexpr float kAngleUnitRad = 1e-5f;  // AU: ISO/IEC 14496-2, FAPU table
 
 // The unit a FAP value is expressed in (ISO/IEC 14496-2 FAPU table).
 enum class FapUnit : uint8_t { None, MNS, MW, ES, ENS, IRISD, AU };
@@ -46,14 +46,14 @@ struct FeaturePointId {
 };
 
 struct FapInfo {
-    int number;                       // 1..68
-    std::string_view name;            // e.g. "open_jaw"
-    std::string_view alternativeName; // BIFS spelling where it differs, else empty
-    int group;                        // FAP group 1..10
+    int number;                        // 1..68
+    std::string_view name;             // e.g. "open_jaw"
+    std::string_view alternativeName;  // BIFS spelling where it differs, else empty
+    int group;                         // FAP group 1..10
     FapUnit unit;
     bool bidirectional;
     FapDirection direction;
-    FeaturePointId featurePoint;      // {0,0} for FAPs 1 and 2
+    FeaturePointId featurePoint;  // {0,0} for FAPs 1 and 2
     int quantiserStep;
     std::string_view description;
 };

@@ -12,13 +12,13 @@
 namespace labbra {
 
 struct PoseOptions {
-    FapFrame faps;                 // FAP values in FAP units
+    FapFrame faps;  // FAP values in FAP units
     RenderOptions render;
-    std::string outputPath;        // PNG, written atomically
-    std::string zonesPath;         // optional zones.json replacing the default head's
-    std::string gltfFacePath;      // optional: a glTF face instead of the default head...
+    std::string outputPath;           // PNG, written atomically
+    std::string zonesPath;            // optional zones.json replacing the default head's
+    std::string gltfFacePath;         // optional: a glTF face instead of the default head...
     std::string faceDescriptionPath;  // ...with its description
-    bool validation = false;       // Vulkan validation + synchronization validation
+    bool validation = false;          // Vulkan validation + synchronization validation
     bool isValid(std::string* why) const;
 };
 
@@ -54,6 +54,7 @@ inline Result<FaceRenderer> makeFaceRenderer(const std::string& zonesPath, bool 
 }
 // The caller's face renderer when given (a batch or a host keeps one), else one built from
 // `source` into `own`, which must outlive its use.
-Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source, bool validation);
+Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source,
+                                             bool validation);
 
 }  // namespace labbra

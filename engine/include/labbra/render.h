@@ -21,18 +21,18 @@ std::string_view toString(View view);
 std::optional<View> parseView(std::string_view text);
 
 struct RenderOptions {
-    int width = 512;                 // pixels
+    int width = 512;  // pixels
     int height = 512;
     // Anti-aliasing. Supersampling renders at supersample x the size and box-filters in linear
     // light on the CPU (exact and deterministic; lavapipe's cost is per triangle, not per pixel).
     // MSAA is available too, but lavapipe 22.3 leaves sample-sized cracks along some shared
     // edges of thin triangles, so it is off by default.
-    int samples = 1;                 // MSAA sample count: 1, 2, 4 or 8
-    int supersample = 2;             // 1..4
+    int samples = 1;      // MSAA sample count: 1, 2, 4 or 8
+    int supersample = 2;  // 1..4
     View view = View::Front;
     Vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
-    float zoom = 1.f;                  // 1 frames the whole head; 4 frames the mouth
-    Vec3 lookAtMm{0.f, -12.f, 40.f};  // the point the camera looks at, face frame (mm)
+    float zoom = 1.f;                     // 1 frames the whole head; 4 frames the mouth
+    Vec3 lookAtMm{0.f, -12.f, 40.f};      // the point the camera looks at, face frame (mm)
     // Lights (face frame, toward the light): a warm key and a cool fill; intensities scale them.
     Vec3 keyLightDirection{-0.55f, 0.55f, 0.75f};
     float keyLightIntensity = 1.f;
@@ -85,8 +85,8 @@ public:
     // Uploads the static part of a face (topology, colours). Positions come per frame.
     Status setMesh(const FaceMesh& mesh);
     // Renders one frame from deformed positions and normals (one per mesh vertex).
-    Result<Image> render(std::span<const Vec3> positions, std::span<const Vec3> normals,
-                         const RenderOptions& options, RenderSummary* summary = nullptr);
+    Result<Image> render(std::span<const Vec3> positions, std::span<const Vec3> normals, const RenderOptions& options,
+                         RenderSummary* summary = nullptr);
 
     // GPU deformation. Uploads the flat rig once (its vertex count must match the mesh); then per
     // frame only the FAP values and rotation matrices travel. Compute shaders run equations (1)

@@ -12,9 +12,9 @@
 namespace labbra {
 
 struct Scene {
-    RenderOptions render;          // view, size, anti-aliasing, background, camera, lights
+    RenderOptions render;  // view, size, anti-aliasing, background, camera, lights
     Layout layout = Layout::Single;
-    std::string zonesPath;         // the head's zones ("" = the default head's own)
+    std::string zonesPath;  // the head's zones ("" = the default head's own)
 };
 
 // {"format": "labbra-scene", "version": 1, "view": "front", "layout": "single",

@@ -35,15 +35,15 @@ public:
 
 private:
     LivelinessOptions options_;
-    std::vector<double> blinks_;          // start of each blink (s)
-    std::array<double, 9> phases_{};      // head motion: three sinusoids per axis
+    std::vector<double> blinks_;      // start of each blink (s)
+    std::array<double, 9> phases_{};  // head motion: three sinusoids per axis
 };
 
 // Speech on a face: the articulation of each instant converted to that face's lip and jaw FAPs
 // (articulation.h), plus liveliness.
 struct SpeechFrames {
     double fps = 25.0;
-    std::vector<FapFrame> faps;                 // frame i at i / fps
+    std::vector<FapFrame> faps;  // frame i at i / fps
     std::vector<ArticulatoryState> articulation;
 };
 // The FAPs of one instant, as speechFrames computes each frame (a pure function of time).
@@ -63,21 +63,21 @@ struct SayOptions {
     FestivalOptions festival;
     CoarticulationOptions coarticulation;
     LivelinessOptions liveliness;
-    bool still = false;               // no blinks, no head motion
+    bool still = false;  // no blinks, no head motion
 
     double fps = 25.0;
-    RenderOptions render;             // size, view, lighting
-    Layout layout = Layout::Single;   // Single (render.view) or SideBySide (front and profile)
-    std::string output;               // .mp4, or a directory for PNG frames
-    std::string fapPath;              // optional MPEG-4 .fap stream
-    std::string tracksPath;           // optional CSV: time, phone, LH LW UP LP UL LL JAW
-    std::string wavPath;              // optional copy of the audio
-    std::string textGridPath;         // optional Praat TextGrid of the phones and words
-    double slow = 1.0;                // playback at this fraction of speed (0.1-1), pitch kept
+    RenderOptions render;            // size, view, lighting
+    Layout layout = Layout::Single;  // Single (render.view) or SideBySide (front and profile)
+    std::string output;              // .mp4, or a directory for PNG frames
+    std::string fapPath;             // optional MPEG-4 .fap stream
+    std::string tracksPath;          // optional CSV: time, phone, LH LW UP LP UL LL JAW
+    std::string wavPath;             // optional copy of the audio
+    std::string textGridPath;        // optional Praat TextGrid of the phones and words
+    double slow = 1.0;               // playback at this fraction of speed (0.1-1), pitch kept
     Captions captions = Captions::None;
     bool validation = false;
     std::string ffmpegPath = "ffmpeg";
-    int encoderThreads = 0;           // x264 threads; 0: ffmpeg's choice. Fixed, the MP4 is the same on any machine
+    int encoderThreads = 0;  // x264 threads; 0: ffmpeg's choice. Fixed, the MP4 is the same on any machine
     std::function<void(const RenderProgress&)> onProgress;
     bool isValidSpeech(std::string* why) const;  // what prepareSpeech needs (no outputs)
     bool isValid(std::string* why) const;
@@ -96,7 +96,8 @@ struct Speech {
 };
 // Steps 1-3 of say(), for callers that want the animation without the video (glTF export, a
 // game driving its own renderer). With `festival` null a Festival process is started for the call.
-Result<Speech> prepareSpeech(const SayOptions& options, const Face& face, const DeformRig& rig, Festival* festival = nullptr);
+Result<Speech> prepareSpeech(const SayOptions& options, const Face& face, const DeformRig& rig,
+                             Festival* festival = nullptr);
 
 struct SaySummary {
     std::string deviceName;

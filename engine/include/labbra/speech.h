@@ -36,7 +36,7 @@ struct PhoneInfo {
     PhoneClass phoneClass = PhoneClass::Consonant;
     LipPlace lipPlace = LipPlace::Other;
     bool stressed = false;
-    std::string_view target;    // the row of engine/data/italian/targets.csv that gives its lips
+    std::string_view target;  // the row of engine/data/italian/targets.csv that gives its lips
     TonguePlace tongue = TonguePlace::Free;
 };
 

@@ -20,9 +20,24 @@ struct Vec3 {
     constexpr float& operator[](size_t i) { return i == 0 ? x : i == 1 ? y : z; }
     constexpr float operator[](size_t i) const { return i == 0 ? x : i == 1 ? y : z; }
 
-    constexpr Vec3& operator+=(Vec3 o) { x += o.x; y += o.y; z += o.z; return *this; }
-    constexpr Vec3& operator-=(Vec3 o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
-    constexpr Vec3& operator*=(float s) { x *= s; y *= s; z *= s; return *this; }
+    constexpr Vec3& operator+=(Vec3 o) {
+        x += o.x;
+        y += o.y;
+        z += o.z;
+        return *this;
+    }
+    constexpr Vec3& operator-=(Vec3 o) {
+        x -= o.x;
+        y -= o.y;
+        z -= o.z;
+        return *this;
+    }
+    constexpr Vec3& operator*=(float s) {
+        x *= s;
+        y *= s;
+        z *= s;
+        return *this;
+    }
     friend constexpr Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
     friend constexpr Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
     friend constexpr Vec3 operator-(Vec3 a) { return {-a.x, -a.y, -a.z}; }
@@ -40,7 +55,8 @@ struct Vec4 {
 
     constexpr Vec4() = default;
     constexpr explicit Vec4(float all) : x(all), y(all), z(all), w(all) {}
-    constexpr Vec4(float xValue, float yValue, float zValue, float wValue) : x(xValue), y(yValue), z(zValue), w(wValue) {}
+    constexpr Vec4(float xValue, float yValue, float zValue, float wValue)
+        : x(xValue), y(yValue), z(zValue), w(wValue) {}
     constexpr Vec4(Vec3 xyz, float wValue) : x(xyz.x), y(xyz.y), z(xyz.z), w(wValue) {}
 
     constexpr float& operator[](size_t i) { return i == 0 ? x : i == 1 ? y : i == 2 ? z : w; }

@@ -33,16 +33,16 @@ struct AnimationRenderOptions {
     std::function<void(int frame, double timeS, Image& image)> overlay;
     // A path ending in .mp4 (video through ffmpeg) or a directory (frame_00000.png, ...).
     std::string output;
-    std::string audioPath;        // optional WAV muxed into the MP4
-    std::string audioFilter;      // optional ffmpeg audio filter, e.g. "atempo=0.5" (slow, same pitch)
+    std::string audioPath;    // optional WAV muxed into the MP4
+    std::string audioFilter;  // optional ffmpeg audio filter, e.g. "atempo=0.5" (slow, same pitch)
     RenderOptions render;
     Layout layout = Layout::Single;
-    std::string zonesPath;        // optional zones.json replacing the default head's
+    std::string zonesPath;                 // optional zones.json replacing the default head's
     FaceRenderer* faceRenderer = nullptr;  // optional: render with this one instead of building the default head
     bool validation = false;
-    int crf = 18;                 // x264 quality (lower is better)
-    int encoderThreads = 0;       // x264 threads; 0: ffmpeg's choice (by core count). A fixed count
-                                  // gives the same MP4 bytes on every machine
+    int crf = 18;            // x264 quality (lower is better)
+    int encoderThreads = 0;  // x264 threads; 0: ffmpeg's choice (by core count). A fixed count
+                             // gives the same MP4 bytes on every machine
     std::string ffmpegPath = "ffmpeg";
     // Called after each frame from the rendering thread; the library itself never prints.
     std::function<void(const RenderProgress&)> onProgress;

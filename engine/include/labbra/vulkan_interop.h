@@ -15,9 +15,9 @@ namespace labbra {
 struct HostVulkanDevice {
     VkInstance instance = VK_NULL_HANDLE;
     VkPhysicalDevice physicalDevice = VK_NULL_HANDLE;
-    VkDevice device = VK_NULL_HANDLE;     // created with at least the queue below
-    uint32_t queueFamilyIndex = 0;        // must support graphics and compute
-    VkQueue queue = VK_NULL_HANDLE;       // used only inside labbra's calls, externally synchronised
+    VkDevice device = VK_NULL_HANDLE;  // created with at least the queue below
+    uint32_t queueFamilyIndex = 0;     // must support graphics and compute
+    VkQueue queue = VK_NULL_HANDLE;    // used only inside labbra's calls, externally synchronised
 };
 
 // A renderer that uses the host's device; it never destroys the host's objects (the host keeps

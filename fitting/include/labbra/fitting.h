@@ -20,14 +20,14 @@ struct Segmentation {
 
 struct Repetition {
     Segmentation segmentation;
-    std::vector<double> timeS;  // strictly increasing, at the item's rate
+    std::vector<double> timeS;                             // strictly increasing, at the item's rate
     std::array<std::vector<float>, kArticulatorCount> mm;  // per articulator; empty when absent
     bool has(Articulator a) const { return !mm[static_cast<size_t>(a)].empty(); }
 };
 
 // One /'VCV/ item as an ELITE-style system delivers it: repetitions of the same item.
 struct VcvItem {
-    std::string name;  // e.g. "'apa"
+    std::string name;       // e.g. "'apa"
     std::string v1, c, v2;  // phone names of the target table, e.g. "a1", "p", "a"
     double rateHz = 100.0;
     bool synthetic = false;
@@ -99,15 +99,15 @@ struct CurveFitSummary {
 // The fit of one articulator over the repetitions of one item.
 struct ParameterFit {
     Articulator articulator = Articulator::LH;
-    std::vector<CurveModel> curves;          // one per repetition (C kernels shared)
+    std::vector<CurveModel> curves;               // one per repetition (C kernels shared)
     std::vector<std::array<double, 3>> extremaS;  // per repetition: times of the V1, C, V2 extrema
-    std::vector<CurveFitSummary> summaries;  // per repetition
-    double rmsMm = 0, maxAbsMm = 0;          // over all repetitions
+    std::vector<CurveFitSummary> summaries;       // per repetition
+    double rmsMm = 0, maxAbsMm = 0;               // over all repetitions
     // Shared pairs: the (lambda, sigma) of the three kernels at each extremum, common to all
     // repetitions (V1 from the V1-shared fit, C from the C-shared fit, V2 from the V2-shared fit).
     std::array<std::array<Kernel, 3>, 3> shared{};
-    double consonantValueMm = 0;             // fitted curve at the C extremum, mean of repetitions
-    double consonantFraction = 0;            // C extremum within the acoustic C (0..1), mean
+    double consonantValueMm = 0;   // fitted curve at the C extremum, mean of repetitions
+    double consonantFraction = 0;  // C extremum within the acoustic C (0..1), mean
     int iterations = 0;
     std::string termination;
 };
