@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "bench_support.h"
-#include "labbra/batch.h"
+#include "labbra/apps/batch.h"
 
 namespace fs = std::filesystem;
 

@@ -8,7 +8,7 @@
 #include <sstream>
 #include <string>
 
-#include "labbra/fitting.h"
+#include "labbra/fitting/fitting.h"
 
 int main(int argc, char** argv) {
     std::string outPath;

@@ -23,10 +23,10 @@
 #include <unistd.h>
 
 #include "bench_support.h"
-#include "labbra/animation.h"
-#include "labbra/deform.h"
-#include "labbra/head.h"
-#include "labbra/render.h"
+#include "labbra/face/deform.h"
+#include "labbra/face/head.h"
+#include "labbra/gpu/render.h"
+#include "labbra/mpeg4/animation.h"
 
 extern char** environ;
 

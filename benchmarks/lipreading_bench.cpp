@@ -9,7 +9,7 @@
 #include <string>
 
 #include "bench_support.h"
-#include "labbra/lipreading.h"
+#include "labbra/apps/lipreading.h"
 
 using labbra::bench::peakRssMb;
 

@@ -11,10 +11,10 @@
 #include <string>
 
 #include "bench_support.h"
-#include "labbra/coarticulation.h"
-#include "labbra/festival.h"
-#include "labbra/head.h"
-#include "labbra/speak.h"
+#include "labbra/apps/speak.h"
+#include "labbra/face/head.h"
+#include "labbra/speech/coarticulation.h"
+#include "labbra/speech/festival.h"
 
 namespace {
 

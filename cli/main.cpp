@@ -14,20 +14,23 @@
 
 #include <nlohmann/json.hpp>
 
-#include "labbra/batch.h"
-#include "labbra/check.h"
-#include "labbra/deform.h"
-#include "labbra/face.h"
-#include "labbra/fitting.h"
-#include "labbra/gltf.h"
-#include "labbra/head.h"
-#include "labbra/high_level.h"
-#include "labbra/lipreading.h"
-#include "labbra/mpeg4.h"
-#include "labbra/pose.h"
-#include "labbra/scene.h"
-#include "labbra/speak.h"
-#include "labbra/video.h"
+#include "labbra/apps/batch.h"
+#include "labbra/apps/lipreading.h"
+#include "labbra/apps/pose.h"
+#include "labbra/apps/speak.h"
+#include "labbra/bridge/articulation_faps.h"
+#include "labbra/bridge/high_level_faps.h"
+#include "labbra/face/deform.h"
+#include "labbra/face/face.h"
+#include "labbra/face/head.h"
+#include "labbra/fitting/fitting.h"
+#include "labbra/gpu/check.h"
+#include "labbra/interop/gltf.h"
+#include "labbra/media/scene.h"
+#include "labbra/media/video.h"
+#include "labbra/mpeg4/high_level.h"
+#include "labbra/mpeg4/mpeg4.h"
+#include "labbra/util/files.h"
 
 #include <malloc.h>
 #include <unistd.h>
@@ -329,7 +332,7 @@ int cmdExport(const std::vector<std::string>& args) {
     if (options.output.empty() && web.directory.empty()) return fail("export: --gltf OUT.glb or --web DIR is required");
     if (!audioPath.empty() && fapPath.empty() && animationPath.empty())
         return fail("export: --audio goes with --fap or an animation (--say makes its own)");
-    auto face = labbra::loadFace("");
+    auto face = labbra::loadFace(labbra::FaceSource{});
     if (!face) return fail(face.error().message);
     auto rig = labbra::buildRig(*face);
     if (!rig) return fail(rig.error().message);
@@ -346,7 +349,7 @@ int cmdExport(const std::vector<std::string>& args) {
         web.articulation = spoken->frames.articulation;
         if (!options.output.empty()) {
             wavPath = std::filesystem::path(options.output).replace_extension(".wav").string();
-            if (auto st = labbra::writeTextFile(wavPath, labbra::wavBytes(spoken->audio)); !st)
+            if (auto st = labbra::writeFileAtomically(wavPath, labbra::wavBytes(spoken->audio)); !st)
                 return fail(st.error().message);
         }
     } else if (!fapPath.empty() || !animationPath.empty()) {
@@ -475,7 +478,7 @@ int cmdRender(const std::vector<std::string>& args) {
                 // An MPEG-4 FAP stream: visemes and expressions resolve on the face it plays on.
                 auto stream = labbra::parseFapStream(*text, a);
                 if (!stream) return fail(stream.error().message);
-                auto setup = labbra::makeFaceRenderer(options.zonesPath,
+                auto setup = labbra::makeFaceRenderer(labbra::FaceSource{options.zonesPath},
                                                       std::find(args.begin(), args.end(), "--validate") != args.end());
                 if (!setup) return fail(setup.error().message);
                 auto highLevel = labbra::defaultHighLevelFaps(setup->face, setup->rig);
@@ -728,8 +731,8 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
         std::error_code ec;
         std::filesystem::create_directories(writeCorpus, ec);
         for (const auto& item : items)
-            if (auto st = labbra::writeTextFile(writeCorpus + "/" + fileSafe(item.name) + ".vcv",
-                                                labbra::fit::writeVcvRecording(item));
+            if (auto st = labbra::writeFileAtomically(writeCorpus + "/" + fileSafe(item.name) + ".vcv",
+                                                      labbra::fit::writeVcvRecording(item));
                 !st)
                 return fail(st.error().message);
     }
@@ -749,12 +752,12 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
                 fits.size(), curves, seconds, curves / seconds, parsed["rms_mm"].get<double>(),
                 parsed["max_abs_mm"].get<double>());
     if (!modelPath.empty()) {
-        if (auto st = labbra::writeTextFile(modelPath, labbra::fit::modelJson(fits, items)); !st)
+        if (auto st = labbra::writeFileAtomically(modelPath, labbra::fit::modelJson(fits, items)); !st)
             return fail(st.error().message);
         std::printf("wrote %s\n", modelPath.c_str());
     }
     if (!reportPath.empty()) {
-        if (auto st = labbra::writeTextFile(reportPath, report); !st) return fail(st.error().message);
+        if (auto st = labbra::writeFileAtomically(reportPath, report); !st) return fail(st.error().message);
         std::printf("wrote %s\n", reportPath.c_str());
     }
     if (!plotDir.empty()) {
@@ -768,7 +771,7 @@ int cmdFit(const std::vector<std::string>& args, const char* argv0) {
                     continue;
                 const std::string path = plotDir + "/" + fileSafe(items[i].name) + "_" +
                                          std::string(labbra::toString(pf.articulator)) + ".svg";
-                if (auto st = labbra::writeTextFile(path, labbra::fit::plotSvg(items[i], pf)); !st)
+                if (auto st = labbra::writeFileAtomically(path, labbra::fit::plotSvg(items[i], pf)); !st)
                     return fail(st.error().message);
                 ++written;
             }
@@ -971,7 +974,7 @@ int cmdGenerateHead(const std::vector<std::string>& args) {
     std::printf("default head: %zu vertices, %zu triangles, %zu vertices on the inner lip contour\n",
                 head->summary.vertexCount, head->summary.triangleCount, head->summary.innerLipContourVertices);
     if (!regionsPath.empty()) {
-        if (auto st = labbra::writeTextFile(regionsPath, labbra::writeFaceDescription(head->description)); !st)
+        if (auto st = labbra::writeFileAtomically(regionsPath, labbra::writeFaceDescription(head->description)); !st)
             return fail(st.error().message);
         std::printf("wrote %s\n", regionsPath.c_str());
     }

@@ -1,7 +1,7 @@
 # ---- shaders: compiled with glslang at build time, embedded as uint32_t arrays ----
 set(LABBRA_SHADERS face.vert face.frag deform.comp face_normals.comp normals.comp morph.comp)
 set(LABBRA_SHADER_HEADERS "")
-file(GLOB LABBRA_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/include/labbra/gpu_shared.h)
+file(GLOB LABBRA_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/include/labbra/face/gpu_shared.h)
 foreach(shader ${LABBRA_SHADERS})
   string(REPLACE "." "_" symbol "${shader}")
   set(header ${CMAKE_BINARY_DIR}/generated/${symbol}_spv.h)
@@ -46,39 +46,46 @@ file(WRITE ${embedded_header}.in
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 add_library(labbra
-  src/mpeg4.cpp
-  src/face.cpp
-  src/head_generator.cpp
-  src/default_head.cpp
-  src/deform.cpp
-  src/renderer.cpp
-  src/image.cpp
-  src/atomic_file.cpp
-  src/pose.cpp
-  src/check.cpp
-  src/animation.cpp
-  src/video.cpp
-  src/scene.cpp
-  src/articulation.cpp
-  src/articulation_faps.cpp
-  src/lip_model.cpp
-  src/alignment.cpp
-  src/italian_text.cpp
-  src/festival.cpp
-  src/coarticulation.cpp
-  src/fap_stream.cpp
-  src/speak.cpp
-  src/image_draw.cpp
-  src/lipreading.cpp
-  src/lipreading_reader.cpp
-  src/lipreading_analysis.cpp
-  src/manifest.cpp
-  src/batch.cpp
-  src/sha256.cpp
-  src/web_export.cpp
-  src/high_level.cpp
-  src/gltf_export.cpp
-  src/gltf_import.cpp
+  src/util/files.cpp
+  src/util/image.cpp
+  src/util/sha256.cpp
+  src/util/version.cpp
+  src/mpeg4/animation.cpp
+  src/mpeg4/fap_stream.cpp
+  src/mpeg4/high_level.cpp
+  src/mpeg4/mpeg4.cpp
+  src/face/default_head.cpp
+  src/face/deform.cpp
+  src/face/face.cpp
+  src/face/head_generator.cpp
+  src/gpu/check.cpp
+  src/gpu/face_renderer.cpp
+  src/gpu/renderer.cpp
+  src/media/captions.cpp
+  src/media/image_draw.cpp
+  src/media/scene.cpp
+  src/media/video.cpp
+  src/speech/alignment.cpp
+  src/speech/audio.cpp
+  src/speech/articulation.cpp
+  src/speech/coarticulation.cpp
+  src/speech/festival.cpp
+  src/speech/italian_text.cpp
+  src/speech/lip_model.cpp
+  src/bridge/articulation_faps.cpp
+  src/bridge/high_level_faps.cpp
+  src/bridge/speech_faps.cpp
+  src/interop/face_source.cpp
+  src/interop/gltf_export.cpp
+  src/interop/gltf_import.cpp
+  src/interop/web_export.cpp
+  src/apps/batch.cpp
+  src/apps/lipreading.cpp
+  src/apps/lipreading_analysis.cpp
+  src/apps/lipreading_reader.cpp
+  src/apps/manifest.cpp
+  src/apps/pose.cpp
+  src/apps/speak.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})
 add_library(labbra::labbra ALIAS labbra)
@@ -86,7 +93,7 @@ target_include_directories(labbra
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_BINARY_DIR}/generated src)
 # The header-only libraries (GLM, JSON) stay out of the installed interface: no public header
-# includes them (labbra/vec.h is the API's vector type). The static
+# includes them (labbra/util/vec.h is the API's vector type). The static
 # library's link dependencies (Vulkan, Debian's libstb and libtinygltf, threads) are found again
 # by labbraConfig.cmake.
 target_link_libraries(labbra

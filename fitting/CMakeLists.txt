@@ -21,5 +21,5 @@ include(GNUInstallDirs)
 install(TARGETS labbra_fitting EXPORT labbraFittingTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES include/labbra/fitting.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra)
+install(FILES include/labbra/fitting/fitting.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra)
 install(EXPORT labbraFittingTargets NAMESPACE labbra:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)

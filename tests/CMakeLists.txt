@@ -33,7 +33,9 @@ target_link_libraries(lip_model_test PRIVATE labbra::fitting)
 target_link_libraries(face_data_test PRIVATE labbra::fitting)
 target_link_libraries(host_device_test PRIVATE Vulkan::Vulkan)
 if(NOT LABBRA_SANITIZE)
-  # No public header may need a third-party header, except Vulkan in vulkan_interop.h (issue 6).
+  # The subsystems include each other in one direction only (tests/architecture/layers_test.sh).
+  add_test(NAME layers_test COMMAND bash ${CMAKE_SOURCE_DIR}/tests/architecture/layers_test.sh ${CMAKE_SOURCE_DIR})
+  # No public header may need a third-party header, except Vulkan in gpu/vulkan_interop.h.
   # The check compiles headers, it runs no code worth sanitizing.
   add_test(NAME public_headers_test COMMAND bash ${CMAKE_SOURCE_DIR}/tests/public_headers/public_headers_test.sh
            ${CMAKE_CXX_COMPILER} ${CMAKE_SOURCE_DIR}/engine/include ${CMAKE_SOURCE_DIR}/fitting/include)

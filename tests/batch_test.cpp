@@ -17,8 +17,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
-#include "labbra/batch.h"
-#include "labbra/speech.h"
+#include "labbra/apps/batch.h"
+#include "labbra/speech/speech.h"
 
 namespace fs = std::filesystem;
 

@@ -4,8 +4,8 @@
 // one rendered from the CPU reference.
 #include <cstring>
 
-#include "labbra/check.h"
-#include "labbra/render.h"
+#include "labbra/gpu/check.h"
+#include "labbra/gpu/render.h"
 #include "test_support.h"
 
 using labbra::Vec3;

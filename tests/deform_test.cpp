@@ -3,7 +3,7 @@
 // (seed paper equation 1); bulges and furrows (equation 2); determinism.
 #include <cstring>
 
-#include "labbra/deform.h"
+#include "labbra/face/deform.h"
 #include "test_support.h"
 
 using labbra::Vec3;

@@ -7,9 +7,9 @@
 #include <gtest/gtest.h>
 
 #include "fuzz/parse_any.h"
-#include "labbra/face.h"
-#include "labbra/head.h"
-#include "labbra/scene.h"
+#include "labbra/face/face.h"
+#include "labbra/face/head.h"
+#include "labbra/media/scene.h"
 #include "test_support.h"
 
 namespace {

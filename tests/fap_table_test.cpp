@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "labbra/mpeg4.h"
+#include "labbra/mpeg4/mpeg4.h"
 
 namespace {
 

@@ -4,7 +4,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "labbra/head.h"
+#include "labbra/face/head.h"
 #include "test_support.h"
 
 using labbra::Vec3;

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "labbra/vulkan_interop.h"
+#include "labbra/gpu/vulkan_interop.h"
 #include "test_support.h"
 
 using labbra::Vec3;

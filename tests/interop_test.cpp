@@ -12,11 +12,13 @@
 #include <random>
 #include <sstream>
 
-#include "labbra/articulation.h"
-#include "labbra/deform.h"
-#include "labbra/fap_stream.h"
-#include "labbra/head.h"
-#include "labbra/high_level.h"
+#include "labbra/bridge/articulation_faps.h"
+#include "labbra/bridge/high_level_faps.h"
+#include "labbra/face/deform.h"
+#include "labbra/face/head.h"
+#include "labbra/mpeg4/fap_stream.h"
+#include "labbra/mpeg4/high_level.h"
+#include "labbra/speech/articulation.h"
 #include "test_support.h"
 
 namespace fs = std::filesystem;
@@ -208,8 +210,8 @@ TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
 
 #include <tiny_gltf.h>
 
-#include "labbra/gltf.h"
-#include "labbra/render.h"
+#include "labbra/gpu/render.h"
+#include "labbra/interop/gltf.h"
 
 namespace {
 

@@ -5,8 +5,9 @@
 
 #include <gtest/gtest.h>
 
-#include "labbra/articulation.h"
-#include "labbra/fitting.h"
+#include "labbra/bridge/articulation_faps.h"
+#include "labbra/fitting/fitting.h"
+#include "labbra/speech/articulation.h"
 
 using labbra::Articulator;
 using labbra::Vec3;
@@ -269,8 +270,8 @@ TEST(Fitter, RefusesCurvesWithoutThreeExtrema) {
     EXPECT_NE(r.error().message.find("repetition 1"), std::string::npos);
 }
 
-#include "labbra/deform.h"
-#include "labbra/head.h"
+#include "labbra/face/deform.h"
+#include "labbra/face/head.h"
 
 namespace {
 
@@ -322,7 +323,7 @@ TEST(ArticulationToFaps, TheSameMillimetresOnASmallerHead) {
     roundTrip(face.value(), rig.value());
 }
 
-#include "labbra/lip_model.h"
+#include "labbra/speech/lip_model.h"
 
 TEST(LipModelFile, TheEngineLoadsWhatTheFitterWritesAndReproducesTheCurves) {
     std::vector<labbra::fit::VcvItem> items = {corpus()[0]};  // 'apa

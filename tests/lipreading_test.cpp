@@ -7,8 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
-#include "labbra/lipreading.h"
-#include "labbra/pose.h"
+#include "labbra/apps/lipreading.h"
+#include "labbra/apps/pose.h"
 
 namespace fs = std::filesystem;
 
@@ -26,7 +26,7 @@ fs::path workDir() {
 // One renderer with the default head for the reader tests, validation on.
 labbra::FaceRenderer& faceRenderer() {
     static labbra::FaceRenderer setup = [] {
-        auto s = labbra::makeFaceRenderer("", true);
+        auto s = labbra::makeFaceRenderer(labbra::FaceSource{}, true);
         if (!s) {
             ADD_FAILURE() << s.error().message;
             std::abort();

@@ -8,7 +8,7 @@
 
 #include <stb/stb_image.h>
 
-#include "labbra/render.h"
+#include "labbra/gpu/render.h"
 #include "test_support.h"
 
 using labbra::Vec3;

@@ -9,8 +9,8 @@
 #include <gtest/gtest.h>
 
 #include "cli_support.h"
-#include "labbra/fap_stream.h"
-#include "labbra/speech.h"
+#include "labbra/mpeg4/fap_stream.h"
+#include "labbra/speech/speech.h"
 
 namespace fs = std::filesystem;
 

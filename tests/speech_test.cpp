@@ -12,13 +12,13 @@
 
 #include <sys/resource.h>
 
-#include "labbra/coarticulation.h"
-#include "labbra/deform.h"
-#include "labbra/fap_stream.h"
-#include "labbra/festival.h"
-#include "labbra/head.h"
-#include "labbra/speak.h"
-#include "labbra/speech.h"
+#include "labbra/apps/speak.h"
+#include "labbra/face/deform.h"
+#include "labbra/face/head.h"
+#include "labbra/mpeg4/fap_stream.h"
+#include "labbra/speech/coarticulation.h"
+#include "labbra/speech/festival.h"
+#include "labbra/speech/speech.h"
 
 using labbra::Vec3;
 namespace {

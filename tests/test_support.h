@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "labbra/deform.h"
-#include "labbra/head.h"
+#include "labbra/face/deform.h"
+#include "labbra/face/head.h"
 
 namespace labbra::test {
 

@@ -9,9 +9,9 @@
 
 #include <gtest/gtest.h>
 
-#include "labbra/animation.h"
-#include "labbra/scene.h"
-#include "labbra/video.h"
+#include "labbra/media/scene.h"
+#include "labbra/media/video.h"
+#include "labbra/mpeg4/animation.h"
 
 namespace fs = std::filesystem;
 

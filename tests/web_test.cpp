@@ -11,9 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
-#include "labbra/gltf.h"
-#include "labbra/head.h"
-#include "labbra/lipreading.h"
+#include "labbra/apps/lipreading.h"
+#include "labbra/face/head.h"
+#include "labbra/interop/gltf.h"
 
 namespace fs = std::filesystem;
 

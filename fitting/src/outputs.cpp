@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "labbra/fitting.h"
+#include "labbra/fitting/fitting.h"
 
 namespace labbra::fit {
 

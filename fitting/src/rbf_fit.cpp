@@ -13,7 +13,7 @@
 
 #include <ceres/ceres.h>
 
-#include "labbra/fitting.h"
+#include "labbra/fitting/fitting.h"
 
 namespace labbra::fit {
 

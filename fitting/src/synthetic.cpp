@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "labbra/fitting.h"
+#include "labbra/fitting/fitting.h"
 
 namespace labbra::fit {
 

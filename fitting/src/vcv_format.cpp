@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "labbra/fitting.h"
+#include "labbra/fitting/fitting.h"
 
 namespace labbra::fit {
 namespace {

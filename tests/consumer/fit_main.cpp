@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include <labbra/fitting.h>
-#include <labbra/lip_model.h>
+#include <labbra/fitting/fitting.h>
+#include <labbra/speech/lip_model.h>
 
 namespace {
 

@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <vector>
 
-#include <labbra/deform.h>
-#include <labbra/head.h>
-#include <labbra/mpeg4.h>
-#include <labbra/render.h>
-#include <labbra/vulkan_interop.h>
+#include <labbra/face/deform.h>
+#include <labbra/face/head.h>
+#include <labbra/gpu/render.h>
+#include <labbra/gpu/vulkan_interop.h>
+#include <labbra/mpeg4/mpeg4.h>
 
 namespace {
 

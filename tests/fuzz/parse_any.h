@@ -11,17 +11,17 @@
 #include <string_view>
 #include <vector>
 
-#include "labbra/animation.h"
-#include "labbra/articulation.h"
-#include "labbra/batch.h"
-#include "labbra/face.h"
-#include "labbra/fap_stream.h"
-#include "labbra/fitting.h"
-#include "labbra/gltf.h"
-#include "labbra/lip_model.h"
-#include "labbra/mpeg4.h"
-#include "labbra/scene.h"
-#include "labbra/speech.h"
+#include "labbra/apps/batch.h"
+#include "labbra/face/face.h"
+#include "labbra/fitting/fitting.h"
+#include "labbra/interop/gltf.h"
+#include "labbra/media/scene.h"
+#include "labbra/mpeg4/animation.h"
+#include "labbra/mpeg4/fap_stream.h"
+#include "labbra/mpeg4/mpeg4.h"
+#include "labbra/speech/articulation.h"
+#include "labbra/speech/lip_model.h"
+#include "labbra/speech/speech.h"
 
 namespace labbra::fuzz {
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The public headers are the manual, and a program that includes them must not need any
-# third-party library's headers (issue 6): only the C++ standard library, the C library under it,
+# third-party library's headers: only the C++ standard library, the C library under it,
 # and Vulkan in the GPU interop header. For each installed header this compiles a file that
 # includes only it (so it is also self-contained), records every file the preprocessor opened, and
 # fails on any file that is neither labbra's, nor the compiler's, nor owned by the C library or the
@@ -16,11 +16,11 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
 # Headers whose inclusion of Vulkan is the point of them.
-vulkan_allowed="vulkan_interop.h"
+vulkan_allowed="gpu/vulkan_interop.h"
 
 headers=()
 for dir in "$@"; do
-  for h in "$dir"/labbra/*.h; do headers+=("$h"); done
+  while IFS= read -r h; do headers+=("$h"); done < <(find "$dir/labbra" -name '*.h' | sort)
 done
 [ "${#headers[@]}" -ge 20 ] || { echo "FAIL: found only ${#headers[@]} public headers in $*"; exit 1; }
 
@@ -29,19 +29,22 @@ for dir in "$@"; do roots+=("$(realpath -m "$dir")"); done
 failures=0
 declare -A system_files=()
 # Compile every header at once (one compiler per core), then read the results in order.
+# A header's name is its path below labbra/ (face/face.h); its work folder flattens the slash.
+header_name() { echo "${1#*/labbra/}"; }
 for header in "${headers[@]}"; do
-  name="$(basename "$header")"
-  mkdir -p "$work/$name"
-  echo "#include <labbra/$name>" > "$work/$name/main.cpp"
+  name="$(header_name "$header")"
+  mkdir -p "$work/${name//\//_}"
+  echo "#include <labbra/$name>" > "$work/${name//\//_}/main.cpp"
 done
 printf '%s\n' "${headers[@]}" | xargs -P "$(nproc)" -I{} sh -c \
-  'n="$(basename "$1")"; shift; "$@" -MD -MF "$0/$n/deps" "$0/$n/main.cpp" 2> "$0/$n/errors"; echo $? > "$0/$n/status"' \
+  'n="$(echo "${1#*/labbra/}" | tr / _)"; shift; "$@" -MD -MF "$0/$n/deps" "$0/$n/main.cpp" 2> "$0/$n/errors"; echo $? > "$0/$n/status"' \
   "$work" {} "$cxx" -std=c++20 -fsyntax-only -Wall -Wextra -Werror "${include_args[@]}"
 for header in "${headers[@]}"; do
-  name="$(basename "$header")"
-  if [ "$(cat "$work/$name/status")" != 0 ]; then
+  name="$(header_name "$header")"
+  dir_of_name="$work/${name//\//_}"
+  if [ "$(cat "$dir_of_name/status")" != 0 ]; then
     echo "FAIL: <labbra/$name> does not compile on its own:"
-    head -n 20 "$work/$name/errors"
+    head -n 20 "$dir_of_name/errors"
     failures=$((failures + 1))
     continue
   fi
@@ -65,7 +68,7 @@ for header in "${headers[@]}"; do
         continue ;;
     esac
     system_files["$real"]="$name"
-  done < <(sed -e 's/\\$//' -e 's/^[^:]*://' "$work/$name/deps" | tr ' ' '\n' | sed '/^$/d' | xargs realpath -m)
+  done < <(sed -e 's/\\$//' -e 's/^[^:]*://' "$dir_of_name/deps" | tr ' ' '\n' | sed '/^$/d' | xargs realpath -m)
 done
 
 # Everything else must belong to the C library or the kernel's user-space headers (libc6-dev,

@@ -1,0 +1,122 @@
+// A face: its neutral mesh, its MPEG-4 feature points and FAPUs, its region map, and the
+// per-FAP zones of influence that drive the pseudo-muscular deformation (seed paper, section 3).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "labbra/util/vec.h"
+
+#include "labbra/mpeg4/mpeg4.h"
+#include "labbra/util/result.h"
+
+namespace labbra {
+
+// Triangle mesh of the neutral face, in millimetres, in the MPEG-4 face frame
+// (+x = the face's own left, +y up, +z forward out of the face).
+struct FaceMesh {
+    std::vector<Vec3> positions;
+    std::vector<Vec4> colors;  // linear RGB albedo, alpha = specular weight 0..1
+    // Surface detail resolved per fragment, so edges stay crisp at any vertex density:
+    // x = signed distance to the hairline in mm (> 0: hair), y = eyebrow density 0..1,
+    // z = nostril metric (< 1 inside an opening), w = 0.
+    std::vector<Vec4> details;
+    std::vector<uint32_t> indices;  // triangles, counter-clockwise seen from outside
+    size_t vertexCount() const { return positions.size(); }
+    size_t triangleCount() const { return indices.size() / 3; }
+};
+
+// What the face description says about the mesh: named regions (seed paper figure 1), the vertex
+// of each feature point, and named pivots (eyeball centres, jaw hinge).
+struct FaceDescription {
+    std::vector<std::string> regionNames;
+    std::vector<uint16_t> vertexRegion;                          // per vertex, index into regionNames
+    std::array<int32_t, kFeaturePointCount> featurePointVertex;  // -1 where the face lacks it
+    std::map<std::string, Vec3, std::less<>> pivots;
+    FaceDescription() { featurePointVertex.fill(-1); }
+
+    int findRegion(std::string_view name) const;  // -1 when absent
+};
+
+// An ellipsoidal zone of influence (seed paper figure 2) around a feature point.
+struct Zone {
+    FeaturePointId centre;
+    Vec3 offsetMm{0.f};  // centre = feature point + offset
+    Vec3 radiiMm{10.f};  // semi-axes along x, y, z
+    float core = 0.f;    // normalised distance below which the falloff stays 1
+    // W_ki of this FAP over each region (by name); regions not listed have weight 0.
+    std::vector<std::pair<std::string, float>> regionWeights;
+    // Regions moved rigidly: W_j = 1 whatever the distance (teeth, tongue, eyeballs).
+    std::vector<std::string> rigidRegions;
+    // Tongue roll: the weight is multiplied by |x - centre.x| (a lever arm in mm).
+    bool leverX = false;
+    // Geodesic distance over which region weights blend at borders; < 0: the zone set's default.
+    float blendMm = -1.f;
+};
+
+// A bulge or furrow (seed paper equation 2, figures 5-8): the zone's points beyond the A/B
+// border plane (area B) move along the outward rest normal by F * K * W1 * W2.
+struct Bulge {
+    Zone zone;                         // W1: falloff of the ellipsoid; region weights apply too
+    Vec3 borderPointOffsetMm{0.f};     // a point of the A/B border, relative to the centre
+    Vec3 borderNormal{0.f, 1.f, 0.f};  // points from area A into area B
+    float widthMm = 10.f;              // W2 falls back to 0 this far into area B
+    float k = 0.f;                     // K_i: bulge height per mm of FAP motion (< 0: furrow)
+};
+
+enum class FapMotion : uint8_t {
+    Translate,  // equation (1) along the table direction
+    Rotate,     // rotation about a pivot, weighted by equation (1)'s W_j * W_ki
+    Pupil,      // radial growth of the pupil in the iris plane
+};
+
+struct FapRig {
+    FapMotion motion = FapMotion::Translate;
+    std::string pivot;  // Rotate: a FaceDescription pivot name, or a feature point "7.1"
+    // Rotate with a distance unit (jaw, eyelids): past this angle the motion continues as a
+    // vertical glide (the jaw: hinge rotation first, then the condyles translate).
+    float maxAngleDeg = 90.f;
+    std::vector<Zone> zones;
+    std::vector<Bulge> bulges;
+};
+
+// The per-FAP rig of one face (zones.json). faps[n - 1] describes FAP n; FAPs 1 and 2 stay empty.
+struct ZoneSet {
+    float blendDistanceMm = 6.f;  // region weights ramp over this geodesic distance at borders
+    std::array<std::optional<FapRig>, kFapCount> faps;
+};
+
+struct Face {
+    std::string name;
+    FaceMesh mesh;
+    FaceDescription description;
+    ZoneSet zones;
+    Fapu fapu;
+
+    Vec3 featurePoint(FeaturePointId id) const;  // neutral position; asserts presence
+    bool hasFeaturePoint(FeaturePointId id) const;
+    bool implementsFap(int number) const;  // the zone set drives this FAP
+};
+
+// FAPUs measured on the neutral face's feature points (ISO/IEC 14496-2 FAPU table).
+Result<Fapu> measureFapu(const FaceMesh& mesh, const FaceDescription& description);
+
+// Parsers of the face data files. `sourceName` names the file in error messages.
+Result<FaceDescription> parseFaceDescription(std::string_view json, std::string_view sourceName, size_t vertexCount);
+Result<ZoneSet> parseZoneSet(std::string_view json, std::string_view sourceName, const FaceDescription& description);
+std::string writeFaceDescription(const FaceDescription& description);
+
+// Loop-free midpoint subdivision (each triangle into four), `levels` times: a denser version of a
+// face with the same feature points (original vertices keep their indices), regions, zones and
+// FAPUs. Used by the benchmarks (~60k, ~250k, ~1M vertices from the default head).
+Result<Face> subdivideFace(const Face& face, int levels);
+
+// Checks that zones, regions and pivots are consistent with the mesh.
+Status validateFace(const Face& face);
+
+}  // namespace labbra

@@ -1,0 +1,59 @@
+// The default head: an adult face generated procedurally and deterministically from
+// anthropometric targets (docs/default_head.md cites each number), with its region map and
+// feature points. The zones of influence come from the data file engine/data/default_head/zones.json.
+#pragma once
+
+#include <string>
+
+#include "labbra/face/face.h"
+#include "labbra/util/result.h"
+
+namespace labbra {
+
+// Anthropometric targets of the generated head, in millimetres. Defaults: a young adult man,
+// caliper-style values (Farkas NAW, ANSUR II White 18-30), see docs/default_head.md.
+struct HeadOptions {
+    float interpupillaryMm = 64.f;  // IPD
+    float intercanthalMm = 33.f;    // en-en
+    float fissureLengthMm = 29.f;   // ex-en (surface, slightly below caliper 31)
+    float irisDiameterMm = 11.7f;   // white-to-white
+    float eyeballRadiusMm = 12.f;
+    float mouthWidthMm = 52.f;      // ch-ch
+    float upperVermilionMm = 8.f;   // ls-sto
+    float lowerVermilionMm = 9.2f;  // sto-li
+    float noseWidthMm = 35.f;       // al-al
+    // Vertex budget: the lips need >= 64 vertices on each contour.
+    int lipContourVertices = 96;  // vertices on the inner (and outer) lip contour loop
+    float skinSpacingMm = 5.5f;   // target edge length away from the mouth and eyes
+
+    bool isValid(std::string* why) const;
+    friend bool operator==(const HeadOptions&, const HeadOptions&) = default;
+};
+
+struct HeadSummary {
+    size_t vertexCount = 0;
+    size_t triangleCount = 0;
+    size_t innerLipContourVertices = 0;
+    size_t outerLipContourVertices = 0;
+};
+
+// Geometry and region map only (no zones): what the generator produces.
+struct GeneratedHead {
+    FaceMesh mesh;
+    FaceDescription description;
+    HeadSummary summary;
+};
+Result<GeneratedHead> generateHeadGeometry(const HeadOptions& options = {});
+
+// The default head ready to animate: generated geometry plus the zones embedded from
+// engine/data/default_head/zones.json, validated, with FAPUs measured.
+Result<Face> makeDefaultHead(const HeadOptions& options = {});
+
+// The default head with the zones of `zonesPath` (parsed against its region map) instead of its
+// own when the path is not empty. Errors name the file.
+Result<Face> loadDefaultHead(const std::string& zonesPath);
+
+// The embedded zones.json text of the default head (also loadable from a file by the CLI).
+std::string_view defaultZonesJson();
+
+}  // namespace labbra

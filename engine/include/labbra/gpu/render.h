@@ -1,0 +1,117 @@
+// Offscreen Vulkan rendering of a deformed face (raster pass). Vulkan types stay inside the
+// library: this header is the whole API; the host-device interop arrives in vulkan_interop.h.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "labbra/util/vec.h"
+
+#include "labbra/face/deform.h"
+#include "labbra/face/face.h"
+#include "labbra/util/image.h"
+#include "labbra/util/result.h"
+
+namespace labbra {
+
+enum class View : uint8_t { Front, Profile, ThreeQuarter };
+std::string_view toString(View view);
+std::optional<View> parseView(std::string_view text);
+
+struct RenderOptions {
+    int width = 512;  // pixels
+    int height = 512;
+    // Anti-aliasing. Supersampling renders at supersample x the size and box-filters in linear
+    // light on the CPU (exact and deterministic; lavapipe's cost is per triangle, not per pixel).
+    // MSAA is available too, but lavapipe 22.3 leaves sample-sized cracks along some shared
+    // edges of thin triangles, so it is off by default.
+    int samples = 1;      // MSAA sample count: 1, 2, 4 or 8
+    int supersample = 2;  // 1..4
+    View view = View::Front;
+    Vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
+    float zoom = 1.f;                     // 1 frames the whole head; 4 frames the mouth
+    Vec3 lookAtMm{0.f, -12.f, 40.f};      // the point the camera looks at, face frame (mm)
+    // Lights (face frame, toward the light): a warm key and a cool fill; intensities scale them.
+    Vec3 keyLightDirection{-0.55f, 0.55f, 0.75f};
+    float keyLightIntensity = 1.f;
+    Vec3 fillLightDirection{0.7f, 0.05f, 0.55f};
+    float fillLightIntensity = 1.f;
+    bool isValid(std::string* why) const;
+};
+
+// The camera of a view (face frame, mm, y up): the renderer's, for a host that draws the face
+// itself with the same framing (the web player does).
+struct CameraPose {
+    Vec3 eyeMm{0.f};
+    Vec3 targetMm{0.f};
+    float fovYRad = 0.f;  // vertical field of view
+};
+CameraPose cameraPose(View view, float zoom, Vec3 lookAtMm);
+
+struct RendererOptions {
+    // Enable VK_LAYER_KHRONOS_validation with synchronization validation; messages are
+    // collected (see Renderer::validationMessages), never printed.
+    bool validation = false;
+    // Substring of the device name to prefer (e.g. "llvmpipe"); empty = first device.
+    std::string preferredDevice;
+};
+
+struct RenderSummary {
+    std::string deviceName;
+    double gpuMilliseconds = 0.0;  // submit to fence, this frame
+};
+
+// Owns a headless Vulkan instance and device. Not thread-safe: one thread drives it.
+class Renderer {
+public:
+    static Result<std::unique_ptr<Renderer>> create(const RendererOptions& options = {});
+    ~Renderer();
+    Renderer(const Renderer&) = delete;
+    Renderer& operator=(const Renderer&) = delete;
+
+    // Uploads the static part of a face (topology, colours). Positions come per frame.
+    Status setMesh(const FaceMesh& mesh);
+    // Renders one frame from deformed positions and normals (one per mesh vertex).
+    Result<Image> render(std::span<const Vec3> positions, std::span<const Vec3> normals, const RenderOptions& options,
+                         RenderSummary* summary = nullptr);
+
+    // GPU deformation. Uploads the flat rig once (its vertex count must match the mesh); then per
+    // frame only the FAP values and rotation matrices travel. Compute shaders run equations (1)
+    // and (2), the rotations and the normals, and write the buffer the raster pass reads as its
+    // vertex buffer: no CPU round trip.
+    Status setRig(const DeformRig& rig);
+    Result<Image> renderFrame(const FapFrame& frame, const RenderOptions& options, RenderSummary* summary = nullptr);
+    // Many frames: up to 8 are recorded into one command buffer (deform, raster, copy each) and
+    // submitted together, which saves a submit-and-wait per frame. Images in frame order.
+    Result<std::vector<Image>> renderFrames(std::span<const FapFrame> frames, const RenderOptions& options,
+                                            RenderSummary* summary = nullptr);
+    // Runs only the compute pass; the result stays on the GPU (a host that draws the face itself
+    // binds the vertex buffer). Waits for completion.
+    Status runDeformation(const FapFrame& frame);
+    // Runs only the compute pass and reads positions and normals back (for checking against the
+    // CPU reference, which must agree bit for bit on lavapipe).
+    Status deformOnGpu(const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals);
+
+    // The dense morph-target baseline of the benchmarks: `deltas` holds 66 full-mesh blend
+    // shapes (FAPs 3..68), each vertexCount x 3 floats in mm per FAP unit. Positions only.
+    Status setMorphTargets(const std::vector<float>& deltas);
+    Status runMorphTargets(const FapFrame& frame);
+
+    std::string deviceName() const;
+    // Validation and synchronization-validation messages received since creation.
+    std::vector<std::string> validationMessages() const;
+
+    struct Impl;  // opaque: holds the Vulkan objects
+
+private:
+    Renderer();
+    static std::unique_ptr<Renderer> createEmpty();
+    friend Result<std::unique_ptr<Renderer>> createRendererOnHostDevice(const struct HostVulkanDevice&);
+    friend struct DeformedVertexBuffer deformedVertexBuffer(const Renderer&);
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace labbra

@@ -1,0 +1,112 @@
+// A face and its animation as glTF 2.0 (binary .glb) for Blender, three.js and game engines.
+//
+// The FAP deformation is linear in each translational FAP (seed paper equation 1; the bulges of
+// equation 2 too), so each FAP the animation uses becomes one morph target: the displacement at a
+// reference value U, weight = value / U. Rotational FAPs (jaw, eyelids, eyeballs, head) are not
+// linear; each gets three targets, the first- to third-order terms of its motion (weights v/U,
+// (v/U)^2, (v/U)^3) through samples at U, U/2 and -U (U/4 for one-sided FAPs), and where a
+// rotation carries what another FAP displaced (the jaw the lower lip, the head everything) the
+// pair's bilinear term is a target too (weight (v1/U1)(v2/U2)). Sampling the exported morph
+// animation at the frame times reproduces the engine's vertices within the error the summary
+// reports (measured on the frames).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "labbra/face/deform.h"
+#include "labbra/face/face.h"
+#include "labbra/gpu/render.h"
+#include "labbra/mpeg4/mpeg4.h"
+#include "labbra/speech/articulation.h"
+#include "labbra/speech/speech.h"
+#include "labbra/util/result.h"
+
+namespace labbra {
+
+struct GltfExportOptions {
+    std::string output;             // .glb, written atomically
+    std::string descriptionOutput;  // optional: the face description (regions.json format) beside it
+    double fps = 25.0;
+    std::vector<FapFrame> frames;  // frame i at i / fps; empty: the neutral face, no animation
+    std::string name = "labbra face";
+    bool isValid(std::string* why) const;
+};
+
+struct GltfExportSummary {
+    int morphTargets = 0;
+    int frames = 0;
+    int vertices = 0;
+    size_t bytes = 0;
+    // The largest distance between the morph animation and the engine's deformation over all
+    // frames and vertices (mm), and the FAP where the second-order fit is worst.
+    double maxErrorMm = 0;
+    std::vector<std::string> targetNames;
+};
+
+Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& options);
+
+// ---- a web player ----
+
+// A self-contained static folder that plays the animation in any browser with WebGL, from any
+// static file server, with no network at run time: index.html and player.js (engine/web/), the
+// face as face.glb (exportGltf), the voice as speech.wav, the articulatory tracks and phones as
+// tracks.json, the camera, lights and backdrop of `render` as labbra.json, and three.js (the npm
+// package, pinned in engine/web/package.json) under lib/three/. The page draws the face with the
+// engine's own lighting equations and camera, so it matches the engine's render of a frame; the
+// audio clock drives the morph weights; play/pause, a scrubber, 0.25x-1x with the pitch kept,
+// front and profile cameras, phone captions and a live LH/LW/UP/LP plot. window.labbra.show(t,
+// view) draws one instant (for tests and embedding pages).
+struct WebPlayerOptions {
+    std::string directory;
+    double fps = 25.0;
+    std::vector<FapFrame> frames;                 // frame i at i / fps (at least one)
+    Audio audio;                                  // empty: silence as long as the animation
+    std::vector<PhoneSegment> phones;             // optional, for the captions
+    std::vector<ArticulatoryState> articulation;  // per frame; empty: measured on the deformed face
+    RenderOptions render;                         // size, camera (zoom, look-at), lights, backdrop
+    std::string threeDirectory;                   // the npm package "three"; empty: the one installed at build time
+    bool isValid(std::string* why) const;
+};
+
+struct WebPlayerSummary {
+    GltfExportSummary gltf;
+    double durationS = 0;
+    std::vector<std::string> written;
+};
+
+Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig, const WebPlayerOptions& options);
+
+// ---- faces in ----
+
+struct GltfFaceOptions {
+    std::string gltfPath;         // .glb or .gltf: the first mesh of the scene is the face
+    std::string descriptionPath;  // the face description (the format of regions.json): feature
+                                  // points as vertex indices, the region of each vertex, pivots;
+                                  // or feature points only (indices or [x, y, z] in mm): the rest
+                                  // is derived (see loadGltfFace)
+    std::string zonesPath;        // optional zones.json; default: the default head's zones
+    size_t maxVertices = 4'000'000;
+    bool isValid(std::string* why) const;
+};
+
+// Loads a face: positions from POSITION (glTF metres, times the node's uniform scale; labbra's own
+// files keep millimetres under a 0.001 scale, so they load bit for bit), COLOR_0 and _DETAILS when
+// present. Errors name the file: a missing or non-triangle mesh, indices out of range, degenerate
+// triangles, node transforms other than a uniform scale, too many vertices, a description that
+// does not fit the mesh, zones naming regions the description lacks. Normals are the engine's.
+//
+// A description with feature points only ({"format": "labbra-face-description", "version": 1,
+// "feature_points": {"2.1": 1234, "8.1": [0, -48, 96], ...}}; positions snap to the nearest
+// vertex) gets the rest from the default head: a thin-plate-spline warp fitted on the shared
+// feature points carries each vertex into the default head, where the nearest vertex gives its
+// region; the pivots (eyeballs, jaw hinge, head) are warped the other way; the default zones are
+// scaled by the ratio of the two faces' FAPUs. `summary` says what was derived.
+struct GltfFaceSummary {
+    std::vector<std::string> derived;  // one line per derived part of the face
+};
+Result<Face> loadGltfFace(const GltfFaceOptions& options, GltfFaceSummary* summary = nullptr);
+// The mesh part of loadGltfFace from the bytes of a .glb (fuzzed).
+Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000);
+
+}  // namespace labbra

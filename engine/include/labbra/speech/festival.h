@@ -1,0 +1,66 @@
+// Festival's Italian voices as the engine's speech synthesiser: one Festival process serves many
+// utterances (its start-up and voice loading take ~0.8 s), the text reaches it on its standard
+// input as a Scheme string (never through a shell), and each utterance comes back as 16-bit audio
+// with its phone and word segmentation.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "labbra/speech/speech.h"
+#include "labbra/util/result.h"
+
+namespace labbra {
+
+struct FestivalOptions {
+    std::string voice = "pc";  // "pc" (male, festvox-itapc16k) or "lp" (female, festvox-italp16k)
+    std::string festivalPath = "festival";
+    double timeoutPerUtteranceS = 120.0;  // a stuck Festival is an error, never a hang
+    size_t maxUtteranceChars = 300;       // longer sentences are split (splitUtterances)
+    bool isValid(std::string* why) const;
+};
+
+struct SpokenText {
+    Audio audio;                        // the whole text, utterance after utterance
+    Alignment alignment;                // phones (Festival names) and words (UTF-8), on the audio's clock
+    std::vector<std::string> warnings;  // characters replaced in the text
+    int utterances = 0;
+};
+
+// One syllable of a word given by its pronunciation: Festival phone names ("a1" is a stressed /a/).
+struct Syllable {
+    std::vector<std::string> phones;
+    bool stressed = false;
+};
+
+class Festival {
+public:
+    // Starts Festival with the voice. Errors say which package to install when Festival or the
+    // voice is missing.
+    static Result<std::unique_ptr<Festival>> start(const FestivalOptions& options = {});
+    ~Festival();
+    Festival(const Festival&) = delete;
+    Festival& operator=(const Festival&) = delete;
+
+    // Synthesises UTF-8 text (sourceName names it in errors: "text", a file name). Empty text,
+    // characters that cannot be spoken and synthesis without audio are errors.
+    Result<SpokenText> say(std::string_view utf8Text, std::string_view sourceName = "text");
+    // Synthesises one word given by its syllables (exactly one stressed), bypassing the spelling:
+    // nonsense items such as /'aʎʎa/ for perception tests, timed by Festival's own duration model.
+    // durationStretch > 1 speaks slower (Festival's Duration_Stretch, 0.25-4).
+    Result<SpokenText> sayPronunciation(std::span<const Syllable> syllables, double durationStretch = 1.0);
+    const FestivalOptions& options() const { return options_; }
+
+private:
+    Festival() = default;
+    Status speakOne(const std::string& request, const std::string& shown, std::string_view sourceName, SpokenText& out);
+    struct Process;
+    std::unique_ptr<Process> process_;
+    FestivalOptions options_;
+    std::string workDir_;
+};
+
+}  // namespace labbra

@@ -1,0 +1,10 @@
+// The library's version (the CMake project version), recorded in the metadata it writes.
+#pragma once
+
+#include <string_view>
+
+namespace labbra {
+
+std::string_view labbraVersion();
+
+}  // namespace labbra

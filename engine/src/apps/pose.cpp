@@ -1,0 +1,36 @@
+#include "labbra/apps/pose.h"
+
+#include "labbra/face/deform.h"
+#include "labbra/interop/face_source.h"
+#include "labbra/util/files.h"
+
+namespace labbra {
+
+bool PoseOptions::isValid(std::string* why) const {
+    if (outputPath.empty()) {
+        if (why) *why = "an output path (-o FILE.png) is required";
+        return false;
+    }
+    return render.isValid(why);
+}
+
+Result<PoseSummary> renderPose(const PoseOptions& options) {
+    std::string why;
+    if (!options.isValid(&why)) return makeError(why);
+    auto setup = makeFaceRenderer(FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath},
+                                  options.validation);
+    if (!setup) return setup.error();
+    auto& face = setup->face;
+    auto& renderer = setup->renderer;
+    auto image = renderer->renderFrame(options.faps, options.render);
+    if (!image) return image.error();
+    if (auto st = writePng(image.value(), options.outputPath); !st) return st.error();
+    PoseSummary summary;
+    summary.deviceName = renderer->deviceName();
+    summary.vertexCount = face.mesh.vertexCount();
+    summary.triangleCount = face.mesh.triangleCount();
+    summary.validationMessages = renderer->validationMessages();
+    return summary;
+}
+
+}  // namespace labbra

@@ -1,0 +1,255 @@
+// `labbra say`: speech timing -> coarticulation -> FAPs -> video with the voice (speak.h).
+#include "labbra/apps/speak.h"
+#include "labbra/bridge/articulation_faps.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "labbra/bridge/speech_faps.h"
+#include "labbra/mpeg4/fap_stream.h"
+#include "labbra/util/files.h"
+#include "media/captions.h"
+
+namespace labbra {
+
+namespace fs = std::filesystem;
+
+bool SayOptions::isValidSpeech(std::string* why) const {
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
+    const bool aligned = !alignAudioPath.empty() || !alignPath.empty();
+    if (aligned && (alignAudioPath.empty() || alignPath.empty()))
+        return fail("--align needs both the WAV and the alignment file");
+    if (aligned && !text.empty()) return fail("give either text or --align AUDIO ALIGNMENT, not both");
+    if (!aligned && text.empty()) return fail("nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
+    if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
+    if (!aligned && !festival.isValid(why)) return false;
+    return coarticulation.isValid(why) && liveliness.isValid(why);
+}
+
+bool SayOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
+    if (!isValidSpeech(why)) return false;
+    if (output.empty()) return fail("an output is required (-o out.mp4, or -o frames_dir/)");
+    if (!(slow >= 0.1 && slow <= 1.0)) return fail("slow must be in [0.1, 1] (a fraction of the normal speed)");
+    return render.isValid(why);
+}
+
+namespace {
+
+std::string atempoChain(double speed) {
+    // ffmpeg's atempo takes factors in [0.5, 100]; slower speeds chain several.
+    std::string chain;
+    while (speed < 0.5 - 1e-9) {
+        chain += "atempo=0.5,";
+        speed /= 0.5;
+    }
+    char last[32];
+    std::snprintf(last, sizeof last, "atempo=%.6f", speed);
+    return chain + last;
+}
+
+Result<std::string> readWholeFile(const std::string& path) { return readFile(path); }
+
+}  // namespace
+
+Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const DeformRig& rig, Festival* festival) {
+    std::string why;
+    if (!o.isValidSpeech(&why)) return makeError(why);
+    Speech sp;
+
+    // ---- 1. Audio and phone timing ----
+    if (!o.alignPath.empty()) {
+        auto format = alignmentFormatFromPath(o.alignPath);
+        if (!format)
+            return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
+        auto wav = readWholeFile(o.alignAudioPath);
+        if (!wav) return wav.error();
+        auto parsedAudio = parseWav(*wav, o.alignAudioPath);
+        if (!parsedAudio) return parsedAudio.error();
+        sp.audio = std::move(parsedAudio.value());
+        if (sp.audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
+        auto text = readWholeFile(o.alignPath);
+        if (!text) return text.error();
+        auto parsed = parseAlignment(*text, o.alignPath, *format);
+        if (!parsed) return parsed.error();
+        sp.alignment = std::move(parsed.value());
+        if (sp.alignment.durationS() > sp.audio.durationS() + 0.1)
+            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(sp.alignment.durationS()) +
+                             " s, after the end of " + o.alignAudioPath + " (" + std::to_string(sp.audio.durationS()) +
+                             " s)");
+        if (sp.alignment.durationS() < sp.audio.durationS())
+            sp.alignment.phones.push_back({"#", sp.alignment.durationS(), sp.audio.durationS()});
+        sp.utterances = 1;
+    } else {
+        std::unique_ptr<Festival> own;
+        if (!festival) {
+            auto started = Festival::start(o.festival);
+            if (!started) return started.error();
+            own = std::move(started.value());
+            festival = own.get();
+        }
+        auto spoken = festival->say(o.text, o.textSource);
+        if (!spoken) return spoken.error();
+        sp.audio = std::move(spoken->audio);
+        sp.alignment = std::move(spoken->alignment);
+        sp.warnings = std::move(spoken->warnings);
+        sp.utterances = spoken->utterances;
+    }
+
+    // ---- 2. Coarticulated trajectories ----
+    auto table = italianTargets();
+    if (!table) return table.error();
+    auto model = italianLipModel();
+    if (!model) return model.error();
+    auto trajectory = coarticulate(sp.alignment, *table, *model, o.coarticulation);
+    if (!trajectory) return trajectory.error();
+    sp.trajectory = std::move(trajectory.value());
+
+    // ---- 3. The FAPs on this face ----
+    LivelinessOptions lively = o.liveliness;
+    if (o.still) lively.blinks = lively.headMotion = false;
+    sp.liveliness = Liveliness::make(sp.audio.durationS(), lively);
+    auto frames = speechFrames(face, rig, sp.trajectory, &sp.liveliness, o.fps, sp.audio.durationS());
+    if (!frames) return frames.error();
+    sp.frames = std::move(frames.value());
+    return sp;
+}
+
+Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* faceRenderer) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const auto start = std::chrono::steady_clock::now();
+    SaySummary summary;
+    FaceRenderer own;
+    auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, FaceSource{}, o.validation);
+    if (!chosen) return chosen.error();
+    FaceRenderer* const setup = *chosen;
+    auto speech = prepareSpeech(o, setup->face, setup->rig, festival);
+    if (!speech) return speech.error();
+    const Audio& audio = speech->audio;
+    const Alignment& alignment = speech->alignment;
+    const Liveliness& liveliness = speech->liveliness;
+    const ArticulatoryTrajectory* trajectory = &speech->trajectory;
+    const SpeechFrames* frames = &speech->frames;
+    summary.warnings = speech->warnings;
+    summary.utterances = speech->utterances;
+    for (const PhoneSegment& p : alignment.phones) summary.phones += p.phone != "#";
+    summary.audioS = audio.durationS();
+
+    // ---- 4. The video: frame n shows the speech at n / fps x slow ----
+    std::error_code ec;
+    std::string audioFile = o.wavPath;
+    const bool video = o.output.ends_with(".mp4");
+    const std::string wavBytesOut = wavBytes(audio);
+    std::string tmpAudio;
+    if (!o.wavPath.empty()) {
+        if (auto st = writeFileAtomically(o.wavPath, wavBytesOut); !st) return st.error();
+        summary.written.push_back(o.wavPath);
+    } else if (video) {
+        const fs::path out(o.output);
+        tmpAudio = ((out.has_parent_path() ? out.parent_path() : fs::path(".")) /
+                    ("." + out.filename().string() + ".audio.wav"))
+                       .string();
+        if (auto st = writeFileAtomically(tmpAudio, wavBytesOut); !st) return st.error();
+        audioFile = tmpAudio;
+    }
+    AnimationRenderOptions ro;
+    ro.animation.fps = o.fps;
+    ro.animation.durationS = summary.audioS / o.slow;
+    ro.output = o.output;
+    ro.render = o.render;
+    ro.layout = o.layout;
+    ro.validation = o.validation;
+    ro.ffmpegPath = o.ffmpegPath;
+    ro.onProgress = o.onProgress;
+    ro.faceRenderer = setup;
+    ro.encoderThreads = o.encoderThreads;
+    if (video) ro.audioPath = audioFile;
+    if (video && o.slow < 1.0) {
+        // atempo ends a little early (its window): pad the slowed voice to the video's length.
+        char pad[64];
+        std::snprintf(pad, sizeof pad, ",apad=whole_dur=%.6f", ro.animation.frameCount() / o.fps);
+        ro.audioFilter = atempoChain(o.slow) + pad;
+    }
+    Error frameError;
+    bool frameFailed = false;
+    const ArticulatoryTrajectory& tr = *trajectory;
+    const Face& face = setup->face;
+    const DeformRig& rig = setup->rig;
+    const SpeechFrames& fr = *frames;
+    ro.frames = [&](double videoT) -> FapFrame {
+        const double t = videoT * o.slow;
+        // At normal speed the frames are exactly the ones of the .fap stream.
+        const double index = t * o.fps;
+        if (o.slow == 1.0 && std::fabs(index - std::round(index)) < 1e-6 && size_t(std::lround(index)) < fr.faps.size())
+            return fr.faps[size_t(std::lround(index))];
+        auto f = speechFapsAt(face, rig, tr, &liveliness, t);
+        if (!f) {
+            if (!frameFailed) frameError = f.error();
+            frameFailed = true;
+            return FapFrame{};
+        }
+        return f.value();
+    };
+    if (o.captions != Captions::None) {
+        ro.overlay = [&](int, double videoT, Image& image) {
+            const double t = videoT * o.slow;
+            if (o.captions == Captions::Words) {
+                std::string word;
+                for (const WordSegment& w : alignment.words)
+                    if (t >= w.startS && t < w.endS + 0.15) word = captionAscii(w.word);
+                drawCaption(image, "", word, "");
+                return;
+            }
+            // Phones: the current one in the middle, three either side.
+            const auto& ph = alignment.phones;
+            auto it =
+                std::upper_bound(ph.begin(), ph.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
+            if (it == ph.end()) return;
+            const size_t at = size_t(it - ph.begin());
+            std::string before, after;
+            for (size_t k = at >= 3 ? at - 3 : 0; k < at; ++k) before += ph[k].phone + " ";
+            for (size_t k = at + 1; k < std::min(ph.size(), at + 4); ++k) after += " " + ph[k].phone;
+            drawCaption(image, before, "[" + ph[at].phone + "]", after);
+        };
+    }
+    auto rendered = renderAnimation(ro);
+    if (!tmpAudio.empty()) fs::remove(tmpAudio, ec);
+    if (!rendered) return rendered.error();
+    if (frameFailed) {
+        fs::remove(o.output, ec);
+        return frameError;
+    }
+    summary.written.push_back(o.output);
+    if (!o.fapPath.empty()) {
+        const FapStream stream = makeFapStream(frames->faps, o.fps, fs::path(o.output).stem().string());
+        if (auto st = writeFileAtomically(o.fapPath, writeFapStream(stream)); !st) return st.error();
+        summary.written.push_back(o.fapPath);
+    }
+    if (!o.tracksPath.empty()) {
+        if (auto st = writeFileAtomically(o.tracksPath, tracksCsv(*trajectory, *frames)); !st) return st.error();
+        summary.written.push_back(o.tracksPath);
+    }
+    if (!o.textGridPath.empty()) {
+        if (auto st = writeFileAtomically(o.textGridPath, writeTextGrid(alignment)); !st) return st.error();
+        summary.written.push_back(o.textGridPath);
+    }
+    summary.alignment = alignment;
+    summary.deviceName = rendered->deviceName;
+    summary.frames = rendered->frames;
+    summary.videoS = rendered->frames / o.fps;
+    summary.wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return summary;
+}
+
+}  // namespace labbra

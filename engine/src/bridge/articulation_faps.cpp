@@ -1,0 +1,198 @@
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "labbra/bridge/articulation_faps.h"
+
+namespace labbra {
+namespace {
+
+FeaturePointId fpId(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)}; }
+
+struct FpVertices {
+    uint32_t upper, lower, left, right, chin, innerUpper, innerLower;
+};
+
+FpVertices fpVertices(const Face& face) {
+    auto v = [&](int g, int i) {
+        return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
+    };
+    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3)};
+}
+
+ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Vec3 lower, Vec3 left, Vec3 right,
+                          Vec3 chin, Vec3 innerUpper, Vec3 innerLower) {
+    const auto& rest = face.mesh.positions;
+    ArticulatoryState s;
+    s[Articulator::UL] = upper.y - rest[fp.upper].y;
+    s[Articulator::LL] = rest[fp.lower].y - lower.y;
+    s[Articulator::LH] = s[Articulator::UL] + s[Articulator::LL];
+    s[Articulator::LW] = (left.x - right.x) - (rest[fp.left].x - rest[fp.right].x);
+    // Protrusion of the lip body: the mean forward motion of its outer and inner midpoints (a marker
+    // on the vermilion sits between the two; the border alone would let the lip fold over it).
+    s[Articulator::UP] = 0.5f * ((upper.z - rest[fp.upper].z) + (innerUpper.z - rest[fp.innerUpper].z));
+    s[Articulator::LP] = 0.5f * ((lower.z - rest[fp.lower].z) + (innerLower.z - rest[fp.innerLower].z));
+    s[Articulator::JAW] = rest[fp.chin].y - chin.y;
+    return s;
+}
+
+// The six controls and the FAPs each drives (unit weight; inner and outer contours move together).
+constexpr int kControls = 6;  // jaw, upper vertical, lower vertical, width, upper protrusion, lower protrusion
+FapFrame framesOf(const std::array<double, kControls>& u) {
+    FapFrame f;
+    f[3] = static_cast<float>(std::max(0.0, u[0]));
+    for (int n : {4, 8, 9, 51, 55, 56}) f[n] = static_cast<float>(u[1]);    // + down
+    for (int n : {5, 10, 11, 52, 57, 58}) f[n] = static_cast<float>(u[2]);  // + up
+    for (int n : {6, 7, 53, 54}) f[n] = static_cast<float>(u[3]);           // + outward
+    f[17] = static_cast<float>(u[4]);
+    f[16] = static_cast<float>(u[5]);
+    return f;
+}
+
+bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<double, kControls>& x) {
+    // Gaussian elimination with partial pivoting; a * x = x (in place).
+    for (int c = 0; c < kControls; ++c) {
+        int p = c;
+        for (int r = c + 1; r < kControls; ++r)
+            if (std::fabs(a[r][c]) > std::fabs(a[p][c])) p = r;
+        if (std::fabs(a[p][c]) < 1e-12) return false;
+        std::swap(a[p], a[c]);
+        std::swap(x[p], x[c]);
+        for (int r = c + 1; r < kControls; ++r) {
+            const double f = a[r][c] / a[c][c];
+            for (int k = c; k < kControls; ++k) a[r][k] -= f * a[c][k];
+            x[r] -= f * x[c];
+        }
+    }
+    for (int c = kControls - 1; c >= 0; --c) {
+        for (int k = c + 1; k < kControls; ++k) x[c] -= a[c][k] * x[k];
+        x[c] /= a[c][c];
+    }
+    return true;
+}
+
+}  // namespace
+
+ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions) {
+    const FpVertices fp = fpVertices(face);
+    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
+                   positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
+}
+
+Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
+                                    const ArticulationFapOptions& options) {
+    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}})
+        if (!face.hasFeaturePoint(fpId(g, i)))
+            return makeError(face.name + ": articulation needs feature point " + std::to_string(g) + "." +
+                             std::to_string(i));
+    for (int n : {3, 4, 5, 6, 7, 8, 9, 10, 11, 16, 17, 51, 52, 53, 54, 55, 56, 57, 58})
+        if (!face.implementsFap(n)) return makeError(face.name + ": articulation needs FAP " + std::to_string(n));
+    const FpVertices fp = fpVertices(face);
+    std::vector<Vec3> positions(rig.vertexCount);
+    // Only the feature-point vertices are evaluated: deformPositions works on vertex ranges.
+    auto state = [&](const std::array<double, kControls>& u) {
+        const gpu::FrameData data = makeFrameData(rig, framesOf(u));
+        for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin, fp.innerUpper, fp.innerLower})
+            deformPositions(rig, data, positions, v, v + 1);
+        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
+                       positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
+    };
+    // The jaw carries the lower lip: when the lips open (LL >= 0) the jaw is solved from LL and
+    // the lower-lip FAPs stay at rest; for compression (LL < 0: the lower lip presses up) the jaw
+    // rests and the lower-lip FAPs raise the lip. JAW is therefore an output here (measured at
+    // 2.1): the table's JAW column is not a chin displacement that a real mandible reaches together
+    // with its LL (docs/lip_model.md).
+    const bool jawCarries = target[Articulator::LL] >= 0.f;
+    const std::array<int, 5> active =
+        jawCarries ? std::array<int, 5>{0, 1, 3, 4, 5} : std::array<int, 5>{2, 1, 3, 4, 5};
+    constexpr Articulator kEquations[5] = {Articulator::LL, Articulator::UL, Articulator::LW, Articulator::UP,
+                                           Articulator::LP};
+    std::array<double, kControls> u{};
+    if (jawCarries) u[0] = std::max(0.0, double(target[Articulator::LL]) / face.fapu.mnsMm * 0.6);
+    for (int it = 0; it < options.iterations; ++it) {
+        const ArticulatoryState s = state(u);
+        std::array<double, kControls> residual{};
+        double worst = 0.0;
+        for (int k = 0; k < 5; ++k) {
+            residual[static_cast<size_t>(k)] = target[kEquations[k]] - s[kEquations[k]];
+            worst = std::max(worst, std::fabs(residual[static_cast<size_t>(k)]));
+        }
+        if (worst < options.toleranceMm) break;
+        // Jacobian by finite differences on the face's own deformation (50 FAP units per control).
+        std::array<std::array<double, kControls>, kControls> j{};
+        for (int k = 0; k < kControls; ++k)
+            j[static_cast<size_t>(k)][static_cast<size_t>(k)] = 1.0;  // unused rows: identity
+        for (int c = 0; c < 5; ++c) {
+            auto v = u;
+            const int control = active[static_cast<size_t>(c)];
+            v[static_cast<size_t>(control)] += 50.0;
+            const ArticulatoryState sv = state(v);
+            for (int k = 0; k < 5; ++k)
+                j[static_cast<size_t>(k)][static_cast<size_t>(c)] = (sv[kEquations[k]] - s[kEquations[k]]) / 50.0;
+        }
+        for (int k = 5; k < kControls; ++k) {
+            for (int c = 0; c < kControls; ++c) j[static_cast<size_t>(k)][static_cast<size_t>(c)] = c == k ? 1.0 : 0.0;
+            residual[static_cast<size_t>(k)] = 0.0;
+        }
+        for (int k = 0; k < 5; ++k) j[static_cast<size_t>(k)][5] = 0.0;
+        if (!solve(j, residual))
+            return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
+        for (int c = 0; c < 5; ++c)
+            u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
+        u[0] = std::max(0.0, u[0]);
+    }
+    return framesOf(u);
+}
+
+float labiodentalWeight(const ArticulatoryState& s) {
+    const float back = std::clamp((-s[Articulator::LP] - 1.0f) / 1.2f, 0.0f, 1.0f);
+    const float closed = std::clamp(2.0f - s[Articulator::LL], 0.0f, 1.0f);
+    return back * closed;
+}
+
+Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, const FapFrame& faps, float weight) {
+    if (weight <= 0.f) return faps;
+    for (auto [g, i] : {std::pair{2, 3}, {9, 10}})
+        if (!face.hasFeaturePoint(fpId(g, i)))
+            return makeError(face.name + ": the labiodental contact needs feature point " + std::to_string(g) + "." +
+                             std::to_string(i));
+    for (int n : {5, 16})
+        if (!face.implementsFap(n))
+            return makeError(face.name + ": the labiodental contact needs FAP " + std::to_string(n));
+    const auto vertex = [&](int g, int i) {
+        return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
+    };
+    const uint32_t lip = vertex(2, 3), teeth = vertex(9, 10);
+    std::vector<Vec3> positions(rig.vertexCount);
+    auto place = [&](double push, double raise) {
+        FapFrame f = faps;
+        f[16] += static_cast<float>(push);
+        f[5] += static_cast<float>(raise);
+        const gpu::FrameData data = makeFrameData(rig, f);
+        for (uint32_t v : {lip, teeth}) deformPositions(rig, data, positions, v, v + 1);
+        // Residual: where the lip edge is against where it should touch (z: 1 mm in front).
+        return std::array<double, 2>{double(positions[lip].z - (positions[teeth].z + 1.0f)),
+                                     double(positions[lip].y - positions[teeth].y)};
+    };
+    double push = 0, raise = 0;
+    for (int it = 0; it < 6; ++it) {
+        const auto r = place(push, raise);
+        if (std::fabs(r[0]) < 0.05 && std::fabs(r[1]) < 0.05) break;
+        const auto a = place(push + 20.0, raise), b = place(push, raise + 20.0);
+        const double j00 = (a[0] - r[0]) / 20.0, j10 = (a[1] - r[1]) / 20.0, j01 = (b[0] - r[0]) / 20.0,
+                     j11 = (b[1] - r[1]) / 20.0;
+        const double det = j00 * j11 - j01 * j10;
+        if (std::fabs(det) < 1e-12)
+            return makeError(face.name + ": FAPs 16 and 5 cannot bring the lower lip to the teeth");
+        push -= (j11 * r[0] - j01 * r[1]) / det;
+        raise -= (-j10 * r[0] + j00 * r[1]) / det;
+    }
+    FapFrame out = faps;
+    out[16] += static_cast<float>(weight * push);
+    out[5] += static_cast<float>(weight * raise);
+    return out;
+}
+
+}  // namespace labbra

@@ -1,0 +1,51 @@
+// The default head: generated geometry + the committed region map and zones, both embedded at
+// build time from engine/data/default_head/ (so a program linking labbra ships no data folder).
+#include "labbra/face/head.h"
+
+#include "embedded_data.h"
+#include "labbra/util/files.h"
+
+namespace labbra {
+
+std::string_view defaultZonesJson() { return embedded::default_head_zones_json(); }
+
+Result<Face> makeDefaultHead(const HeadOptions& options) {
+    auto generated = generateHeadGeometry(options);
+    if (!generated) return generated.error();
+    Face face;
+    face.name = "default_head";
+    face.mesh = std::move(generated->mesh);
+    // The committed region map must describe exactly this geometry; with non-default options
+    // the generator's own map is used (it is what the committed file was written from).
+    const bool defaults = options == HeadOptions{};
+    if (defaults) {
+        auto description = parseFaceDescription(embedded::default_head_regions_json(),
+                                                "engine/data/default_head/regions.json", face.mesh.vertexCount());
+        if (!description) return description.error();
+        face.description = std::move(description.value());
+    } else {
+        face.description = std::move(generated->description);
+    }
+    auto fapu = measureFapu(face.mesh, face.description);
+    if (!fapu) return fapu.error();
+    face.fapu = fapu.value();
+    auto zones = parseZoneSet(defaultZonesJson(), "engine/data/default_head/zones.json", face.description);
+    if (!zones) return zones.error();
+    face.zones = std::move(zones.value());
+    if (auto st = validateFace(face); !st) return st.error();
+    return face;
+}
+
+Result<Face> loadDefaultHead(const std::string& zonesPath) {
+    auto face = makeDefaultHead();
+    if (!face || zonesPath.empty()) return face;
+    auto text = readFile(zonesPath);
+    if (!text) return text.error();
+    auto zones = parseZoneSet(text.value(), zonesPath, face->description);
+    if (!zones) return zones.error();
+    face->zones = std::move(zones.value());
+    if (auto st = validateFace(face.value()); !st) return st.error();
+    return face;
+}
+
+}  // namespace labbra

@@ -1,0 +1,479 @@
+// Compiling the rig (once per face) and the CPU reference deformer (per frame).
+//
+// The reference is compiled with -ffp-contract=off (CMakeLists.txt) so that every multiply and
+// add is rounded separately, exactly as the GLSL shader marked `precise` does on lavapipe
+// (docs/bit_exactness.md). Per-vertex arithmetic uses only + - * / and sqrt.
+#include "labbra/face/deform.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <queue>
+#include <thread>
+
+#include <glm/geometric.hpp>
+
+#include "util/glm_bridge.h"
+
+namespace labbra {
+namespace {
+
+// Seed paper figure 3: 1 at the feature point, falling smoothly to 0 at the zone boundary,
+// flat over the core. Evaluated once when the rig is built.
+float falloff(float normalisedDistance, float core) {
+    if (normalisedDistance >= 1.f) return 0.f;
+    if (normalisedDistance <= core) return 1.f;
+    const float t = (normalisedDistance - core) / (1.f - core);
+    const float s = 1.f - t * t;
+    return s * s;
+}
+
+// Seed paper figure 6: 0 on the A/B border, rising to 1 a third of the way into area B (where the
+// skin piles up), back to 0 at the far edge.
+float bulgeProfile(float t) {
+    if (t <= 0.f || t >= 1.f) return 0.f;
+    return 6.75f * t * (1.f - t) * (1.f - t);
+}
+
+float normalisedDistance(glm::vec3 p, glm::vec3 centre, glm::vec3 radii) {
+    const glm::vec3 q = (p - centre) / radii;
+    return std::sqrt(glm::dot(q, q));
+}
+
+struct Graph {
+    std::vector<uint32_t> offsets;
+    std::vector<uint32_t> neighbours;
+};
+
+Graph buildGraph(const FaceMesh& mesh) {
+    std::vector<std::vector<uint32_t>> adj(mesh.vertexCount());
+    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+        for (int e = 0; e < 3; ++e) {
+            const uint32_t a = mesh.indices[t + e], b = mesh.indices[t + (e + 1) % 3];
+            adj[a].push_back(b);
+            adj[b].push_back(a);
+        }
+    Graph g;
+    g.offsets.push_back(0);
+    for (auto& list : adj) {
+        std::sort(list.begin(), list.end());
+        list.erase(std::unique(list.begin(), list.end()), list.end());
+        g.neighbours.insert(g.neighbours.end(), list.begin(), list.end());
+        g.offsets.push_back(static_cast<uint32_t>(g.neighbours.size()));
+    }
+    return g;
+}
+
+// Effective W_ki per vertex for one zone, blended across region borders without leaking into
+// regions of lower weight: a vertex of weight W ramps down toward the weight L of any region
+// with L < W over `blend` mm of geodesic (edge-path) distance. Regions of weight 0 stay exactly 0.
+std::vector<float> blendedRegionWeights(const Face& face, const Graph& graph, const Zone& zone,
+                                        const std::vector<uint32_t>& candidates, float blend) {
+    const auto& d = face.description;
+    std::vector<float> regionWeight(d.regionNames.size(), 0.f);
+    for (const auto& [name, w] : zone.regionWeights) regionWeight[static_cast<size_t>(d.findRegion(name))] = w;
+    const size_t n = face.mesh.vertexCount();
+    std::vector<float> raw(n, 0.f);
+    for (uint32_t v : candidates) raw[v] = regionWeight[d.vertexRegion[v]];
+    std::vector<float> eff(n, 0.f);
+    for (uint32_t v : candidates) eff[v] = raw[v];
+    if (blend <= 0.f) return eff;
+    std::vector<float> levels(regionWeight.begin(), regionWeight.end());
+    levels.push_back(0.f);
+    std::sort(levels.begin(), levels.end());
+    levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+    std::vector<char> isCandidate(n, 0);
+    for (uint32_t v : candidates) isCandidate[v] = 1;
+    // Vertices outside the candidate set keep their raw region weight for the purpose of
+    // being sources (they are in the mesh, only outside the zone).
+    auto weightOf = [&](uint32_t v) { return regionWeight[d.vertexRegion[v]]; };
+    std::vector<float> dist(n);
+    for (float level : levels) {
+        // Sources: every vertex whose region weight is <= level and which borders the candidate set.
+        std::fill(dist.begin(), dist.end(), 1e30f);
+        using Item = std::pair<float, uint32_t>;
+        std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+        bool anyAbove = false;
+        for (uint32_t v : candidates) {
+            if (weightOf(v) <= level) continue;
+            anyAbove = true;
+            for (uint32_t k = graph.offsets[v]; k < graph.offsets[v + 1]; ++k) {
+                const uint32_t u = graph.neighbours[k];
+                if (weightOf(u) <= level && dist[u] > 0.f) {
+                    dist[u] = 0.f;
+                    queue.push({0.f, u});
+                }
+            }
+        }
+        if (!anyAbove) continue;
+        while (!queue.empty()) {
+            auto [du, u] = queue.top();
+            queue.pop();
+            if (du > dist[u] || du > blend) continue;
+            for (uint32_t k = graph.offsets[u]; k < graph.offsets[u + 1]; ++k) {
+                const uint32_t v = graph.neighbours[k];
+                if (!isCandidate[v] && weightOf(v) <= level) continue;
+                const float nd = du + glm::length(toGlm(face.mesh.positions[u]) - toGlm(face.mesh.positions[v]));
+                if (nd < dist[v] && nd <= blend) {
+                    dist[v] = nd;
+                    queue.push({nd, v});
+                }
+            }
+        }
+        for (uint32_t v : candidates) {
+            const float w = raw[v];
+            if (w <= level || dist[v] > blend) continue;
+            const float t = dist[v] / blend;
+            const float ramp = t * t * (3.f - 2.f * t);
+            eff[v] = std::min(eff[v], level + (w - level) * ramp);
+        }
+    }
+    return eff;
+}
+
+void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<float>& out) {
+    std::vector<Vec3> pos(mesh.positions.begin(), mesh.positions.end());
+    std::vector<Vec3> nrm;
+    computeNormals(rig, pos, nrm);
+    out.resize(pos.size() * 3);
+    for (size_t i = 0; i < pos.size(); ++i) {
+        out[i * 3] = nrm[i].x;
+        out[i * 3 + 1] = nrm[i].y;
+        out[i * 3 + 2] = nrm[i].z;
+    }
+}
+
+Vec3 pivotPosition(const Face& face, const std::string& name) {
+    auto it = face.description.pivots.find(name);
+    if (it != face.description.pivots.end()) return it->second;
+    return face.featurePoint(*FeaturePointId::parse(name));
+}
+
+}  // namespace
+
+Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
+    if (auto st = validateFace(face); !st) return st.error();
+    const FaceMesh& mesh = face.mesh;
+    const auto n = static_cast<uint32_t>(mesh.vertexCount());
+    DeformRig rig;
+    rig.vertexCount = n;
+    rig.restPositions.resize(size_t(n) * 3);
+    for (uint32_t i = 0; i < n; ++i) {
+        rig.restPositions[i * 3] = mesh.positions[i].x;
+        rig.restPositions[i * 3 + 1] = mesh.positions[i].y;
+        rig.restPositions[i * 3 + 2] = mesh.positions[i].z;
+    }
+    rig.triangles = mesh.indices;
+    // Vertex -> adjacent triangles, ascending (a fixed gather order for the normals).
+    {
+        std::vector<uint32_t> counts(n + 1, 0);
+        for (uint32_t idx : mesh.indices) ++counts[idx + 1];
+        for (uint32_t i = 0; i < n; ++i) counts[i + 1] += counts[i];
+        rig.adjacencyOffsets = counts;
+        rig.adjacentTriangles.resize(mesh.indices.size());
+        std::vector<uint32_t> fill(counts.begin(), counts.end() - 1);
+        for (uint32_t t = 0; t < mesh.indices.size() / 3; ++t)
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t v = mesh.indices[t * 3 + k];
+                // A degenerate triangle naming a vertex twice is gathered once.
+                const uint32_t begin = rig.adjacencyOffsets[v];
+                if (fill[v] > begin && rig.adjacentTriangles[fill[v] - 1] == t) continue;
+                rig.adjacentTriangles[fill[v]++] = t;
+            }
+        // Compact (duplicates skipped above leave holes).
+        std::vector<uint32_t> compact;
+        std::vector<uint32_t> offsets{0};
+        for (uint32_t v = 0; v < n; ++v) {
+            for (uint32_t k = rig.adjacencyOffsets[v]; k < fill[v]; ++k) compact.push_back(rig.adjacentTriangles[k]);
+            offsets.push_back(static_cast<uint32_t>(compact.size()));
+        }
+        rig.adjacentTriangles = std::move(compact);
+        rig.adjacencyOffsets = std::move(offsets);
+    }
+    computeRestNormals(mesh, rig, rig.restNormals);
+    const Graph graph = buildGraph(mesh);
+    const auto& d = face.description;
+
+    // Accumulate per-vertex influences: translation vectors merged per FAP; rotation weights.
+    std::vector<std::map<uint32_t, glm::vec3>> trans(n);
+    std::vector<std::vector<gpu::RotationInfluence>> rots(n);
+    RigSummary sum;
+    std::vector<char> bulged(n, 0);
+
+    auto zoneCandidates = [&](const Zone& zone, glm::vec3 centre) {
+        std::vector<uint32_t> out;
+        std::vector<int> rigid;
+        for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
+        for (uint32_t v = 0; v < n; ++v) {
+            const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
+            if (isRigid || normalisedDistance(toGlm(mesh.positions[v]), centre, toGlm(zone.radiiMm)) < 1.f)
+                out.push_back(v);
+        }
+        return out;
+    };
+
+    for (int f = kFirstLowLevelFap; f <= kFapCount; ++f) {
+        const auto& fr = face.zones.faps[f - 1];
+        if (!fr) continue;
+        const FapInfo& info = fapInfo(f);
+        const float unit = face.fapu.unitSize(info.unit);
+        const uint32_t fapIndex = static_cast<uint32_t>(f - 1);
+        int channel = -1;
+        if (fr->motion == FapMotion::Rotate) {
+            RotationChannelDef def;
+            def.fapNumber = f;
+            def.pivot = pivotPosition(face, fr->pivot);
+            if (info.unit == FapUnit::AU) {
+                def.axis = info.direction == FapDirection::Left ? 1 : info.direction == FapDirection::Down ? 0 : 2;
+            } else {
+                def.axis = 0;
+                def.solveFromFeaturePoint = true;
+                def.featurePoint = face.featurePoint(info.featurePoint);
+                def.signedUnitMm = unit * (info.direction == FapDirection::Up ? 1.f : -1.f);
+                def.maxAngleRad = fr->maxAngleDeg * 3.14159265f / 180.f;
+            }
+            if (rig.channels.size() >= gpu::kMaxRotationChannels)
+                return makeError(face.name + ": more than " + std::to_string(gpu::kMaxRotationChannels) +
+                                 " rotating FAPs");
+            channel = static_cast<int>(rig.channels.size());
+            rig.channels.push_back(def);
+        }
+        // Tongue roll (concave upward): both borders rise, by a lever arm (zone.leverX).
+        const glm::vec3 dir = info.direction == FapDirection::ConcaveUpward ? glm::vec3(0.f, 1.f, 0.f)
+                                                                            : toGlm(directionVector(info.direction));
+        for (const Zone& zone : fr->zones) {
+            const glm::vec3 centre = toGlm(face.featurePoint(zone.centre) + zone.offsetMm);
+            const auto candidates = zoneCandidates(zone, centre);
+            const auto regionW = blendedRegionWeights(face, graph, zone, candidates,
+                                                      zone.blendMm >= 0.f ? zone.blendMm : face.zones.blendDistanceMm);
+            std::vector<int> rigid;
+            for (const auto& r : zone.rigidRegions) rigid.push_back(d.findRegion(r));
+            for (uint32_t v : candidates) {
+                const glm::vec3 p = toGlm(mesh.positions[v]);
+                const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
+                // Equation (1): W_j (falloff) x W_ki (region weight).
+                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core)) *
+                          regionW[v];
+                if (zone.leverX) w *= std::fabs(p.x - centre.x);
+                if (w == 0.f) continue;
+                rig.fapDriven[fapIndex] = true;
+                if (fr->motion == FapMotion::Rotate) {
+                    rots[v].push_back({static_cast<uint32_t>(channel), w});
+                } else if (fr->motion == FapMotion::Pupil) {
+                    // Radial growth in the iris plane (gaze along +z in the neutral face): the
+                    // pupil's diameter grows by value x IRISD, so its rim moves by half of that.
+                    glm::vec3 radial = p - centre;
+                    radial.z = 0.f;
+                    const float len = glm::length(radial);
+                    if (len < 1e-4f) continue;
+                    // Inside the pupil the disc scales about its centre, so it never inverts.
+                    const float rim = zone.core * zone.radiiMm.x;
+                    const float inside = rim > 0.f ? std::min(1.f, len / rim) : 1.f;
+                    trans[v][fapIndex] += (radial / len) * (0.5f * unit * w * inside);
+                } else {
+                    trans[v][fapIndex] += dir * (unit * w);
+                }
+            }
+        }
+        // Equation (2): bulges and furrows along the outward rest normal.
+        for (const Bulge& bulge : fr->bulges) {
+            const glm::vec3 centre = toGlm(face.featurePoint(bulge.zone.centre) + bulge.zone.offsetMm);
+            const glm::vec3 borderPoint = centre + toGlm(bulge.borderPointOffsetMm);
+            const auto candidates = zoneCandidates(bulge.zone, centre);
+            const auto regionW =
+                blendedRegionWeights(face, graph, bulge.zone, candidates,
+                                     bulge.zone.blendMm >= 0.f ? bulge.zone.blendMm : face.zones.blendDistanceMm);
+            for (uint32_t v : candidates) {
+                const glm::vec3 p = toGlm(mesh.positions[v]);
+                const float w1 = falloff(normalisedDistance(p, centre, toGlm(bulge.zone.radiiMm)), bulge.zone.core);
+                const float intoB = glm::dot(p - borderPoint, toGlm(bulge.borderNormal));
+                const float w2 = bulgeProfile(intoB / bulge.widthMm);
+                const float w = w1 * w2 * regionW[v] * bulge.k;
+                if (w == 0.f) continue;
+                const glm::vec3 normal{rig.restNormals[v * 3], rig.restNormals[v * 3 + 1], rig.restNormals[v * 3 + 2]};
+                trans[v][fapIndex] += normal * (unit * w);
+                rig.fapDriven[fapIndex] = true;
+                bulged[v] = 1;
+            }
+        }
+    }
+    rig.translationOffsets.push_back(0);
+    rig.rotationOffsets.push_back(0);
+    for (uint32_t v = 0; v < n; ++v) {
+        for (const auto& [fap, vec] : trans[v])
+            if (vec.x != 0.f || vec.y != 0.f || vec.z != 0.f) rig.translations.push_back({fap, vec.x, vec.y, vec.z});
+        rig.translationOffsets.push_back(static_cast<uint32_t>(rig.translations.size()));
+        // Rotations apply in channel order (FAP order): jaw, eyelids, eyeballs, head.
+        std::stable_sort(rots[v].begin(), rots[v].end(), [](auto& a, auto& b) { return a.channel < b.channel; });
+        rig.rotations.insert(rig.rotations.end(), rots[v].begin(), rots[v].end());
+        rig.rotationOffsets.push_back(static_cast<uint32_t>(rig.rotations.size()));
+    }
+    sum.translationInfluences = rig.translations.size();
+    sum.rotationInfluences = rig.rotations.size();
+    sum.channels = rig.channels.size();
+    sum.bulgeVertices = static_cast<size_t>(std::count(bulged.begin(), bulged.end(), 1));
+    if (summary) *summary = sum;
+    return rig;
+}
+
+gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
+    gpu::FrameData data{};
+    for (int i = 0; i < kFapCount; ++i) data.fapValue[i] = frame.values[static_cast<size_t>(i)];
+    data.channelCount = static_cast<uint32_t>(rig.channels.size());
+    for (size_t c = 0; c < rig.channels.size(); ++c) {
+        const RotationChannelDef& def = rig.channels[c];
+        const float value = frame[def.fapNumber];
+        double angle = 0.0, glideY = 0.0;
+        if (def.solveFromFeaturePoint) {
+            // Rotation about +x: a point at (dy, dz) from the pivot, i.e. rho (sin b, cos b),
+            // goes to rho sin(b - angle) in y. Choose the angle that moves y by value x unit; past
+            // maxAngleRad (or past the circle's reach) the rest is a vertical glide.
+            const double dy = def.featurePoint.y - def.pivot.y, dz = def.featurePoint.z - def.pivot.z;
+            const double rho = std::sqrt(dy * dy + dz * dz);
+            const double beta = std::atan2(dy, dz);
+            const double wanted = dy + double(value) * def.signedUnitMm;
+            angle = beta - std::asin(std::clamp(wanted / rho, -1.0, 1.0));
+            angle = std::clamp(angle, -double(def.maxAngleRad), double(def.maxAngleRad));
+            glideY = wanted - rho * std::sin(beta - angle);
+            if (std::fabs(glideY) < 1e-9) glideY = 0.0;
+        } else {
+            angle = double(value) * double(kAngleUnitRad);
+        }
+        // D = R - I, computed in double: cos - 1 = -2 sin^2(a/2) keeps small angles accurate.
+        const double s0 = std::sin(angle), h = std::sin(0.5 * angle);
+        const float c1 = static_cast<float>(-2.0 * h * h), s1 = static_cast<float>(s0);
+        gpu::RotationChannel& ch = data.channels[c];
+        // Right-handed rotations by +angle about the axis.
+        if (def.axis == 0) {
+            ch.row0 = {0.f, 0.f, 0.f, 0.f};
+            ch.row1 = {0.f, c1, -s1, 0.f};
+            ch.row2 = {0.f, s1, c1, 0.f};
+        } else if (def.axis == 1) {
+            ch.row0 = {c1, 0.f, s1, 0.f};
+            ch.row1 = {0.f, 0.f, 0.f, 0.f};
+            ch.row2 = {-s1, 0.f, c1, 0.f};
+        } else {
+            ch.row0 = {c1, -s1, 0.f, 0.f};
+            ch.row1 = {s1, c1, 0.f, 0.f};
+            ch.row2 = {0.f, 0.f, 0.f, 0.f};
+        }
+        ch.row1.w = static_cast<float>(glideY);
+        ch.pivot = {def.pivot.x, def.pivot.y, def.pivot.z, angle != 0.0 || glideY != 0.0 ? 1.f : 0.f};
+    }
+    return data;
+}
+
+// The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
+void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
+                     uint32_t end) {
+    for (uint32_t v = begin; v < end; ++v) {
+        float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
+        // Equations (1) and (2): sum of value x (precomputed displacement per unit).
+        for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
+            const gpu::TranslationInfluence& t = rig.translations[k];
+            const float value = frame.fapValue[t.fapIndex];
+            if (value == 0.f) continue;  // most FAPs rest in most frames (the shader skips too)
+            px = px + value * t.dx;
+            py = py + value * t.dy;
+            pz = pz + value * t.dz;
+        }
+        // Weighted rotations about their pivots, plus the glide: p += w ((R - I)(p - c) + t).
+        for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
+            const gpu::RotationInfluence& r = rig.rotations[k];
+            const gpu::RotationChannel& c = frame.channels[r.channel];
+            if (c.pivot.w == 0.f) continue;  // idle channel: R - I = 0
+            const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
+            const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz + c.row0.w;
+            const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz + c.row1.w;
+            const float dz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz + c.row2.w;
+            px = px + r.weight * dx;
+            py = py + r.weight * dy;
+            pz = pz + r.weight * dz;
+        }
+        positions[v] = {px, py, pz};
+    }
+}
+
+void computeFaceNormals(const DeformRig& rig, std::span<const Vec3> positions, std::span<Vec3> faceNormals,
+                        uint32_t begin, uint32_t end) {
+    for (uint32_t t = begin; t < end; ++t) {
+        const Vec3 a = positions[rig.triangles[t * 3]];
+        const Vec3 b = positions[rig.triangles[t * 3 + 1]];
+        const Vec3 c = positions[rig.triangles[t * 3 + 2]];
+        const float e1x = b.x - a.x, e1y = b.y - a.y, e1z = b.z - a.z;
+        const float e2x = c.x - a.x, e2y = c.y - a.y, e2z = c.z - a.z;
+        faceNormals[t] = {e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x};
+    }
+}
+
+void gatherVertexNormals(const DeformRig& rig, std::span<const Vec3> faceNormals, std::span<Vec3> normals,
+                         uint32_t begin, uint32_t end) {
+    for (uint32_t v = begin; v < end; ++v) {
+        const uint32_t k0 = rig.adjacencyOffsets[v], k1 = rig.adjacencyOffsets[v + 1];
+        if (k0 == k1) {
+            normals[v] = {0.f, 0.f, 1.f};
+            continue;
+        }
+        // Start from the first term, not from 0 (x + 0.0 is folded on GPUs).
+        Vec3 first = faceNormals[rig.adjacentTriangles[k0]];
+        float nx = first.x, ny = first.y, nz = first.z;
+        for (uint32_t k = k0 + 1; k < k1; ++k) {
+            const Vec3 f = faceNormals[rig.adjacentTriangles[k]];
+            nx = nx + f.x;
+            ny = ny + f.y;
+            nz = nz + f.z;
+        }
+        const float len2 = nx * nx + ny * ny + nz * nz;
+        if (len2 > 0.f) {
+            const float len = std::sqrt(len2);
+            normals[v] = {nx / len, ny / len, nz / len};
+        } else {
+            normals[v] = {0.f, 0.f, 1.f};
+        }
+    }
+}
+
+namespace {
+
+template <class Fn>
+void parallelRanges(int threads, uint32_t count, Fn&& fn) {
+    if (threads <= 1 || count < 4096) {
+        fn(0u, count);
+        return;
+    }
+    std::vector<std::thread> pool;
+    const uint32_t chunk = (count + uint32_t(threads) - 1) / uint32_t(threads);
+    for (int t = 1; t < threads; ++t) {
+        const uint32_t b = std::min(count, chunk * uint32_t(t));
+        const uint32_t e = std::min(count, b + chunk);
+        pool.emplace_back([&fn, b, e] { fn(b, e); });
+    }
+    fn(0u, std::min(count, chunk));
+    for (auto& th : pool) th.join();
+}
+
+}  // namespace
+
+void computeNormals(const DeformRig& rig, std::span<const Vec3> positions, std::vector<Vec3>& normals,
+                    const DeformOptions& options) {
+    const auto triangleCount = static_cast<uint32_t>(rig.triangles.size() / 3);
+    std::vector<Vec3> faces(triangleCount);
+    normals.resize(rig.vertexCount);
+    const int threads = std::max(1, options.threads);
+    parallelRanges(threads, triangleCount,
+                   [&](uint32_t b, uint32_t e) { computeFaceNormals(rig, positions, faces, b, e); });
+    parallelRanges(threads, rig.vertexCount,
+                   [&](uint32_t b, uint32_t e) { gatherVertexNormals(rig, faces, normals, b, e); });
+}
+
+void deform(const DeformRig& rig, const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals,
+            const DeformOptions& options) {
+    positions.resize(rig.vertexCount);
+    const gpu::FrameData data = makeFrameData(rig, frame);
+    const int threads = std::max(1, options.threads);
+    parallelRanges(threads, rig.vertexCount,
+                   [&](uint32_t b, uint32_t e) { deformPositions(rig, data, positions, b, e); });
+    computeNormals(rig, positions, normals, options);
+}
+
+}  // namespace labbra

@@ -1,0 +1,377 @@
+// glTF 2.0 export: the neutral face as a mesh, the FAPs an animation uses as morph targets, the
+// animation as morph-weight channels at the frame rate (gltf.h).
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+
+#include <tiny_gltf.h>
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+
+#include "labbra/interop/gltf.h"
+#include "labbra/util/files.h"
+#include "util/glm_bridge.h"
+
+namespace labbra {
+
+namespace fs = std::filesystem;
+
+bool GltfExportOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
+    if (output.empty()) return fail("an output .glb is required");
+    if (!output.ends_with(".glb")) return fail(output + ": the glTF export writes binary glTF (.glb)");
+    if (!(fps > 0 && fps <= 1000)) return fail("fps must be in (0, 1000]");
+    return true;
+}
+
+namespace {
+
+// glTF's unit is the metre: the vertices stay in millimetres (bit for bit what the engine
+// deforms) and the node scales them by 0.001.
+constexpr double kMetresPerMm = 0.001;
+
+struct Target {
+    std::string name;
+    int fap = 0;
+    int order = 1;  // 1: weight v / U; 2: (v / U)^2; 4: (v / U)^3; 3: cross term, (v / U)(v2 / U2)
+    float reference = 1.f;
+    int fap2 = 0;
+    float reference2 = 1.f;
+    std::vector<Vec3> position, normal;  // displacement (mm) and normal change
+};
+
+struct Deformed {
+    std::vector<Vec3> positions, normals;
+};
+
+Deformed deformed(const DeformRig& rig, const FapFrame& f) {
+    Deformed d;
+    deform(rig, f, d.positions, d.normals);
+    return d;
+}
+
+// Appends raw bytes to the single buffer, 4-byte aligned, and makes a view of them.
+int addView(tinygltf::Model& m, const void* data, size_t bytes, int target) {
+    auto& buffer = m.buffers[0].data;
+    while (buffer.size() % 4) buffer.push_back(0);
+    tinygltf::BufferView v;
+    v.buffer = 0;
+    v.byteOffset = buffer.size();
+    v.byteLength = bytes;
+    if (target) v.target = target;
+    buffer.insert(buffer.end(), static_cast<const unsigned char*>(data),
+                  static_cast<const unsigned char*>(data) + bytes);
+    m.bufferViews.push_back(v);
+    return static_cast<int>(m.bufferViews.size() - 1);
+}
+
+int addVec3Accessor(tinygltf::Model& m, const std::vector<Vec3>& values, float scale, bool bounds) {
+    std::vector<float> flat(values.size() * 3);
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    for (size_t i = 0; i < values.size(); ++i) {
+        const glm::vec3 v = toGlm(values[i]) * scale;
+        flat[3 * i] = v.x;
+        flat[3 * i + 1] = v.y;
+        flat[3 * i + 2] = v.z;
+        lo = glm::min(lo, v);
+        hi = glm::max(hi, v);
+    }
+    tinygltf::Accessor a;
+    a.bufferView = addView(m, flat.data(), flat.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.count = values.size();
+    a.type = TINYGLTF_TYPE_VEC3;
+    if (bounds) {
+        a.minValues = {lo.x, lo.y, lo.z};
+        a.maxValues = {hi.x, hi.y, hi.z};
+    }
+    m.accessors.push_back(a);
+    return static_cast<int>(m.accessors.size() - 1);
+}
+
+}  // namespace
+
+Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& o) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const fs::path out(o.output);
+    std::error_code ec;
+    const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    if (!fs::is_directory(dir, ec)) return makeError(o.output + ": directory " + dir.string() + " does not exist");
+
+    const Deformed rest = deformed(rig, FapFrame{});
+    const size_t n = rest.positions.size();
+
+    // ---- morph targets: one per translational FAP, two per rotational one ----
+    std::vector<Target> targets;
+    // Each used FAP's reference value and its displacement there, kept for the cross terms below.
+    std::map<int, std::pair<float, Deformed>> single;
+    for (int fap = kFirstLowLevelFap; fap <= kFapCount; ++fap) {
+        float reference = 0.f;
+        for (const FapFrame& f : o.frames) reference = std::max(reference, std::fabs(f[fap]));
+        if (reference == 0.f) continue;
+        const bool twoSided = fapInfo(fap).bidirectional;
+        auto displacement = [&](float value) {
+            FapFrame f;
+            f[fap] = value;
+            Deformed d = deformed(rig, f);
+            for (size_t i = 0; i < n; ++i) {
+                d.positions[i] -= rest.positions[i];
+                d.normals[i] -= rest.normals[i];
+            }
+            return d;
+        };
+        const Deformed& full =
+            single.emplace(fap, std::make_pair(reference, displacement(reference))).first->second.second;
+        const Deformed half = displacement(0.5f * reference);
+        // Linear when the half-way sample lies on the straight line through the rest shape.
+        double curvature = 0;
+        for (size_t i = 0; i < n; ++i)
+            curvature = std::max(curvature, double(glm::length(toGlm(half.positions[i] - 0.5f * full.positions[i]))));
+        Target first{std::string(fapInfo(fap).name), fap, 1, reference, 0, 1.f, {}, {}};
+        if (curvature < 1e-4) {
+            first.position = full.positions;
+            first.normal = full.normals;
+            targets.push_back(std::move(first));
+            continue;
+        }
+        // d(w) ~ a w + b w^2 + c w^3 (w = v / U) through three samples: w = 1, 1/2 and -1 (or 1/4
+        // for a one-sided FAP).
+        const float third = twoSided ? -1.f : 0.25f;
+        const Deformed other = displacement(third * reference);
+        const double ws[3] = {1.0, 0.5, double(third)};
+        double m[3][3], inv[3][3];
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) m[r][c] = std::pow(ws[r], c + 1);
+        const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                           m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                           m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) {
+                // inverse = adjugate / det (cofactor of the transposed position)
+                const int r1 = (c + 1) % 3, r2 = (c + 2) % 3, c1 = (r + 1) % 3, c2 = (r + 2) % 3;
+                inv[r][c] = (m[r1][c1] * m[r2][c2] - m[r1][c2] * m[r2][c1]) / det;
+            }
+        Target second{std::string(fapInfo(fap).name) + "^2", fap, 2, reference, 0, 1.f, {}, {}};
+        Target cubic{std::string(fapInfo(fap).name) + "^3", fap, 4, reference, 0, 1.f, {}, {}};
+        for (Target* t : {&first, &second, &cubic}) {
+            t->position.resize(n);
+            t->normal.resize(n);
+        }
+        const Deformed* samples[3] = {&full, &half, &other};
+        Target* terms[3] = {&first, &second, &cubic};
+        for (size_t i = 0; i < n; ++i)
+            for (int j = 0; j < 3; ++j) {
+                Vec3 p(0.f), q(0.f);
+                for (int s2 = 0; s2 < 3; ++s2) {
+                    p += static_cast<float>(inv[j][s2]) * samples[s2]->positions[i];
+                    q += static_cast<float>(inv[j][s2]) * samples[s2]->normals[i];
+                }
+                terms[j]->position[i] = p;
+                terms[j]->normal[i] = q;
+            }
+        targets.push_back(std::move(first));
+        targets.push_back(std::move(second));
+        targets.push_back(std::move(cubic));
+    }
+    // Cross terms: a rotation moves what the other FAPs displaced (the jaw carries the lower lip's
+    // own motion, the head everything), which no sum of single-FAP targets reproduces. Where the
+    // bilinear term of a pair exceeds kCrossMm it becomes a target of its own, weight w1 w2.
+    constexpr double kCrossMm = 0.1;
+    constexpr size_t kMaxCrossTargets = 48;
+    {
+        std::vector<int> nonlinear, all;
+        for (const Target& t : targets) {
+            if (t.order == 2) nonlinear.push_back(t.fap);  // one entry per nonlinear FAP
+            if (t.order == 1) all.push_back(t.fap);
+        }
+        std::vector<std::pair<double, Target>> cross;
+        for (int r : nonlinear)
+            for (int k : all) {
+                if (k == r || (std::find(nonlinear.begin(), nonlinear.end(), k) != nonlinear.end() && k < r)) continue;
+                const auto& [ur, dr] = single.at(r);
+                const auto& [uk, dk] = single.at(k);
+                FapFrame both;
+                both[r] = ur;
+                both[k] = uk;
+                const Deformed db = deformed(rig, both);
+                Target t{std::string(fapInfo(r).name) + "*" + std::string(fapInfo(k).name), r, 3, ur, k, uk, {}, {}};
+                t.position.resize(n);
+                t.normal.resize(n);
+                double largest = 0;
+                for (size_t i = 0; i < n; ++i) {
+                    // both - rest - (single r displacement) - (single k displacement)
+                    t.position[i] = db.positions[i] - rest.positions[i] - dr.positions[i] - dk.positions[i];
+                    t.normal[i] = db.normals[i] - rest.normals[i] - dr.normals[i] - dk.normals[i];
+                    largest = std::max(largest, double(glm::length(toGlm(t.position[i]))));
+                }
+                if (largest > kCrossMm) cross.emplace_back(largest, std::move(t));
+            }
+        std::sort(cross.begin(), cross.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+        for (size_t c = 0; c < std::min(cross.size(), kMaxCrossTargets); ++c)
+            targets.push_back(std::move(cross[c].second));
+    }
+    auto weightsOf = [&](const FapFrame& f) {
+        std::vector<float> w(targets.size());
+        for (size_t k = 0; k < targets.size(); ++k) {
+            const double x = f[targets[k].fap] / targets[k].reference;
+            const int order = targets[k].order;
+            w[k] = static_cast<float>(order == 1   ? x
+                                      : order == 2 ? x * x
+                                      : order == 4 ? x * x * x
+                                                   : x * (f[targets[k].fap2] / targets[k].reference2));
+        }
+        return w;
+    };
+
+    // ---- how well the morph animation reproduces the engine (every frame up to 1000, else a
+    // regular sample of 1000) ----
+    GltfExportSummary summary;
+    const size_t stride = std::max<size_t>(1, o.frames.size() / 1000);
+    for (size_t fi = 0; fi < o.frames.size(); fi += stride) {
+        const Deformed engine = deformed(rig, o.frames[fi]);
+        const std::vector<float> w = weightsOf(o.frames[fi]);
+        for (size_t i = 0; i < n; ++i) {
+            Vec3 p = rest.positions[i];
+            for (size_t k = 0; k < targets.size(); ++k)
+                if (w[k] != 0.f) p += w[k] * targets[k].position[i];
+            summary.maxErrorMm = std::max(summary.maxErrorMm, double(glm::length(toGlm(p - engine.positions[i]))));
+        }
+    }
+
+    // ---- the model ----
+    tinygltf::Model m;
+    m.asset.version = "2.0";
+    m.asset.generator = "labbra (MPEG-4 talking head)";
+    m.buffers.resize(1);
+    tinygltf::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    prim.attributes["POSITION"] = addVec3Accessor(m, rest.positions, 1.f, true);
+    prim.attributes["NORMAL"] = addVec3Accessor(m, rest.normals, 1.f, false);
+    // COLOR_0: linear albedo, alpha = the specular weight (ignored by viewers: the material is
+    // opaque); _DETAILS: the per-fragment detail field of face.h (hairline, brows, nostrils).
+    auto addVec4 = [&](const std::vector<Vec4>& values, Vec4 fallback) {
+        std::vector<Vec4> v(n, fallback);
+        for (size_t i = 0; i < std::min(n, values.size()); ++i) v[i] = values[i];
+        tinygltf::Accessor a;
+        a.bufferView = addView(m, v.data(), v.size() * sizeof(Vec4), TINYGLTF_TARGET_ARRAY_BUFFER);
+        a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+        a.count = v.size();
+        a.type = TINYGLTF_TYPE_VEC4;
+        m.accessors.push_back(a);
+        return static_cast<int>(m.accessors.size() - 1);
+    };
+    prim.attributes["COLOR_0"] = addVec4(face.mesh.colors, Vec4(0.8f, 0.6f, 0.5f, 0.3f));
+    prim.attributes["_DETAILS"] = addVec4(face.mesh.details, Vec4(-100.f, 0.f, 10.f, 0.f));
+    {
+        tinygltf::Accessor a;
+        a.bufferView = addView(m, face.mesh.indices.data(), face.mesh.indices.size() * sizeof(uint32_t),
+                               TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+        a.count = face.mesh.indices.size();
+        a.type = TINYGLTF_TYPE_SCALAR;
+        m.accessors.push_back(a);
+        prim.indices = static_cast<int>(m.accessors.size() - 1);
+    }
+    std::vector<tinygltf::Value> names;
+    for (const Target& t : targets) {
+        std::map<std::string, int> attributes;
+        attributes["POSITION"] = addVec3Accessor(m, t.position, 1.f, true);
+        attributes["NORMAL"] = addVec3Accessor(m, t.normal, 1.f, false);
+        prim.targets.push_back(attributes);
+        names.emplace_back(t.name);
+        summary.targetNames.push_back(t.name);
+    }
+    tinygltf::Material material;
+    material.name = "skin";
+    material.pbrMetallicRoughness.baseColorFactor = {1.0, 1.0, 1.0, 1.0};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    material.pbrMetallicRoughness.roughnessFactor = 0.55;
+    m.materials.push_back(material);
+    prim.material = 0;
+    tinygltf::Mesh mesh;
+    mesh.name = o.name;
+    mesh.primitives.push_back(prim);
+    mesh.weights.assign(targets.size(), 0.0);
+    if (!names.empty()) {
+        tinygltf::Value::Object extras;
+        extras["targetNames"] = tinygltf::Value(names);  // the names Blender and three.js show
+        mesh.extras = tinygltf::Value(extras);
+    }
+    m.meshes.push_back(mesh);
+    tinygltf::Node node;
+    node.name = o.name;
+    node.mesh = 0;
+    node.scale = {kMetresPerMm, kMetresPerMm, kMetresPerMm};
+    m.nodes.push_back(node);
+    tinygltf::Scene scene;
+    scene.nodes = {0};
+    m.scenes.push_back(scene);
+    m.defaultScene = 0;
+
+    if (!o.frames.empty() && !targets.empty()) {
+        std::vector<float> times(o.frames.size());
+        std::vector<float> weights;
+        weights.reserve(o.frames.size() * targets.size());
+        for (size_t f = 0; f < o.frames.size(); ++f) {
+            times[f] = static_cast<float>(double(f) / o.fps);
+            const std::vector<float> w = weightsOf(o.frames[f]);
+            weights.insert(weights.end(), w.begin(), w.end());
+        }
+        tinygltf::Accessor in;
+        in.bufferView = addView(m, times.data(), times.size() * sizeof(float), 0);
+        in.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+        in.count = times.size();
+        in.type = TINYGLTF_TYPE_SCALAR;
+        in.minValues = {times.front()};
+        in.maxValues = {times.back()};
+        m.accessors.push_back(in);
+        tinygltf::Accessor outW;
+        outW.bufferView = addView(m, weights.data(), weights.size() * sizeof(float), 0);
+        outW.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+        outW.count = weights.size();
+        outW.type = TINYGLTF_TYPE_SCALAR;
+        m.accessors.push_back(outW);
+        tinygltf::AnimationSampler sampler;
+        sampler.input = static_cast<int>(m.accessors.size() - 2);
+        sampler.output = static_cast<int>(m.accessors.size() - 1);
+        sampler.interpolation = "LINEAR";
+        tinygltf::AnimationChannel channel;
+        channel.sampler = 0;
+        channel.target_node = 0;
+        channel.target_path = "weights";
+        tinygltf::Animation animation;
+        animation.name = "speech";
+        animation.samplers.push_back(sampler);
+        animation.channels.push_back(channel);
+        m.animations.push_back(animation);
+    }
+
+    // ---- written atomically ----
+    const fs::path tmp = dir / ("." + out.filename().string() + ".tmp.glb");
+    tinygltf::TinyGLTF writer;
+    if (!writer.WriteGltfSceneToFile(&m, tmp.string(), true, true, false, true)) {
+        fs::remove(tmp, ec);
+        return makeError(o.output + ": cannot write the glTF file");
+    }
+    fs::rename(tmp, out, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        return makeError(o.output + ": cannot move the finished file into place");
+    }
+    if (!o.descriptionOutput.empty())
+        if (auto st = writeFileAtomically(o.descriptionOutput, writeFaceDescription(face.description)); !st)
+            return st.error();
+    summary.morphTargets = static_cast<int>(targets.size());
+    summary.frames = static_cast<int>(o.frames.size());
+    summary.vertices = static_cast<int>(n);
+    summary.bytes = static_cast<size_t>(fs::file_size(out, ec));
+    return summary;
+}
+
+}  // namespace labbra

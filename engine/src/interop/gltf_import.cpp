@@ -1,0 +1,555 @@
+// glTF faces in (gltf.h): the mesh from a .glb/.gltf, the description and zones from JSON.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include <tiny_gltf.h>
+#include <cstdio>
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "labbra/face/head.h"
+#include "labbra/interop/gltf.h"
+#include "labbra/util/files.h"
+#include "util/glm_bridge.h"
+
+namespace labbra {
+
+bool GltfFaceOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
+    if (gltfPath.empty()) return fail("a glTF file is required");
+    if (descriptionPath.empty()) return fail(gltfPath + ": a face description (feature points, regions) is required");
+    if (maxVertices < 3) return fail("maxVertices must be at least 3");
+    return true;
+}
+
+namespace {
+
+// Reads accessor `index` as floats (components per element), honouring byte strides and the
+// normalised integer encodings glTF allows for colours.
+Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int components, const std::string& what) {
+    if (index < 0 || size_t(index) >= m.accessors.size()) return makeError(what + ": no such accessor");
+    const tinygltf::Accessor& a = m.accessors[size_t(index)];
+    const int have = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+    if (have != components && !(components == 4 && have == 3))
+        return makeError(what + ": expected " + std::to_string(components) + " components");
+    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size())
+        return makeError(what + ": accessor without a buffer view");
+    const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+    if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) return makeError(what + ": buffer view without a buffer");
+    const auto& data = m.buffers[size_t(v.buffer)].data;
+    const int componentBytes = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
+    if (componentBytes <= 0) return makeError(what + ": unknown component type");
+    const size_t stride = v.byteStride ? v.byteStride : size_t(componentBytes * have);
+    const size_t begin = v.byteOffset + a.byteOffset;
+    if (a.count > 0 && (begin + (a.count - 1) * stride + size_t(componentBytes * have) > data.size() ||
+                        begin + (a.count - 1) * stride + size_t(componentBytes * have) > v.byteOffset + v.byteLength))
+        return makeError(what + ": accessor runs past its buffer");
+    std::vector<float> out(a.count * size_t(components), 1.f);
+    for (size_t i = 0; i < a.count; ++i)
+        for (int c = 0; c < have; ++c) {
+            const unsigned char* p = data.data() + begin + i * stride + size_t(c * componentBytes);
+            float x = 0;
+            switch (a.componentType) {
+                case TINYGLTF_COMPONENT_TYPE_FLOAT: std::memcpy(&x, p, 4); break;
+                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: x = float(*p) / 255.f; break;
+                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+                    uint16_t u;
+                    std::memcpy(&u, p, 2);
+                    x = float(u) / 65535.f;
+                    break;
+                }
+                default: return makeError(what + ": unsupported component type " + std::to_string(a.componentType));
+            }
+            if (!std::isfinite(x))
+                return makeError(what + ": element " + std::to_string(i) + " is not a finite number");
+            out[i * size_t(components) + size_t(c)] = x;
+        }
+    return out;
+}
+
+Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, size_t vertexCount,
+                                          const std::string& what) {
+    if (index < 0 || size_t(index) >= m.accessors.size()) return makeError(what + ": the mesh has no triangle indices");
+    const tinygltf::Accessor& a = m.accessors[size_t(index)];
+    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size())
+        return makeError(what + ": index accessor without a buffer view");
+    const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
+    if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) return makeError(what + ": buffer view without a buffer");
+    const auto& data = m.buffers[size_t(v.buffer)].data;
+    const int bytes = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
+    if (bytes != 1 && bytes != 2 && bytes != 4) return makeError(what + ": indices must be unsigned integers");
+    const size_t stride = v.byteStride ? v.byteStride : size_t(bytes);
+    const size_t begin = v.byteOffset + a.byteOffset;
+    if (a.count > 0 && begin + (a.count - 1) * stride + size_t(bytes) > data.size())
+        return makeError(what + ": indices run past their buffer");
+    if (a.count % 3 != 0) return makeError(what + ": the index count is not a multiple of 3");
+    std::vector<uint32_t> out(a.count);
+    for (size_t i = 0; i < a.count; ++i) {
+        const unsigned char* p = data.data() + begin + i * stride;
+        uint32_t x = 0;
+        if (bytes == 1)
+            x = *p;
+        else if (bytes == 2) {
+            uint16_t u;
+            std::memcpy(&u, p, 2);
+            x = u;
+        } else
+            std::memcpy(&x, p, 4);
+        if (x >= vertexCount)
+            return makeError(what + ": triangle " + std::to_string(i / 3) + " uses vertex " + std::to_string(x) +
+                             ", but the mesh has " + std::to_string(vertexCount));
+        out[i] = x;
+    }
+    return out;
+}
+
+// ---- deriving a face description from feature points only ----
+
+// A 3-D thin-plate spline (kernel |r|, plus an affine part) through point pairs src -> dst.
+class ThinPlate {
+public:
+    static Result<ThinPlate> fit(const std::vector<glm::dvec3>& src, const std::vector<glm::dvec3>& dst) {
+        const size_t n = src.size();
+        if (n < 4) return makeError("at least 4 feature points are needed to place the face");
+        const size_t m = n + 4;
+        std::vector<double> a(m * m, 0.0), b(m * 3, 0.0);
+        double meanK = 0;
+        for (size_t i = 0; i < n; ++i)
+            for (size_t j = 0; j < n; ++j) {
+                a[i * m + j] = glm::length(src[i] - src[j]);
+                meanK += a[i * m + j];
+            }
+        meanK /= double(n * n);
+        for (size_t i = 0; i < n; ++i) {
+            a[i * m + i] += 1e-6 * meanK;  // a whisper of smoothing keeps coincident points solvable
+            const double p[4] = {1.0, src[i].x, src[i].y, src[i].z};
+            for (size_t k = 0; k < 4; ++k) {
+                a[i * m + n + k] = p[k];
+                a[(n + k) * m + i] = p[k];
+            }
+            for (int c = 0; c < 3; ++c) b[i * 3 + size_t(c)] = dst[i][c];
+        }
+        // Gaussian elimination with partial pivoting, three right-hand sides.
+        for (size_t c = 0; c < m; ++c) {
+            size_t piv = c;
+            for (size_t r = c + 1; r < m; ++r)
+                if (std::fabs(a[r * m + c]) > std::fabs(a[piv * m + c])) piv = r;
+            if (std::fabs(a[piv * m + c]) < 1e-12)
+                return makeError("the feature points are degenerate (all on a plane or a line?)");
+            if (piv != c) {
+                for (size_t k = 0; k < m; ++k) std::swap(a[c * m + k], a[piv * m + k]);
+                for (size_t k = 0; k < 3; ++k) std::swap(b[c * 3 + k], b[piv * 3 + k]);
+            }
+            for (size_t r = c + 1; r < m; ++r) {
+                const double f = a[r * m + c] / a[c * m + c];
+                if (f == 0.0) continue;
+                for (size_t k = c; k < m; ++k) a[r * m + k] -= f * a[c * m + k];
+                for (size_t k = 0; k < 3; ++k) b[r * 3 + k] -= f * b[c * 3 + k];
+            }
+        }
+        for (size_t c = m; c-- > 0;) {
+            for (size_t k = c + 1; k < m; ++k)
+                for (size_t q = 0; q < 3; ++q) b[c * 3 + q] -= a[c * m + k] * b[k * 3 + q];
+            for (size_t q = 0; q < 3; ++q) b[c * 3 + q] /= a[c * m + c];
+        }
+        ThinPlate t;
+        t.src_ = src;
+        t.coefficients_ = std::move(b);
+        return t;
+    }
+    glm::dvec3 operator()(const glm::dvec3& x) const {
+        const size_t n = src_.size();
+        glm::dvec3 out(0.0);
+        for (size_t i = 0; i < n; ++i) {
+            const double k = glm::length(x - src_[i]);
+            out += k * glm::dvec3(coefficients_[i * 3], coefficients_[i * 3 + 1], coefficients_[i * 3 + 2]);
+        }
+        const double p[4] = {1.0, x.x, x.y, x.z};
+        for (size_t k = 0; k < 4; ++k)
+            out += p[k] * glm::dvec3(coefficients_[(n + k) * 3], coefficients_[(n + k) * 3 + 1],
+                                     coefficients_[(n + k) * 3 + 2]);
+        return out;
+    }
+
+private:
+    std::vector<glm::dvec3> src_;
+    std::vector<double> coefficients_;
+};
+
+// Nearest vertex by a uniform grid (cells of `cellMm`), searched in growing shells.
+class NearestVertex {
+public:
+    NearestVertex(const std::vector<Vec3>& points, float cellMm) : points_(points), cell_(cellMm) {
+        lo_ = glm::vec3(1e30f);
+        glm::vec3 hi(-1e30f);
+        for (const Vec3& point : points) {
+            const glm::vec3 p = toGlm(point);
+            lo_ = glm::min(lo_, p);
+            hi = glm::max(hi, p);
+        }
+        dims_ = glm::ivec3(glm::floor((hi - lo_) / cell_)) + 1;
+        cells_.resize(size_t(dims_.x) * size_t(dims_.y) * size_t(dims_.z));
+        for (size_t i = 0; i < points.size(); ++i) cells_[index(cellOf(toGlm(points[i])))].push_back(uint32_t(i));
+    }
+    uint32_t operator()(const glm::vec3& q) const {
+        const glm::ivec3 c = glm::clamp(cellOf(q), glm::ivec3(0), dims_ - 1);
+        float best = 1e30f;
+        uint32_t bestIndex = 0;
+        const int maxShell = std::max(dims_.x, std::max(dims_.y, dims_.z));
+        for (int r = 0; r <= maxShell; ++r) {
+            for (int x = c.x - r; x <= c.x + r; ++x)
+                for (int y = c.y - r; y <= c.y + r; ++y)
+                    for (int z = c.z - r; z <= c.z + r; ++z) {
+                        if (std::max(std::abs(x - c.x), std::max(std::abs(y - c.y), std::abs(z - c.z))) != r) continue;
+                        if (x < 0 || y < 0 || z < 0 || x >= dims_.x || y >= dims_.y || z >= dims_.z) continue;
+                        for (uint32_t i : cells_[index({x, y, z})]) {
+                            const glm::vec3 d = toGlm(points_[i]) - q;
+                            const float d2 = glm::dot(d, d);
+                            if (d2 < best || (d2 == best && i < bestIndex)) {
+                                best = d2;
+                                bestIndex = i;
+                            }
+                        }
+                    }
+            // Done once the shell searched is farther than the best found.
+            if (best < 1e30f && std::sqrt(best) < float(r) * cell_) break;
+        }
+        return bestIndex;
+    }
+
+private:
+    glm::ivec3 cellOf(const glm::vec3& p) const { return glm::ivec3(glm::floor((p - lo_) / cell_)); }
+    size_t index(const glm::ivec3& c) const {
+        return (size_t(c.z) * size_t(dims_.y) + size_t(c.y)) * size_t(dims_.x) + size_t(c.x);
+    }
+    const std::vector<Vec3>& points_;
+    float cell_;
+    glm::vec3 lo_;
+    glm::ivec3 dims_;
+    std::vector<std::vector<uint32_t>> cells_;
+};
+
+void scaleZones(ZoneSet& zones, float s) {
+    auto scaleZone = [&](Zone& z) {
+        z.offsetMm *= s;
+        z.radiiMm *= s;
+        if (z.blendMm > 0) z.blendMm *= s;
+    };
+    zones.blendDistanceMm *= s;
+    for (auto& rig : zones.faps) {
+        if (!rig) continue;
+        for (Zone& z : rig->zones) scaleZone(z);
+        for (Bulge& b : rig->bulges) {
+            scaleZone(b.zone);
+            b.borderPointOffsetMm *= s;
+            b.widthMm *= s;
+        }
+    }
+}
+
+// Feature points only: {"format", "version", "feature_points": {"G.I": index | [x, y, z]}}.
+Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view text, const std::string& source,
+                                          const Face& reference, std::vector<std::string>& derived) {
+    auto parsed = nlohmann::json::parse(text, nullptr, false);
+    if (parsed.is_discarded() || !parsed.is_object()) return makeError(source + ": not a JSON object");
+    if (!parsed.contains("feature_points") || !parsed["feature_points"].is_object())
+        return makeError(source + ": feature_points: expected an object of G.I: vertex index or [x, y, z]");
+    for (auto it = parsed.begin(); it != parsed.end(); ++it)
+        if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "parts" &&
+            it.key() != "comment")
+            return makeError(source + ": " + it.key() + ": not expected in a feature-points-only description");
+    FaceDescription d;
+    const NearestVertex nearestUser(mesh.positions, 4.f);
+    std::vector<glm::dvec3> userPoints, referencePoints;
+    int snapped = 0;
+    for (auto it = parsed["feature_points"].begin(); it != parsed["feature_points"].end(); ++it) {
+        const std::string p = "feature_points." + it.key();
+        auto id = FeaturePointId::parse(it.key());
+        if (!id) return makeError(source + ": " + p + ": not an MPEG-4 feature point name (expected G.I, e.g. 2.1)");
+        int32_t vertex = -1;
+        if (it.value().is_number_integer()) {
+            const int64_t v = it.value().get<int64_t>();
+            if (v < 0 || size_t(v) >= mesh.vertexCount())
+                return makeError(source + ": " + p + ": vertex " + std::to_string(v) +
+                                 " is out of range (the mesh has " + std::to_string(mesh.vertexCount()) + ")");
+            vertex = int32_t(v);
+        } else if (it.value().is_array() && it.value().size() == 3 && it.value()[0].is_number() &&
+                   it.value()[1].is_number() && it.value()[2].is_number()) {
+            const glm::vec3 q(it.value()[0].get<float>(), it.value()[1].get<float>(), it.value()[2].get<float>());
+            if (!(std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z)))
+                return makeError(source + ": " + p + ": not finite");
+            vertex = int32_t(nearestUser(q));
+            ++snapped;
+        } else {
+            return makeError(source + ": " + p + ": expected a vertex index or [x, y, z] in millimetres");
+        }
+        d.featurePointVertex[id->denseIndex()] = vertex;
+        if (reference.hasFeaturePoint(*id)) {
+            userPoints.push_back(glm::dvec3(toGlm(mesh.positions[size_t(vertex)])));
+            referencePoints.push_back(glm::dvec3(toGlm(reference.featurePoint(*id))));
+        }
+    }
+    auto toReference = ThinPlate::fit(userPoints, referencePoints);
+    if (!toReference) return makeError(source + ": " + toReference.error().message);
+    auto fromReference = ThinPlate::fit(referencePoints, userPoints);
+    if (!fromReference) return makeError(source + ": " + fromReference.error().message);
+    // Regions: each vertex takes the region of the default head's vertex nearest to its warped
+    // position.
+    const NearestVertex nearestReference(reference.mesh.positions, 4.f);
+    d.regionNames = reference.description.regionNames;
+    d.vertexRegion.resize(mesh.vertexCount());
+    for (size_t v = 0; v < mesh.vertexCount(); ++v) {
+        const glm::vec3 q((*toReference)(glm::dvec3(toGlm(mesh.positions[v]))));
+        d.vertexRegion[v] = reference.description.vertexRegion[nearestReference(q)];
+    }
+    // Part labels the description gives ("parts": {"upper_teeth": [vertex, ...], ...}) override
+    // the warp for their vertices.
+    if (parsed.contains("parts")) {
+        const auto& parts = parsed["parts"];
+        if (!parts.is_object()) return makeError(source + ": parts: expected an object of region name: [vertex, ...]");
+        size_t labelled = 0;
+        for (auto it = parts.begin(); it != parts.end(); ++it) {
+            const std::string p = "parts." + it.key();
+            const int region = reference.description.findRegion(it.key());
+            if (region < 0) {
+                std::string names;
+                for (const auto& r : reference.description.regionNames) names += (names.empty() ? "" : ", ") + r;
+                return makeError(source + ": " + p + ": unknown region (one of: " + names + ")");
+            }
+            if (!it.value().is_array()) return makeError(source + ": " + p + ": expected an array of vertex indices");
+            for (const auto& v : it.value()) {
+                if (!v.is_number_integer() || v.get<int64_t>() < 0 || size_t(v.get<int64_t>()) >= mesh.vertexCount())
+                    return makeError(source + ": " + p + ": " + v.dump() + " is not a vertex of the mesh");
+                d.vertexRegion[size_t(v.get<int64_t>())] = uint16_t(region);
+                ++labelled;
+            }
+        }
+        derived.push_back(std::to_string(labelled) + " vertices labelled by the description's parts");
+    }
+    for (const auto& [name, pivot] : reference.description.pivots)
+        d.pivots[name] = toVec3(glm::vec3((*fromReference)(glm::dvec3(toGlm(pivot)))));
+    // Feature points the description leaves out are placed by the warp (the default head's, carried
+    // over and snapped to the nearest vertex of the same region), so no FAP loses its point.
+    std::vector<std::string> placed;
+    for (const FeaturePointInfo& info : featurePointTable()) {
+        const size_t k = info.id.denseIndex();
+        if (d.featurePointVertex[k] >= 0 || !reference.hasFeaturePoint(info.id)) continue;
+        const glm::vec3 q((*fromReference)(glm::dvec3(toGlm(reference.featurePoint(info.id)))));
+        const uint16_t region = reference.description.vertexRegion[size_t(reference.description.featurePointVertex[k])];
+        float best = 1e30f;
+        int32_t bestVertex = -1;
+        for (size_t v = 0; v < mesh.vertexCount(); ++v) {
+            if (d.vertexRegion[v] != region) continue;
+            const glm::vec3 e = toGlm(mesh.positions[v]) - q;
+            if (glm::dot(e, e) < best) {
+                best = glm::dot(e, e);
+                bestVertex = int32_t(v);
+            }
+        }
+        if (bestVertex < 0) bestVertex = int32_t(nearestUser(q));
+        d.featurePointVertex[k] = bestVertex;
+        placed.push_back(info.id.toString());
+    }
+    if (!placed.empty()) {
+        std::string list;
+        for (size_t i = 0; i < placed.size(); ++i) list += (i ? " " : "") + placed[i];
+        derived.push_back(std::to_string(placed.size()) +
+                          " feature points placed by the warp (not in the description): " + list);
+    }
+    if (snapped > 0)
+        derived.push_back(std::to_string(snapped) + " feature points snapped from positions to their nearest vertices");
+    derived.push_back("regions of all " + std::to_string(mesh.vertexCount()) +
+                      " vertices from the default head, through a thin-plate warp on " +
+                      std::to_string(userPoints.size()) + " feature points");
+    derived.push_back(std::to_string(d.pivots.size()) +
+                      " pivots (eyeballs, jaw hinge, head, tongue root) warped from the default head");
+    return d;
+}
+
+Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices) {
+    // The face: the first node that holds a mesh.
+    const tinygltf::Node* node = nullptr;
+    for (const tinygltf::Node& n : m.nodes)
+        if (n.mesh >= 0) {
+            node = &n;
+            break;
+        }
+    if (!node || size_t(node->mesh) >= m.meshes.size() || m.meshes[size_t(node->mesh)].primitives.empty())
+        return makeError(path + ": no mesh");
+    if (!node->matrix.empty() || !node->rotation.empty() || !node->translation.empty())
+        return makeError(path +
+                         ": the face node has a rotation, translation or matrix; only a uniform scale is supported "
+                         "(apply the transform to the mesh)");
+    double scale = 1.0;
+    if (!node->scale.empty()) {
+        if (node->scale.size() != 3 || node->scale[0] != node->scale[1] || node->scale[1] != node->scale[2] ||
+            !(node->scale[0] > 0) || !std::isfinite(node->scale[0]))
+            return makeError(path + ": the face node's scale must be uniform and positive");
+        scale = node->scale[0];
+    }
+    const double mmPerUnit = scale * 1000.0;  // glTF metres; exactly 1 for labbra's mm under 0.001
+    const tinygltf::Primitive& prim = m.meshes[size_t(node->mesh)].primitives[0];
+    if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
+        return makeError(path + ": the mesh is not made of triangles");
+    auto pos = prim.attributes.find("POSITION");
+    if (pos == prim.attributes.end()) return makeError(path + ": the mesh has no POSITION");
+    if (pos->second >= 0 && size_t(pos->second) < m.accessors.size() &&
+        m.accessors[size_t(pos->second)].count > maxVertices)
+        return makeError(path + ": " + std::to_string(m.accessors[size_t(pos->second)].count) +
+                         " vertices is more than the limit of " + std::to_string(maxVertices));
+    auto positions = readFloats(m, pos->second, 3, path + ": POSITION");
+    if (!positions) return positions.error();
+    const size_t n = positions->size() / 3;
+    if (n < 3) return makeError(path + ": the mesh has fewer than 3 vertices");
+    FaceMesh mesh;
+    mesh.positions.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        const glm::dvec3 p =
+            glm::dvec3((*positions)[3 * i], (*positions)[3 * i + 1], (*positions)[3 * i + 2]) * mmPerUnit;
+        if (!(std::fabs(p.x) < 1e6 && std::fabs(p.y) < 1e6 && std::fabs(p.z) < 1e6))
+            return makeError(path + ": vertex " + std::to_string(i) + " is more than a kilometre away");
+        mesh.positions[i] = toVec3(glm::vec3(p));
+    }
+    auto indices = readIndices(m, prim.indices, n, path);
+    if (!indices) return indices.error();
+    mesh.indices = std::move(indices.value());
+    if (mesh.indices.empty()) return makeError(path + ": the mesh has no triangles");
+    for (size_t t = 0; t < mesh.indices.size() / 3; ++t) {
+        const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
+        const glm::vec3 e1 = toGlm(mesh.positions[b] - mesh.positions[a]),
+                        e2 = toGlm(mesh.positions[c] - mesh.positions[a]);
+        if (a == b || b == c || a == c || glm::length(glm::cross(e1, e2)) < 1e-9f)
+            return makeError(path + ": triangle " + std::to_string(t) + " is degenerate (vertices " +
+                             std::to_string(a) + ", " + std::to_string(b) + ", " + std::to_string(c) + ")");
+    }
+    // Non-manifold edges (shared by more than two triangles) break the deformer's geodesic region
+    // blending and the normals: refused, naming one.
+    {
+        std::vector<uint64_t> edges;
+        edges.reserve(mesh.indices.size());
+        for (size_t t = 0; t < mesh.indices.size() / 3; ++t)
+            for (int k = 0; k < 3; ++k) {
+                uint64_t a = mesh.indices[3 * t + size_t(k)], b = mesh.indices[3 * t + size_t((k + 1) % 3)];
+                if (a > b) std::swap(a, b);
+                edges.push_back(a << 32 | b);
+            }
+        std::sort(edges.begin(), edges.end());
+        for (size_t i = 0; i + 2 < edges.size(); ++i)
+            if (edges[i] == edges[i + 2]) {
+                size_t count = 3;
+                while (i + count < edges.size() && edges[i + count] == edges[i]) ++count;
+                return makeError(path + ": the mesh is not manifold: the edge between vertices " +
+                                 std::to_string(edges[i] >> 32) + " and " + std::to_string(edges[i] & 0xFFFFFFFFu) +
+                                 " is shared by " + std::to_string(count) + " triangles");
+            }
+    }
+    auto vec4s = [&](const char* name, Vec4 fallback) -> Result<std::vector<Vec4>> {
+        std::vector<Vec4> out(n, fallback);
+        auto at = prim.attributes.find(name);
+        if (at == prim.attributes.end()) return out;
+        auto f = readFloats(m, at->second, 4, path + ": " + name);
+        if (!f) return f.error();
+        if (f->size() != 4 * n) return makeError(path + ": " + name + " has a different count than POSITION");
+        for (size_t i = 0; i < n; ++i) out[i] = Vec4((*f)[4 * i], (*f)[4 * i + 1], (*f)[4 * i + 2], (*f)[4 * i + 3]);
+        return out;
+    };
+    auto colors = vec4s("COLOR_0", Vec4(0.8f, 0.6f, 0.5f, 0.3f));
+    if (!colors) return colors.error();
+    mesh.colors = std::move(colors.value());
+    auto details = vec4s("_DETAILS", Vec4(-100.f, 0.f, 10.f, 0.f));  // no hair, brows or nostrils
+    if (!details) return details.error();
+    mesh.details = std::move(details.value());
+    return mesh;
+}
+
+}  // namespace
+
+Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices) {
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    const std::string source(sourceName);
+    if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
+                                     static_cast<unsigned int>(bytes.size()), ""))
+        return makeError(source + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
+    return parseGltfMesh(m, source, maxVertices);
+}
+
+Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const std::string& path = o.gltfPath;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) return makeError(path + ": no such file");
+    tinygltf::Model m;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    const bool binary = path.ends_with(".glb");
+    const bool loaded =
+        binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
+    if (!loaded)
+        return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
+    auto mesh = parseGltfMesh(m, path, o.maxVertices);
+    if (!mesh) return mesh.error();
+    Face face;
+    face.name = std::filesystem::path(path).stem().string();
+    face.mesh = std::move(mesh.value());
+    const size_t n = face.mesh.vertexCount();
+    auto description = readFile(o.descriptionPath);
+    if (!description) return description.error();
+    std::vector<std::string> derived;
+    std::optional<Face> reference;  // the default head, when the description is feature points only
+    const auto probe = nlohmann::json::parse(*description, nullptr, false);
+    if (probe.is_object() && !probe.contains("regions") && !probe.contains("vertex_regions_rle")) {
+        auto head = makeDefaultHead();
+        if (!head) return head.error();
+        reference = std::move(head.value());
+        auto d = deriveDescription(face.mesh, *description, o.descriptionPath, *reference, derived);
+        if (!d) return d.error();
+        face.description = std::move(d.value());
+    } else {
+        auto parsed = parseFaceDescription(*description, o.descriptionPath, n);
+        if (!parsed) return parsed.error();
+        face.description = std::move(parsed.value());
+    }
+    auto fapu = measureFapu(face.mesh, face.description);
+    if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);
+    face.fapu = fapu.value();
+    std::string zonesText;
+    std::string zonesName = "engine/data/default_head/zones.json";
+    if (!o.zonesPath.empty()) {
+        auto z = readFile(o.zonesPath);
+        if (!z) return z.error();
+        zonesText = std::move(z.value());
+        zonesName = o.zonesPath;
+    } else {
+        zonesText = std::string(defaultZonesJson());
+    }
+    auto zones = parseZoneSet(zonesText, zonesName, face.description);
+    if (!zones) return zones.error();
+    face.zones = std::move(zones.value());
+    if (reference && o.zonesPath.empty()) {
+        // The default zones are in the default head's millimetres: scale them to this face.
+        const float s = (face.fapu.esMm / reference->fapu.esMm + face.fapu.mnsMm / reference->fapu.mnsMm +
+                         face.fapu.mwMm / reference->fapu.mwMm + face.fapu.ensMm / reference->fapu.ensMm) /
+                        4.f;
+        scaleZones(face.zones, s);
+        char line[128];
+        std::snprintf(line, sizeof line, "the default head's zones, scaled by %.3f (the mean ratio of the FAPUs)",
+                      double(s));
+        derived.push_back(line);
+    }
+    if (summary) summary->derived = derived;
+    if (auto st = validateFace(face); !st) return makeError(path + ": " + st.error().message);
+    return face;
+}
+
+}  // namespace labbra

@@ -1,0 +1,334 @@
+// The Festival client. Festival runs in --pipe mode on a socket pair (a dead Festival gives an
+// error, not SIGPIPE); every request ends with a marker line that Festival flushes, so the client
+// reads exactly one reply per request and never blocks beyond its timeout.
+#include "labbra/speech/festival.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace labbra {
+
+namespace fs = std::filesystem;
+
+bool FestivalOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
+    if (voice != "pc" && voice != "lp") return fail("voice must be 'pc' (male) or 'lp' (female), not '" + voice + "'");
+    if (festivalPath.empty()) return fail("festivalPath is empty");
+    if (!(timeoutPerUtteranceS > 0)) return fail("timeoutPerUtteranceS must be positive");
+    if (maxUtteranceChars < 20) return fail("maxUtteranceChars must be at least 20");
+    return true;
+}
+
+namespace {
+
+constexpr const char* kInstallHint = "Debian: apt-get install festival festvox-itapc16k festvox-italp16k";
+
+// Synthesises one utterance at a duration stretch (Festival's Duration_Stretch, 1 = its own
+// rate), then writes its wave and a segment list: "P start end phone" for the
+// Segment relation and "W start end word" for the Word relation. (Utterance Text ...) does not
+// evaluate its argument, hence the eval (italian.md section 7).
+constexpr const char* kDefinitions = R"scm(
+(define (labbra-say text stretch wavfile segfile)
+  (Parameter.set 'Duration_Stretch stretch)
+  (let ((utt (eval (list 'Utterance 'Text text))) (fd nil))
+    (utt.synth utt)
+    (utt.save.wave utt wavfile 'riff)
+    (set! fd (fopen segfile "w"))
+    (mapcar (lambda (s) (format fd "P %f %f %s\n" (item.feat s "segment_start") (item.feat s "segment_end") (item.name s)))
+            (utt.relation.items utt 'Segment))
+    (mapcar (lambda (w) (format fd "W %f %f %s\n" (item.feat w "word_start") (item.feat w "word_end") (item.name w)))
+            (utt.relation.items utt 'Word))
+    (fclose fd)
+    (format t "LABBRA-OK\n")))
+(define (labbra-say-word syllables stretch wavfile segfile)
+  (lex.add.entry (list "labbrastimolo" nil syllables))
+  (labbra-say "labbrastimolo" stretch wavfile segfile))
+)scm";
+
+// A Scheme string literal: only the quote and the backslash need escaping. Newlines become spaces.
+std::string schemeString(std::string_view s) {
+    std::string out = "\"";
+    for (char c : s) {
+        if (c == '"' || c == '\\') out += '\\';
+        out += c == '\n' ? ' ' : c;
+    }
+    return out + "\"";
+}
+
+}  // namespace
+
+struct Festival::Process {
+    pid_t pid = -1;
+    int fd = -1;
+    std::string buffer;
+    int requests = 0;
+
+    ~Process() {
+        if (fd >= 0) {
+            (void)!::send(fd, "(quit)\n", 7, MSG_NOSIGNAL);
+            ::shutdown(fd, SHUT_WR);
+        }
+        if (pid > 0) {
+            // Give Festival a moment to quit on its own, then stop it.
+            for (int i = 0; i < 50; ++i) {
+                if (waitpid(pid, nullptr, WNOHANG) == pid) {
+                    pid = -1;
+                    break;
+                }
+                usleep(10000);
+            }
+            if (pid > 0) {
+                kill(pid, SIGKILL);
+                waitpid(pid, nullptr, 0);
+            }
+        }
+        if (fd >= 0) ::close(fd);
+    }
+
+    Status send(const std::string& s) {
+        size_t done = 0;
+        while (done < s.size()) {
+            const ssize_t n = ::send(fd, s.data() + done, s.size() - done, MSG_NOSIGNAL);
+            if (n < 0) {
+                if (errno == EINTR) continue;
+                return makeError("Festival stopped reading its input (it exited)");
+            }
+            done += static_cast<size_t>(n);
+        }
+        return {};
+    }
+
+    // Sends one request followed by an end marker; returns everything Festival printed before it.
+    Result<std::string> request(const std::string& scheme, double timeoutS) {
+        const std::string marker = "LABBRA-END-" + std::to_string(++requests);
+        if (auto st = send(scheme + "\n(format t \"" + marker + "\\n\")(fflush nil)\n"); !st) return st.error();
+        const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeoutS);
+        for (;;) {
+            if (const size_t at = buffer.find(marker + "\n"); at != std::string::npos) {
+                std::string out = buffer.substr(0, at);
+                buffer.erase(0, at + marker.size() + 1);
+                return out;
+            }
+            const auto left = std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+            if (left <= 0) return makeError("Festival did not answer within " + std::to_string(int(timeoutS)) + " s");
+            pollfd p{fd, POLLIN, 0};
+            const int r = ::poll(&p, 1, static_cast<int>(std::min(left * 1000.0, 1000.0)) + 1);
+            if (r < 0 && errno != EINTR) return makeError("waiting for Festival failed");
+            if (r <= 0) continue;
+            char chunk[4096];
+            const ssize_t n = ::recv(fd, chunk, sizeof chunk, 0);
+            if (n <= 0) {
+                std::string said = buffer;
+                if (said.size() > 400) said = "..." + said.substr(said.size() - 400);
+                return makeError("Festival exited unexpectedly" + (said.empty() ? std::string() : ": " + said));
+            }
+            buffer.append(chunk, static_cast<size_t>(n));
+            if (buffer.size() > (64u << 20)) return makeError("Festival printed more than 64 MiB");
+        }
+    }
+};
+
+Result<std::unique_ptr<Festival>> Festival::start(const FestivalOptions& options) {
+    std::string why;
+    if (!options.isValid(&why)) return makeError("festival: " + why);
+    std::unique_ptr<Festival> f(new Festival());
+    f->options_ = options;
+    // A private working directory for the waves and segment lists.
+    std::error_code ec;
+    std::string templ = (fs::temp_directory_path(ec) / "labbra-festival-XXXXXX").string();
+    if (ec || !::mkdtemp(templ.data())) return makeError("festival: cannot create a temporary directory");
+    f->workDir_ = templ;
+
+    int sv[2];
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
+        return makeError("festival: cannot create a socket pair");
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, sv[1], 0);
+    posix_spawn_file_actions_adddup2(&actions, sv[1], 1);
+    posix_spawn_file_actions_adddup2(&actions, sv[1], 2);
+    std::vector<std::string> args = {options.festivalPath, "--pipe"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    auto process = std::make_unique<Process>();
+    const int rc = posix_spawnp(&process->pid, options.festivalPath.c_str(), &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    ::close(sv[1]);
+    process->fd = sv[0];
+    if (rc != 0) {
+        process->pid = -1;
+        return makeError("festival: cannot start '" + options.festivalPath + "' (" + std::strerror(rc) +
+                         "): Festival is not installed (" + kInstallHint + ")");
+    }
+    auto reply = process->request(
+        std::string(kDefinitions) + "\n(voice_" + options.voice + "_diphone)\n(format t \"LABBRA-VOICE\\n\")", 60.0);
+    if (!reply) return makeError("festival: " + reply.error().message + " (" + kInstallHint + ")");
+    if (reply->find("LABBRA-VOICE") == std::string::npos || reply->find("SIOD ERROR") != std::string::npos) {
+        const std::string pkg = options.voice == "pc" ? "festvox-itapc16k" : "festvox-italp16k";
+        return makeError("festival: the Italian voice '" + options.voice + "' (voice_" + options.voice +
+                         "_diphone) is not installed (Debian: apt-get install " + pkg + ")");
+    }
+    f->process_ = std::move(process);
+    return f;
+}
+
+Festival::~Festival() {
+    process_.reset();
+    std::error_code ec;
+    if (!workDir_.empty()) fs::remove_all(workDir_, ec);
+}
+
+namespace {
+
+Result<std::string> readWhole(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return makeError("cannot read " + path);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+// The segment list labbra-say writes (our own format, from our own Scheme).
+Status appendSegments(std::string_view text, double offsetS, Alignment& out, std::string_view utterance) {
+    std::istringstream in{std::string(text)};
+    std::string kind, name;
+    double s = 0, e = 0;
+    while (in >> kind >> s >> e >> name) {
+        if (!std::isfinite(s) || !std::isfinite(e) || e < s)
+            return makeError("Festival returned a malformed segment for '" + std::string(utterance) + "'");
+        if (kind == "P") {
+            auto c = canonicalPhone(name);
+            if (!c)
+                return makeError("Festival returned the unknown phone '" + name + "' for '" + std::string(utterance) +
+                                 "'");
+            std::string phone(c->info->festival);
+            if (phone == "#" && !out.phones.empty() && out.phones.back().phone == "#")
+                out.phones.back().endS = offsetS + e;
+            else
+                out.phones.push_back({phone, offsetS + s, offsetS + e});
+        } else if (kind == "W") {
+            out.words.push_back({latin1ToUtf8(name), offsetS + s, offsetS + e});
+        }
+    }
+    return {};
+}
+
+}  // namespace
+
+Status Festival::speakOne(const std::string& request, const std::string& shown, std::string_view sourceName,
+                          SpokenText& out) {
+    const std::string wav = (fs::path(workDir_) / "utterance.wav").string();
+    const std::string segs = (fs::path(workDir_) / "utterance.segs").string();
+    std::error_code ec;
+    fs::remove(wav, ec);
+    fs::remove(segs, ec);
+    auto reply = process_->request("(" + request + " " + schemeString(wav) + " " + schemeString(segs) + ")",
+                                   options_.timeoutPerUtteranceS);
+    if (!reply) return makeError("festival: " + reply.error().message);
+    if (reply->find("LABBRA-OK") == std::string::npos) {
+        std::string said = *reply;
+        while (!said.empty() && (said.back() == '\n' || said.back() == ' ')) said.pop_back();
+        if (said.size() > 300) said = said.substr(0, 300) + "...";
+        return makeError(std::string(sourceName) + ": Festival could not say '" + shown + "'" +
+                         (said.empty() ? std::string() : ": " + latin1ToUtf8(said)));
+    }
+    auto bytes = readWhole(wav);
+    if (!bytes) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
+    auto audio = parseWav(*bytes, "Festival's wave");
+    if (!audio || audio->samples.empty())
+        return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no audio");
+    if (out.audio.samples.empty()) out.audio.sampleRate = audio->sampleRate;
+    if (audio->sampleRate != out.audio.sampleRate) return makeError("festival: the voice changed its sample rate");
+    const double offset = out.audio.durationS();
+    auto segText = readWhole(segs);
+    if (!segText) return makeError(std::string(sourceName) + ": synthesis of '" + shown + "' produced no segmentation");
+    if (auto st = appendSegments(*segText, offset, out.alignment, shown); !st) return st.error();
+    out.audio.samples.insert(out.audio.samples.end(), audio->samples.begin(), audio->samples.end());
+    // The wave runs a little past the last segment: the final pause takes it up, so the
+    // phones and the audio share one clock and one duration.
+    const double end = out.audio.durationS();
+    if (!out.alignment.phones.empty()) {
+        if (out.alignment.phones.back().phone == "#")
+            out.alignment.phones.back().endS = end;
+        else
+            out.alignment.phones.push_back({"#", out.alignment.phones.back().endS, end});
+    }
+    ++out.utterances;
+    return {};
+}
+
+Result<SpokenText> Festival::say(std::string_view utf8Text, std::string_view sourceName) {
+    auto text = toFestivalText(utf8Text, sourceName);
+    if (!text) return text.error();
+    SpokenText out;
+    out.warnings = text->warnings;
+    const std::vector<std::string> utterances = splitUtterances(text->latin1, options_.maxUtteranceChars);
+    if (utterances.empty()) return makeError(std::string(sourceName) + ": the text is empty (nothing to say)");
+    for (const std::string& u : utterances) {
+        const std::string shown = latin1ToUtf8(u.size() > 60 ? u.substr(0, 57) + "..." : u);
+        if (auto st = speakOne("labbra-say " + schemeString(u) + " 1.0", shown, sourceName, out); !st)
+            return st.error();
+    }
+    bool spoken = false;
+    for (const PhoneSegment& p : out.alignment.phones) spoken = spoken || p.phone != "#";
+    if (!spoken) return makeError(std::string(sourceName) + ": Festival produced no phones (nothing to say)");
+    return out;
+}
+
+Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllables, double durationStretch) {
+    if (syllables.empty()) return makeError("festival: a pronunciation needs at least one syllable");
+    if (!(durationStretch >= 0.25 && durationStretch <= 4.0))
+        return makeError("festival: durationStretch must be within 0.25-4, not " + std::to_string(durationStretch));
+    // Festival's lexical entry: (("p" "a") 1) per syllable, phones as symbols. Every name is checked
+    // against the phone set first, so nothing but known phones reaches the Scheme reader.
+    std::string entry = "'(", shown = "/";
+    int stressed = 0;
+    for (const Syllable& syllable : syllables) {
+        if (syllable.phones.empty()) return makeError("festival: a syllable of the pronunciation is empty");
+        entry += "((";
+        for (const std::string& phone : syllable.phones) {
+            const PhoneInfo* info = findPhone(phone);
+            if (!info || info->phoneClass == PhoneClass::Pause)
+                return makeError("festival: '" + phone + "' is not a phone of the Italian phone set");
+            entry += phone + " ";
+            shown += phone;
+        }
+        entry += syllable.stressed ? ") 1)" : ") 0)";
+        shown += syllable.stressed ? "'." : ".";
+        stressed += syllable.stressed;
+    }
+    if (stressed != 1)
+        return makeError("festival: a pronunciation has exactly one stressed syllable, not " +
+                         std::to_string(stressed));
+    shown.back() = '/';
+    entry += ")";
+    SpokenText out;
+    char stretch[32];
+    std::snprintf(stretch, sizeof stretch, "%.6f", durationStretch);
+    if (auto st = speakOne("labbra-say-word " + entry + " " + stretch, shown, "pronunciation", out); !st)
+        return st.error();
+    return out;
+}
+
+}  // namespace labbra
