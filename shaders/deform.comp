@@ -4,7 +4,7 @@
 // (engine/src/deform.cpp builds it). The arithmetic mirrors deformPositions() operation for
 // operation; every float intermediate is `precise` so that lavapipe neither fuses nor
 // reassociates (docs/bit_exactness.md): the result equals the CPU reference bit for bit.
-#include "labbra/gpu_shared.h"
+#include "labbra/face/gpu_shared.h"
 
 layout(local_size_x = 64) in;
 

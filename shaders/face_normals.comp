@@ -2,7 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 // Per-triangle (area-weighted) normals of the deformed mesh, each triangle once. Mirrors
 // computeFaceNormals(); every intermediate is `precise` (docs/bit_exactness.md).
-#include "labbra/gpu_shared.h"
+#include "labbra/face/gpu_shared.h"
 
 layout(local_size_x = 64) in;
 

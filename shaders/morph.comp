@@ -2,7 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 // Baseline for the benchmarks: dense morph targets as game engines and three.js do them, every
 // FAP a full-mesh blend shape: p = rest + sum_f value_f * delta_f. Positions only.
-#include "labbra/gpu_shared.h"
+#include "labbra/face/gpu_shared.h"
 
 layout(local_size_x = 64) in;
 

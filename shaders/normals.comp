@@ -2,7 +2,7 @@
 #extension GL_GOOGLE_include_directive : require
 // Vertex normals: the sum of the adjacent face normals in ascending triangle order (no atomics),
 // normalised. Mirrors gatherVertexNormals(); every intermediate is `precise`.
-#include "labbra/gpu_shared.h"
+#include "labbra/face/gpu_shared.h"
 
 layout(local_size_x = 64) in;
 
