@@ -9,7 +9,8 @@ add_library(labbra_fitting
   src/outputs.cpp)
 add_library(labbra::fitting ALIAS labbra_fitting)
 target_include_directories(labbra_fitting
-  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
+  PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)  # the engine's private text helpers (util/text_tokens.h)
 # Ceres stays out of the public header; the static library's consumers link it (labbraConfig.cmake
 # finds it when the component is asked for). The JSON library is header-only and private.
 target_link_libraries(labbra_fitting PUBLIC labbra::labbra
@@ -21,5 +22,5 @@ include(GNUInstallDirs)
 install(TARGETS labbra_fitting EXPORT labbraFittingTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES include/labbra/fitting/fitting.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra)
+install(FILES include/labbra/fitting/fitting.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra/fitting)
 install(EXPORT labbraFittingTargets NAMESPACE labbra:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)

@@ -108,3 +108,43 @@ TEST(Cli, UnknownCommandFails) {
     EXPECT_NE(r.code, 0);
     EXPECT_NE(r.err.find("unknown command 'fly'"), std::string::npos);
 }
+
+namespace {
+void touch(const fs::path& p) { std::ofstream(p) << "stale"; }
+}  // namespace
+
+// kill -9 during `render` leaves the encoder's hidden temporary behind; the next run into the same
+// folder removes the temporaries of its own outputs, and nothing else.
+TEST(Cli, AnInterruptedRunsTemporariesAreRemovedByTheNextRun) {
+    const fs::path dir = labbra::test::testDir("cli-interrupted", true);
+    // A run killed while it encodes: wait for its temporary video, then SIGKILL it.
+    const std::string killed = "cd '" + dir.string() + "' && ('" + LABBRA_CLI +
+                               "' render --demo 20 --size 64x64 -o clip.mp4 >/dev/null 2>&1 & pid=$!; "
+                               "for i in $(seq 1 300); do [ -s .clip.mp4.tmp.mp4 ] && break; sleep 0.05; done; "
+                               "kill -9 $pid; wait $pid 2>/dev/null; true)";
+    ASSERT_EQ(std::system(killed.c_str()), 0);
+    ASSERT_TRUE(fs::exists(dir / ".clip.mp4.tmp.mp4")) << "the killed run left no temporary to clean";
+    EXPECT_FALSE(fs::exists(dir / "clip.mp4"));
+    // What other interrupted runs leave: an atomic write's temporary, say's audio and its own write.
+    for (const char* ours : {".clip.mp4.tmp-Ab12Cd", ".clip.mp4.tmp.wav", "..clip.mp4.tmp.wav.tmp-x9Y8z7"})
+        touch(dir / ours);
+    // Not ours: another output's temporaries, the user's own hidden files, near misses.
+    const char* others[] = {".other.mp4.tmp.mp4", ".other.mp4.tmp-Ab12Cd", ".clip.mp4.notes", ".clip.mp4.tmp-toolong1",
+                            ".clip.mp4.tmp-ab!cde", "clip.mp4.tmp.mp4", ".clip.mp4.tmp."};
+    for (const char* other : others) touch(dir / other);
+    const CliRun r = labbra::test::runCli(dir, "render --demo 0.2 --size 64x64 -o clip.mp4");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_TRUE(fs::exists(dir / "clip.mp4"));
+    for (const char* ours : {".clip.mp4.tmp.mp4", ".clip.mp4.tmp-Ab12Cd", ".clip.mp4.tmp.wav", "..clip.mp4.tmp.wav.tmp-x9Y8z7"})
+        EXPECT_FALSE(fs::exists(dir / ours)) << ours << " was left";
+    for (const char* other : others) EXPECT_TRUE(fs::exists(dir / other)) << other << " was removed";
+    // A PNG sequence: a frame's temporary goes, a file that is no frame's stays.
+    fs::create_directories(dir / "frames");
+    touch(dir / "frames" / ".frame_00003.png.tmp-Qw3rTy");
+    touch(dir / "frames" / ".notes.png.tmp-Qw3rTy");
+    const CliRun f = labbra::test::runCli(dir, "render --demo 0.12 --size 64x64 -o frames/");
+    ASSERT_EQ(f.code, 0) << f.err;
+    EXPECT_TRUE(fs::exists(dir / "frames" / "frame_00002.png"));
+    EXPECT_FALSE(fs::exists(dir / "frames" / ".frame_00003.png.tmp-Qw3rTy"));
+    EXPECT_TRUE(fs::exists(dir / "frames" / ".notes.png.tmp-Qw3rTy"));
+}

@@ -81,6 +81,19 @@ TEST(FapStream, ReadsTheQuirksOfRealWriters) {
     EXPECT_FLOAT_EQ(xa->evaluate(0.04)[3], 100.5f);  // held through the frame without it
     EXPECT_FLOAT_EQ(xa->evaluate(0.08)[48], 2500.f);
     EXPECT_FLOAT_EQ(xa->evaluate(0.08)[3], 300.f);
+    // A name with spaces (a file name, as real tools write it): everything between the version and
+    // the last two numbers; the frame count and rate still come from the last two.
+    const std::string spaced = "2.1 AU Interpolation_1270.fap 25 1\n" + mask({3}) + "\n0 420\n";
+    auto sp = labbra::parseFapStream(spaced, "spaced.fap");
+    ASSERT_TRUE(sp) << sp.error().message;
+    EXPECT_EQ(sp->name, "AU Interpolation_1270.fap");
+    EXPECT_DOUBLE_EQ(sp->fps, 25.0);
+    ASSERT_EQ(sp->frames.size(), 1u);
+    EXPECT_FLOAT_EQ(sp->frames[0].values[3], 420.f);
+    auto tabbed = labbra::parseFapStream("2.1 my \t take  2 30 1\n" + mask({3}) + "\n0 1\n", "tabbed.fap");
+    ASSERT_TRUE(tabbed) << tabbed.error().message;
+    EXPECT_EQ(tabbed->name, "my \t take  2");
+    EXPECT_DOUBLE_EQ(tabbed->fps, 30.0);
     // Real errors, with the line.
     struct Case {
         std::string text, expected;
@@ -90,6 +103,8 @@ TEST(FapStream, ReadsTheQuirksOfRealWriters) {
         {"2.1 x 25 2\n" + mask({3}) + "\n5 1\n" + mask({3}) + "\n5 2\n", "bad.fap:5: frame number 5 does not follow 5"},
         {"2.1 x -3 1\n" + mask({3}) + "\n0 1\n", "bad.fap:1: fps must be a number in (0, 1000]"},
         {"2.1 x 25 1e12\n", "bad.fap:1: nframes must be a whole number"},
+        {"2.1 25 1\n", "bad.fap:1: expected the header 'version name fps nframes'"},
+        {"2.1 a name 25 one\n", "bad.fap:1: nframes must be a whole number"},
         {"2.1 x 25 1\n" + mask({1}) + "\n0 1 2 x 0\n", "bad.fap:3: viseme (FAP 1) value 'x' must be an integer"},
         {"2.1 x 25 1\n1 0 2" + mask({}).substr(5) + "\n0 1\n", "bad.fap:2: mask flag 3 must be 0 or 1"},
     };

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "labbra/fitting/fitting.h"
+#include "util/text_tokens.h"
 
 namespace labbra::fit {
 namespace {
@@ -49,11 +50,10 @@ Result<VcvItem> parseVcvRecording(std::string_view text, std::string_view source
                        " lies outside its samples");
         return {};
     };
-    while (!text.empty()) {
-        const size_t nl = text.find('\n');
-        const std::string_view line = text.substr(0, nl);
-        text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
-        ++lineNo;
+    text::LineReader lines(text);
+    std::string_view line;
+    while (lines.next(line)) {
+        lineNo = lines.number();
         const auto t = tokens(line);
         if (t.empty() || t[0][0] == '#') continue;
         if (!sawFormat) {

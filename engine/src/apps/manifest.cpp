@@ -9,6 +9,8 @@
 
 #include "labbra/apps/batch.h"
 
+#include "util/text_tokens.h"
+
 namespace labbra {
 
 namespace fs = std::filesystem;
@@ -146,14 +148,10 @@ std::string BatchItem::canonicalJson() const {
 Manifest parseManifest(std::string_view text, std::string_view sourceName, const std::string& base) {
     Manifest m;
     std::map<std::string, int> seen;
-    int lineNumber = 0;
-    size_t start = 0;
-    while (start <= text.size()) {
-        const size_t end = std::min(text.find('\n', start), text.size());
-        std::string_view line = text.substr(start, end - start);
-        ++lineNumber;
-        start = end + 1;
-        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    text::LineReader lines(text);
+    std::string_view line;
+    while (lines.next(line)) {
+        const int lineNumber = int(lines.number());
         const bool blank = std::all_of(line.begin(), line.end(), [](char c) { return c == ' ' || c == '\t'; });
         if (!blank) {
             const std::string where = std::string(sourceName) + ":" + std::to_string(lineNumber) + ": ";
@@ -183,7 +181,6 @@ Manifest parseManifest(std::string_view text, std::string_view sourceName, const
                 }
             }
         }
-        if (end == text.size()) break;
     }
     return m;
 }

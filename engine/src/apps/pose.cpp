@@ -17,6 +17,7 @@ bool PoseOptions::isValid(std::string* why) const {
 Result<PoseSummary> renderPose(const PoseOptions& options) {
     std::string why;
     if (!options.isValid(&why)) return makeError(why);
+    removeStaleTemporaries(options.outputPath);
     auto setup = makeFaceRenderer(FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath},
                                   options.validation);
     if (!setup) return setup.error();

@@ -129,6 +129,9 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
     std::string why;
     if (!o.isValid(&why)) return makeError(why);
     const auto start = std::chrono::steady_clock::now();
+    // What an interrupted run into the same place left behind goes first.
+    for (const std::string* output : {&o.output, &o.fapPath, &o.tracksPath, &o.wavPath, &o.textGridPath})
+        removeStaleTemporaries(*output);
     SaySummary summary;
     FaceRenderer own;
     auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, FaceSource{}, o.validation);
@@ -156,10 +159,7 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
         if (auto st = writeFileAtomically(o.wavPath, wavBytesOut); !st) return st.error();
         summary.written.push_back(o.wavPath);
     } else if (video) {
-        const fs::path out(o.output);
-        tmpAudio = ((out.has_parent_path() ? out.parent_path() : fs::path(".")) /
-                    ("." + out.filename().string() + ".audio.wav"))
-                       .string();
+        tmpAudio = temporaryPath(o.output, "wav");
         if (auto st = writeFileAtomically(tmpAudio, wavBytesOut); !st) return st.error();
         audioFile = tmpAudio;
     }

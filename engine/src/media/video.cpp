@@ -2,6 +2,7 @@
 // frame n (PNG) or pipes it to ffmpeg, so the two overlap.
 #include "labbra/media/video.h"
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -24,6 +25,14 @@
 extern char** environ;
 
 namespace labbra {
+
+namespace {
+// The files of a PNG sequence: frame_00000.png, frame_00001.png, ...
+bool isFrameFileName(std::string_view name) {
+    return name.size() == 15 && name.starts_with("frame_") && name.ends_with(".png") &&
+           std::all_of(name.begin() + 6, name.begin() + 11, [](char c) { return c >= '0' && c <= '9'; });
+}
+}  // namespace
 
 namespace fs = std::filesystem;
 
@@ -170,10 +179,12 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
     const int frameCount = options.animation.frameCount();
     const int tileW = options.render.width, tileH = options.render.height;
     const int outW = options.layout == Layout::SideBySide ? 2 * tileW : tileW;
-    const std::string tmpVideo = video ? (fs::path(options.output).parent_path() /
-                                          ("." + fs::path(options.output).filename().string() + ".tmp.mp4"))
-                                             .string()
-                                       : std::string();
+    // What an interrupted run into the same place left behind goes first.
+    if (video)
+        removeStaleTemporaries(options.output, options.audioPath);
+    else
+        removeStaleTemporariesIn(options.output, isFrameFileName);
+    const std::string tmpVideo = video ? temporaryPath(options.output, "mp4") : std::string();
     FfmpegPipe ffmpeg;
     if (video)
         if (auto st = ffmpeg.open(options, outW, tileH, tmpVideo); !st) return st.error();

@@ -65,13 +65,10 @@ bool parseNumber(std::string_view t, double& v) { return text::finiteNumber(t, v
 
 Result<FapStream> parseFapStream(std::string_view text, std::string_view source) {
     std::vector<Line> lines;
-    size_t lineNo = 0;
-    while (!text.empty()) {
-        const size_t nl = text.find('\n');
-        std::string_view line = text.substr(0, nl);
-        text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
-        ++lineNo;
-        Line l{lineNo, text::words(line)};
+    text::LineReader reader(text);
+    std::string_view lineText;
+    while (reader.next(lineText)) {
+        Line l{reader.number(), text::words(lineText)};
         if (l.tokens.empty() || l.tokens.front().front() == '#') continue;
         lines.push_back(std::move(l));
     }
@@ -81,17 +78,23 @@ Result<FapStream> parseFapStream(std::string_view text, std::string_view source)
     if (lines.empty())
         return makeError(std::string(source) + ": empty FAP file (expected the header 'version name fps nframes')");
     const Line& h = lines[0];
-    if (h.tokens.size() != 4) return fail(h.number, "expected the header 'version name fps nframes'");
+    // The name may contain spaces (real writers put file names there: "2.1 AU Interpolation_1270.fap
+    // 25 1"): it is everything between the version and the last two numbers.
+    if (h.tokens.size() < 4) return fail(h.number, "expected the header 'version name fps nframes'");
+    const std::string_view firstNameWord = h.tokens[1], lastNameWord = h.tokens[h.tokens.size() - 3];
+    const std::string_view name(firstNameWord.data(),
+                                size_t(lastNameWord.data() + lastNameWord.size() - firstNameWord.data()));
+    const std::string_view fpsToken = h.tokens[h.tokens.size() - 2], countToken = h.tokens.back();
     FapStream s;
     double version, fps, count;
     if (!parseNumber(h.tokens[0], version))
         return fail(h.number, "version '" + std::string(h.tokens[0]) + "' is not a number");
     s.version = std::string(h.tokens[0]);
-    s.name = std::string(h.tokens[1]);
-    if (!parseNumber(h.tokens[2], fps) || !(fps > 0 && fps <= 1000))
+    s.name = std::string(name);
+    if (!parseNumber(fpsToken, fps) || !(fps > 0 && fps <= 1000))
         return fail(h.number, "fps must be a number in (0, 1000]");
     s.fps = fps;
-    if (!parseNumber(h.tokens[3], count) || count < 0 || count != std::floor(count) || count > 1e8)
+    if (!parseNumber(countToken, count) || count < 0 || count != std::floor(count) || count > 1e8)
         return fail(h.number, "nframes must be a whole number");
     const size_t frames = static_cast<size_t>(count);
     if ((lines.size() - 1) % 2 != 0) return fail(lines.back().number, "a mask line without its value line");

@@ -188,14 +188,9 @@ void addPhone(Alignment& a, std::string phone, double start, double end, size_t 
 
 template <class F>
 void forEachLine(std::string_view text, F&& f) {
-    size_t lineNo = 0;
-    while (!text.empty()) {
-        const size_t nl = text.find('\n');
-        std::string_view line = text.substr(0, nl);
-        text.remove_prefix(nl == std::string_view::npos ? text.size() : nl + 1);
-        ++lineNo;
-        f(line, lineNo);
-    }
+    text::LineReader lines(text);
+    std::string_view line;
+    while (lines.next(line)) f(line, lines.number());
 }
 
 Alignment parseSegs(std::string_view text) {

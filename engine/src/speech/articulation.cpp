@@ -5,6 +5,7 @@
 #include <string>
 
 #include "embedded_data.h"
+#include "util/text_tokens.h"
 
 namespace labbra {
 
@@ -38,16 +39,13 @@ std::vector<std::string_view> splitFields(std::string_view line, size_t maxField
 
 Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::string_view source) {
     std::vector<PhoneTarget> out;
-    size_t lineNo = 0;
     bool header = false;
     static constexpr std::string_view kHeader =
         "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,provenance";
-    while (!csv.empty()) {
-        const size_t nl = csv.find('\n');
-        std::string_view line = csv.substr(0, nl);
-        csv.remove_prefix(nl == std::string_view::npos ? csv.size() : nl + 1);
-        ++lineNo;
-        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    text::LineReader lines(csv);
+    std::string_view line;
+    while (lines.next(line)) {
+        const size_t lineNo = lines.number();
         if (line.empty() || line.front() == '#') continue;
         auto where = [&] { return std::string(source) + ":" + std::to_string(lineNo) + ": "; };
         if (!header) {
