@@ -57,6 +57,7 @@ add_library(labbra
   src/face/default_head.cpp
   src/face/deform.cpp
   src/face/face.cpp
+  src/face/fap_listing.cpp
   src/face/head_generator.cpp
   src/gpu/check.cpp
   src/gpu/face_renderer.cpp
@@ -80,11 +81,13 @@ add_library(labbra
   src/interop/gltf_import.cpp
   src/interop/web_export.cpp
   src/apps/batch.cpp
+  src/apps/export.cpp
   src/apps/lipreading.cpp
   src/apps/lipreading_analysis.cpp
   src/apps/lipreading_reader.cpp
   src/apps/manifest.cpp
   src/apps/pose.cpp
+  src/apps/render.cpp
   src/apps/speak.cpp
   ${LABBRA_SHADER_HEADERS}
   ${LABBRA_EMBEDDED})

@@ -6,7 +6,8 @@ add_library(labbra_fitting
   src/vcv_format.cpp
   src/synthetic.cpp
   src/rbf_fit.cpp
-  src/outputs.cpp)
+  src/outputs.cpp
+  src/corpus_fit.cpp)
 add_library(labbra::fitting ALIAS labbra_fitting)
 target_include_directories(labbra_fitting
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>

@@ -307,7 +307,7 @@ TEST(BatchCli, RefusesBadArguments) {
     }
     auto noOut = runCli(workDir(), "batch '" + manifestPath().string() + "'");
     EXPECT_NE(noOut.code, 0);
-    EXPECT_NE(noOut.err.find("-o OUTDIR"), std::string::npos) << noOut.err;
+    EXPECT_NE(noOut.err.find("--output is required"), std::string::npos) << noOut.err;
 }
 
 }  // namespace

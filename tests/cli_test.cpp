@@ -51,7 +51,8 @@ TEST(Cli, PoseRejectsBadInput) {
     expectFailure("pose --fap open_jaw=nan", "must be finite");
     expectFailure("pose --fap open_jaw=-10", "unidirectional");
     expectFailure("pose --fap raise_b_midlip=1e12", "out of range");
-    expectFailure("pose --fap", "expected NAME_OR_NUMBER=VALUE");  // "-o" is taken as the value
+    expectFailure("pose --fap", "--output is required");      // "-o" is taken as --fap's value
+    expectFailure("pose --supersample 2x", "--supersample");  // a number is the whole argument
     expectFailure("pose --view top", "--view must be");
     expectFailure("pose --size 12", "--size expects");
     expectFailure("pose --size 4x4", "size must be between");
@@ -129,13 +130,15 @@ TEST(Cli, AnInterruptedRunsTemporariesAreRemovedByTheNextRun) {
     for (const char* ours : {".clip.mp4.tmp-Ab12Cd", ".clip.mp4.tmp.wav", "..clip.mp4.tmp.wav.tmp-x9Y8z7"})
         touch(dir / ours);
     // Not ours: another output's temporaries, the user's own hidden files, near misses.
-    const char* others[] = {".other.mp4.tmp.mp4", ".other.mp4.tmp-Ab12Cd", ".clip.mp4.notes", ".clip.mp4.tmp-toolong1",
-                            ".clip.mp4.tmp-ab!cde", "clip.mp4.tmp.mp4", ".clip.mp4.tmp."};
+    const char* others[] = {".other.mp4.tmp.mp4",     ".other.mp4.tmp-Ab12Cd", ".clip.mp4.notes",
+                            ".clip.mp4.tmp-toolong1", ".clip.mp4.tmp-ab!cde",  "clip.mp4.tmp.mp4",
+                            ".clip.mp4.tmp."};
     for (const char* other : others) touch(dir / other);
     const CliRun r = labbra::test::runCli(dir, "render --demo 0.2 --size 64x64 -o clip.mp4");
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_TRUE(fs::exists(dir / "clip.mp4"));
-    for (const char* ours : {".clip.mp4.tmp.mp4", ".clip.mp4.tmp-Ab12Cd", ".clip.mp4.tmp.wav", "..clip.mp4.tmp.wav.tmp-x9Y8z7"})
+    for (const char* ours :
+         {".clip.mp4.tmp.mp4", ".clip.mp4.tmp-Ab12Cd", ".clip.mp4.tmp.wav", "..clip.mp4.tmp.wav.tmp-x9Y8z7"})
         EXPECT_FALSE(fs::exists(dir / ours)) << ours << " was left";
     for (const char* other : others) EXPECT_TRUE(fs::exists(dir / other)) << other << " was removed";
     // A PNG sequence: a frame's temporary goes, a file that is no frame's stays.
@@ -147,4 +150,27 @@ TEST(Cli, AnInterruptedRunsTemporariesAreRemovedByTheNextRun) {
     EXPECT_TRUE(fs::exists(dir / "frames" / "frame_00002.png"));
     EXPECT_FALSE(fs::exists(dir / "frames" / ".frame_00003.png.tmp-Qw3rTy"));
     EXPECT_TRUE(fs::exists(dir / "frames" / ".notes.png.tmp-Qw3rTy"));
+}
+
+// Every subcommand explains itself: `--help` and `-h` exit 0 with its usage and options.
+TEST(Cli, EverySubcommandAnswersHelp) {
+    const CliRun top = run("--help");
+    ASSERT_EQ(top.code, 0) << top.err;
+    for (const char* command : {"say", "render", "pose", "export", "faps", "fit", "batch", "evaluate",
+                                "evaluate lipreading", "check", "check gpu", "generate-head"}) {
+        EXPECT_NE(top.out.find(std::string(command).substr(0, std::string(command).find(' '))), std::string::npos);
+        for (const char* flag : {"--help", "-h"}) {
+            const CliRun r = run(std::string(command) + " " + flag);
+            EXPECT_EQ(r.code, 0) << command << " " << flag << "\n" << r.err;
+            EXPECT_NE(r.out.find("Usage: labbra " + std::string(command)), std::string::npos) << r.out;
+            EXPECT_NE(r.out.find("Options:"), std::string::npos) << r.out;
+        }
+    }
+    EXPECT_EQ(run("help").code, 0);
+    const CliRun none = run("");
+    EXPECT_NE(none.code, 0);
+    EXPECT_NE(none.err.find("Subcommands:"), std::string::npos) << none.err;
+    const CliRun what = run("evaluate lipreeding");
+    EXPECT_NE(what.code, 0);
+    EXPECT_NE(what.err.find("expected one of: lipreading"), std::string::npos) << what.err;
 }

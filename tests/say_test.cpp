@@ -153,11 +153,12 @@ TEST(Say, BadInputGetsAClearErrorAndNoOutput) {
         {"say \"\" -o x.mp4", "the text is empty"},
         {"say --text-file empty.txt -o x.mp4", "empty.txt: the text is empty"},
         {"say \"Ciao \xF0\x9F\x98\x80\" -o x.mp4", "text:1:6: '\xF0\x9F\x98\x80' (U+1F600) cannot be spoken"},
-        {"say \"Ciao\" --voice xx -o x.mp4", "--voice must be pc (male) or lp (female)"},
-        {"say \"Ciao\" --slow 3 -o x.mp4", "--slow expects a fraction"},
-        {"say \"Ciao\" --model dominance -o x.mp4", "--model must be rbf or cohen-massaro"},
+        {"say \"Ciao\" --voice xx -o x.mp4", "--voice: must be pc (male) or lp (female)"},
+        {"say \"Ciao\" --slow 3 -o x.mp4", "--slow: expects a fraction"},
+        {"say \"Ciao\" --slow 0.5x -o x.mp4", "--slow: expects a fraction"},
+        {"say \"Ciao\" --model dominance -o x.mp4", "--model: must be rbf or cohen-massaro"},
         {"say \"Ciao\" -o nodir/x.mp4", "nodir"},
-        {"say \"Ciao\"", "an output is required"},
+        {"say \"Ciao\"", "--output is required"},
         {"say --align missing.wav missing.TextGrid -o x.mp4", "missing.wav"},
     };
     for (const Case& c : cases) {

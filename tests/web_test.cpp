@@ -141,7 +141,7 @@ TEST(WebPlayer, RefusesWhatItCannotMake) {
     const fs::path dir = labbra::test::testDir("web-errors", true);
     auto noDir = runCli(dir, "export --web");
     EXPECT_NE(noDir.code, 0);
-    EXPECT_NE(noDir.err.find("--web needs"), std::string::npos) << noDir.err;
+    EXPECT_NE(noDir.err.find("--web: 1 required"), std::string::npos) << noDir.err;
     auto stray = runCli(dir, "export --web out --say Ciao --audio voice.wav");
     EXPECT_NE(stray.code, 0);
     EXPECT_NE(stray.err.find("--audio"), std::string::npos) << stray.err;

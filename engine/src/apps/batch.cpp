@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -285,6 +286,15 @@ Status writeIndex(const Manifest& manifest, const fs::path& out) {
 
 }  // namespace
 
+std::string BatchSummary::briefReport() const {
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "batch: %d items in this shard (%d of %d), %d rendered, %d already complete, %d failed; %.1f s of "
+                  "speech in %.1f s\n",
+                  items, shardIndex, shardCount, rendered, skipped, failed, audioS, wallS);
+    return line + ("wrote " + indexPath + "\nwrote " + failuresPath + "\n");
+}
+
 Result<BatchSummary> runBatch(const BatchOptions& o) {
     std::string why;
     if (!o.isValid(&why)) return makeError("batch: " + why);
@@ -301,6 +311,8 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
     if (!scene) return scene.error();
 
     BatchSummary summary;
+    summary.shardIndex = o.shardIndex;
+    summary.shardCount = o.shardCount;
     summary.manifestLines =
         int(std::count(text->begin(), text->end(), '\n') + (!text->empty() && text->back() != '\n'));
     // A bad line belongs to the shard of its id, or to shard 1 when it has none: every shard's
@@ -451,6 +463,16 @@ Result<std::string> slurmScript(const SlurmOptions& o) {
          " --shard \"${SLURM_ARRAY_TASK_ID}/" + std::to_string(o.shards) + "\" --jobs \"${SLURM_CPUS_PER_TASK:-" +
          std::to_string(o.cpusPerTask) + "}\"\n";
     return s;
+}
+
+Result<std::string> prepareSlurmBatch(const SlurmOptions& o) {
+    std::error_code ec;
+    if (!fs::exists(o.manifestPath, ec)) return makeError(o.manifestPath + ": no such manifest");
+    auto script = slurmScript(o);
+    if (!script) return script;
+    fs::create_directories(o.outputDir, ec);
+    if (!fs::is_directory(o.outputDir, ec)) return makeError(o.outputDir + ": cannot create the output directory");
+    return script;
 }
 
 }  // namespace labbra

@@ -468,4 +468,25 @@ Result<std::vector<std::string>> writeLipreadingReport(const LipreadingReport& r
     return written;
 }
 
+std::string LipreadingReport::briefReport() const {
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%d stimuli (%zu consonants x %zu vowels x %d repetitions), %d frames read in %.1f s on %s\n",
+                  stimuli, consonants.size(), vowels.size(), repetitions, framesRendered, wallS, deviceName.c_str());
+    std::string out = line;
+    std::snprintf(line, sizeof line, "%-14s %9s %9s %13s %13s %12s\n", "condition", "correct", "groups",
+                  "p b m vs rest", "f v vs rest", "errors in grp");
+    out += line;
+    for (const auto& c : conditions) {
+        std::snprintf(
+            line, sizeof line,
+            "%-14s %8.1f%% %8.1f%% %12.1f%% %12.1f%% %11.1f%%   (chance %.1f%%, %.1f%%, %.1f%%, %.1f%%, %.1f%%)\n",
+            c.name.c_str(), 100 * c.accuracy, 100 * c.groupAccuracy, 100 * c.bilabialVsRest.accuracy,
+            100 * c.labiodentalVsRest.accuracy, 100 * c.errorsWithinGroups, 100 * c.chance, 100 * c.groupChance,
+            100 * c.bilabialVsRest.chance, 100 * c.labiodentalVsRest.chance, 100 * c.errorsWithinGroupsChance);
+        out += line;
+    }
+    return out;
+}
+
 }  // namespace labbra

@@ -14,6 +14,11 @@ bool PoseOptions::isValid(std::string* why) const {
     return render.isValid(why);
 }
 
+std::string PoseSummary::briefReport() const {
+    return "wrote " + output + " (" + std::to_string(width) + "x" + std::to_string(height) + ", " +
+           std::string(toString(view)) + " view, " + std::to_string(triangleCount) + " triangles, " + deviceName + ")";
+}
+
 Result<PoseSummary> renderPose(const PoseOptions& options) {
     std::string why;
     if (!options.isValid(&why)) return makeError(why);
@@ -31,6 +36,10 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
     summary.vertexCount = face.mesh.vertexCount();
     summary.triangleCount = face.mesh.triangleCount();
     summary.validationMessages = renderer->validationMessages();
+    summary.output = options.outputPath;
+    summary.width = options.render.width;
+    summary.height = options.render.height;
+    summary.view = options.render.view;
     return summary;
 }
 

@@ -125,6 +125,17 @@ Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const Deform
     return sp;
 }
 
+std::string SaySummary::briefReport() const {
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "said %d phones in %d utterance%s: %.2f s of audio, %d frames at %g fps (%.2f s) in %.1f s (%s)\n",
+                  phones, utterances, utterances == 1 ? "" : "s", audioS, frames, fps, videoS, wallS,
+                  deviceName.c_str());
+    std::string out = line;
+    for (const std::string& f : written) out += "wrote " + f + "\n";
+    return out;
+}
+
 Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* faceRenderer) {
     std::string why;
     if (!o.isValid(&why)) return makeError(why);
@@ -133,6 +144,7 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
     for (const std::string* output : {&o.output, &o.fapPath, &o.tracksPath, &o.wavPath, &o.textGridPath})
         removeStaleTemporaries(*output);
     SaySummary summary;
+    summary.fps = o.fps;
     FaceRenderer own;
     auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, FaceSource{}, o.validation);
     if (!chosen) return chosen.error();

@@ -7,6 +7,7 @@
 
 #include "embedded_data.h"
 #include "labbra/bridge/articulation_faps.h"
+#include "labbra/util/files.h"
 #include "util/json_reader.h"
 
 namespace labbra {
@@ -96,6 +97,19 @@ Result<HighLevelFaps> defaultHighLevelFaps(const Face& face, const DeformRig& ri
     if (!targets) return targets.error();
     return parseHighLevelFaps(embedded::default_head_high_level_json(), "engine/data/default_head/high_level.json",
                               face, rig, *targets);
+}
+
+Result<FapAnimation> loadAnimationFile(const std::string& path, const Face& face, const DeformRig& rig) {
+    auto text = readFile(path);
+    if (!text) return text.error();
+    if (!path.ends_with(".fap")) return parseAnimation(*text, path);
+    auto stream = parseFapStream(*text, path);
+    if (!stream) return stream.error();
+    auto highLevel = defaultHighLevelFaps(face, rig);
+    if (!highLevel) return highLevel.error();
+    auto animation = fapStreamAnimation(*stream, *highLevel);
+    if (!animation) return makeError(path + ": " + animation.error().message);
+    return animation;
 }
 
 }  // namespace labbra

@@ -7,6 +7,11 @@
 
 namespace labbra {
 
+std::string HeadSummary::briefReport() const {
+    return "default head: " + std::to_string(vertexCount) + " vertices, " + std::to_string(triangleCount) +
+           " triangles, " + std::to_string(innerLipContourVertices) + " vertices on the inner lip contour";
+}
+
 std::string_view defaultZonesJson() { return embedded::default_head_zones_json(); }
 
 Result<Face> makeDefaultHead(const HeadOptions& options) {

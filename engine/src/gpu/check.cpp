@@ -5,6 +5,7 @@
 #include <random>
 #include <sstream>
 
+#include "labbra/face/head.h"
 #include "labbra/gpu/render.h"
 
 namespace labbra {
@@ -55,6 +56,20 @@ std::string GpuCheckSummary::verdict() const {
         << floatsCompared << " floats, " << mismatchingFloats << " mismatching";
     if (!bitExact()) out << " (max " << maxUlp << " ulp)";
     return out.str();
+}
+
+std::string GpuCheckSummary::briefReport() const {
+    std::string out = verdict();
+    if (!bitExact() && !firstMismatch.empty()) out += "\nfirst mismatch: " + firstMismatch;
+    return out;
+}
+
+Result<GpuCheckSummary> checkGpuDeformation(const GpuCheckOptions& options) {
+    auto face = makeDefaultHead();
+    if (!face) return face.error();
+    auto rig = buildRig(face.value());
+    if (!rig) return rig.error();
+    return checkGpuDeformation(face.value(), rig.value(), options);
 }
 
 std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options) {

@@ -36,6 +36,13 @@ bool isFrameFileName(std::string_view name) {
 
 namespace fs = std::filesystem;
 
+std::string AnimationRenderSummary::briefReport() const {
+    char line[512];
+    std::snprintf(line, sizeof line, "wrote %s: %d frames at %g fps in %.1f s (%.2fx real time, %s)", output.c_str(),
+                  frames, fps, wallS, realTimeFactor, deviceName.c_str());
+    return line;
+}
+
 bool AnimationRenderOptions::isValid(std::string* why) const {
     auto fail = [&](const std::string& m) {
         if (why) *why = m;

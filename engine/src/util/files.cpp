@@ -73,7 +73,8 @@ std::string_view outputOfTemporary(std::string_view file) {
     const size_t atomic = file.rfind(".tmp-");
     if (atomic != std::string_view::npos && atomic > 1 && file.size() == atomic + 5 + 6) {
         const std::string_view suffix = file.substr(atomic + 5);
-        if (std::all_of(suffix.begin(), suffix.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)); }))
+        if (std::all_of(suffix.begin(), suffix.end(),
+                        [](char c) { return std::isalnum(static_cast<unsigned char>(c)); }))
             return file.substr(1, atomic - 1);
     }
     const size_t produced = file.rfind(".tmp.");
@@ -119,7 +120,8 @@ int removeStaleTemporaries(const std::string& output, const std::string& inUse) 
     const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
     const std::string name = target.filename().string();
     if (name.empty()) return 0;
-    return removeMatching(dir, [&](std::string_view owner) { return owner == name; }, inUse);
+    return removeMatching(
+        dir, [&](std::string_view owner) { return owner == name; }, inUse);
 }
 
 int removeStaleTemporariesIn(const std::string& directory, bool (*isOutput)(std::string_view name)) {

@@ -89,6 +89,8 @@ struct BatchSummary {
     double audioS = 0;  // seconds of speech rendered by this run
     std::vector<ManifestProblem> failures;
     std::string indexPath, failuresPath;
+    int shardIndex = 1, shardCount = 1;
+    std::string briefReport() const;  // the counts and the files written
 };
 
 // Renders the shard's items into outputDir/<id>/: <id>.mp4, <id>.wav, <id>.fap, <id>.tracks.csv
@@ -115,5 +117,8 @@ struct SlurmOptions {
 };
 // An sbatch script for a job array running one shard per task.
 Result<std::string> slurmScript(const SlurmOptions& options);
+// `labbra batch --slurm-script`: the script, once the manifest is known to exist; makes the output
+// directory, since Slurm opens each task's log there before the task runs.
+Result<std::string> prepareSlurmBatch(const SlurmOptions& options);
 
 }  // namespace labbra

@@ -139,6 +139,7 @@ struct LipreadingReport {
     // crops side by side: one row per consonant, one pair of columns per vowel.
     Image keyFrames;
     std::vector<std::string> warnings;
+    std::string briefReport() const;  // the stimuli and a table of the scores per condition
 };
 
 // With `faceRenderer` given, its face and renderer are used (options.face and options.validation

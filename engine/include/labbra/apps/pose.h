@@ -27,6 +27,10 @@ struct PoseSummary {
     size_t vertexCount = 0;
     size_t triangleCount = 0;
     std::vector<std::string> validationMessages;
+    std::string output;
+    int width = 0, height = 0;
+    View view = View::Front;
+    std::string briefReport() const;  // one line
 };
 
 Result<PoseSummary> renderPose(const PoseOptions& options);

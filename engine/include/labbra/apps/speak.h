@@ -76,6 +76,8 @@ struct SaySummary {
     std::vector<std::string> warnings;  // replaced characters
     std::vector<std::string> written;   // the files written
     Alignment alignment;                // the phones (and words) on the audio's clock
+    double fps = 0;
+    std::string briefReport() const;  // what was said and the files written
 };
 
 // With `festival` null, a Festival process is started for this call (and stopped after it); with

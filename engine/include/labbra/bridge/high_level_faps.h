@@ -2,6 +2,7 @@
 // head): a viseme may name an Italian phone, whose lip target is converted to FAPs on the face.
 #pragma once
 
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -19,5 +20,10 @@ Result<HighLevelFaps> parseHighLevelFaps(std::string_view json, std::string_view
                                          const DeformRig& rig, const std::vector<PhoneTarget>& targets);
 // The default head's (embedded) file.
 Result<HighLevelFaps> defaultHighLevelFaps(const Face& face, const DeformRig& rig);
+
+// An animation file for this face: an MPEG-4 .fap stream (FAP 1 and 2 resolved through the face's
+// high-level shapes, fapStreamAnimation) or the engine's own JSON (parseAnimation), by extension.
+// Errors name the file.
+Result<FapAnimation> loadAnimationFile(const std::string& path, const Face& face, const DeformRig& rig);
 
 }  // namespace labbra

@@ -116,6 +116,11 @@ std::string writeFaceDescription(const FaceDescription& description);
 // FAPUs. Used by the benchmarks (~60k, ~250k, ~1M vertices from the default head).
 Result<Face> subdivideFace(const Face& face, int levels);
 
+// The 68 FAPs as `labbra faps` lists them: unit, direction, feature point, quantiser step and
+// whether this face implements each; a text table, or a JSON array of objects.
+std::string fapListing(const Face& face);
+std::string fapListingJson(const Face& face);
+
 // Checks that zones, regions and pivots are consistent with the mesh.
 Status validateFace(const Face& face);
 

@@ -35,6 +35,7 @@ struct HeadSummary {
     size_t triangleCount = 0;
     size_t innerLipContourVertices = 0;
     size_t outerLipContourVertices = 0;
+    std::string briefReport() const;  // one line
 };
 
 // Geometry and region map only (no zones): what the generator produces.

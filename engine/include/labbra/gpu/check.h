@@ -29,7 +29,8 @@ struct GpuCheckSummary {
     std::vector<std::string> validationMessages;
 
     bool bitExact() const { return mismatchingFloats == 0 && floatsCompared > 0; }
-    std::string verdict() const;  // one line
+    std::string verdict() const;      // one line
+    std::string briefReport() const;  // the verdict, and the first mismatch when there is one
 };
 
 // The frames checked: every FAP 3-68 alone at several values (both signs where bidirectional),
@@ -37,5 +38,7 @@ struct GpuCheckSummary {
 std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options);
 
 Result<GpuCheckSummary> checkGpuDeformation(const Face& face, const DeformRig& rig, const GpuCheckOptions& options);
+// The same on the default head.
+Result<GpuCheckSummary> checkGpuDeformation(const GpuCheckOptions& options);
 
 }  // namespace labbra

@@ -51,6 +51,7 @@ struct AnimationRenderSummary {
     double wallS = 0.0;
     double realTimeFactor = 0.0;  // seconds of animation per second of wall time
     std::string output;
+    std::string briefReport() const;  // one line
 };
 
 Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& options);

@@ -144,4 +144,31 @@ namespace labbra::fit {
 void initializeCeresLogging(const char* programName);
 // Reads every *.vcv file of a directory, in name order.
 Result<std::vector<VcvItem>> loadCorpus(const std::string& directory);
+
+// `labbra fit`: a corpus (a directory of .vcv recordings, or the synthetic one) fitted item by item,
+// with the model, the report, the figures of LH, LW, UP and LP, and a copy of the corpus as .vcv
+// files written where asked (atomically).
+struct CorpusFitOptions {
+    std::string corpusDirectory;  // empty: the synthetic corpus from the Italian targets
+    std::string modelPath;        // the model the engine loads (parseLipModel)
+    std::string reportPath;       // per-curve fit statistics (JSON)
+    std::string plotDirectory;    // one SVG per item and articulator
+    std::string corpusCopyDirectory;
+    FitOptions fit;
+    bool isValid(std::string* why) const;
+};
+
+struct CorpusFitSummary {
+    size_t items = 0;
+    size_t curves = 0;
+    bool synthetic = false;
+    std::string corpusDirectory;
+    double seconds = 0;
+    double rmsMm = 0, maxAbsMm = 0;  // over every curve
+    size_t figures = 0;
+    std::vector<std::string> written;
+    std::string briefReport() const;
+};
+
+Result<CorpusFitSummary> fitCorpus(const CorpusFitOptions& options);
 }  // namespace labbra::fit

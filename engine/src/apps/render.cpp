@@ -1,0 +1,40 @@
+#include "labbra/apps/render.h"
+
+#include "labbra/bridge/high_level_faps.h"
+
+namespace labbra {
+
+bool RenderFileOptions::isValid(std::string* why) const {
+    auto fail = [&](const std::string& m) {
+        if (why) *why = m;
+        return false;
+    };
+    if (animationPath.empty() == (demoSeconds == 0))
+        return fail("give an animation file (.json or .fap) or --demo SECONDS");
+    if (!(demoSeconds >= 0 && demoSeconds <= 3600)) return fail("--demo expects a duration in seconds (0, 3600]");
+    if (!(fps == 0 || (fps > 0 && fps <= 1000))) return fail("--fps expects a frame rate in (0, 1000]");
+    return true;
+}
+
+Result<AnimationRenderSummary> renderAnimationFile(const RenderFileOptions& o) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError("render: " + why);
+    AnimationRenderOptions video = o.video;
+    FaceSource source = o.face;
+    if (source.zonesPath.empty()) source.zonesPath = video.zonesPath;
+    auto faceRenderer = makeFaceRenderer(source, video.validation);
+    if (!faceRenderer) return faceRenderer.error();
+    if (o.demoSeconds > 0) {
+        video.animation = demoAnimation(o.demoSeconds);
+    } else {
+        // A .fap stream's visemes and expressions resolve on the face it plays on.
+        auto animation = loadAnimationFile(o.animationPath, faceRenderer->face, faceRenderer->rig);
+        if (!animation) return animation.error();
+        video.animation = std::move(animation.value());
+    }
+    if (o.fps > 0) video.animation.fps = o.fps;
+    video.faceRenderer = &faceRenderer.value();
+    return renderAnimation(video);
+}
+
+}  // namespace labbra
