@@ -49,6 +49,7 @@ add_library(labbra
   src/util/files.cpp
   src/util/image.cpp
   src/util/sha256.cpp
+  src/util/subprocess.cpp
   src/util/version.cpp
   src/mpeg4/animation.cpp
   src/mpeg4/fap_stream.cpp

@@ -12,17 +12,12 @@
 #include <mutex>
 #include <thread>
 
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
 #include "labbra/util/files.h"
-
-extern char** environ;
+#include "util/subprocess.h"
 
 namespace labbra {
 
@@ -65,14 +60,6 @@ bool isVideoPath(const std::string& p) { return p.ends_with(".mp4"); }
 class FfmpegPipe {
 public:
     Status open(const AnimationRenderOptions& o, int width, int height, const std::string& tmpPath) {
-        int fds[2];
-        if (pipe(fds) != 0) return makeError("cannot create a pipe to ffmpeg");
-        posix_spawn_file_actions_t actions;
-        posix_spawn_file_actions_init(&actions);
-        posix_spawn_file_actions_adddup2(&actions, fds[0], 0);
-        posix_spawn_file_actions_addclose(&actions, fds[1]);
-        posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-        posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
         char fpsText[32];
         std::snprintf(fpsText, sizeof fpsText, "%.6g", o.animation.fps);
         std::vector<std::string> args = {o.ffmpegPath,
@@ -100,23 +87,16 @@ public:
         if (o.encoderThreads > 0) args.insert(args.end(), {"-threads", std::to_string(o.encoderThreads)});
         args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", std::to_string(o.crf), "-pix_fmt",
                                  "yuv420p", "-r", fpsText, "-movflags", "+faststart", "-f", "mp4", tmpPath});
-        std::vector<char*> argv;
-        for (auto& a : args) argv.push_back(a.data());
-        argv.push_back(nullptr);
-        const int rc = posix_spawnp(&pid_, o.ffmpegPath.c_str(), &actions, nullptr, argv.data(), environ);
-        posix_spawn_file_actions_destroy(&actions);
-        ::close(fds[0]);
-        if (rc != 0) {
-            ::close(fds[1]);
-            return makeError("cannot start '" + o.ffmpegPath + "' (" + std::strerror(rc) +
+        auto child = ChildProcess::start(args, ChildStreams::InputPipeOutputDiscarded);
+        if (!child)
+            return makeError("cannot start '" + o.ffmpegPath + "' (" + child.error().message +
                              "): MP4 output needs ffmpeg (Debian: apt-get install ffmpeg)");
-        }
-        fd_ = fds[1];
+        child_ = std::move(child.value());
         return {};
     }
     Status write(const uint8_t* data, size_t size) {
         while (size > 0) {
-            const ssize_t n = ::write(fd_, data, size);
+            const ssize_t n = ::write(child_.fd(), data, size);
             if (n < 0) {
                 if (errno == EINTR) continue;
                 return makeError("ffmpeg stopped reading its input (is the output path writable?)");
@@ -126,26 +106,16 @@ public:
         }
         return {};
     }
+    // End of input: waits for ffmpeg to finish the file.
     Status close() {
-        if (fd_ >= 0) ::close(fd_);
-        fd_ = -1;
-        int status = 0;
-        if (pid_ > 0 && waitpid(pid_, &status, 0) < 0) return makeError("waiting for ffmpeg failed");
-        pid_ = -1;
-        if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return makeError("ffmpeg failed to encode the video");
+        auto succeeded = child_.wait();
+        if (!succeeded) return makeError("ffmpeg: " + succeeded.error().message);
+        if (!*succeeded) return makeError("ffmpeg failed to encode the video");
         return {};
-    }
-    ~FfmpegPipe() {
-        if (fd_ >= 0) ::close(fd_);
-        if (pid_ > 0) {
-            kill(pid_, SIGTERM);
-            waitpid(pid_, nullptr, 0);
-        }
     }
 
 private:
-    pid_t pid_ = -1;
-    int fd_ = -1;
+    ChildProcess child_;  // killed and reaped if the render fails half-way
 };
 
 // A bounded queue between the rendering thread and the writer thread.

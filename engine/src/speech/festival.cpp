@@ -13,15 +13,11 @@
 #include <fstream>
 #include <sstream>
 
-#include <fcntl.h>
 #include <poll.h>
-#include <signal.h>
-#include <spawn.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-extern char** environ;
+#include "util/subprocess.h"
 
 namespace labbra {
 
@@ -78,8 +74,8 @@ std::string schemeString(std::string_view s) {
 }  // namespace
 
 struct Festival::Process {
-    pid_t pid = -1;
-    int fd = -1;
+    ChildProcess child;  // `festival --pipe`, talking over one socket
+    int fd = -1;         // child.fd()
     std::string buffer;
     int requests = 0;
 
@@ -88,21 +84,7 @@ struct Festival::Process {
             (void)!::send(fd, "(quit)\n", 7, MSG_NOSIGNAL);
             ::shutdown(fd, SHUT_WR);
         }
-        if (pid > 0) {
-            // Give Festival a moment to quit on its own, then stop it.
-            for (int i = 0; i < 50; ++i) {
-                if (waitpid(pid, nullptr, WNOHANG) == pid) {
-                    pid = -1;
-                    break;
-                }
-                usleep(10000);
-            }
-            if (pid > 0) {
-                kill(pid, SIGKILL);
-                waitpid(pid, nullptr, 0);
-            }
-        }
-        if (fd >= 0) ::close(fd);
+        child.stop(0.5);  // a moment to quit on its own, then it is stopped
     }
 
     Status send(const std::string& s) {
@@ -159,28 +141,13 @@ Result<std::unique_ptr<Festival>> Festival::start(const FestivalOptions& options
     if (ec || !::mkdtemp(templ.data())) return makeError("festival: cannot create a temporary directory");
     f->workDir_ = templ;
 
-    int sv[2];
-    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
-        return makeError("festival: cannot create a socket pair");
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, sv[1], 0);
-    posix_spawn_file_actions_adddup2(&actions, sv[1], 1);
-    posix_spawn_file_actions_adddup2(&actions, sv[1], 2);
-    std::vector<std::string> args = {options.festivalPath, "--pipe"};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    auto process = std::make_unique<Process>();
-    const int rc = posix_spawnp(&process->pid, options.festivalPath.c_str(), &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    ::close(sv[1]);
-    process->fd = sv[0];
-    if (rc != 0) {
-        process->pid = -1;
-        return makeError("festival: cannot start '" + options.festivalPath + "' (" + std::strerror(rc) +
+    auto child = ChildProcess::start({options.festivalPath, "--pipe"}, ChildStreams::SharedSocket);
+    if (!child)
+        return makeError("festival: cannot start '" + options.festivalPath + "' (" + child.error().message +
                          "): Festival is not installed (" + kInstallHint + ")");
-    }
+    auto process = std::make_unique<Process>();
+    process->child = std::move(child.value());
+    process->fd = process->child.fd();
     auto reply = process->request(
         std::string(kDefinitions) + "\n(voice_" + options.voice + "_diphone)\n(format t \"LABBRA-VOICE\\n\")", 60.0);
     if (!reply) return makeError("festival: " + reply.error().message + " (" + kInstallHint + ")");
