@@ -15,13 +15,12 @@
 
 #include "labbra/fitting/fitting.h"
 
+#include "util/options.h"
+
 namespace labbra::fit {
 
 bool FitOptions::isValid(std::string* why) const {
-    if (maxIterations < 1 || maxIterations > 100000) {
-        if (why) *why = "maxIterations must be in [1, 100000]";
-        return false;
-    }
+    if (maxIterations < 1 || maxIterations > 100000) return invalid(why, "maxIterations must be in [1, 100000]");
     return true;
 }
 

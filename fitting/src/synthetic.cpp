@@ -5,17 +5,15 @@
 
 #include "labbra/fitting/fitting.h"
 
+#include "util/options.h"
+
 namespace labbra::fit {
 
 bool SyntheticOptions::isValid(std::string* why) const {
-    auto fail = [&](const char* m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (repetitions < 1 || repetitions > 50) return fail("repetitions must be in [1, 50]");
-    if (!(rateHz >= 50 && rateHz <= 1000)) return fail("rateHz must be in [50, 1000]");
-    if (!(noiseMm >= 0 && noiseMm <= 2)) return fail("noiseMm must be in [0, 2]");
-    if (!(durationJitter >= 0 && durationJitter <= 0.3)) return fail("durationJitter must be in [0, 0.3]");
+    if (repetitions < 1 || repetitions > 50) return invalid(why, "repetitions must be in [1, 50]");
+    if (!(rateHz >= 50 && rateHz <= 1000)) return invalid(why, "rateHz must be in [50, 1000]");
+    if (!(noiseMm >= 0 && noiseMm <= 2)) return invalid(why, "noiseMm must be in [0, 2]");
+    if (!(durationJitter >= 0 && durationJitter <= 0.3)) return invalid(why, "durationJitter must be in [0, 0.3]");
     return true;
 }
 

@@ -34,22 +34,20 @@
 #define LABBRA_VERSION "unknown"
 #endif
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace fs = std::filesystem;
 
 bool BatchOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (manifestPath.empty()) return fail("no manifest (labbra batch MANIFEST.jsonl -o OUTDIR)");
-    if (outputDir.empty()) return fail("no output directory (-o OUTDIR)");
-    if (jobs < 1 || jobs > 64) return fail("jobs must be 1-64");
-    if (shardCount < 1 || shardCount > 100000) return fail("the shard count must be 1-100000");
+    if (manifestPath.empty()) return invalid(why, "no manifest (labbra batch MANIFEST.jsonl -o OUTDIR)");
+    if (outputDir.empty()) return invalid(why, "no output directory (-o OUTDIR)");
+    if (jobs < 1 || jobs > 64) return invalid(why, "jobs must be 1-64");
+    if (shardCount < 1 || shardCount > 100000) return invalid(why, "the shard count must be 1-100000");
     if (shardIndex < 1 || shardIndex > shardCount)
-        return fail("the shard index must be 1-" + std::to_string(shardCount) + " (--shard I/N counts from 1)");
-    if (encoderThreads < 0 || encoderThreads > 64) return fail("encoderThreads must be 0-64");
+        return invalid(why, "the shard index must be 1-" + std::to_string(shardCount) + " (--shard I/N counts from 1)");
+    if (encoderThreads < 0 || encoderThreads > 64) return invalid(why, "encoderThreads must be 0-64");
     return true;
 }
 
@@ -413,13 +411,10 @@ Result<BatchSummary> runBatch(const BatchOptions& o) {
 // ---- Slurm ----
 
 bool SlurmOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (manifestPath.empty() || outputDir.empty()) return fail("the Slurm script needs the manifest and -o OUTDIR");
-    if (shards < 1 || shards > 100000) return fail("--shards must be 1-100000");
-    if (cpusPerTask < 1 || cpusPerTask > 256) return fail("--cpus must be 1-256");
+    if (manifestPath.empty() || outputDir.empty())
+        return invalid(why, "the Slurm script needs the manifest and -o OUTDIR");
+    if (shards < 1 || shards > 100000) return invalid(why, "--shards must be 1-100000");
+    if (cpusPerTask < 1 || cpusPerTask > 256) return invalid(why, "--cpus must be 1-256");
     auto plain = [](const std::string& s) {
         return std::all_of(s.begin(), s.end(), [](char c) {
             return std::isalnum(static_cast<unsigned char>(c)) ||
@@ -427,8 +422,8 @@ bool SlurmOptions::isValid(std::string* why) const {
         });
     };
     if (!plain(partition) || !plain(time) || !plain(memory) || !plain(jobName) || jobName.empty())
-        return fail("partition, time, memory and job name may hold only letters, digits and - _ . : , +");
-    if (labbraPath.empty()) return fail("the labbra executable's path is unknown");
+        return invalid(why, "partition, time, memory and job name may hold only letters, digits and - _ . : , +");
+    if (labbraPath.empty()) return invalid(why, "the labbra executable's path is unknown");
     return true;
 }
 

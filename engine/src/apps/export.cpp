@@ -7,19 +7,17 @@
 #include "labbra/bridge/high_level_faps.h"
 #include "labbra/util/files.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool ExportOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (gltfPath.empty() && webDirectory.empty()) return fail("--gltf OUT.glb or --web DIR is required");
+    if (gltfPath.empty() && webDirectory.empty()) return invalid(why, "--gltf OUT.glb or --web DIR is required");
     if (!sayText.empty() && !animationPath.empty())
-        return fail("give one of --fap STREAM.fap, --say TEXT or ANIMATION.json (or none: the neutral face)");
+        return invalid(why, "give one of --fap STREAM.fap, --say TEXT or ANIMATION.json (or none: the neutral face)");
     if (!audioPath.empty() && animationPath.empty())
-        return fail("--audio goes with --fap or an animation (--say makes its own)");
-    if (!(fps == 0 || (fps >= 1 && fps <= 240))) return fail("fps must be in [1, 240]");
+        return invalid(why, "--audio goes with --fap or an animation (--say makes its own)");
+    if (!(fps == 0 || (fps >= 1 && fps <= 240))) return invalid(why, "fps must be in [1, 240]");
     return webDirectory.empty() || render.isValid(why);
 }
 

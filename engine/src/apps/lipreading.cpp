@@ -18,6 +18,8 @@
 #include "util/glm_bridge.h"
 #include "util/random.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace {
@@ -155,41 +157,38 @@ constexpr int kCellW = 108, kCellH = 72, kSheetLeft = 44, kSheetTop = 22, kGap =
 }  // namespace
 
 bool LipreadingOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
     for (const std::string& c : consonants)
         if (std::find(lipreadingConsonants().begin(), lipreadingConsonants().end(), c) == lipreadingConsonants().end())
-            return fail("consonants: '" + c +
-                        "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s z ts dz l r "
-                        "L J S tS dZ)");
-    if (vowels.empty()) return fail("vowels: at least one vowel is needed");
+            return invalid(
+                why, "consonants: '" + c +
+                         "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s z ts dz l r "
+                         "L J S tS dZ)");
+    if (vowels.empty()) return invalid(why, "vowels: at least one vowel is needed");
     for (const std::string& v : vowels) {
         const PhoneInfo* plain = findPhone(v);
         if (!plain || plain->phoneClass != PhoneClass::Vowel || plain->stressed || !findPhone(v + "1"))
-            return fail("vowels: '" + v + "' is not an unstressed Italian vowel (a e E i o O u)");
+            return invalid(why, "vowels: '" + v + "' is not an unstressed Italian vowel (a e E i o O u)");
     }
     if (repetitions < 2 || repetitions > 50)
-        return fail("repetitions must be 2-50 (held-out repetitions need at least two)");
-    if (voices.empty()) return fail("voices: at least one voice is needed");
+        return invalid(why, "repetitions must be 2-50 (held-out repetitions need at least two)");
+    if (voices.empty()) return invalid(why, "voices: at least one voice is needed");
     for (const std::string& v : voices)
-        if (v != "pc" && v != "lp") return fail("voices: '" + v + "' is not an Italian voice (pc, lp)");
-    if (!(rateJitter >= 0 && rateJitter <= 0.5)) return fail("rateJitter must be within 0-0.5");
-    if (!(segmentJitter >= 0 && segmentJitter <= 0.5)) return fail("segmentJitter must be within 0-0.5");
-    if (!(lightJitterDeg >= 0 && lightJitterDeg <= 45)) return fail("lightJitterDeg must be within 0-45");
+        if (v != "pc" && v != "lp") return invalid(why, "voices: '" + v + "' is not an Italian voice (pc, lp)");
+    if (!(rateJitter >= 0 && rateJitter <= 0.5)) return invalid(why, "rateJitter must be within 0-0.5");
+    if (!(segmentJitter >= 0 && segmentJitter <= 0.5)) return invalid(why, "segmentJitter must be within 0-0.5");
+    if (!(lightJitterDeg >= 0 && lightJitterDeg <= 45)) return invalid(why, "lightJitterDeg must be within 0-45");
     if (!(lightIntensityJitter >= 0 && lightIntensityJitter <= 0.5))
-        return fail("lightIntensityJitter must be within 0-0.5");
-    if (size < 64 || size > 2048) return fail("size must be 64-2048 pixels");
-    if (smallSize < 32 || smallSize > 2048) return fail("smallSize must be 32-2048 pixels");
-    if (supersample < 1 || supersample > 4) return fail("supersample must be 1-4");
-    if (!(fps >= 10 && fps <= 120)) return fail("fps must be 10-120");
+        return invalid(why, "lightIntensityJitter must be within 0-0.5");
+    if (size < 64 || size > 2048) return invalid(why, "size must be 64-2048 pixels");
+    if (smallSize < 32 || smallSize > 2048) return invalid(why, "smallSize must be 32-2048 pixels");
+    if (supersample < 1 || supersample > 4) return invalid(why, "supersample must be 1-4");
+    if (!(fps >= 10 && fps <= 120)) return invalid(why, "fps must be 10-120");
     for (const std::string& c : conditions)
         if (std::find(kConditionNames.begin(), kConditionNames.end(), c) == kConditionNames.end())
-            return fail("conditions: '" + c +
-                        "' is not one of front, profile, front-profile, front-small, mouth-small");
-    if (!(shrinkage >= 0 && shrinkage <= 1)) return fail("shrinkage must be within 0-1");
-    if (!(clusterThreshold > 0 && clusterThreshold <= 1)) return fail("clusterThreshold must be within (0, 1]");
+            return invalid(
+                why, "conditions: '" + c + "' is not one of front, profile, front-profile, front-small, mouth-small");
+    if (!(shrinkage >= 0 && shrinkage <= 1)) return invalid(why, "shrinkage must be within 0-1");
+    if (!(clusterThreshold > 0 && clusterThreshold <= 1)) return invalid(why, "clusterThreshold must be within (0, 1]");
     return true;
 }
 

@@ -4,13 +4,12 @@
 #include "labbra/interop/face_source.h"
 #include "labbra/util/files.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool PoseOptions::isValid(std::string* why) const {
-    if (outputPath.empty()) {
-        if (why) *why = "an output path (-o FILE.png) is required";
-        return false;
-    }
+    if (outputPath.empty()) return invalid(why, "an output path (-o FILE.png) is required");
     return render.isValid(why);
 }
 

@@ -2,17 +2,16 @@
 
 #include "labbra/bridge/high_level_faps.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool RenderFileOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
     if (animationPath.empty() == (demoSeconds == 0))
-        return fail("give an animation file (.json or .fap) or --demo SECONDS");
-    if (!(demoSeconds >= 0 && demoSeconds <= 3600)) return fail("--demo expects a duration in seconds (0, 3600]");
-    if (!(fps == 0 || (fps > 0 && fps <= 1000))) return fail("--fps expects a frame rate in (0, 1000]");
+        return invalid(why, "give an animation file (.json or .fap) or --demo SECONDS");
+    if (!(demoSeconds >= 0 && demoSeconds <= 3600))
+        return invalid(why, "--demo expects a duration in seconds (0, 3600]");
+    if (!(fps == 0 || (fps > 0 && fps <= 1000))) return invalid(why, "--fps expects a frame rate in (0, 1000]");
     return true;
 }
 

@@ -14,33 +14,28 @@
 #include "labbra/util/files.h"
 #include "media/captions.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace fs = std::filesystem;
 
 bool SayOptions::isValidSpeech(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
     const bool aligned = !alignAudioPath.empty() || !alignPath.empty();
     if (aligned && (alignAudioPath.empty() || alignPath.empty()))
-        return fail("--align needs both the WAV and the alignment file");
-    if (aligned && !text.empty()) return fail("give either text or --align AUDIO ALIGNMENT, not both");
-    if (!aligned && text.empty()) return fail("nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
-    if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
+        return invalid(why, "--align needs both the WAV and the alignment file");
+    if (aligned && !text.empty()) return invalid(why, "give either text or --align AUDIO ALIGNMENT, not both");
+    if (!aligned && text.empty())
+        return invalid(why, "nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
+    if (!(fps >= 1 && fps <= 240)) return invalid(why, "fps must be in [1, 240]");
     if (!aligned && !festival.isValid(why)) return false;
     return coarticulation.isValid(why) && liveliness.isValid(why);
 }
 
 bool SayOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
     if (!isValidSpeech(why)) return false;
-    if (output.empty()) return fail("an output is required (-o out.mp4, or -o frames_dir/)");
-    if (!(slow >= 0.1 && slow <= 1.0)) return fail("slow must be in [0.1, 1] (a fraction of the normal speed)");
+    if (output.empty()) return invalid(why, "an output is required (-o out.mp4, or -o frames_dir/)");
+    if (!(slow >= 0.1 && slow <= 1.0)) return invalid(why, "slow must be in [0.1, 1] (a fraction of the normal speed)");
     return render.isValid(why);
 }
 

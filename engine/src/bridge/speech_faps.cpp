@@ -9,13 +9,13 @@
 #include "labbra/bridge/articulation_faps.h"
 #include "util/random.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool LivelinessOptions::isValid(std::string* why) const {
-    if (!(meanBlinkIntervalS >= 1.0 && meanBlinkIntervalS <= 60.0)) {
-        if (why) *why = "meanBlinkIntervalS must be in [1, 60] s";
-        return false;
-    }
+    if (!(meanBlinkIntervalS >= 1.0 && meanBlinkIntervalS <= 60.0))
+        return invalid(why, "meanBlinkIntervalS must be in [1, 60] s");
     return true;
 }
 

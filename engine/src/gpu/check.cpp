@@ -8,13 +8,12 @@
 #include "labbra/face/head.h"
 #include "labbra/gpu/render.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool GpuCheckOptions::isValid(std::string* why) const {
-    if (randomFrames < 0 || randomFrames > 1000000) {
-        if (why) *why = "randomFrames must be in [0, 1000000]";
-        return false;
-    }
+    if (randomFrames < 0 || randomFrames > 1000000) return invalid(why, "randomFrames must be in [0, 1000000]");
     return true;
 }
 

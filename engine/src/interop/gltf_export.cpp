@@ -14,18 +14,16 @@
 #include "labbra/util/files.h"
 #include "util/glm_bridge.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace fs = std::filesystem;
 
 bool GltfExportOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (output.empty()) return fail("an output .glb is required");
-    if (!output.ends_with(".glb")) return fail(output + ": the glTF export writes binary glTF (.glb)");
-    if (!(fps > 0 && fps <= 1000)) return fail("fps must be in (0, 1000]");
+    if (output.empty()) return invalid(why, "an output .glb is required");
+    if (!output.ends_with(".glb")) return invalid(why, output + ": the glTF export writes binary glTF (.glb)");
+    if (!(fps > 0 && fps <= 1000)) return invalid(why, "fps must be in (0, 1000]");
     return true;
 }
 

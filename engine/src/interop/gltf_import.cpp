@@ -17,16 +17,15 @@
 #include "labbra/util/files.h"
 #include "util/glm_bridge.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool GltfFaceOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (gltfPath.empty()) return fail("a glTF file is required");
-    if (descriptionPath.empty()) return fail(gltfPath + ": a face description (feature points, regions) is required");
-    if (maxVertices < 3) return fail("maxVertices must be at least 3");
+    if (gltfPath.empty()) return invalid(why, "a glTF file is required");
+    if (descriptionPath.empty())
+        return invalid(why, gltfPath + ": a face description (feature points, regions) is required");
+    if (maxVertices < 3) return invalid(why, "maxVertices must be at least 3");
     return true;
 }
 

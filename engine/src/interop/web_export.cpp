@@ -14,20 +14,18 @@
 #define LABBRA_THREE_DIR ""
 #endif
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace fs = std::filesystem;
 
 bool WebPlayerOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (directory.empty()) return fail("no output directory (--web DIR)");
-    if (frames.empty()) return fail("nothing to play: the animation has no frames");
-    if (!(fps >= 1 && fps <= 240)) return fail("fps must be in [1, 240]");
+    if (directory.empty()) return invalid(why, "no output directory (--web DIR)");
+    if (frames.empty()) return invalid(why, "nothing to play: the animation has no frames");
+    if (!(fps >= 1 && fps <= 240)) return invalid(why, "fps must be in [1, 240]");
     if (!articulation.empty() && articulation.size() != frames.size())
-        return fail("one articulatory state per frame, or none");
+        return invalid(why, "one articulatory state per frame, or none");
     return render.isValid(why);
 }
 

@@ -19,6 +19,8 @@
 #include "labbra/util/files.h"
 #include "util/subprocess.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace {
@@ -39,16 +41,12 @@ std::string AnimationRenderSummary::briefReport() const {
 }
 
 bool AnimationRenderOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (output.empty()) return fail("an output (-o out.mp4 or -o frames_dir/) is required");
-    if (auto st = animation.validate(); !st) return fail(st.error().message);
-    if (crf < 0 || crf > 51) return fail("crf must be in [0, 51]");
-    if (encoderThreads < 0 || encoderThreads > 64) return fail("encoderThreads must be in [0, 64]");
-    if (!audioPath.empty() && !output.ends_with(".mp4")) return fail("an audio track needs an .mp4 output");
-    if (!audioFilter.empty() && audioPath.empty()) return fail("an audio filter needs an audio track");
+    if (output.empty()) return invalid(why, "an output (-o out.mp4 or -o frames_dir/) is required");
+    if (auto st = animation.validate(); !st) return invalid(why, st.error().message);
+    if (crf < 0 || crf > 51) return invalid(why, "crf must be in [0, 51]");
+    if (encoderThreads < 0 || encoderThreads > 64) return invalid(why, "encoderThreads must be in [0, 64]");
+    if (!audioPath.empty() && !output.ends_with(".mp4")) return invalid(why, "an audio track needs an .mp4 output");
+    if (!audioFilter.empty() && audioPath.empty()) return invalid(why, "an audio filter needs an audio track");
     return render.isValid(why);
 }
 

@@ -8,16 +8,14 @@
 
 #include "embedded_data.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 bool CoarticulationOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (!(minHoldS >= 0.0 && minHoldS <= 0.2)) return fail("minHoldS must be in [0, 0.2] s");
+    if (!(minHoldS >= 0.0 && minHoldS <= 0.2)) return invalid(why, "minHoldS must be in [0, 0.2] s");
     if (!(consonantTargetMin >= 0.0 && consonantTargetMin <= consonantTargetMax && consonantTargetMax <= 1.0))
-        return fail("consonant target fractions must satisfy 0 <= min <= max <= 1");
+        return invalid(why, "consonant target fractions must satisfy 0 <= min <= max <= 1");
     return true;
 }
 

@@ -19,19 +19,18 @@
 
 #include "util/subprocess.h"
 
+#include "util/options.h"
+
 namespace labbra {
 
 namespace fs = std::filesystem;
 
 bool FestivalOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
-    if (voice != "pc" && voice != "lp") return fail("voice must be 'pc' (male) or 'lp' (female), not '" + voice + "'");
-    if (festivalPath.empty()) return fail("festivalPath is empty");
-    if (!(timeoutPerUtteranceS > 0)) return fail("timeoutPerUtteranceS must be positive");
-    if (maxUtteranceChars < 20) return fail("maxUtteranceChars must be at least 20");
+    if (voice != "pc" && voice != "lp")
+        return invalid(why, "voice must be 'pc' (male) or 'lp' (female), not '" + voice + "'");
+    if (festivalPath.empty()) return invalid(why, "festivalPath is empty");
+    if (!(timeoutPerUtteranceS > 0)) return invalid(why, "timeoutPerUtteranceS must be positive");
+    if (maxUtteranceChars < 20) return invalid(why, "maxUtteranceChars must be at least 20");
     return true;
 }
 
