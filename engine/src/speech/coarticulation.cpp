@@ -240,18 +240,11 @@ std::string_view ArticulatoryTrajectory::phoneAt(double t) const {
     return t < it->startS ? std::string_view("#") : std::string_view(it->phone);
 }
 
-Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const std::vector<PhoneTarget>& table,
-                                            const LipModel& lipModel, const CoarticulationOptions& o) {
-    std::string why;
-    if (!o.isValid(&why)) return makeError("coarticulation: " + why);
-    if (alignment.phones.empty()) return makeError("coarticulation: the alignment has no phones");
-    ArticulatoryTrajectory out;
-    out.model_ = o.model;
-    out.phones_ = alignment.phones;
-    out.durationS_ = alignment.durationS();
+namespace {
 
-    // ---- 1. Gestures: geminates and homorganic labial pairs are one gesture ----
-    std::vector<Gesture>& gs = out.gestures_;
+// Step 1: the phones as gestures. Geminates and homorganic labial pairs are one gesture.
+Result<std::vector<Gesture>> mergeIntoGestures(const Alignment& alignment) {
+    std::vector<Gesture> gs;
     for (size_t i = 0; i < alignment.phones.size(); ++i) {
         const PhoneSegment& seg = alignment.phones[i];
         const PhoneInfo* info = findPhone(seg.phone);
@@ -284,10 +277,15 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
         g.endS = seg.endS;
         gs.push_back(std::move(g));
     }
+    return gs;
+}
 
-    // ---- 2. Targets, times and widths, from the fitted model for each context ----
+// Step 2: each gesture's target, time and width from the fitted model for its context; `widths`
+// gets the natural width of each gesture per parameter.
+Status placeTargets(std::vector<Gesture>& gs, std::vector<std::array<double, 6>>& widths,
+                    const std::vector<PhoneTarget>& table, const LipModel& lipModel, const CoarticulationOptions& o) {
+    widths.assign(gs.size(), {});
     const ModelView view(lipModel);
-    std::vector<std::array<double, 6>> widths(gs.size());
     auto neighbourVowel = [&](size_t i, int step) -> const Gesture* {
         for (ptrdiff_t j = ptrdiff_t(i) + step; j >= 0 && j < ptrdiff_t(gs.size()); j += step) {
             const PhoneClass c = gs[size_t(j)].phone->phoneClass;
@@ -384,7 +382,11 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
         g.targetS = g.startS + fraction * dur;
         g.target[Articulator::LH] = g.target[Articulator::UL] + g.target[Articulator::LL];
     }
-    // Keep targets in time order with room between holds.
+    return {};
+}
+
+// Keeps the targets in time order, with room between holds.
+void spaceHolds(std::vector<Gesture>& gs) {
     for (size_t i = 1; i < gs.size(); ++i) {
         Gesture &a = gs[i - 1], &b = gs[i];
         if (b.targetS < a.targetS + 0.012) b.targetS = a.targetS + 0.012;
@@ -395,139 +397,183 @@ Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const st
             b.holdS *= scale;
         }
     }
+}
 
-    // ---- 3. Kernels per parameter, amplitudes solved, speeds bounded ----
-    const bool cm = o.model == CoarticulationModel::CohenMassaro;
-    std::array<std::vector<size_t>, kParameters.size()> ownersOf;  // per parameter: the gestures that specify it
-    for (size_t k = 0; k < kParameters.size(); ++k) {
-        const Articulator a = kParameters[k];
-        std::vector<size_t>& owners = ownersOf[k];
-        for (size_t i = 0; i < gs.size(); ++i)
-            if (gs[i].specified[slot(a)]) owners.push_back(i);
-        std::vector<ArticulatoryTrajectory::Kernel>& ks = out.kernels_[k];
-        for (size_t j = 0; j < owners.size(); ++j) {
-            const Gesture& g = gs[owners[j]];
-            ArticulatoryTrajectory::Kernel kern;
-            kern.centreS = g.targetS;
-            kern.holdS = holdsParameter(g, a) ? g.holdS : 0.0;
-            kern.amplitude = g.target[a];
-            ks.push_back(kern);
-        }
-        for (size_t j = 0; j < ks.size(); ++j) {
-            const Gesture& g = gs[owners[j]];
-            const double natural = widths[owners[j]][k];
-            const bool rounded = isRounding(a) && g.phone->phoneClass != PhoneClass::Pause &&
-                                 (g.target[Articulator::UP] > 0.3f || g.target[Articulator::LW] < -0.5f);
-            auto gapTo = [&](size_t other) {
-                return std::max(0.004, std::fabs(ks[other].centreS - ks[j].centreS) - ks[other].holdS - ks[j].holdS);
-            };
-            if (cm) {
-                // Cohen-Massaro: theta = 1 / width; labials dominate and resist; rounding
-                // anticipates with a small theta<- (wide anticipatory side).
-                const bool labial = holdsParameter(g, a) && g.phone->phoneClass != PhoneClass::Pause;
-                ks[j].widthBeforeS = ks[j].widthAfterS = g.phone->phoneClass == PhoneClass::Vowel ? 0.06 : 0.04;
-                if (rounded) ks[j].widthBeforeS = 0.12;
-                ks[j].dominance = labial || rounded                          ? 1.0
-                                  : g.phone->phoneClass == PhoneClass::Vowel ? 0.8
-                                  : g.phone->phoneClass == PhoneClass::Pause ? 0.6
-                                                                             : 0.5;
-                ks[j].resistance = labial ? 0.98 : 0.0;
-                continue;
+}  // namespace
+
+// The parts of the trajectory that reach into its kernels.
+struct TrajectoryBuilder {
+    using Owners = std::array<std::vector<size_t>, kParameters.size()>;
+
+    // Step 3: one kernel per gesture that specifies a parameter, shaped by the model (widths
+    // from the fit, or Cohen-Massaro's dominance and resistance). Returns the owners: for each
+    // parameter, the gestures its kernels belong to.
+    static Owners shapeKernels(ArticulatoryTrajectory& out, const std::vector<Gesture>& gs,
+                               const std::vector<std::array<double, 6>>& widths, const CoarticulationOptions& o) {
+        const bool cm = o.model == CoarticulationModel::CohenMassaro;
+        Owners ownersOf;
+        for (size_t k = 0; k < kParameters.size(); ++k) {
+            const Articulator a = kParameters[k];
+            std::vector<size_t>& owners = ownersOf[k];
+            for (size_t i = 0; i < gs.size(); ++i)
+                if (gs[i].specified[slot(a)]) owners.push_back(i);
+            std::vector<ArticulatoryTrajectory::Kernel>& ks = out.kernels_[k];
+            for (size_t j = 0; j < owners.size(); ++j) {
+                const Gesture& g = gs[owners[j]];
+                ArticulatoryTrajectory::Kernel kern;
+                kern.centreS = g.targetS;
+                kern.holdS = holdsParameter(g, a) ? g.holdS : 0.0;
+                kern.amplitude = g.target[a];
+                ks.push_back(kern);
             }
-            // Widths from the fitted model, kept between 0.35 and 0.6 of the gap to each
-            // neighbour: wide enough that the curve does not sag between targets, narrow enough
-            // that the amplitudes stay well determined (a diagonally dominant system).
-            // Rounding and protrusion anticipate: a rounded target takes the widest
-            // anticipatory side, its unrounded predecessor the narrowest carry-over.
-            const double before = j > 0 ? gapTo(j - 1) : 0.5;
-            const double after = j + 1 < ks.size() ? gapTo(j + 1) : 0.5;
-            ks[j].widthBeforeS = std::clamp(natural, 0.35 * before, 0.6 * before);
-            ks[j].widthAfterS = std::clamp(natural, 0.35 * after, 0.6 * after);
-            if (rounded) ks[j].widthBeforeS = 0.6 * before;
-            if (isRounding(a) && j + 1 < ks.size()) {
-                const Gesture& next = gs[owners[j + 1]];
-                const bool nextRounded = next.phone->phoneClass != PhoneClass::Pause &&
-                                         (next.target[Articulator::UP] > 0.3f || next.target[Articulator::LW] < -0.5f);
-                if (nextRounded && !rounded) ks[j].widthAfterS = 0.35 * after;
+            for (size_t j = 0; j < ks.size(); ++j) {
+                const Gesture& g = gs[owners[j]];
+                const double natural = widths[owners[j]][k];
+                const bool rounded = isRounding(a) && g.phone->phoneClass != PhoneClass::Pause &&
+                                     (g.target[Articulator::UP] > 0.3f || g.target[Articulator::LW] < -0.5f);
+                auto gapTo = [&](size_t other) {
+                    return std::max(0.004,
+                                    std::fabs(ks[other].centreS - ks[j].centreS) - ks[other].holdS - ks[j].holdS);
+                };
+                if (cm) {
+                    // Cohen-Massaro: theta = 1 / width; labials dominate and resist; rounding
+                    // anticipates with a small theta<- (wide anticipatory side).
+                    const bool labial = holdsParameter(g, a) && g.phone->phoneClass != PhoneClass::Pause;
+                    ks[j].widthBeforeS = ks[j].widthAfterS = g.phone->phoneClass == PhoneClass::Vowel ? 0.06 : 0.04;
+                    if (rounded) ks[j].widthBeforeS = 0.12;
+                    ks[j].dominance = labial || rounded                          ? 1.0
+                                      : g.phone->phoneClass == PhoneClass::Vowel ? 0.8
+                                      : g.phone->phoneClass == PhoneClass::Pause ? 0.6
+                                                                                 : 0.5;
+                    ks[j].resistance = labial ? 0.98 : 0.0;
+                    continue;
+                }
+                // Widths from the fitted model, kept between 0.35 and 0.6 of the gap to each
+                // neighbour: wide enough that the curve does not sag between targets, narrow enough
+                // that the amplitudes stay well determined (a diagonally dominant system).
+                // Rounding and protrusion anticipate: a rounded target takes the widest
+                // anticipatory side, its unrounded predecessor the narrowest carry-over.
+                const double before = j > 0 ? gapTo(j - 1) : 0.5;
+                const double after = j + 1 < ks.size() ? gapTo(j + 1) : 0.5;
+                ks[j].widthBeforeS = std::clamp(natural, 0.35 * before, 0.6 * before);
+                ks[j].widthAfterS = std::clamp(natural, 0.35 * after, 0.6 * after);
+                if (rounded) ks[j].widthBeforeS = 0.6 * before;
+                if (isRounding(a) && j + 1 < ks.size()) {
+                    const Gesture& next = gs[owners[j + 1]];
+                    const bool nextRounded =
+                        next.phone->phoneClass != PhoneClass::Pause &&
+                        (next.target[Articulator::UP] > 0.3f || next.target[Articulator::LW] < -0.5f);
+                    if (nextRounded && !rounded) ks[j].widthAfterS = 0.35 * after;
+                }
             }
+            double reach = 0.0;
+            for (const auto& kern : ks)
+                reach = std::max(reach, kern.holdS + (cm ? 12.0 : 5.5) * std::max(kern.widthBeforeS, kern.widthAfterS));
+            out.maxReachS_ = std::max(out.maxReachS_, reach);
         }
-        double reach = 0.0;
-        for (const auto& kern : ks)
-            reach = std::max(reach, kern.holdS + (cm ? 12.0 : 5.5) * std::max(kern.widthBeforeS, kern.widthAfterS));
-        out.maxReachS_ = std::max(out.maxReachS_, reach);
+        return ownersOf;
     }
-    // Pure function of time: maxReachS_ is fixed before any amplitude is solved.
-    for (size_t k = 0; k < kParameters.size(); ++k) {
-        const Articulator a = kParameters[k];
-        std::vector<ArticulatoryTrajectory::Kernel>& ks = out.kernels_[k];
-        const std::vector<size_t>& owners = ownersOf[k];
-        std::vector<double> targets(ks.size());
-        for (size_t j = 0; j < ks.size(); ++j) targets[j] = gs[owners[j]].target[a];
-        const double limit = kMaxSpeedMmPerS[slot(a)];
-        std::vector<char> dirty(ks.size(), 1);  // pairs (j, j + 1) to check this round
-        for (int round = 0; round < 24; ++round) {
-            // Amplitudes: the paper's lambda_j, solved so the curve passes through each target
-            // (fixed-point iterations; the widths above keep the system diagonally dominant).
-            // Cohen-Massaro keeps its targets as they are (its undershoot is the model).
-            for (size_t j = 0; j < ks.size(); ++j) ks[j].amplitude = targets[j];
-            if (!cm)
-                for (int it = 0; it < 40; ++it) {
-                    double worst = 0;
-                    std::vector<double> residual(ks.size());
-                    for (size_t j = 0; j < ks.size(); ++j) {
-                        residual[j] = targets[j] - out.evaluateOne(k, ks[j].centreS);
-                        worst = std::max(worst, std::fabs(residual[j]));
+
+    // Step 4: the amplitudes solved so the curve passes through the targets, and the speeds
+    // bounded (a target the articulator cannot reach in time is undershot); each gesture records
+    // what it finally reaches.
+    static void solveAmplitudes(ArticulatoryTrajectory& out, std::vector<Gesture>& gs, const Owners& ownersOf,
+                                const CoarticulationOptions& o) {
+        const bool cm = o.model == CoarticulationModel::CohenMassaro;
+        // Pure function of time: maxReachS_ is fixed before any amplitude is solved.
+        for (size_t k = 0; k < kParameters.size(); ++k) {
+            const Articulator a = kParameters[k];
+            std::vector<ArticulatoryTrajectory::Kernel>& ks = out.kernels_[k];
+            const std::vector<size_t>& owners = ownersOf[k];
+            std::vector<double> targets(ks.size());
+            for (size_t j = 0; j < ks.size(); ++j) targets[j] = gs[owners[j]].target[a];
+            const double limit = kMaxSpeedMmPerS[slot(a)];
+            std::vector<char> dirty(ks.size(), 1);  // pairs (j, j + 1) to check this round
+            for (int round = 0; round < 24; ++round) {
+                // Amplitudes: the paper's lambda_j, solved so the curve passes through each target
+                // (fixed-point iterations; the widths above keep the system diagonally dominant).
+                // Cohen-Massaro keeps its targets as they are (its undershoot is the model).
+                for (size_t j = 0; j < ks.size(); ++j) ks[j].amplitude = targets[j];
+                if (!cm)
+                    for (int it = 0; it < 40; ++it) {
+                        double worst = 0;
+                        std::vector<double> residual(ks.size());
+                        for (size_t j = 0; j < ks.size(); ++j) {
+                            residual[j] = targets[j] - out.evaluateOne(k, ks[j].centreS);
+                            worst = std::max(worst, std::fabs(residual[j]));
+                        }
+                        // An amplitude may move from its target by at most 30 % of the step to its
+                        // neighbours: beyond that the exact fit would overshoot between targets
+                        // (a vowel next to a labial bulging past its own opening).
+                        for (size_t j = 0; j < ks.size(); ++j) {
+                            double step = 0.0;
+                            if (j > 0) step = std::max(step, std::fabs(targets[j] - targets[j - 1]));
+                            if (j + 1 < ks.size()) step = std::max(step, std::fabs(targets[j] - targets[j + 1]));
+                            const double room = 0.3 * step + 0.05;
+                            ks[j].amplitude =
+                                std::clamp(ks[j].amplitude + residual[j], targets[j] - room, targets[j] + room);
+                        }
+                        if (worst < 1e-4) break;
                     }
-                    // An amplitude may move from its target by at most 30 % of the step to its
-                    // neighbours: beyond that the exact fit would overshoot between targets
-                    // (a vowel next to a labial bulging past its own opening).
-                    for (size_t j = 0; j < ks.size(); ++j) {
-                        double step = 0.0;
-                        if (j > 0) step = std::max(step, std::fabs(targets[j] - targets[j - 1]));
-                        if (j + 1 < ks.size()) step = std::max(step, std::fabs(targets[j] - targets[j + 1]));
-                        const double room = 0.3 * step + 0.05;
-                        ks[j].amplitude =
-                            std::clamp(ks[j].amplitude + residual[j], targets[j] - room, targets[j] + room);
+                // Speeds: between consecutive targets, where the curve moves faster than the
+                // articulator can, the less stiff target gives way (undershoot).
+                bool changed = false;
+                std::vector<char> next(ks.size(), 0);
+                for (size_t j = 0; j + 1 < ks.size(); ++j) {
+                    if (!dirty[j]) continue;
+                    const double t0 = ks[j].centreS, t1 = ks[j + 1].centreS;
+                    double fastest = 0, previous = out.evaluateOne(k, t0);
+                    for (double t = t0 + 0.001; t <= t1 + 1e-9; t += 0.001) {
+                        const double v = out.evaluateOne(k, t);
+                        fastest = std::max(fastest, std::fabs(v - previous) / 0.001);
+                        previous = v;
                     }
-                    if (worst < 1e-4) break;
+                    if (fastest <= 0.97 * limit) continue;
+                    const double shrink = 0.93 * limit / fastest;
+                    const int s0 = stiffness(gs[owners[j]], a), s1 = stiffness(gs[owners[j + 1]], a);
+                    if (round < 6 || std::max(s0, s1) == kNeverYields) {
+                        const size_t yield = s0 <= s1 ? j : j + 1;
+                        const size_t keep = yield == j ? j + 1 : j;
+                        targets[yield] = targets[keep] + (targets[yield] - targets[keep]) * shrink;
+                    } else {
+                        // A target squeezed from both sides cannot give way alone: both ends of the
+                        // transition meet half way.
+                        const double mid = 0.5 * (targets[j] + targets[j + 1]),
+                                     half = 0.5 * (targets[j + 1] - targets[j]) * shrink;
+                        targets[j] = mid - half;
+                        targets[j + 1] = mid + half;
+                    }
+                    changed = true;
+                    for (size_t m = j >= 3 ? j - 3 : 0; m < std::min(ks.size(), j + 4); ++m) next[m] = 1;
                 }
-            // Speeds: between consecutive targets, where the curve moves faster than the
-            // articulator can, the less stiff target gives way (undershoot).
-            bool changed = false;
-            std::vector<char> next(ks.size(), 0);
-            for (size_t j = 0; j + 1 < ks.size(); ++j) {
-                if (!dirty[j]) continue;
-                const double t0 = ks[j].centreS, t1 = ks[j + 1].centreS;
-                double fastest = 0, previous = out.evaluateOne(k, t0);
-                for (double t = t0 + 0.001; t <= t1 + 1e-9; t += 0.001) {
-                    const double v = out.evaluateOne(k, t);
-                    fastest = std::max(fastest, std::fabs(v - previous) / 0.001);
-                    previous = v;
-                }
-                if (fastest <= 0.97 * limit) continue;
-                const double shrink = 0.93 * limit / fastest;
-                const int s0 = stiffness(gs[owners[j]], a), s1 = stiffness(gs[owners[j + 1]], a);
-                if (round < 6 || std::max(s0, s1) == kNeverYields) {
-                    const size_t yield = s0 <= s1 ? j : j + 1;
-                    const size_t keep = yield == j ? j + 1 : j;
-                    targets[yield] = targets[keep] + (targets[yield] - targets[keep]) * shrink;
-                } else {
-                    // A target squeezed from both sides cannot give way alone: both ends of the
-                    // transition meet half way.
-                    const double mid = 0.5 * (targets[j] + targets[j + 1]),
-                                 half = 0.5 * (targets[j + 1] - targets[j]) * shrink;
-                    targets[j] = mid - half;
-                    targets[j + 1] = mid + half;
-                }
-                changed = true;
-                for (size_t m = j >= 3 ? j - 3 : 0; m < std::min(ks.size(), j + 4); ++m) next[m] = 1;
+                dirty.swap(next);
+                if (!changed) break;
             }
-            dirty.swap(next);
-            if (!changed) break;
+            // Record what each gesture finally reaches for this parameter.
+            for (size_t j = 0; j < ks.size(); ++j) gs[owners[j]].target[a] = static_cast<float>(targets[j]);
         }
-        // Record what each gesture finally reaches for this parameter.
-        for (size_t j = 0; j < ks.size(); ++j) gs[owners[j]].target[a] = static_cast<float>(targets[j]);
     }
+};
+
+Result<ArticulatoryTrajectory> coarticulate(const Alignment& alignment, const std::vector<PhoneTarget>& table,
+                                            const LipModel& lipModel, const CoarticulationOptions& o) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError("coarticulation: " + why);
+    if (alignment.phones.empty()) return makeError("coarticulation: the alignment has no phones");
+    ArticulatoryTrajectory out;
+    out.model_ = o.model;
+    out.phones_ = alignment.phones;
+    out.durationS_ = alignment.durationS();
+
+    auto gestures = mergeIntoGestures(alignment);
+    if (!gestures) return gestures.error();
+    std::vector<Gesture>& gs = out.gestures_;
+    gs = std::move(gestures.value());
+    std::vector<std::array<double, 6>> widths;
+    if (auto st = placeTargets(gs, widths, table, lipModel, o); !st) return st.error();
+    spaceHolds(gs);
+    const auto owners = TrajectoryBuilder::shapeKernels(out, gs, widths, o);
+    TrajectoryBuilder::solveAmplitudes(out, gs, owners, o);
     for (Gesture& g : gs) g.target[Articulator::LH] = g.target[Articulator::UL] + g.target[Articulator::LL];
     return out;
 }

@@ -70,6 +70,7 @@ public:
     };
 
 private:
+    friend struct TrajectoryBuilder;  // coarticulation.cpp: the steps of coarticulate()
     friend Result<ArticulatoryTrajectory> coarticulate(const Alignment&, const std::vector<PhoneTarget>&,
                                                        const LipModel&, const CoarticulationOptions&);
     double evaluateOne(size_t parameter, double timeS) const;
