@@ -57,51 +57,54 @@ Result<std::string> readWholeFile(const std::string& path) { return readFile(pat
 
 }  // namespace
 
-Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const DeformRig& rig, Festival* festival) {
-    std::string why;
-    if (!o.isValidSpeech(&why)) return makeError(why);
-    Speech sp;
+namespace {
 
-    // ---- 1. Audio and phone timing ----
-    if (!o.alignPath.empty()) {
-        auto format = alignmentFormatFromPath(o.alignPath);
-        if (!format)
-            return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
-        auto wav = readWholeFile(o.alignAudioPath);
-        if (!wav) return wav.error();
-        auto parsedAudio = parseWav(*wav, o.alignAudioPath);
-        if (!parsedAudio) return parsedAudio.error();
-        sp.audio = std::move(parsedAudio.value());
-        if (sp.audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
-        auto text = readWholeFile(o.alignPath);
-        if (!text) return text.error();
-        auto parsed = parseAlignment(*text, o.alignPath, *format);
-        if (!parsed) return parsed.error();
-        sp.alignment = std::move(parsed.value());
-        if (sp.alignment.durationS() > sp.audio.durationS() + 0.1)
-            return makeError(o.alignPath + ": the alignment ends at " + std::to_string(sp.alignment.durationS()) +
-                             " s, after the end of " + o.alignAudioPath + " (" + std::to_string(sp.audio.durationS()) +
-                             " s)");
-        if (sp.alignment.durationS() < sp.audio.durationS())
-            sp.alignment.phones.push_back({"#", sp.alignment.durationS(), sp.audio.durationS()});
-        sp.utterances = 1;
-    } else {
-        std::unique_ptr<Festival> own;
-        if (!festival) {
-            auto started = Festival::start(o.festival);
-            if (!started) return started.error();
-            own = std::move(started.value());
-            festival = own.get();
-        }
-        auto spoken = festival->say(o.text, o.textSource);
-        if (!spoken) return spoken.error();
-        sp.audio = std::move(spoken->audio);
-        sp.alignment = std::move(spoken->alignment);
-        sp.warnings = std::move(spoken->warnings);
-        sp.utterances = spoken->utterances;
+// The audio and phones of a recording with its alignment; the alignment is padded with a pause to
+// the end of the audio.
+Status readRecording(const SayOptions& o, Speech& sp) {
+    auto format = alignmentFormatFromPath(o.alignPath);
+    if (!format) return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
+    auto wav = readWholeFile(o.alignAudioPath);
+    if (!wav) return wav.error();
+    auto parsedAudio = parseWav(*wav, o.alignAudioPath);
+    if (!parsedAudio) return parsedAudio.error();
+    sp.audio = std::move(parsedAudio.value());
+    if (sp.audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
+    auto text = readWholeFile(o.alignPath);
+    if (!text) return text.error();
+    auto parsed = parseAlignment(*text, o.alignPath, *format);
+    if (!parsed) return parsed.error();
+    sp.alignment = std::move(parsed.value());
+    if (sp.alignment.durationS() > sp.audio.durationS() + 0.1)
+        return makeError(o.alignPath + ": the alignment ends at " + std::to_string(sp.alignment.durationS()) +
+                         " s, after the end of " + o.alignAudioPath + " (" + std::to_string(sp.audio.durationS()) +
+                         " s)");
+    if (sp.alignment.durationS() < sp.audio.durationS())
+        sp.alignment.phones.push_back({"#", sp.alignment.durationS(), sp.audio.durationS()});
+    sp.utterances = 1;
+    return {};
+}
+
+// The audio and phones of the text, synthesised by Festival (`festival`, or one started here).
+Status synthesise(const SayOptions& o, Festival* festival, Speech& sp) {
+    std::unique_ptr<Festival> own;
+    if (!festival) {
+        auto started = Festival::start(o.festival);
+        if (!started) return started.error();
+        own = std::move(started.value());
+        festival = own.get();
     }
+    auto spoken = festival->say(o.text, o.textSource);
+    if (!spoken) return spoken.error();
+    sp.audio = std::move(spoken->audio);
+    sp.alignment = std::move(spoken->alignment);
+    sp.warnings = std::move(spoken->warnings);
+    sp.utterances = spoken->utterances;
+    return {};
+}
 
-    // ---- 2. Coarticulated trajectories ----
+// The coarticulated lip trajectories of the phones (the fitted Italian lip model).
+Status coarticulateSpeech(const SayOptions& o, Speech& sp) {
     auto table = italianTargets();
     if (!table) return table.error();
     auto model = italianLipModel();
@@ -109,14 +112,55 @@ Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const Deform
     auto trajectory = coarticulate(sp.alignment, *table, *model, o.coarticulation);
     if (!trajectory) return trajectory.error();
     sp.trajectory = std::move(trajectory.value());
+    return {};
+}
 
-    // ---- 3. The FAPs on this face ----
+// The FAP frames on this face at o.fps: the lips and jaw of each instant, eyes and head alive.
+Status speechOnFace(const SayOptions& o, const Face& face, const DeformRig& rig, Speech& sp) {
     LivelinessOptions lively = o.liveliness;
     if (o.still) lively.blinks = lively.headMotion = false;
     sp.liveliness = Liveliness::make(sp.audio.durationS(), lively);
     auto frames = speechFrames(face, rig, sp.trajectory, &sp.liveliness, o.fps, sp.audio.durationS());
     if (!frames) return frames.error();
     sp.frames = std::move(frames.value());
+    return {};
+}
+
+// Captions drawn on each frame: the word, or the phone with three on either side, at video time
+// videoT (the speech time is videoT x slow).
+std::function<void(int, double, Image&)> captionOverlay(Captions captions, double slow, const Alignment& alignment) {
+    if (captions == Captions::None) return {};
+    return [captions, slow, &alignment](int, double videoT, Image& image) {
+        const double t = videoT * slow;
+        if (captions == Captions::Words) {
+            std::string word;
+            for (const WordSegment& w : alignment.words)
+                if (t >= w.startS && t < w.endS + 0.15) word = captionAscii(w.word);
+            drawCaption(image, "", word, "");
+            return;
+        }
+        // Phones: the current one in the middle, three either side.
+        const auto& ph = alignment.phones;
+        auto it = std::upper_bound(ph.begin(), ph.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
+        if (it == ph.end()) return;
+        const size_t at = size_t(it - ph.begin());
+        std::string before, after;
+        for (size_t k = at >= 3 ? at - 3 : 0; k < at; ++k) before += ph[k].phone + " ";
+        for (size_t k = at + 1; k < std::min(ph.size(), at + 4); ++k) after += " " + ph[k].phone;
+        drawCaption(image, before, "[" + ph[at].phone + "]", after);
+    };
+}
+
+}  // namespace
+
+Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const DeformRig& rig, Festival* festival) {
+    std::string why;
+    if (!o.isValidSpeech(&why)) return makeError(why);
+    Speech sp;
+
+    if (auto st = o.alignPath.empty() ? synthesise(o, festival, sp) : readRecording(o, sp); !st) return st.error();
+    if (auto st = coarticulateSpeech(o, sp); !st) return st.error();
+    if (auto st = speechOnFace(o, face, rig, sp); !st) return st.error();
     return sp;
 }
 
@@ -208,28 +252,7 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
         }
         return f.value();
     };
-    if (o.captions != Captions::None) {
-        ro.overlay = [&](int, double videoT, Image& image) {
-            const double t = videoT * o.slow;
-            if (o.captions == Captions::Words) {
-                std::string word;
-                for (const WordSegment& w : alignment.words)
-                    if (t >= w.startS && t < w.endS + 0.15) word = captionAscii(w.word);
-                drawCaption(image, "", word, "");
-                return;
-            }
-            // Phones: the current one in the middle, three either side.
-            const auto& ph = alignment.phones;
-            auto it =
-                std::upper_bound(ph.begin(), ph.end(), t, [](double v, const PhoneSegment& p) { return v < p.endS; });
-            if (it == ph.end()) return;
-            const size_t at = size_t(it - ph.begin());
-            std::string before, after;
-            for (size_t k = at >= 3 ? at - 3 : 0; k < at; ++k) before += ph[k].phone + " ";
-            for (size_t k = at + 1; k < std::min(ph.size(), at + 4); ++k) after += " " + ph[k].phone;
-            drawCaption(image, before, "[" + ph[at].phone + "]", after);
-        };
-    }
+    ro.overlay = captionOverlay(o.captions, o.slow, alignment);
     auto rendered = renderAnimation(ro);
     if (!tmpAudio.empty()) fs::remove(tmpAudio, ec);
     if (!rendered) return rendered.error();
