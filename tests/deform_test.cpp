@@ -282,7 +282,7 @@ TEST(Deform, FapuComeFromTheFeaturePoints) {
     EXPECT_FLOAT_EQ(face.fapu.ensMm, (P(3, 5).y - P(9, 15).y) / 1024.f);
     EXPECT_FLOAT_EQ(face.fapu.mnsMm, (P(9, 15).y - P(2, 2).y) / 1024.f);
     EXPECT_FLOAT_EQ(face.fapu.mwMm, (P(8, 3).x - P(8, 4).x) / 1024.f);
-    // Plausible adult values (anthropometry.md): IPD 63-65, iris 11.7, mouth 50-57 mm.
+    // Plausible adult values (docs/reference/anthropometry.md): IPD 63-65, iris 11.7, mouth 50-57 mm.
     EXPECT_NEAR(face.fapu.esMm * 1024.f, 64.f, 3.f);
     EXPECT_NEAR(face.fapu.irisdMm * 1024.f, 11.7f, 1.f);
     EXPECT_NEAR(face.fapu.mwMm * 1024.f, 55.f, 4.f);

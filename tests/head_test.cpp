@@ -37,7 +37,7 @@ TEST(Head, VertexBudgetAndLipDensity) {
     ASSERT_TRUE(head.ok());
     EXPECT_GE(head->summary.innerLipContourVertices, 64u);
     EXPECT_GE(head->summary.outerLipContourVertices, 64u);
-    // engineering.md: lavapipe rasterises ~0.6 us per triangle; the budget keeps a frame cheap.
+    // docs/reference/engineering.md: lavapipe rasterises ~0.6 us per triangle; the budget keeps a frame cheap.
     EXPECT_LE(head->summary.triangleCount, 30500u);
     EXPECT_GT(head->summary.triangleCount, 15000u);
 }

@@ -1,4 +1,4 @@
-// Interoperability (issue 6): .fap streams from other players in their real-world variants, the
+// Interoperability: .fap streams from other players in their real-world variants, the
 // high-level FAPs (visemes and expressions) of the default head, and .fap playback.
 #include <gtest/gtest.h>
 
@@ -190,7 +190,7 @@ TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "interop";
     fs::remove_all(dir);
     fs::create_directories(dir);
-    // The mpeg4.md example: viseme PP fading into aa while the jaw opens, at 25 fps.
+    // The docs/reference/mpeg4.md example: viseme PP fading into aa while the jaw opens, at 25 fps.
     std::string example = "# bilabial release\n2.1 example_pa 10 3\n" + mask({1, 3, 4, 5}) + "\n0 1 10 63 0 0 0 0\n" +
                           mask({1, 3, 4, 5}) + "\n1 1 10 32 0 150 -40 -60\n" + mask({3, 4, 5, 51, 52}) +
                           "\n2 300 -80 -120 -80 -120\n";

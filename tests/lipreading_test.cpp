@@ -1,5 +1,5 @@
 // The lip-reading evaluation: the pixel reader on rendered poses, the scoring of confusion
-// matrices, a reduced evaluation (the bilabial and labiodental detection the issue asks for),
+// matrices, a reduced evaluation (the bilabial and labiodental detection docs/lipreading.md reports),
 // determinism, and `labbra evaluate lipreading` with bad input.
 #include <filesystem>
 

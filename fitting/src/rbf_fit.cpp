@@ -44,7 +44,7 @@ std::vector<float> sampleCurve(const CurveModel& curve, double startS, double en
 
 namespace {
 
-// Parametrisation, chosen for conditioning (engineering.md: free widths make amplitudes run away
+// Parametrisation, chosen for conditioning (docs/reference/engineering.md: free widths make amplitudes run away
 // and widths go negative): each kernel has (lambda, s) with sigma = kSigma0 * exp(s), so sigma
 // stays positive and the width's scale is logarithmic; a small ridge on lambda keeps the three
 // nearly coincident kernels of an extremum (10 ms apart) from trading huge opposite amplitudes.

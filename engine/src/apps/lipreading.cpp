@@ -27,7 +27,7 @@ namespace {
 constexpr std::array<std::string_view, 5> kConditionNames = {"front", "profile", "front-profile", "front-small",
                                                              "mouth-small"};
 
-// Italian /ʎ ɲ ʃ ts dz/ are always long between vowels (italian.md section 7): the item is
+// Italian /ʎ ɲ ʃ ts dz/ are always long between vowels (docs/reference/italian.md section 7): the item is
 // /'aʎʎa/, as a speaker says it, with the consonant split across the syllables as Festival's
 // lexicon writes geminates.
 bool intrinsicallyLong(std::string_view c) { return c == "L" || c == "J" || c == "S" || c == "ts" || c == "dz"; }

@@ -41,7 +41,7 @@ constexpr const char* kInstallHint = "Debian: apt-get install festival festvox-i
 // Synthesises one utterance at a duration stretch (Festival's Duration_Stretch, 1 = its own
 // rate), then writes its wave and a segment list: "P start end phone" for the
 // Segment relation and "W start end word" for the Word relation. (Utterance Text ...) does not
-// evaluate its argument, hence the eval (italian.md section 7).
+// evaluate its argument, hence the eval (docs/reference/italian.md section 7).
 constexpr const char* kDefinitions = R"scm(
 (define (labbra-say text stretch wavfile segfile)
   (Parameter.set 'Duration_Stretch stretch)

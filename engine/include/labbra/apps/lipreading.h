@@ -4,7 +4,7 @@
 // and profile, and read back by a reader that sees only the pixels: it segments the mouth by
 // colour, measures the opening, the lips, the teeth and (in profile) the protrusion, and a
 // shrinkage LDA trained on held-out repetitions names the consonant. The confusions are compared
-// with the Italian homophenous groups (italian.md section 5e). The operation behind
+// with the Italian homophenous groups (docs/reference/italian.md section 5e). The operation behind
 // `labbra evaluate lipreading`.
 #pragma once
 
@@ -28,7 +28,7 @@ namespace labbra {
 std::span<const std::string_view> lipreadingConsonants();
 
 // The homophenous groups of Italian and their prototypes (the seed paper's /p f t s l ʎ ʃ/). The
-// membership of k g (here with t) and r (here with l) is the uncertain part of italian.md 5e.
+// membership of k g (here with t) and r (here with l) is the uncertain part of docs/reference/italian.md 5e.
 struct ConsonantGroup {
     std::string_view name;       // "bilabial", "labiodental", ...
     std::string_view prototype;  // Festival name

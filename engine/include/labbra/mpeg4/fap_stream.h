@@ -1,5 +1,5 @@
 // The ASCII MPEG-4 FAP stream (.fap) that Greta, Xface, visage and LUCIA-style players read and
-// write (mpeg4.md section 4): a header "version name fps nframes", then per frame a mask line of
+// write (docs/reference/mpeg4.md section 4): a header "version name fps nframes", then per frame a mask line of
 // 68 flags and a value line "frame v v ...". Values are integers in FAP units.
 #pragma once
 

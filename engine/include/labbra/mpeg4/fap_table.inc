@@ -1,6 +1,6 @@
 // The 68 MPEG-4 facial animation parameters: the single table from which every view
 // (enum, name lookup, units, directions, feature points, quantiser steps) is generated.
-// Source: ISO/IEC 14496-2 FAP table as collected in shared/reference/mpeg4.md section 1.
+// Source: ISO/IEC 14496-2 FAP table as collected in docs/reference/mpeg4.md section 1.
 //
 // LABBRA_FAP(number, name, alternative_name, group, unit, bidirectional, direction,
 //            fp_group, fp_index, qp, description)

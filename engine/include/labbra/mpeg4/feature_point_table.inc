@@ -1,5 +1,5 @@
 // The 84 MPEG-4 feature points (FDP groups 2-11), the single table of their meanings.
-// Source: ISO/IEC 14496-2 Annex C as collected in shared/reference/mpeg4.md section 2.
+// Source: ISO/IEC 14496-2 Annex C as collected in docs/reference/mpeg4.md section 2.
 // Left and right are the face's own left and right.
 // LABBRA_FEATURE_POINT(group, index, meaning)
 LABBRA_FEATURE_POINT(2, 1, "bottom of the chin")

@@ -4,7 +4,7 @@
 //    fitted RBF model for its vowel context (lip_model.h); normalised Gaussian kernels pass
 //    exactly through the targets (their amplitudes are solved, as the paper's lambda_j).
 //  - CohenMassaro: dominance functions (Cohen & Massaro 1993) with resistance for the bilabials
-//    and labiodentals (Cosi et al. 2002; italian.md section 6).
+//    and labiodentals (Cosi et al. 2002; docs/reference/italian.md section 6).
 // Both: a geminate is one long gesture; consecutive bilabials (m p) or labiodentals (nf f) share
 // one closure; consonants leave the lip rounding and protrusion free, so rounding anticipates
 // across them (look-ahead); bilabial closure and labiodental contact are held for at least

@@ -13,13 +13,13 @@
 
 namespace labbra {
 
-// ---- The Italian phone set (Festival's italian_phoneset.scm, italian.md section 7) ----
+// ---- The Italian phone set (Festival's italian_phoneset.scm, docs/reference/italian.md section 7) ----
 
 enum class PhoneClass : uint8_t { Pause, Vowel, Glide, Consonant };
 // How the lips take part in a consonant (what coarticulation must respect).
 enum class LipPlace : uint8_t { None, Bilabial, Labiodental, Postalveolar /* protruded ʃ tʃ dʒ */, Other };
-// What the tongue does in a phone, as far as a viewer can see it through the open mouth
-// (italian.md: the apical /t d n l r/ are the tongue consonants a lip reader can catch).
+// What the tongue does in a phone, as far as a viewer can see it through the open mouth (the tip
+// of the apical /t d n l r/ shows behind the upper teeth when the jaw is open enough).
 enum class TonguePlace : uint8_t {
     Free,          // the lips make the phone; the tongue goes where its neighbours take it
     Low,           // vowels and pauses: the tip rests behind the lower incisors
