@@ -14,7 +14,6 @@
 #include <ceres/ceres.h>
 
 #include "labbra/fitting/fitting.h"
-
 #include "util/options.h"
 
 namespace labbra::fit {

@@ -4,7 +4,6 @@
 #include <random>
 
 #include "labbra/fitting/fitting.h"
-
 #include "util/options.h"
 
 namespace labbra::fit {

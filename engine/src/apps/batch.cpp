@@ -28,13 +28,8 @@
 #include "labbra/mpeg4/fap_stream.h"
 #include "labbra/mpeg4/high_level.h"
 #include "labbra/util/files.h"
-#include "util/sha256.h"
-
-#ifndef LABBRA_VERSION
-#define LABBRA_VERSION "unknown"
-#endif
-
 #include "util/options.h"
+#include "util/sha256.h"
 
 namespace labbra {
 

@@ -6,7 +6,6 @@
 
 #include "labbra/bridge/high_level_faps.h"
 #include "labbra/util/files.h"
-
 #include "util/options.h"
 
 namespace labbra {

@@ -16,9 +16,8 @@
 #include "labbra/speech/festival.h"
 #include "media/image_draw.h"
 #include "util/glm_bridge.h"
-#include "util/random.h"
-
 #include "util/options.h"
+#include "util/random.h"
 
 namespace labbra {
 

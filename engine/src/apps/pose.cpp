@@ -3,7 +3,6 @@
 #include "labbra/face/deform.h"
 #include "labbra/interop/face_source.h"
 #include "labbra/util/files.h"
-
 #include "util/options.h"
 
 namespace labbra {

@@ -1,7 +1,6 @@
 #include "labbra/apps/render.h"
 
 #include "labbra/bridge/high_level_faps.h"
-
 #include "util/options.h"
 
 namespace labbra {

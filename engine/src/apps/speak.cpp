@@ -13,7 +13,6 @@
 #include "labbra/mpeg4/fap_stream.h"
 #include "labbra/util/files.h"
 #include "media/captions.h"
-
 #include "util/options.h"
 
 namespace labbra {

@@ -7,9 +7,8 @@
 #include <cstdio>
 
 #include "labbra/bridge/articulation_faps.h"
-#include "util/random.h"
-
 #include "util/options.h"
+#include "util/random.h"
 
 namespace labbra {
 

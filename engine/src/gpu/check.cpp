@@ -7,7 +7,6 @@
 
 #include "labbra/face/head.h"
 #include "labbra/gpu/render.h"
-
 #include "util/options.h"
 
 namespace labbra {

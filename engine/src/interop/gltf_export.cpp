@@ -13,7 +13,6 @@
 #include "labbra/interop/gltf.h"
 #include "labbra/util/files.h"
 #include "util/glm_bridge.h"
-
 #include "util/options.h"
 
 namespace labbra {

@@ -9,12 +9,11 @@
 #include "labbra/bridge/articulation_faps.h"
 #include "labbra/interop/gltf.h"
 #include "labbra/util/files.h"
+#include "util/options.h"
 
 #ifndef LABBRA_THREE_DIR
 #define LABBRA_THREE_DIR ""
 #endif
-
-#include "util/options.h"
 
 namespace labbra {
 

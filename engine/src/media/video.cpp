@@ -17,9 +17,8 @@
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
 #include "labbra/util/files.h"
-#include "util/subprocess.h"
-
 #include "util/options.h"
+#include "util/subprocess.h"
 
 namespace labbra {
 

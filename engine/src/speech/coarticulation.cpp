@@ -7,7 +7,6 @@
 #include <optional>
 
 #include "embedded_data.h"
-
 #include "util/options.h"
 
 namespace labbra {

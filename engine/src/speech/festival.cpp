@@ -17,9 +17,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include "util/subprocess.h"
-
 #include "util/options.h"
+#include "util/subprocess.h"
 
 namespace labbra {
 
