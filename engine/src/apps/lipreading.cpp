@@ -191,6 +191,118 @@ bool LipreadingOptions::isValid(std::string* why) const {
     return true;
 }
 
+namespace {
+
+// One /'VCV/ stimulus: Festival's timing of the item in this repetition's voice and rate, each
+// segment varied, coarticulated, and the FAP frames the reader looks at (the face at rest, then
+// the window from the stressed vowel to the last one); the lighting of this repetition.
+Result<Stimulus> makeStimulus(int c, int v, int r, const std::vector<std::string>& consonants,
+                              const LipreadingOptions& o,
+                              const std::map<std::string, std::unique_ptr<Festival>>& festivals,
+                              const FaceRenderer& setup, const std::vector<PhoneTarget>& table,
+                              const LipModel& lipModel) {
+    const std::string& consonant = consonants[size_t(c)];
+    const std::string& vowel = o.vowels[size_t(v)];
+    // One generator per item, from the seed and the item alone: any subset of the
+    // consonants gives the same stimuli for the consonants it keeps.
+    const std::string key = consonant + "/" + vowel + "/" + std::to_string(r);
+    uint64_t h = 1469598103934665603ull ^ (uint64_t(o.seed) * 0x9E3779B97F4A7C15ull);
+    for (char ch : key) h = (h ^ uint8_t(ch)) * 1099511628211ull;
+    Random random{h};
+    Stimulus s;
+    s.consonant = c, s.vowel = v, s.repetition = r;
+    s.voice = o.voices[size_t(r) % o.voices.size()];
+    // Rates stratified over the repetitions: each covers its own slice of 1 +- jitter.
+    s.stretch = 1.0 + o.rateJitter * (2.0 * (double(r) + random.uniform()) / double(o.repetitions) - 1.0);
+    std::vector<Syllable> word;
+    if (intrinsicallyLong(consonant))
+        word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
+    else
+        word = {{{vowel + "1"}, true}, {{consonant, vowel}, false}};
+    auto spoken = festivals.at(s.voice)->sayPronunciation(word, s.stretch);
+    if (!spoken) return spoken.error();
+    Alignment alignment = std::move(spoken->alignment);
+    // Each segment's duration varies a little between repetitions, as a speaker's do.
+    double t = 0;
+    for (PhoneSegment& p : alignment.phones) {
+        double d = p.endS - p.startS;
+        if (p.phone != "#") d *= std::exp(o.segmentJitter * random.normal());
+        p.startS = t;
+        p.endS = t += d;
+    }
+    auto trajectory = coarticulate(alignment, table, lipModel);
+    if (!trajectory) return makeError("lipreading: /" + key + "/: " + trajectory.error().message);
+    LivelinessOptions lively;
+    lively.headMotion = o.headMotion;
+    lively.seed = uint32_t(h >> 32);
+    const Liveliness liveliness = Liveliness::make(alignment.durationS(), lively);
+    // The window: from the middle of the stressed vowel to the middle of the last one.
+    size_t first = 0, last = alignment.phones.size() - 1;
+    while (first < alignment.phones.size() && alignment.phones[first].phone == "#") ++first;
+    while (last > first && alignment.phones[last].phone == "#") --last;
+    const double from = 0.5 * (alignment.phones[first].startS + alignment.phones[first].endS);
+    const double to = 0.5 * (alignment.phones[last].startS + alignment.phones[last].endS);
+    // Frame 0 (the face at rest), then the frames of the window, at their times on the
+    // video's clock: only the frames the reader looks at are computed.
+    std::vector<double> times = {0.0};
+    const int frameCount = int(std::ceil(alignment.durationS() * o.fps - 1e-9));
+    for (int n = 1; n < frameCount; ++n) {
+        const double tn = double(n) / o.fps;
+        if (tn >= from - 0.5 / o.fps && tn <= to + 0.5 / o.fps) times.push_back(tn);
+    }
+    for (double tn : times) {
+        auto faps = speechFapsAt(setup.face, setup.rig, *trajectory, &liveliness, tn);
+        if (!faps)
+            return makeError("lipreading: /" + key + "/ at " + std::to_string(tn) + " s: " + faps.error().message);
+        s.frames.push_back(faps.value());
+    }
+    if (s.frames.size() < 3)
+        return makeError("lipreading: /" + key + "/ is too short to read at " + std::to_string(o.fps) + " fps");
+    RenderOptions lights;
+    lights.keyLightDirection = turned(lights.keyLightDirection, random, o.lightJitterDeg);
+    lights.fillLightDirection = turned(lights.fillLightDirection, random, o.lightJitterDeg);
+    lights.keyLightIntensity *= float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
+    lights.fillLightIntensity *= float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
+    s.lighting = lights;
+    return s;
+}
+
+// One condition scored: a shrinkage LDA trained on all repetitions but one names the consonant of
+// each item of the held-out repetition, repetition by repetition.
+Result<LipreadingCondition> classifyCondition(const std::string& name, const std::vector<Stimulus>& stimuli,
+                                              const std::vector<Reading>& readings,
+                                              const std::vector<std::string>& consonants, const LipreadingOptions& o) {
+    const size_t vowelCount = o.vowels.size();
+    const int classCount = int(consonants.size() * vowelCount);
+    LipreadingCondition condition;
+    condition.name = name;
+    condition.description = describe(name, o);
+    condition.confusion.assign(consonants.size(), std::vector<int>(consonants.size(), 0));
+    std::vector<std::vector<float>> vectors(stimuli.size());
+    for (size_t i = 0; i < stimuli.size(); ++i) vectors[i] = conditionVector(name, readings[i]);
+    for (int held = 0; held < o.repetitions; ++held) {
+        std::vector<std::vector<float>> train;
+        std::vector<int> classes;
+        for (size_t i = 0; i < stimuli.size(); ++i)
+            if (stimuli[i].repetition != held) {
+                train.push_back(vectors[i]);
+                classes.push_back(stimuli[i].consonant * int(vowelCount) + stimuli[i].vowel);
+            }
+        lipreading::ShrinkageLda lda;
+        if (auto st = lda.train(train, classes, classCount, o.shrinkage); !st)
+            return makeError("lipreading: " + st.error().message);
+        for (size_t i = 0; i < stimuli.size(); ++i)
+            if (stimuli[i].repetition == held) {
+                const int answer = lda.predict(vectors[i]) / int(vowelCount);
+                ++condition.confusion[size_t(stimuli[i].consonant)][size_t(answer)];
+            }
+    }
+    lipreading::scoreCondition(condition, consonants, o.clusterThreshold);
+    return condition;
+}
+
+}  // namespace
+
 Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRenderer* faceRenderer) {
     std::string why;
     if (!o.isValid(&why)) return makeError("lipreading: " + why);
@@ -241,74 +353,9 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
     for (int c = 0; c < int(report.consonants.size()); ++c)
         for (int v = 0; v < int(o.vowels.size()); ++v)
             for (int r = 0; r < o.repetitions; ++r) {
-                const std::string& consonant = report.consonants[size_t(c)];
-                const std::string& vowel = o.vowels[size_t(v)];
-                // One generator per item, from the seed and the item alone: any subset of the
-                // consonants gives the same stimuli for the consonants it keeps.
-                const std::string key = consonant + "/" + vowel + "/" + std::to_string(r);
-                uint64_t h = 1469598103934665603ull ^ (uint64_t(o.seed) * 0x9E3779B97F4A7C15ull);
-                for (char ch : key) h = (h ^ uint8_t(ch)) * 1099511628211ull;
-                Random random{h};
-                Stimulus s;
-                s.consonant = c, s.vowel = v, s.repetition = r;
-                s.voice = o.voices[size_t(r) % o.voices.size()];
-                // Rates stratified over the repetitions: each covers its own slice of 1 +- jitter.
-                s.stretch = 1.0 + o.rateJitter * (2.0 * (double(r) + random.uniform()) / double(o.repetitions) - 1.0);
-                std::vector<Syllable> word;
-                if (intrinsicallyLong(consonant))
-                    word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
-                else
-                    word = {{{vowel + "1"}, true}, {{consonant, vowel}, false}};
-                auto spoken = festivals[s.voice]->sayPronunciation(word, s.stretch);
-                if (!spoken) return spoken.error();
-                Alignment alignment = std::move(spoken->alignment);
-                // Each segment's duration varies a little between repetitions, as a speaker's do.
-                double t = 0;
-                for (PhoneSegment& p : alignment.phones) {
-                    double d = p.endS - p.startS;
-                    if (p.phone != "#") d *= std::exp(o.segmentJitter * random.normal());
-                    p.startS = t;
-                    p.endS = t += d;
-                }
-                auto trajectory = coarticulate(alignment, *table, *model);
-                if (!trajectory) return makeError("lipreading: /" + key + "/: " + trajectory.error().message);
-                LivelinessOptions lively;
-                lively.headMotion = o.headMotion;
-                lively.seed = uint32_t(h >> 32);
-                const Liveliness liveliness = Liveliness::make(alignment.durationS(), lively);
-                // The window: from the middle of the stressed vowel to the middle of the last one.
-                size_t first = 0, last = alignment.phones.size() - 1;
-                while (first < alignment.phones.size() && alignment.phones[first].phone == "#") ++first;
-                while (last > first && alignment.phones[last].phone == "#") --last;
-                const double from = 0.5 * (alignment.phones[first].startS + alignment.phones[first].endS);
-                const double to = 0.5 * (alignment.phones[last].startS + alignment.phones[last].endS);
-                // Frame 0 (the face at rest), then the frames of the window, at their times on the
-                // video's clock: only the frames the reader looks at are computed.
-                std::vector<double> times = {0.0};
-                const int frameCount = int(std::ceil(alignment.durationS() * o.fps - 1e-9));
-                for (int n = 1; n < frameCount; ++n) {
-                    const double tn = double(n) / o.fps;
-                    if (tn >= from - 0.5 / o.fps && tn <= to + 0.5 / o.fps) times.push_back(tn);
-                }
-                for (double tn : times) {
-                    auto faps = speechFapsAt(setup->face, setup->rig, *trajectory, &liveliness, tn);
-                    if (!faps)
-                        return makeError("lipreading: /" + key + "/ at " + std::to_string(tn) +
-                                         " s: " + faps.error().message);
-                    s.frames.push_back(faps.value());
-                }
-                if (s.frames.size() < 3)
-                    return makeError("lipreading: /" + key + "/ is too short to read at " + std::to_string(o.fps) +
-                                     " fps");
-                RenderOptions lights;
-                lights.keyLightDirection = turned(lights.keyLightDirection, random, o.lightJitterDeg);
-                lights.fillLightDirection = turned(lights.fillLightDirection, random, o.lightJitterDeg);
-                lights.keyLightIntensity *=
-                    float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
-                lights.fillLightIntensity *=
-                    float(random.uniform(1.0 - o.lightIntensityJitter, 1.0 + o.lightIntensityJitter));
-                s.lighting = lights;
-                stimuli.push_back(std::move(s));
+                auto s = makeStimulus(c, v, r, report.consonants, o, festivals, *setup, *table, *model);
+                if (!s) return s.error();
+                stimuli.push_back(std::move(s.value()));
             }
     report.stimuli = int(stimuli.size());
 
@@ -375,33 +422,10 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
     }
 
     // ---- 3. The classifier, repetition by repetition held out ----
-    const int classCount = int(report.consonants.size() * vowelCount);
     for (const std::string& name : conditions) {
-        LipreadingCondition condition;
-        condition.name = name;
-        condition.description = describe(name, o);
-        condition.confusion.assign(report.consonants.size(), std::vector<int>(report.consonants.size(), 0));
-        std::vector<std::vector<float>> vectors(stimuli.size());
-        for (size_t i = 0; i < stimuli.size(); ++i) vectors[i] = conditionVector(name, readings[i]);
-        for (int held = 0; held < o.repetitions; ++held) {
-            std::vector<std::vector<float>> train;
-            std::vector<int> classes;
-            for (size_t i = 0; i < stimuli.size(); ++i)
-                if (stimuli[i].repetition != held) {
-                    train.push_back(vectors[i]);
-                    classes.push_back(stimuli[i].consonant * int(vowelCount) + stimuli[i].vowel);
-                }
-            lipreading::ShrinkageLda lda;
-            if (auto st = lda.train(train, classes, classCount, o.shrinkage); !st)
-                return makeError("lipreading: " + st.error().message);
-            for (size_t i = 0; i < stimuli.size(); ++i)
-                if (stimuli[i].repetition == held) {
-                    const int answer = lda.predict(vectors[i]) / int(vowelCount);
-                    ++condition.confusion[size_t(stimuli[i].consonant)][size_t(answer)];
-                }
-        }
-        lipreading::scoreCondition(condition, report.consonants, o.clusterThreshold);
-        report.conditions.push_back(std::move(condition));
+        auto condition = classifyCondition(name, stimuli, readings, report.consonants, o);
+        if (!condition) return condition.error();
+        report.conditions.push_back(std::move(condition.value()));
     }
     report.wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return report;
