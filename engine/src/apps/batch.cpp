@@ -101,7 +101,129 @@ struct Worker {
 
 struct ItemResult {
     double audioS = 0;
+    int frames = 0;
+    std::vector<std::string> phones;
+    std::vector<std::string> written;  // the item's files, in the order the metadata lists them
 };
+
+// A text or a recording with its alignment, through `say` with the worker's Festival and face.
+Result<ItemResult> speakItem(const BatchItem& item, const fs::path& dir, Worker& worker, const BatchOptions& o,
+                             const RenderOptions& render, Layout layout) {
+    const ItemFiles files = itemFiles(item);
+    ItemResult result;
+    SayOptions so;
+    so.text = item.text;
+    so.textSource = "manifest line " + std::to_string(item.line);
+    so.alignAudioPath = item.alignmentPath.empty() ? "" : item.wavPath;
+    so.alignPath = item.alignmentPath;
+    so.festival.voice = item.voice;
+    so.festival.festivalPath = o.festivalPath;
+    so.coarticulation.model = item.model == "rbf" ? CoarticulationModel::Rbf : CoarticulationModel::CohenMassaro;
+    so.liveliness.seed = item.seed;
+    so.fps = item.fps;
+    so.render = render;
+    so.layout = layout;
+    so.output = (dir / files.mp4).string();
+    so.fapPath = (dir / files.fap).string();
+    so.tracksPath = (dir / files.tracks).string();
+    so.wavPath = (dir / files.wav).string();
+    so.textGridPath = (dir / files.textGrid).string();
+    so.validation = o.validation;
+    so.ffmpegPath = o.ffmpegPath;
+    so.encoderThreads = o.encoderThreads;
+    Festival* festival = nullptr;
+    if (!item.text.empty()) {
+        auto& f = worker.festivals[item.voice];
+        if (!f) {
+            FestivalOptions fo = so.festival;
+            auto started = Festival::start(fo);
+            if (!started) return started.error();
+            f = std::move(started.value());
+        }
+        festival = f.get();
+    }
+    auto summary = say(so, festival, &worker.faceRenderer);
+    if (!summary) return summary.error();
+    result.audioS = summary->audioS;
+    result.frames = summary->frames;
+    for (const PhoneSegment& p : summary->alignment.phones) result.phones.push_back(p.phone);
+    result.written = {files.mp4, files.wav, files.fap, files.tracks, files.textGrid};
+    return result;
+}
+
+// An MPEG-4 .fap stream (with its recording, when the item has one) played on the worker's face.
+Result<ItemResult> playItem(const BatchItem& item, const fs::path& dir, Worker& worker, const BatchOptions& o,
+                            const RenderOptions& render, Layout layout) {
+    const ItemFiles files = itemFiles(item);
+    ItemResult result;
+    auto text = readFile(item.fapPath);
+    if (!text) return text.error();
+    auto stream = parseFapStream(*text, item.fapPath);
+    if (!stream) return stream.error();
+    if (!worker.highLevel) {
+        auto hl = defaultHighLevelFaps(worker.faceRenderer.face, worker.faceRenderer.rig);
+        if (!hl) return hl.error();
+        worker.highLevel = std::make_unique<HighLevelFaps>(std::move(hl.value()));
+    }
+    auto animation = fapStreamAnimation(*stream, *worker.highLevel);
+    if (!animation) return makeError(item.fapPath + ": " + animation.error().message);
+    AnimationRenderOptions ro;
+    ro.animation = std::move(animation.value());
+    ro.output = (dir / files.mp4).string();
+    ro.render = render;
+    ro.layout = layout;
+    ro.faceRenderer = &worker.faceRenderer;
+    ro.validation = o.validation;
+    ro.ffmpegPath = o.ffmpegPath;
+    ro.encoderThreads = o.encoderThreads;
+    result.written = {files.mp4, files.fap};
+    if (!item.wavPath.empty()) {
+        auto wav = readFile(item.wavPath);
+        if (!wav) return wav.error();
+        auto audio = parseWav(*wav, item.wavPath);
+        if (!audio) return audio.error();
+        result.audioS = audio->durationS();
+        if (auto st = writeFileAtomically((dir / files.wav).string(), *wav); !st) return st.error();
+        ro.audioPath = (dir / files.wav).string();
+        result.written.insert(result.written.begin() + 1, files.wav);
+    }
+    auto rendered = renderAnimation(ro);
+    if (!rendered) return rendered.error();
+    result.frames = rendered->frames;
+    if (item.wavPath.empty()) result.audioS = result.frames / stream->fps;
+    if (auto st = writeFileAtomically((dir / files.fap).string(), writeFapStream(*stream)); !st) return st.error();
+    return result;
+}
+
+// The metadata last: its presence (and its checksums) is what makes the item complete.
+Status writeItemMetadata(const BatchItem& item, const fs::path& dir, const ItemResult& result,
+                         const nlohmann::ordered_json& inputs, const std::string& fingerprint, const Worker& worker,
+                         const BatchOptions& o, const RenderOptions& render) {
+    const ItemFiles files = itemFiles(item);
+    nlohmann::ordered_json meta;
+    meta["format"] = "labbra-batch-item";
+    meta["labbra_version"] = labbraVersion();
+    meta["id"] = item.id;
+    meta["manifest_line"] = item.line;
+    meta["item"] = nlohmann::ordered_json::parse(item.canonicalJson());
+    meta["inputs"] = inputs;
+    meta["fingerprint"] = fingerprint;
+    meta["options"] = {{"encoder", "libx264 crf 18 veryfast, " + std::to_string(o.encoderThreads) + " threads"},
+                       {"supersample", render.supersample},
+                       {"device", worker.faceRenderer.renderer->deviceName()}};
+    meta["duration_s"] = std::round(result.audioS * 1e6) / 1e6;
+    meta["frames"] = result.frames;
+    meta["fps"] = item.fps;
+    meta["phones"] = result.phones;
+    nlohmann::ordered_json fileInfo = nlohmann::ordered_json::object();
+    for (const std::string& name : result.written) {
+        auto bytes = readFile((dir / name).string());
+        if (!bytes) return makeError((dir / name).string() + ": missing after rendering");
+        fileInfo[name] = {{"bytes", bytes->size()}, {"sha256", sha256Hex(*bytes)}};
+    }
+    meta["files"] = fileInfo;
+    return writeFileAtomically((dir / files.metadata).string(), meta.dump(1) + "\n");
+}
 
 Result<ItemResult> renderItem(const BatchItem& item, const fs::path& dir, Worker& worker, const BatchOptions& o,
                               const Scene& scene) {
@@ -124,111 +246,11 @@ Result<ItemResult> renderItem(const BatchItem& item, const fs::path& dir, Worker
     else
         render.view = *parseView(item.view);
 
-    ItemResult result;
-    nlohmann::ordered_json meta;
-    std::vector<std::string> written;
-    std::vector<std::string> phones;
-    int frames = 0;
-    if (item.fapPath.empty()) {
-        SayOptions so;
-        so.text = item.text;
-        so.textSource = "manifest line " + std::to_string(item.line);
-        so.alignAudioPath = item.alignmentPath.empty() ? "" : item.wavPath;
-        so.alignPath = item.alignmentPath;
-        so.festival.voice = item.voice;
-        so.festival.festivalPath = o.festivalPath;
-        so.coarticulation.model = item.model == "rbf" ? CoarticulationModel::Rbf : CoarticulationModel::CohenMassaro;
-        so.liveliness.seed = item.seed;
-        so.fps = item.fps;
-        so.render = render;
-        so.layout = layout;
-        so.output = (dir / files.mp4).string();
-        so.fapPath = (dir / files.fap).string();
-        so.tracksPath = (dir / files.tracks).string();
-        so.wavPath = (dir / files.wav).string();
-        so.textGridPath = (dir / files.textGrid).string();
-        so.validation = o.validation;
-        so.ffmpegPath = o.ffmpegPath;
-        so.encoderThreads = o.encoderThreads;
-        Festival* festival = nullptr;
-        if (!item.text.empty()) {
-            auto& f = worker.festivals[item.voice];
-            if (!f) {
-                FestivalOptions fo = so.festival;
-                auto started = Festival::start(fo);
-                if (!started) return started.error();
-                f = std::move(started.value());
-            }
-            festival = f.get();
-        }
-        auto summary = say(so, festival, &worker.faceRenderer);
-        if (!summary) return summary.error();
-        result.audioS = summary->audioS;
-        frames = summary->frames;
-        for (const PhoneSegment& p : summary->alignment.phones) phones.push_back(p.phone);
-        written = {files.mp4, files.wav, files.fap, files.tracks, files.textGrid};
-    } else {
-        auto text = readFile(item.fapPath);
-        if (!text) return text.error();
-        auto stream = parseFapStream(*text, item.fapPath);
-        if (!stream) return stream.error();
-        if (!worker.highLevel) {
-            auto hl = defaultHighLevelFaps(worker.faceRenderer.face, worker.faceRenderer.rig);
-            if (!hl) return hl.error();
-            worker.highLevel = std::make_unique<HighLevelFaps>(std::move(hl.value()));
-        }
-        auto animation = fapStreamAnimation(*stream, *worker.highLevel);
-        if (!animation) return makeError(item.fapPath + ": " + animation.error().message);
-        AnimationRenderOptions ro;
-        ro.animation = std::move(animation.value());
-        ro.output = (dir / files.mp4).string();
-        ro.render = render;
-        ro.layout = layout;
-        ro.faceRenderer = &worker.faceRenderer;
-        ro.validation = o.validation;
-        ro.ffmpegPath = o.ffmpegPath;
-        ro.encoderThreads = o.encoderThreads;
-        written = {files.mp4, files.fap};
-        if (!item.wavPath.empty()) {
-            auto wav = readFile(item.wavPath);
-            if (!wav) return wav.error();
-            auto audio = parseWav(*wav, item.wavPath);
-            if (!audio) return audio.error();
-            result.audioS = audio->durationS();
-            if (auto st = writeFileAtomically((dir / files.wav).string(), *wav); !st) return st.error();
-            ro.audioPath = (dir / files.wav).string();
-            written.insert(written.begin() + 1, files.wav);
-        }
-        auto rendered = renderAnimation(ro);
-        if (!rendered) return rendered.error();
-        frames = rendered->frames;
-        if (item.wavPath.empty()) result.audioS = frames / stream->fps;
-        if (auto st = writeFileAtomically((dir / files.fap).string(), writeFapStream(*stream)); !st) return st.error();
-    }
-
-    // The metadata last: its presence (and its checksums) is what makes the item complete.
-    meta["format"] = "labbra-batch-item";
-    meta["labbra_version"] = labbraVersion();
-    meta["id"] = item.id;
-    meta["manifest_line"] = item.line;
-    meta["item"] = nlohmann::ordered_json::parse(item.canonicalJson());
-    meta["inputs"] = inputs;
-    meta["fingerprint"] = *fingerprint;
-    meta["options"] = {{"encoder", "libx264 crf 18 veryfast, " + std::to_string(o.encoderThreads) + " threads"},
-                       {"supersample", render.supersample},
-                       {"device", worker.faceRenderer.renderer->deviceName()}};
-    meta["duration_s"] = std::round(result.audioS * 1e6) / 1e6;
-    meta["frames"] = frames;
-    meta["fps"] = item.fps;
-    meta["phones"] = phones;
-    nlohmann::ordered_json fileInfo = nlohmann::ordered_json::object();
-    for (const std::string& name : written) {
-        auto bytes = readFile((dir / name).string());
-        if (!bytes) return makeError((dir / name).string() + ": missing after rendering");
-        fileInfo[name] = {{"bytes", bytes->size()}, {"sha256", sha256Hex(*bytes)}};
-    }
-    meta["files"] = fileInfo;
-    if (auto st = writeFileAtomically((dir / files.metadata).string(), meta.dump(1) + "\n"); !st) return st.error();
+    auto result = item.fapPath.empty() ? speakItem(item, dir, worker, o, render, layout)
+                                       : playItem(item, dir, worker, o, render, layout);
+    if (!result) return result.error();
+    if (auto st = writeItemMetadata(item, dir, *result, inputs, *fingerprint, worker, o, render); !st)
+        return st.error();
     return result;
 }
 
