@@ -1,0 +1,254 @@
+// Festival itself: Italian synthesis with phone times on the audio clock, accents and numbers,
+// both voices, words given by their syllables, what to install, and the coarticulation
+// guarantees on real sentences and on 2,000 words in bounded memory.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <sys/resource.h>
+
+#include "labbra/speech/articulation.h"
+#include "labbra/speech/coarticulation.h"
+#include "labbra/speech/festival.h"
+#include "labbra/speech/speech.h"
+#include "speech_support.h"
+
+namespace {
+
+using labbra::Articulator;
+using labbra::CoarticulationModel;
+using labbra::LipPlace;
+using labbra::test::festival;
+using labbra::test::joined;
+using labbra::test::model;
+using labbra::test::phonesOf;
+using labbra::test::table;
+using labbra::test::violations;
+
+TEST(Festival, SynthesisesItalianWithPhoneTimesOnTheAudioClock) {
+    auto s = festival().say("La pappa col pomodoro.");
+    ASSERT_TRUE(s) << s.error().message;
+    EXPECT_EQ(joined(phonesOf(s->alignment)), "l a1 p a1 p p a k o1 l p o m o d O1 r o");
+    EXPECT_EQ(s->audio.sampleRate, 16000);
+    EXPECT_NEAR(s->alignment.durationS(), s->audio.durationS(), 1e-9);
+    ASSERT_EQ(s->alignment.words.size(), 4u);
+    EXPECT_EQ(s->alignment.words[1].word, "pappa");
+    for (size_t i = 1; i < s->alignment.phones.size(); ++i)
+        EXPECT_NEAR(s->alignment.phones[i].startS, s->alignment.phones[i - 1].endS, 1e-6);
+    // Audio is there (not silence).
+    int loud = 0;
+    for (int16_t v : s->audio.samples) loud += std::abs(v) > 2000;
+    EXPECT_GT(loud, 1000);
+}
+
+TEST(Festival, AccentsApostrophesNumbersPunctuationAndUpperCase) {
+    struct Case {
+        const char* text;
+        const char* phones;
+    };
+    const Case cases[] = {
+        {"caffè", "k a f f E1"},   // the Latin-1 grave keeps the open vowel
+        {"perché", "p e r k e1"},  // the acute the closed one
+        {"però", "p e r O1"},       {"città", "tS i t t a1"}, {"l'acqua", "l a1 k k w a"},
+        {"23", "v e n t i t r E1"}, {"ROMA", "r o1 m a"},     {"Ciao, come stai?", "tS a1 o k o1 m e s t a1 i"},
+    };
+    for (const Case& c : cases) {
+        auto s = festival().say(c.text);
+        ASSERT_TRUE(s) << c.text << ": " << s.error().message;
+        EXPECT_EQ(joined(phonesOf(s->alignment)), c.phones) << c.text;
+    }
+    // The comma makes a pause inside the utterance.
+    auto comma = festival().say("Ciao, come stai?");
+    int pauses = 0;
+    for (const auto& p : comma->alignment.phones) pauses += p.phone == "#";
+    EXPECT_GE(pauses, 3);
+    // Typography is replaced with a warning, never dropped silently.
+    auto quoted = festival().say("\u00ABCiao\u00BB");
+    ASSERT_TRUE(quoted) << quoted.error().message;
+    EXPECT_EQ(quoted->warnings.size(), 2u);
+    EXPECT_EQ(joined(phonesOf(quoted->alignment)), "tS a1 o");
+    // Empty text and characters outside Latin-1 are errors that say why.
+    auto empty = festival().say("  ", "input.txt");
+    ASSERT_FALSE(empty);
+    EXPECT_NE(empty.error().message.find("input.txt: the text is empty"), std::string::npos) << empty.error().message;
+    auto greek = festival().say("Ciao \u03B1", "input.txt");
+    ASSERT_FALSE(greek);
+    EXPECT_NE(greek.error().message.find("input.txt:1:6: '\u03B1' (U+03B1) cannot be spoken"), std::string::npos)
+        << greek.error().message;
+    // The same process keeps serving after an error.
+    EXPECT_TRUE(festival().say("ancora"));
+}
+
+TEST(Festival, TheFemaleVoiceGivesTheSamePhones) {
+    labbra::FestivalOptions o;
+    o.voice = "lp";
+    auto lp = labbra::Festival::start(o);
+    ASSERT_TRUE(lp) << lp.error().message;
+    auto a = (*lp)->say("Buongiorno a tutti");
+    auto b = festival().say("Buongiorno a tutti");
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(joined(phonesOf(a->alignment)), joined(phonesOf(b->alignment)));
+}
+
+TEST(Festival, SaysAWordGivenByItsSyllablesAtAStretch) {
+    // /'aʎʎa/: Festival's spelling rules would read "aglia" as /aʎ'ʎia/; the pronunciation is exact.
+    const std::vector<labbra::Syllable> word = {{{"a1", "L"}, true}, {{"L", "a"}, false}};
+    auto normal = festival().sayPronunciation(word);
+    ASSERT_TRUE(normal) << normal.error().message;
+    EXPECT_EQ(joined(phonesOf(normal->alignment)), "a1 L L a");
+    ASSERT_EQ(normal->alignment.phones.front().phone, "#");
+    auto slow = festival().sayPronunciation(word, 1.2);
+    ASSERT_TRUE(slow) << slow.error().message;
+    ASSERT_EQ(slow->alignment.phones.size(), normal->alignment.phones.size());
+    for (size_t i = 1; i + 1 < slow->alignment.phones.size(); ++i) {
+        const auto& a = normal->alignment.phones[i];
+        const auto& b = slow->alignment.phones[i];
+        EXPECT_NEAR((b.endS - b.startS) / (a.endS - a.startS), 1.2, 0.02) << a.phone;
+    }
+    // The stretch does not stay behind: ordinary text afterwards is spoken at Festival's own rate.
+    auto after = festival().sayPronunciation(word);
+    ASSERT_TRUE(after);
+    EXPECT_NEAR(after->alignment.phones[1].endS - after->alignment.phones[1].startS,
+                normal->alignment.phones[1].endS - normal->alignment.phones[1].startS, 1e-6);
+
+    auto unknown = festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1", "x"}, true}});
+    ASSERT_FALSE(unknown);
+    EXPECT_NE(unknown.error().message.find("'x'"), std::string::npos) << unknown.error().message;
+    EXPECT_FALSE(
+        festival().sayPronunciation(std::vector<labbra::Syllable>{{{"a1"}, true}, {{"a1"}, true}}));  // two stresses
+    EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"#"}, true}}));  // a pause is no phone
+    EXPECT_FALSE(festival().sayPronunciation(word, 10.0));
+    EXPECT_FALSE(festival().sayPronunciation({}));
+}
+
+TEST(Festival, MissingFestivalOrVoiceSaysWhatToInstall) {
+    labbra::FestivalOptions o;
+    o.festivalPath = "/nonexistent/festival";
+    auto missing = labbra::Festival::start(o);
+    ASSERT_FALSE(missing);
+    EXPECT_NE(missing.error().message.find("apt-get install festival festvox-itapc16k festvox-italp16k"),
+              std::string::npos)
+        << missing.error().message;
+    // A Festival without the Italian voice: a stand-in that answers every request with Festival's
+    // own error for an unknown voice.
+    const std::string fake = std::string(LABBRA_BINARY_DIR) + "/fake_festival_novoice.sh";
+    {
+        std::ofstream f(fake);
+        f << "#!/bin/sh\nwhile IFS= read -r line; do\n  case \"$line\" in\n    *LABBRA-END-*)\n"
+             "      echo 'SIOD ERROR: unbound variable : voice_pc_diphone'\n"
+             "      echo \"$line\" | sed -n 's/.*\\(LABBRA-END-[0-9]*\\).*/\\1/p' ;;\n  esac\ndone\n";
+    }
+    std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
+    o.festivalPath = fake;
+    auto noVoice = labbra::Festival::start(o);
+    ASSERT_FALSE(noVoice);
+    EXPECT_NE(noVoice.error().message.find("apt-get install festvox-itapc16k"), std::string::npos)
+        << noVoice.error().message;
+    o.voice = "xx";
+    EXPECT_FALSE(labbra::Festival::start(o));
+}
+
+TEST(Festival, PapClosuresFallWithinAFrameOfTheirSegments) {
+    auto s = festival().say("La pappa col pomodoro.");
+    ASSERT_TRUE(s);
+    auto tr = labbra::coarticulate(s->alignment, table(), model());
+    ASSERT_TRUE(tr) << tr.error().message;
+    const double fps = 25.0;
+    int closures = 0;
+    const auto& gs = tr->gestures();
+    for (size_t i = 1; i + 1 < gs.size(); ++i) {
+        const auto& g = gs[i];
+        if (g.phone->lipPlace != LipPlace::Bilabial) continue;
+        // The closure frame: the most closed frame between the neighbouring phones' targets.
+        int best = -1;
+        float lowest = 1e9f;
+        for (int n = int(std::ceil(gs[i - 1].targetS * fps)); n <= int(std::floor(gs[i + 1].targetS * fps)); ++n) {
+            const float lh = tr->evaluate(n / fps)[Articulator::LH];
+            if (lh < lowest) {
+                lowest = lh;
+                best = n;
+            }
+        }
+        EXPECT_LE(lowest, 0.f) << g.label;
+        EXPECT_GE(best / fps, g.startS - 1.0 / fps) << g.label;
+        EXPECT_LE(best / fps, g.endS + 1.0 / fps) << g.label;
+        ++closures;
+    }
+    EXPECT_EQ(closures, 4);  // p, pp, p, m (pomodoro)
+}
+
+TEST(Festival, GuaranteesHoldOnRealItalianSentences) {
+    const char* sentences[] = {
+        "Nel mezzo del cammin di nostra vita mi ritrovai per una selva oscura.",
+        "Il babbo mangia una mela, la mamma beve un bicchiere di vino.",
+        "Uno sfuggente scoiattolo si nascose tra i rami del faggio.",
+        "Figlio mio, la montagna è bellissima in autunno.",
+        "Vorrei un caffè e una brioche, per favore.",
+        "Quattro gnocchi e un piatto di spaghetti alla carbonara.",
+        "Ventitré persone, anzi ventiquattro, hanno visto l'eclissi.",
+        "Ho sempre voluto visitare Venezia, Firenze e Palermo.",
+    };
+    for (const char* text : sentences) {
+        auto s = festival().say(text);
+        ASSERT_TRUE(s) << text << ": " << s.error().message;
+        for (CoarticulationModel m : {CoarticulationModel::Rbf, CoarticulationModel::CohenMassaro}) {
+            labbra::CoarticulationOptions o;
+            o.model = m;
+            auto tr = labbra::coarticulate(s->alignment, table(), model(), o);
+            ASSERT_TRUE(tr) << tr.error().message;
+            EXPECT_EQ(violations(*tr, 25.0, 0.0), "") << text;
+        }
+    }
+}
+
+TEST(Festival, TwoThousandWordsInBoundedMemory) {
+    const char* sentences[] = {"La pappa col pomodoro è buona.", "Il gatto dorme sul divano, vicino alla finestra.",
+                               "Domani andremo al mare con gli amici di Francesca.",
+                               "Perché non vieni a cena da noi stasera?",
+                               "Ventitré persone hanno visto la partita allo stadio."};
+    std::string text;
+    int words = 0;
+    for (int i = 0; words < 2000; ++i) {
+        std::istringstream in(sentences[i % 5]);
+        std::string w;
+        while (in >> w && words < 2000) {
+            text += w + " ";
+            ++words;
+        }
+    }
+    rusage before{};
+    getrusage(RUSAGE_SELF, &before);
+    auto s = festival().say(text, "chapter");
+    ASSERT_TRUE(s) << s.error().message;
+    EXPECT_GT(s->utterances, 150);
+    EXPECT_GT(s->audio.durationS(), 600.0);  // ~13 minutes of speech
+    auto tr = labbra::coarticulate(s->alignment, table(), model());
+    ASSERT_TRUE(tr) << tr.error().message;
+    double maxLh = 0;
+    for (double t = 0; t < tr->durationS(); t += 0.04)
+        maxLh = std::max(maxLh, double(tr->evaluate(t)[Articulator::LH]));
+    EXPECT_GT(maxLh, 8.0);
+    rusage after{};
+    getrusage(RUSAGE_SELF, &after);
+    // ~25 MB of 16 kHz audio and the alignment: the peak grows by far less than the text's
+    // 13 minutes of 512x512 RGBA frames would take (~14 GB); video frames are never all held.
+#if defined(__SANITIZE_ADDRESS__)
+    const long boundKb = 400 * 1024;  // AddressSanitizer's shadow and quarantine roughly double it
+#else
+    const long boundKb = 120 * 1024;  // measured: ~35 MB
+#endif
+    EXPECT_LT(after.ru_maxrss - before.ru_maxrss, boundKb) << "kB";
+    std::printf("2,000 words: %.0f s of speech, peak RSS grew by %ld MB\n", s->audio.durationS(),
+                (after.ru_maxrss - before.ru_maxrss) / 1024);
+}
+
+}  // namespace
