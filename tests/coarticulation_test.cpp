@@ -1,5 +1,5 @@
 // Coarticulation: the guarantees of coarticulation.h on many random utterances for both models
-// (issue 5), geminates and anticipated rounding.
+//, geminates and anticipated rounding.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -22,7 +22,7 @@ using labbra::test::model;
 using labbra::test::table;
 using labbra::test::violations;
 
-// Random Italian-like utterances with Festival's duration ranges (italian.md section 7):
+// Random Italian-like utterances with Festival's duration ranges (docs/reference/italian.md section 7):
 // syllables CV, CCV, CVC with geminates, homorganic clusters, and pauses.
 Alignment randomUtterance(std::mt19937& rng) {
     std::vector<std::string> consonants, vowels;

@@ -1,4 +1,4 @@
-// MPEG-4 .fap streams: written and read back, the mpeg4.md example, and errors with the line.
+// MPEG-4 .fap streams: written and read back, the docs/reference/mpeg4.md example, and errors with the line.
 // The variants of other writers, played on the default head, are in interop_test.
 #include <gtest/gtest.h>
 
@@ -29,7 +29,7 @@ TEST(FapStream, WritesAndReadsBackTheSameFramesAndReadsOtherWriters) {
             EXPECT_EQ(back->frames[size_t(i)].values[n], std::round(frames[size_t(i)][n])) << n;
     }
     EXPECT_EQ(back->frames[0].mask.count(), 3u);
-    // The mpeg4.md example: FAP 1 with 4 tokens, CRLF, a changing mask; Greta's 69-token mask.
+    // The docs/reference/mpeg4.md example: FAP 1 with 4 tokens, CRLF, a changing mask; Greta's 69-token mask.
     std::string example = "# example\r\n2.1 example_pa 25 2\r\n1 0 1 1 1";
     for (int i = 0; i < 63; ++i) example += " 0";
     example += "\r\n0 1 10 63 0 0 0 0\r\n0 0 1 1 1";
