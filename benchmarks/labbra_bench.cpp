@@ -23,6 +23,7 @@
 #include <unistd.h>
 
 #include "bench_support.h"
+#include "gpu/morph_baseline.h"
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
 #include "labbra/gpu/render.h"
@@ -264,8 +265,8 @@ int main(int argc, char** argv) {
                             [&](uint32_t b, uint32_t e) { denseMorph(rig.value(), deltas, frame, out, b, e); });
             });
             if (gpu) {
-                if (auto st = gpu->setMorphTargets(deltas); !st) return 1;
-                row.denseGpu = medianMs(r, [&] { (void)gpu->runMorphTargets(frame); });
+                if (auto st = labbra::gpu::setMorphTargets(*gpu, deltas); !st) return 1;
+                row.denseGpu = medianMs(r, [&] { (void)labbra::gpu::runMorphTargets(*gpu, frame); });
             }
         } else {
             row.denseMeasured = false;

@@ -59,9 +59,15 @@ add_library(labbra
   src/face/face.cpp
   src/face/fap_listing.cpp
   src/face/head_generator.cpp
+  src/gpu/camera.cpp
   src/gpu/check.cpp
+  src/gpu/deform_pass.cpp
   src/gpu/face_renderer.cpp
+  src/gpu/morph_baseline.cpp
+  src/gpu/raster_pass.cpp
   src/gpu/renderer.cpp
+  src/gpu/resources.cpp
+  src/gpu/vulkan_context.cpp
   src/media/captions.cpp
   src/media/image_draw.cpp
   src/media/scene.cpp

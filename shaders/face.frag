@@ -1,4 +1,5 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
 // A simple, pleasant portrait lighting: warm key light from the upper left of the viewer,
 // cool fill from the right, a rim light from behind, and a sky/ground ambient. Skin uses
 // wrapped diffuse (a cheap stand-in for subsurface scattering); specular is Blinn-Phong
@@ -8,12 +9,9 @@ layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;
 layout(location = 3) in vec4 inDetail;
 
-layout(push_constant) uniform Camera {
-    mat4 viewProjection;
-    vec4 eyePosition;
-    vec4 keyLight;
-    vec4 fillLight;
-} camera;
+#include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
+
+layout(push_constant) uniform Push { RasterPushConstants camera; };
 
 layout(location = 0) out vec4 outColor;
 

@@ -1,4 +1,5 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
 // Raster pass: positions and normals come from the deformer's output buffer (interleaved
 // position, normal), colours from the static per-face buffer.
 layout(location = 0) in vec3 inPosition;  // mm, face frame
@@ -6,12 +7,9 @@ layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;     // linear albedo, a = specular weight
 layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebrow density
 
-layout(push_constant) uniform Camera {
-    mat4 viewProjection;
-    vec4 eyePosition;  // xyz, mm
-    vec4 keyLight;     // xyz direction toward the light, w intensity
-    vec4 fillLight;
-} camera;
+#include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
+
+layout(push_constant) uniform Push { RasterPushConstants camera; };
 
 layout(location = 0) out vec3 outWorld;
 layout(location = 1) out vec3 outNormal;

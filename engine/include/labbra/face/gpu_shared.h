@@ -1,14 +1,19 @@
-// One definition of every struct and constant shared by the CPU reference deformer and the
-// GLSL shaders. Included by C++ (with static_asserts on layout) and by GLSL (std430/std140).
+// One definition of every struct and constant shared by the C++ side (the CPU reference deformer,
+// the renderer) and the GLSL shaders. Included by C++ (with static_asserts on layout) and by GLSL
+// (std430/std140).
 #ifndef LABBRA_GPU_SHARED_H
 #define LABBRA_GPU_SHARED_H
 
 #ifdef __cplusplus
+#include <cstddef>
 #include <cstdint>
 namespace labbra::gpu {
 using uint = uint32_t;
 struct vec4 {
     float x, y, z, w;
+};
+struct mat4 {
+    vec4 columns[4];  // column-major, as GLSL's mat4 and glm::mat4
 };
 #define LABBRA_CONST inline constexpr
 #else
@@ -51,11 +56,26 @@ struct FrameData {
     uint pad0, pad1, pad2;
 };
 
+// The push constants of the raster pass (shaders/face.vert, shaders/face.frag), in the face
+// frame (mm). Only vec4 and mat4 members: std140 and std430 lay them out alike, with no padding.
+struct RasterPushConstants {
+    mat4 viewProjection;  // face frame to Vulkan clip space
+    vec4 eyePosition;     // xyz; w = 1
+    vec4 keyLight;        // xyz direction toward the light (normalised in the shader), w intensity
+    vec4 fillLight;       // as keyLight
+};
+
 #ifdef __cplusplus
 static_assert(sizeof(TranslationInfluence) == 16);
 static_assert(sizeof(RotationInfluence) == 8);
 static_assert(sizeof(RotationChannel) == 64);
 static_assert(sizeof(FrameData) == kFapSlots * 4 + kMaxRotationChannels * 64 + 16);
+static_assert(offsetof(RasterPushConstants, eyePosition) == 64);
+static_assert(offsetof(RasterPushConstants, keyLight) == 80);
+static_assert(offsetof(RasterPushConstants, fillLight) == 96);
+static_assert(sizeof(RasterPushConstants) == 112);
+// 128 bytes is the least maxPushConstantsSize a Vulkan device may have: every device takes it.
+static_assert(sizeof(RasterPushConstants) <= 128);
 }  // namespace labbra::gpu
 #undef LABBRA_CONST
 #endif

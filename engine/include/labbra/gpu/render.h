@@ -1,5 +1,6 @@
-// Offscreen Vulkan rendering of a deformed face (raster pass). Vulkan types stay inside the
-// library: this header is the whole API; the host-device interop arrives in vulkan_interop.h.
+// Offscreen Vulkan rendering of a deformed face: the deformation in compute shaders and the
+// raster pass. Vulkan types stay inside the library: this header is the whole API; the host-device
+// interop arrives in vulkan_interop.h.
 #pragma once
 
 #include <cstdint>
@@ -95,11 +96,6 @@ public:
     // CPU reference, which must agree bit for bit on lavapipe).
     Status deformOnGpu(const FapFrame& frame, std::vector<Vec3>& positions, std::vector<Vec3>& normals);
 
-    // The dense morph-target baseline of the benchmarks: `deltas` holds 66 full-mesh blend
-    // shapes (FAPs 3..68), each vertexCount x 3 floats in mm per FAP unit. Positions only.
-    Status setMorphTargets(const std::vector<float>& deltas);
-    Status runMorphTargets(const FapFrame& frame);
-
     std::string deviceName() const;
     // Validation and synchronization-validation messages received since creation.
     std::vector<std::string> validationMessages() const;
@@ -111,6 +107,9 @@ private:
     static std::unique_ptr<Renderer> createEmpty();
     friend Result<std::unique_ptr<Renderer>> createRendererOnHostDevice(const struct HostVulkanDevice&);
     friend struct DeformedVertexBuffer deformedVertexBuffer(const Renderer&);
+    // The library's own way in (engine/src/gpu/renderer_impl.h), e.g. for the benchmarks' dense
+    // morph-target baseline.
+    friend struct RendererAccess;
     std::unique_ptr<Impl> impl_;
 };
 

@@ -1,0 +1,78 @@
+#include "gpu/morph_baseline.h"
+
+#include <string>
+
+#include "gpu/renderer_impl.h"
+#include "morph_comp_spv.h"
+
+namespace labbra::gpu {
+
+namespace {
+
+constexpr size_t kShapes = 66;  // FAPs 3..68, shaders/morph.comp
+
+}  // namespace
+
+// The morph pipeline (on the deformation's layout), its descriptor set and the targets.
+struct MorphBaseline {
+    VkDevice device = VK_NULL_HANDLE;
+    VkPipeline pipeline = VK_NULL_HANDLE;
+    VkDescriptorPool pool = VK_NULL_HANDLE;
+    VkDescriptorSet set = VK_NULL_HANDLE;
+    Buffer deltas;
+
+    ~MorphBaseline() {
+        if (pipeline) vkDestroyPipeline(device, pipeline, nullptr);
+        if (pool) vkDestroyDescriptorPool(device, pool, nullptr);  // frees the set
+    }
+};
+
+void MorphBaselineDeleter::operator()(MorphBaseline* baseline) const { delete baseline; }
+
+Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas) {
+    Renderer::Impl& m = RendererAccess::impl(renderer);
+    const uint32_t vertexCount = m.deform.rigVertexCount();
+    if (vertexCount == 0) return makeError("setMorphTargets: set the rig first (rest positions)");
+    if (deltas.size() != kShapes * vertexCount * 3)
+        return makeError("setMorphTargets: expected 66 shapes of " + std::to_string(vertexCount) + " x 3 floats");
+    vkDeviceWaitIdle(m.context.device);
+    if (!m.morph) {
+        // Built on first use: nothing but the benchmark pays for compiling the pipeline.
+        std::unique_ptr<MorphBaseline, MorphBaselineDeleter> made(new MorphBaseline);
+        made->device = m.context.device;
+        if (auto st = createComputePipeline(m.context, morph_comp_spv, sizeof(morph_comp_spv),
+                                            m.deform.pipelineLayout(), made->pipeline);
+            !st)
+            return st;
+        if (auto st = createComputeSet(m.context, m.deform.setLayout(), made->pool, made->set); !st) return st;
+        m.morph = std::move(made);
+    }
+    MorphBaseline& b = *m.morph;
+    if (auto st = b.deltas.upload(m.context, deltas); !st) return st;
+    const Buffer* buffers[4] = {&m.deform.restPositions(), &b.deltas, &m.deform.frameData(), &m.mesh.vertices};
+    const uint32_t bindings[4] = {0, 1, kFrameBinding, kVertexBinding};
+    writeComputeSet(m.context.device, b.set, buffers, bindings);
+    return {};
+}
+
+Status runMorphTargets(Renderer& renderer, const FapFrame& frame) {
+    Renderer::Impl& m = RendererAccess::impl(renderer);
+    if (!m.morph || m.morph->deltas.buffer == VK_NULL_HANDLE) return makeError("runMorphTargets: no morph targets set");
+    m.deform.writeFrameData(0, frame);
+    if (auto st = m.context.beginCommands(); !st) return st;
+    VkCommandBuffer cmd = m.context.commandBuffer;
+    // Whatever read or wrote the vertex buffer before (a draw, the host, a compute pass) is done
+    // before it is rewritten.
+    vkCmdPipelineBarrier(
+        cmd, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT | VK_PIPELINE_STAGE_HOST_BIT | VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 0, nullptr, 0, nullptr, 0, nullptr);
+    const uint32_t zeroOffset = 0;
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.deform.pipelineLayout(), 0, 1, &m.morph->set, 1,
+                            &zeroOffset);
+    dispatchAll(cmd, m.deform.pipelineLayout(), m.morph->pipeline, m.deform.rigVertexCount());
+    bufferBarrier(cmd, m.mesh.vertices.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                  VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+    return m.context.submitAndWait();
+}
+
+}  // namespace labbra::gpu

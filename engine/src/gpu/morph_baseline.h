@@ -1,0 +1,22 @@
+// The dense morph-target baseline that benchmarks/labbra_bench.cpp measures the sparse rig
+// against: 66 full-mesh blend shapes (FAPs 3..68) that every vertex reads, positions only. Only
+// the benchmark has a use for it, so it stays out of the public Renderer (labbra/gpu/render.h);
+// it runs on the renderer's device, rig and vertex buffer.
+#pragma once
+
+#include <vector>
+
+#include "labbra/gpu/render.h"
+#include "labbra/mpeg4/mpeg4.h"
+#include "labbra/util/result.h"
+
+namespace labbra::gpu {
+
+// `deltas` holds the 66 shapes, each vertexCount x 3 floats in mm per FAP unit. Needs the rig
+// (its rest positions); Renderer::setMesh and Renderer::setRig drop the targets.
+Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas);
+// Writes rest + sum of value x shape into the vertex buffer's positions and waits; the result is
+// visible to vertex input, as after Renderer::runDeformation.
+Status runMorphTargets(Renderer& renderer, const FapFrame& frame);
+
+}  // namespace labbra::gpu

@@ -1,0 +1,440 @@
+#include "gpu/raster_pass.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "face_frag_spv.h"
+#include "face_vert_spv.h"
+#include "gpu/camera.h"
+#include "labbra/face/gpu_shared.h"
+#include "util/glm_bridge.h"
+
+namespace labbra::gpu {
+
+namespace {
+
+constexpr VkFormat kColorFormat = VK_FORMAT_R8G8B8A8_SRGB;
+constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
+constexpr VkShaderStageFlags kPushStages = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+
+// Box filter in linear light: sRGB bytes -> linear (table) -> mean -> sRGB (nearest code).
+constexpr int kEncodeBuckets = 4096;
+
+void downsample(const uint8_t* src, int srcWidth, int ss, Image& image) {
+    static const auto tables = [] {
+        struct T {
+            float toLinear[256];
+            float thresholds[257];
+            uint8_t start[kEncodeBuckets + 1];
+        } t{};
+        auto decode = [](float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); };
+        for (int i = 0; i < 256; ++i) t.toLinear[i] = decode(float(i) / 255.f);
+        // thresholds[i]: the linear value halfway between code i-1 and code i (thresholds[256]
+        // stops the search). start[b]: how many thresholds lie at or below b / kEncodeBuckets, where
+        // the search for a value in bucket b begins; it then steps over the few thresholds inside
+        // the bucket. The same code as a binary search over all 255, in a step or two.
+        for (int i = 1; i < 256; ++i) t.thresholds[i] = decode((float(i) - 0.5f) / 255.f);
+        t.thresholds[256] = 2.f;
+        for (int b = 0; b <= kEncodeBuckets; ++b) {
+            const float edge = float(b) / float(kEncodeBuckets);
+            int code = 0;
+            while (code < 255 && t.thresholds[code + 1] <= edge) ++code;
+            t.start[b] = static_cast<uint8_t>(code);
+        }
+        return t;
+    }();
+    const float inv = 1.f / float(ss * ss);
+    for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x)
+            for (int c = 0; c < 4; ++c) {
+                float sum = 0.f;
+                for (int dy = 0; dy < ss; ++dy)
+                    for (int dx = 0; dx < ss; ++dx) {
+                        const uint8_t v = src[((size_t(y) * ss + dy) * size_t(srcWidth) + size_t(x) * ss + dx) * 4 + c];
+                        sum += c == 3 ? float(v) / 255.f : tables.toLinear[v];
+                    }
+                const float mean = sum * inv;
+                uint8_t out;
+                if (c == 3) {
+                    out = static_cast<uint8_t>(std::lround(mean * 255.f));
+                } else {
+                    const int bucket = std::clamp(int(mean * float(kEncodeBuckets)), 0, kEncodeBuckets);
+                    int code = tables.start[bucket];
+                    while (tables.thresholds[code + 1] <= mean) ++code;
+                    out = static_cast<uint8_t>(code);
+                }
+                image.rgba[(size_t(y) * image.width + x) * 4 + c] = out;
+            }
+}
+
+vec4 toShared(const glm::vec4& v) { return {v.x, v.y, v.z, v.w}; }
+
+}  // namespace
+
+Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
+    reset();
+    const auto vertexTotal = static_cast<uint32_t>(mesh.positions.size());
+    const auto indexTotal = static_cast<uint32_t>(mesh.indices.size());
+    if (auto st = vertices.create(context, VkDeviceSize(vertexTotal) * 24,
+                                  VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+        !st)
+        return st;
+    if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * 32, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st)
+        return st;
+    if (auto st = indices.create(context, VkDeviceSize(indexTotal) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st)
+        return st;
+    auto* attrs = static_cast<float*>(attributes.mapped);
+    for (size_t i = 0; i < mesh.colors.size(); ++i) {
+        std::memcpy(attrs + i * 8, &mesh.colors[i], 16);
+        std::memcpy(attrs + i * 8 + 4, &mesh.details[i], 16);
+    }
+    std::memcpy(indices.mapped, mesh.indices.data(), mesh.indices.size() * 4);
+    vertexCount = vertexTotal;
+    indexCount = indexTotal;
+    return {};
+}
+
+void MeshBuffers::writeVertices(std::span<const Vec3> positions, std::span<const Vec3> normals) {
+    auto* dst = static_cast<float*>(vertices.mapped);
+    for (size_t i = 0; i < positions.size(); ++i) {
+        dst[i * 6 + 0] = positions[i].x;
+        dst[i * 6 + 1] = positions[i].y;
+        dst[i * 6 + 2] = positions[i].z;
+        dst[i * 6 + 3] = normals[i].x;
+        dst[i * 6 + 4] = normals[i].y;
+        dst[i * 6 + 5] = normals[i].z;
+    }
+}
+
+void MeshBuffers::readVertices(std::vector<Vec3>& positions, std::vector<Vec3>& normals) const {
+    positions.resize(vertexCount);
+    normals.resize(vertexCount);
+    const auto* src = static_cast<const float*>(vertices.mapped);
+    for (uint32_t i = 0; i < vertexCount; ++i) {
+        const float* vertex = src + size_t(i) * 6;
+        positions[i] = {vertex[0], vertex[1], vertex[2]};
+        normals[i] = {vertex[3], vertex[4], vertex[5]};
+    }
+}
+
+void MeshBuffers::reset() {
+    vertices.reset();
+    attributes.reset();
+    indices.reset();
+    vertexCount = indexCount = 0;
+}
+
+Status RasterPass::create(const VulkanContext& context) {
+    device_ = context.device;
+    if (auto st = createShaderModule(context, face_vert_spv, sizeof(face_vert_spv), vert_); !st) return st;
+    if (auto st = createShaderModule(context, face_frag_spv, sizeof(face_frag_spv), frag_); !st) return st;
+    VkPushConstantRange pc{kPushStages, 0, sizeof(RasterPushConstants)};
+    VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+    pl.pushConstantRangeCount = 1;
+    pl.pPushConstantRanges = &pc;
+    LABBRA_VK(vkCreatePipelineLayout(device_, &pl, nullptr, &pipelineLayout_), "vkCreatePipelineLayout");
+    return {};
+}
+
+void RasterPass::destroy() {
+    destroyTarget();
+    if (device_) {
+        if (pipelineLayout_) vkDestroyPipelineLayout(device_, pipelineLayout_, nullptr);
+        if (vert_) vkDestroyShaderModule(device_, vert_, nullptr);
+        if (frag_) vkDestroyShaderModule(device_, frag_, nullptr);
+    }
+    pipelineLayout_ = VK_NULL_HANDLE;
+    vert_ = frag_ = VK_NULL_HANDLE;
+}
+
+void RasterPass::destroyTarget() {
+    if (device_) {
+        if (pipeline_) vkDestroyPipeline(device_, pipeline_, nullptr);
+        if (framebuffer_) vkDestroyFramebuffer(device_, framebuffer_, nullptr);
+        if (renderPass_) vkDestroyRenderPass(device_, renderPass_, nullptr);
+    }
+    pipeline_ = VK_NULL_HANDLE;
+    framebuffer_ = VK_NULL_HANDLE;
+    renderPass_ = VK_NULL_HANDLE;
+    color_.reset();
+    depth_.reset();
+    resolve_.reset();
+    readback_.reset();
+    readbackSlots_ = 0;
+    width_ = height_ = samples_ = 0;
+}
+
+Status RasterPass::prepare(const VulkanContext& context, const RenderOptions& options) {
+    const int ss = options.supersample;
+    if (width_ == options.width * ss && height_ == options.height * ss && samples_ == options.samples) return {};
+    vkDeviceWaitIdle(device_);
+    if (auto st = createTarget(context, options.width * ss, options.height * ss, options.samples); !st) {
+        destroyTarget();  // so that the next call tries again
+        return st;
+    }
+    return {};
+}
+
+Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int s) {
+    destroyTarget();
+    const auto sampleBits = static_cast<VkSampleCountFlagBits>(s);
+    const auto uw = static_cast<uint32_t>(w), uh = static_cast<uint32_t>(h);
+    const bool msaa = s > 1;
+    if (msaa) {
+        if (auto st = color_.create(context, uw, uh, kColorFormat,
+                                    VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSIENT_ATTACHMENT_BIT,
+                                    sampleBits, VK_IMAGE_ASPECT_COLOR_BIT);
+            !st)
+            return st;
+    }
+    if (auto st = resolve_.create(context, uw, uh, kColorFormat,
+                                  VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
+                                  VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+        !st)
+        return st;
+    if (auto st = depth_.create(context, uw, uh, kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, sampleBits,
+                                VK_IMAGE_ASPECT_DEPTH_BIT);
+        !st)
+        return st;
+    // Room for a batch of frames, within 64 MiB (at least one frame).
+    const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(w) * h * 4;
+    const auto slots = static_cast<uint32_t>(std::clamp<VkDeviceSize>((64u << 20) / frameBytes, 1, kMaxBatch));
+    if (auto st = readback_.create(context, frameBytes * slots, VK_BUFFER_USAGE_TRANSFER_DST_BIT); !st) return st;
+    if (auto st = createRenderPass(kColorFormat, kDepthFormat, sampleBits); !st) return st;
+    VkImageView views[3] = {msaa ? color_.view : resolve_.view, depth_.view, resolve_.view};
+    VkFramebufferCreateInfo fb{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
+    fb.renderPass = renderPass_;
+    fb.attachmentCount = msaa ? 3 : 2;
+    fb.pAttachments = views;
+    fb.width = uw;
+    fb.height = uh;
+    fb.layers = 1;
+    LABBRA_VK(vkCreateFramebuffer(device_, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer");
+    if (auto st = createPipeline(sampleBits); !st) return st;
+    width_ = w;
+    height_ = h;
+    samples_ = s;
+    readbackSlots_ = slots;
+    return {};
+}
+
+Status RasterPass::createRenderPass(VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits sampleBits) {
+    const bool msaa = sampleBits != VK_SAMPLE_COUNT_1_BIT;
+    VkAttachmentDescription att[3]{};
+    // 0: colour (MSAA or the single-sample target), 1: depth, 2: resolve (MSAA only).
+    att[0].format = colorFormat;
+    att[0].samples = sampleBits;
+    att[0].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    att[0].storeOp = msaa ? VK_ATTACHMENT_STORE_OP_DONT_CARE : VK_ATTACHMENT_STORE_OP_STORE;
+    att[0].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    att[0].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    att[0].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    att[0].finalLayout = msaa ? VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL : VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    att[1].format = depthFormat;
+    att[1].samples = sampleBits;
+    att[1].loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    att[1].storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    att[1].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    att[1].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    att[1].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    att[1].finalLayout = VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL;
+    att[2].format = colorFormat;
+    att[2].samples = VK_SAMPLE_COUNT_1_BIT;
+    att[2].loadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    att[2].storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+    att[2].stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    att[2].stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    att[2].initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    att[2].finalLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    VkAttachmentReference colorRef{0, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+    VkAttachmentReference depthRef{1, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+    VkAttachmentReference resolveRef{2, VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL};
+    VkSubpassDescription subpass{};
+    subpass.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
+    subpass.colorAttachmentCount = 1;
+    subpass.pColorAttachments = &colorRef;
+    subpass.pDepthStencilAttachment = &depthRef;
+    subpass.pResolveAttachments = msaa ? &resolveRef : nullptr;
+    // In: the previous frame of the batch copied the target and wrote its attachments (WAR and
+    // WAW on the same images). Out: the copy into the readback buffer reads the colour.
+    VkSubpassDependency deps[2]{};
+    deps[0].srcSubpass = VK_SUBPASS_EXTERNAL;
+    deps[0].dstSubpass = 0;
+    deps[0].srcStageMask = VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT |
+                           VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+    deps[0].srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT |
+                            VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
+    deps[0].dstStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT | VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT |
+                           VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+    deps[0].dstAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_COLOR_ATTACHMENT_READ_BIT |
+                            VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT;
+    deps[1].srcSubpass = 0;
+    deps[1].dstSubpass = VK_SUBPASS_EXTERNAL;
+    deps[1].srcStageMask = VK_PIPELINE_STAGE_COLOR_ATTACHMENT_OUTPUT_BIT;
+    deps[1].srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
+    deps[1].dstStageMask = VK_PIPELINE_STAGE_TRANSFER_BIT;
+    deps[1].dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+    VkRenderPassCreateInfo rp{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
+    rp.attachmentCount = msaa ? 3 : 2;
+    rp.pAttachments = att;
+    rp.subpassCount = 1;
+    rp.pSubpasses = &subpass;
+    rp.dependencyCount = 2;
+    rp.pDependencies = deps;
+    LABBRA_VK(vkCreateRenderPass(device_, &rp, nullptr, &renderPass_), "vkCreateRenderPass");
+    return {};
+}
+
+Status RasterPass::createPipeline(VkSampleCountFlagBits sampleBits) {
+    VkPipelineShaderStageCreateInfo stages[2]{};
+    stages[0].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+    stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
+    stages[0].module = vert_;
+    stages[0].pName = "main";
+    stages[1] = stages[0];
+    stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
+    stages[1].module = frag_;
+    // Binding 0: the vertex buffer (position, normal); binding 1: the attributes (colour, detail).
+    VkVertexInputBindingDescription bindings[2] = {{0, 24, VK_VERTEX_INPUT_RATE_VERTEX},
+                                                   {1, 32, VK_VERTEX_INPUT_RATE_VERTEX}};
+    VkVertexInputAttributeDescription attrs[4] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
+                                                  {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
+                                                  {2, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 0},
+                                                  {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16}};
+    VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+    vi.vertexBindingDescriptionCount = 2;
+    vi.pVertexBindingDescriptions = bindings;
+    vi.vertexAttributeDescriptionCount = 4;
+    vi.pVertexAttributeDescriptions = attrs;
+    VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+    ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+    VkPipelineViewportStateCreateInfo vp{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+    vp.viewportCount = 1;
+    vp.scissorCount = 1;
+    VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+    rs.polygonMode = VK_POLYGON_MODE_FILL;
+    // No culling: the inner lips and the cavity are seen from inside through the mouth.
+    rs.cullMode = VK_CULL_MODE_NONE;
+    rs.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+    rs.lineWidth = 1.f;
+    VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+    ms.rasterizationSamples = sampleBits;
+    VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+    ds.depthTestEnable = VK_TRUE;
+    ds.depthWriteEnable = VK_TRUE;
+    ds.depthCompareOp = VK_COMPARE_OP_LESS;
+    VkPipelineColorBlendAttachmentState cba{};
+    cba.colorWriteMask =
+        VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+    VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+    cb.attachmentCount = 1;
+    cb.pAttachments = &cba;
+    VkDynamicState dyn[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
+    VkPipelineDynamicStateCreateInfo dy{VK_STRUCTURE_TYPE_PIPELINE_DYNAMIC_STATE_CREATE_INFO};
+    dy.dynamicStateCount = 2;
+    dy.pDynamicStates = dyn;
+    VkGraphicsPipelineCreateInfo info{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+    info.stageCount = 2;
+    info.pStages = stages;
+    info.pVertexInputState = &vi;
+    info.pInputAssemblyState = &ia;
+    info.pViewportState = &vp;
+    info.pRasterizationState = &rs;
+    info.pMultisampleState = &ms;
+    info.pDepthStencilState = &ds;
+    info.pColorBlendState = &cb;
+    info.pDynamicState = &dy;
+    info.layout = pipelineLayout_;
+    info.renderPass = renderPass_;
+    LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_),
+              "vkCreateGraphicsPipelines");
+    return {};
+}
+
+RasterPushConstants RasterPass::pushConstants(const RenderOptions& options) const {
+    const CameraSetup cam = makeCamera(options.view, float(width_) / float(height_), options.zoom, options.lookAtMm);
+    RasterPushConstants push;
+    static_assert(sizeof(push.viewProjection) == sizeof(cam.viewProjection));  // both column-major
+    std::memcpy(&push.viewProjection, &cam.viewProjection, sizeof(push.viewProjection));
+    push.eyePosition = toShared(glm::vec4(cam.eye, 1.f));
+    push.keyLight = toShared(glm::vec4(toGlm(options.keyLightDirection), options.keyLightIntensity));
+    push.fillLight = toShared(glm::vec4(toGlm(options.fillLightDirection), options.fillLightIntensity));
+    return push;
+}
+
+void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const RenderOptions& options,
+                            const RasterPushConstants& push, uint32_t slot) const {
+    VkClearValue clears[3]{};
+    clears[0].color = {{options.background.x, options.background.y, options.background.z, 1.f}};
+    clears[1].depthStencil = {1.f, 0};
+    clears[2].color = clears[0].color;
+    VkRenderPassBeginInfo rpb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+    rpb.renderPass = renderPass_;
+    rpb.framebuffer = framebuffer_;
+    rpb.renderArea = {{0, 0}, {static_cast<uint32_t>(width_), static_cast<uint32_t>(height_)}};
+    rpb.clearValueCount = options.samples > 1 ? 3 : 2;
+    rpb.pClearValues = clears;
+    vkCmdBeginRenderPass(cmd, &rpb, VK_SUBPASS_CONTENTS_INLINE);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
+    VkViewport viewport{0.f, 0.f, float(width_), float(height_), 0.f, 1.f};
+    VkRect2D scissor{{0, 0}, {static_cast<uint32_t>(width_), static_cast<uint32_t>(height_)}};
+    vkCmdSetViewport(cmd, 0, 1, &viewport);
+    vkCmdSetScissor(cmd, 0, 1, &scissor);
+    vkCmdPushConstants(cmd, pipelineLayout_, kPushStages, 0, sizeof(push), &push);
+    VkBuffer vbs[2] = {mesh.vertices.buffer, mesh.attributes.buffer};
+    VkDeviceSize offs[2] = {0, 0};
+    vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
+    vkCmdBindIndexBuffer(cmd, mesh.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
+    vkCmdDrawIndexed(cmd, mesh.indexCount, 1, 0, 0, 0);
+    vkCmdEndRenderPass(cmd);
+    VkBufferImageCopy copy{};
+    copy.bufferOffset = slot * VkDeviceSize(width_) * height_ * 4;
+    copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    copy.imageExtent = {static_cast<uint32_t>(width_), static_cast<uint32_t>(height_), 1};
+    vkCmdCopyImageToBuffer(cmd, resolve_.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_.buffer, 1, &copy);
+}
+
+Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const MeshBuffers& mesh,
+                                                  const RenderOptions& options, uint32_t count, RenderSummary* summary,
+                                                  const RecordBefore& recordBefore) {
+    if (auto st = prepare(context, options); !st) return st.error();
+    if (count == 0 || count > readbackSlots_)
+        return makeError("raster pass: a batch of " + std::to_string(count) + " frames exceeds " +
+                         std::to_string(readbackSlots_));
+    const auto start = std::chrono::steady_clock::now();
+    if (auto st = context.beginCommands(); !st) return st.error();
+    VkCommandBuffer cmd = context.commandBuffer;
+    const RasterPushConstants push = pushConstants(options);
+    for (uint32_t slot = 0; slot < count; ++slot) {
+        recordBefore(cmd, slot);
+        recordDraw(cmd, mesh, options, push, slot);
+    }
+    bufferBarrier(cmd, readback_.buffer, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
+                  VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
+    if (auto st = context.submitAndWait(); !st) return st.error();
+    const int ss = options.supersample;
+    const VkDeviceSize frameBytes = VkDeviceSize(width_) * height_ * 4;
+    std::vector<Image> images(count);
+    for (uint32_t slot = 0; slot < count; ++slot) {
+        Image& image = images[slot];
+        image.width = options.width;
+        image.height = options.height;
+        image.rgba.resize(static_cast<size_t>(options.width) * options.height * 4);
+        const auto* src = static_cast<const uint8_t*>(readback_.mapped) + slot * frameBytes;
+        if (ss == 1)
+            std::memcpy(image.rgba.data(), src, image.rgba.size());
+        else
+            downsample(src, width_, ss, image);
+    }
+    if (summary) {
+        summary->deviceName = context.deviceName;
+        summary->gpuMilliseconds =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    }
+    return images;
+}
+
+}  // namespace labbra::gpu

@@ -1,0 +1,88 @@
+// The raster pass: the face's buffers on the GPU, the offscreen target (colour, optional MSAA,
+// depth, the readback buffer), the graphics pipeline, the draw, and the supersampling downsample
+// of what comes back.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <vector>
+
+#include <vulkan/vulkan.h>
+
+#include "gpu/resources.h"
+#include "gpu/vulkan_context.h"
+#include "labbra/face/face.h"
+#include "labbra/face/gpu_shared.h"
+#include "labbra/gpu/render.h"
+#include "labbra/util/image.h"
+#include "labbra/util/result.h"
+
+namespace labbra::gpu {
+
+// The face on the GPU: the vertex buffer (interleaved position and normal, 24 bytes per vertex,
+// as labbra/gpu/vulkan_interop.h promises the host) is written by the CPU in Renderer::render or
+// by the compute passes; the attributes (colour, detail) and the indices are static.
+struct MeshBuffers {
+    Buffer vertices;
+    Buffer attributes;
+    Buffer indices;
+    uint32_t vertexCount = 0;
+    uint32_t indexCount = 0;
+
+    // Replaces the buffers by the mesh's; the vertex buffer is left for the caller to fill.
+    Status upload(const VulkanContext& context, const FaceMesh& mesh);
+    void writeVertices(std::span<const Vec3> positions, std::span<const Vec3> normals);
+    void readVertices(std::vector<Vec3>& positions, std::vector<Vec3>& normals) const;
+    void reset();
+};
+
+class RasterPass {
+public:
+    RasterPass() = default;
+    ~RasterPass() { destroy(); }
+    RasterPass(const RasterPass&) = delete;
+    RasterPass& operator=(const RasterPass&) = delete;
+
+    // The shaders and the pipeline layout; the target and the pipeline follow the options.
+    Status create(const VulkanContext& context);
+    void destroy();
+
+    // (Re)creates the target and the pipeline when the size (options x supersample) or the sample
+    // count changed; waits for the device first.
+    Status prepare(const VulkanContext& context, const RenderOptions& options);
+    // How many frames the readback buffer holds once prepared (at most kMaxBatch).
+    uint32_t batchCapacity() const { return readbackSlots_; }
+
+    // Records `count` frames into one submission: for each, `recordBefore(cmd, slot)` (the compute
+    // pass, or nothing), the draw and the copy into readback slot `slot`; submits, waits and
+    // returns the images, box-filtered when supersampled.
+    using RecordBefore = std::function<void(VkCommandBuffer cmd, uint32_t slot)>;
+    Result<std::vector<Image>> drawFrames(VulkanContext& context, const MeshBuffers& mesh, const RenderOptions& options,
+                                          uint32_t count, RenderSummary* summary, const RecordBefore& recordBefore);
+
+private:
+    Status createTarget(const VulkanContext& context, int width, int height, int samples);
+    Status createRenderPass(VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits sampleBits);
+    Status createPipeline(VkSampleCountFlagBits sampleBits);
+    void destroyTarget();
+    RasterPushConstants pushConstants(const RenderOptions& options) const;
+    void recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const RenderOptions& options,
+                    const RasterPushConstants& push, uint32_t slot) const;
+
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkShaderModule vert_ = VK_NULL_HANDLE, frag_ = VK_NULL_HANDLE;
+    VkPipelineLayout pipelineLayout_ = VK_NULL_HANDLE;
+    // The target, in pixels of the supersampled image.
+    int width_ = 0, height_ = 0, samples_ = 0;
+    ImageResource color_;    // the MSAA colour attachment (MSAA only)
+    ImageResource resolve_;  // the single-sample colour the copy reads
+    ImageResource depth_;
+    Buffer readback_;
+    uint32_t readbackSlots_ = 0;
+    VkRenderPass renderPass_ = VK_NULL_HANDLE;
+    VkFramebuffer framebuffer_ = VK_NULL_HANDLE;
+    VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+}  // namespace labbra::gpu

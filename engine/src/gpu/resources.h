@@ -1,0 +1,82 @@
+// Buffers, images and their memory, owned (RAII: each frees itself, and a moved-from or reset one
+// holds nothing), with the upload and barrier helpers the passes share.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include <vulkan/vulkan.h>
+
+#include "gpu/vulkan_context.h"
+#include "labbra/util/result.h"
+
+namespace labbra::gpu {
+
+// A buffer in host-visible, coherent memory, mapped for its whole life: every upload and readback
+// is a memcpy, with no staging copy (on lavapipe all memory is host memory anyway).
+class Buffer {
+public:
+    Buffer() = default;
+    ~Buffer() { reset(); }
+    Buffer(Buffer&& other) noexcept { *this = std::move(other); }
+    Buffer& operator=(Buffer&& other) noexcept;
+    Buffer(const Buffer&) = delete;
+    Buffer& operator=(const Buffer&) = delete;
+
+    // Replaces what it held by a buffer of at least 16 bytes (Vulkan has no empty buffers, and an
+    // empty rig array is still bound).
+    Status create(const VulkanContext& context, VkDeviceSize size, VkBufferUsageFlags usage);
+    // A storage buffer holding `data`.
+    template <class T>
+    Status upload(const VulkanContext& context, const std::vector<T>& data) {
+        if (auto st = create(context, VkDeviceSize(data.size() * sizeof(T)), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
+            return st;
+        if (!data.empty()) std::memcpy(mapped, data.data(), data.size() * sizeof(T));
+        return {};
+    }
+    // Frees the buffer and its memory; the device must be done with them.
+    void reset();
+
+    VkBuffer buffer = VK_NULL_HANDLE;
+    VkDeviceSize size = 0;
+    void* mapped = nullptr;
+
+private:
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkDeviceMemory memory_ = VK_NULL_HANDLE;
+};
+
+// A 2D image with one mip level and layer, in device-local memory where there is any, and a view.
+class ImageResource {
+public:
+    ImageResource() = default;
+    ~ImageResource() { reset(); }
+    ImageResource(const ImageResource&) = delete;
+    ImageResource& operator=(const ImageResource&) = delete;
+
+    Status create(const VulkanContext& context, uint32_t width, uint32_t height, VkFormat format,
+                  VkImageUsageFlags usage, VkSampleCountFlagBits samples, VkImageAspectFlags aspect);
+    void reset();
+
+    VkImage image = VK_NULL_HANDLE;
+    VkImageView view = VK_NULL_HANDLE;
+
+private:
+    VkDevice device_ = VK_NULL_HANDLE;
+    VkDeviceMemory memory_ = VK_NULL_HANDLE;
+};
+
+// The first memory type among `bits` that has every flag of `flags`.
+std::optional<uint32_t> findMemoryType(const VulkanContext& context, uint32_t bits, VkMemoryPropertyFlags flags);
+
+Status createShaderModule(const VulkanContext& context, const uint32_t* code, size_t bytes, VkShaderModule& out);
+
+// One buffer's whole range: writes by `srcAccess` in `srcStage` made available and visible to
+// `dstAccess` in `dstStage`.
+void bufferBarrier(VkCommandBuffer cmd, VkBuffer buffer, VkAccessFlags srcAccess, VkAccessFlags dstAccess,
+                   VkPipelineStageFlags srcStage, VkPipelineStageFlags dstStage);
+
+}  // namespace labbra::gpu
