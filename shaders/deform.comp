@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Seed paper equations (1) and (2) and the weighted rotations, per vertex, from the flat rig
-// (engine/src/deform.cpp builds it). The arithmetic mirrors deformPositions() operation for
+// (engine/src/face/deform.cpp builds it). The arithmetic mirrors deformPositions() operation for
 // operation; every float intermediate is `precise` so that lavapipe neither fuses nor
 // reassociates (docs/bit_exactness.md): the result equals the CPU reference bit for bit.
 #include "labbra/face/gpu_shared.h"

@@ -9,27 +9,26 @@
 
 #include "gpu/renderer_impl.h"
 #include "labbra/gpu/vulkan_interop.h"
+#include "util/options.h"
 
 namespace labbra {
 
 bool RenderOptions::isValid(std::string* why) const {
-    auto fail = [&](const std::string& m) {
-        if (why) *why = m;
-        return false;
-    };
     if (width < 16 || height < 16 || width > 8192 || height > 8192)
-        return fail("size must be between 16x16 and 8192x8192, got " + std::to_string(width) + "x" +
-                    std::to_string(height));
-    if (samples != 1 && samples != 2 && samples != 4 && samples != 8) return fail("samples must be 1, 2, 4 or 8");
-    if (!(zoom >= 0.25f && zoom <= 50.f)) return fail("zoom must be in [0.25, 50]");
-    if (supersample < 1 || supersample > 4) return fail("supersample must be 1, 2, 3 or 4");
+        return invalid(why, "size must be between 16x16 and 8192x8192, got " + std::to_string(width) + "x" +
+                                std::to_string(height));
+    if (samples != 1 && samples != 2 && samples != 4 && samples != 8)
+        return invalid(why, "samples must be 1, 2, 4 or 8");
+    if (!(zoom >= 0.25f && zoom <= 50.f)) return invalid(why, "zoom must be in [0.25, 50]");
+    if (supersample < 1 || supersample > 4) return invalid(why, "supersample must be 1, 2, 3 or 4");
     for (Vec3 d : {keyLightDirection, fillLightDirection})
         if (!(std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) > 1e-3f))
-            return fail("light directions must be non-zero");
+            return invalid(why, "light directions must be non-zero");
     if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f &&
           fillLightIntensity <= 10.f))
-        return fail("light intensities must be in [0, 10]");
-    if (width * supersample > 8192 || height * supersample > 8192) return fail("size x supersample exceeds 8192");
+        return invalid(why, "light intensities must be in [0, 10]");
+    if (width * supersample > 8192 || height * supersample > 8192)
+        return invalid(why, "size x supersample exceeds 8192");
     return true;
 }
 
