@@ -1,8 +1,10 @@
 // The command-line tool as a user runs it: outputs, bad input, exit codes, no partial files.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -12,6 +14,12 @@
 namespace fs = std::filesystem;
 
 namespace {
+
+#if LABBRA_SANITIZED
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
 
 using labbra::test::CliRun;
 using labbra::test::slurp;
@@ -173,4 +181,65 @@ TEST(Cli, EverySubcommandAnswersHelp) {
     const CliRun what = run("evaluate lipreeding");
     EXPECT_NE(what.code, 0);
     EXPECT_NE(what.err.find("expected one of: lipreading"), std::string::npos) << what.err;
+}
+
+// Every command of the README's "Using the tool" runs as written, from a folder that holds the
+// files a user would bring (made here: a text, an animation, a recording with its TextGrid, a
+// .fap stream, a glTF head, a manifest). Paths outside the folder (/shared) are redirected into
+// it. The full lip-reading evaluation and the fits take minutes and run in benchmarks/ (their
+// reduced forms are in lipreading_test and the fitting consumer); under the sanitizers only the
+// quick commands run.
+TEST(Cli, TheReadmeCommandsRunAsWritten) {
+    const fs::path dir = labbra::test::testDir("cli-readme", true);
+    const std::string readme = slurp(fs::path(LABBRA_SOURCE_DIR) / "README.md");
+    const size_t from = readme.find("## Using the tool"), to = readme.find("## The engine as a library");
+    ASSERT_NE(from, std::string::npos);
+    ASSERT_NE(to, std::string::npos);
+    std::vector<std::string> commands;
+    std::istringstream lines(readme.substr(from, to - from));
+    for (std::string line; std::getline(lines, line);) {
+        if (!line.starts_with("build/labbra ")) continue;
+        const size_t comment = line.find("  #");
+        if (comment != std::string::npos) line = line.substr(0, comment);
+        while (!line.empty() && line.back() == ' ') line.pop_back();
+        commands.push_back(line.substr(std::string("build/labbra ").size()));
+    }
+    ASSERT_GE(commands.size(), 25u);
+    // What a user brings.
+    fs::create_directories(dir / "out");
+    fs::create_directories(dir / "scenes");
+    fs::create_directories(dir / "engine/data/default_head");
+    fs::copy_file(fs::path(LABBRA_SOURCE_DIR) / "scenes/lipreading.json", dir / "scenes/lipreading.json");
+    std::ofstream(dir / "story.txt") << "C'era una volta un re. Aveva una figlia.\n";
+    std::ofstream(dir / "anim.json") << R"({"format": "labbra-animation", "version": 1, "fps": 25, "duration_s": 0.4,
+        "tracks": {"open_jaw": {"keys": [[0, 0], [0.2, 500], [0.4, 0]]}}})";
+    std::ofstream(dir / "corpus.jsonl") << "{\"id\": \"u1\", \"text\": \"Ciao\", \"size\": \"64x64\"}\n";
+    const auto prepare = [&](const std::string& args) {
+        const CliRun r = labbra::test::runCli(dir, args);
+        ASSERT_EQ(r.code, 0) << args << "\n" << r.err;
+    };
+    const bool quickOnly = kSanitized;
+    if (!quickOnly) {
+        prepare("say Ciao --size 64x64 -o prep/ --wav voice.wav --textgrid voice.TextGrid --fap greta.fap");
+        prepare("export --gltf my_head.glb --face-description my_head.face.json");
+    }
+    const std::vector<std::string> slow = {"evaluate lipreading", "fit"};
+    int ran = 0;
+    for (std::string command : commands) {
+        const bool quick = command.starts_with("pose") || command.starts_with("faps") ||
+                           command.starts_with("generate-head") || command.starts_with("batch --slurm-script");
+        if (quickOnly && (!quick || command.find("--face") != std::string::npos)) continue;
+        if (std::any_of(slow.begin(), slow.end(), [&](const std::string& s) { return command.starts_with(s); }))
+            continue;
+        for (size_t at; (at = command.find("/shared/")) != std::string::npos;) command.replace(at, 8, "out/shared-");
+        const CliRun r = labbra::test::runCli(dir, command);
+        EXPECT_EQ(r.code, 0) << command << "\n" << r.err;
+        ++ran;
+    }
+    EXPECT_GE(ran, quickOnly ? 8 : 20);
+    if (quickOnly) return;
+    for (const char* output : {"out/ciao.mp4", "out/story.mp4", "out/slow.mp4", "out/ciao.fap", "out/voice.mp4",
+                               "b.png", "mouth.png", "out/demo.mp4", "out/clip.mp4", "out/frames/frame_00009.png",
+                               "out/ciao.glb", "out/web/index.html", "out/corpus/index.jsonl"})
+        EXPECT_TRUE(fs::exists(dir / output)) << output;
 }
