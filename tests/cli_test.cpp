@@ -236,7 +236,7 @@ TEST(Cli, TheReadmeCommandsRunAsWritten) {
         EXPECT_EQ(r.code, 0) << command << "\n" << r.err;
         ++ran;
     }
-    EXPECT_GE(ran, quickOnly ? 8 : 20);
+    EXPECT_GE(ran, quickOnly ? 7 : 20);  // quick: three poses, two listings, the head, the Slurm script
     if (quickOnly) return;
     for (const char* output : {"out/ciao.mp4", "out/story.mp4", "out/slow.mp4", "out/ciao.fap", "out/voice.mp4",
                                "b.png", "mouth.png", "out/demo.mp4", "out/clip.mp4", "out/frames/frame_00009.png",
