@@ -45,6 +45,17 @@ file(WRITE ${embedded_header}.in
   "#include \"web_index_html.inc\"\n#include \"web_player_js.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
+# The vendored scanned head (docs/ict_head.md): binary files assembled in with .incbin.
+file(GLOB_RECURSE LABBRA_BINARY_DATA CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/engine/data
+  ${CMAKE_SOURCE_DIR}/engine/data/ict_head/*)
+list(SORT LABBRA_BINARY_DATA)
+list(TRANSFORM LABBRA_BINARY_DATA PREPEND ${CMAKE_SOURCE_DIR}/engine/data/ OUTPUT_VARIABLE LABBRA_BINARY_DATA_PATHS)
+set(embedded_binaries ${CMAKE_BINARY_DIR}/generated/embedded_files.cpp)
+include(${CMAKE_SOURCE_DIR}/cmake/EmbedBinaries.cmake)
+labbra_embed_binaries(ROOT ${CMAKE_SOURCE_DIR}/engine/data FILES ${LABBRA_BINARY_DATA} OUTPUT ${embedded_binaries})
+# .incbin reads the files when the generated source is compiled: rebuild it when they change.
+set_source_files_properties(${embedded_binaries} PROPERTIES OBJECT_DEPENDS "${LABBRA_BINARY_DATA_PATHS}")
+
 add_library(labbra
   src/util/files.cpp
   src/util/image.cpp
@@ -60,6 +71,9 @@ add_library(labbra
   src/face/face.cpp
   src/face/fap_listing.cpp
   src/face/head_generator.cpp
+  src/face/packed_mesh.cpp
+  src/face/auto_rig.cpp
+  src/face/scanned_head.cpp
   src/gpu/camera.cpp
   src/gpu/check.cpp
   src/gpu/deform_pass.cpp
@@ -97,7 +111,8 @@ add_library(labbra
   src/apps/render.cpp
   src/apps/speak.cpp
   ${LABBRA_SHADER_HEADERS}
-  ${LABBRA_EMBEDDED})
+  ${LABBRA_EMBEDDED}
+  ${embedded_binaries})
 add_library(labbra::labbra ALIAS labbra)
 target_include_directories(labbra
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>

@@ -8,6 +8,7 @@ layout(location = 0) in vec3 inWorld;
 layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;
 layout(location = 3) in vec4 inDetail;
+layout(location = 4) in vec4 inSurface;  // material, pattern u, v, vermilion distance / layer (face.h)
 
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
@@ -24,6 +25,36 @@ const vec3 kGround = vec3(0.16, 0.13, 0.12);
 const vec3 kHair = vec3(0.046, 0.025, 0.016);
 const vec3 kBrow = vec3(0.040, 0.021, 0.013);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
+// The vermilion as a tint of the skin's albedo (the lip colour over the skin colour), so the
+// baked occlusion and mottling carry over.
+const vec3 kLipTint = vec3(0.60, 0.29, 0.32);
+const vec3 kLash = vec3(0.012, 0.008, 0.006);
+
+float hash1(float x) { return fract(sin(x * 127.1) * 43758.5453); }
+float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453); }
+
+// Eyelash strips (face.h kMaterialEyelash): separate strands along the lid, each tapering from
+// root to tip and of its own length; the rest of the strip is not drawn (alpha-tested).
+bool eyelashCovers(vec2 pattern, float lengthScale) {
+    const float kStrands = 46.0;
+    float cell = floor(pattern.x * kStrands);
+    float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;  // strands lean a little
+    float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
+    float length = (0.55 + 0.45 * hash1(cell + 17.0)) * lengthScale;
+    float width = 0.30 * (1.0 - 0.85 * pattern.y / length);
+    return pattern.y < length && across < width;
+}
+
+// A shell of hair (kMaterialHairShell): each layer draws the strands that reach its height;
+// strands are cells on the skull in (azimuth, elevation), denser near the scalp.
+bool hairCovers(vec2 pattern, float height, float hairline) {
+    vec2 cell = floor(pattern * vec2(300.0, 300.0));
+    float reach = hash2(cell);
+    // Past the hairline (a distance interpolated across the triangle) no strand grows; near it
+    // they thin out, so the edge is soft and irregular.
+    float density = smoothstep(-1.5, 4.0, hairline + (hash2(cell + 7.0) - 0.5) * 3.0);
+    return reach * density > height * 0.9 + 0.06;
+}
 
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 
@@ -37,6 +68,19 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner surfaces of the lips and the cavity
     vec3 albedo = inColor.rgb;
     float spec = inColor.a;
+    int material = int(inSurface.x + 0.5);
+    if (material == 1) {
+        if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
+        albedo = kLash;
+        spec = 0.15;
+    } else if (material == 2) {
+        if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
+    } else {
+        // The vermilion border is a distance interpolated across the triangle: a crisp, smooth
+        // edge whatever the vertex spacing.
+        albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.35, 0.35, inSurface.w));
+        spec = mix(spec, 0.55, smoothstep(-0.35, 0.35, inSurface.w));
+    }
     // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
     // stays sharp and smooth whatever the vertex spacing. A little stipple breaks its edge.
     float stipple = fract(sin(dot(floor(inWorld.xy * 3.5 + inWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);

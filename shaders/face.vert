@@ -6,6 +6,7 @@ layout(location = 0) in vec3 inPosition;  // mm, face frame
 layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;     // linear albedo, a = specular weight
 layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebrow density
+layout(location = 4) in vec4 inSurface;   // material, pattern coordinates, vermilion / layer (face.h)
 
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
@@ -15,11 +16,13 @@ layout(location = 0) out vec3 outWorld;
 layout(location = 1) out vec3 outNormal;
 layout(location = 2) out vec4 outColor;
 layout(location = 3) out vec4 outDetail;
+layout(location = 4) out vec4 outSurface;
 
 void main() {
     outWorld = inPosition;
     outNormal = inNormal;
     outColor = inColor;
     outDetail = inDetail;
+    outSurface = inSurface;
     gl_Position = camera.viewProjection * vec4(inPosition, 1.0);
 }

@@ -1,6 +1,8 @@
-// The default head: generated geometry + the committed region map and zones, both embedded at
-// build time from engine/data/default_head/ (so a program linking labbra ships no data folder).
+// The procedural head: generated geometry + the committed region map and zones, both embedded at
+// build time from engine/data/default_head/ (so a program linking labbra ships no data folder);
+// and the default head, which is the scanned one.
 #include "labbra/face/head.h"
+#include "labbra/face/scanned_head.h"
 
 #include "embedded_data.h"
 #include "labbra/util/files.h"
@@ -12,9 +14,9 @@ std::string HeadSummary::briefReport() const {
            " triangles, " + std::to_string(innerLipContourVertices) + " vertices on the inner lip contour";
 }
 
-std::string_view defaultZonesJson() { return embedded::default_head_zones_json(); }
+std::string_view proceduralZonesJson() { return embedded::default_head_zones_json(); }
 
-Result<Face> makeDefaultHead(const HeadOptions& options) {
+Result<Face> makeProceduralHead(const HeadOptions& options) {
     auto generated = generateHeadGeometry(options);
     if (!generated) return generated.error();
     Face face;
@@ -34,12 +36,14 @@ Result<Face> makeDefaultHead(const HeadOptions& options) {
     auto fapu = measureFapu(face.mesh, face.description);
     if (!fapu) return fapu.error();
     face.fapu = fapu.value();
-    auto zones = parseZoneSet(defaultZonesJson(), "engine/data/default_head/zones.json", face.description);
+    auto zones = parseZoneSet(proceduralZonesJson(), "engine/data/default_head/zones.json", face.description);
     if (!zones) return zones.error();
     face.zones = std::move(zones.value());
     if (auto st = validateFace(face); !st) return st.error();
     return face;
 }
+
+Result<Face> makeDefaultHead() { return makeScannedHead(); }
 
 Result<Face> loadDefaultHead(const std::string& zonesPath) {
     auto face = makeDefaultHead();

@@ -319,6 +319,12 @@ Result<Face> subdivideFace(const Face& face, int levels) {
             m.positions.push_back(0.5f * (m.positions[a] + m.positions[b]));
             m.colors.push_back(0.5f * (m.colors[a] + m.colors[b]));
             m.details.push_back(0.5f * (m.details[a] + m.details[b]));
+            if (!m.surface.empty()) {
+                // The material is the first vertex's (never a blend of two materials).
+                Vec4 s = 0.5f * (m.surface[a] + m.surface[b]);
+                s.x = m.surface[key.first].x;
+                m.surface.push_back(s);
+            }
             out.description.vertexRegion.push_back(out.description.vertexRegion[key.first]);
             midpoints.emplace(key, v);
             return v;

@@ -82,14 +82,16 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
                                   VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
         !st)
         return st;
-    if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * 32, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st)
+    if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * 48, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st)
         return st;
     if (auto st = indices.create(context, VkDeviceSize(indexTotal) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st)
         return st;
     auto* attrs = static_cast<float*>(attributes.mapped);
     for (size_t i = 0; i < mesh.colors.size(); ++i) {
-        std::memcpy(attrs + i * 8, &mesh.colors[i], 16);
-        std::memcpy(attrs + i * 8 + 4, &mesh.details[i], 16);
+        const Vec4 surface = mesh.surface.empty() ? kSurfaceDefault : mesh.surface[i];
+        std::memcpy(attrs + i * 12, &mesh.colors[i], 16);
+        std::memcpy(attrs + i * 12 + 4, &mesh.details[i], 16);
+        std::memcpy(attrs + i * 12 + 8, &surface, 16);
     }
     std::memcpy(indices.mapped, mesh.indices.data(), mesh.indices.size() * 4);
     vertexCount = vertexTotal;
@@ -297,17 +299,19 @@ Status RasterPass::createPipeline(VkSampleCountFlagBits sampleBits) {
     stages[1] = stages[0];
     stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
     stages[1].module = frag_;
-    // Binding 0: the vertex buffer (position, normal); binding 1: the attributes (colour, detail).
+    // Binding 0: the vertex buffer (position, normal); binding 1: the attributes (colour, detail,
+    // surface).
     VkVertexInputBindingDescription bindings[2] = {{0, 24, VK_VERTEX_INPUT_RATE_VERTEX},
-                                                   {1, 32, VK_VERTEX_INPUT_RATE_VERTEX}};
-    VkVertexInputAttributeDescription attrs[4] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
+                                                   {1, 48, VK_VERTEX_INPUT_RATE_VERTEX}};
+    VkVertexInputAttributeDescription attrs[5] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
                                                   {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
                                                   {2, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 0},
-                                                  {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16}};
+                                                  {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16},
+                                                  {4, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 32}};
     VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
     vi.vertexBindingDescriptionCount = 2;
     vi.pVertexBindingDescriptions = bindings;
-    vi.vertexAttributeDescriptionCount = 4;
+    vi.vertexAttributeDescriptionCount = 5;
     vi.pVertexAttributeDescriptions = attrs;
     VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
     ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;

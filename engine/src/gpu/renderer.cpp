@@ -80,6 +80,8 @@ Status Renderer::setMesh(const FaceMesh& mesh) {
     if (mesh.positions.empty() || mesh.indices.empty()) return makeError("setMesh: the mesh is empty");
     if (mesh.colors.size() != mesh.positions.size() || mesh.details.size() != mesh.positions.size())
         return makeError("setMesh: one colour and one detail per vertex expected");
+    if (!mesh.surface.empty() && mesh.surface.size() != mesh.positions.size())
+        return makeError("setMesh: one surface per vertex expected (or none)");
     vkDeviceWaitIdle(m.context.device);
     // The rig and the morph targets are bound to the old vertex buffer.
     m.morph.reset();

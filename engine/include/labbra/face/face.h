@@ -26,10 +26,20 @@ struct FaceMesh {
     // x = signed distance to the hairline in mm (> 0: hair), y = eyebrow density 0..1,
     // z = nostril metric (< 1 inside an opening), w = 0.
     std::vector<Vec4> details;
+    // What the fragment shader draws (optional; empty: every vertex kSurfaceDefault):
+    // x = material (kMaterialOpaque, kMaterialEyelash: strands in a strip, kMaterialHairShell:
+    // one layer of a shell of hair), y, z = pattern coordinates (eyelash strips: along the lid
+    // 0..1, root to tip 0..1; hair shells: azimuth and elevation on the skull in radians),
+    // w = opaque: signed distance to the vermilion border in mm (> 0: lip), hair: the layer's
+    // height 0..1 over the scalp.
+    std::vector<Vec4> surface;
     std::vector<uint32_t> indices;  // triangles, counter-clockwise seen from outside
     size_t vertexCount() const { return positions.size(); }
     size_t triangleCount() const { return indices.size() / 3; }
 };
+
+inline constexpr float kMaterialOpaque = 0.f, kMaterialEyelash = 1.f, kMaterialHairShell = 2.f;
+inline constexpr Vec4 kSurfaceDefault{kMaterialOpaque, 0.f, 0.f, -100.f};
 
 // What the face description says about the mesh: named regions (seed paper figure 1), the vertex
 // of each feature point, and named pivots (eyeball centres, jaw hinge).

@@ -1,6 +1,8 @@
-// The default head: an adult face generated procedurally and deterministically from
-// anthropometric targets (docs/default_head.md cites each number), with its region map and
-// feature points. The zones of influence come from the data file engine/data/default_head/zones.json.
+// The procedural head: an adult face generated deterministically from anthropometric targets
+// (docs/procedural_head.md cites each number), with its region map and feature points; the zones
+// of influence come from engine/data/default_head/zones.json. It is the region template of the
+// automatic rigging (auto_rig.h) and a small, fast test fixture. The default head, the one users
+// see, is the scanned ICT head (scanned_head.h); makeDefaultHead returns it.
 #pragma once
 
 #include <string>
@@ -46,15 +48,18 @@ struct GeneratedHead {
 };
 Result<GeneratedHead> generateHeadGeometry(const HeadOptions& options = {});
 
-// The default head ready to animate: generated geometry plus the zones embedded from
+// The procedural head ready to animate: generated geometry plus the zones embedded from
 // engine/data/default_head/zones.json, validated, with FAPUs measured.
-Result<Face> makeDefaultHead(const HeadOptions& options = {});
+Result<Face> makeProceduralHead(const HeadOptions& options = {});
 
-// The default head with the zones of `zonesPath` (parsed against its region map) instead of its
-// own when the path is not empty. Errors name the file.
+// The embedded zones.json text of the procedural head, the template's zones (in its millimetres).
+std::string_view proceduralZonesJson();
+
+// The default head: the scanned ICT head, rigged (scanned_head.h).
+Result<Face> makeDefaultHead();
+
+// The default head with the zones of `zonesPath` (parsed against its region map, in its
+// millimetres) instead of its own when the path is not empty. Errors name the file.
 Result<Face> loadDefaultHead(const std::string& zonesPath);
-
-// The embedded zones.json text of the default head (also loadable from a file by the CLI).
-std::string_view defaultZonesJson();
 
 }  // namespace labbra

@@ -1,0 +1,735 @@
+// Automatic rigging (labbra/face/auto_rig.h). The order matters: feature points first (they place
+// the template warp), then regions (the warp, corrected by parts and shapes), then the feature
+// points that need regions (the tongue), pivots, FAPUs and zones.
+#include "labbra/face/auto_rig.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+#include <optional>
+
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+
+#include "face/spatial.h"
+#include "labbra/face/head.h"
+#include "util/glm_bridge.h"
+
+namespace labbra {
+namespace {
+
+enum class Kind : uint8_t { Skin, UpperTeeth, LowerTeeth, GumsTongue, ScleraL, ScleraR, IrisL, IrisR, LashesL, LashesR };
+
+Kind kindOfPart(const std::string& name) {
+    static const std::pair<const char*, Kind> kNames[] = {
+        {"upper_teeth", Kind::UpperTeeth}, {"lower_teeth", Kind::LowerTeeth}, {"gums_tongue", Kind::GumsTongue},
+        {"sclera_l", Kind::ScleraL},       {"sclera_r", Kind::ScleraR},       {"iris_l", Kind::IrisL},
+        {"iris_r", Kind::IrisR},           {"eyelashes_l", Kind::LashesL},    {"eyelashes_r", Kind::LashesR}};
+    for (const auto& [n, k] : kNames)
+        if (name == n) return k;
+    return Kind::Skin;
+}
+
+// Feature points taken from the Multi-PIE 68-point markup: one landmark, or the midpoint of two
+// (the lid centres lie between the markup's two lid points).
+struct LandmarkRule {
+    const char* point;
+    int first, second;  // second = -1: one landmark
+};
+constexpr LandmarkRule kLandmarkRules[] = {
+    {"2.1", 8, -1},   {"2.2", 62, -1},  {"2.3", 66, -1},  {"2.4", 64, -1},  {"2.5", 60, -1},  {"2.6", 63, -1},
+    {"2.7", 61, -1},  {"2.8", 65, -1},  {"2.9", 67, -1},  {"2.11", 9, -1},  {"2.12", 7, -1},  {"2.13", 12, -1},
+    {"2.14", 4, -1},  {"3.1", 43, 44},  {"3.2", 37, 38},  {"3.3", 46, 47},  {"3.4", 40, 41},  {"3.7", 45, -1},
+    {"3.8", 39, -1},  {"3.11", 42, -1}, {"3.12", 36, -1}, {"4.1", 22, -1},  {"4.2", 21, -1},  {"4.3", 24, -1},
+    {"4.4", 19, -1},  {"4.5", 26, -1},  {"4.6", 17, -1},  {"8.1", 51, -1},  {"8.2", 57, -1},  {"8.3", 54, -1},
+    {"8.4", 48, -1},  {"8.5", 53, -1},  {"8.6", 49, -1},  {"8.7", 56, -1},  {"8.8", 58, -1},  {"8.9", 50, -1},
+    {"8.10", 52, -1}, {"9.3", 30, -1},  {"9.4", 31, -1},  {"9.5", 35, -1},  {"9.12", 28, -1}, {"9.15", 33, -1},
+};
+
+FeaturePointId fp(const char* name) { return *FeaturePointId::parse(name); }
+
+// Rigid motion p -> R p + t that best maps `from` onto `to` (Horn 1987: the rotation is the unit
+// quaternion of the largest eigenvalue of a symmetric 4x4 built from the cross-covariance).
+struct RigidFit {
+    glm::dmat3 rotation{1.0};
+    glm::dvec3 translation{0.0};
+    double rmsMm = 0, maxMm = 0;
+};
+
+RigidFit fitRigid(const std::vector<glm::dvec3>& from, const std::vector<glm::dvec3>& to) {
+    glm::dvec3 cf(0.0), ct(0.0);
+    for (size_t i = 0; i < from.size(); ++i) {
+        cf += from[i];
+        ct += to[i];
+    }
+    cf /= double(from.size());
+    ct /= double(to.size());
+    double s[3][3] = {};
+    for (size_t i = 0; i < from.size(); ++i) {
+        const glm::dvec3 a = from[i] - cf, b = to[i] - ct;
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) s[r][c] += a[r] * b[c];
+    }
+    double n[4][4] = {
+        {s[0][0] + s[1][1] + s[2][2], s[1][2] - s[2][1], s[2][0] - s[0][2], s[0][1] - s[1][0]},
+        {s[1][2] - s[2][1], s[0][0] - s[1][1] - s[2][2], s[0][1] + s[1][0], s[2][0] + s[0][2]},
+        {s[2][0] - s[0][2], s[0][1] + s[1][0], -s[0][0] + s[1][1] - s[2][2], s[1][2] + s[2][1]},
+        {s[0][1] - s[1][0], s[2][0] + s[0][2], s[1][2] + s[2][1], -s[0][0] - s[1][1] + s[2][2]}};
+    // Cyclic Jacobi: the eigenvectors of a symmetric 4x4.
+    double v[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
+    for (int sweep = 0; sweep < 50; ++sweep) {
+        double off = 0;
+        for (int p = 0; p < 4; ++p)
+            for (int q = p + 1; q < 4; ++q) off += n[p][q] * n[p][q];
+        if (off < 1e-22) break;
+        for (int p = 0; p < 4; ++p)
+            for (int q = p + 1; q < 4; ++q) {
+                if (std::fabs(n[p][q]) < 1e-300) continue;
+                const double theta = (n[q][q] - n[p][p]) / (2 * n[p][q]);
+                const double t = (theta >= 0 ? 1.0 : -1.0) / (std::fabs(theta) + std::sqrt(theta * theta + 1));
+                const double c = 1 / std::sqrt(t * t + 1), sn = t * c;
+                for (int k = 0; k < 4; ++k) {
+                    const double a = n[k][p], b = n[k][q];
+                    n[k][p] = c * a - sn * b;
+                    n[k][q] = sn * a + c * b;
+                }
+                for (int k = 0; k < 4; ++k) {
+                    const double a = n[p][k], b = n[q][k];
+                    n[p][k] = c * a - sn * b;
+                    n[q][k] = sn * a + c * b;
+                }
+                for (int k = 0; k < 4; ++k) {
+                    const double a = v[k][p], b = v[k][q];
+                    v[k][p] = c * a - sn * b;
+                    v[k][q] = sn * a + c * b;
+                }
+            }
+    }
+    int best = 0;
+    for (int k = 1; k < 4; ++k)
+        if (n[k][k] > n[best][best]) best = k;
+    const double w = v[0][best], x = v[1][best], y = v[2][best], z = v[3][best];
+    RigidFit fit;
+    // Column-major glm: rotation[c][r].
+    fit.rotation[0] = {w * w + x * x - y * y - z * z, 2 * (x * y + w * z), 2 * (x * z - w * y)};
+    fit.rotation[1] = {2 * (x * y - w * z), w * w - x * x + y * y - z * z, 2 * (y * z + w * x)};
+    fit.rotation[2] = {2 * (x * z + w * y), 2 * (y * z - w * x), w * w - x * x - y * y + z * z};
+    fit.translation = ct - fit.rotation * cf;
+    double sum = 0;
+    for (size_t i = 0; i < from.size(); ++i) {
+        const double e = glm::length(fit.rotation * from[i] + fit.translation - to[i]);
+        sum += e * e;
+        fit.maxMm = std::max(fit.maxMm, e);
+    }
+    fit.rmsMm = std::sqrt(sum / double(from.size()));
+    return fit;
+}
+
+struct Sphere {
+    glm::dvec3 centre{0.0};
+    double radius = 0, rmsMm = 0;
+};
+
+// Algebraic least-squares sphere: |p|^2 + D x + E y + F z + G = 0, solved by normal equations.
+std::optional<Sphere> fitSphere(const std::vector<glm::dvec3>& points) {
+    if (points.size() < 4) return std::nullopt;
+    double a[4][5] = {};
+    for (const glm::dvec3& p : points) {
+        const double row[4] = {p.x, p.y, p.z, 1.0};
+        const double rhs = -glm::dot(p, p);
+        for (int r = 0; r < 4; ++r) {
+            for (int c = 0; c < 4; ++c) a[r][c] += row[r] * row[c];
+            a[r][4] += row[r] * rhs;
+        }
+    }
+    for (int c = 0; c < 4; ++c) {
+        int piv = c;
+        for (int r = c + 1; r < 4; ++r)
+            if (std::fabs(a[r][c]) > std::fabs(a[piv][c])) piv = r;
+        if (std::fabs(a[piv][c]) < 1e-12) return std::nullopt;
+        for (int k = 0; k < 5; ++k) std::swap(a[c][k], a[piv][k]);
+        for (int r = 0; r < 4; ++r) {
+            if (r == c) continue;
+            const double f = a[r][c] / a[c][c];
+            for (int k = c; k < 5; ++k) a[r][k] -= f * a[c][k];
+        }
+    }
+    const double d = a[0][4] / a[0][0], e = a[1][4] / a[1][1], f = a[2][4] / a[2][2], g = a[3][4] / a[3][3];
+    Sphere s;
+    s.centre = {-d / 2, -e / 2, -f / 2};
+    const double r2 = glm::dot(s.centre, s.centre) - g;
+    if (!(r2 > 0)) return std::nullopt;
+    s.radius = std::sqrt(r2);
+    double sum = 0;
+    for (const glm::dvec3& p : points) {
+        const double err = glm::length(p - s.centre) - s.radius;
+        sum += err * err;
+    }
+    s.rmsMm = std::sqrt(sum / double(points.size()));
+    return s;
+}
+
+class Rigger {
+public:
+    Rigger(AutoRigInput& in, const Face& tmpl, AutoRigSummary& summary) : in_(in), tmpl_(tmpl), sum_(summary) {}
+
+    Result<Face> run(const AutoRigOptions& options);
+
+private:
+    glm::vec3 pos(int32_t v) const { return toGlm(in_.mesh.positions[size_t(v)]); }
+    bool known(const char* p) const { return fpv_[fp(p).denseIndex()] >= 0; }
+    glm::vec3 at(const char* p) const { return pos(fpv_[fp(p).denseIndex()]); }
+    void set(const char* p, int32_t vertex, std::string how) {
+        const int k = fp(p).denseIndex();
+        if (fpv_[k] >= 0 || vertex < 0) return;
+        fpv_[k] = vertex;
+        how_[size_t(k)] = std::move(how);
+    }
+    // The vertex of `kind` that maximises score (or -1).
+    template <class Score>
+    int32_t best(Kind kind, Score score) const {
+        int32_t bestVertex = -1;
+        float bestScore = -1e30f;
+        for (size_t v = 0; v < kinds_.size(); ++v) {
+            if (kinds_[v] != kind || !drawn_[v]) continue;
+            const float s = score(toGlm(in_.mesh.positions[v]));
+            if (s > bestScore) {
+                bestScore = s;
+                bestVertex = int32_t(v);
+            }
+        }
+        return bestVertex;
+    }
+    // The front-facing skin vertex nearest to (x, y) seen from the front: the largest z among
+    // the vertices within `toleranceMm` of the nearest one in the image plane.
+    int32_t frontalSnap(float x, float y, float minZ) const {
+        float bestD = 1e30f;
+        for (size_t v = 0; v < kinds_.size(); ++v) {
+            if (kinds_[v] != Kind::Skin || !drawn_[v]) continue;
+            const glm::vec3 p = toGlm(in_.mesh.positions[v]);
+            if (p.z < minZ) continue;
+            bestD = std::min(bestD, std::hypot(p.x - x, p.y - y));
+        }
+        return best(Kind::Skin, [&](glm::vec3 p) {
+            if (p.z < minZ || std::hypot(p.x - x, p.y - y) > bestD + 1.0f) return -1e30f;
+            return p.z;
+        });
+    }
+    void classifyVertices();
+    void placeFromLandmarks();
+    void placeByGeometry();
+    void placeTongue();
+    Status warpRegions();
+    void fitJaw();
+    void refineByShapes();
+    void fitEyeballs();
+
+    AutoRigInput& in_;
+    const Face& tmpl_;
+    AutoRigSummary& sum_;
+    std::vector<Kind> kinds_;
+    std::vector<bool> drawn_;  // referenced by a triangle
+    std::array<int32_t, kFeaturePointCount> fpv_{};
+    std::array<std::string, kFeaturePointCount> how_;
+    FaceDescription d_;
+    std::optional<RigidFit> jaw_;
+    std::optional<ThinPlate> toTemplate_, fromTemplate_;
+};
+
+void Rigger::classifyVertices() {
+    const size_t n = in_.mesh.vertexCount();
+    kinds_.assign(n, Kind::Skin);
+    if (in_.vertexPart.size() == n) {
+        std::vector<Kind> partKinds;
+        for (const std::string& name : in_.partNames) partKinds.push_back(kindOfPart(name));
+        for (size_t v = 0; v < n; ++v)
+            if (in_.vertexPart[v] < partKinds.size()) kinds_[v] = partKinds[in_.vertexPart[v]];
+    }
+    drawn_.assign(n, false);
+    for (uint32_t i : in_.mesh.indices) drawn_[i] = true;
+}
+
+void Rigger::placeFromLandmarks() {
+    if (in_.landmarks68.size() != 68) return;
+    for (const LandmarkRule& rule : kLandmarkRules) {
+        const int32_t a = in_.landmarks68[size_t(rule.first)];
+        if (rule.second < 0) {
+            set(rule.point, a, "landmark " + std::to_string(rule.first));
+            continue;
+        }
+        const glm::vec3 mid = 0.5f * (pos(a) + pos(in_.landmarks68[size_t(rule.second)]));
+        const int32_t v = best(Kind::Skin, [&](glm::vec3 p) { return -glm::length(p - mid); });
+        set(rule.point, v,
+            "landmarks " + std::to_string(rule.first) + "+" + std::to_string(rule.second) + " (midpoint, snapped)");
+    }
+}
+
+void Rigger::placeByGeometry() {
+    // Pupils: the frontmost iris vertex.
+    set("3.5", best(Kind::IrisL, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the left iris");
+    set("3.6", best(Kind::IrisR, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the right iris");
+    // Teeth: the central incisors are the frontmost teeth; their crowns' top and bottom.
+    for (auto [kind, top, bottom] : {std::tuple{Kind::UpperTeeth, "9.8", "9.10"}, {Kind::LowerTeeth, "9.11", "9.9"}}) {
+        const int32_t front = best(kind, [](glm::vec3 p) { return p.z; });
+        if (front < 0) continue;
+        const float zFront = pos(front).z;
+        auto incisor = [&](float sign) {
+            return best(kind, [&](glm::vec3 p) { return std::fabs(p.x) < 3.f && p.z > zFront - 4.f ? sign * p.y : -1e30f; });
+        };
+        set(top, incisor(1.f), "geometry: highest point of the central incisors' crowns");
+        set(bottom, incisor(-1.f), "geometry: lowest point of the central incisors' crowns");
+    }
+    if (!(known("2.1") && known("8.2") && known("3.7") && known("3.12") && known("8.3") && known("9.15") &&
+          known("9.3") && known("3.1") && known("3.3")))
+        return;
+    const glm::vec3 chin = at("2.1");
+    set("2.10", best(Kind::Skin, [&](glm::vec3 p) {
+            return std::fabs(p.x) < 1.5f && p.y < at("8.2").y && p.y > chin.y ? p.z : -1e30f;
+        }), "geometry: most forward point of the midline between 8.2 and 2.1");
+    const float lidOpening = at("3.1").y - at("3.3").y;
+    for (auto [outer, inner, lower, upper, lowerOuter, upperOuter] :
+         {std::tuple{"3.7", "3.11", "3.3", "3.1", "3.9", "3.13"}, {"3.12", "3.8", "3.4", "3.2", "3.10", "3.14"}}) {
+        if (!known(lower) || !known(upper)) continue;
+        const float minZ = at(outer).z - 10.f;
+        set(lowerOuter, frontalSnap(at(lower).x, at(lower).y - 0.5f * lidOpening, minZ),
+            "geometry: below 3.3/3.4 by half the lid opening");
+        set(upperOuter, frontalSnap(at(upper).x, at(upper).y + 0.6f * lidOpening, minZ),
+            "geometry: above 3.1/3.2 by 0.6 of the lid opening (the lid fold)");
+        (void)inner;
+    }
+    for (auto [eye, corner, centre, bone] : {std::tuple{"3.7", "8.3", "5.1", "5.3"}, {"3.12", "8.4", "5.2", "5.4"}}) {
+        const glm::vec3 e = at(eye), m = at(corner);
+        set(centre, frontalSnap(0.5f * (e.x + m.x), 0.5f * (e.y + m.y), e.z - 25.f),
+            "geometry: midway between the outer eye corner and the mouth corner");
+        set(bone, frontalSnap(0.92f * e.x, e.y - 1.6f * lidOpening, e.z - 15.f),
+            "geometry: below the outer eye corner by 1.6 lid openings (malar eminence)");
+    }
+    // The alae: the widest points of the nose between the subnasale and the tip.
+    const glm::vec3 sn = at("9.15"), tip = at("9.3");
+    for (auto [name, sign] : {std::pair{"9.1", 1.f}, {"9.2", -1.f}})
+        set(name, best(Kind::Skin, [&, s = sign](glm::vec3 p) {
+                return p.y > sn.y - 2.f && p.y < tip.y && p.z > sn.z - 12.f && std::fabs(p.x) < 25.f ? s * p.x : -1e30f;
+            }), sign > 0 ? "geometry: leftmost point of the nose wing (alare)" : "geometry: rightmost point of the nose wing (alare)");
+    const float intercanthal = known("3.11") && known("3.8") ? at("3.11").x - at("3.8").x : 33.f;
+    if (in_.landmarks68.size() == 68) {
+        const glm::vec3 nasion = pos(in_.landmarks68[27]);
+        set("9.6", frontalSnap(-0.15f * intercanthal, nasion.y - 4.f, nasion.z - 10.f),
+            "geometry: beside the nasion (landmark 27), 0.15 intercanthal widths to the right");
+        set("9.7", frontalSnap(0.15f * intercanthal, nasion.y - 4.f, nasion.z - 10.f),
+            "geometry: beside the nasion (landmark 27), 0.15 intercanthal widths to the left");
+        // Trichion: forehead height tr-n = 1.22 n-sn (Farkas, docs/reference/anthropometry.md).
+        const float trY = nasion.y + 1.22f * (nasion.y - sn.y);
+        set("11.1", best(Kind::Skin, [&](glm::vec3 p) {
+                return std::fabs(p.x) < 2.f && p.z > nasion.z - 45.f ? -std::fabs(p.y - trY) : -1e30f;
+            }), "measured shape: midline at tr-n = 1.22 n-sn above the nasion");
+    }
+    if (known("9.12")) {
+        const glm::vec3 bump = at("9.12");
+        set("9.13", frontalSnap(0.25f * intercanthal, bump.y, bump.z - 12.f), "geometry: beside 9.12, left");
+        set("9.14", frontalSnap(-0.25f * intercanthal, bump.y, bump.z - 12.f), "geometry: beside 9.12, right");
+    }
+    if (known("11.1") && known("4.5") && known("4.6")) {
+        const glm::vec3 tr = at("11.1");
+        const float dropMm = 0.3f * (tr.y - at("4.5").y);
+        set("11.3", frontalSnap(at("4.5").x + 3.f, tr.y - dropMm, at("4.5").z - 30.f),
+            "measured shape: temple hairline above the outer brow, 0.3 of the forehead lower than 11.1");
+        set("11.2", frontalSnap(at("4.6").x - 3.f, tr.y - dropMm, at("4.6").z - 30.f),
+            "measured shape: temple hairline above the outer brow, 0.3 of the forehead lower than 11.1");
+    }
+    const int32_t top = best(Kind::Skin, [](glm::vec3 p) { return p.y; });
+    set("11.4", top, "geometry: highest point of the skull");
+    set("11.5", top, "geometry: 11.4 (no hair volume on the scan)");
+    const float eyeY = at("3.7").y;
+    set("11.6", best(Kind::Skin, [&](glm::vec3 p) { return std::fabs(p.x) < 2.f && p.y > eyeY ? -p.z : -1e30f; }),
+        "geometry: most posterior midline point above the eyes (opisthocranion)");
+    if (known("2.13"))
+        set("7.1", best(Kind::Skin, [&](glm::vec3 p) {
+                return std::fabs(p.x) < 2.f && std::fabs(p.y - at("2.13").y) < 12.f ? -p.z : -1e30f;
+            }), "geometry: back of the neck on the midline at the height of the jaw corners");
+    // Ears: the skin farthest out sideways, above the jaw corners.
+    float maxX = 0;
+    for (size_t v = 0; v < kinds_.size(); ++v)
+        if (kinds_[v] == Kind::Skin && drawn_[v]) maxX = std::max(maxX, std::fabs(in_.mesh.positions[v].x));
+    const float earX = std::max(at("3.7").x + 15.f, 0.86f * maxX);
+    for (float sign : {1.f, -1.f}) {
+        const bool left = sign > 0;
+        auto isEar = [&](glm::vec3 p) { return sign * p.x > earX && p.y > chin.y + 20.f; };
+        glm::vec3 c(0.f);
+        int count = 0;
+        for (size_t v = 0; v < kinds_.size(); ++v)
+            if (kinds_[v] == Kind::Skin && drawn_[v] && isEar(toGlm(in_.mesh.positions[v]))) {
+                c += toGlm(in_.mesh.positions[v]);
+                ++count;
+            }
+        if (count < 10) continue;
+        c /= float(count);
+        auto ear = [&](auto score) { return best(Kind::Skin, [&](glm::vec3 p) { return isEar(p) ? score(p) : -1e30f; }); };
+        set(left ? "10.1" : "10.2", ear([](glm::vec3 p) { return p.y; }), "geometry: top of the ear");
+        set(left ? "10.3" : "10.4", ear([](glm::vec3 p) { return -p.z; }), "geometry: back of the ear");
+        set(left ? "10.5" : "10.6", ear([](glm::vec3 p) { return -p.y; }), "geometry: bottom of the lobe");
+        set(left ? "10.7" : "10.8", ear([&](glm::vec3 p) { return p.y < c.y ? -sign * p.x - 0.3f * std::fabs(p.y - c.y) : -1e30f; }),
+            "geometry: innermost point of the ear's lower half (lobe attachment)");
+        set(left ? "10.9" : "10.10", ear([&](glm::vec3 p) { return p.y > c.y ? -sign * p.x - 0.3f * std::fabs(p.y - c.y) : -1e30f; }),
+            "geometry: innermost point of the ear's upper half (helix attachment)");
+    }
+}
+
+Status Rigger::warpRegions() {
+    std::vector<glm::dvec3> mine, theirs;
+    for (int k = 0; k < kFeaturePointCount; ++k) {
+        const FeaturePointId id = FeaturePointId::fromDenseIndex(k);
+        if (fpv_[k] < 0 || !tmpl_.hasFeaturePoint(id)) continue;
+        mine.push_back(glm::dvec3(pos(fpv_[k])));
+        theirs.push_back(glm::dvec3(toGlm(tmpl_.featurePoint(id))));
+    }
+    auto to = ThinPlate::fit(mine, theirs);
+    if (!to) return to.error();
+    auto from = ThinPlate::fit(theirs, mine);
+    if (!from) return from.error();
+    toTemplate_ = std::move(to.value());
+    fromTemplate_ = std::move(from.value());
+    // Skin takes the nearest template skin vertex's region; parts are set below.
+    const FaceDescription& td = tmpl_.description;
+    d_.regionNames = td.regionNames;
+    std::vector<Vec3> skinPoints;
+    std::vector<uint16_t> skinRegion;
+    for (size_t v = 0; v < tmpl_.mesh.vertexCount(); ++v) {
+        const std::string& r = td.regionNames[td.vertexRegion[v]];
+        if (r == "eyeball_l" || r == "eyeball_r" || r == "upper_teeth" || r == "lower_teeth" || r == "tongue") continue;
+        skinPoints.push_back(tmpl_.mesh.positions[v]);
+        skinRegion.push_back(td.vertexRegion[v]);
+    }
+    const NearestVertex nearest(skinPoints, 4.f);
+    const size_t n = in_.mesh.vertexCount();
+    d_.vertexRegion.assign(n, 0);
+    auto region = [&](const char* name) { return uint16_t(d_.findRegion(name)); };
+    for (size_t v = 0; v < n; ++v) {
+        switch (kinds_[v]) {
+            case Kind::UpperTeeth: d_.vertexRegion[v] = region("upper_teeth"); break;
+            case Kind::LowerTeeth: d_.vertexRegion[v] = region("lower_teeth"); break;
+            case Kind::ScleraL:
+            case Kind::IrisL: d_.vertexRegion[v] = region("eyeball_l"); break;
+            case Kind::ScleraR:
+            case Kind::IrisR: d_.vertexRegion[v] = region("eyeball_r"); break;
+            default: {
+                const glm::vec3 q((*toTemplate_)(glm::dvec3(pos(int32_t(v)))));
+                d_.vertexRegion[v] = skinRegion[nearest(q)];
+            }
+        }
+    }
+    sum_.derived.push_back("regions of the skin from the template through a thin-plate warp on " +
+                           std::to_string(mine.size()) + " feature points; parts override");
+    return {};
+}
+
+void Rigger::fitJaw() {
+    auto it = in_.shapes.find("jawOpen");
+    if (it == in_.shapes.end() || it->second.size() != in_.mesh.vertexCount()) return;
+    std::vector<glm::dvec3> from, to;
+    for (size_t v = 0; v < kinds_.size(); ++v)
+        if (kinds_[v] == Kind::LowerTeeth) {
+            from.push_back(glm::dvec3(pos(int32_t(v))));
+            to.push_back(from.back() + glm::dvec3(toGlm(it->second[v])));
+        }
+    if (from.size() < 10) return;
+    const RigidFit fit = fitRigid(from, to);
+    // Axis and angle of the rotation; the pivot is the point of the axis on the midline plane.
+    const glm::dmat3& r = fit.rotation;
+    glm::dvec3 axis(r[1][2] - r[2][1], r[2][0] - r[0][2], r[0][1] - r[1][0]);
+    const double sinAngle = glm::length(axis) / 2, cosAngle = (r[0][0] + r[1][1] + r[2][2] - 1) / 2;
+    if (glm::length(axis) < 1e-9) return;
+    axis = glm::normalize(axis);
+    // (I - R) c = t restricted to the plane x = 0: least squares in (y, z).
+    const glm::dmat3 m = glm::dmat3(1.0) - r;
+    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
+    for (int row = 0; row < 3; ++row) {
+        const double my = m[1][row], mz = m[2][row], t = fit.translation[row];
+        a11 += my * my;
+        a12 += my * mz;
+        a22 += mz * mz;
+        b1 += my * t;
+        b2 += mz * t;
+    }
+    const double det = a11 * a22 - a12 * a12;
+    if (std::fabs(det) < 1e-12) return;
+    const glm::dvec3 pivot(0.0, (b1 * a22 - b2 * a12) / det, (a11 * b2 - a12 * b1) / det);
+    jaw_ = fit;
+    sum_.jawFitted = true;
+    sum_.jawAngleDeg = float(std::atan2(sinAngle, cosAngle) * 180.0 / M_PI);
+    sum_.jawFitRmsMm = float(fit.rmsMm);
+    sum_.jawFitMaxMm = float(fit.maxMm);
+    sum_.jawAxisOffXDeg = float(std::acos(std::min(1.0, std::fabs(axis.x))) * 180.0 / M_PI);
+    sum_.jawPivotMm = toVec3(glm::vec3(pivot));
+    d_.pivots["jaw_hinge"] = sum_.jawPivotMm;
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "jaw hinge fitted to the lower teeth in jawOpen: %.1f degrees about an axis %.1f degrees off x, "
+                  "through (y, z) = (%.1f, %.1f) mm; residual %.2f mm RMS, %.2f max",
+                  sum_.jawAngleDeg, sum_.jawAxisOffXDeg, pivot.y, pivot.z, fit.rmsMm, fit.maxMm);
+    sum_.derived.push_back(line);
+}
+
+void Rigger::refineByShapes() {
+    const size_t n = in_.mesh.vertexCount();
+    auto region = [&](const char* name) { return uint16_t(d_.findRegion(name)); };
+    auto named = [&](size_t v) -> const std::string& { return d_.regionNames[d_.vertexRegion[v]]; };
+    if (jaw_) {
+        const auto& jawOpen = in_.shapes.at("jawOpen");
+        size_t lips = 0, mouth = 0, gums = 0;
+        for (size_t v = 0; v < n; ++v) {
+            const glm::dvec3 p(pos(int32_t(v)));
+            const double rigid = glm::length(jaw_->rotation * p + jaw_->translation - p);
+            if (rigid < 1.0 && kinds_[v] != Kind::GumsTongue) continue;  // near the hinge: no evidence
+            // How much of the jaw's motion the vertex follows in jawOpen.
+            const double follow = glm::length(glm::dvec3(toGlm(jawOpen[v]))) / std::max(rigid, 1.0);
+            const bool carried = follow > 0.5;
+            if (kinds_[v] == Kind::GumsTongue) {
+                // Static: the upper gums, fixed to the skull like the upper teeth. Carried: the lower
+                // gums and the tongue, told apart below.
+                d_.vertexRegion[v] = carried ? region("tongue") : region("upper_teeth");
+                ++gums;
+            } else if (kinds_[v] == Kind::Skin) {
+                const std::string& r = named(v);
+                if (r == "upper_lip" || r == "lower_lip") {
+                    const uint16_t want = carried ? region("lower_lip") : region("upper_lip");
+                    lips += d_.vertexRegion[v] != want;
+                    d_.vertexRegion[v] = want;
+                } else if (r == "mouth_roof" || r == "mouth_floor") {
+                    const uint16_t want = carried ? region("mouth_floor") : region("mouth_roof");
+                    mouth += d_.vertexRegion[v] != want;
+                    d_.vertexRegion[v] = want;
+                }
+            }
+        }
+        // Carried gums within 4 mm of a lower tooth are the lower gums (rigid with the teeth).
+        std::vector<Vec3> lowerTeeth;
+        for (size_t v = 0; v < n; ++v)
+            if (kinds_[v] == Kind::LowerTeeth) lowerTeeth.push_back(in_.mesh.positions[v]);
+        if (!lowerTeeth.empty()) {
+            const NearestVertex nearTooth(lowerTeeth, 4.f);
+            for (size_t v = 0; v < n; ++v)
+                if (kinds_[v] == Kind::GumsTongue && named(v) == "tongue" &&
+                    glm::length(toGlm(lowerTeeth[nearTooth(pos(int32_t(v)))]) - pos(int32_t(v))) < 4.f)
+                    d_.vertexRegion[v] = region("lower_teeth");
+        }
+        sum_.derived.push_back("jawOpen: " + std::to_string(lips) + " lip and " + std::to_string(mouth) +
+                               " mouth-cavity vertices moved to the jaw's side of the split, " + std::to_string(gums) +
+                               " gum and tongue vertices split into upper gums, lower gums and tongue");
+    }
+    for (auto [shape, lid, kind] : {std::tuple{"eyeBlink_L", "upper_eyelid_l", Kind::LashesL},
+                                    {"eyeBlink_R", "upper_eyelid_r", Kind::LashesR}}) {
+        auto it = in_.shapes.find(shape);
+        if (it == in_.shapes.end() || it->second.size() != n) continue;
+        const bool left = kind == Kind::LashesL;
+        const char* lower = left ? "lower_eyelid_l" : "lower_eyelid_r";
+        const glm::vec3 outer = at(left ? "3.7" : "3.12"), inner = at(left ? "3.11" : "3.8");
+        const float cornerY = 0.5f * (outer.y + inner.y);
+        size_t marked = 0;
+        for (size_t v = 0; v < n; ++v) {
+            const float down = -it->second[v].y;
+            if (kinds_[v] == kind) {
+                d_.vertexRegion[v] = down > 1.5f ? region(lid) : region(lower);
+                continue;
+            }
+            if (kinds_[v] != Kind::Skin || down < 1.5f || pos(int32_t(v)).y < cornerY) continue;
+            if (d_.vertexRegion[v] != region(lid)) ++marked;
+            d_.vertexRegion[v] = region(lid);
+        }
+        sum_.derived.push_back(std::string(shape) + ": " + std::to_string(marked) +
+                               " skin vertices that close with the blink added to " + lid);
+    }
+    // Eyelashes without a blink shape follow the nearest lid.
+    for (size_t v = 0; v < n; ++v)
+        if ((kinds_[v] == Kind::LashesL || kinds_[v] == Kind::LashesR) &&
+            named(v).find("eyelid") == std::string::npos) {
+            const bool left = kinds_[v] == Kind::LashesL;
+            const bool above = pos(int32_t(v)).y > at(left ? "3.7" : "3.12").y;
+            d_.vertexRegion[v] =
+                region(above ? (left ? "upper_eyelid_l" : "upper_eyelid_r") : (left ? "lower_eyelid_l" : "lower_eyelid_r"));
+        }
+}
+
+void Rigger::placeTongue() {
+    const int tongue = d_.findRegion("tongue");
+    glm::vec3 c(0.f);
+    int count = 0;
+    for (size_t v = 0; v < kinds_.size(); ++v)
+        if (d_.vertexRegion[v] == tongue && drawn_[v]) {
+            c += pos(int32_t(v));
+            ++count;
+        }
+    if (count < 10) return;
+    c /= float(count);
+    auto onTongue = [&](auto score) {
+        int32_t bestVertex = -1;
+        float bestScore = -1e30f;
+        for (size_t v = 0; v < kinds_.size(); ++v) {
+            if (d_.vertexRegion[v] != tongue || !drawn_[v]) continue;
+            const float s = score(pos(int32_t(v)));
+            if (s > bestScore) {
+                bestScore = s;
+                bestVertex = int32_t(v);
+            }
+        }
+        return bestVertex;
+    };
+    set("6.1", onTongue([](glm::vec3 p) { return p.z; }), "geometry: frontmost point of the tongue");
+    set("6.2", onTongue([&](glm::vec3 p) { return std::fabs(p.x) < 2.f && std::fabs(p.z - c.z) < 6.f ? p.y : -1e30f; }),
+        "geometry: top of the tongue on the midline above its centroid");
+    set("6.3", onTongue([&](glm::vec3 p) { return p.y > c.y ? p.x : -1e30f; }), "geometry: leftmost point of the tongue's upper half");
+    set("6.4", onTongue([&](glm::vec3 p) { return p.y > c.y ? -p.x : -1e30f; }), "geometry: rightmost point of the tongue's upper half");
+}
+
+void Rigger::fitEyeballs() {
+    for (int side = 0; side < 2; ++side) {
+        std::vector<glm::dvec3> points;
+        for (size_t v = 0; v < kinds_.size(); ++v)
+            if (kinds_[v] == (side == 0 ? Kind::ScleraL : Kind::ScleraR)) points.push_back(glm::dvec3(pos(int32_t(v))));
+        auto sphere = fitSphere(points);
+        if (!sphere) continue;
+        sum_.eyeballsFitted = true;
+        sum_.eyeballCentreMm[size_t(side)] = toVec3(glm::vec3(sphere->centre));
+        sum_.eyeballRadiusMm[size_t(side)] = float(sphere->radius);
+        sum_.eyeballFitRmsMm[size_t(side)] = float(sphere->rmsMm);
+        d_.pivots[side == 0 ? "eyeball_l" : "eyeball_r"] = toVec3(glm::vec3(sphere->centre));
+        char line[160];
+        std::snprintf(line, sizeof line, "eyeball %s: sphere fitted to the sclera, centre (%.1f, %.1f, %.1f) mm, radius %.1f mm, RMS %.2f mm",
+                      side == 0 ? "left" : "right", sphere->centre.x, sphere->centre.y, sphere->centre.z, sphere->radius,
+                      sphere->rmsMm);
+        sum_.derived.push_back(line);
+    }
+}
+
+Result<Face> Rigger::run(const AutoRigOptions& options) {
+    const size_t n = in_.mesh.vertexCount();
+    if (n == 0) return makeError(in_.name + ": the mesh has no vertices");
+    if (!in_.vertexPart.empty() && in_.vertexPart.size() != n)
+        return makeError(in_.name + ": parts cover " + std::to_string(in_.vertexPart.size()) + " vertices, the mesh has " +
+                         std::to_string(n));
+    if (!in_.landmarks68.empty() && in_.landmarks68.size() != 68)
+        return makeError(in_.name + ": " + std::to_string(in_.landmarks68.size()) + " landmarks, 68 expected");
+    for (int32_t l : in_.landmarks68)
+        if (l < 0 || size_t(l) >= n) return makeError(in_.name + ": landmark vertex " + std::to_string(l) + " is out of range");
+    for (int32_t v : in_.featurePointVertex)
+        if (v >= 0 && size_t(v) >= n) return makeError(in_.name + ": feature point vertex " + std::to_string(v) + " is out of range");
+    classifyVertices();
+    fpv_ = in_.featurePointVertex;
+    for (int k = 0; k < kFeaturePointCount; ++k)
+        if (fpv_[k] >= 0) how_[size_t(k)] = "given";
+    placeFromLandmarks();
+    placeByGeometry();
+    if (auto st = warpRegions(); !st) return makeError(in_.name + ": " + st.error().message);
+    fitJaw();
+    refineByShapes();
+    placeTongue();
+    fitEyeballs();
+    // What is still missing comes from the template through the warp, snapped to the nearest
+    // vertex of the same region.
+    size_t warped = 0;
+    for (int k = 0; k < kFeaturePointCount; ++k) {
+        const FeaturePointId id = FeaturePointId::fromDenseIndex(k);
+        if (fpv_[k] >= 0 || !tmpl_.hasFeaturePoint(id)) continue;
+        const glm::vec3 q((*fromTemplate_)(glm::dvec3(toGlm(tmpl_.featurePoint(id)))));
+        const std::string& regionName =
+            tmpl_.description.regionNames[tmpl_.description.vertexRegion[size_t(tmpl_.description.featurePointVertex[k])]];
+        const int region = d_.findRegion(regionName);
+        float bestD = 1e30f;
+        int32_t bestVertex = -1;
+        for (size_t v = 0; v < n; ++v) {
+            if (!drawn_[v] || (region >= 0 && d_.vertexRegion[v] != region)) continue;
+            const float e = glm::length(pos(int32_t(v)) - q);
+            if (e < bestD) {
+                bestD = e;
+                bestVertex = int32_t(v);
+            }
+        }
+        if (bestVertex < 0) continue;
+        fpv_[k] = bestVertex;
+        how_[size_t(k)] = "warped from the template";
+        ++warped;
+    }
+    if (warped) sum_.derived.push_back(std::to_string(warped) + " feature points warped from the template");
+    for (const auto& [name, pivot] : tmpl_.description.pivots)
+        if (!d_.pivots.count(name)) {
+            d_.pivots[name] = toVec3(glm::vec3((*fromTemplate_)(glm::dvec3(toGlm(pivot)))));
+            sum_.derived.push_back("pivot " + name + " warped from the template");
+        }
+    d_.featurePointVertex = fpv_;
+    sum_.featurePoints.clear();
+    for (const FeaturePointInfo& info : featurePointTable()) {
+        const int k = info.id.denseIndex();
+        sum_.featurePoints.push_back({info.id, fpv_[k], how_[size_t(k)]});
+    }
+
+    Face face;
+    face.name = in_.name;
+    face.mesh = std::move(in_.mesh);
+    face.description = std::move(d_);
+    auto fapu = measureFapu(face.mesh, face.description);
+    if (!fapu) return makeError(face.name + ": " + fapu.error().message);
+    face.fapu = fapu.value();
+    if (!options.zonesJson.empty()) {
+        auto zones = parseZoneSet(options.zonesJson, options.zonesSourceName, face.description);
+        if (!zones) return zones.error();
+        face.zones = std::move(zones.value());
+    } else {
+        face.zones = tmpl_.zones;
+        const Fapu& a = face.fapu;
+        const Fapu& b = tmpl_.fapu;
+        const float s = (a.esMm / b.esMm + a.mnsMm / b.mnsMm + a.mwMm / b.mwMm + a.ensMm / b.ensMm) / 4.f;
+        scaleZoneSet(face.zones, s);
+        char line[120];
+        std::snprintf(line, sizeof line, "zones of all 66 FAPs from the template, scaled by %.3f (mean FAPU ratio)", s);
+        sum_.derived.push_back(line);
+    }
+    if (auto st = validateFace(face); !st) return st.error();
+    return face;
+}
+
+}  // namespace
+
+void scaleZoneSet(ZoneSet& zones, float s) {
+    auto scaleZone = [&](Zone& z) {
+        z.offsetMm *= s;
+        z.radiiMm *= s;
+        if (z.blendMm > 0) z.blendMm *= s;
+    };
+    zones.blendDistanceMm *= s;
+    for (auto& rig : zones.faps) {
+        if (!rig) continue;
+        for (Zone& z : rig->zones) scaleZone(z);
+        for (Bulge& b : rig->bulges) {
+            scaleZone(b.zone);
+            b.borderPointOffsetMm *= s;
+            b.widthMm *= s;
+        }
+    }
+}
+
+std::string AutoRigSummary::featurePointTableMarkdown() const {
+    std::string out = "| point | vertex | how chosen |\n|---|---|---|\n";
+    for (const FeaturePointChoice& c : featurePoints)
+        out += "| " + c.id.toString() + " | " + (c.vertex >= 0 ? std::to_string(c.vertex) : "-") + " | " +
+               (c.how.empty() ? "missing" : c.how) + " |\n";
+    return out;
+}
+
+std::string AutoRigSummary::briefReport() const {
+    size_t placed = 0;
+    for (const FeaturePointChoice& c : featurePoints) placed += c.vertex >= 0;
+    std::string out = "rig: " + std::to_string(placed) + " of 84 feature points";
+    for (const std::string& line : derived) out += "\n  " + line;
+    return out;
+}
+
+Result<Face> autoRig(AutoRigInput input, const AutoRigOptions& options, AutoRigSummary* summary) {
+    auto tmpl = makeProceduralHead();  // the region template
+    if (!tmpl) return tmpl.error();
+    AutoRigSummary local;
+    Rigger rigger(input, tmpl.value(), summary ? *summary : local);
+    return rigger.run(options);
+}
+
+}  // namespace labbra

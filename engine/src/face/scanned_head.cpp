@@ -1,0 +1,602 @@
+// The vendored ICT head (labbra/face/scanned_head.h): the packed files are read and checked
+// against their manifest, the quads split into triangles, the head rigged by autoRig, and the
+// surfaces painted (the kit has no albedo).
+#include "labbra/face/scanned_head.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <tuple>
+
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
+
+#include "face/packed_mesh.h"
+#include "face/spatial.h"
+#include "labbra/util/files.h"
+#include "util/embedded_files.h"
+#include "util/glm_bridge.h"
+#include "util/json_reader.h"
+#include "util/options.h"
+#include "util/sha256.h"
+
+namespace labbra {
+namespace {
+
+constexpr std::string_view kEmbeddedRoot = "ict_head/";
+
+// The files of one packed head: from a folder, or from the library.
+class PackedHeadFiles {
+public:
+    explicit PackedHeadFiles(std::string directory) : directory_(std::move(directory)) {}
+    std::string name(const std::string& file) const {
+        return directory_.empty() ? "engine/data/ict_head/" + file : directory_ + "/" + file;
+    }
+    Result<std::string> read(const std::string& file) const {
+        if (!directory_.empty()) return readFile(directory_ + "/" + file);
+        auto bytes = embedded::dataFile(std::string(kEmbeddedRoot) + file);
+        if (!bytes) return makeError(name(file) + ": not embedded in this build");
+        return std::string(*bytes);
+    }
+    // A file named by the manifest, checked against its recorded checksum.
+    Result<std::string> readChecked(const json::Json& manifest, const std::string& file) const {
+        auto bytes = read(file);
+        if (!bytes) return bytes.error();
+        const auto& files = manifest["files"];
+        if (!files.contains(file)) return makeError(name("manifest.json") + ": files." + file + ": missing");
+        const auto& entry = files[file];
+        if (!entry.is_object() || !entry.contains("sha256") || !entry["sha256"].is_string())
+            return makeError(name("manifest.json") + ": files." + file + ".sha256: missing");
+        if (sha256Hex(*bytes) != entry["sha256"].get<std::string>())
+            return makeError(name(file) + ": SHA-256 differs from the manifest (regenerate with labbra_ict_convert)");
+        return bytes;
+    }
+
+private:
+    std::string directory_;
+};
+
+struct PackedHead {
+    json::Json manifest;
+    PackedMesh mesh;
+    std::vector<std::string> partNames;
+    std::vector<uint16_t> vertexPart;
+    std::vector<bool> partDrawn;
+    std::vector<int32_t> landmarks;
+};
+
+Result<json::Json> readManifest(const PackedHeadFiles& files) {
+    auto text = files.read("manifest.json");
+    if (!text) return text.error();
+    auto parsed = json::parseText(*text, files.name("manifest.json"));
+    if (!parsed) return parsed.error();
+    const json::Json& m = parsed.value();
+    const std::string source = files.name("manifest.json");
+    if (!m.is_object() || m.value("format", "") != "labbra-packed-head")
+        return makeError(source + ": format: expected \"labbra-packed-head\"");
+    for (const char* key : {"parts", "landmarks_multipie68", "files", "shapes"})
+        if (!m.contains(key)) return makeError(source + ": " + key + ": missing");
+    if (!m["files"].is_object() || !m["shapes"].is_object()) return makeError(source + ": files and shapes must be objects");
+    return parsed;
+}
+
+Result<PackedHead> loadPackedHead(const PackedHeadFiles& files) {
+    PackedHead head;
+    auto manifest = readManifest(files);
+    if (!manifest) return manifest.error();
+    head.manifest = std::move(manifest.value());
+    auto bytes = files.readChecked(head.manifest, "neutral.bin");
+    if (!bytes) return bytes.error();
+    auto mesh = decodePackedMesh(*bytes, files.name("neutral.bin"));
+    if (!mesh) return mesh.error();
+    head.mesh = std::move(mesh.value());
+    const size_t n = head.mesh.vertexCount();
+    const std::string source = files.name("manifest.json");
+    head.vertexPart.assign(n, 0);
+    try {
+        const auto& parts = head.manifest["parts"];
+        if (!parts.is_array() || parts.empty()) return makeError(source + ": parts: expected an array");
+        size_t next = 0;
+        for (size_t i = 0; i < parts.size(); ++i) {
+            const std::string path = "parts[" + std::to_string(i) + "]";
+            const auto& p = parts[i];
+            const size_t first = p.at("first_vertex").get<size_t>(), count = p.at("vertex_count").get<size_t>();
+            if (first != next || count == 0 || first + count > n)
+                return makeError(source + ": " + path + ": vertex range does not continue the previous part");
+            head.partNames.push_back(p.at("name").get<std::string>());
+            head.partDrawn.push_back(p.at("drawn").get<bool>());
+            for (size_t v = first; v < first + count; ++v) head.vertexPart[v] = uint16_t(i);
+            next = first + count;
+        }
+        if (next != n) return makeError(source + ": parts cover " + std::to_string(next) + " of " + std::to_string(n) + " vertices");
+        const auto& landmarks = head.manifest["landmarks_multipie68"];
+        if (!landmarks.is_array() || landmarks.size() != 68) return makeError(source + ": landmarks_multipie68: expected 68 vertex indices");
+        for (const auto& l : landmarks) {
+            const int64_t v = l.get<int64_t>();
+            if (v < 0 || size_t(v) >= n) return makeError(source + ": landmarks_multipie68: vertex " + std::to_string(v) + " out of range");
+            head.landmarks.push_back(int32_t(v));
+        }
+    } catch (const json::Json::exception& e) {
+        return makeError(source + ": " + e.what());
+    }
+    return head;
+}
+
+Result<std::vector<Vec3>> loadShape(const PackedHeadFiles& files, const json::Json& manifest, const std::string& name,
+                                    size_t vertexCount) {
+    const auto& shapes = manifest["shapes"];
+    if (!shapes.contains(name) || !shapes[name].is_object() || !shapes[name].contains("file") ||
+        !shapes[name]["file"].is_string())
+        return makeError(files.name("manifest.json") + ": shapes." + name + ": missing");
+    const std::string file = shapes[name]["file"].get<std::string>();
+    auto bytes = files.readChecked(manifest, file);
+    if (!bytes) return bytes.error();
+    auto shape = decodePackedShape(*bytes, files.name(file), vertexCount);
+    if (!shape) return shape.error();
+    return shapeDisplacementsMm(shape.value());
+}
+
+// Quads split along their shorter diagonal (the flatter fold), corners kept counter-clockwise.
+std::vector<uint32_t> triangulate(const PackedMesh& mesh, const std::vector<Vec3>& positions) {
+    std::vector<uint32_t> out;
+    out.reserve(mesh.polygonSizes.size() * 6);
+    size_t c = 0;
+    for (uint8_t size : mesh.polygonSizes) {
+        const uint16_t* p = &mesh.polygonCorners[c];
+        c += size;
+        if (size == 3) {
+            out.insert(out.end(), {p[0], p[1], p[2]});
+            continue;
+        }
+        const float d02 = glm::length(toGlm(positions[p[0]]) - toGlm(positions[p[2]]));
+        const float d13 = glm::length(toGlm(positions[p[1]]) - toGlm(positions[p[3]]));
+        if (d02 <= d13)
+            out.insert(out.end(), {p[0], p[1], p[2], p[0], p[2], p[3]});
+        else
+            out.insert(out.end(), {p[0], p[1], p[3], p[1], p[2], p[3]});
+    }
+    return out;
+}
+
+glm::vec3 srgb(int r, int g, int b) {
+    auto lin = [](int c) {
+        const float s = float(c) / 255.f;
+        return s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+    };
+    return {lin(r), lin(g), lin(b)};
+}
+
+float smoothstep(float e0, float e1, float x) {
+    const float t = std::clamp((x - e0) / (e1 - e0), 0.f, 1.f);
+    return t * t * (3.f - 2.f * t);
+}
+
+// A value in [0, 1) from a position: mottling that is the same on every run.
+float hashUnit(float a, float b) {
+    const float s = std::sin(a * 12.9898f + b * 78.233f) * 43758.5453f;
+    return s - std::floor(s);
+}
+
+// Distance from q to the polyline through points, in the image plane (x, y).
+float polylineDistance(glm::vec2 q, const std::vector<glm::vec2>& points, float* along = nullptr) {
+    float best = 1e30f, bestT = 0.f, total = 0.f, walked = 0.f;
+    for (size_t i = 1; i < points.size(); ++i) total += glm::length(points[i] - points[i - 1]);
+    for (size_t i = 1; i < points.size(); ++i) {
+        const glm::vec2 a = points[i - 1], e = points[i] - a;
+        const float len2 = glm::dot(e, e);
+        const float t = len2 > 0 ? std::clamp(glm::dot(q - a, e) / len2, 0.f, 1.f) : 0.f;
+        const float d = glm::length(q - (a + t * e));
+        if (d < best) {
+            best = d;
+            bestT = (walked + t * std::sqrt(len2)) / std::max(total, 1e-6f);
+        }
+        walked += std::sqrt(len2);
+    }
+    if (along) *along = bestT;
+    return best;
+}
+
+bool insidePolygon(glm::vec2 q, const std::vector<glm::vec2>& poly) {
+    bool inside = false;
+    for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++)
+        if ((poly[i].y > q.y) != (poly[j].y > q.y) &&
+            q.x < (poly[j].x - poly[i].x) * (q.y - poly[i].y) / (poly[j].y - poly[i].y) + poly[i].x)
+            inside = !inside;
+    return inside;
+}
+
+struct Palette {
+    glm::vec3 skin = srgb(222, 170, 146);
+    glm::vec3 skinRed = srgb(214, 140, 122);
+    glm::vec3 lip = srgb(178, 92, 88);
+    glm::vec3 mouth = srgb(72, 22, 26);
+    glm::vec3 teeth = srgb(236, 230, 212);
+    glm::vec3 gum = srgb(196, 104, 104);
+    glm::vec3 tongue = srgb(190, 96, 96);
+    glm::vec3 sclera = srgb(238, 234, 228);
+    glm::vec3 iris = srgb(96, 66, 40);
+    glm::vec3 irisDark = srgb(52, 36, 24);
+    glm::vec3 pupil = srgb(8, 6, 6);
+    glm::vec3 lash = srgb(30, 22, 18);
+    glm::vec3 socket = srgb(200, 124, 116);
+};
+
+// Colours (linear albedo, alpha = specular weight) and the per-fragment details of FaceMesh
+// (hairline distance, brow density, nostril metric) for the rigged head.
+void paint(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart,
+           const std::vector<int32_t>& landmarks) {
+    const Palette pal;
+    FaceMesh& m = face.mesh;
+    const size_t n = m.vertexCount();
+    m.colors.assign(n, Vec4{0.f, 0.f, 0.f, 0.f});
+    m.details.assign(n, Vec4{-100.f, 0.f, 9.f, 0.f});
+    m.surface.assign(n, kSurfaceDefault);
+    auto lm = [&](int i) { return toGlm(m.positions[size_t(landmarks[size_t(i)])]); };
+    auto fpAt = [&](const char* name) { return toGlm(face.featurePoint(*FeaturePointId::parse(name))); };
+    std::vector<glm::vec2> outerLip, browL, browR;
+    {
+        // A closed Catmull-Rom curve through the twelve outer-lip landmarks (48-59).
+        std::vector<glm::vec2> k;
+        for (int i = 48; i <= 59; ++i) k.push_back(glm::vec2(lm(i)));
+        const size_t q = k.size();
+        for (size_t i = 0; i < q; ++i)
+            for (int step = 0; step < 8; ++step) {
+                const float t = float(step) / 8.f, t2 = t * t, t3 = t2 * t;
+                const glm::vec2 p0 = k[(i + q - 1) % q], p1 = k[i], p2 = k[(i + 1) % q], p3 = k[(i + 2) % q];
+                outerLip.push_back(0.5f * ((2.f * p1) + (-p0 + p2) * t + (2.f * p0 - 5.f * p1 + 4.f * p2 - p3) * t2 +
+                                           (-p0 + 3.f * p1 - 3.f * p2 + p3) * t3));
+            }
+        outerLip.push_back(outerLip.front());
+    }
+    for (int i = 22; i <= 26; ++i) browL.push_back(glm::vec2(lm(i)));
+    for (int i = 17; i <= 21; ++i) browR.push_back(glm::vec2(lm(i)));
+    const glm::vec3 pupilL = fpAt("3.5"), pupilR = fpAt("3.6");
+    const glm::vec3 trichion = fpAt("11.1"), noseTip = fpAt("9.3");
+    const float lipFrontZ = fpAt("8.3").z - 14.f;
+    const float browZ = lm(24).z - 25.f;
+
+    // Vertex normals, for the ambient occlusion probe.
+    std::vector<glm::vec3> normals(n, glm::vec3(0.f));
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        const glm::vec3 a = toGlm(m.positions[m.indices[t]]), b = toGlm(m.positions[m.indices[t + 1]]),
+                        c = toGlm(m.positions[m.indices[t + 2]]);
+        const glm::vec3 nn = glm::cross(b - a, c - a);
+        for (int k = 0; k < 3; ++k) normals[m.indices[t + k]] += nn;
+    }
+    std::vector<bool> drawn(n, false);
+    for (uint32_t i : m.indices) drawn[i] = true;
+    std::vector<Vec3> drawnPoints;
+    for (size_t v = 0; v < n; ++v)
+        if (drawn[v]) drawnPoints.push_back(m.positions[v]);
+    const NearestVertex nearest(drawnPoints, 4.f);
+
+    for (size_t v = 0; v < n; ++v) {
+        const std::string& part = partNames[vertexPart[v]];
+        const std::string& region = face.description.regionNames[face.description.vertexRegion[v]];
+        const glm::vec3 p = toGlm(m.positions[v]);
+        glm::vec3 c = pal.skin;
+        float spec = 0.25f;
+        const bool skin = part == "face" || part == "head_neck" || part == "eye_socket_l" || part == "eye_socket_r";
+        if (skin) {
+            const float ax = std::fabs(p.x);
+            auto gauss2 = [](float dx, float dy, float sx, float sy) {
+                return std::exp(-0.5f * (dx * dx / (sx * sx) + dy * dy / (sy * sy)));
+            };
+            // Warmer cheeks, nose tip and ears: more blood near the surface.
+            const float flush = 0.5f * gauss2(ax - 40.f, p.y - (pupilL.y - 40.f), 16.f, 14.f) +
+                                0.45f * gauss2(p.x, p.y - noseTip.y, 9.f, 8.f);
+            c = glm::mix(c, pal.skinRed, std::clamp(flush, 0.f, 1.f));
+            c *= 0.97f + 0.05f * hashUnit(p.x + p.z, p.y);
+            // The vermilion: a signed distance to the outer lip contour seen from the front
+            // (> 0 inside), resolved per fragment (face.frag). The inner lip surfaces, behind
+            // the contour, are inside too.
+            if (part == "face" && p.z > lipFrontZ) {
+                const float d = polylineDistance(glm::vec2(p), outerLip);
+                if (d < 12.f) m.surface[v].w = insidePolygon(glm::vec2(p), outerLip) ? d : -d;
+            }
+            if (part == "eye_socket_l" || part == "eye_socket_r") c = pal.socket;
+            // Hairline: a short crop above the trichion, receding at the temples, down to the
+            // nape behind the ears (as the procedural head's).
+            const float a = std::fabs(std::atan2(p.x, p.z - 20.f));
+            float y = trichion.y + 4.f * std::cos(a * 2.f) - 4.f - 6.f * smoothstep(0.25f, 0.6f, a);
+            y = y + (pupilL.y + 2.f - y) * smoothstep(0.9f, 1.35f, a);
+            y = y + (pupilL.y - 10.f - y) * smoothstep(1.35f, 1.6f, a);
+            y = y + (pupilL.y - 105.f - y) * smoothstep(1.75f, 2.6f, a);
+            m.details[v].x = p.y - y;
+            // Brows along landmarks 17-21 and 22-26: thick at the head, thin at the tail.
+            if (p.z > browZ) {
+                for (const auto* brow : {&browL, &browR}) {
+                    float t = 0.f;
+                    const float d = polylineDistance(glm::vec2(p), *brow, &t);
+                    const bool leftBrow = brow == &browL;
+                    const float tail = leftBrow ? t : 1.f - t;  // 0 at the inner end
+                    const float halfH = 3.6f - 2.0f * tail;
+                    const float density = (1.f - smoothstep(0.6f * halfH, halfH + 0.8f, d)) * 0.92f;
+                    m.details[v].y = std::max(m.details[v].y, density);
+                }
+            }
+        } else if (part == "mouth_socket") {
+            c = pal.mouth;
+            spec = 0.3f;
+        } else if (part == "upper_teeth" || part == "lower_teeth") {
+            c = pal.teeth;
+            spec = 0.6f;
+        } else if (part == "gums_tongue") {
+            c = region == "tongue" ? pal.tongue : pal.gum;
+            spec = 0.5f;
+        } else if (part == "sclera_l" || part == "sclera_r") {
+            c = pal.sclera;
+            spec = 0.9f;
+        } else if (part == "iris_l" || part == "iris_r") {
+            // The kit's "iris" is a whole sphere inside the sclera, textured in its UVs; here the
+            // pupil, the iris (11.7 mm across, a darker limbal ring) and the white beyond are
+            // painted by the distance from the optical axis (pivot to pupil).
+            const bool left = part == "iris_l";
+            const glm::vec3 centre = toGlm(face.description.pivots.at(left ? "eyeball_l" : "eyeball_r"));
+            const glm::vec3 axis = glm::normalize((left ? pupilL : pupilR) - centre);
+            const glm::vec3 q = p - centre;
+            const float along = glm::dot(q, axis);
+            const float r = glm::length(q - along * axis);
+            const float fibres = 0.9f + 0.2f * hashUnit(std::atan2(q.y, q.x) * 9.f, 0.f);
+            c = glm::mix(pal.iris * fibres, pal.irisDark, smoothstep(4.3f, 5.8f, r));
+            c = glm::mix(pal.pupil, c, smoothstep(1.6f, 2.0f, r));
+            if (r > 5.85f || along < 0.f) c = pal.sclera;
+            spec = 0.7f;
+        } else if (part == "eyelashes_l" || part == "eyelashes_r") {
+            c = pal.lash;
+            spec = 0.05f;
+        }
+        // Ambient occlusion: how close other surfaces come along the normal (2 to 18 mm).
+        const float len = glm::length(normals[v]);
+        if (len > 0.f && (skin || part == "mouth_socket")) {
+            const glm::vec3 nn = normals[v] / len;
+            float occlusion = 0.f, weight = 0.5f;
+            for (float h : {2.f, 5.f, 10.f, 18.f}) {
+                const glm::vec3 q = p + nn * h;
+                const float d = glm::length(toGlm(drawnPoints[nearest(q)]) - q);
+                occlusion += weight * std::max(0.f, h - d) / h;
+                weight *= 0.55f;
+            }
+            c *= std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
+        }
+        m.colors[v] = toVec4(glm::vec4(c, spec));
+    }
+}
+
+std::vector<glm::vec3> vertexNormals(const FaceMesh& m) {
+    std::vector<glm::vec3> normals(m.vertexCount(), glm::vec3(0.f));
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        const glm::vec3 a = toGlm(m.positions[m.indices[t]]), b = toGlm(m.positions[m.indices[t + 1]]),
+                        c = toGlm(m.positions[m.indices[t + 2]]);
+        const glm::vec3 nn = glm::cross(b - a, c - a);
+        for (int k = 0; k < 3; ++k) normals[m.indices[t + k]] += nn;
+    }
+    for (glm::vec3& nn : normals) {
+        const float len = glm::length(nn);
+        nn = len > 0.f ? nn / len : glm::vec3(0.f, 0.f, 1.f);
+    }
+    return normals;
+}
+
+// The kit's sclera mesh is the whole eyeball, cornea included, made for a refractive eye shader;
+// drawn opaque it hides the iris. Its triangles in front of the iris are left out.
+size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
+    FaceMesh& m = face.mesh;
+    size_t dropped = 0;
+    for (auto [sclera, iris, pivot, pupil] : {std::tuple{"sclera_l", "iris_l", "eyeball_l", "3.5"},
+                                             {"sclera_r", "iris_r", "eyeball_r", "3.6"}}) {
+        const glm::vec3 centre = toGlm(face.description.pivots.at(pivot));
+        const glm::vec3 axis = glm::normalize(toGlm(face.featurePoint(*FeaturePointId::parse(pupil))) - centre);
+        auto offAxis = [&](glm::vec3 p) { return glm::length((p - centre) - glm::dot(p - centre, axis) * axis); };
+        float irisRadius = 0.f;
+        for (size_t v = 0; v < m.vertexCount(); ++v)
+            if (partNames[vertexPart[v]] == iris) irisRadius = std::max(irisRadius, offAxis(toGlm(m.positions[v])));
+        auto covers = [&](uint32_t v) {
+            const glm::vec3 p = toGlm(m.positions[v]);
+            return partNames[vertexPart[v]] == sclera && glm::dot(p - centre, axis) > 0.f &&
+                   offAxis(p) < irisRadius + 0.25f;
+        };
+        std::vector<uint32_t> kept;
+        kept.reserve(m.indices.size());
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+            if (covers(m.indices[t]) && covers(m.indices[t + 1]) && covers(m.indices[t + 2])) {
+                ++dropped;
+                continue;
+            }
+            kept.insert(kept.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
+        }
+        m.indices = std::move(kept);
+    }
+    return dropped;
+}
+
+// Each eyelash strip of the kit is a grid in its own rectangle of the UV layout; the strands are
+// drawn in the strip's own coordinates (along the lid, root to tip), the root being the end
+// nearer the eyeball.
+void setEyelashPatterns(Face& face, const PackedMesh& packed, const std::vector<std::string>& partNames,
+                        const std::vector<uint16_t>& vertexPart) {
+    FaceMesh& m = face.mesh;
+    const size_t n = m.vertexCount();
+    auto isLash = [&](uint32_t v) {
+        const std::string& p = partNames[vertexPart[v]];
+        return p == "eyelashes_l" || p == "eyelashes_r";
+    };
+    std::vector<uint32_t> parent(n);
+    std::iota(parent.begin(), parent.end(), 0u);
+    auto find = [&](uint32_t a) {
+        while (parent[a] != a) a = parent[a] = parent[parent[a]];
+        return a;
+    };
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        if (isLash(m.indices[t]))
+            for (int k = 1; k < 3; ++k) parent[find(m.indices[t + k])] = find(m.indices[t]);
+    struct Strip {
+        glm::vec2 lo{1e30f}, hi{-1e30f};
+        float nearRoot = 0.f, nearTip = 0.f;
+        int rootCount = 0, tipCount = 0;
+        float sumY = 0.f;
+        int count = 0;
+        bool lower = false;
+    };
+    std::map<uint32_t, Strip> strips;
+    auto uv = [&](size_t v) { return glm::vec2(packed.uvs[v][0], packed.uvs[v][1]) * packed.uvStep; };
+    for (size_t v = 0; v < n; ++v)
+        if (isLash(uint32_t(v))) {
+            Strip& s = strips[find(uint32_t(v))];
+            s.lo = glm::min(s.lo, uv(v));
+            s.hi = glm::max(s.hi, uv(v));
+            s.sumY += m.positions[v].y;
+            ++s.count;
+        }
+    const float cornersY = 0.25f * (face.featurePoint(*FeaturePointId::parse("3.7")).y +
+                                    face.featurePoint(*FeaturePointId::parse("3.11")).y +
+                                    face.featurePoint(*FeaturePointId::parse("3.12")).y +
+                                    face.featurePoint(*FeaturePointId::parse("3.8")).y);
+    for (auto& [root, strip] : strips) strip.lower = strip.sumY / float(std::max(strip.count, 1)) < cornersY;
+    auto local = [&](size_t v, const Strip& s) { return (uv(v) - s.lo) / glm::max(s.hi - s.lo, glm::vec2(1e-6f)); };
+    for (size_t v = 0; v < n; ++v) {
+        if (!isLash(uint32_t(v))) continue;
+        Strip& s = strips[find(uint32_t(v))];
+        const bool left = partNames[vertexPart[v]] == "eyelashes_l";
+        const glm::vec3 centre = toGlm(face.description.pivots.at(left ? "eyeball_l" : "eyeball_r"));
+        const float d = glm::length(toGlm(m.positions[v]) - centre);
+        const float across = local(v, s).y;
+        if (across < 0.25f) {
+            s.nearRoot += d;
+            ++s.rootCount;
+        } else if (across > 0.75f) {
+            s.nearTip += d;
+            ++s.tipCount;
+        }
+    }
+    for (size_t v = 0; v < n; ++v) {
+        if (!isLash(uint32_t(v))) continue;
+        const Strip& s = strips[find(uint32_t(v))];
+        glm::vec2 q = local(v, s);
+        const bool flipped = s.rootCount && s.tipCount && s.nearRoot / float(s.rootCount) > s.nearTip / float(s.tipCount);
+        if (flipped) q.y = 1.f - q.y;
+        // Lower lashes (strips whose root is below the eye's corners) are shorter.
+        m.surface[v] = Vec4{kMaterialEyelash, q.x, q.y, s.lower ? 0.5f : 1.f};
+    }
+}
+
+// A short crop as geometry: layers of the scalp offset along its normals, each drawing the
+// strands that reach its height (face.frag), shorter towards the hairline. The layers are
+// appended after the kit's vertices (whose order is kept) and move with the scalp's regions.
+size_t addHairShells(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
+    constexpr int kLayers = 6;
+    constexpr float kLengthMm = 5.5f;
+    const glm::vec3 hair = srgb(62, 44, 34);
+    FaceMesh& m = face.mesh;
+    const size_t n = m.vertexCount();
+    const std::vector<glm::vec3> normals = vertexNormals(m);
+    std::vector<bool> onScalp(n, false);
+    glm::vec3 centre(0.f);
+    int count = 0;
+    for (size_t v = 0; v < n; ++v) {
+        const std::string& part = partNames[vertexPart[v]];
+        const std::string& region = face.description.regionNames[face.description.vertexRegion[v]];
+        if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && region != "ear_l" && region != "ear_r") {
+            onScalp[v] = true;
+            centre += toGlm(m.positions[v]);
+            ++count;
+        }
+    }
+    if (count == 0) return 0;
+    centre /= float(count);
+    std::vector<uint32_t> scalpTriangles;
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        if (onScalp[m.indices[t]] && onScalp[m.indices[t + 1]] && onScalp[m.indices[t + 2]])
+            scalpTriangles.insert(scalpTriangles.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
+    std::vector<uint32_t> layerVertex(n, 0);
+    for (int layer = 1; layer <= kLayers; ++layer) {
+        const float height = float(layer) / float(kLayers);
+        for (size_t v = 0; v < n; ++v) {
+            if (!onScalp[v]) continue;
+            const glm::vec3 p = toGlm(m.positions[v]);
+            // Strands shorten over the last 6 mm before the hairline (face.frag stops them there).
+            const float reach = kLengthMm * (0.15f + 0.85f * smoothstep(-1.f, 6.f, m.details[v].x));
+            const glm::vec3 q = p + normals[v] * (0.35f + reach * height);
+            const glm::vec3 r = p - centre;
+            const float azimuth = std::atan2(r.x, r.z), elevation = std::atan2(r.y, std::hypot(r.x, r.z));
+            layerVertex[v] = uint32_t(m.positions.size());
+            m.positions.push_back(toVec3(q));
+            // Deeper layers are darker: the strands above shade them.
+            m.colors.push_back(toVec4(glm::vec4(hair * (0.55f + 0.45f * height), 0.12f)));
+            m.details.push_back(Vec4{m.details[v].x, 0.f, 9.f, 0.f});
+            m.surface.push_back(Vec4{kMaterialHairShell, azimuth, elevation, height});
+            face.description.vertexRegion.push_back(face.description.vertexRegion[v]);
+        }
+        for (uint32_t i : scalpTriangles) m.indices.push_back(layerVertex[i]);
+    }
+    return size_t(count) * kLayers;
+}
+
+}  // namespace
+
+bool ScannedHeadOptions::isValid(std::string*) const { return true; }
+
+std::string ScannedHeadSummary::briefReport() const {
+    return "ICT head: " + std::to_string(vertexCount) + " vertices of the kit (" + std::to_string(culledVertices) +
+           " of parts not drawn) + " + std::to_string(hairVertices) + " of hair shells, " + std::to_string(triangleCount) +
+           " triangles\n" + rig.briefReport();
+}
+
+Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSummary* summary) {
+    std::string why;
+    if (!options.isValid(&why)) return makeError(why);
+    const PackedHeadFiles files(options.dataDirectory);
+    auto head = loadPackedHead(files);
+    if (!head) return head.error();
+    const size_t n = head->mesh.vertexCount();
+    AutoRigInput input;
+    input.name = "ict_head";
+    input.mesh.positions.resize(n);
+    for (size_t v = 0; v < n; ++v) input.mesh.positions[v] = head->mesh.positionMm(v);
+    input.mesh.indices = triangulate(head->mesh, input.mesh.positions);
+    input.partNames = head->partNames;
+    input.vertexPart = head->vertexPart;
+    input.landmarks68 = head->landmarks;
+    for (const char* shape : {"jawOpen", "eyeBlink_L", "eyeBlink_R"}) {
+        auto d = loadShape(files, head->manifest, shape, n);
+        if (!d) return d.error();
+        input.shapes[shape] = std::move(d.value());
+    }
+    ScannedHeadSummary local;
+    ScannedHeadSummary& s = summary ? *summary : local;
+    auto face = autoRig(std::move(input), {}, &s.rig);
+    if (!face) return face.error();
+    face->name = "ict_head";
+    paint(face.value(), head->partNames, head->vertexPart, head->landmarks);
+    dropCorneas(face.value(), head->partNames, head->vertexPart);
+    setEyelashPatterns(face.value(), head->mesh, head->partNames, head->vertexPart);
+    s.hairVertices = addHairShells(face.value(), head->partNames, head->vertexPart);
+    s.vertexCount = n;
+    s.triangleCount = face->mesh.triangleCount();
+    s.culledVertices = 0;
+    for (size_t v = 0; v < n; ++v) s.culledVertices += !head->partDrawn[head->vertexPart[v]];
+    return face;
+}
+
+Result<std::vector<Vec3>> scannedHeadShape(const std::string& name, const ScannedHeadOptions& options) {
+    const PackedHeadFiles files(options.dataDirectory);
+    auto manifest = readManifest(files);
+    if (!manifest) return manifest.error();
+    const size_t n = manifest->value("vertex_count", size_t(0));
+    return loadShape(files, *manifest, name, n);
+}
+
+Result<std::vector<std::string>> scannedHeadShapeNames(const ScannedHeadOptions& options) {
+    const PackedHeadFiles files(options.dataDirectory);
+    auto manifest = readManifest(files);
+    if (!manifest) return manifest.error();
+    std::vector<std::string> names;
+    for (auto it = (*manifest)["shapes"].begin(); it != (*manifest)["shapes"].end(); ++it) names.push_back(it.key());
+    return names;
+}
+
+}  // namespace labbra
