@@ -22,6 +22,7 @@
 #include "labbra/apps/render.h"
 #include "labbra/apps/speak.h"
 #include "labbra/face/head.h"
+#include "labbra/face/scanned_head.h"
 #include "labbra/fitting/fitting.h"
 #include "labbra/gpu/check.h"
 #include "labbra/media/scene.h"
@@ -179,6 +180,8 @@ Command addPose(CLI::App& app) {
     cmd->add_option("--fap", *faps, "NAME_OR_NUMBER=VALUE in FAP units (repeatable), e.g. open_jaw=600")
         ->expected(1)
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    cmd->add_option("--phone", options->phone,
+                    "an Italian phone's lip target (e.g. a1, p, f, u1), as speech poses it; --fap adds on top");
     cmd->add_option("--zones", options->zonesPath, "zones.json replacing the default head's");
     flags->add(*cmd, false, true);
     face->add(*cmd);
@@ -488,6 +491,20 @@ Command addGenerateHead(CLI::App& app) {
             }};
 }
 
+Command addDescribeHead(CLI::App& app) {
+    auto* cmd = app.add_subcommand("describe-head", "how the default head (the ICT scan) was rigged: parts, fits, zones");
+    auto table = std::make_shared<bool>(false);
+    cmd->add_flag("--feature-points", *table, "also the 84 feature points as a Markdown table: point, vertex, how chosen");
+    return {cmd, [=]() -> std::variant<int, Failure> {
+                labbra::ScannedHeadSummary summary;
+                auto face = labbra::makeScannedHead({}, &summary);
+                if (!face) return failure(face.error().message);
+                std::printf("%s\n", summary.briefReport().c_str());
+                if (*table) std::printf("\n%s", summary.rig.featurePointTableMarkdown().c_str());
+                return 0;
+            }};
+}
+
 // CLI11's messages in the tool's voice, naming the subcommand that was being parsed: "labbra pose:
 // unknown argument '--frobnicate'", "labbra: unknown command 'fly'".
 std::string failureMessage(const CLI::App* app, const CLI::Error& e) {
@@ -521,7 +538,7 @@ int main(int argc, char** argv) {
     app.failure_message(failureMessage);
     const Command commands[] = {addSay(app),   addRender(app),       addPose(app),           addExport(app),
                                 addFaps(app),  addFit(app, argv[0]), addBatch(app, argv[0]), addEvaluate(app),
-                                addCheck(app), addGenerateHead(app)};
+                                addCheck(app), addGenerateHead(app),  addDescribeHead(app)};
     app.add_subcommand("help", "this list")->callback([&] { throw CLI::CallForHelp(); });
     if (argc < 2) {
         std::fputs(app.help().c_str(), stderr);

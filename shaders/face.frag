@@ -1,5 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
+// engine/web/player.js mirrors this shader for the web player: change both together.
 // A simple, pleasant portrait lighting: warm key light from the upper left of the viewer,
 // cool fill from the right, a rim light from behind, and a sky/ground ambient. Skin uses
 // wrapped diffuse (a cheap stand-in for subsurface scattering); specular is Blinn-Phong
@@ -29,6 +30,9 @@ const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 // baked occlusion and mottling carry over.
 const vec3 kLipTint = vec3(0.60, 0.29, 0.32);
 const vec3 kLash = vec3(0.012, 0.008, 0.006);
+const vec3 kIris = vec3(0.117, 0.054, 0.021);
+const vec3 kIrisDark = vec3(0.034, 0.017, 0.009);
+const vec3 kPupil = vec3(0.0024, 0.0018, 0.0018);
 
 float hash1(float x) { return fract(sin(x * 127.1) * 43758.5453); }
 float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453); }
@@ -73,6 +77,14 @@ void main() {
         if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
         albedo = kLash;
         spec = 0.15;
+    } else if (material == 3) {
+        // The eye (kMaterialEye): pupil 3.4 mm, iris 11.7 mm across with radial fibres and a
+        // darker limbal ring, then the white.
+        float r = length(inSurface.yz);
+        float fibres = 0.85 + 0.3 * hash1(floor(atan(inSurface.z, inSurface.y) * 40.0));
+        vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
+        iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
+        albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
     } else if (material == 2) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
     } else {

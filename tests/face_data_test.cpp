@@ -26,7 +26,7 @@ const char* kHeader = R"({"format":"labbra-zones","version":1,"faps":)";
 
 TEST(ZonesFile, DefaultZonesParseAndCoverAllLowLevelFaps) {
     auto r =
-        labbra::parseZoneSet(labbra::defaultZonesJson(), "zones.json", labbra::test::defaultHead().face.description);
+        labbra::parseZoneSet(labbra::proceduralZonesJson(), "zones.json", labbra::test::defaultHead().face.description);
     ASSERT_TRUE(r.ok()) << r.error().message;
     for (int n = 3; n <= 68; ++n) EXPECT_TRUE(r->faps[n - 1].has_value()) << n;
 }

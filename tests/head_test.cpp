@@ -8,7 +8,7 @@
 #include "test_support.h"
 
 using labbra::Vec3;
-using labbra::test::defaultHead;
+using labbra::test::proceduralHead;
 using labbra::test::fp;
 
 TEST(Head, GenerationIsDeterministic) {
@@ -43,7 +43,7 @@ TEST(Head, VertexBudgetAndLipDensity) {
 }
 
 TEST(Head, AllFeaturePointsExist) {
-    const auto& face = defaultHead().face;
+    const auto& face = proceduralHead().face;
     for (const auto& info : labbra::featurePointTable())
         EXPECT_TRUE(face.hasFeaturePoint(info.id)) << info.id.toString() << " " << info.meaning;
     for (const char* pivot : {"jaw_hinge", "eyeball_l", "eyeball_r", "head"})
@@ -51,7 +51,7 @@ TEST(Head, AllFeaturePointsExist) {
 }
 
 TEST(Head, NeutralFaceAsMpeg4DefinesIt) {
-    const auto& face = defaultHead().face;
+    const auto& face = proceduralHead().face;
     // Lips in contact: the inner lip midpoints coincide.
     EXPECT_LT(length(face.featurePoint(fp(2, 2)) - face.featurePoint(fp(2, 3))), 0.05f);
     // Teeth touching: the upper incisal edge (9.10) reaches below the lower one (9.11): overbite.
@@ -70,7 +70,7 @@ TEST(Head, NeutralFaceAsMpeg4DefinesIt) {
 }
 
 TEST(Head, HumanProportions) {
-    const auto& face = defaultHead().face;
+    const auto& face = proceduralHead().face;
     auto P = [&](int g, int i) { return face.featurePoint(fp(g, i)); };
     const float hairline = P(11, 1).y, brow = 0.5f * (P(4, 1).y + P(4, 2).y), noseBase = P(9, 15).y, chin = P(2, 1).y,
                 top = P(11, 4).y;
@@ -101,7 +101,7 @@ TEST(Head, HumanProportions) {
 }
 
 TEST(Head, SkinNormalsPointOutward) {
-    const auto& head = defaultHead();
+    const auto& head = proceduralHead();
     std::vector<Vec3> n;
     const auto p = labbra::test::deformed(head.rig, {}, &n);
     int skin = 0, outward = 0;

@@ -316,7 +316,7 @@ TEST(ArticulationToFaps, TheSameMillimetresOnASmallerHead) {
     small.interpupillaryMm = 60.f;
     small.intercanthalMm = 31.f;
     small.noseWidthMm = 31.f;
-    auto face = labbra::makeDefaultHead(small);
+    auto face = labbra::makeProceduralHead(small);
     ASSERT_TRUE(face.ok()) << face.error().message;
     auto rig = labbra::buildRig(face.value());
     ASSERT_TRUE(rig.ok());

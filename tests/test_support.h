@@ -1,4 +1,5 @@
-// Shared fixtures for the tests: the default head and its rig are built once per process.
+// Shared fixtures for the tests: the default head (the scanned ICT head) and the procedural head,
+// each with its rig, built once per process.
 #pragma once
 
 #include <cmath>
@@ -20,6 +21,24 @@ struct DefaultHead {
 inline const DefaultHead& defaultHead() {
     static const DefaultHead head = [] {
         auto face = makeDefaultHead();
+        if (!face) {
+            ADD_FAILURE() << face.error().message;
+            std::abort();
+        }
+        auto rig = buildRig(face.value());
+        if (!rig) {
+            ADD_FAILURE() << rig.error().message;
+            std::abort();
+        }
+        return DefaultHead{std::move(face.value()), std::move(rig.value())};
+    }();
+    return head;
+}
+
+// The procedural head (the rig's region template and a fast fixture), built once per process.
+inline const DefaultHead& proceduralHead() {
+    static const DefaultHead head = [] {
+        auto face = makeProceduralHead();
         if (!face) {
             ADD_FAILURE() << face.error().message;
             std::abort();

@@ -13,10 +13,12 @@ const vertexShader = /* glsl */ `
 #include <morphtarget_pars_vertex>
 attribute vec4 labbraColor;   // COLOR_0: linear albedo, alpha = specular weight
 attribute vec4 _details;      // _DETAILS: hairline distance (mm), eyebrow density, nostril
+attribute vec4 _surface;      // _SURFACE: material, pattern coordinates, vermilion / layer (face.h)
 varying vec3 vWorld;          // mm, as in the engine's shaders
 varying vec3 vNormal;
 varying vec4 vColor;
 varying vec4 vDetail;
+varying vec4 vSurface;
 void main() {
   #include <morphinstance_vertex>
   #include <beginnormal_vertex>
@@ -28,6 +30,7 @@ void main() {
   vNormal = normalize(mat3(modelMatrix) * objectNormal);
   vColor = labbraColor;
   vDetail = _details;
+  vSurface = _surface;
   gl_Position = projectionMatrix * viewMatrix * world;
 }`;
 
@@ -41,6 +44,7 @@ varying vec3 vWorld;
 varying vec3 vNormal;
 varying vec4 vColor;
 varying vec4 vDetail;
+varying vec4 vSurface;
 const vec3 kKeyColor = vec3(1.05, 0.97, 0.88);
 const vec3 kFillColor = vec3(0.30, 0.34, 0.40);
 const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
@@ -49,6 +53,28 @@ const vec3 kGround = vec3(0.16, 0.13, 0.12);
 const vec3 kHair = vec3(0.046, 0.025, 0.016);
 const vec3 kBrow = vec3(0.040, 0.021, 0.013);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
+const vec3 kLipTint = vec3(0.60, 0.29, 0.32);
+const vec3 kLash = vec3(0.012, 0.008, 0.006);
+const vec3 kIris = vec3(0.117, 0.054, 0.021);
+const vec3 kIrisDark = vec3(0.034, 0.017, 0.009);
+const vec3 kPupil = vec3(0.0024, 0.0018, 0.0018);
+float hash1(float x) { return fract(sin(x * 127.1) * 43758.5453); }
+float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453); }
+bool eyelashCovers(vec2 pattern, float lengthScale) {
+  const float kStrands = 46.0;
+  float cell = floor(pattern.x * kStrands);
+  float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;
+  float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
+  float len = (0.55 + 0.45 * hash1(cell + 17.0)) * lengthScale;
+  float width = 0.30 * (1.0 - 0.85 * pattern.y / len);
+  return pattern.y < len && across < width;
+}
+bool hairCovers(vec2 pattern, float height, float hairline) {
+  vec2 cell = floor(pattern * vec2(300.0, 300.0));
+  float reach = hash2(cell);
+  float density = smoothstep(-1.5, 4.0, hairline + (hash2(cell + 7.0) - 0.5) * 3.0);
+  return reach * density > height * 0.9 + 0.06;
+}
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 vec3 toSrgb(vec3 c) {
   c = clamp(c, 0.0, 1.0);
@@ -65,6 +91,23 @@ void main() {
   if (!gl_FrontFacing) n = -n;
   vec3 albedo = vColor.rgb;
   float spec = vColor.a;
+  int material = int(vSurface.x + 0.5);
+  if (material == 1) {
+    if (!eyelashCovers(vSurface.yz, vSurface.w)) discard;
+    albedo = kLash;
+    spec = 0.15;
+  } else if (material == 3) {
+    float r = length(vSurface.yz);
+    float fibres = 0.85 + 0.3 * hash1(floor(atan(vSurface.z, vSurface.y) * 40.0));
+    vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
+    iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
+    albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
+  } else if (material == 2) {
+    if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
+  } else {
+    albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.35, 0.35, vSurface.w));
+    spec = mix(spec, 0.55, smoothstep(-0.35, 0.35, vSurface.w));
+  }
   float stipple = fract(sin(dot(floor(vWorld.xy * 3.5 + vWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
   float hair = smoothstep(-1.2, 2.5, vDetail.x + (stipple - 0.5) * 2.0);
   albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
@@ -123,6 +166,13 @@ gltf.scene.traverse((o) => {
   const g = o.geometry;
   g.setAttribute('labbraColor', g.getAttribute('color'));
   g.deleteAttribute('color');
+  if (!g.getAttribute('_surface')) {
+    // No _SURFACE in the file: every vertex opaque, no vermilion (face.h kSurfaceDefault).
+    const count = g.getAttribute('position').count;
+    const surface = new Float32Array(count * 4);
+    for (let i = 0; i < count; ++i) surface[4 * i + 3] = -100;
+    g.setAttribute('_surface', new THREE.BufferAttribute(surface, 4));
+  }
   o.material = material;
   o.frustumCulled = false;  // morphs move the lips beyond the rest pose's bounds
 });

@@ -1,6 +1,8 @@
 #include "labbra/apps/pose.h"
 
+#include "labbra/bridge/articulation_faps.h"
 #include "labbra/face/deform.h"
+#include "labbra/speech/articulation.h"
 #include "labbra/interop/face_source.h"
 #include "labbra/util/files.h"
 #include "util/options.h"
@@ -26,7 +28,24 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
     if (!setup) return setup.error();
     auto& face = setup->face;
     auto& renderer = setup->renderer;
-    auto image = renderer->renderFrame(options.faps, options.render);
+    FapFrame frame = options.faps;
+    if (!options.phone.empty()) {
+        auto targets = italianTargets();
+        if (!targets) return targets.error();
+        const PhoneTarget* target = findTarget(*targets, options.phone);
+        if (!target) {
+            std::string names;
+            for (const PhoneTarget& t : *targets) names += (names.empty() ? "" : " ") + t.phone;
+            return makeError("--phone " + options.phone + ": not an Italian phone of the target table (one of: " + names + ")");
+        }
+        auto lips = articulationToFaps(face, setup->rig, target->target);
+        if (!lips) return lips.error();
+        auto withContact = withLabiodentalContact(face, setup->rig, *lips, labiodentalWeight(target->target));
+        if (!withContact) return withContact.error();
+        for (int n = 1; n <= kFapCount; ++n)
+            if ((*withContact)[n] != 0.f) frame[n] += (*withContact)[n];
+    }
+    auto image = renderer->renderFrame(frame, options.render);
     if (!image) return image.error();
     if (auto st = writePng(image.value(), options.outputPath); !st) return st.error();
     PoseSummary summary;

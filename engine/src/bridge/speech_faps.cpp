@@ -105,6 +105,9 @@ void addTongueFaps(const Face& face, const DeformRig& rig, const TongueState& to
     const float ridgeY = incisor.y + 0.42f * mns, ridgeZ = incisor.z - 0.28f * mns;
 
     faps[44] = faps[45] = 0.f;
+    // The body toward the palate first (at most 0.3 MNS, 6 mm on an adult): where its zone reaches
+    // the tip, the tip's own FAPs below make up for it.
+    if (rig.fapDriven[45]) faps[46] = tongue.bodyRaise * 0.3f * 1024.f;
     std::vector<Vec3> scratch(size_t(tip) + 1);
     const Vec3 base = deformedVertex(rig, faps, tip, scratch);
     constexpr float kProbe = 100.f;
@@ -120,8 +123,6 @@ void addTongueFaps(const Face& face, const DeformRig& rig, const TongueState& to
     if (std::fabs(det) < 1e-12f) return;
     faps[44] = (wantY * perThrust.z - perThrust.y * wantZ) / det;
     faps[45] = (perRaise.y * wantZ - wantY * perRaise.z) / det;
-    // The body toward the palate: at most 0.3 MNS (6 mm on an adult).
-    if (rig.fapDriven[45]) faps[46] = tongue.bodyRaise * 0.3f * 1024.f;
 }
 }  // namespace
 

@@ -7,13 +7,18 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
+#include <map>
 #include <optional>
+#include <queue>
+#include <tuple>
 
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
+#include "embedded_data.h"
 #include "face/spatial.h"
+#include "util/json_reader.h"
 #include "labbra/face/head.h"
 #include "util/glm_bridge.h"
 
@@ -26,7 +31,8 @@ Kind kindOfPart(const std::string& name) {
     static const std::pair<const char*, Kind> kNames[] = {
         {"upper_teeth", Kind::UpperTeeth}, {"lower_teeth", Kind::LowerTeeth}, {"gums_tongue", Kind::GumsTongue},
         {"sclera_l", Kind::ScleraL},       {"sclera_r", Kind::ScleraR},       {"iris_l", Kind::IrisL},
-        {"iris_r", Kind::IrisR},           {"eyelashes_l", Kind::LashesL},    {"eyelashes_r", Kind::LashesR}};
+        {"iris_r", Kind::IrisR},           {"eyelashes_l", Kind::LashesL},    {"eyelashes_r", Kind::LashesR},
+        {"eyeball_l", Kind::ScleraL},      {"eyeball_r", Kind::ScleraR}};
     for (const auto& [n, k] : kNames)
         if (name == n) return k;
     return Kind::Skin;
@@ -202,6 +208,21 @@ private:
         }
         return bestVertex;
     }
+    // The drawn vertex of `region` that maximises score (or -1).
+    template <class Score>
+    int32_t bestIn(int region, Score score) const {
+        int32_t bestVertex = -1;
+        float bestScore = -1e30f;
+        for (size_t v = 0; v < kinds_.size(); ++v) {
+            if (d_.vertexRegion[v] != region || !drawn_[v]) continue;
+            const float s = score(toGlm(in_.mesh.positions[v]));
+            if (s > bestScore) {
+                bestScore = s;
+                bestVertex = int32_t(v);
+            }
+        }
+        return bestVertex;
+    }
     // The front-facing skin vertex nearest to (x, y) seen from the front: the largest z among
     // the vertices within `toleranceMm` of the nearest one in the image plane.
     int32_t frontalSnap(float x, float y, float minZ) const {
@@ -221,6 +242,9 @@ private:
     void placeFromLandmarks();
     void placeByGeometry();
     void placeTongue();
+    void placeEars();
+    void splitGumsAndTongue();
+    void keepFeaturePointsAtFullWeight(Face& face);
     Status warpRegions();
     void fitJaw();
     void refineByShapes();
@@ -348,30 +372,31 @@ void Rigger::placeByGeometry() {
         set("7.1", best(Kind::Skin, [&](glm::vec3 p) {
                 return std::fabs(p.x) < 2.f && std::fabs(p.y - at("2.13").y) < 12.f ? -p.z : -1e30f;
             }), "geometry: back of the neck on the midline at the height of the jaw corners");
-    // Ears: the skin farthest out sideways, above the jaw corners.
-    float maxX = 0;
-    for (size_t v = 0; v < kinds_.size(); ++v)
-        if (kinds_[v] == Kind::Skin && drawn_[v]) maxX = std::max(maxX, std::fabs(in_.mesh.positions[v].x));
-    const float earX = std::max(at("3.7").x + 15.f, 0.86f * maxX);
+}
+
+void Rigger::placeEars() {
+    // The ear regions come from the warp; the feature points are their extremes.
     for (float sign : {1.f, -1.f}) {
         const bool left = sign > 0;
-        auto isEar = [&](glm::vec3 p) { return sign * p.x > earX && p.y > chin.y + 20.f; };
+        const int region = d_.findRegion(left ? "ear_l" : "ear_r");
         glm::vec3 c(0.f);
         int count = 0;
         for (size_t v = 0; v < kinds_.size(); ++v)
-            if (kinds_[v] == Kind::Skin && drawn_[v] && isEar(toGlm(in_.mesh.positions[v]))) {
-                c += toGlm(in_.mesh.positions[v]);
+            if (kinds_[v] == Kind::Skin && drawn_[v] && d_.vertexRegion[v] == region) {
+                c += pos(int32_t(v));
                 ++count;
             }
         if (count < 10) continue;
         c /= float(count);
-        auto ear = [&](auto score) { return best(Kind::Skin, [&](glm::vec3 p) { return isEar(p) ? score(p) : -1e30f; }); };
+        auto ear = [&](auto score) { return bestIn(region, score); };
         set(left ? "10.1" : "10.2", ear([](glm::vec3 p) { return p.y; }), "geometry: top of the ear");
         set(left ? "10.3" : "10.4", ear([](glm::vec3 p) { return -p.z; }), "geometry: back of the ear");
         set(left ? "10.5" : "10.6", ear([](glm::vec3 p) { return -p.y; }), "geometry: bottom of the lobe");
-        set(left ? "10.7" : "10.8", ear([&](glm::vec3 p) { return p.y < c.y ? -sign * p.x - 0.3f * std::fabs(p.y - c.y) : -1e30f; }),
+        set(left ? "10.7" : "10.8",
+            ear([&](glm::vec3 p) { return p.y < c.y ? -sign * p.x - 0.3f * std::fabs(p.y - c.y) : -1e30f; }),
             "geometry: innermost point of the ear's lower half (lobe attachment)");
-        set(left ? "10.9" : "10.10", ear([&](glm::vec3 p) { return p.y > c.y ? -sign * p.x - 0.3f * std::fabs(p.y - c.y) : -1e30f; }),
+        set(left ? "10.9" : "10.10",
+            ear([&](glm::vec3 p) { return p.y > c.y ? -sign * p.x - 0.3f * std::fabs(p.y - c.y) : -1e30f; }),
             "geometry: innermost point of the ear's upper half (helix attachment)");
     }
 }
@@ -477,20 +502,15 @@ void Rigger::refineByShapes() {
     auto named = [&](size_t v) -> const std::string& { return d_.regionNames[d_.vertexRegion[v]]; };
     if (jaw_) {
         const auto& jawOpen = in_.shapes.at("jawOpen");
-        size_t lips = 0, mouth = 0, gums = 0;
+        size_t lips = 0, mouth = 0;
         for (size_t v = 0; v < n; ++v) {
             const glm::dvec3 p(pos(int32_t(v)));
             const double rigid = glm::length(jaw_->rotation * p + jaw_->translation - p);
-            if (rigid < 1.0 && kinds_[v] != Kind::GumsTongue) continue;  // near the hinge: no evidence
+            if (rigid < 1.0) continue;  // near the hinge: no evidence
             // How much of the jaw's motion the vertex follows in jawOpen.
             const double follow = glm::length(glm::dvec3(toGlm(jawOpen[v]))) / std::max(rigid, 1.0);
             const bool carried = follow > 0.5;
-            if (kinds_[v] == Kind::GumsTongue) {
-                // Static: the upper gums, fixed to the skull like the upper teeth. Carried: the lower
-                // gums and the tongue, told apart below.
-                d_.vertexRegion[v] = carried ? region("tongue") : region("upper_teeth");
-                ++gums;
-            } else if (kinds_[v] == Kind::Skin) {
+            if (kinds_[v] == Kind::Skin) {
                 const std::string& r = named(v);
                 if (r == "upper_lip" || r == "lower_lip") {
                     const uint16_t want = carried ? region("lower_lip") : region("upper_lip");
@@ -503,20 +523,8 @@ void Rigger::refineByShapes() {
                 }
             }
         }
-        // Carried gums within 4 mm of a lower tooth are the lower gums (rigid with the teeth).
-        std::vector<Vec3> lowerTeeth;
-        for (size_t v = 0; v < n; ++v)
-            if (kinds_[v] == Kind::LowerTeeth) lowerTeeth.push_back(in_.mesh.positions[v]);
-        if (!lowerTeeth.empty()) {
-            const NearestVertex nearTooth(lowerTeeth, 4.f);
-            for (size_t v = 0; v < n; ++v)
-                if (kinds_[v] == Kind::GumsTongue && named(v) == "tongue" &&
-                    glm::length(toGlm(lowerTeeth[nearTooth(pos(int32_t(v)))]) - pos(int32_t(v))) < 4.f)
-                    d_.vertexRegion[v] = region("lower_teeth");
-        }
         sum_.derived.push_back("jawOpen: " + std::to_string(lips) + " lip and " + std::to_string(mouth) +
-                               " mouth-cavity vertices moved to the jaw's side of the split, " + std::to_string(gums) +
-                               " gum and tongue vertices split into upper gums, lower gums and tongue");
+                               " mouth-cavity vertices moved to the jaw's side of the split");
     }
     for (auto [shape, lid, kind] : {std::tuple{"eyeBlink_L", "upper_eyelid_l", Kind::LashesL},
                                     {"eyeBlink_R", "upper_eyelid_r", Kind::LashesR}}) {
@@ -540,6 +548,12 @@ void Rigger::refineByShapes() {
         sum_.derived.push_back(std::string(shape) + ": " + std::to_string(marked) +
                                " skin vertices that close with the blink added to " + lid);
     }
+    // Parts named after a template region (a user's "parts": {"tongue": [...]}) are that region.
+    if (in_.vertexPart.size() == n)
+        for (size_t v = 0; v < n; ++v) {
+            const int labelled = d_.findRegion(in_.partNames[in_.vertexPart[v]]);
+            if (labelled >= 0 && kinds_[v] == Kind::Skin) d_.vertexRegion[v] = uint16_t(labelled);
+        }
     // Eyelashes without a blink shape follow the nearest lid.
     for (size_t v = 0; v < n; ++v)
         if ((kinds_[v] == Kind::LashesL || kinds_[v] == Kind::LashesR) &&
@@ -549,6 +563,53 @@ void Rigger::refineByShapes() {
             d_.vertexRegion[v] =
                 region(above ? (left ? "upper_eyelid_l" : "upper_eyelid_r") : (left ? "lower_eyelid_l" : "lower_eyelid_r"));
         }
+}
+
+// The gums and the tongue share one part (the kit's "gums and tongue"); FAPs 43-47 must move the
+// tongue alone. Within 8 mm of an upper or 4 mm of a lower tooth: the gums, fixed to their teeth (the upper ones to the
+// skull, the lower ones to the jaw). Farther, below the occlusal plane: the tongue; above it, the
+// palate and the upper gums, except what faces up (the back of the tongue rising to the pharynx).
+void Rigger::splitGumsAndTongue() {
+    const size_t n = in_.mesh.vertexCount();
+    std::vector<Vec3> upper, lower;
+    for (size_t v = 0; v < n; ++v) {
+        if (kinds_[v] == Kind::UpperTeeth) upper.push_back(in_.mesh.positions[v]);
+        if (kinds_[v] == Kind::LowerTeeth) lower.push_back(in_.mesh.positions[v]);
+    }
+    if (upper.empty() || lower.empty() || !known("9.10") || !known("9.11")) return;
+    const NearestVertex nearUpper(upper, 4.f), nearLower(lower, 4.f);
+    std::vector<glm::vec3> normals(n, glm::vec3(0.f));
+    for (size_t t = 0; t + 2 < in_.mesh.indices.size(); t += 3) {
+        const uint32_t a = in_.mesh.indices[t], b = in_.mesh.indices[t + 1], c = in_.mesh.indices[t + 2];
+        const glm::vec3 nn = glm::cross(pos(int32_t(b)) - pos(int32_t(a)), pos(int32_t(c)) - pos(int32_t(a)));
+        normals[a] += nn;
+        normals[b] += nn;
+        normals[c] += nn;
+    }
+    const float occlusalY = 0.5f * (at("9.10").y + at("9.11").y);
+    const uint16_t upperTeeth = uint16_t(d_.findRegion("upper_teeth")), lowerTeeth = uint16_t(d_.findRegion("lower_teeth")),
+                   tongue = uint16_t(d_.findRegion("tongue"));
+    size_t counts[3] = {0, 0, 0};
+    for (size_t v = 0; v < n; ++v) {
+        if (kinds_[v] != Kind::GumsTongue) continue;
+        const glm::vec3 p = pos(int32_t(v));
+        const float du = glm::length(toGlm(upper[nearUpper(p)]) - p), dl = glm::length(toGlm(lower[nearLower(p)]) - p);
+        uint16_t r;
+        // The upper gums rise higher above their crowns than the lower gums fall below theirs.
+        if (du < 8.f && du < dl + 4.f)
+            r = upperTeeth;
+        else if (dl < 4.f)
+            r = lowerTeeth;
+        else if (p.y > occlusalY && !(glm::length(normals[v]) > 0.f && glm::normalize(normals[v]).y > 0.3f))
+            r = upperTeeth;  // the palate and the upper gums' inner side
+        else
+            r = tongue;
+        d_.vertexRegion[v] = r;
+        ++counts[r == upperTeeth ? 0 : r == lowerTeeth ? 1 : 2];
+    }
+    sum_.derived.push_back("gums and tongue: " + std::to_string(counts[0]) + " upper gum and palate, " +
+                           std::to_string(counts[1]) + " lower gum and " + std::to_string(counts[2]) +
+                           " tongue vertices (distance to the teeth, side of the occlusal plane, facing)");
 }
 
 void Rigger::placeTongue() {
@@ -562,24 +623,22 @@ void Rigger::placeTongue() {
         }
     if (count < 10) return;
     c /= float(count);
-    auto onTongue = [&](auto score) {
-        int32_t bestVertex = -1;
-        float bestScore = -1e30f;
-        for (size_t v = 0; v < kinds_.size(); ++v) {
-            if (d_.vertexRegion[v] != tongue || !drawn_[v]) continue;
-            const float s = score(pos(int32_t(v)));
-            if (s > bestScore) {
-                bestScore = s;
-                bestVertex = int32_t(v);
-            }
-        }
-        return bestVertex;
-    };
-    set("6.1", onTongue([](glm::vec3 p) { return p.z; }), "geometry: frontmost point of the tongue");
+    auto onTongue = [&](auto score) { return bestIn(tongue, score); };
+    // The floor of the mouth reaches further forward than the tip, below it.
+    set("6.1", onTongue([&](glm::vec3 p) { return p.y > c.y ? p.z : -1e30f; }),
+        "geometry: frontmost point of the tongue's upper half");
     set("6.2", onTongue([&](glm::vec3 p) { return std::fabs(p.x) < 2.f && std::fabs(p.z - c.z) < 6.f ? p.y : -1e30f; }),
         "geometry: top of the tongue on the midline above its centroid");
-    set("6.3", onTongue([&](glm::vec3 p) { return p.y > c.y ? p.x : -1e30f; }), "geometry: leftmost point of the tongue's upper half");
-    set("6.4", onTongue([&](glm::vec3 p) { return p.y > c.y ? -p.x : -1e30f; }), "geometry: rightmost point of the tongue's upper half");
+    // The borders at the height of the body (just under 6.2), not of the floor of the mouth.
+    if (!known("6.2")) return;
+    const glm::vec3 body = at("6.2");
+    auto border = [&](float sign) {
+        return onTongue([&, sign](glm::vec3 p) {
+            return std::fabs(p.y - (body.y - 4.f)) < 4.f && std::fabs(p.z - body.z) < 12.f ? sign * p.x : -1e30f;
+        });
+    };
+    set("6.3", border(1.f), "geometry: leftmost point of the tongue body at the height of 6.2");
+    set("6.4", border(-1.f), "geometry: rightmost point of the tongue body at the height of 6.2");
 }
 
 void Rigger::fitEyeballs() {
@@ -623,11 +682,14 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     if (auto st = warpRegions(); !st) return makeError(in_.name + ": " + st.error().message);
     fitJaw();
     refineByShapes();
+    placeEars();
+    splitGumsAndTongue();
     placeTongue();
     fitEyeballs();
     // What is still missing comes from the template through the warp, snapped to the nearest
     // vertex of the same region.
     size_t warped = 0;
+    std::string warpedList;
     for (int k = 0; k < kFeaturePointCount; ++k) {
         const FeaturePointId id = FeaturePointId::fromDenseIndex(k);
         if (fpv_[k] >= 0 || !tmpl_.hasFeaturePoint(id)) continue;
@@ -648,9 +710,10 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
         if (bestVertex < 0) continue;
         fpv_[k] = bestVertex;
         how_[size_t(k)] = "warped from the template";
-        ++warped;
+        warpedList += (warped++ ? " " : "") + id.toString();
     }
-    if (warped) sum_.derived.push_back(std::to_string(warped) + " feature points warped from the template");
+    if (warped)
+        sum_.derived.push_back(std::to_string(warped) + " feature points placed by the warp from the template: " + warpedList);
     for (const auto& [name, pivot] : tmpl_.description.pivots)
         if (!d_.pivots.count(name)) {
             d_.pivots[name] = toVec3(glm::vec3((*fromTemplate_)(glm::dvec3(toGlm(pivot)))));
@@ -684,11 +747,94 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
         std::snprintf(line, sizeof line, "zones of all 66 FAPs from the template, scaled by %.3f (mean FAPU ratio)", s);
         sum_.derived.push_back(line);
     }
+    keepFeaturePointsAtFullWeight(face);
     if (auto st = validateFace(face); !st) return st.error();
     return face;
 }
 
+// A translational FAP moves its feature point by value x FAPU (ISO/IEC 14496-2) only if the point
+// keeps its region's full weight. Region weights ramp down over a blend distance toward regions of
+// lower weight (deform.cpp); where a feature point sits closer than that to such a region (the
+// inner lip contour to the mouth cavity, the tongue tip to the gums), its zones blend over less.
+void Rigger::keepFeaturePointsAtFullWeight(Face& face) {
+    const FaceMesh& m = face.mesh;
+    const size_t n = m.vertexCount();
+    std::vector<std::vector<uint32_t>> neighbours(n);
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        for (int k = 0; k < 3; ++k) {
+            neighbours[m.indices[t + k]].push_back(m.indices[t + (k + 1) % 3]);
+            neighbours[m.indices[t + (k + 1) % 3]].push_back(m.indices[t + k]);
+        }
+    size_t narrowed = 0;
+    for (int number = kFirstLowLevelFap; number <= kFapCount; ++number) {
+        auto& rig = face.zones.faps[size_t(number - 1)];
+        if (!rig || rig->motion != FapMotion::Translate) continue;
+        const FeaturePointId id = fapInfo(number).featurePoint;
+        if (!face.hasFeaturePoint(id)) continue;
+        const uint32_t source = uint32_t(face.description.featurePointVertex[id.denseIndex()]);
+        for (Zone& zone : rig->zones) {
+            if (!(zone.centre == id) && zone.core > 0.f) {
+                // A zone centred elsewhere (the tongue roll's, at the body): widen it until the
+                // FAP's own point is inside its core, where the falloff is 1.
+                const glm::vec3 q = (toGlm(m.positions[source]) - toGlm(face.featurePoint(zone.centre) + zone.offsetMm)) /
+                                    toGlm(zone.radiiMm);
+                const float reach = glm::length(q) / zone.core;
+                if (reach > 1.f) {
+                    zone.radiiMm *= reach * 1.02f;
+                    ++narrowed;
+                }
+            }
+            std::vector<float> weight(face.description.regionNames.size(), 0.f);
+            for (const auto& [name, w] : zone.regionWeights) {
+                const int r = face.description.findRegion(name);
+                if (r >= 0) weight[size_t(r)] = w;
+            }
+            const float own = weight[face.description.vertexRegion[source]];
+            const float blend = zone.blendMm >= 0.f ? zone.blendMm : face.zones.blendDistanceMm;
+            if (own <= 0.f || blend <= 0.f) continue;
+            // Dijkstra over the edges from the feature point, up to the blend distance.
+            std::map<uint32_t, float> dist{{source, 0.f}};
+            std::priority_queue<std::pair<float, uint32_t>, std::vector<std::pair<float, uint32_t>>, std::greater<>> queue;
+            queue.push({0.f, source});
+            float nearestLower = blend;
+            while (!queue.empty()) {
+                auto [d, u] = queue.top();
+                queue.pop();
+                if (d > dist[u] || d >= nearestLower) continue;
+                if (weight[face.description.vertexRegion[u]] < own) {
+                    nearestLower = d;
+                    break;
+                }
+                for (uint32_t v : neighbours[u]) {
+                    const float nd = d + glm::length(toGlm(m.positions[u]) - toGlm(m.positions[v]));
+                    auto it = dist.find(v);
+                    if (nd < nearestLower && (it == dist.end() || nd < it->second)) {
+                        dist[v] = nd;
+                        queue.push({nd, v});
+                    }
+                }
+            }
+            if (nearestLower < blend) {
+                zone.blendMm = std::max(0.9f * nearestLower, 0.f);
+                ++narrowed;
+            }
+        }
+    }
+    if (narrowed)
+        sum_.derived.push_back(std::to_string(narrowed) +
+                               " zones blend their region borders over less or reach further, so their FAP's feature "
+                               "point keeps full weight");
+}
+
 }  // namespace
+
+std::vector<std::string> autoRigRegionNames() {
+    auto names = json::parseText(embedded::default_head_regions_json(), "engine/data/default_head/regions.json");
+    std::vector<std::string> out;
+    if (names && names->contains("regions"))
+        for (const auto& r : (*names)["regions"]) out.push_back(r.get<std::string>());
+    return out;
+}
 
 void scaleZoneSet(ZoneSet& zones, float s) {
     auto scaleZone = [&](Zone& z) {

@@ -131,6 +131,12 @@ std::vector<float> blendedRegionWeights(const Face& face, const Graph& graph, co
     return eff;
 }
 
+float regionWeightOf(const Zone& zone, const FaceDescription& d, uint16_t region) {
+    for (const auto& [name, w] : zone.regionWeights)
+        if (d.findRegion(name) == int(region)) return w;
+    return 0.f;
+}
+
 void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<float>& out) {
     std::vector<Vec3> pos(mesh.positions.begin(), mesh.positions.end());
     std::vector<Vec3> nrm;
@@ -251,9 +257,11 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
             for (uint32_t v : candidates) {
                 const glm::vec3 p = toGlm(mesh.positions[v]);
                 const bool isRigid = std::find(rigid.begin(), rigid.end(), int(d.vertexRegion[v])) != rigid.end();
-                // Equation (1): W_j (falloff) x W_ki (region weight).
-                float w = (isRigid ? 1.f : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core)) *
-                          regionW[v];
+                // Equation (1): W_j (falloff) x W_ki (region weight). A rigid part (teeth, tongue)
+                // moves as one body: neither the falloff nor the blending at its borders applies
+                // (a scanned head's gums join the upper and lower teeth in one surface).
+                float w = isRigid ? regionWeightOf(zone, d, d.vertexRegion[v])
+                                  : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core) * regionW[v];
                 if (zone.leverX) w *= std::fabs(p.x - centre.x);
                 if (w == 0.f) continue;
                 rig.fapDriven[fapIndex] = true;

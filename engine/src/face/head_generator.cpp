@@ -1,7 +1,7 @@
 // Procedural default head. Deterministic: only float arithmetic on fixed inputs, no randomness
 // other than a fixed-seed hash for skin tint variation.
 //
-// Construction (docs/default_head.md):
+// Construction (docs/procedural_head.md):
 //  * The skin is a (theta, y) grid: columns go around a vertical axis, rows are horizontal
 //    slices; each vertex is found by casting a horizontal ray from the axis onto an implicit
 //    head surface (cranium, lower face, neck, smoothly united, cut in front by the face profile
@@ -81,7 +81,7 @@ float hashUnit(float a, float b) {
 }
 
 // Landmarks of the head in the face frame (mm). Origin on the midline at tragion height,
-// halfway between the ears; see docs/default_head.md for the sources of each value.
+// halfway between the ears; see docs/procedural_head.md for the sources of each value.
 struct Landmarks {
     float pupilY = 13.f, pupilX = 32.f, eyeCentreZ = 72.5f;
     float nasionY = 22.f, subnasaleY = -33.f, stomionY = -55.f, mentonY = -104.f;

@@ -258,6 +258,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const glm::vec3 trichion = fpAt("11.1"), noseTip = fpAt("9.3");
     const float lipFrontZ = fpAt("8.3").z - 14.f;
     const float browZ = lm(24).z - 25.f;
+    const float earTopY = 0.5f * (fpAt("10.1").y + fpAt("10.2").y);
+    const float napeY = fpAt("2.1").y - 10.f;
 
     // Vertex normals, for the ambient occlusion probe.
     std::vector<glm::vec3> normals(n, glm::vec3(0.f));
@@ -301,11 +303,13 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             if (part == "eye_socket_l" || part == "eye_socket_r") c = pal.socket;
             // Hairline: a short crop above the trichion, receding at the temples, down to the
             // nape behind the ears (as the procedural head's).
+            // Heights along the azimuth round the head: the trichion in front, a receding
+            // temple, the sideburn in front of the ear, a margin above the ear, the nape.
             const float a = std::fabs(std::atan2(p.x, p.z - 20.f));
-            float y = trichion.y + 4.f * std::cos(a * 2.f) - 4.f - 6.f * smoothstep(0.25f, 0.6f, a);
-            y = y + (pupilL.y + 2.f - y) * smoothstep(0.9f, 1.35f, a);
-            y = y + (pupilL.y - 10.f - y) * smoothstep(1.35f, 1.6f, a);
-            y = y + (pupilL.y - 105.f - y) * smoothstep(1.75f, 2.6f, a);
+            float y = trichion.y + 2.f * std::cos(a * 2.f) - 2.f - 7.f * smoothstep(0.2f, 0.75f, a);
+            y = y + (earTopY - 14.f - y) * smoothstep(0.85f, 1.3f, a);  // sideburn
+            y = y + (earTopY + 2.f - y) * smoothstep(1.32f, 1.5f, a);   // above the ear
+            y = y + (napeY - y) * smoothstep(1.8f, 2.7f, a);           // behind the ear to the nape
             m.details[v].x = p.y - y;
             // Brows along landmarks 17-21 and 22-26: thick at the head, thin at the tail.
             if (p.z > browZ) {
@@ -341,11 +345,15 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             const glm::vec3 q = p - centre;
             const float along = glm::dot(q, axis);
             const float r = glm::length(q - along * axis);
-            const float fibres = 0.9f + 0.2f * hashUnit(std::atan2(q.y, q.x) * 9.f, 0.f);
-            c = glm::mix(pal.iris * fibres, pal.irisDark, smoothstep(4.3f, 5.8f, r));
-            c = glm::mix(pal.pupil, c, smoothstep(1.6f, 2.0f, r));
-            if (r > 5.85f || along < 0.f) c = pal.sclera;
-            spec = 0.7f;
+            // Resolved per fragment (face.frag, kMaterialEye) from the offsets across the axis,
+            // which interpolate linearly: round pupil and limbus at any vertex spacing.
+            const glm::vec3 side = glm::normalize(glm::cross(glm::vec3(0.f, 1.f, 0.f), axis));
+            const glm::vec3 up = glm::cross(axis, side);
+            m.surface[v] = along > 0.f ? Vec4{kMaterialEye, glm::dot(q, side), glm::dot(q, up), 0.f}
+                                       : Vec4{kMaterialEye, 2.f * r + 20.f, 0.f, 0.f};
+            c = pal.sclera;
+            (void)r;
+            spec = 0.8f;
         } else if (part == "eyelashes_l" || part == "eyelashes_r") {
             c = pal.lash;
             spec = 0.05f;

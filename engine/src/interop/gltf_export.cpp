@@ -265,6 +265,9 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     };
     prim.attributes["COLOR_0"] = addVec4(face.mesh.colors, Vec4(0.8f, 0.6f, 0.5f, 0.3f));
     prim.attributes["_DETAILS"] = addVec4(face.mesh.details, Vec4(-100.f, 0.f, 10.f, 0.f));
+    // _SURFACE: face.h's material and pattern coordinates (vermilion, eyelash strands, hair
+    // shells, eyes), drawn by labbra's own shaders and web player.
+    if (!face.mesh.surface.empty()) prim.attributes["_SURFACE"] = addVec4(face.mesh.surface, kSurfaceDefault);
     {
         tinygltf::Accessor a;
         a.bufferView = addView(m, face.mesh.indices.data(), face.mesh.indices.size() * sizeof(uint32_t),

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "labbra/face/auto_rig.h"
 #include "labbra/face/head.h"
 #include "labbra/interop/gltf.h"
 #include "labbra/util/files.h"
@@ -112,27 +113,11 @@ Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, s
 
 // ---- deriving a face description from feature points only ----
 
-void scaleZones(ZoneSet& zones, float s) {
-    auto scaleZone = [&](Zone& z) {
-        z.offsetMm *= s;
-        z.radiiMm *= s;
-        if (z.blendMm > 0) z.blendMm *= s;
-    };
-    zones.blendDistanceMm *= s;
-    for (auto& rig : zones.faps) {
-        if (!rig) continue;
-        for (Zone& z : rig->zones) scaleZone(z);
-        for (Bulge& b : rig->bulges) {
-            scaleZone(b.zone);
-            b.borderPointOffsetMm *= s;
-            b.widthMm *= s;
-        }
-    }
-}
-
-// Feature points only: {"format", "version", "feature_points": {"G.I": index | [x, y, z]}}.
-Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view text, const std::string& source,
-                                          const Face& reference, std::vector<std::string>& derived) {
+// Feature points only: {"format", "version", "feature_points": {"G.I": index | [x, y, z]},
+// "parts": {"region": [vertex, ...]}}. The rest comes from the automatic rigging every head goes
+// through (labbra/face/auto_rig.h).
+Result<Face> rigFromFeaturePoints(FaceMesh mesh, std::string_view text, const std::string& source,
+                                  const std::string& zonesPath, std::vector<std::string>& derived) {
     auto parsed = nlohmann::json::parse(text, nullptr, false);
     if (parsed.is_discarded() || !parsed.is_object()) return makeError(source + ": not a JSON object");
     if (!parsed.contains("feature_points") || !parsed["feature_points"].is_object())
@@ -141,9 +126,8 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
         if (it.key() != "format" && it.key() != "version" && it.key() != "feature_points" && it.key() != "parts" &&
             it.key() != "comment")
             return makeError(source + ": " + it.key() + ": not expected in a feature-points-only description");
-    FaceDescription d;
+    AutoRigInput input;
     const NearestVertex nearestUser(mesh.positions, 4.f);
-    std::vector<glm::dvec3> userPoints, referencePoints;
     int snapped = 0;
     for (auto it = parsed["feature_points"].begin(); it != parsed["feature_points"].end(); ++it) {
         const std::string p = "feature_points." + it.key();
@@ -166,87 +150,51 @@ Result<FaceDescription> deriveDescription(const FaceMesh& mesh, std::string_view
         } else {
             return makeError(source + ": " + p + ": expected a vertex index or [x, y, z] in millimetres");
         }
-        d.featurePointVertex[id->denseIndex()] = vertex;
-        if (reference.hasFeaturePoint(*id)) {
-            userPoints.push_back(glm::dvec3(toGlm(mesh.positions[size_t(vertex)])));
-            referencePoints.push_back(glm::dvec3(toGlm(reference.featurePoint(*id))));
-        }
+        input.featurePointVertex[id->denseIndex()] = vertex;
     }
-    auto toReference = ThinPlate::fit(userPoints, referencePoints);
-    if (!toReference) return makeError(source + ": " + toReference.error().message);
-    auto fromReference = ThinPlate::fit(referencePoints, userPoints);
-    if (!fromReference) return makeError(source + ": " + fromReference.error().message);
-    // Regions: each vertex takes the region of the default head's vertex nearest to its warped
-    // position.
-    const NearestVertex nearestReference(reference.mesh.positions, 4.f);
-    d.regionNames = reference.description.regionNames;
-    d.vertexRegion.resize(mesh.vertexCount());
-    for (size_t v = 0; v < mesh.vertexCount(); ++v) {
-        const glm::vec3 q((*toReference)(glm::dvec3(toGlm(mesh.positions[v]))));
-        d.vertexRegion[v] = reference.description.vertexRegion[nearestReference(q)];
-    }
-    // Part labels the description gives ("parts": {"upper_teeth": [vertex, ...], ...}) override
-    // the warp for their vertices.
+    // Parts the description names ("parts": {"upper_teeth": [vertex, ...], ...}), by the regions
+    // of the rig's template.
     if (parsed.contains("parts")) {
         const auto& parts = parsed["parts"];
         if (!parts.is_object()) return makeError(source + ": parts: expected an object of region name: [vertex, ...]");
+        const std::vector<std::string> regions = autoRigRegionNames();
+        input.partNames = {"skin"};
+        input.vertexPart.assign(mesh.vertexCount(), 0);
         size_t labelled = 0;
         for (auto it = parts.begin(); it != parts.end(); ++it) {
             const std::string p = "parts." + it.key();
-            const int region = reference.description.findRegion(it.key());
-            if (region < 0) {
+            if (std::find(regions.begin(), regions.end(), it.key()) == regions.end()) {
                 std::string names;
-                for (const auto& r : reference.description.regionNames) names += (names.empty() ? "" : ", ") + r;
+                for (const auto& r : regions) names += (names.empty() ? "" : ", ") + r;
                 return makeError(source + ": " + p + ": unknown region (one of: " + names + ")");
             }
             if (!it.value().is_array()) return makeError(source + ": " + p + ": expected an array of vertex indices");
+            input.partNames.push_back(it.key());
             for (const auto& v : it.value()) {
                 if (!v.is_number_integer() || v.get<int64_t>() < 0 || size_t(v.get<int64_t>()) >= mesh.vertexCount())
                     return makeError(source + ": " + p + ": " + v.dump() + " is not a vertex of the mesh");
-                d.vertexRegion[size_t(v.get<int64_t>())] = uint16_t(region);
+                input.vertexPart[size_t(v.get<int64_t>())] = uint16_t(input.partNames.size() - 1);
                 ++labelled;
             }
         }
         derived.push_back(std::to_string(labelled) + " vertices labelled by the description's parts");
     }
-    for (const auto& [name, pivot] : reference.description.pivots)
-        d.pivots[name] = toVec3(glm::vec3((*fromReference)(glm::dvec3(toGlm(pivot)))));
-    // Feature points the description leaves out are placed by the warp (the default head's, carried
-    // over and snapped to the nearest vertex of the same region), so no FAP loses its point.
-    std::vector<std::string> placed;
-    for (const FeaturePointInfo& info : featurePointTable()) {
-        const size_t k = info.id.denseIndex();
-        if (d.featurePointVertex[k] >= 0 || !reference.hasFeaturePoint(info.id)) continue;
-        const glm::vec3 q((*fromReference)(glm::dvec3(toGlm(reference.featurePoint(info.id)))));
-        const uint16_t region = reference.description.vertexRegion[size_t(reference.description.featurePointVertex[k])];
-        float best = 1e30f;
-        int32_t bestVertex = -1;
-        for (size_t v = 0; v < mesh.vertexCount(); ++v) {
-            if (d.vertexRegion[v] != region) continue;
-            const glm::vec3 e = toGlm(mesh.positions[v]) - q;
-            if (glm::dot(e, e) < best) {
-                best = glm::dot(e, e);
-                bestVertex = int32_t(v);
-            }
-        }
-        if (bestVertex < 0) bestVertex = int32_t(nearestUser(q));
-        d.featurePointVertex[k] = bestVertex;
-        placed.push_back(info.id.toString());
-    }
-    if (!placed.empty()) {
-        std::string list;
-        for (size_t i = 0; i < placed.size(); ++i) list += (i ? " " : "") + placed[i];
-        derived.push_back(std::to_string(placed.size()) +
-                          " feature points placed by the warp (not in the description): " + list);
-    }
     if (snapped > 0)
         derived.push_back(std::to_string(snapped) + " feature points snapped from positions to their nearest vertices");
-    derived.push_back("regions of all " + std::to_string(mesh.vertexCount()) +
-                      " vertices from the default head, through a thin-plate warp on " +
-                      std::to_string(userPoints.size()) + " feature points");
-    derived.push_back(std::to_string(d.pivots.size()) +
-                      " pivots (eyeballs, jaw hinge, head, tongue root) warped from the default head");
-    return d;
+    input.name = std::filesystem::path(source).stem().string();
+    input.mesh = std::move(mesh);
+    AutoRigOptions options;
+    if (!zonesPath.empty()) {
+        auto z = readFile(zonesPath);
+        if (!z) return z.error();
+        options.zonesJson = std::move(z.value());
+        options.zonesSourceName = zonesPath;
+    }
+    AutoRigSummary rig;
+    auto face = autoRig(std::move(input), options, &rig);
+    if (!face) return makeError(source + ": " + face.error().message);
+    derived.insert(derived.end(), rig.derived.begin(), rig.derived.end());
+    return face;
 }
 
 Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices) {
@@ -342,6 +290,11 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     auto details = vec4s("_DETAILS", Vec4(-100.f, 0.f, 10.f, 0.f));  // no hair, brows or nostrils
     if (!details) return details.error();
     mesh.details = std::move(details.value());
+    if (prim.attributes.count("_SURFACE")) {
+        auto surface = vec4s("_SURFACE", kSurfaceDefault);
+        if (!surface) return surface.error();
+        mesh.surface = std::move(surface.value());
+    }
     return mesh;
 }
 
@@ -381,46 +334,32 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     auto description = readFile(o.descriptionPath);
     if (!description) return description.error();
     std::vector<std::string> derived;
-    std::optional<Face> reference;  // the default head, when the description is feature points only
     const auto probe = nlohmann::json::parse(*description, nullptr, false);
     if (probe.is_object() && !probe.contains("regions") && !probe.contains("vertex_regions_rle")) {
-        auto head = makeProceduralHead();
-        if (!head) return head.error();
-        reference = std::move(head.value());
-        auto d = deriveDescription(face.mesh, *description, o.descriptionPath, *reference, derived);
-        if (!d) return d.error();
-        face.description = std::move(d.value());
+        auto rigged = rigFromFeaturePoints(std::move(face.mesh), *description, o.descriptionPath, o.zonesPath, derived);
+        if (!rigged) return rigged.error();
+        rigged->name = face.name;
+        face = std::move(rigged.value());
     } else {
         auto parsed = parseFaceDescription(*description, o.descriptionPath, n);
         if (!parsed) return parsed.error();
         face.description = std::move(parsed.value());
-    }
-    auto fapu = measureFapu(face.mesh, face.description);
-    if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);
-    face.fapu = fapu.value();
-    std::string zonesText;
-    std::string zonesName = "engine/data/default_head/zones.json";
-    if (!o.zonesPath.empty()) {
-        auto z = readFile(o.zonesPath);
-        if (!z) return z.error();
-        zonesText = std::move(z.value());
-        zonesName = o.zonesPath;
-    } else {
-        zonesText = std::string(proceduralZonesJson());
-    }
-    auto zones = parseZoneSet(zonesText, zonesName, face.description);
-    if (!zones) return zones.error();
-    face.zones = std::move(zones.value());
-    if (reference && o.zonesPath.empty()) {
-        // The default zones are in the default head's millimetres: scale them to this face.
-        const float s = (face.fapu.esMm / reference->fapu.esMm + face.fapu.mnsMm / reference->fapu.mnsMm +
-                         face.fapu.mwMm / reference->fapu.mwMm + face.fapu.ensMm / reference->fapu.ensMm) /
-                        4.f;
-        scaleZones(face.zones, s);
-        char line[128];
-        std::snprintf(line, sizeof line, "the default head's zones, scaled by %.3f (the mean ratio of the FAPUs)",
-                      double(s));
-        derived.push_back(line);
+        auto fapu = measureFapu(face.mesh, face.description);
+        if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);
+        face.fapu = fapu.value();
+        std::string zonesText;
+        std::string zonesName = "engine/data/default_head/zones.json";
+        if (!o.zonesPath.empty()) {
+            auto z = readFile(o.zonesPath);
+            if (!z) return z.error();
+            zonesText = std::move(z.value());
+            zonesName = o.zonesPath;
+        } else {
+            zonesText = std::string(proceduralZonesJson());
+        }
+        auto zones = parseZoneSet(zonesText, zonesName, face.description);
+        if (!zones) return zones.error();
+        face.zones = std::move(zones.value());
     }
     if (summary) summary->derived = derived;
     if (auto st = validateFace(face); !st) return makeError(path + ": " + st.error().message);

@@ -13,6 +13,10 @@ namespace labbra {
 
 struct PoseOptions {
     FapFrame faps;  // FAP values in FAP units
+    // Optional: an Italian phone (engine/data/italian/targets.csv, e.g. "a1", "p", "f", "u1")
+    // whose lip target is posed, converted to FAPs on this face as speech does (with the
+    // labiodental contact); `faps` are added on top.
+    std::string phone;
     RenderOptions render;
     std::string outputPath;           // PNG, written atomically
     std::string zonesPath;            // optional zones.json replacing the default head's

@@ -28,8 +28,9 @@ struct AutoRigInput {
     std::string name = "face";
     FaceMesh mesh;
     // Optional parts, one per vertex (vertexPart indexes partNames). Names the rigger knows:
-    // upper_teeth, lower_teeth, gums_tongue, sclera_l, sclera_r, iris_l, iris_r, eyelashes_l,
-    // eyelashes_r; any other name (face, head_neck, mouth_socket...) is skin.
+    // upper_teeth, lower_teeth, gums_tongue, sclera_l, sclera_r (or eyeball_l, eyeball_r), iris_l,
+    // iris_r, eyelashes_l, eyelashes_r; a part named after a region (autoRigRegionNames) is that
+    // region; any other name (face, head_neck, mouth_socket...) is skin.
     std::vector<std::string> partNames;
     std::vector<uint16_t> vertexPart;
     // Feature points the head already knows (-1: find it).
@@ -70,6 +71,9 @@ struct AutoRigSummary {
 };
 
 Result<Face> autoRig(AutoRigInput input, const AutoRigOptions& options = {}, AutoRigSummary* summary = nullptr);
+
+// The region names of the rig (the template's): what a user's parts may be called.
+std::vector<std::string> autoRigRegionNames();
 
 // Scales every length of a zone set (offsets, radii, blend distances, bulge borders and widths).
 void scaleZoneSet(ZoneSet& zones, float factor);

@@ -28,8 +28,9 @@ struct FaceMesh {
     std::vector<Vec4> details;
     // What the fragment shader draws (optional; empty: every vertex kSurfaceDefault):
     // x = material (kMaterialOpaque, kMaterialEyelash: strands in a strip, kMaterialHairShell:
-    // one layer of a shell of hair), y, z = pattern coordinates (eyelash strips: along the lid
-    // 0..1, root to tip 0..1; hair shells: azimuth and elevation on the skull in radians),
+    // one layer of a shell of hair, kMaterialEye: pupil, iris and white), y, z = pattern
+    // coordinates (eyelash strips: along the lid 0..1, root to tip 0..1; hair shells: azimuth
+    // and elevation on the skull in radians; eye: mm across the optical axis),
     // w = opaque: signed distance to the vermilion border in mm (> 0: lip), hair: the layer's
     // height 0..1 over the scalp.
     std::vector<Vec4> surface;
@@ -38,7 +39,7 @@ struct FaceMesh {
     size_t triangleCount() const { return indices.size() / 3; }
 };
 
-inline constexpr float kMaterialOpaque = 0.f, kMaterialEyelash = 1.f, kMaterialHairShell = 2.f;
+inline constexpr float kMaterialOpaque = 0.f, kMaterialEyelash = 1.f, kMaterialHairShell = 2.f, kMaterialEye = 3.f;
 inline constexpr Vec4 kSurfaceDefault{kMaterialOpaque, 0.f, 0.f, -100.f};
 
 // What the face description says about the mesh: named regions (seed paper figure 1), the vertex

@@ -13,7 +13,7 @@
 namespace labbra {
 
 // Anthropometric targets of the generated head, in millimetres. Defaults: a young adult man,
-// caliper-style values (Farkas NAW, ANSUR II White 18-30), see docs/default_head.md.
+// caliper-style values (Farkas NAW, ANSUR II White 18-30), see docs/procedural_head.md.
 struct HeadOptions {
     float interpupillaryMm = 64.f;  // IPD
     float intercanthalMm = 33.f;    // en-en

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The default head's pictures: neutral, /a/, /p/, /f/, /u/ and a smile, each in front,
+# three-quarter and profile view at 1024x1024 (18 PNGs), and one strip per pose (the three views
+# side by side at 512x512) for the README and docs/default_head.md.
+#   bash tools/head_pictures.sh [OUTPUT_DIR]   (default docs/images/head; needs build/labbra, ffmpeg)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-docs/images/head}"
+labbra="${LABBRA:-build/labbra}"
+mkdir -p "$out"
+declare -A poses=(
+  [neutral]=""
+  [a]="--phone a1"
+  [p]="--phone p"
+  [f]="--phone f"
+  [u]="--phone u1"
+  # AU12 + AU6: the lip corners pulled up and out, the cheeks raised.
+  [smile]="--fap stretch_l_cornerlip=260 --fap stretch_r_cornerlip=260 --fap raise_l_cornerlip=300 --fap raise_r_cornerlip=300 --fap lift_l_cheek=300 --fap lift_r_cheek=300"
+)
+for pose in neutral a p f u smile; do
+  for view in front three-quarter profile; do
+    # shellcheck disable=SC2086
+    "$labbra" pose ${poses[$pose]} --view "$view" --size 1024x1024 -o "$out/${pose}_${view}.png" >/dev/null
+  done
+  ffmpeg -nostdin -loglevel error -y -i "$out/${pose}_front.png" -i "$out/${pose}_three-quarter.png" \
+    -i "$out/${pose}_profile.png" -filter_complex "[0]scale=512:512[a];[1]scale=512:512[b];[2]scale=512:512[c];[a][b][c]hstack=3" \
+    "$out/${pose}_all.png"
+  echo "$out/${pose}_{front,three-quarter,profile,all}.png"
+done
