@@ -485,10 +485,11 @@ TEST(GltfFaces, TheCliPosesAnImportedFaceLikeTheOriginal) {
 TEST(GltfFaces, AFaceWithOnlyFeaturePointsGetsRegionsPivotsAndZonesAndAnimates) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
-    // Another head: the default one stretched, shifted and with its vertices renumbered, as a
-    // plain glTF in metres, with a description that gives only feature points (half as vertex
-    // indices, half as positions).
-    const labbra::Face& original = setup().face;
+    // Another head: the procedural one (the rig's region template) stretched, shifted and with
+    // its vertices renumbered, as a plain glTF in metres, with a description that gives only
+    // feature points (half as vertex indices, half as positions). The automatic rigging must give
+    // back the template's own regions; what it makes of the scanned head is scanned_head_test's.
+    const labbra::Face& original = labbra::test::proceduralHead().face;
     const size_t n = original.mesh.vertexCount();
     std::vector<uint32_t> order(n);  // new index -> old index
     for (size_t i = 0; i < n; ++i) order[i] = uint32_t(i);

@@ -418,11 +418,27 @@ Status Rigger::warpRegions() {
     // Skin takes the nearest template skin vertex's region; parts are set below.
     const FaceDescription& td = tmpl_.description;
     d_.regionNames = td.regionNames;
+    // Regions the head's own parts provide are not taken from the template.
+    std::vector<std::string> fromParts;
+    for (size_t v = 0; v < kinds_.size(); ++v) {
+        const char* r = nullptr;
+        switch (kinds_[v]) {
+            case Kind::UpperTeeth: r = "upper_teeth"; break;
+            case Kind::LowerTeeth: r = "lower_teeth"; break;
+            case Kind::GumsTongue: r = "tongue"; break;
+            case Kind::ScleraL:
+            case Kind::IrisL: r = "eyeball_l"; break;
+            case Kind::ScleraR:
+            case Kind::IrisR: r = "eyeball_r"; break;
+            default: break;
+        }
+        if (r && std::find(fromParts.begin(), fromParts.end(), r) == fromParts.end()) fromParts.push_back(r);
+    }
     std::vector<Vec3> skinPoints;
     std::vector<uint16_t> skinRegion;
     for (size_t v = 0; v < tmpl_.mesh.vertexCount(); ++v) {
         const std::string& r = td.regionNames[td.vertexRegion[v]];
-        if (r == "eyeball_l" || r == "eyeball_r" || r == "upper_teeth" || r == "lower_teeth" || r == "tongue") continue;
+        if (std::find(fromParts.begin(), fromParts.end(), r) != fromParts.end()) continue;
         skinPoints.push_back(tmpl_.mesh.positions[v]);
         skinRegion.push_back(td.vertexRegion[v]);
     }
@@ -705,6 +721,17 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
             if (e < bestD) {
                 bestD = e;
                 bestVertex = int32_t(v);
+            }
+        }
+        if (bestVertex < 0) {
+            // The region is not on this head: the nearest drawn vertex.
+            for (size_t v = 0; v < n; ++v) {
+                if (!drawn_[v]) continue;
+                const float e = glm::length(pos(int32_t(v)) - q);
+                if (e < bestD) {
+                    bestD = e;
+                    bestVertex = int32_t(v);
+                }
             }
         }
         if (bestVertex < 0) continue;

@@ -71,7 +71,7 @@ Result<FaceDescription> parseFaceDescription(std::string_view text, std::string_
     try {
         json::onlyKeys(root, "",
                        {"format", "version", "vertex_count", "regions", "vertex_regions_rle", "feature_points",
-                        "pivots", "generator"});
+                        "pivots", "generator", "zones"});
         if (json::string(json::member(root, "format", ""), "format") != "labbra-face-description")
             throw FieldError{"format: expected \"labbra-face-description\""};
         json::integer(json::member(root, "version", ""), "version", 1, 1);
@@ -125,6 +125,62 @@ Result<FaceDescription> parseFaceDescription(std::string_view text, std::string_
     } catch (const FieldError& e) {
         return makeError(std::string(source) + ": " + e.message);
     }
+}
+
+std::string writeZoneSet(const ZoneSet& zones, std::string_view faceName) {
+    auto vec3 = [](Vec3 v) { return Json::array({double(v.x), double(v.y), double(v.z)}); };
+    auto zoneJson = [&](const Zone& z) {
+        Json out;
+        out["centre"] = z.centre.toString();
+        if (z.offsetMm.x != 0.f || z.offsetMm.y != 0.f || z.offsetMm.z != 0.f) out["offset_mm"] = vec3(z.offsetMm);
+        out["radii_mm"] = vec3(z.radiiMm);
+        if (z.core != 0.f) out["core"] = double(z.core);
+        Json regions = Json::object();
+        for (const auto& [name, w] : z.regionWeights) regions[name] = double(w);
+        out["regions"] = regions;
+        if (!z.rigidRegions.empty()) out["rigid"] = z.rigidRegions;
+        if (z.leverX) out["lever_x"] = true;
+        if (z.blendMm >= 0.f) out["blend_mm"] = double(z.blendMm);
+        return out;
+    };
+    Json root;
+    root["format"] = "labbra-zones";
+    root["version"] = 1;
+    root["face"] = std::string(faceName);
+    root["blend_distance_mm"] = double(zones.blendDistanceMm);
+    Json faps = Json::object();
+    for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) {
+        const auto& rig = zones.faps[size_t(n - 1)];
+        if (!rig) continue;
+        Json f;
+        if (rig->motion == FapMotion::Rotate) {
+            f["motion"] = "rotate";
+            f["pivot"] = rig->pivot;
+            f["max_angle_deg"] = double(rig->maxAngleDeg);
+        } else if (rig->motion == FapMotion::Pupil) {
+            f["motion"] = "pupil";
+        }
+        Json list = Json::array();
+        for (const Zone& z : rig->zones) list.push_back(zoneJson(z));
+        f["zones"] = list;
+        if (!rig->bulges.empty()) {
+            Json bulges = Json::array();
+            for (const Bulge& b : rig->bulges) {
+                Json j = zoneJson(b.zone);
+                j.erase("rigid");
+                j.erase("lever_x");
+                j["border_point_mm"] = vec3(b.borderPointOffsetMm);
+                j["border_normal"] = vec3(b.borderNormal);
+                j["width_mm"] = double(b.widthMm);
+                j["k"] = double(b.k);
+                bulges.push_back(j);
+            }
+            f["bulges"] = bulges;
+        }
+        faps[std::string(fapInfo(n).name)] = f;
+    }
+    root["faps"] = faps;
+    return root.dump(1) + "\n";
 }
 
 std::string writeFaceDescription(const FaceDescription& d) {

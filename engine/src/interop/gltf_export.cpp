@@ -7,6 +7,7 @@
 #include <map>
 
 #include <tiny_gltf.h>
+#include <nlohmann/json.hpp>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
 
@@ -364,9 +365,12 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         fs::remove(tmp, ec);
         return makeError(o.output + ": cannot move the finished file into place");
     }
-    if (!o.descriptionOutput.empty())
-        if (auto st = writeFileAtomically(o.descriptionOutput, writeFaceDescription(face.description)); !st)
-            return st.error();
+    if (!o.descriptionOutput.empty()) {
+        // The description carries the face's zones too, so importing it back gives the same rig.
+        auto description = nlohmann::json::parse(writeFaceDescription(face.description));
+        description["zones"] = nlohmann::json::parse(writeZoneSet(face.zones, face.name));
+        if (auto st = writeFileAtomically(o.descriptionOutput, description.dump(1) + "\n"); !st) return st.error();
+    }
     summary.morphTargets = static_cast<int>(targets.size());
     summary.frames = static_cast<int>(o.frames.size());
     summary.vertices = static_cast<int>(n);

@@ -347,6 +347,8 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
         auto fapu = measureFapu(face.mesh, face.description);
         if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);
         face.fapu = fapu.value();
+        // Zones: the given file; else those the description carries (labbra's own export
+        // writes them); else the template's.
         std::string zonesText;
         std::string zonesName = "engine/data/default_head/zones.json";
         if (!o.zonesPath.empty()) {
@@ -354,6 +356,9 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
             if (!z) return z.error();
             zonesText = std::move(z.value());
             zonesName = o.zonesPath;
+        } else if (probe.is_object() && probe.contains("zones")) {
+            zonesText = probe["zones"].dump();
+            zonesName = o.descriptionPath + ": zones";
         } else {
             zonesText = std::string(proceduralZonesJson());
         }

@@ -121,6 +121,8 @@ Result<Fapu> measureFapu(const FaceMesh& mesh, const FaceDescription& descriptio
 Result<FaceDescription> parseFaceDescription(std::string_view json, std::string_view sourceName, size_t vertexCount);
 Result<ZoneSet> parseZoneSet(std::string_view json, std::string_view sourceName, const FaceDescription& description);
 std::string writeFaceDescription(const FaceDescription& description);
+// The zones as zones.json (parseZoneSet reads back the same values, bit for bit).
+std::string writeZoneSet(const ZoneSet& zones, std::string_view faceName);
 
 // Loop-free midpoint subdivision (each triangle into four), `levels` times: a denser version of a
 // face with the same feature points (original vertices keep their indices), regions, zones and
