@@ -61,7 +61,7 @@ TEST(LipReader, SeesTheMouthOpenCloseAndTheTeeth) {
     EXPECT_NEAR(ref->centreX, 256.f, 12.f);
 
     FapFrame open;
-    open[3] = 500;  // open_jaw
+    open[3] = 600;  // open_jaw: a wide /a/
     FapFrame pressed;
     pressed[4] = 150, pressed[5] = -150;  // lower_t_midlip down, raise_b_midlip up: lips pressed together
     const auto atRest = labbra::readMouth(neutral, *ref);

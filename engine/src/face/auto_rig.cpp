@@ -19,6 +19,7 @@
 #include "embedded_data.h"
 #include "face/spatial.h"
 #include "util/json_reader.h"
+#include "labbra/face/deform.h"
 #include "labbra/face/head.h"
 #include "util/glm_bridge.h"
 
@@ -245,6 +246,7 @@ private:
     void placeEars();
     void splitGumsAndTongue();
     void keepFeaturePointsAtFullWeight(Face& face);
+    Status sealLips(Face& face);
     Status warpRegions();
     void fitJaw();
     void refineByShapes();
@@ -776,7 +778,53 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     }
     keepFeaturePointsAtFullWeight(face);
     if (auto st = validateFace(face); !st) return st.error();
+    if (auto st = sealLips(face); !st) return st.error();
     return face;
+}
+
+// MPEG-4's neutral face has the lips in contact (ISO/IEC 14496-2, the neutral face); a scan may
+// not (the ICT neutral's inner lips are 0.8 mm apart). The rig closes the gap with the lips' own
+// FAPs (4, 5 at the middle, 8, 10 and 9, 11 between middle and corners), half from each lip, and
+// the closed shape becomes the neutral mesh.
+Status Rigger::sealLips(Face& face) {
+    struct Pair {
+        const char* upper;
+        const char* lower;
+        int upperFap, lowerFap;
+    };
+    const Pair pairs[] = {{"2.2", "2.3", 4, 5}, {"2.6", "2.8", 8, 10}, {"2.7", "2.9", 9, 11}};
+    auto vertexOf = [&](const char* p) { return size_t(face.description.featurePointVertex[fp(p).denseIndex()]); };
+    float worst = 0.f;
+    for (const Pair& pr : pairs) {
+        if (!face.implementsFap(pr.upperFap) || !face.implementsFap(pr.lowerFap)) return {};
+        worst = std::max(worst, face.mesh.positions[vertexOf(pr.upper)].y - face.mesh.positions[vertexOf(pr.lower)].y);
+    }
+    if (worst < 0.05f) return {};
+    auto rig = buildRig(face);
+    if (!rig) return rig.error();
+    const float mns = face.fapu.unitSize(FapUnit::MNS);
+    FapFrame frame;
+    std::vector<Vec3> positions, normals;
+    for (int iteration = 0; iteration < 4; ++iteration) {
+        deform(*rig, frame, positions, normals);
+        for (const Pair& pr : pairs) {
+            const float gap = positions[vertexOf(pr.upper)].y - positions[vertexOf(pr.lower)].y;
+            frame[pr.upperFap] += 0.5f * gap / mns;  // lower_t_*: the upper lip down
+            frame[pr.lowerFap] += 0.5f * gap / mns;  // raise_b_*: the lower lip up
+        }
+    }
+    deform(*rig, frame, positions, normals);
+    float left = 0.f;
+    for (const Pair& pr : pairs) left = std::max(left, std::fabs(positions[vertexOf(pr.upper)].y - positions[vertexOf(pr.lower)].y));
+    face.mesh.positions = positions;
+    auto fapu = measureFapu(face.mesh, face.description);
+    if (!fapu) return fapu.error();
+    face.fapu = fapu.value();
+    char line[160];
+    std::snprintf(line, sizeof line, "lips sealed for the MPEG-4 neutral face: a gap of %.2f mm closed to %.3f mm by FAPs 4, 5, 8-11",
+                  worst, left);
+    sum_.derived.push_back(line);
+    return {};
 }
 
 // A translational FAP moves its feature point by value x FAPU (ISO/IEC 14496-2) only if the point

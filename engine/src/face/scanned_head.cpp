@@ -257,6 +257,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const glm::vec3 pupilL = fpAt("3.5"), pupilR = fpAt("3.6");
     const glm::vec3 trichion = fpAt("11.1"), noseTip = fpAt("9.3");
     const float lipFrontZ = fpAt("8.3").z - 14.f;
+    const float mouthFrontZ = fpAt("9.10").z;  // the upper incisal edge
     const float browZ = lm(24).z - 25.f;
     const float earTopY = 0.5f * (fpAt("10.1").y + fpAt("10.2").y);
     const float napeY = fpAt("2.1").y - 10.f;
@@ -370,6 +371,12 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
                 weight *= 0.55f;
             }
             c *= std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
+        }
+        // Inside the mouth less light arrives the deeper one looks (the lips and cheeks shade
+        // it): the opening reads dark, as in a photograph.
+        if (part == "mouth_socket" || part == "gums_tongue" || part == "upper_teeth" || part == "lower_teeth") {
+            const float depth = mouthFrontZ - p.z;
+            c *= 1.f - 0.94f * smoothstep(0.f, 16.f, depth);
         }
         m.colors[v] = toVec4(glm::vec4(c, spec));
     }
