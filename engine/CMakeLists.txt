@@ -68,6 +68,7 @@ add_library(labbra
   src/gpu/raster_pass.cpp
   src/gpu/renderer.cpp
   src/gpu/resources.cpp
+  src/gpu/timing.cpp
   src/gpu/vulkan_context.cpp
   src/media/captions.cpp
   src/media/image_draw.cpp

@@ -55,12 +55,14 @@ Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas) {
     return {};
 }
 
-Status runMorphTargets(Renderer& renderer, const FapFrame& frame) {
-    Renderer::Impl& m = RendererAccess::impl(renderer);
+namespace {
+
+// The morph pass for `frame`, then a barrier making the vertex buffer's positions visible to
+// `dstAccess` in `dstStage`.
+Status recordMorph(Renderer::Impl& m, const FapFrame& frame, VkCommandBuffer cmd, VkAccessFlags dstAccess,
+                   VkPipelineStageFlags dstStage) {
     if (!m.morph || m.morph->deltas.buffer == VK_NULL_HANDLE) return makeError("runMorphTargets: no morph targets set");
     m.deform.writeFrameData(0, frame);
-    if (auto st = m.context.beginCommands(); !st) return st;
-    VkCommandBuffer cmd = m.context.commandBuffer;
     // Whatever read or wrote the vertex buffer before (a draw, the host, a compute pass) is done
     // before it is rewritten.
     vkCmdPipelineBarrier(
@@ -70,9 +72,37 @@ Status runMorphTargets(Renderer& renderer, const FapFrame& frame) {
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, m.deform.pipelineLayout(), 0, 1, &m.morph->set, 1,
                             &zeroOffset);
     dispatchAll(cmd, m.deform.pipelineLayout(), m.morph->pipeline, m.deform.rigVertexCount());
-    bufferBarrier(cmd, m.mesh.vertices.buffer, VK_ACCESS_SHADER_WRITE_BIT, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
-                  VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+    bufferBarrier(cmd, m.mesh.vertices.buffer, VK_ACCESS_SHADER_WRITE_BIT, dstAccess,
+                  VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, dstStage);
+    return {};
+}
+
+Status submitMorph(Renderer::Impl& m, const FapFrame& frame, VkAccessFlags dstAccess, VkPipelineStageFlags dstStage) {
+    // Refused before anything is recorded.
+    if (!m.morph || m.morph->deltas.buffer == VK_NULL_HANDLE) return makeError("runMorphTargets: no morph targets set");
+    if (auto st = m.context.beginCommands(); !st) return st;
+    if (auto st = recordMorph(m, frame, m.context.commandBuffer, dstAccess, dstStage); !st) return st;
     return m.context.submitAndWait();
+}
+
+}  // namespace
+
+Status recordMorphTargets(Renderer& renderer, const FapFrame& frame, VkCommandBuffer cmd) {
+    return recordMorph(RendererAccess::impl(renderer), frame, cmd, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                       VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+}
+
+Status runMorphTargets(Renderer& renderer, const FapFrame& frame) {
+    return submitMorph(RendererAccess::impl(renderer), frame, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
+                       VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
+}
+
+Status morphTargetsOnGpu(Renderer& renderer, const FapFrame& frame, std::vector<Vec3>& positions) {
+    Renderer::Impl& m = RendererAccess::impl(renderer);
+    if (auto st = submitMorph(m, frame, VK_ACCESS_HOST_READ_BIT, VK_PIPELINE_STAGE_HOST_BIT); !st) return st;
+    std::vector<Vec3> normals;  // the vertex buffer's normals: whatever was there before
+    m.mesh.readVertices(positions, normals);
+    return {};
 }
 
 }  // namespace labbra::gpu

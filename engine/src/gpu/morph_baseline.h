@@ -6,6 +6,8 @@
 
 #include <vector>
 
+#include <vulkan/vulkan.h>
+
 #include "labbra/gpu/render.h"
 #include "labbra/mpeg4/mpeg4.h"
 #include "labbra/util/result.h"
@@ -18,5 +20,10 @@ Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas);
 // Writes rest + sum of value x shape into the vertex buffer's positions and waits; the result is
 // visible to vertex input, as after Renderer::runDeformation.
 Status runMorphTargets(Renderer& renderer, const FapFrame& frame);
+// What runMorphTargets submits, recorded into `cmd` (begun, on the renderer's queue) for the
+// caller to submit: the GPU timer (gpu/timing.h) brackets it with timestamps.
+Status recordMorphTargets(Renderer& renderer, const FapFrame& frame, VkCommandBuffer cmd);
+// Runs the morph pass and reads the positions back (for checking against the CPU).
+Status morphTargetsOnGpu(Renderer& renderer, const FapFrame& frame, std::vector<Vec3>& positions);
 
 }  // namespace labbra::gpu
