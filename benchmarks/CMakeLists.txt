@@ -1,15 +1,31 @@
 # The benchmark programs, each writing its results as Markdown: e.g.
-# `build/benchmarks/labbra_bench [--quick] --out benchmarks/results/FILE.md`.
-function(labbra_benchmark name source)
-  add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE ${ARGN})
+# `build/benchmarks/labbra_bench [--quick] --out benchmarks/results/FILE.md [--json FILE.json]`;
+# benchmarks/README.md says what each measures, and how to run labbra_bench on a GPU machine
+# (benchmarks/gpu.sh).
+function(labbra_benchmark name)
+  add_executable(${name} ${ARGN})
   target_compile_options(${name} PRIVATE ${LABBRA_WARNINGS} -O3)
 endfunction()
 
-labbra_benchmark(labbra_bench labbra_bench.cpp labbra::labbra Threads::Threads)
-# The dense morph-target baseline is internal to the library (engine/src/gpu/morph_baseline.h).
-target_include_directories(labbra_bench PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
-labbra_benchmark(labbra_fit_bench fit_bench.cpp labbra::fitting)
-labbra_benchmark(labbra_speech_bench speech_bench.cpp labbra::labbra)
-labbra_benchmark(labbra_lipreading_bench lipreading_bench.cpp labbra::labbra)
-labbra_benchmark(labbra_batch_bench batch_bench.cpp labbra::labbra)
+# The device's STREAM triad (benchmarks/triad.comp), embedded like the engine's shaders.
+set(triad_header ${CMAKE_CURRENT_BINARY_DIR}/triad_comp_spv.h)
+add_custom_command(
+  OUTPUT ${triad_header}
+  COMMAND Vulkan::glslangValidator -V --target-env vulkan1.2 --vn triad_comp_spv -o ${triad_header}
+          ${CMAKE_CURRENT_SOURCE_DIR}/triad.comp
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/triad.comp
+  COMMENT "glslang: benchmarks/triad.comp")
+
+labbra_benchmark(labbra_bench labbra_bench.cpp gpu_triad.cpp ${triad_header})
+target_link_libraries(labbra_bench PRIVATE labbra::labbra Threads::Threads Vulkan::Vulkan nlohmann_json::nlohmann_json)
+# The dense morph-target baseline and the GPU timestamps are internal to the library
+# (engine/src/gpu/morph_baseline.h, engine/src/gpu/timing.h).
+target_include_directories(labbra_bench PRIVATE ${CMAKE_SOURCE_DIR}/engine/src ${CMAKE_CURRENT_BINARY_DIR})
+labbra_benchmark(labbra_fit_bench fit_bench.cpp)
+target_link_libraries(labbra_fit_bench PRIVATE labbra::fitting)
+labbra_benchmark(labbra_speech_bench speech_bench.cpp)
+target_link_libraries(labbra_speech_bench PRIVATE labbra::labbra)
+labbra_benchmark(labbra_lipreading_bench lipreading_bench.cpp)
+target_link_libraries(labbra_lipreading_bench PRIVATE labbra::labbra)
+labbra_benchmark(labbra_batch_bench batch_bench.cpp)
+target_link_libraries(labbra_batch_bench PRIVATE labbra::labbra)
