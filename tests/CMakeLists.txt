@@ -40,6 +40,13 @@ labbra_test(speech_faps_test)
 target_link_libraries(lip_model_test PRIVATE labbra::fitting)
 target_link_libraries(face_data_test PRIVATE labbra::fitting)
 target_link_libraries(host_device_test PRIVATE Vulkan::Vulkan)
+if(TARGET labbra_bench)
+  # benchmarks/gpu.sh packed and run on lavapipe as a GPU machine will run it (with validation).
+  labbra_test(gpu_script_test)
+  add_dependencies(gpu_script_test labbra_bench)
+  target_compile_definitions(gpu_script_test PRIVATE LABBRA_BENCH="$<TARGET_FILE:labbra_bench>")
+  set_tests_properties(gpu_script_test PROPERTIES TIMEOUT 120)
+endif()
 if(NOT LABBRA_SANITIZE)
   # The subsystems include each other in one direction only (tests/architecture/layers_test.sh).
   add_test(NAME layers_test COMMAND bash ${CMAKE_SOURCE_DIR}/tests/architecture/layers_test.sh ${CMAKE_SOURCE_DIR})
