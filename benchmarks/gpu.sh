@@ -109,8 +109,10 @@ pack() {
 }
 
 # Which libraries the benchmark runs with, from the host's first: the fewer carried ones, the
-# fewer mismatches with the host's Vulkan loader and driver. Each set is tried with --help (which
-# loads every library and checks every symbol version, and touches no device):
+# fewer mismatches with the host's Vulkan loader and driver. Each set is tried with --help and
+# LD_BIND_NOW (which loads every library and resolves every symbol and its version, so that an old
+# host loader without a function the benchmark calls fails here, not halfway; no device is
+# touched):
 #   host     the host's libstdc++, libgcc_s and Vulkan loader; only labbra's own dependencies carried
 #   loader   ... and the carried Vulkan loader (the host has none)
 #   cxx      ... the carried libstdc++ and libgcc_s (the host's are older than the build's)
@@ -120,7 +122,8 @@ pack() {
 # Sets `libs` (the name) and `cmd` (the command line before the benchmark's options).
 pick_libraries() {
   local dir="$1" set ld
-  ld="$(ls "$dir"/glibc/ld-linux*.so* | head -n 1)"
+  local loaders=("$dir"/glibc/ld-linux*.so*)
+  ld="${loaders[0]}"
   local sets=(host loader cxx all carried)
   [[ -n "${LABBRA_GPU_LIBS:-}" ]] && sets=("$LABBRA_GPU_LIBS")
   for set in "${sets[@]}"; do
@@ -135,13 +138,13 @@ pick_libraries() {
     esac
     if [[ "$set" == carried ]]; then
       cmd=("$ld" --library-path "$path" "$dir/bin/labbra_bench")
-      if "${cmd[@]}" --help >/dev/null 2>"$tmp/probe.txt"; then
+      if LD_BIND_NOW=1 "${cmd[@]}" --help >/dev/null 2>"$tmp/probe.txt"; then
         libs="$set"
         return 0
       fi
     else
       cmd=(env "LD_LIBRARY_PATH=$path${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$dir/bin/labbra_bench")
-      if "${cmd[@]}" --help >/dev/null 2>"$tmp/probe.txt"; then
+      if LD_BIND_NOW=1 "${cmd[@]}" --help >/dev/null 2>"$tmp/probe.txt"; then
         libs="$set"
         return 0
       fi
@@ -223,12 +226,12 @@ run() {
   ((rc == 124)) && echo "gpu.sh: cut off after ${LABBRA_GPU_TIMEOUT_S:-280} s; the results hold what was measured"
   # Results named after the date and the device.
   local device slug base
-  device="$(sed -n 's/^  "device": "\([^"]*\)".*/\1/p' "$json" 2>/dev/null | head -n 1)"
+  device="$(sed -n 's/^  "device": "\([^"]*\)".*/\1/p' "$json" 2>/dev/null | head -n 1 || true)"
   local name="${device#Vulkan: }"
   name="${name%%;*}"
   name="${name%%,*}"
   name="${name%% (*}"
-  slug="$(printf '%s' "$name" | tr 'A-Z' 'a-z' | tr -c 'a-z0-9' '-' | sed 's/--*/-/g; s/^-//; s/-$//' | cut -c1-40)"
+  slug="$(printf '%s' "$name" | tr '[:upper:]' '[:lower:]' | tr -c '[:lower:][:digit:]' '-' | sed 's/--*/-/g; s/^-//; s/-$//' | cut -c1-40)"
   base="$outdir/$(date -u +%Y-%m-%d)-gpu-${slug:-unknown}"
   if [[ -f "$md" ]]; then
     {
@@ -239,11 +242,20 @@ run() {
       cat "$md"
     } >"$base.md"
   fi
-  [[ -f "$json" ]] && cp "$json" "$base.json"
+  local written=("$base.log")
   cp "$log" "$base.log"
+  [[ -f "$base.md" ]] && written=("$base.md" "${written[@]}")
+  if [[ -f "$json" ]]; then
+    cp "$json" "$base.json"
+    written=("$base.json" "${written[@]}")
+  fi
   echo "== device: ${device:-unknown}"
+  if command -v nvidia-smi >/dev/null && [[ "$device" == *llvmpipe* || "$device" == "Vulkan: none"* ]]; then
+    echo "gpu.sh: WARNING: this machine has an NVIDIA GPU but the benchmark ran on '${name:-no device}'" \
+      "(driver manifests above; LABBRA_GPU_DEVICE)"
+  fi
   [[ -f "$json" ]] && cat "$json"
-  echo "== results: $base.md, $base.json, $base.log ($((SECONDS - started)) s, exit $rc)"
+  echo "== results: ${written[*]} ($((SECONDS - started)) s, exit $rc)"
   return "$rc"
 }
 

@@ -71,7 +71,7 @@ constexpr const char* kUsage = R"(usage: labbra_bench [options]
   --no-end-to-end       skip the end-to-end runs of the CLI
   --no-render           skip render throughput
   --labbra PATH         the CLI for the end-to-end runs (default build/labbra)
-The Markdown and JSON files are rewritten after every mesh size. Mismatches against the CPU
+The Markdown and JSON files are rewritten after every case. Mismatches against the CPU
 reference are reported, never an error: the exit status is 0 unless the benchmark could not run
 (1) or --validate saw messages (3).)";
 
@@ -652,7 +652,10 @@ std::string markdown(const Report& r) {
            << (n ? fmt("%.1f GB/s", cn->gbps) + fmt(" (%.0f %% of triad)", 100.0 * cn->gbps / r.triadN) : "-") << " | "
            << (n && dc && dc->ran ? fmt("%.2fx", dc->ms / cn->ms) : "-") << " |\n";
     }
-    md << "\nVulkan compute: GPU timestamps, wall time in brackets.\n\n";
+    md << "\nVulkan compute: GPU timestamps, wall time in brackets. Meshes built (subdivideFace, then buildRig) in";
+    for (size_t i = 0; i < r.meshes.size(); ++i)
+        md << (i ? ", " : " ") << fmt("%.1f s", r.meshes[i].buildS) << " (" << r.meshes[i].vertices << ")";
+    md << ".\n\n";
 
     md << "## Kernel cases (what the JSON holds)\n\n";
     md << "| kernel | mesh | vertices | ms/frame | wall ms | runs | compulsory MiB | GB/s | % CPU triad | % Vulkan "
@@ -1056,15 +1059,18 @@ int main(int argc, char** argv) {
     writeOutputs(o, report);
     std::optional<labbra::Face> face = face0.value();
     int builtLevel = 0;
-    double lastLevelS = 0.0;
+    double lastBuildS = 0.0, lastMeasureS = 0.0;
     for (int level : levels) {
         const auto levelStart = Clock::now();
-        // Each level costs about four times the one before (four times the triangles).
-        if (o.timeBudgetS > 0 && lastLevelS > 0 && secondsSince(start) + 4.5 * lastLevelS > o.timeBudgetS) {
+        // The next size, from the last: measuring scales with the four times as many triangles;
+        // building grew ~8x from 3.7M to 15M vertices on the 2-vCPU machine (buildRig: 9 s, then
+        // 74 s; subdivision is a few seconds).
+        const double projectedS = 10.0 * lastBuildS + 4.5 * lastMeasureS;
+        if (o.timeBudgetS > 0 && lastBuildS > 0 && secondsSince(start) + projectedS > o.timeBudgetS) {
             const std::string note = "Mesh sizes from " + std::to_string(counts[level]) +
-                                     " vertices not measured: projected to end after the time budget of " +
-                                     fmt("%.0f", o.timeBudgetS) + " s (" + fmt("%.0f", secondsSince(start)) +
-                                     " s spent, the last size took " + fmt("%.0f", lastLevelS) + " s)";
+                                     " vertices not measured: projected to take " + fmt("%.0f", projectedS) +
+                                     " s, past the time budget of " + fmt("%.0f", o.timeBudgetS) + " s (" +
+                                     fmt("%.0f", secondsSince(start)) + " s spent; --time-budget)";
             std::fprintf(stderr, "%s\n", note.c_str());
             report.notes.push_back(note);
             break;
@@ -1078,6 +1084,7 @@ int main(int argc, char** argv) {
             }
             face = std::move(finer.value());
         }
+        const double subdivideS = secondsSince(levelStart);
         auto rig = labbra::buildRig(*face);
         if (!rig) {
             std::fprintf(stderr, "%s\n", rig.error().message.c_str());
@@ -1088,11 +1095,13 @@ int main(int argc, char** argv) {
         row.vertices = rig->vertexCount;
         row.triangles = face->mesh.triangleCount();
         row.buildS = secondsSince(levelStart);
-        std::fprintf(stderr, "%s: %llu vertices, %llu triangles (built in %.1f s)\n", row.name.c_str(),
-                     (unsigned long long)row.vertices, (unsigned long long)row.triangles, row.buildS);
+        std::fprintf(stderr, "%s: %llu vertices, %llu triangles (built in %.1f s: subdivision %.1f s, rig %.1f s)\n",
+                     row.name.c_str(), (unsigned long long)row.vertices, (unsigned long long)row.triangles, row.buildS,
+                     subdivideS, row.buildS - subdivideS);
         report.meshes.push_back(row);
         measureMesh(o, report, gpu, timer.get(), *face, rig.value(), report.meshes.back(), frames);
-        lastLevelS = secondsSince(levelStart);
+        lastBuildS = row.buildS;
+        lastMeasureS = secondsSince(levelStart) - row.buildS;
         writeOutputs(o, report);
     }
 
