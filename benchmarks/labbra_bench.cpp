@@ -335,7 +335,7 @@ void parallelFor(int threads, uint32_t n, Fn fn) {
     for (auto& th : pool) th.join();
 }
 
-// Compulsory bytes of one frame (the definition, in the results file): the data a kernel
+// Compulsory bytes of one frame (as the results file defines them): the data a kernel
 // cannot avoid touching, each byte once. Sparse: the rig arrays the three passes read (rest
 // positions, both CSR offset arrays and their influences, the triangles, the vertex-to-triangle
 // adjacency) and the positions and normals written; the face normals are an intermediate and not
@@ -728,10 +728,22 @@ std::string json(const Report& r) {
         o["peak_rss_mib"] = e.peakRssMib;
         j["end_to_end"].push_back(o);
     }
-    return j.dump(2) + "\n";
+    // Two-space indent, one object per line in the arrays: short enough to read in a terminal
+    // (benchmarks/gpu.sh prints it) and still one value per key.
+    std::string out = "{\n";
+    out += "  \"device\": " + j["device"].dump() + ",\n";
+    out += "  \"triad_gbps\": " + j["triad_gbps"].dump() + ",\n";
+    for (const char* key : {"cases", "end_to_end"}) {
+        out += "  \"" + std::string(key) + "\": [";
+        const auto& items = j[key];
+        for (size_t i = 0; i < items.size(); ++i) out += (i ? ",\n    " : "\n    ") + items[i].dump();
+        out += items.empty() ? "]" : "\n  ]";
+        out += std::string(key) == "cases" ? ",\n" : "\n";
+    }
+    return out + "}\n";
 }
 
-// Both files, rewritten whole (atomically) after each mesh size: a run cut short still leaves
+// Both files, rewritten whole (atomically) after each case: a run cut short still leaves
 // what it measured.
 void writeOutputs(const BenchOptions& o, const Report& r) {
     if (!o.outPath.empty())
