@@ -18,7 +18,8 @@
 #   LABBRA_BENCH             the binary `pack` takes (default build/benchmarks/labbra_bench)
 #   LABBRA_GPU_DEVICE        prefer the Vulkan device whose name contains this (default NVIDIA;
 #                            another name falls back to the first device)
-#   LABBRA_GPU_MAX_VERTICES  the largest mesh (default 16000000: the default head subdivided 5 times)
+#   LABBRA_GPU_MAX_VERTICES  the largest mesh (default 16000000: each subdivision of the default head
+#                            up to 16M vertices)
 #   LABBRA_GPU_BUDGET_S      labbra_bench measures no mesh size projected past this (default 210)
 #   LABBRA_GPU_TIMEOUT_S     hard limit on the benchmark process (default 280)
 #   LABBRA_GPU_LIBS          force a library set: host, loader, cxx, all or carried (see pick_libraries)

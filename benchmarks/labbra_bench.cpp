@@ -56,10 +56,10 @@ constexpr const char* kUsage = R"(usage: labbra_bench [options]
   --out FILE.md         the results as Markdown (also printed on stdout)
   --json FILE.json      the results as JSON: device, triad_gbps, cases, end_to_end
   --kernel NAME[,NAME]  only these kernels: sparse-cpu-1 sparse-cpu-n sparse-vulkan dense-cpu-n dense-vulkan
-  --vertices N          only the mesh size nearest N vertices (the default head subdivided 0-5 times:
-                        about 15k, 60k, 240k, 950k, 3.8M and 15M vertices; building the largest takes
-                        minutes and ~10 GB)
+  --vertices N          only the mesh size nearest N vertices (the mesh sizes are the default head
+                        subdivided 0-5 times, each about 4x the one before; the run prints them)
   --max-vertices N      every mesh size up to N vertices (default 1,000,000; --quick 250,000)
+  --max-level L         every mesh size up to L subdivisions (0-5), whatever the head's size
   --runs N              timed runs per case, after one warm-up (default 15; --quick 5)
   --case-seconds S      stop timing a case after S seconds once 3 runs are in (default 2)
   --frames N            distinct FAP frames the runs cycle through (default 8)
@@ -94,7 +94,7 @@ bool isVulkan(Kernel k) { return k == Kernel::SparseVulkan || k == Kernel::Dense
 
 // "Same output" for the dense baseline: within this distance of the CPU reference (positions).
 constexpr double kDenseToleranceMm = 1e-4;
-constexpr int kMaxLevel = 5;  // ~16M vertices
+constexpr int kMaxLevel = 5;  // 1024x the triangles: ~15M vertices from a 15k-vertex head
 
 struct BenchOptions {
     bool quick = false;
@@ -103,6 +103,7 @@ struct BenchOptions {
     std::vector<Kernel> kernels;  // empty: all
     uint64_t vertices = 0;        // 0: every size up to maxVertices
     uint64_t maxVertices = 0;     // 0: the default
+    int maxLevel = -1;            // -1: none (maxVertices decides)
     int runs = 0;                 // 0: the default
     double caseSeconds = 2.0;
     int frames = 8;
@@ -171,7 +172,7 @@ std::optional<BenchOptions> parseOptions(int argc, char** argv, bool& help) {
                 o.kernels.push_back(*found);
             }
         } else if (a == "--vertices" || a == "--max-vertices" || a == "--runs" || a == "--frames" ||
-                   a == "--check-frames" || a == "--gpu-triad-mib") {
+                   a == "--check-frames" || a == "--gpu-triad-mib" || a == "--max-level") {
             if (!value(number) || number != std::floor(number)) {
                 if (number != std::floor(number))
                     std::fprintf(stderr, "labbra_bench: %s needs a whole number\n", a.c_str());
@@ -179,6 +180,7 @@ std::optional<BenchOptions> parseOptions(int argc, char** argv, bool& help) {
             }
             if (a == "--vertices") o.vertices = uint64_t(number);
             if (a == "--max-vertices") o.maxVertices = uint64_t(number);
+            if (a == "--max-level") o.maxLevel = std::min(int(number), kMaxLevel);
             if (a == "--runs") o.runs = std::max(1, int(number));
             if (a == "--frames") o.frames = std::max(1, int(number));
             if (a == "--check-frames") o.checkFrames = std::max(1, int(number));
@@ -1066,8 +1068,15 @@ int main(int argc, char** argv) {
         levels.push_back(best);
     } else {
         for (int l = 0; l <= kMaxLevel; ++l)
-            if (double(counts[l]) <= 1.05 * double(o.maxVertices)) levels.push_back(l);
+            if (o.maxLevel >= 0 ? l <= o.maxLevel : double(counts[l]) <= 1.05 * double(o.maxVertices))
+                levels.push_back(l);
     }
+    std::string sizes;
+    for (int l = 0; l <= kMaxLevel; ++l)
+        sizes += (l ? ", " : "") + std::to_string(counts[l]) +
+                 (std::find(levels.begin(), levels.end(), l) != levels.end() ? " (measured)" : "");
+    std::fprintf(stderr, "mesh sizes (vertices, the default head subdivided 0-%d times): %s\n", kMaxLevel,
+                 sizes.c_str());
     writeOutputs(o, report);
     std::optional<labbra::Face> face = face0.value();
     int builtLevel = 0;

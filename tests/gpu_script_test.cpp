@@ -106,12 +106,13 @@ TEST(GpuScript, PacksAndRunsOnLavapipeWithValidation) {
     EXPECT_TRUE(fs::exists(pack / "glibc/ld-linux-x86-64.so.2"));
     EXPECT_TRUE(fs::exists(pack / "MANIFEST"));
 
-    // Every kernel on the two smallest meshes, with the host's libraries.
+    // Every kernel on the two smallest meshes (whatever the default head's size), with the host's
+    // libraries.
     const fs::path out = dir / "out";
     fs::create_directories(out);
     const ScriptRun run =
         runScript(dir, kLavapipe + " OUT='" + out.string() + "'",
-                  "run '" + pack.string() + "' -- --validate --max-vertices 70000 --runs 3 --gpu-triad-mib 16");
+                  "run '" + pack.string() + "' -- --validate --max-level 1 --runs 3 --gpu-triad-mib 16");
     ASSERT_EQ(run.code, 0) << run.output;
     EXPECT_NE(run.output.find("libraries: host"), std::string::npos) << run.output;
     EXPECT_NE(run.output.find("== device: Vulkan: llvmpipe"), std::string::npos) << run.output;
