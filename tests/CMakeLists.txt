@@ -42,6 +42,7 @@ labbra_test(scanned_head_test)
 target_include_directories(scanned_head_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
 target_link_libraries(lip_model_test PRIVATE labbra::fitting)
 target_link_libraries(face_data_test PRIVATE labbra::fitting)
+target_include_directories(face_data_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)  # the fuzz corpus replay
 target_link_libraries(host_device_test PRIVATE Vulkan::Vulkan)
 if(TARGET labbra_bench)
   # benchmarks/gpu.sh packed and run on lavapipe as a GPU machine will run it (with validation).

@@ -190,3 +190,142 @@ TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
 }
 
 }  // namespace
+
+// ---- contact, not penetration ----
+
+#include "labbra/bridge/articulation_faps.h"
+#include "labbra/speech/articulation.h"
+
+namespace {
+
+std::vector<Vec3> restNormals(const labbra::FaceMesh& m, const std::vector<Vec3>& positions) {
+    std::vector<Vec3> n(positions.size(), Vec3{0.f});
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        const Vec3 a = positions[m.indices[t]], b = positions[m.indices[t + 1]], c = positions[m.indices[t + 2]];
+        const Vec3 e1 = b - a, e2 = c - a;
+        const Vec3 cr{e1.y * e2.z - e1.z * e2.y, e1.z * e2.x - e1.x * e2.z, e1.x * e2.y - e1.y * e2.x};
+        for (int k = 0; k < 3; ++k) n[m.indices[t + k]] = n[m.indices[t + k]] + cr;
+    }
+    for (Vec3& v : n) {
+        const float l = std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z);
+        if (l > 0) v = (1.f / l) * v;
+    }
+    return n;
+}
+
+// How deep the lips go into the teeth (mm, > 0: inside): each lip vertex against the nearest
+// tooth vertex and its outward normal, for lip vertices within 3 mm of a tooth.
+std::vector<float> lipsIntoTeeth(const labbra::Face& face, const std::vector<Vec3>& p, const std::vector<Vec3>& normals) {
+    const auto& d = face.description;
+    const int ul = d.findRegion("upper_lip"), ll = d.findRegion("lower_lip");
+    const int ut = d.findRegion("upper_teeth"), lt = d.findRegion("lower_teeth");
+    std::vector<size_t> teeth;
+    // The teeth themselves (not the gums that share their regions): white, as painted.
+    for (size_t v = 0; v < p.size(); ++v)
+        if ((d.vertexRegion[v] == ut || d.vertexRegion[v] == lt) && face.mesh.colors[v].x > 0.5f) teeth.push_back(v);
+    std::vector<float> depth(p.size(), -1e9f);
+    for (size_t v = 0; v < p.size(); ++v) {
+        if (d.vertexRegion[v] != ul && d.vertexRegion[v] != ll) continue;
+        float best = 3.f;
+        size_t nearest = SIZE_MAX;
+        for (size_t t : teeth) {
+            const float e = distance(p[v], p[t]);
+            if (e < best) {
+                best = e;
+                nearest = t;
+            }
+        }
+        if (nearest == SIZE_MAX) continue;
+        const Vec3 r = p[v] - p[nearest];
+        depth[v] = -(r.x * normals[nearest].x + r.y * normals[nearest].y + r.z * normals[nearest].z);
+    }
+    return depth;
+}
+
+// The deepest a vertex goes in at `now` among those clearly outside at rest (the scan tucks some
+// lid and lip tissue behind the eye and the teeth already; that is not penetration).
+float newPenetration(const std::vector<float>& rest, const std::vector<float>& now) {
+    float worst = -1e9f;
+    for (size_t v = 0; v < rest.size(); ++v)
+        if (rest[v] > -1e8f && rest[v] < -0.2f) worst = std::max(worst, now[v]);
+    return worst;
+}
+
+// How far the upper lid goes inside the eye's front surface, cornea included (mm, > 0: the
+// cornea pokes through): each lid vertex against the sclera mesh in its direction from the centre.
+std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<Vec3>& p, bool left) {
+    const auto& d = face.description;
+    const int lid = d.findRegion(left ? "upper_eyelid_l" : "upper_eyelid_r");
+    const int eye = d.findRegion(left ? "eyeball_l" : "eyeball_r");
+    const Vec3 c = d.pivots.at(left ? "eyeball_l" : "eyeball_r");
+    std::vector<Vec3> eyeDirs;
+    std::vector<float> eyeRadius;
+    for (size_t v = 0; v < p.size(); ++v)
+        if (d.vertexRegion[v] == eye && face.mesh.surface[v].x == labbra::kMaterialOpaque) {  // the outer shell, cornea included
+            const Vec3 r = p[v] - c;
+            const float l = std::sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
+            eyeDirs.push_back((1.f / l) * r);
+            eyeRadius.push_back(l);
+        }
+    std::vector<float> depth(p.size(), -1e9f);
+    for (size_t v = 0; v < p.size(); ++v) {
+        if (d.vertexRegion[v] != lid || face.mesh.surface[v].x != labbra::kMaterialOpaque) continue;
+        const Vec3 r = p[v] - c;
+        const float l = std::sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
+        if (r.z < 0.f || l > 22.f) continue;  // the front of the eye only
+        const Vec3 dir = (1.f / l) * r;
+        float bestDot = -2.f, radius = 0.f;
+        for (size_t k = 0; k < eyeDirs.size(); ++k) {
+            const float dd = dir.x * eyeDirs[k].x + dir.y * eyeDirs[k].y + dir.z * eyeDirs[k].z;
+            if (dd > bestDot) {
+                bestDot = dd;
+                radius = eyeRadius[k];
+            }
+        }
+        if (bestDot > 0.995f) depth[v] = radius - l;
+    }
+    return depth;
+}
+
+TEST(ScannedHeadContact, LidsCloseOverTheCorneaAndLipsStayOutOfTheTeeth) {
+    const auto& head = labbra::test::defaultHead();
+    const auto& face = head.face;
+    const auto rest = labbra::test::deformed(head.rig, {});
+    const auto normals = restNormals(face.mesh, rest);
+    // Blinks: the lids from open to shut (FAPs 19 and 20, in IRISD units; 1024 closes them).
+    const auto lidRestL = corneaThroughLid(face, rest, true), lidRestR = corneaThroughLid(face, rest, false);
+    float lidWorst = -1e9f;
+    for (float value : {256.f, 512.f, 768.f, 1024.f}) {
+        labbra::FapFrame f;
+        f[19] = f[20] = value;
+        const auto p = labbra::test::deformed(head.rig, f);
+        const float here = std::max(newPenetration(lidRestL, corneaThroughLid(face, p, true)),
+                                    newPenetration(lidRestR, corneaThroughLid(face, p, false)));
+        std::printf("  lids at %.0f: %.2f mm\n", value, here);
+        lidWorst = std::max(lidWorst, here);
+    }
+    std::printf("blink: the cornea goes %.2f mm into the closing lids at worst (< 0: stays behind them)\n", lidWorst);
+    EXPECT_LT(lidWorst, 0.1f) << "the cornea pokes through a closing lid";
+    // Speech: every Italian phone's lip target, as speech poses it.
+    auto targets = labbra::italianTargets();
+    ASSERT_TRUE(targets.ok());
+    const auto lipRest = lipsIntoTeeth(face, rest, normals);
+    float lipWorst = -1e9f;
+    std::string worstPhone;
+    for (const auto& t : *targets) {
+        auto faps = labbra::articulationToFaps(face, head.rig, t.target);
+        ASSERT_TRUE(faps.ok()) << t.phone;
+        auto withContact = labbra::withLabiodentalContact(face, head.rig, *faps, labbra::labiodentalWeight(t.target));
+        ASSERT_TRUE(withContact.ok());
+        const auto p = labbra::test::deformed(head.rig, *withContact);
+        const float depth = newPenetration(lipRest, lipsIntoTeeth(face, p, normals));
+        if (depth > lipWorst) {
+            lipWorst = depth;
+            worstPhone = t.phone;
+        }
+    }
+    std::printf("speech: the lips go %.2f mm into the teeth at worst (%s)\n", lipWorst, worstPhone.c_str());
+    EXPECT_LT(lipWorst, 0.5f) << worstPhone;
+}
+
+}  // namespace

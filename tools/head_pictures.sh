@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The default head's pictures: neutral, /a/, /p/, /f/, /u/ and a smile, each in front,
-# three-quarter and profile view at 1024x1024 (18 PNGs), and one strip per pose (the three views
-# side by side at 512x512) for the README and docs/default_head.md.
+# three-quarter and profile view at 1024x1024 (18 PNGs, not committed), and one strip per pose
+# (the three views side by side at 512x512, JPEG) for the README and docs/default_head.md.
 #   bash tools/head_pictures.sh [OUTPUT_DIR]   (default docs/images/head; needs build/labbra, ffmpeg)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +24,6 @@ for pose in neutral a p f u smile; do
   done
   ffmpeg -nostdin -loglevel error -y -i "$out/${pose}_front.png" -i "$out/${pose}_three-quarter.png" \
     -i "$out/${pose}_profile.png" -filter_complex "[0]scale=512:512[a];[1]scale=512:512[b];[2]scale=512:512[c];[a][b][c]hstack=3" \
-    "$out/${pose}_all.png"
-  echo "$out/${pose}_{front,three-quarter,profile,all}.png"
+    -q:v 3 "$out/${pose}_all.jpg"
+  echo "$out/${pose}_{front,three-quarter,profile}.png $out/${pose}_all.jpg"
 done

@@ -3,7 +3,8 @@
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
 // 11 Praat TextGrid (and the writer: what it reads, written and read again, is the same),
-// 12 .fap stream, 13 WAV, 14 and 17-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest.
+// 12 .fap stream, 13 WAV, 14 and 19-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
+// 17 a packed head mesh, 18 a packed shape (engine/src/face/packed_mesh.h).
 #pragma once
 
 #include <cstddef>
@@ -11,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "face/packed_mesh.h"
 #include "labbra/apps/batch.h"
 #include "labbra/face/face.h"
 #include "labbra/fitting/fitting.h"
@@ -83,6 +85,18 @@ inline void parseAny(const uint8_t* data, size_t size) {
         case 16: {
             const Manifest m = parseManifest(text, "fuzz", "/base");
             for (const BatchItem& item : m.items) (void)item.canonicalJson();
+            break;
+        }
+        case 17: {
+            auto mesh = decodePackedMesh(text, "fuzz");
+            // What decodes, encodes back to the same bytes.
+            if (mesh && encodePackedMesh(*mesh) != text) __builtin_trap();
+            break;
+        }
+        case 18: {
+            auto shape = decodePackedShape(text, "fuzz", 26719);
+            if (shape && encodePackedShape(*shape) != text) __builtin_trap();
+            if (shape) (void)shapeDisplacementsMm(*shape);
             break;
         }
         default: {

@@ -748,6 +748,12 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
             d_.pivots[name] = toVec3(glm::vec3((*fromTemplate_)(glm::dvec3(toGlm(pivot)))));
             sum_.derived.push_back("pivot " + name + " warped from the template");
         }
+    // Pivots on a 1/1024 mm grid, as face descriptions write them: a face exported and imported
+    // back has the very same rig.
+    for (auto& [name, pivot] : d_.pivots) {
+        auto r = [](float v) { return std::round(v * 1024.f) / 1024.f; };
+        pivot = Vec3{r(pivot.x), r(pivot.y), r(pivot.z)};
+    }
     d_.featurePointVertex = fpv_;
     sum_.featurePoints.clear();
     for (const FeaturePointInfo& info : featurePointTable()) {
