@@ -134,6 +134,24 @@ RigidFit fitRigid(const std::vector<glm::dvec3>& from, const std::vector<glm::dv
     return fit;
 }
 
+// The point of a rigid motion's rotation axis on the plane x = x0: (I - R) c = t, least squares
+// in (y, z) (the motion is a rotation about an axis close to x).
+std::optional<glm::dvec3> pivotOnPlaneX(const RigidFit& fit, double x0) {
+    const glm::dmat3 m = glm::dmat3(1.0) - fit.rotation;
+    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
+    for (int row = 0; row < 3; ++row) {
+        const double my = m[1][row], mz = m[2][row], t = fit.translation[row] - m[0][row] * x0;
+        a11 += my * my;
+        a12 += my * mz;
+        a22 += mz * mz;
+        b1 += my * t;
+        b2 += mz * t;
+    }
+    const double det = a11 * a22 - a12 * a12;
+    if (std::fabs(det) < 1e-12) return std::nullopt;
+    return glm::dvec3(x0, (b1 * a22 - b2 * a12) / det, (a11 * b2 - a12 * b1) / det);
+}
+
 struct Sphere {
     glm::dvec3 centre{0.0};
     double radius = 0, rmsMm = 0;
@@ -251,6 +269,7 @@ private:
     void fitJaw();
     void refineByShapes();
     void fitEyeballs();
+    void fitLids();
 
     AutoRigInput& in_;
     const Face& tmpl_;
@@ -484,20 +503,9 @@ void Rigger::fitJaw() {
     const double sinAngle = glm::length(axis) / 2, cosAngle = (r[0][0] + r[1][1] + r[2][2] - 1) / 2;
     if (glm::length(axis) < 1e-9) return;
     axis = glm::normalize(axis);
-    // (I - R) c = t restricted to the plane x = 0: least squares in (y, z).
-    const glm::dmat3 m = glm::dmat3(1.0) - r;
-    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
-    for (int row = 0; row < 3; ++row) {
-        const double my = m[1][row], mz = m[2][row], t = fit.translation[row];
-        a11 += my * my;
-        a12 += my * mz;
-        a22 += mz * mz;
-        b1 += my * t;
-        b2 += mz * t;
-    }
-    const double det = a11 * a22 - a12 * a12;
-    if (std::fabs(det) < 1e-12) return;
-    const glm::dvec3 pivot(0.0, (b1 * a22 - b2 * a12) / det, (a11 * b2 - a12 * b1) / det);
+    const auto solved = pivotOnPlaneX(fit, 0.0);
+    if (!solved) return;
+    const glm::dvec3 pivot = *solved;
     jaw_ = fit;
     sum_.jawFitted = true;
     sum_.jawAngleDeg = float(std::atan2(sinAngle, cosAngle) * 180.0 / M_PI);
@@ -659,6 +667,36 @@ void Rigger::placeTongue() {
     set("6.4", border(-1.f), "geometry: rightmost point of the tongue body at the height of 6.2");
 }
 
+// The upper lid closes along the path eyeBlink gives it: the rotation that best carries its
+// most-moving vertices (the margin) there, about an axis near x through the eye's mid-plane.
+// Rotating about the eyeball centre instead lets the cornea's bulge through the closing lid.
+void Rigger::fitLids() {
+    for (auto [shape, lid, pivotName, eyeName] : {std::tuple{"eyeBlink_L", "upper_eyelid_l", "upper_lid_l", "eyeball_l"},
+                                                  {"eyeBlink_R", "upper_eyelid_r", "upper_lid_r", "eyeball_r"}}) {
+        auto it = in_.shapes.find(shape);
+        if (it == in_.shapes.end() || it->second.size() != kinds_.size() || !d_.pivots.count(eyeName)) continue;
+        const int region = d_.findRegion(lid);
+        float most = 0.f;
+        for (size_t v = 0; v < kinds_.size(); ++v)
+            if (d_.vertexRegion[v] == region && kinds_[v] == Kind::Skin) most = std::max(most, glm::length(toGlm(it->second[v])));
+        std::vector<glm::dvec3> from, to;
+        for (size_t v = 0; v < kinds_.size(); ++v)
+            if (d_.vertexRegion[v] == region && kinds_[v] == Kind::Skin && glm::length(toGlm(it->second[v])) > 0.6f * most) {
+                from.push_back(glm::dvec3(pos(int32_t(v))));
+                to.push_back(from.back() + glm::dvec3(toGlm(it->second[v])));
+            }
+        if (from.size() < 6) continue;
+        const RigidFit fit = fitRigid(from, to);
+        const auto pivot = pivotOnPlaneX(fit, double(d_.pivots[eyeName].x));
+        if (!pivot) continue;
+        d_.pivots[pivotName] = toVec3(glm::vec3(*pivot));
+        char line[200];
+        std::snprintf(line, sizeof line, "%s: the lid margin (%zu vertices) closes about (y, z) = (%.1f, %.1f) mm, residual %.2f mm RMS",
+                      shape, from.size(), pivot->y, pivot->z, fit.rmsMm);
+        sum_.derived.push_back(line);
+    }
+}
+
 void Rigger::fitEyeballs() {
     for (int side = 0; side < 2; ++side) {
         std::vector<glm::dvec3> points;
@@ -704,6 +742,7 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     splitGumsAndTongue();
     placeTongue();
     fitEyeballs();
+    fitLids();
     // What is still missing comes from the template through the warp, snapped to the nearest
     // vertex of the same region.
     size_t warped = 0;
@@ -782,6 +821,10 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
         std::snprintf(line, sizeof line, "zones of all 66 FAPs from the template, scaled by %.3f (mean FAPU ratio)", s);
         sum_.derived.push_back(line);
     }
+    // The upper lids close about their fitted pivots (fitLids), when the head has them.
+    for (auto [number, pivotName] : {std::pair{19, "upper_lid_l"}, {20, "upper_lid_r"}})
+        if (face.zones.faps[size_t(number - 1)] && face.description.pivots.count(pivotName))
+            face.zones.faps[size_t(number - 1)]->pivot = pivotName;
     keepFeaturePointsAtFullWeight(face);
     if (auto st = validateFace(face); !st) return st.error();
     if (auto st = sealLips(face); !st) return st.error();
