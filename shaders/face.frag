@@ -40,19 +40,22 @@ float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453)
 // Eyelash strips (face.h kMaterialEyelash): separate strands along the lid, each tapering from
 // root to tip and of its own length; the rest of the strip is not drawn (alpha-tested).
 bool eyelashCovers(vec2 pattern, float lengthScale) {
-    const float kStrands = 46.0;
+    const float kStrands = 30.0;
     float cell = floor(pattern.x * kStrands);
     float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;  // strands lean a little
     float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
-    float length = (0.55 + 0.45 * hash1(cell + 17.0)) * lengthScale;
-    float width = 0.30 * (1.0 - 0.85 * pattern.y / length);
+    // Shorter towards the strip's ends (the lid corners), a third of the strands missing.
+    float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
+    float length = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
+    float width = 0.18 * (1.0 - 0.85 * pattern.y / length);
+    if (hash1(cell + 41.0) < 0.33) return false;
     return pattern.y < length && across < width;
 }
 
 // A shell of hair (kMaterialHairShell): each layer draws the strands that reach its height;
 // strands are cells on the skull in (azimuth, elevation), denser near the scalp.
 bool hairCovers(vec2 pattern, float height, float hairline) {
-    vec2 cell = floor(pattern * vec2(300.0, 300.0));
+    vec2 cell = floor(pattern * vec2(170.0, 170.0));
     float reach = hash2(cell);
     // Past the hairline (a distance interpolated across the triangle) no strand grows; near it
     // they thin out, so the edge is soft and irregular.
@@ -72,11 +75,12 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner surfaces of the lips and the cavity
     vec3 albedo = inColor.rgb;
     float spec = inColor.a;
+    float shininess = 0.0;  // > 0: a sharp catchlight (the wet cornea)
     int material = int(inSurface.x + 0.5);
     if (material == 1) {
         if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
         albedo = kLash;
-        spec = 0.15;
+        spec = 0.0;
     } else if (material == 3) {
         // The eye (kMaterialEye): pupil 3.4 mm, iris 11.7 mm across with radial fibres and a
         // darker limbal ring, then the white.
@@ -85,8 +89,10 @@ void main() {
         vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
         iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
         albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
+        shininess = 900.0;
     } else if (material == 2) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
+        albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * 170.0) + 3.0);  // strand to strand
     } else {
         // The vermilion border is a distance interpolated across the triangle: a crisp, smooth
         // edge whatever the vertex spacing.
@@ -108,9 +114,10 @@ void main() {
     vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                  + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
     vec3 h = normalize(kKeyDir + v);
-    float s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55;
+    float s = pow(max(dot(n, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
+              (shininess > 0.0 ? 2.5 : 0.55);
     vec3 h2 = normalize(kFillDir + v);
-    s += pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
+    s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
     vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
     // Gentle filmic shoulder so highlights do not clip harshly.
     color = color / (1.0 + 0.18 * color);

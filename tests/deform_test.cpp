@@ -103,10 +103,12 @@ void checkFap(int number, float value) {
             if (rest[v].z < c.z - 1.f || std::fabs(std::hypot(r0[0], r0[1]) - rim) > 0.1f * rim) continue;
             if (face.description.vertexRegion[v] != face.description.vertexRegion[fv]) continue;
             const std::array<float, 2> r1{moved[v].x - c.x, moved[v].y - c.y};
-            // Within 15 %: on the scanned head the ring lies on the eye's inner sphere, tilted 6
-            // degrees off the image plane, where the zone's falloff is a little below 1.
+            // Within 25 %: the scanned eye's pupil is a stack of rings up to 0.5 mm off the iris
+            // plane around a centre with no vertex (3.5 is on the innermost ring), where the
+            // zone's falloff is below 1. (The painted pupil follows the rest pattern: dilation
+            // does not show on the scanned head yet; docs/default_head.md.)
             EXPECT_NEAR(std::hypot(r1[0], r1[1]) - std::hypot(r0[0], r0[1]), 0.5f * value * unit,
-                        std::fabs(0.5f * value * unit) * 0.15f);
+                        std::fabs(0.5f * value * unit) * 0.25f);
             ++rimVertices;
         }
         EXPECT_GE(rimVertices, 10);  // the scanned iris sphere has ~13 vertices on that ring

@@ -61,16 +61,18 @@ const vec3 kPupil = vec3(0.0024, 0.0018, 0.0018);
 float hash1(float x) { return fract(sin(x * 127.1) * 43758.5453); }
 float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453); }
 bool eyelashCovers(vec2 pattern, float lengthScale) {
-  const float kStrands = 46.0;
+  const float kStrands = 30.0;
   float cell = floor(pattern.x * kStrands);
   float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;
   float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
-  float len = (0.55 + 0.45 * hash1(cell + 17.0)) * lengthScale;
-  float width = 0.30 * (1.0 - 0.85 * pattern.y / len);
+  float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
+  float len = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
+  float width = 0.18 * (1.0 - 0.85 * pattern.y / len);
+  if (hash1(cell + 41.0) < 0.33) return false;
   return pattern.y < len && across < width;
 }
 bool hairCovers(vec2 pattern, float height, float hairline) {
-  vec2 cell = floor(pattern * vec2(300.0, 300.0));
+  vec2 cell = floor(pattern * vec2(170.0, 170.0));
   float reach = hash2(cell);
   float density = smoothstep(-1.5, 4.0, hairline + (hash2(cell + 7.0) - 0.5) * 3.0);
   return reach * density > height * 0.9 + 0.06;
@@ -91,19 +93,22 @@ void main() {
   if (!gl_FrontFacing) n = -n;
   vec3 albedo = vColor.rgb;
   float spec = vColor.a;
+  float shininess = 0.0;  // > 0: a sharp catchlight (the wet cornea)
   int material = int(vSurface.x + 0.5);
   if (material == 1) {
     if (!eyelashCovers(vSurface.yz, vSurface.w)) discard;
     albedo = kLash;
-    spec = 0.15;
+    spec = 0.0;
   } else if (material == 3) {
     float r = length(vSurface.yz);
     float fibres = 0.85 + 0.3 * hash1(floor(atan(vSurface.z, vSurface.y) * 40.0));
     vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
     iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
     albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
+    shininess = 900.0;
   } else if (material == 2) {
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
+    albedo *= 0.7 + 0.6 * hash2(floor(vSurface.yz * 170.0) + 3.0);
   } else {
     albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.35, 0.35, vSurface.w));
     spec = mix(spec, 0.55, smoothstep(-0.35, 0.35, vSurface.w));
@@ -120,9 +125,10 @@ void main() {
   vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
   vec3 h = normalize(kKeyDir + v);
-  float s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55;
+  float s = pow(max(dot(n, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
+            (shininess > 0.0 ? 2.5 : 0.55);
   vec3 h2 = normalize(kFillDir + v);
-  s += pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
+  s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
   vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
   color = color / (1.0 + 0.18 * color);
   gl_FragColor = vec4(toSrgb(color * 1.12), 1.0);

@@ -312,9 +312,21 @@ void Rigger::placeFromLandmarks() {
 }
 
 void Rigger::placeByGeometry() {
-    // Pupils: the frontmost iris vertex.
-    set("3.5", best(Kind::IrisL, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the left iris");
-    set("3.6", best(Kind::IrisR, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the right iris");
+    // Pupils: the iris straight behind the cornea's apex (the frontmost point of the sclera
+    // mesh, which includes the cornea); without a sclera, the frontmost iris vertex. The scan's
+    // optical axes diverge about 5 degrees: the apex is not in front of the eyeball centre.
+    for (auto [sclera, iris, name] : {std::tuple{Kind::ScleraL, Kind::IrisL, "3.5"}, {Kind::ScleraR, Kind::IrisR, "3.6"}}) {
+        const int32_t apex = best(sclera, [](glm::vec3 p) { return p.z; });
+        if (apex >= 0) {
+            const glm::vec3 a = pos(apex);
+            set(name, best(iris, [a](glm::vec3 p) {
+                    return p.z > a.z - 5.f ? -100.f * std::hypot(p.x - a.x, p.y - a.y) + p.z : -1e30f;
+                }),
+                "geometry: the iris behind the cornea's apex (the sclera mesh's frontmost point)");
+        } else {
+            set(name, best(iris, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the iris");
+        }
+    }
     // Teeth: the central incisors are the frontmost teeth; their crowns' top and bottom.
     for (auto [kind, top, bottom] : {std::tuple{Kind::UpperTeeth, "9.8", "9.10"}, {Kind::LowerTeeth, "9.11", "9.9"}}) {
         const int32_t front = best(kind, [](glm::vec3 p) { return p.z; });

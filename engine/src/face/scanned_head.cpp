@@ -260,7 +260,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const float mouthFrontZ = fpAt("9.10").z;  // the upper incisal edge
     const float browZ = lm(24).z - 25.f;
     const float earTopY = 0.5f * (fpAt("10.1").y + fpAt("10.2").y);
-    const float napeY = fpAt("2.1").y - 10.f;
+    const float napeY = 0.5f * (fpAt("10.5").y + fpAt("10.6").y) - 22.f;  // below the lobes
 
     // Vertex normals, for the ambient occlusion probe.
     std::vector<glm::vec3> normals(n, glm::vec3(0.f));
@@ -308,9 +308,9 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             // temple, the sideburn in front of the ear, a margin above the ear, the nape.
             const float a = std::fabs(std::atan2(p.x, p.z - 20.f));
             float y = trichion.y + 2.f * std::cos(a * 2.f) - 2.f - 7.f * smoothstep(0.2f, 0.75f, a);
-            y = y + (earTopY - 14.f - y) * smoothstep(0.85f, 1.3f, a);  // sideburn
-            y = y + (earTopY + 2.f - y) * smoothstep(1.32f, 1.5f, a);   // above the ear
-            y = y + (napeY - y) * smoothstep(1.8f, 2.7f, a);           // behind the ear to the nape
+            y = y + (earTopY - 14.f - y) * smoothstep(0.8f, 1.3f, a);  // sideburn
+            y = y + (earTopY + 3.f - y) * smoothstep(1.25f, 1.6f, a);  // above the ear
+            y = y + (napeY - y) * smoothstep(1.7f, 2.6f, a);           // behind the ear to the nape
             m.details[v].x = p.y - y;
             // Brows along landmarks 17-21 and 22-26: thick at the head, thin at the tail.
             if (p.z > browZ) {
@@ -334,24 +334,21 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             c = region == "tongue" ? pal.tongue : pal.gum;
             spec = 0.5f;
         } else if (part == "sclera_l" || part == "sclera_r") {
-            c = pal.sclera;
+            // The shell's back half is only ever seen from inside, through the openings of the
+            // inner sphere (the kit's iris mesh has them): dark, as the inside of an eye is.
+            const glm::vec3 pupil = part == "sclera_l" ? pupilL : pupilR;
+            c = p.z < pupil.z - 9.f ? pal.pupil : pal.sclera;
             spec = 0.9f;
         } else if (part == "iris_l" || part == "iris_r") {
             // The kit's "iris" is a whole sphere inside the sclera, textured in its UVs; here the
             // pupil, the iris (11.7 mm across, a darker limbal ring) and the white beyond are
             // painted by the distance from the optical axis (pivot to pupil).
             const bool left = part == "iris_l";
-            const glm::vec3 centre = toGlm(face.description.pivots.at(left ? "eyeball_l" : "eyeball_r"));
-            const glm::vec3 axis = glm::normalize((left ? pupilL : pupilR) - centre);
-            const glm::vec3 q = p - centre;
-            const float along = glm::dot(q, axis);
-            const float r = glm::length(q - along * axis);
-            // Resolved per fragment (face.frag, kMaterialEye) from the offsets across the axis,
-            // which interpolate linearly: round pupil and limbus at any vertex spacing.
-            const glm::vec3 side = glm::normalize(glm::cross(glm::vec3(0.f, 1.f, 0.f), axis));
-            const glm::vec3 up = glm::cross(axis, side);
-            m.surface[v] = along > 0.f ? Vec4{kMaterialEye, glm::dot(q, side), glm::dot(q, up), 0.f}
-                                       : Vec4{kMaterialEye, 2.f * r + 20.f, 0.f, 0.f};
+            // The gaze is straight ahead (+z), the pupil at the iris sphere's front (3.5, 3.6).
+            const glm::vec3 pupil = left ? pupilL : pupilR;
+            const glm::vec3 q = p - pupil;
+            const float r = std::hypot(q.x, q.y);
+            m.surface[v] = q.z > -8.f ? Vec4{kMaterialEye, q.x, q.y, 0.f} : Vec4{kMaterialEye, 2.f * r + 20.f, 0.f, 0.f};
             c = pal.sclera;
             (void)r;
             spec = 0.8f;
@@ -402,18 +399,14 @@ std::vector<glm::vec3> vertexNormals(const FaceMesh& m) {
 size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
     FaceMesh& m = face.mesh;
     size_t dropped = 0;
-    for (auto [sclera, iris, pivot, pupil] : {std::tuple{"sclera_l", "iris_l", "eyeball_l", "3.5"},
-                                             {"sclera_r", "iris_r", "eyeball_r", "3.6"}}) {
-        const glm::vec3 centre = toGlm(face.description.pivots.at(pivot));
-        const glm::vec3 axis = glm::normalize(toGlm(face.featurePoint(*FeaturePointId::parse(pupil))) - centre);
-        auto offAxis = [&](glm::vec3 p) { return glm::length((p - centre) - glm::dot(p - centre, axis) * axis); };
-        float irisRadius = 0.f;
-        for (size_t v = 0; v < m.vertexCount(); ++v)
-            if (partNames[vertexPart[v]] == iris) irisRadius = std::max(irisRadius, offAxis(toGlm(m.positions[v])));
+    for (auto [sclera, pupil] : {std::pair{"sclera_l", "3.5"}, {"sclera_r", "3.6"}}) {
+        // The cornea: in front of the iris, which is 11.7 mm across (face.frag paints it on the
+        // inner sphere around the pupil, straight ahead).
+        const glm::vec3 centre = toGlm(face.featurePoint(*FeaturePointId::parse(pupil)));
         auto covers = [&](uint32_t v) {
             const glm::vec3 p = toGlm(m.positions[v]);
-            return partNames[vertexPart[v]] == sclera && glm::dot(p - centre, axis) > 0.f &&
-                   offAxis(p) < irisRadius + 0.25f;
+            return partNames[vertexPart[v]] == sclera && p.z > centre.z - 4.f &&
+                   std::hypot(p.x - centre.x, p.y - centre.y) < 9.f;  // wider than the iris: seen obliquely too
         };
         std::vector<uint32_t> kept;
         kept.reserve(m.indices.size());
