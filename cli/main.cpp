@@ -492,9 +492,11 @@ Command addGenerateHead(CLI::App& app) {
 }
 
 Command addDescribeHead(CLI::App& app) {
-    auto* cmd = app.add_subcommand("describe-head", "how the default head (the ICT scan) was rigged: parts, fits, zones");
+    auto* cmd =
+        app.add_subcommand("describe-head", "how the default head (the ICT scan) was rigged: parts, fits, zones");
     auto table = std::make_shared<bool>(false);
-    cmd->add_flag("--feature-points", *table, "also the 84 feature points as a Markdown table: point, vertex, how chosen");
+    cmd->add_flag("--feature-points", *table,
+                  "also the 84 feature points as a Markdown table: point, vertex, how chosen");
     return {cmd, [=]() -> std::variant<int, Failure> {
                 labbra::ScannedHeadSummary summary;
                 auto face = labbra::makeScannedHead({}, &summary);
@@ -538,7 +540,7 @@ int main(int argc, char** argv) {
     app.failure_message(failureMessage);
     const Command commands[] = {addSay(app),   addRender(app),       addPose(app),           addExport(app),
                                 addFaps(app),  addFit(app, argv[0]), addBatch(app, argv[0]), addEvaluate(app),
-                                addCheck(app), addGenerateHead(app),  addDescribeHead(app)};
+                                addCheck(app), addGenerateHead(app), addDescribeHead(app)};
     app.add_subcommand("help", "this list")->callback([&] { throw CLI::CallForHelp(); });
     if (argc < 2) {
         std::fputs(app.help().c_str(), stderr);

@@ -111,7 +111,7 @@ void checkFap(int number, float value) {
                         std::fabs(0.5f * value * unit) * 0.25f);
             ++rimVertices;
         }
-        EXPECT_GE(rimVertices, 10);  // the scanned iris sphere has ~13 vertices on that ring
+        EXPECT_GE(rimVertices, 10);       // the scanned iris sphere has ~13 vertices on that ring
         EXPECT_LT(length(delta), 1e-5f);  // the centre stays
     } else if (number == 47) {
         // Tongue roll: the border rises by angle x its distance from the midline.

@@ -21,7 +21,9 @@ namespace fs = std::filesystem;
 using labbra::Vec3;
 const std::string kData = std::string(LABBRA_SOURCE_DIR) + "/engine/data/ict_head";
 
-float distance(Vec3 a, Vec3 b) { return std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z)); }
+float distance(Vec3 a, Vec3 b) {
+    return std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y) + (a.z - b.z) * (a.z - b.z));
+}
 
 TEST(VendoredHead, EveryFileMatchesTheChecksumTheConverterRecorded) {
     auto text = labbra::readFile(kData + "/manifest.json");
@@ -39,7 +41,8 @@ TEST(VendoredHead, EveryFileMatchesTheChecksumTheConverterRecorded) {
     }
     // Every shape the manifest names is a listed file, and nothing in the folder is unlisted
     // (the licence and the manifest itself excepted).
-    for (const auto& [name, shape] : manifest["shapes"].items()) EXPECT_TRUE(listed.count(shape["file"].get<std::string>())) << name;
+    for (const auto& [name, shape] : manifest["shapes"].items())
+        EXPECT_TRUE(listed.count(shape["file"].get<std::string>())) << name;
     for (const auto& entry : fs::recursive_directory_iterator(kData)) {
         if (!entry.is_regular_file()) continue;
         const std::string rel = fs::relative(entry.path(), kData).string();
@@ -59,7 +62,8 @@ TEST(VendoredHead, TheEmbeddedFilesAreTheVendoredOnesAndADamagedFileIsRefusedByN
     ASSERT_TRUE(a.ok()) << a.error().message;
     const auto& b = labbra::test::defaultHead().face;
     ASSERT_EQ(a->mesh.positions.size(), b.mesh.positions.size());
-    EXPECT_EQ(0, std::memcmp(a->mesh.positions.data(), b.mesh.positions.data(), b.mesh.positions.size() * sizeof(Vec3)));
+    EXPECT_EQ(0,
+              std::memcmp(a->mesh.positions.data(), b.mesh.positions.data(), b.mesh.positions.size() * sizeof(Vec3)));
     EXPECT_EQ(a->mesh.indices, b.mesh.indices);
 
     const fs::path copy = fs::temp_directory_path() / "labbra_scanned_head_test";
@@ -153,7 +157,8 @@ TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
     const auto& face = head.face;
     const auto rest = labbra::test::deformed(head.rig, {});
     const int tongue = face.description.findRegion("tongue");
-    for (const char* fap : {"shift_tongue_tip", "raise_tongue_tip", "thrust_tongue_tip", "raise_tongue", "tongue_roll"}) {
+    for (const char* fap :
+         {"shift_tongue_tip", "raise_tongue_tip", "thrust_tongue_tip", "raise_tongue", "tongue_roll"}) {
         labbra::FapFrame frame;
         ASSERT_TRUE(labbra::parseFapAssignment(std::string(fap) + "=400", frame).ok());
         const auto moved = labbra::test::deformed(head.rig, frame);
@@ -172,7 +177,8 @@ TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
     labbra::FapFrame open;
     ASSERT_TRUE(labbra::parseFapAssignment("open_jaw=600", open).ok());
     const auto jaw = labbra::test::deformed(head.rig, open);
-    const int upperTeeth = face.description.findRegion("upper_teeth"), lowerTeeth = face.description.findRegion("lower_teeth");
+    const int upperTeeth = face.description.findRegion("upper_teeth"),
+              lowerTeeth = face.description.findRegion("lower_teeth");
     float upperMax = 0.f, lowerMin = 1e9f;
     for (size_t v = 0; v < rest.size(); ++v) {
         const float d = distance(rest[v], jaw[v]);
@@ -215,7 +221,8 @@ std::vector<Vec3> restNormals(const labbra::FaceMesh& m, const std::vector<Vec3>
 
 // How deep the lips go into the teeth (mm, > 0: inside): each lip vertex against the nearest
 // tooth vertex and its outward normal, for lip vertices within 3 mm of a tooth.
-std::vector<float> lipsIntoTeeth(const labbra::Face& face, const std::vector<Vec3>& p, const std::vector<Vec3>& normals) {
+std::vector<float> lipsIntoTeeth(const labbra::Face& face, const std::vector<Vec3>& p,
+                                 const std::vector<Vec3>& normals) {
     const auto& d = face.description;
     const int ul = d.findRegion("upper_lip"), ll = d.findRegion("lower_lip");
     const int ut = d.findRegion("upper_teeth"), lt = d.findRegion("lower_teeth");
@@ -292,7 +299,9 @@ std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<
 std::vector<std::array<uint32_t, 3>> eyeShell(const labbra::Face& face, bool left) {
     const auto& d = face.description;
     const int eye = d.findRegion(left ? "eyeball_l" : "eyeball_r");
-    auto sclera = [&](uint32_t v) { return d.vertexRegion[v] == eye && face.mesh.surface[v].x == labbra::kMaterialOpaque; };
+    auto sclera = [&](uint32_t v) {
+        return d.vertexRegion[v] == eye && face.mesh.surface[v].x == labbra::kMaterialOpaque;
+    };
     std::vector<std::array<uint32_t, 3>> out;
     // The cornea's triangles were left out of the drawn mesh; the kit's full sclera comes back
     // from the packed file.
@@ -320,7 +329,8 @@ TEST(ScannedHeadContact, PenetrationOfCorneaAndTeethStaysWithinTheMeasuredBounds
     // Blinks: the lids from open to shut (FAPs 19 and 20, in IRISD units; 1024 closes them).
     const auto shellL = eyeShell(face, true), shellR = eyeShell(face, false);
     ASSERT_GT(shellL.size(), 500u);
-    const auto lidRestL = corneaThroughLid(face, rest, true, shellL), lidRestR = corneaThroughLid(face, rest, false, shellR);
+    const auto lidRestL = corneaThroughLid(face, rest, true, shellL),
+               lidRestR = corneaThroughLid(face, rest, false, shellR);
     float lidWorst = -1e9f;
     for (float value : {256.f, 512.f, 768.f, 1024.f}) {
         labbra::FapFrame f;

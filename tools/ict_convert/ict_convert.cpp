@@ -118,7 +118,8 @@ Result<ObjMesh> readObj(const fs::path& path, bool withPolygons) {
                 if (v < 1 || t < 1) return fail("expected 1-based vertex/uv indices");
                 polygon.push_back({int(v - 1), int(t - 1)});
             }
-            if (polygon.size() != 3 && polygon.size() != 4) return fail("polygon with " + std::to_string(polygon.size()) + " corners");
+            if (polygon.size() != 3 && polygon.size() != 4)
+                return fail("polygon with " + std::to_string(polygon.size()) + " corners");
             mesh.polygons.push_back(std::move(polygon));
         }
     }
@@ -168,8 +169,9 @@ int fail(const Error& e) {
 
 int main(int argc, char** argv) {
     if (argc != 3) {
-        std::fprintf(stderr, "usage: labbra_ict_convert FACEXMODEL_DIR OUTPUT_DIR\n"
-                             "  FACEXMODEL_DIR: the kit's FaceXModel folder (tar xJf FaceXModel.tar.xz)\n");
+        std::fprintf(stderr,
+                     "usage: labbra_ict_convert FACEXMODEL_DIR OUTPUT_DIR\n"
+                     "  FACEXMODEL_DIR: the kit's FaceXModel folder (tar xJf FaceXModel.tar.xz)\n");
         return 2;
     }
     const fs::path kit = argv[1];
@@ -186,7 +188,8 @@ int main(int argc, char** argv) {
     packed.uvs.assign(kKitVertices, {0, 0});
     for (int v = 0; v < kKitVertices; ++v)
         for (int c = 0; c < 3; ++c)
-            packed.positions[v][c] = quantise(neutral->positions[v][c] * kCmToMm, "neutral vertex " + std::to_string(v));
+            packed.positions[v][c] =
+                quantise(neutral->positions[v][c] * kCmToMm, "neutral vertex " + std::to_string(v));
     // One UV per vertex, from the first polygon corner that names it: the seams of the kit's
     // layout run along the face/scalp border and inside the mouth, where the procedural albedo
     // is smooth (docs/ict_head.md).
@@ -242,18 +245,21 @@ int main(int argc, char** argv) {
             bool moved = false;
             for (int c = 0; c < 3; ++c) {
                 // Quantised against the quantised neutral, so neutral + delta is the shape to 5 um.
-                const int16_t target = quantise(shape->positions[v][c] * kCmToMm, name + " vertex " + std::to_string(v));
+                const int16_t target =
+                    quantise(shape->positions[v][c] * kCmToMm, name + " vertex " + std::to_string(v));
                 d[c] = static_cast<int16_t>(target - packed.positions[v][c]);
                 moved |= d[c] != 0;
             }
             if (!moved) continue;
             delta.vertices.push_back(static_cast<uint16_t>(v));
             delta.deltas.push_back(d);
-            maxMm = std::max(maxMm, std::sqrt(double(d[0]) * d[0] + double(d[1]) * d[1] + double(d[2]) * d[2]) * kStepMm);
+            maxMm =
+                std::max(maxMm, std::sqrt(double(d[0]) * d[0] + double(d[1]) * d[1] + double(d[2]) * d[2]) * kStepMm);
         }
         const std::string file = "expressions/" + name + ".bin";
         if (auto st = writeOutput(out, file, labbra::encodePackedShape(delta), written); !st) return fail(st.error());
-        shapes[name] = {{"file", file}, {"moved_vertices", delta.vertices.size()},
+        shapes[name] = {{"file", file},
+                        {"moved_vertices", delta.vertices.size()},
                         {"max_displacement_mm", std::round(maxMm * 100) / 100}};
     }
 
@@ -270,8 +276,8 @@ int main(int argc, char** argv) {
 
     nlohmann::json parts = nlohmann::json::array();
     for (const KitPart& p : kParts)
-        parts.push_back({{"name", p.name}, {"first_vertex", p.first}, {"vertex_count", p.last - p.first + 1},
-                         {"drawn", p.drawn}});
+        parts.push_back(
+            {{"name", p.name}, {"first_vertex", p.first}, {"vertex_count", p.last - p.first + 1}, {"drawn", p.drawn}});
     nlohmann::json files = nlohmann::json::object();
     for (const Written& w : written) files[w.name] = {{"bytes", w.bytes}, {"sha256", w.sha256}};
     nlohmann::json manifest = {

@@ -2,8 +2,8 @@
 
 #include "labbra/bridge/articulation_faps.h"
 #include "labbra/face/deform.h"
-#include "labbra/speech/articulation.h"
 #include "labbra/interop/face_source.h"
+#include "labbra/speech/articulation.h"
 #include "labbra/util/files.h"
 #include "util/options.h"
 
@@ -36,7 +36,8 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
         if (!target) {
             std::string names;
             for (const PhoneTarget& t : *targets) names += (names.empty() ? "" : " ") + t.phone;
-            return makeError("--phone " + options.phone + ": not an Italian phone of the target table (one of: " + names + ")");
+            return makeError("--phone " + options.phone +
+                             ": not an Italian phone of the target table (one of: " + names + ")");
         }
         auto lips = articulationToFaps(face, setup->rig, target->target);
         if (!lips) return lips.error();

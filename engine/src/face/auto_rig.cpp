@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <numeric>
 #include <map>
+#include <numeric>
 #include <optional>
 #include <queue>
 #include <tuple>
@@ -18,15 +18,26 @@
 
 #include "embedded_data.h"
 #include "face/spatial.h"
-#include "util/json_reader.h"
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
 #include "util/glm_bridge.h"
+#include "util/json_reader.h"
 
 namespace labbra {
 namespace {
 
-enum class Kind : uint8_t { Skin, UpperTeeth, LowerTeeth, GumsTongue, ScleraL, ScleraR, IrisL, IrisR, LashesL, LashesR };
+enum class Kind : uint8_t {
+    Skin,
+    UpperTeeth,
+    LowerTeeth,
+    GumsTongue,
+    ScleraL,
+    ScleraR,
+    IrisL,
+    IrisR,
+    LashesL,
+    LashesR
+};
 
 Kind kindOfPart(const std::string& name) {
     static const std::pair<const char*, Kind> kNames[] = {
@@ -46,13 +57,13 @@ struct LandmarkRule {
     int first, second;  // second = -1: one landmark
 };
 constexpr LandmarkRule kLandmarkRules[] = {
-    {"2.1", 8, -1},   {"2.2", 62, -1},  {"2.3", 66, -1},  {"2.4", 64, -1},  {"2.5", 60, -1},  {"2.6", 63, -1},
-    {"2.7", 61, -1},  {"2.8", 65, -1},  {"2.9", 67, -1},  {"2.11", 9, -1},  {"2.12", 7, -1},  {"2.13", 12, -1},
-    {"2.14", 4, -1},  {"3.1", 43, 44},  {"3.2", 37, 38},  {"3.3", 46, 47},  {"3.4", 40, 41},  {"3.7", 45, -1},
-    {"3.8", 39, -1},  {"3.11", 42, -1}, {"3.12", 36, -1}, {"4.1", 22, -1},  {"4.2", 21, -1},  {"4.3", 24, -1},
-    {"4.4", 19, -1},  {"4.5", 26, -1},  {"4.6", 17, -1},  {"8.1", 51, -1},  {"8.2", 57, -1},  {"8.3", 54, -1},
-    {"8.4", 48, -1},  {"8.5", 53, -1},  {"8.6", 49, -1},  {"8.7", 56, -1},  {"8.8", 58, -1},  {"8.9", 50, -1},
-    {"8.10", 52, -1}, {"9.3", 30, -1},  {"9.4", 31, -1},  {"9.5", 35, -1},  {"9.12", 28, -1}, {"9.15", 33, -1},
+    {"2.1", 8, -1},   {"2.2", 62, -1},  {"2.3", 66, -1},  {"2.4", 64, -1}, {"2.5", 60, -1},  {"2.6", 63, -1},
+    {"2.7", 61, -1},  {"2.8", 65, -1},  {"2.9", 67, -1},  {"2.11", 9, -1}, {"2.12", 7, -1},  {"2.13", 12, -1},
+    {"2.14", 4, -1},  {"3.1", 43, 44},  {"3.2", 37, 38},  {"3.3", 46, 47}, {"3.4", 40, 41},  {"3.7", 45, -1},
+    {"3.8", 39, -1},  {"3.11", 42, -1}, {"3.12", 36, -1}, {"4.1", 22, -1}, {"4.2", 21, -1},  {"4.3", 24, -1},
+    {"4.4", 19, -1},  {"4.5", 26, -1},  {"4.6", 17, -1},  {"8.1", 51, -1}, {"8.2", 57, -1},  {"8.3", 54, -1},
+    {"8.4", 48, -1},  {"8.5", 53, -1},  {"8.6", 49, -1},  {"8.7", 56, -1}, {"8.8", 58, -1},  {"8.9", 50, -1},
+    {"8.10", 52, -1}, {"9.3", 30, -1},  {"9.4", 31, -1},  {"9.5", 35, -1}, {"9.12", 28, -1}, {"9.15", 33, -1},
 };
 
 FeaturePointId fp(const char* name) { return *FeaturePointId::parse(name); }
@@ -79,11 +90,10 @@ RigidFit fitRigid(const std::vector<glm::dvec3>& from, const std::vector<glm::dv
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c) s[r][c] += a[r] * b[c];
     }
-    double n[4][4] = {
-        {s[0][0] + s[1][1] + s[2][2], s[1][2] - s[2][1], s[2][0] - s[0][2], s[0][1] - s[1][0]},
-        {s[1][2] - s[2][1], s[0][0] - s[1][1] - s[2][2], s[0][1] + s[1][0], s[2][0] + s[0][2]},
-        {s[2][0] - s[0][2], s[0][1] + s[1][0], -s[0][0] + s[1][1] - s[2][2], s[1][2] + s[2][1]},
-        {s[0][1] - s[1][0], s[2][0] + s[0][2], s[1][2] + s[2][1], -s[0][0] - s[1][1] + s[2][2]}};
+    double n[4][4] = {{s[0][0] + s[1][1] + s[2][2], s[1][2] - s[2][1], s[2][0] - s[0][2], s[0][1] - s[1][0]},
+                      {s[1][2] - s[2][1], s[0][0] - s[1][1] - s[2][2], s[0][1] + s[1][0], s[2][0] + s[0][2]},
+                      {s[2][0] - s[0][2], s[0][1] + s[1][0], -s[0][0] + s[1][1] - s[2][2], s[1][2] + s[2][1]},
+                      {s[0][1] - s[1][0], s[2][0] + s[0][2], s[1][2] + s[2][1], -s[0][0] - s[1][1] + s[2][2]}};
     // Cyclic Jacobi: the eigenvectors of a symmetric 4x4.
     double v[4][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}, {0, 0, 0, 1}};
     for (int sweep = 0; sweep < 50; ++sweep) {
@@ -315,13 +325,16 @@ void Rigger::placeByGeometry() {
     // Pupils: the iris straight behind the cornea's apex (the frontmost point of the sclera
     // mesh, which includes the cornea); without a sclera, the frontmost iris vertex. The scan's
     // optical axes diverge about 5 degrees: the apex is not in front of the eyeball centre.
-    for (auto [sclera, iris, name] : {std::tuple{Kind::ScleraL, Kind::IrisL, "3.5"}, {Kind::ScleraR, Kind::IrisR, "3.6"}}) {
+    for (auto [sclera, iris, name] :
+         {std::tuple{Kind::ScleraL, Kind::IrisL, "3.5"}, {Kind::ScleraR, Kind::IrisR, "3.6"}}) {
         const int32_t apex = best(sclera, [](glm::vec3 p) { return p.z; });
         if (apex >= 0) {
             const glm::vec3 a = pos(apex);
-            set(name, best(iris, [a](glm::vec3 p) {
-                    return p.z > a.z - 5.f ? -100.f * std::hypot(p.x - a.x, p.y - a.y) + p.z : -1e30f;
-                }),
+            set(name,
+                best(iris,
+                     [a](glm::vec3 p) {
+                         return p.z > a.z - 5.f ? -100.f * std::hypot(p.x - a.x, p.y - a.y) + p.z : -1e30f;
+                     }),
                 "geometry: the iris behind the cornea's apex (the sclera mesh's frontmost point)");
         } else {
             set(name, best(iris, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the iris");
@@ -333,7 +346,8 @@ void Rigger::placeByGeometry() {
         if (front < 0) continue;
         const float zFront = pos(front).z;
         auto incisor = [&](float sign) {
-            return best(kind, [&](glm::vec3 p) { return std::fabs(p.x) < 3.f && p.z > zFront - 4.f ? sign * p.y : -1e30f; });
+            return best(kind,
+                        [&](glm::vec3 p) { return std::fabs(p.x) < 3.f && p.z > zFront - 4.f ? sign * p.y : -1e30f; });
         };
         set(top, incisor(1.f), "geometry: highest point of the central incisors' crowns");
         set(bottom, incisor(-1.f), "geometry: lowest point of the central incisors' crowns");
@@ -342,9 +356,10 @@ void Rigger::placeByGeometry() {
           known("9.3") && known("3.1") && known("3.3")))
         return;
     const glm::vec3 chin = at("2.1");
-    set("2.10", best(Kind::Skin, [&](glm::vec3 p) {
-            return std::fabs(p.x) < 1.5f && p.y < at("8.2").y && p.y > chin.y ? p.z : -1e30f;
-        }), "geometry: most forward point of the midline between 8.2 and 2.1");
+    set("2.10",
+        best(Kind::Skin,
+             [&](glm::vec3 p) { return std::fabs(p.x) < 1.5f && p.y < at("8.2").y && p.y > chin.y ? p.z : -1e30f; }),
+        "geometry: most forward point of the midline between 8.2 and 2.1");
     const float lidOpening = at("3.1").y - at("3.3").y;
     for (auto [outer, inner, lower, upper, lowerOuter, upperOuter] :
          {std::tuple{"3.7", "3.11", "3.3", "3.1", "3.9", "3.13"}, {"3.12", "3.8", "3.4", "3.2", "3.10", "3.14"}}) {
@@ -366,9 +381,14 @@ void Rigger::placeByGeometry() {
     // The alae: the widest points of the nose between the subnasale and the tip.
     const glm::vec3 sn = at("9.15"), tip = at("9.3");
     for (auto [name, sign] : {std::pair{"9.1", 1.f}, {"9.2", -1.f}})
-        set(name, best(Kind::Skin, [&, s = sign](glm::vec3 p) {
-                return p.y > sn.y - 2.f && p.y < tip.y && p.z > sn.z - 12.f && std::fabs(p.x) < 25.f ? s * p.x : -1e30f;
-            }), sign > 0 ? "geometry: leftmost point of the nose wing (alare)" : "geometry: rightmost point of the nose wing (alare)");
+        set(name,
+            best(Kind::Skin,
+                 [&, s = sign](glm::vec3 p) {
+                     return p.y > sn.y - 2.f && p.y < tip.y && p.z > sn.z - 12.f && std::fabs(p.x) < 25.f ? s * p.x
+                                                                                                          : -1e30f;
+                 }),
+            sign > 0 ? "geometry: leftmost point of the nose wing (alare)"
+                     : "geometry: rightmost point of the nose wing (alare)");
     const float intercanthal = known("3.11") && known("3.8") ? at("3.11").x - at("3.8").x : 33.f;
     if (in_.landmarks68.size() == 68) {
         const glm::vec3 nasion = pos(in_.landmarks68[27]);
@@ -378,9 +398,12 @@ void Rigger::placeByGeometry() {
             "geometry: beside the nasion (landmark 27), 0.15 intercanthal widths to the left");
         // Trichion: forehead height tr-n = 1.22 n-sn (Farkas, docs/reference/anthropometry.md).
         const float trY = nasion.y + 1.22f * (nasion.y - sn.y);
-        set("11.1", best(Kind::Skin, [&](glm::vec3 p) {
-                return std::fabs(p.x) < 2.f && p.z > nasion.z - 45.f ? -std::fabs(p.y - trY) : -1e30f;
-            }), "measured shape: midline at tr-n = 1.22 n-sn above the nasion");
+        set("11.1",
+            best(Kind::Skin,
+                 [&](glm::vec3 p) {
+                     return std::fabs(p.x) < 2.f && p.z > nasion.z - 45.f ? -std::fabs(p.y - trY) : -1e30f;
+                 }),
+            "measured shape: midline at tr-n = 1.22 n-sn above the nasion");
     }
     if (known("9.12")) {
         const glm::vec3 bump = at("9.12");
@@ -402,9 +425,12 @@ void Rigger::placeByGeometry() {
     set("11.6", best(Kind::Skin, [&](glm::vec3 p) { return std::fabs(p.x) < 2.f && p.y > eyeY ? -p.z : -1e30f; }),
         "geometry: most posterior midline point above the eyes (opisthocranion)");
     if (known("2.13"))
-        set("7.1", best(Kind::Skin, [&](glm::vec3 p) {
-                return std::fabs(p.x) < 2.f && std::fabs(p.y - at("2.13").y) < 12.f ? -p.z : -1e30f;
-            }), "geometry: back of the neck on the midline at the height of the jaw corners");
+        set("7.1",
+            best(Kind::Skin,
+                 [&](glm::vec3 p) {
+                     return std::fabs(p.x) < 2.f && std::fabs(p.y - at("2.13").y) < 12.f ? -p.z : -1e30f;
+                 }),
+            "geometry: back of the neck on the midline at the height of the jaw corners");
 }
 
 void Rigger::placeEars() {
@@ -564,8 +590,8 @@ void Rigger::refineByShapes() {
         sum_.derived.push_back("jawOpen: " + std::to_string(lips) + " lip and " + std::to_string(mouth) +
                                " mouth-cavity vertices moved to the jaw's side of the split");
     }
-    for (auto [shape, lid, kind] : {std::tuple{"eyeBlink_L", "upper_eyelid_l", Kind::LashesL},
-                                    {"eyeBlink_R", "upper_eyelid_r", Kind::LashesR}}) {
+    for (auto [shape, lid, kind] :
+         {std::tuple{"eyeBlink_L", "upper_eyelid_l", Kind::LashesL}, {"eyeBlink_R", "upper_eyelid_r", Kind::LashesR}}) {
         auto it = in_.shapes.find(shape);
         if (it == in_.shapes.end() || it->second.size() != n) continue;
         const bool left = kind == Kind::LashesL;
@@ -598,8 +624,8 @@ void Rigger::refineByShapes() {
             named(v).find("eyelid") == std::string::npos) {
             const bool left = kinds_[v] == Kind::LashesL;
             const bool above = pos(int32_t(v)).y > at(left ? "3.7" : "3.12").y;
-            d_.vertexRegion[v] =
-                region(above ? (left ? "upper_eyelid_l" : "upper_eyelid_r") : (left ? "lower_eyelid_l" : "lower_eyelid_r"));
+            d_.vertexRegion[v] = region(above ? (left ? "upper_eyelid_l" : "upper_eyelid_r")
+                                              : (left ? "lower_eyelid_l" : "lower_eyelid_r"));
         }
 }
 
@@ -625,8 +651,8 @@ void Rigger::splitGumsAndTongue() {
         normals[c] += nn;
     }
     const float occlusalY = 0.5f * (at("9.10").y + at("9.11").y);
-    const uint16_t upperTeeth = uint16_t(d_.findRegion("upper_teeth")), lowerTeeth = uint16_t(d_.findRegion("lower_teeth")),
-                   tongue = uint16_t(d_.findRegion("tongue"));
+    const uint16_t upperTeeth = uint16_t(d_.findRegion("upper_teeth")),
+                   lowerTeeth = uint16_t(d_.findRegion("lower_teeth")), tongue = uint16_t(d_.findRegion("tongue"));
     size_t counts[3] = {0, 0, 0};
     for (size_t v = 0; v < n; ++v) {
         if (kinds_[v] != Kind::GumsTongue) continue;
@@ -683,17 +709,20 @@ void Rigger::placeTongue() {
 // most-moving vertices (the margin) there, about an axis near x through the eye's mid-plane.
 // Rotating about the eyeball centre instead lets the cornea's bulge through the closing lid.
 void Rigger::fitLids() {
-    for (auto [shape, lid, pivotName, eyeName] : {std::tuple{"eyeBlink_L", "upper_eyelid_l", "upper_lid_l", "eyeball_l"},
-                                                  {"eyeBlink_R", "upper_eyelid_r", "upper_lid_r", "eyeball_r"}}) {
+    for (auto [shape, lid, pivotName, eyeName] :
+         {std::tuple{"eyeBlink_L", "upper_eyelid_l", "upper_lid_l", "eyeball_l"},
+          {"eyeBlink_R", "upper_eyelid_r", "upper_lid_r", "eyeball_r"}}) {
         auto it = in_.shapes.find(shape);
         if (it == in_.shapes.end() || it->second.size() != kinds_.size() || !d_.pivots.count(eyeName)) continue;
         const int region = d_.findRegion(lid);
         float most = 0.f;
         for (size_t v = 0; v < kinds_.size(); ++v)
-            if (d_.vertexRegion[v] == region && kinds_[v] == Kind::Skin) most = std::max(most, glm::length(toGlm(it->second[v])));
+            if (d_.vertexRegion[v] == region && kinds_[v] == Kind::Skin)
+                most = std::max(most, glm::length(toGlm(it->second[v])));
         std::vector<glm::dvec3> from, to;
         for (size_t v = 0; v < kinds_.size(); ++v)
-            if (d_.vertexRegion[v] == region && kinds_[v] == Kind::Skin && glm::length(toGlm(it->second[v])) > 0.6f * most) {
+            if (d_.vertexRegion[v] == region && kinds_[v] == Kind::Skin &&
+                glm::length(toGlm(it->second[v])) > 0.6f * most) {
                 from.push_back(glm::dvec3(pos(int32_t(v))));
                 to.push_back(from.back() + glm::dvec3(toGlm(it->second[v])));
             }
@@ -703,7 +732,8 @@ void Rigger::fitLids() {
         if (!pivot) continue;
         d_.pivots[pivotName] = toVec3(glm::vec3(*pivot));
         char line[200];
-        std::snprintf(line, sizeof line, "%s: the lid margin (%zu vertices) closes about (y, z) = (%.1f, %.1f) mm, residual %.2f mm RMS",
+        std::snprintf(line, sizeof line,
+                      "%s: the lid margin (%zu vertices) closes about (y, z) = (%.1f, %.1f) mm, residual %.2f mm RMS",
                       shape, from.size(), pivot->y, pivot->z, fit.rmsMm);
         sum_.derived.push_back(line);
     }
@@ -722,9 +752,11 @@ void Rigger::fitEyeballs() {
         sum_.eyeballFitRmsMm[size_t(side)] = float(sphere->rmsMm);
         d_.pivots[side == 0 ? "eyeball_l" : "eyeball_r"] = toVec3(glm::vec3(sphere->centre));
         char line[160];
-        std::snprintf(line, sizeof line, "eyeball %s: sphere fitted to the sclera, centre (%.1f, %.1f, %.1f) mm, radius %.1f mm, RMS %.2f mm",
-                      side == 0 ? "left" : "right", sphere->centre.x, sphere->centre.y, sphere->centre.z, sphere->radius,
-                      sphere->rmsMm);
+        std::snprintf(
+            line, sizeof line,
+            "eyeball %s: sphere fitted to the sclera, centre (%.1f, %.1f, %.1f) mm, radius %.1f mm, RMS %.2f mm",
+            side == 0 ? "left" : "right", sphere->centre.x, sphere->centre.y, sphere->centre.z, sphere->radius,
+            sphere->rmsMm);
         sum_.derived.push_back(line);
     }
 }
@@ -733,14 +765,16 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     const size_t n = in_.mesh.vertexCount();
     if (n == 0) return makeError(in_.name + ": the mesh has no vertices");
     if (!in_.vertexPart.empty() && in_.vertexPart.size() != n)
-        return makeError(in_.name + ": parts cover " + std::to_string(in_.vertexPart.size()) + " vertices, the mesh has " +
-                         std::to_string(n));
+        return makeError(in_.name + ": parts cover " + std::to_string(in_.vertexPart.size()) +
+                         " vertices, the mesh has " + std::to_string(n));
     if (!in_.landmarks68.empty() && in_.landmarks68.size() != 68)
         return makeError(in_.name + ": " + std::to_string(in_.landmarks68.size()) + " landmarks, 68 expected");
     for (int32_t l : in_.landmarks68)
-        if (l < 0 || size_t(l) >= n) return makeError(in_.name + ": landmark vertex " + std::to_string(l) + " is out of range");
+        if (l < 0 || size_t(l) >= n)
+            return makeError(in_.name + ": landmark vertex " + std::to_string(l) + " is out of range");
     for (int32_t v : in_.featurePointVertex)
-        if (v >= 0 && size_t(v) >= n) return makeError(in_.name + ": feature point vertex " + std::to_string(v) + " is out of range");
+        if (v >= 0 && size_t(v) >= n)
+            return makeError(in_.name + ": feature point vertex " + std::to_string(v) + " is out of range");
     classifyVertices();
     fpv_ = in_.featurePointVertex;
     for (int k = 0; k < kFeaturePointCount; ++k)
@@ -764,7 +798,8 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
         if (fpv_[k] >= 0 || !tmpl_.hasFeaturePoint(id)) continue;
         const glm::vec3 q((*fromTemplate_)(glm::dvec3(toGlm(tmpl_.featurePoint(id)))));
         const std::string& regionName =
-            tmpl_.description.regionNames[tmpl_.description.vertexRegion[size_t(tmpl_.description.featurePointVertex[k])]];
+            tmpl_.description
+                .regionNames[tmpl_.description.vertexRegion[size_t(tmpl_.description.featurePointVertex[k])]];
         const int region = d_.findRegion(regionName);
         float bestD = 1e30f;
         int32_t bestVertex = -1;
@@ -793,7 +828,8 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
         warpedList += (warped++ ? " " : "") + id.toString();
     }
     if (warped)
-        sum_.derived.push_back(std::to_string(warped) + " feature points placed by the warp from the template: " + warpedList);
+        sum_.derived.push_back(std::to_string(warped) +
+                               " feature points placed by the warp from the template: " + warpedList);
     for (const auto& [name, pivot] : tmpl_.description.pivots)
         if (!d_.pivots.count(name)) {
             d_.pivots[name] = toVec3(glm::vec3((*fromTemplate_)(glm::dvec3(toGlm(pivot)))));
@@ -876,13 +912,15 @@ Status Rigger::sealLips(Face& face) {
     }
     deform(*rig, frame, positions, normals);
     float left = 0.f;
-    for (const Pair& pr : pairs) left = std::max(left, std::fabs(positions[vertexOf(pr.upper)].y - positions[vertexOf(pr.lower)].y));
+    for (const Pair& pr : pairs)
+        left = std::max(left, std::fabs(positions[vertexOf(pr.upper)].y - positions[vertexOf(pr.lower)].y));
     face.mesh.positions = positions;
     auto fapu = measureFapu(face.mesh, face.description);
     if (!fapu) return fapu.error();
     face.fapu = fapu.value();
     char line[160];
-    std::snprintf(line, sizeof line, "lips sealed for the MPEG-4 neutral face: a gap of %.2f mm closed to %.3f mm by FAPs 4, 5, 8-11",
+    std::snprintf(line, sizeof line,
+                  "lips sealed for the MPEG-4 neutral face: a gap of %.2f mm closed to %.3f mm by FAPs 4, 5, 8-11",
                   worst, left);
     sum_.derived.push_back(line);
     return {};
@@ -912,8 +950,9 @@ void Rigger::keepFeaturePointsAtFullWeight(Face& face) {
             if (!(zone.centre == id) && zone.core > 0.f) {
                 // A zone centred elsewhere (the tongue roll's, at the body): widen it until the
                 // FAP's own point is inside its core, where the falloff is 1.
-                const glm::vec3 q = (toGlm(m.positions[source]) - toGlm(face.featurePoint(zone.centre) + zone.offsetMm)) /
-                                    toGlm(zone.radiiMm);
+                const glm::vec3 q =
+                    (toGlm(m.positions[source]) - toGlm(face.featurePoint(zone.centre) + zone.offsetMm)) /
+                    toGlm(zone.radiiMm);
                 const float reach = glm::length(q) / zone.core;
                 if (reach > 1.f) {
                     zone.radiiMm *= reach * 1.02f;
@@ -930,7 +969,8 @@ void Rigger::keepFeaturePointsAtFullWeight(Face& face) {
             if (own <= 0.f || blend <= 0.f) continue;
             // Dijkstra over the edges from the feature point, up to the blend distance.
             std::map<uint32_t, float> dist{{source, 0.f}};
-            std::priority_queue<std::pair<float, uint32_t>, std::vector<std::pair<float, uint32_t>>, std::greater<>> queue;
+            std::priority_queue<std::pair<float, uint32_t>, std::vector<std::pair<float, uint32_t>>, std::greater<>>
+                queue;
             queue.push({0.f, source});
             float nearestLower = blend;
             while (!queue.empty()) {

@@ -129,7 +129,8 @@ Result<PackedShape> decodePackedShape(std::string_view bytes, std::string_view s
     if (!in.skipMagic(kShapeMagic)) return in.fail("not a packed shape (expected the magic LBPSHAP1)");
     PackedShape shape;
     uint32_t moved = 0;
-    if (!in.read(shape.baseVertexCount) || !in.read(moved) || !in.read(shape.stepMm)) return in.fail("truncated header");
+    if (!in.read(shape.baseVertexCount) || !in.read(moved) || !in.read(shape.stepMm))
+        return in.fail("truncated header");
     if (shape.baseVertexCount != baseVertexCount)
         return in.fail("made for a mesh of " + std::to_string(shape.baseVertexCount) + " vertices, this one has " +
                        std::to_string(baseVertexCount));

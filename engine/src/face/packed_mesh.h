@@ -22,8 +22,8 @@ struct PackedMesh {
     float uvStep = 1.f / 8192.f;  // UV tiles 0..8 in uint16
     std::vector<std::array<int16_t, 3>> positions;
     std::vector<std::array<uint16_t, 2>> uvs;
-    std::vector<uint8_t> polygonSizes;      // 3 or 4 corners
-    std::vector<uint16_t> polygonCorners;   // vertex indices, polygon after polygon
+    std::vector<uint8_t> polygonSizes;     // 3 or 4 corners
+    std::vector<uint16_t> polygonCorners;  // vertex indices, polygon after polygon
     size_t vertexCount() const { return positions.size(); }
     Vec3 positionMm(size_t vertex) const;
 };
@@ -32,7 +32,7 @@ struct PackedMesh {
 struct PackedShape {
     uint32_t baseVertexCount = 0;
     float stepMm = 0.01f;
-    std::vector<uint16_t> vertices;             // strictly increasing
+    std::vector<uint16_t> vertices;              // strictly increasing
     std::vector<std::array<int16_t, 3>> deltas;  // per listed vertex, in steps
 };
 

@@ -80,7 +80,8 @@ Result<json::Json> readManifest(const PackedHeadFiles& files) {
         return makeError(source + ": format: expected \"labbra-packed-head\"");
     for (const char* key : {"parts", "landmarks_multipie68", "files", "shapes"})
         if (!m.contains(key)) return makeError(source + ": " + key + ": missing");
-    if (!m["files"].is_object() || !m["shapes"].is_object()) return makeError(source + ": files and shapes must be objects");
+    if (!m["files"].is_object() || !m["shapes"].is_object())
+        return makeError(source + ": files and shapes must be objects");
     return parsed;
 }
 
@@ -112,12 +113,16 @@ Result<PackedHead> loadPackedHead(const PackedHeadFiles& files) {
             for (size_t v = first; v < first + count; ++v) head.vertexPart[v] = uint16_t(i);
             next = first + count;
         }
-        if (next != n) return makeError(source + ": parts cover " + std::to_string(next) + " of " + std::to_string(n) + " vertices");
+        if (next != n)
+            return makeError(source + ": parts cover " + std::to_string(next) + " of " + std::to_string(n) +
+                             " vertices");
         const auto& landmarks = head.manifest["landmarks_multipie68"];
-        if (!landmarks.is_array() || landmarks.size() != 68) return makeError(source + ": landmarks_multipie68: expected 68 vertex indices");
+        if (!landmarks.is_array() || landmarks.size() != 68)
+            return makeError(source + ": landmarks_multipie68: expected 68 vertex indices");
         for (const auto& l : landmarks) {
             const int64_t v = l.get<int64_t>();
-            if (v < 0 || size_t(v) >= n) return makeError(source + ": landmarks_multipie68: vertex " + std::to_string(v) + " out of range");
+            if (v < 0 || size_t(v) >= n)
+                return makeError(source + ": landmarks_multipie68: vertex " + std::to_string(v) + " out of range");
             head.landmarks.push_back(int32_t(v));
         }
     } catch (const json::Json::exception& e) {
@@ -348,7 +353,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             const glm::vec3 pupil = left ? pupilL : pupilR;
             const glm::vec3 q = p - pupil;
             const float r = std::hypot(q.x, q.y);
-            m.surface[v] = q.z > -8.f ? Vec4{kMaterialEye, q.x, q.y, 0.f} : Vec4{kMaterialEye, 2.f * r + 20.f, 0.f, 0.f};
+            m.surface[v] =
+                q.z > -8.f ? Vec4{kMaterialEye, q.x, q.y, 0.f} : Vec4{kMaterialEye, 2.f * r + 20.f, 0.f, 0.f};
             c = pal.sclera;
             (void)r;
             spec = 0.8f;
@@ -460,10 +466,10 @@ void setEyelashPatterns(Face& face, const PackedMesh& packed, const std::vector<
             s.sumY += m.positions[v].y;
             ++s.count;
         }
-    const float cornersY = 0.25f * (face.featurePoint(*FeaturePointId::parse("3.7")).y +
-                                    face.featurePoint(*FeaturePointId::parse("3.11")).y +
-                                    face.featurePoint(*FeaturePointId::parse("3.12")).y +
-                                    face.featurePoint(*FeaturePointId::parse("3.8")).y);
+    const float cornersY =
+        0.25f *
+        (face.featurePoint(*FeaturePointId::parse("3.7")).y + face.featurePoint(*FeaturePointId::parse("3.11")).y +
+         face.featurePoint(*FeaturePointId::parse("3.12")).y + face.featurePoint(*FeaturePointId::parse("3.8")).y);
     for (auto& [root, strip] : strips) strip.lower = strip.sumY / float(std::max(strip.count, 1)) < cornersY;
     auto local = [&](size_t v, const Strip& s) { return (uv(v) - s.lo) / glm::max(s.hi - s.lo, glm::vec2(1e-6f)); };
     for (size_t v = 0; v < n; ++v) {
@@ -485,7 +491,8 @@ void setEyelashPatterns(Face& face, const PackedMesh& packed, const std::vector<
         if (!isLash(uint32_t(v))) continue;
         const Strip& s = strips[find(uint32_t(v))];
         glm::vec2 q = local(v, s);
-        const bool flipped = s.rootCount && s.tipCount && s.nearRoot / float(s.rootCount) > s.nearTip / float(s.tipCount);
+        const bool flipped =
+            s.rootCount && s.tipCount && s.nearRoot / float(s.rootCount) > s.nearTip / float(s.tipCount);
         if (flipped) q.y = 1.f - q.y;
         // Lower lashes (strips whose root is below the eye's corners) are shorter.
         m.surface[v] = Vec4{kMaterialEyelash, q.x, q.y, s.lower ? 0.5f : 1.f};
@@ -508,7 +515,8 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
     for (size_t v = 0; v < n; ++v) {
         const std::string& part = partNames[vertexPart[v]];
         const std::string& region = face.description.regionNames[face.description.vertexRegion[v]];
-        if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && region != "ear_l" && region != "ear_r") {
+        if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && region != "ear_l" &&
+            region != "ear_r") {
             onScalp[v] = true;
             centre += toGlm(m.positions[v]);
             ++count;
@@ -550,8 +558,8 @@ bool ScannedHeadOptions::isValid(std::string*) const { return true; }
 
 std::string ScannedHeadSummary::briefReport() const {
     return "ICT head: " + std::to_string(vertexCount) + " vertices of the kit (" + std::to_string(culledVertices) +
-           " of parts not drawn) + " + std::to_string(hairVertices) + " of hair shells, " + std::to_string(triangleCount) +
-           " triangles\n" + rig.briefReport();
+           " of parts not drawn) + " + std::to_string(hairVertices) + " of hair shells, " +
+           std::to_string(triangleCount) + " triangles\n" + rig.briefReport();
 }
 
 Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSummary* summary) {

@@ -7,9 +7,9 @@
 #include <map>
 
 #include <tiny_gltf.h>
-#include <nlohmann/json.hpp>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 
 #include "labbra/interop/gltf.h"
 #include "labbra/util/files.h"

@@ -12,11 +12,11 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "face/spatial.h"
 #include "labbra/face/auto_rig.h"
 #include "labbra/face/head.h"
 #include "labbra/interop/gltf.h"
 #include "labbra/util/files.h"
-#include "face/spatial.h"
 #include "util/glm_bridge.h"
 #include "util/options.h"
 
