@@ -14,6 +14,9 @@ layout(location = 4) in vec4 inSurface;  // material, pattern u, v, vermilion di
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
 layout(push_constant) uniform Push { RasterPushConstants camera; };
+// The opaque pipeline compiles the alpha-tested materials out, so no fragment of it can be
+// discarded and the depth test runs before shading; the alpha-tested pipeline draws after it.
+layout(constant_id = 0) const bool kAlphaTested = true;
 
 layout(location = 0) out vec4 outColor;
 
@@ -77,7 +80,7 @@ void main() {
     float spec = inColor.a;
     float shininess = 0.0;  // > 0: a sharp catchlight (the wet cornea)
     int material = int(inSurface.x + 0.5);
-    if (material == 1) {
+    if (kAlphaTested && material == 1) {
         if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
         albedo = kLash;
         spec = 0.0;
@@ -89,8 +92,8 @@ void main() {
         vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
         iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
         albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
-        shininess = 900.0;
-    } else if (material == 2) {
+        shininess = 2500.0;
+    } else if (kAlphaTested && material == 2) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
         albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * 170.0) + 3.0);  // strand to strand
     } else {
@@ -115,7 +118,7 @@ void main() {
                  + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
     vec3 h = normalize(kKeyDir + v);
     float s = pow(max(dot(n, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
-              (shininess > 0.0 ? 2.5 : 0.55);
+              (shininess > 0.0 ? 1.2 : 0.55);
     vec3 h2 = normalize(kFillDir + v);
     s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
     vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;

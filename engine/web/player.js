@@ -105,7 +105,7 @@ void main() {
     vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
     iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
     albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
-    shininess = 900.0;
+    shininess = 2500.0;
   } else if (material == 2) {
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
     albedo *= 0.7 + 0.6 * hash2(floor(vSurface.yz * 170.0) + 3.0);
@@ -126,7 +126,7 @@ void main() {
                + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
   vec3 h = normalize(kKeyDir + v);
   float s = pow(max(dot(n, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
-            (shininess > 0.0 ? 2.5 : 0.55);
+            (shininess > 0.0 ? 1.2 : 0.55);
   vec3 h2 = normalize(kFillDir + v);
   s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
   vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;

@@ -222,7 +222,7 @@ struct Palette {
     glm::vec3 teeth = srgb(236, 230, 212);
     glm::vec3 gum = srgb(196, 104, 104);
     glm::vec3 tongue = srgb(190, 96, 96);
-    glm::vec3 sclera = srgb(238, 234, 228);
+    glm::vec3 sclera = srgb(222, 214, 204);  // a white that is not paper: warm, a little grey
     glm::vec3 iris = srgb(96, 66, 40);
     glm::vec3 irisDark = srgb(52, 36, 24);
     glm::vec3 pupil = srgb(8, 6, 6);
@@ -277,9 +277,14 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     }
     std::vector<bool> drawn(n, false);
     for (uint32_t i : m.indices) drawn[i] = true;
+    // Occluders for the ambient occlusion: the skin and the mouth (not the lashes, whose strips are
+    // mostly empty, nor the eyes, which would grey the lids).
     std::vector<Vec3> drawnPoints;
-    for (size_t v = 0; v < n; ++v)
-        if (drawn[v]) drawnPoints.push_back(m.positions[v]);
+    for (size_t v = 0; v < n; ++v) {
+        const std::string& part = partNames[vertexPart[v]];
+        if (drawn[v] && part.rfind("eyelashes", 0) != 0 && part.rfind("sclera", 0) != 0 && part.rfind("iris", 0) != 0)
+            drawnPoints.push_back(m.positions[v]);
+    }
     const NearestVertex nearest(drawnPoints, 4.f);
 
     for (size_t v = 0; v < n; ++v) {
@@ -364,7 +369,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         }
         // Ambient occlusion: how close other surfaces come along the normal (2 to 18 mm).
         const float len = glm::length(normals[v]);
-        if (len > 0.f && (skin || part == "mouth_socket")) {
+        const bool eye = part.rfind("sclera", 0) == 0 || part.rfind("iris", 0) == 0;  // the lids shade the white
+        if (len > 0.f && (skin || eye || part == "mouth_socket")) {
             const glm::vec3 nn = normals[v] / len;
             float occlusion = 0.f, weight = 0.5f;
             for (float h : {2.f, 5.f, 10.f, 18.f}) {
@@ -499,6 +505,42 @@ void setEyelashPatterns(Face& face, const PackedMesh& packed, const std::vector<
     }
 }
 
+// The scan ends in an open cut across the chest and shoulders; seen from below or from the side
+// its inside shows. A cap closes it: each border edge low on the bust, reversed, fanned to the
+// border's centroid (an appended vertex of the neck region).
+size_t capTheBust(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
+    FaceMesh& m = face.mesh;
+    const float belowChin = face.featurePoint(*FeaturePointId::parse("2.1")).y - 50.f;
+    std::map<std::pair<uint32_t, uint32_t>, int> count;
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t a = m.indices[t + k], b = m.indices[t + (k + 1) % 3];
+            ++count[{std::min(a, b), std::max(a, b)}];
+        }
+    auto low = [&](uint32_t v) {
+        return v < vertexPart.size() && partNames[vertexPart[v]] == "head_neck" && m.positions[v].y < belowChin;
+    };
+    std::vector<std::pair<uint32_t, uint32_t>> border;  // as the triangles run them
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t a = m.indices[t + k], b = m.indices[t + (k + 1) % 3];
+            if (count[{std::min(a, b), std::max(a, b)}] == 1 && low(a) && low(b)) border.push_back({a, b});
+        }
+    if (border.size() < 8) return 0;
+    glm::vec3 centre(0.f);
+    for (const auto& [a, b] : border) centre += toGlm(m.positions[a]);
+    centre /= float(border.size());
+    const uint32_t c = uint32_t(m.positions.size());
+    const uint32_t like = border.front().first;
+    m.positions.push_back(toVec3(centre));
+    m.colors.push_back(m.colors[like]);
+    m.details.push_back(m.details[like]);
+    m.surface.push_back(kSurfaceDefault);
+    face.description.vertexRegion.push_back(face.description.vertexRegion[like]);
+    for (const auto& [a, b] : border) m.indices.insert(m.indices.end(), {b, a, c});
+    return border.size();
+}
+
 // A short crop as geometry: layers of the scalp offset along its normals, each drawing the
 // strands that reach its height (face.frag), shorter towards the hairline. The layers are
 // appended after the kit's vertices (whose order is kept) and move with the scalp's regions.
@@ -591,6 +633,7 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     dropCorneas(face.value(), head->partNames, head->vertexPart);
     setEyelashPatterns(face.value(), head->mesh, head->partNames, head->vertexPart);
     s.hairVertices = addHairShells(face.value(), head->partNames, head->vertexPart);
+    capTheBust(face.value(), head->partNames, head->vertexPart);
     s.vertexCount = n;
     s.triangleCount = face->mesh.triangleCount();
     s.culledVertices = 0;

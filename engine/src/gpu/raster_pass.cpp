@@ -93,7 +93,22 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
         std::memcpy(attrs + i * 12 + 4, &mesh.details[i], 16);
         std::memcpy(attrs + i * 12 + 8, &surface, 16);
     }
-    std::memcpy(indices.mapped, mesh.indices.data(), mesh.indices.size() * 4);
+    // Opaque triangles first (a triangle's material is its first vertex's), then the alpha-tested.
+    auto alphaTested = [&](uint32_t v) {
+        if (mesh.surface.empty()) return false;
+        const float m = mesh.surface[v].x;
+        return m == kMaterialEyelash || m == kMaterialHairShell;
+    };
+    auto* out = static_cast<uint32_t*>(indices.mapped);
+    size_t written = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+        for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+            if (alphaTested(mesh.indices[t]) == (pass == 1)) {
+                std::memcpy(out + written, &mesh.indices[t], 12);
+                written += 3;
+            }
+        if (pass == 0) opaqueIndexCount = static_cast<uint32_t>(written);
+    }
     vertexCount = vertexTotal;
     indexCount = indexTotal;
     return {};
@@ -126,7 +141,7 @@ void MeshBuffers::reset() {
     vertices.reset();
     attributes.reset();
     indices.reset();
-    vertexCount = indexCount = 0;
+    vertexCount = indexCount = opaqueIndexCount = 0;
 }
 
 Status RasterPass::create(const VulkanContext& context) {
@@ -155,10 +170,11 @@ void RasterPass::destroy() {
 void RasterPass::destroyTarget() {
     if (device_) {
         if (pipeline_) vkDestroyPipeline(device_, pipeline_, nullptr);
+        if (alphaPipeline_) vkDestroyPipeline(device_, alphaPipeline_, nullptr);
         if (framebuffer_) vkDestroyFramebuffer(device_, framebuffer_, nullptr);
         if (renderPass_) vkDestroyRenderPass(device_, renderPass_, nullptr);
     }
-    pipeline_ = VK_NULL_HANDLE;
+    pipeline_ = alphaPipeline_ = VK_NULL_HANDLE;
     framebuffer_ = VK_NULL_HANDLE;
     renderPass_ = VK_NULL_HANDLE;
     color_.reset();
@@ -353,7 +369,15 @@ Status RasterPass::createPipeline(VkSampleCountFlagBits sampleBits) {
     info.pDynamicState = &dy;
     info.layout = pipelineLayout_;
     info.renderPass = renderPass_;
+    // constant_id 0 of face.frag: 1 compiles the alpha-tested materials in.
+    const VkSpecializationMapEntry entry{0, 0, sizeof(VkBool32)};
+    VkBool32 alpha = VK_FALSE;
+    const VkSpecializationInfo specialisation{1, &entry, sizeof(VkBool32), &alpha};
+    stages[1].pSpecializationInfo = &specialisation;
     LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_),
+              "vkCreateGraphicsPipelines");
+    alpha = VK_TRUE;
+    LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &alphaPipeline_),
               "vkCreateGraphicsPipelines");
     return {};
 }
@@ -392,7 +416,11 @@ void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const 
     VkDeviceSize offs[2] = {0, 0};
     vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
     vkCmdBindIndexBuffer(cmd, mesh.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
-    vkCmdDrawIndexed(cmd, mesh.indexCount, 1, 0, 0, 0);
+    vkCmdDrawIndexed(cmd, mesh.opaqueIndexCount, 1, 0, 0, 0);
+    if (mesh.indexCount > mesh.opaqueIndexCount) {
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, alphaPipeline_);
+        vkCmdDrawIndexed(cmd, mesh.indexCount - mesh.opaqueIndexCount, 1, mesh.opaqueIndexCount, 0, 0);
+    }
     vkCmdEndRenderPass(cmd);
     VkBufferImageCopy copy{};
     copy.bufferOffset = slot * VkDeviceSize(width_) * height_ * 4;

@@ -29,6 +29,9 @@ struct MeshBuffers {
     Buffer indices;
     uint32_t vertexCount = 0;
     uint32_t indexCount = 0;
+    // The indices hold the opaque triangles first, then the alpha-tested ones (eyelash strands,
+    // hair shells: face.h's materials), each drawn by its own pipeline.
+    uint32_t opaqueIndexCount = 0;
 
     // Replaces the buffers by the mesh's; the vertex buffer is left for the caller to fill.
     Status upload(const VulkanContext& context, const FaceMesh& mesh);
@@ -82,7 +85,10 @@ private:
     uint32_t readbackSlots_ = 0;
     VkRenderPass renderPass_ = VK_NULL_HANDLE;
     VkFramebuffer framebuffer_ = VK_NULL_HANDLE;
+    // Two variants of face.frag (a specialisation constant): opaque, without a discard, so the
+    // depth test runs before shading; and alpha-tested, for what comes after.
     VkPipeline pipeline_ = VK_NULL_HANDLE;
+    VkPipeline alphaPipeline_ = VK_NULL_HANDLE;
 };
 
 }  // namespace labbra::gpu
