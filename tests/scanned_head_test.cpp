@@ -251,10 +251,13 @@ std::vector<float> lipsIntoTeeth(const labbra::Face& face, const std::vector<Vec
 
 // The deepest a vertex goes in at `now` among those clearly outside at rest (the scan tucks some
 // lid and lip tissue behind the eye and the teeth already; that is not penetration).
-float newPenetration(const std::vector<float>& rest, const std::vector<float>& now) {
+float newPenetration(const std::vector<float>& rest, const std::vector<float>& now, size_t* where = nullptr) {
     float worst = -1e9f;
     for (size_t v = 0; v < rest.size(); ++v)
-        if (rest[v] > -1e8f && rest[v] < -0.2f) worst = std::max(worst, now[v]);
+        if (rest[v] > -1e8f && rest[v] < -0.2f && now[v] > worst) {
+            worst = now[v];
+            if (where) *where = v;
+        }
     return worst;
 }
 
@@ -355,10 +358,12 @@ TEST(ScannedHeadContact, PenetrationOfCorneaAndTeethStaysWithinTheMeasuredBounds
         auto withContact = labbra::withLabiodentalContact(face, head.rig, *faps, labbra::labiodentalWeight(t.target));
         ASSERT_TRUE(withContact.ok());
         const auto p = labbra::test::deformed(head.rig, *withContact);
-        const float depth = newPenetration(lipRest, lipsIntoTeeth(face, p, normals));
+        size_t where = 0;
+        const float depth = newPenetration(lipRest, lipsIntoTeeth(face, p, normals), &where);
         if (depth > lipWorst) {
             lipWorst = depth;
-            worstPhone = t.phone;
+            worstPhone = t.phone + " at vertex " + std::to_string(where) + " (" +
+                         face.description.regionNames[face.description.vertexRegion[where]] + ")";
         }
     }
     std::printf("speech: the lips go %.2f mm into the teeth at worst (%s)\n", lipWorst, worstPhone.c_str());

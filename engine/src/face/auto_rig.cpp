@@ -341,7 +341,8 @@ void Rigger::placeByGeometry() {
         }
     }
     // Teeth: the central incisors are the frontmost teeth; their crowns' top and bottom.
-    for (auto [kind, top, bottom] : {std::tuple{Kind::UpperTeeth, "9.8", "9.10"}, {Kind::LowerTeeth, "9.11", "9.9"}}) {
+    for (auto [teeth, top, bottom] : {std::tuple{Kind::UpperTeeth, "9.8", "9.10"}, {Kind::LowerTeeth, "9.11", "9.9"}}) {
+        const Kind kind = teeth;  // a plain variable: lambdas may not capture structured bindings (clang)
         const int32_t front = best(kind, [](glm::vec3 p) { return p.z; });
         if (front < 0) continue;
         const float zFront = pos(front).z;

@@ -411,7 +411,8 @@ std::vector<glm::vec3> vertexNormals(const FaceMesh& m) {
 size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
     FaceMesh& m = face.mesh;
     size_t dropped = 0;
-    for (auto [sclera, pupil] : {std::pair{"sclera_l", "3.5"}, {"sclera_r", "3.6"}}) {
+    for (auto [scleraPart, pupil] : {std::pair{"sclera_l", "3.5"}, {"sclera_r", "3.6"}}) {
+        const std::string sclera = scleraPart;  // lambdas may not capture structured bindings (clang)
         // The cornea: in front of the iris, which is 11.7 mm across (face.frag paints it on the
         // inner sphere around the pupil, straight ahead).
         const glm::vec3 centre = toGlm(face.featurePoint(*FeaturePointId::parse(pupil)));
