@@ -18,38 +18,28 @@ struct DefaultHead {
     DeformRig rig;
 };
 
+// A face and its rig, or the test process stops: every test of the file depends on it.
+inline DefaultHead riggedOrAbort(Result<Face> face) {
+    if (!face) {
+        ADD_FAILURE() << face.error().message;
+        std::abort();
+    }
+    auto rig = buildRig(face.value());
+    if (!rig) {
+        ADD_FAILURE() << rig.error().message;
+        std::abort();
+    }
+    return DefaultHead{std::move(face.value()), std::move(rig.value())};
+}
+
 inline const DefaultHead& defaultHead() {
-    static const DefaultHead head = [] {
-        auto face = makeDefaultHead();
-        if (!face) {
-            ADD_FAILURE() << face.error().message;
-            std::abort();
-        }
-        auto rig = buildRig(face.value());
-        if (!rig) {
-            ADD_FAILURE() << rig.error().message;
-            std::abort();
-        }
-        return DefaultHead{std::move(face.value()), std::move(rig.value())};
-    }();
+    static const DefaultHead head = riggedOrAbort(makeDefaultHead());
     return head;
 }
 
 // The procedural head (the rig's region template and a fast fixture), built once per process.
 inline const DefaultHead& proceduralHead() {
-    static const DefaultHead head = [] {
-        auto face = makeProceduralHead();
-        if (!face) {
-            ADD_FAILURE() << face.error().message;
-            std::abort();
-        }
-        auto rig = buildRig(face.value());
-        if (!rig) {
-            ADD_FAILURE() << rig.error().message;
-            std::abort();
-        }
-        return DefaultHead{std::move(face.value()), std::move(rig.value())};
-    }();
+    static const DefaultHead head = riggedOrAbort(makeProceduralHead());
     return head;
 }
 

@@ -214,6 +214,21 @@ bool insidePolygon(glm::vec2 q, const std::vector<glm::vec2>& poly) {
     return inside;
 }
 
+std::vector<glm::vec3> vertexNormals(const FaceMesh& m) {
+    std::vector<glm::vec3> normals(m.vertexCount(), glm::vec3(0.f));
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        const glm::vec3 a = toGlm(m.positions[m.indices[t]]), b = toGlm(m.positions[m.indices[t + 1]]),
+                        c = toGlm(m.positions[m.indices[t + 2]]);
+        const glm::vec3 nn = glm::cross(b - a, c - a);
+        for (int k = 0; k < 3; ++k) normals[m.indices[t + k]] += nn;
+    }
+    for (glm::vec3& nn : normals) {
+        const float len = glm::length(nn);
+        nn = len > 0.f ? nn / len : glm::vec3(0.f, 0.f, 1.f);
+    }
+    return normals;
+}
+
 struct Palette {
     glm::vec3 skin = srgb(222, 170, 146);
     glm::vec3 skinRed = srgb(214, 140, 122);
@@ -268,13 +283,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const float napeY = 0.5f * (fpAt("10.5").y + fpAt("10.6").y) - 22.f;  // below the lobes
 
     // Vertex normals, for the ambient occlusion probe.
-    std::vector<glm::vec3> normals(n, glm::vec3(0.f));
-    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
-        const glm::vec3 a = toGlm(m.positions[m.indices[t]]), b = toGlm(m.positions[m.indices[t + 1]]),
-                        c = toGlm(m.positions[m.indices[t + 2]]);
-        const glm::vec3 nn = glm::cross(b - a, c - a);
-        for (int k = 0; k < 3; ++k) normals[m.indices[t + k]] += nn;
-    }
+    const std::vector<glm::vec3> normals = vertexNormals(m);
     std::vector<bool> drawn(n, false);
     for (uint32_t i : m.indices) drawn[i] = true;
     // Occluders for the ambient occlusion: the skin and the mouth (not the lashes, whose strips are
@@ -368,10 +377,9 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             spec = 0.05f;
         }
         // Ambient occlusion: how close other surfaces come along the normal (2 to 18 mm).
-        const float len = glm::length(normals[v]);
         const bool eye = part.rfind("sclera", 0) == 0 || part.rfind("iris", 0) == 0;  // the lids shade the white
-        if (len > 0.f && (skin || eye || part == "mouth_socket")) {
-            const glm::vec3 nn = normals[v] / len;
+        if (drawn[v] && (skin || eye || part == "mouth_socket")) {
+            const glm::vec3 nn = normals[v];
             float occlusion = 0.f, weight = 0.5f;
             for (float h : {2.f, 5.f, 10.f, 18.f}) {
                 const glm::vec3 q = p + nn * h;
@@ -391,20 +399,6 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     }
 }
 
-std::vector<glm::vec3> vertexNormals(const FaceMesh& m) {
-    std::vector<glm::vec3> normals(m.vertexCount(), glm::vec3(0.f));
-    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
-        const glm::vec3 a = toGlm(m.positions[m.indices[t]]), b = toGlm(m.positions[m.indices[t + 1]]),
-                        c = toGlm(m.positions[m.indices[t + 2]]);
-        const glm::vec3 nn = glm::cross(b - a, c - a);
-        for (int k = 0; k < 3; ++k) normals[m.indices[t + k]] += nn;
-    }
-    for (glm::vec3& nn : normals) {
-        const float len = glm::length(nn);
-        nn = len > 0.f ? nn / len : glm::vec3(0.f, 0.f, 1.f);
-    }
-    return normals;
-}
 
 // The kit's sclera mesh is the whole eyeball, cornea included, made for a refractive eye shader;
 // drawn opaque it hides the iris. Its triangles in front of the iris are left out.
