@@ -478,15 +478,25 @@ Command addGenerateHead(CLI::App& app) {
     auto* cmd = app.add_subcommand("generate-head", "generate the procedural head (and its region map)");
     auto regions = std::make_shared<std::string>();
     cmd->add_option("--regions", *regions, "write the region map (regions.json format)");
+    auto rigTemplate = std::make_shared<std::string>();
+    cmd->add_option("--template", *rigTemplate,
+                    "write the rig template's positions (engine/data/default_head/template.bin)");
     return {cmd, [=]() -> std::variant<int, Failure> {
                 auto head = labbra::generateHeadGeometry();
                 if (!head) return failure(head.error().message);
                 std::printf("%s\n", head->summary.briefReport().c_str());
-                if (regions->empty()) return 0;
-                if (auto st = labbra::writeFileAtomically(*regions, labbra::writeFaceDescription(head->description));
-                    !st)
-                    return failure(st.error().message);
-                std::printf("wrote %s\n", regions->c_str());
+                if (!regions->empty()) {
+                    if (auto st =
+                            labbra::writeFileAtomically(*regions, labbra::writeFaceDescription(head->description));
+                        !st)
+                        return failure(st.error().message);
+                    std::printf("wrote %s\n", regions->c_str());
+                }
+                if (!rigTemplate->empty()) {
+                    if (auto st = labbra::writeFileAtomically(*rigTemplate, labbra::encodeRigTemplate(head->mesh)); !st)
+                        return failure(st.error().message);
+                    std::printf("wrote %s\n", rigTemplate->c_str());
+                }
                 return 0;
             }};
 }

@@ -45,9 +45,10 @@ file(WRITE ${embedded_header}.in
   "#include \"web_index_html.inc\"\n#include \"web_player_js.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
-# The vendored scanned head (docs/ict_head.md): binary files assembled in with .incbin.
+# The vendored scanned head (docs/ict_head.md) and the rig template's positions: binary files
+# assembled in with .incbin.
 file(GLOB_RECURSE LABBRA_BINARY_DATA CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/engine/data
-  ${CMAKE_SOURCE_DIR}/engine/data/ict_head/*)
+  ${CMAKE_SOURCE_DIR}/engine/data/ict_head/* ${CMAKE_SOURCE_DIR}/engine/data/default_head/*.bin)
 list(SORT LABBRA_BINARY_DATA)
 list(TRANSFORM LABBRA_BINARY_DATA PREPEND ${CMAKE_SOURCE_DIR}/engine/data/ OUTPUT_VARIABLE LABBRA_BINARY_DATA_PATHS)
 set(embedded_binaries ${CMAKE_BINARY_DIR}/generated/embedded_files.cpp)

@@ -1,5 +1,6 @@
 // The generated default head: determinism, reproducibility of the committed region map, vertex
 // budget, feature points, the MPEG-4 neutral face and human proportions.
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -21,15 +22,33 @@ TEST(Head, GenerationIsDeterministic) {
     EXPECT_EQ(0, std::memcmp(a->mesh.colors.data(), b->mesh.colors.data(), a->mesh.colors.size() * 16));
 }
 
-TEST(Head, CommittedRegionMapIsWhatTheGeneratorWrites) {
-    auto head = labbra::generateHeadGeometry();
-    ASSERT_TRUE(head.ok());
-    std::ifstream in(std::string(LABBRA_SOURCE_DIR) + "/engine/data/default_head/regions.json");
+std::string committedFile(const std::string& relative) {
+    std::ifstream in(std::string(LABBRA_SOURCE_DIR) + "/" + relative, std::ios::binary);
     std::stringstream ss;
     ss << in.rdbuf();
-    EXPECT_EQ(ss.str(), labbra::writeFaceDescription(head->description))
+    return ss.str();
+}
+
+TEST(Head, CommittedFilesAreWhatTheGeneratorWrites) {
+    auto head = labbra::generateHeadGeometry();
+    ASSERT_TRUE(head.ok());
+    EXPECT_EQ(committedFile("engine/data/default_head/regions.json"), labbra::writeFaceDescription(head->description))
         << "engine/data/default_head/regions.json is stale: run "
            "build/labbra generate-head --regions engine/data/default_head/regions.json";
+    // The rig template every head load uses instead of generating this head.
+    EXPECT_TRUE(committedFile("engine/data/default_head/template.bin") == labbra::encodeRigTemplate(head->mesh))
+        << "engine/data/default_head/template.bin is stale: run "
+           "build/labbra generate-head --template engine/data/default_head/template.bin";
+    auto rigTemplate = labbra::loadRigTemplate();
+    ASSERT_TRUE(rigTemplate.ok()) << rigTemplate.error().message;
+    const auto& generated = proceduralHead().face;
+    ASSERT_EQ(rigTemplate->mesh.vertexCount(), generated.mesh.vertexCount());
+    for (size_t v = 0; v < generated.mesh.vertexCount(); ++v) {
+        const Vec3 a = rigTemplate->mesh.positions[v], b = generated.mesh.positions[v];
+        ASSERT_LE(std::fabs(a.x - b.x) + std::fabs(a.y - b.y) + std::fabs(a.z - b.z), 0.016f) << "vertex " << v;
+    }
+    EXPECT_NEAR(rigTemplate->fapu.mnsMm, generated.fapu.mnsMm, 1e-4f);
+    EXPECT_NEAR(rigTemplate->fapu.mwMm, generated.fapu.mwMm, 1e-4f);
 }
 
 TEST(Head, VertexBudgetAndLipDensity) {

@@ -502,7 +502,7 @@ Status Rigger::warpRegions() {
         skinPoints.push_back(tmpl_.mesh.positions[v]);
         skinRegion.push_back(td.vertexRegion[v]);
     }
-    const NearestVertex nearest(skinPoints, 4.f);
+    const NearestVertex nearest(skinPoints);
     const size_t n = in_.mesh.vertexCount();
     d_.vertexRegion.assign(n, 0);
     auto region = [&](const char* name) { return uint16_t(d_.findRegion(name)); };
@@ -642,7 +642,7 @@ void Rigger::splitGumsAndTongue() {
         if (kinds_[v] == Kind::LowerTeeth) lower.push_back(in_.mesh.positions[v]);
     }
     if (upper.empty() || lower.empty() || !known("9.10") || !known("9.11")) return;
-    const NearestVertex nearUpper(upper, 4.f), nearLower(lower, 4.f);
+    const NearestVertex nearUpper(upper), nearLower(lower);
     std::vector<glm::vec3> normals(n, glm::vec3(0.f));
     for (size_t t = 0; t + 2 < in_.mesh.indices.size(); t += 3) {
         const uint32_t a = in_.mesh.indices[t], b = in_.mesh.indices[t + 1], c = in_.mesh.indices[t + 2];
@@ -1048,7 +1048,7 @@ std::string AutoRigSummary::briefReport() const {
 }
 
 Result<Face> autoRig(AutoRigInput input, const AutoRigOptions& options, AutoRigSummary* summary) {
-    auto tmpl = makeProceduralHead();  // the region template
+    auto tmpl = loadRigTemplate();  // the region template (the procedural head's, vendored)
     if (!tmpl) return tmpl.error();
     AutoRigSummary local;
     Rigger rigger(input, tmpl.value(), summary ? *summary : local);

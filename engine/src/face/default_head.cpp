@@ -4,8 +4,12 @@
 #include "labbra/face/head.h"
 #include "labbra/face/scanned_head.h"
 
+#include <cmath>
+
 #include "embedded_data.h"
+#include "face/packed_mesh.h"
 #include "labbra/util/files.h"
+#include "util/embedded_files.h"
 
 namespace labbra {
 
@@ -33,6 +37,41 @@ Result<Face> makeProceduralHead(const HeadOptions& options) {
     } else {
         face.description = std::move(generated->description);
     }
+    auto fapu = measureFapu(face.mesh, face.description);
+    if (!fapu) return fapu.error();
+    face.fapu = fapu.value();
+    auto zones = parseZoneSet(proceduralZonesJson(), "engine/data/default_head/zones.json", face.description);
+    if (!zones) return zones.error();
+    face.zones = std::move(zones.value());
+    if (auto st = validateFace(face); !st) return st.error();
+    return face;
+}
+
+std::string encodeRigTemplate(const FaceMesh& mesh) {
+    PackedMesh packed;
+    packed.positions.reserve(mesh.vertexCount());
+    for (const Vec3& p : mesh.positions)
+        packed.positions.push_back({int16_t(std::lround(p.x / packed.positionStepMm)),
+                                    int16_t(std::lround(p.y / packed.positionStepMm)),
+                                    int16_t(std::lround(p.z / packed.positionStepMm))});
+    packed.uvs.assign(mesh.vertexCount(), {0, 0});
+    return encodePackedMesh(packed);
+}
+
+Result<Face> loadRigTemplate() {
+    constexpr std::string_view kTemplateFile = "engine/data/default_head/template.bin";
+    const auto bytes = embedded::dataFile("default_head/template.bin");
+    if (!bytes) return makeError(std::string(kTemplateFile) + ": not embedded in this build");
+    auto packed = decodePackedMesh(*bytes, kTemplateFile);
+    if (!packed) return packed.error();
+    Face face;
+    face.name = "rig_template";
+    face.mesh.positions.reserve(packed->vertexCount());
+    for (size_t v = 0; v < packed->vertexCount(); ++v) face.mesh.positions.push_back(packed->positionMm(v));
+    auto description = parseFaceDescription(embedded::default_head_regions_json(),
+                                            "engine/data/default_head/regions.json", face.mesh.vertexCount());
+    if (!description) return description.error();
+    face.description = std::move(description.value());
     auto fapu = measureFapu(face.mesh, face.description);
     if (!fapu) return fapu.error();
     face.fapu = fapu.value();

@@ -294,7 +294,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         if (drawn[v] && part.rfind("eyelashes", 0) != 0 && part.rfind("sclera", 0) != 0 && part.rfind("iris", 0) != 0)
             drawnPoints.push_back(m.positions[v]);
     }
-    const NearestVertex nearest(drawnPoints, 4.f);
+    const NearestVertex nearest(drawnPoints);
 
     for (size_t v = 0; v < n; ++v) {
         const std::string& part = partNames[vertexPart[v]];
@@ -383,7 +383,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             float occlusion = 0.f, weight = 0.5f;
             for (float h : {2.f, 5.f, 10.f, 18.f}) {
                 const glm::vec3 q = p + nn * h;
-                const float d = glm::length(toGlm(drawnPoints[nearest(q)]) - q);
+                const float d = nearest.distanceWithin(q, h);
                 occlusion += weight * std::max(0.f, h - d) / h;
                 weight *= 0.55f;
             }

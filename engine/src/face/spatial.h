@@ -1,10 +1,11 @@
 // Spatial helpers shared by the rigging of faces and the glTF import: a thin-plate-spline warp
-// between two sets of corresponding points, and a nearest-vertex search on a uniform grid.
+// between two sets of corresponding points, and an exact nearest-vertex search.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <glm/common.hpp>
@@ -88,57 +89,86 @@ private:
     std::vector<double> coefficients_;
 };
 
-// Nearest vertex by a uniform grid (cells of `cellMm`), searched in growing shells.
+// The nearest vertex to a point: a k-d tree over the points (split at the median of the widest
+// axis), searched branch and bound. Exact, and ties go to the lowest index, so the answer is the
+// brute-force one whatever the tree's shape.
 class NearestVertex {
 public:
-    NearestVertex(const std::vector<Vec3>& points, float cellMm) : points_(points), cell_(cellMm) {
-        lo_ = glm::vec3(1e30f);
-        glm::vec3 hi(-1e30f);
-        for (const Vec3& point : points) {
-            const glm::vec3 p = toGlm(point);
-            lo_ = glm::min(lo_, p);
-            hi = glm::max(hi, p);
-        }
-        dims_ = glm::ivec3(glm::floor((hi - lo_) / cell_)) + 1;
-        cells_.resize(size_t(dims_.x) * size_t(dims_.y) * size_t(dims_.z));
-        for (size_t i = 0; i < points.size(); ++i) cells_[index(cellOf(toGlm(points[i])))].push_back(uint32_t(i));
+    explicit NearestVertex(const std::vector<Vec3>& points) : points_(points) {
+        order_.resize(points.size());
+        for (size_t i = 0; i < order_.size(); ++i) order_[i] = uint32_t(i);
+        axis_.assign(points.size(), 0);
+        build(0, order_.size());
     }
+    // Index of the nearest point (0 for an empty set).
     uint32_t operator()(const glm::vec3& q) const {
-        const glm::ivec3 c = glm::clamp(cellOf(q), glm::ivec3(0), dims_ - 1);
-        float best = 1e30f;
+        float best = std::numeric_limits<float>::infinity();
         uint32_t bestIndex = 0;
-        const int maxShell = std::max(dims_.x, std::max(dims_.y, dims_.z));
-        for (int r = 0; r <= maxShell; ++r) {
-            for (int x = c.x - r; x <= c.x + r; ++x)
-                for (int y = c.y - r; y <= c.y + r; ++y)
-                    for (int z = c.z - r; z <= c.z + r; ++z) {
-                        if (std::max(std::abs(x - c.x), std::max(std::abs(y - c.y), std::abs(z - c.z))) != r) continue;
-                        if (x < 0 || y < 0 || z < 0 || x >= dims_.x || y >= dims_.y || z >= dims_.z) continue;
-                        for (uint32_t i : cells_[index({x, y, z})]) {
-                            const glm::vec3 d = toGlm(points_[i]) - q;
-                            const float d2 = glm::dot(d, d);
-                            if (d2 < best || (d2 == best && i < bestIndex)) {
-                                best = d2;
-                                bestIndex = i;
-                            }
-                        }
-                    }
-            // Done once the shell searched is farther than the best found.
-            if (best < 1e30f && std::sqrt(best) < float(r) * cell_) break;
-        }
+        search(0, order_.size(), q, best, bestIndex);
         return bestIndex;
+    }
+    // The distance to the nearest point when it is below `limitMm`, else `limitMm`: branches
+    // farther than the limit are never opened (the ambient occlusion probes ask this far from the
+    // surface).
+    float distanceWithin(const glm::vec3& q, float limitMm) const {
+        float best = limitMm * limitMm;
+        uint32_t bestIndex = 0;
+        search(0, order_.size(), q, best, bestIndex);
+        return std::min(std::sqrt(best), limitMm);
     }
 
 private:
-    glm::ivec3 cellOf(const glm::vec3& p) const { return glm::ivec3(glm::floor((p - lo_) / cell_)); }
-    size_t index(const glm::ivec3& c) const {
-        return (size_t(c.z) * size_t(dims_.y) + size_t(c.y)) * size_t(dims_.x) + size_t(c.x);
+    static constexpr size_t kLeafSize = 8;
+    float coordinate(uint32_t i, int axis) const { return toGlm(points_[i])[axis]; }
+    void build(size_t lo, size_t hi) {
+        if (hi - lo <= kLeafSize) return;
+        glm::vec3 low(std::numeric_limits<float>::infinity()), high(-std::numeric_limits<float>::infinity());
+        for (size_t k = lo; k < hi; ++k) {
+            low = glm::min(low, toGlm(points_[order_[k]]));
+            high = glm::max(high, toGlm(points_[order_[k]]));
+        }
+        const glm::vec3 extent = high - low;
+        const int axis = extent.x >= extent.y && extent.x >= extent.z ? 0 : (extent.y >= extent.z ? 1 : 2);
+        const size_t mid = lo + (hi - lo) / 2;
+        std::nth_element(order_.begin() + std::ptrdiff_t(lo), order_.begin() + std::ptrdiff_t(mid),
+                         order_.begin() + std::ptrdiff_t(hi), [&](uint32_t a, uint32_t b) {
+                             const float ca = coordinate(a, axis), cb = coordinate(b, axis);
+                             return ca < cb || (ca == cb && a < b);
+                         });
+        axis_[mid] = uint8_t(axis);
+        build(lo, mid);
+        build(mid + 1, hi);
+    }
+    void consider(uint32_t i, const glm::vec3& q, float& best, uint32_t& bestIndex) const {
+        const glm::vec3 d = toGlm(points_[i]) - q;
+        const float d2 = glm::dot(d, d);
+        if (d2 < best || (d2 == best && i < bestIndex)) {
+            best = d2;
+            bestIndex = i;
+        }
+    }
+    void search(size_t lo, size_t hi, const glm::vec3& q, float& best, uint32_t& bestIndex) const {
+        if (hi - lo <= kLeafSize) {
+            for (size_t k = lo; k < hi; ++k) consider(order_[k], q, best, bestIndex);
+            return;
+        }
+        const size_t mid = lo + (hi - lo) / 2;
+        const int axis = axis_[mid];
+        consider(order_[mid], q, best, bestIndex);
+        const float offset = q[axis] - coordinate(order_[mid], axis);
+        // The near side first; the far side only if the splitting plane is within the best
+        // distance (<=: an equally near point with a lower index may lie there).
+        if (offset < 0.f) {
+            search(lo, mid, q, best, bestIndex);
+            if (offset * offset <= best) search(mid + 1, hi, q, best, bestIndex);
+        } else {
+            search(mid + 1, hi, q, best, bestIndex);
+            if (offset * offset <= best) search(lo, mid, q, best, bestIndex);
+        }
     }
     const std::vector<Vec3>& points_;
-    float cell_;
-    glm::vec3 lo_;
-    glm::ivec3 dims_;
-    std::vector<std::vector<uint32_t>> cells_;
+    std::vector<uint32_t> order_;
+    std::vector<uint8_t> axis_;  // the split axis of the node whose median sits at this position
 };
 
 }  // namespace labbra

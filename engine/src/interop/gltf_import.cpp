@@ -127,7 +127,7 @@ Result<Face> rigFromFeaturePoints(FaceMesh mesh, std::string_view text, const st
             it.key() != "comment")
             return makeError(source + ": " + it.key() + ": not expected in a feature-points-only description");
     AutoRigInput input;
-    const NearestVertex nearestUser(mesh.positions, 4.f);
+    const NearestVertex nearestUser(mesh.positions);
     int snapped = 0;
     for (auto it = parsed["feature_points"].begin(); it != parsed["feature_points"].end(); ++it) {
         const std::string p = "feature_points." + it.key();

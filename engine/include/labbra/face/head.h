@@ -55,6 +55,15 @@ Result<Face> makeProceduralHead(const HeadOptions& options = {});
 // The embedded zones.json text of the procedural head, the template's zones (in its millimetres).
 std::string_view proceduralZonesJson();
 
+// The region template of the automatic rigging (auto_rig.h): the procedural head's positions as
+// vendored in engine/data/default_head/template.bin, with its committed region map and zones,
+// FAPUs measured. Reading it takes milliseconds where generating the head takes half a second
+// (every head load rigs); head_test checks that the file still matches the generator.
+Result<Face> loadRigTemplate();
+// The bytes of template.bin for a head: its positions quantised to 0.01 mm, no polygons (the
+// rigging needs none). What `labbra generate-head --template FILE` writes.
+std::string encodeRigTemplate(const FaceMesh& mesh);
+
 // The default head: the scanned ICT head, rigged (scanned_head.h).
 Result<Face> makeDefaultHead();
 
