@@ -255,6 +255,14 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     m.colors.assign(n, Vec4{0.f, 0.f, 0.f, 0.f});
     m.details.assign(n, Vec4{-100.f, 0.f, 9.f, 0.f});
     m.surface.assign(n, kSurfaceDefault);
+    // The scan's closed surfaces are drawn one-sided (half the triangles of the head face away
+    // from any camera); the mouth socket, gums, tongue and eyes stay two-sided.
+    for (size_t v = 0; v < n; ++v) {
+        const std::string& part = partNames[vertexPart[v]];
+        if (part == "face" || part == "head_neck" || part == "eye_socket_l" || part == "eye_socket_r" ||
+            part == "upper_teeth" || part == "lower_teeth")
+            m.surface[v].x = kMaterialOpaqueOneSided;
+    }
     auto lm = [&](int i) { return toGlm(m.positions[size_t(landmarks[size_t(i)])]); };
     auto fpAt = [&](const char* name) { return toGlm(face.featurePoint(*FeaturePointId::parse(name))); };
     std::vector<glm::vec2> outerLip, browL, browR;
@@ -530,7 +538,7 @@ size_t capTheBust(Face& face, const std::vector<std::string>& partNames, const s
     m.positions.push_back(toVec3(centre));
     m.colors.push_back(m.colors[like]);
     m.details.push_back(m.details[like]);
-    m.surface.push_back(kSurfaceDefault);
+    m.surface.push_back(m.surface[like]);
     face.description.vertexRegion.push_back(face.description.vertexRegion[like]);
     for (const auto& [a, b] : border) m.indices.insert(m.indices.end(), {b, a, c});
     return border.size();

@@ -93,22 +93,25 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
         std::memcpy(attrs + i * 12 + 4, &mesh.details[i], 16);
         std::memcpy(attrs + i * 12 + 8, &surface, 16);
     }
-    // Opaque triangles first (a triangle's material is its first vertex's), then the alpha-tested.
-    auto alphaTested = [&](uint32_t v) {
-        if (mesh.surface.empty()) return false;
-        const float m = mesh.surface[v].x;
-        return m == kMaterialEyelash || m == kMaterialHairShell;
+    // The four groups of triangles (raster_pass.h), each in the mesh's order.
+    auto groupOf = [&](uint32_t v) {
+        const float m = mesh.surface.empty() ? kMaterialOpaque : mesh.surface[v].x;
+        if (m == kMaterialOpaqueOneSided) return 0;
+        if (m == kMaterialHairShell) return 2;
+        if (m == kMaterialEyelash) return 3;
+        return 1;  // kMaterialOpaque, kMaterialEye
     };
     auto* out = static_cast<uint32_t*>(indices.mapped);
     size_t written = 0;
-    for (int pass = 0; pass < 2; ++pass) {
+    for (int group = 0; group < 4; ++group) {
+        groupStart[size_t(group)] = static_cast<uint32_t>(written);
         for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
-            if (alphaTested(mesh.indices[t]) == (pass == 1)) {
+            if (groupOf(mesh.indices[t]) == group) {
                 std::memcpy(out + written, &mesh.indices[t], 12);
                 written += 3;
             }
-        if (pass == 0) opaqueIndexCount = static_cast<uint32_t>(written);
     }
+    groupStart[4] = static_cast<uint32_t>(written);
     vertexCount = vertexTotal;
     indexCount = indexTotal;
     return {};
@@ -141,7 +144,8 @@ void MeshBuffers::reset() {
     vertices.reset();
     attributes.reset();
     indices.reset();
-    vertexCount = indexCount = opaqueIndexCount = 0;
+    vertexCount = indexCount = 0;
+    groupStart = {};
 }
 
 Status RasterPass::create(const VulkanContext& context) {
@@ -169,34 +173,38 @@ void RasterPass::destroy() {
 
 void RasterPass::destroyTarget() {
     if (device_) {
-        if (pipeline_) vkDestroyPipeline(device_, pipeline_, nullptr);
-        if (alphaPipeline_) vkDestroyPipeline(device_, alphaPipeline_, nullptr);
+        for (VkPipeline pipeline : pipelines_)
+            if (pipeline) vkDestroyPipeline(device_, pipeline, nullptr);
         if (framebuffer_) vkDestroyFramebuffer(device_, framebuffer_, nullptr);
         if (renderPass_) vkDestroyRenderPass(device_, renderPass_, nullptr);
     }
-    pipeline_ = alphaPipeline_ = VK_NULL_HANDLE;
+    pipelines_ = {};
     framebuffer_ = VK_NULL_HANDLE;
     renderPass_ = VK_NULL_HANDLE;
     color_.reset();
     depth_.reset();
     resolve_.reset();
+    for (ImageResource& half : halvings_) half.reset();
+    halvingCount_ = 0;
     readback_.reset();
     readbackSlots_ = 0;
-    width_ = height_ = samples_ = 0;
+    width_ = height_ = samples_ = supersample_ = 0;
 }
 
 Status RasterPass::prepare(const VulkanContext& context, const RenderOptions& options) {
     const int ss = options.supersample;
-    if (width_ == options.width * ss && height_ == options.height * ss && samples_ == options.samples) return {};
+    if (width_ == options.width * ss && height_ == options.height * ss && samples_ == options.samples &&
+        supersample_ == ss)
+        return {};
     vkDeviceWaitIdle(device_);
-    if (auto st = createTarget(context, options.width * ss, options.height * ss, options.samples); !st) {
+    if (auto st = createTarget(context, options.width * ss, options.height * ss, options.samples, ss); !st) {
         destroyTarget();  // so that the next call tries again
         return st;
     }
     return {};
 }
 
-Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int s) {
+Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int s, int ss) {
     destroyTarget();
     const auto sampleBits = static_cast<VkSampleCountFlagBits>(s);
     const auto uw = static_cast<uint32_t>(w), uh = static_cast<uint32_t>(h);
@@ -217,8 +225,27 @@ Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int 
                                 VK_IMAGE_ASPECT_DEPTH_BIT);
         !st)
         return st;
+    // Supersampling by 2 or 4 is filtered on the device where the format can be blitted linearly.
+    VkFormatProperties formatProperties{};
+    vkGetPhysicalDeviceFormatProperties(context.physical, kColorFormat, &formatProperties);
+    constexpr VkFormatFeatureFlags kBlit = VK_FORMAT_FEATURE_BLIT_SRC_BIT | VK_FORMAT_FEATURE_BLIT_DST_BIT |
+                                           VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT;
+    const int halvings = (formatProperties.optimalTilingFeatures & kBlit) != kBlit ? 0 : ss == 2 ? 1 : ss == 4 ? 2 : 0;
+    uint32_t outW = uw, outH = uh;
+    for (int i = 0; i < halvings; ++i) {
+        outW /= 2;
+        outH /= 2;
+        if (auto st = halvings_[size_t(i)].create(context, outW, outH, kColorFormat,
+                                              // (sampled: ImageResource makes a view, which needs a usage that has one)
+                                              VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |
+                                                  VK_IMAGE_USAGE_SAMPLED_BIT,
+                                              VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+            !st)
+            return st;
+        halvingCount_ = size_t(i) + 1;
+    }
     // Room for a batch of frames, within 64 MiB (at least one frame).
-    const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(w) * h * 4;
+    const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(outW) * outH * 4;
     const auto slots = static_cast<uint32_t>(std::clamp<VkDeviceSize>((64u << 20) / frameBytes, 1, kMaxBatch));
     if (auto st = readback_.create(context, frameBytes * slots, VK_BUFFER_USAGE_TRANSFER_DST_BIT); !st) return st;
     if (auto st = createRenderPass(kColorFormat, kDepthFormat, sampleBits); !st) return st;
@@ -231,10 +258,11 @@ Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int 
     fb.height = uh;
     fb.layers = 1;
     LABBRA_VK(vkCreateFramebuffer(device_, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer");
-    if (auto st = createPipeline(sampleBits); !st) return st;
+    if (auto st = createPipelines(sampleBits); !st) return st;
     width_ = w;
     height_ = h;
     samples_ = s;
+    supersample_ = ss;
     readbackSlots_ = slots;
     return {};
 }
@@ -306,7 +334,7 @@ Status RasterPass::createRenderPass(VkFormat colorFormat, VkFormat depthFormat, 
     return {};
 }
 
-Status RasterPass::createPipeline(VkSampleCountFlagBits sampleBits) {
+Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits) {
     VkPipelineShaderStageCreateInfo stages[2]{};
     stages[0].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
     stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
@@ -336,8 +364,7 @@ Status RasterPass::createPipeline(VkSampleCountFlagBits sampleBits) {
     vp.scissorCount = 1;
     VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
     rs.polygonMode = VK_POLYGON_MODE_FILL;
-    // No culling: the inner lips and the cavity are seen from inside through the mouth.
-    rs.cullMode = VK_CULL_MODE_NONE;
+    rs.cullMode = VK_CULL_MODE_BACK_BIT;  // per pipeline below
     rs.frontFace = VK_FRONT_FACE_COUNTER_CLOCKWISE;
     rs.lineWidth = 1.f;
     VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
@@ -374,11 +401,14 @@ Status RasterPass::createPipeline(VkSampleCountFlagBits sampleBits) {
     VkBool32 alpha = VK_FALSE;
     const VkSpecializationInfo specialisation{1, &entry, sizeof(VkBool32), &alpha};
     stages[1].pSpecializationInfo = &specialisation;
-    LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipeline_),
-              "vkCreateGraphicsPipelines");
-    alpha = VK_TRUE;
-    LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &alphaPipeline_),
-              "vkCreateGraphicsPipelines");
+    // The groups of MeshBuffers: opaque one-sided, opaque two-sided, hair shells (one-sided),
+    // eyelash strips (two-sided).
+    for (size_t group = 0; group < pipelines_.size(); ++group) {
+        alpha = group >= 2 ? VK_TRUE : VK_FALSE;
+        rs.cullMode = group == 0 || group == 2 ? VK_CULL_MODE_BACK_BIT : VK_CULL_MODE_NONE;
+        LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipelines_[group]),
+                  "vkCreateGraphicsPipelines");
+    }
     return {};
 }
 
@@ -406,7 +436,6 @@ void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const 
     rpb.clearValueCount = options.samples > 1 ? 3 : 2;
     rpb.pClearValues = clears;
     vkCmdBeginRenderPass(cmd, &rpb, VK_SUBPASS_CONTENTS_INLINE);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
     VkViewport viewport{0.f, 0.f, float(width_), float(height_), 0.f, 1.f};
     VkRect2D scissor{{0, 0}, {static_cast<uint32_t>(width_), static_cast<uint32_t>(height_)}};
     vkCmdSetViewport(cmd, 0, 1, &viewport);
@@ -416,17 +445,60 @@ void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const 
     VkDeviceSize offs[2] = {0, 0};
     vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
     vkCmdBindIndexBuffer(cmd, mesh.indices.buffer, 0, VK_INDEX_TYPE_UINT32);
-    vkCmdDrawIndexed(cmd, mesh.opaqueIndexCount, 1, 0, 0, 0);
-    if (mesh.indexCount > mesh.opaqueIndexCount) {
-        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, alphaPipeline_);
-        vkCmdDrawIndexed(cmd, mesh.indexCount - mesh.opaqueIndexCount, 1, mesh.opaqueIndexCount, 0, 0);
+    for (size_t group = 0; group < pipelines_.size(); ++group) {
+        const uint32_t first = mesh.groupStart[group], count = mesh.groupStart[group + 1] - first;
+        if (count == 0) continue;
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelines_[group]);
+        vkCmdDrawIndexed(cmd, count, 1, first, 0, 0);
     }
     vkCmdEndRenderPass(cmd);
+    recordHalvings(cmd);
+    const int shrink = 1 << halvingCount_;
+    const auto outW = static_cast<uint32_t>(width_ / shrink), outH = static_cast<uint32_t>(height_ / shrink);
     VkBufferImageCopy copy{};
-    copy.bufferOffset = slot * VkDeviceSize(width_) * height_ * 4;
+    copy.bufferOffset = slot * VkDeviceSize(outW) * outH * 4;
     copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    copy.imageExtent = {static_cast<uint32_t>(width_), static_cast<uint32_t>(height_), 1};
-    vkCmdCopyImageToBuffer(cmd, resolve_.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_.buffer, 1, &copy);
+    copy.imageExtent = {outW, outH, 1};
+    vkCmdCopyImageToBuffer(cmd, halvingCount_ == 0 ? resolve_.image : halvings_[halvingCount_ - 1].image,
+                           VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_.buffer, 1, &copy);
+}
+
+void RasterPass::recordHalvings(VkCommandBuffer cmd) const {
+    VkImage source = resolve_.image;  // TRANSFER_SRC_OPTIMAL once the render pass ends
+    auto w = static_cast<int32_t>(width_), h = static_cast<int32_t>(height_);
+    for (size_t i = 0; i < halvingCount_; ++i) {
+        const ImageResource& half = halvings_[i];
+        // The previous frame's blit or copy read this image (write after read); its old contents
+        // are not needed.
+        VkImageMemoryBarrier toDst{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
+        toDst.srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+        toDst.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        toDst.oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        toDst.newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+        toDst.srcQueueFamilyIndex = toDst.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+        toDst.image = half.image;
+        toDst.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
+                             nullptr, 1, &toDst);
+        VkImageBlit blit{};
+        blit.srcSubresource = blit.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        blit.srcOffsets[1] = {w, h, 1};
+        blit.dstOffsets[1] = {w / 2, h / 2, 1};
+        // Each destination texel centre falls on the corner of four source texels: the linear
+        // filter is their mean, in linear light for an sRGB format.
+        vkCmdBlitImage(cmd, source, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, half.image,
+                       VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &blit, VK_FILTER_LINEAR);
+        VkImageMemoryBarrier toSrc = toDst;
+        toSrc.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        toSrc.dstAccessMask = VK_ACCESS_TRANSFER_READ_BIT;
+        toSrc.oldLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
+        toSrc.newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
+                             nullptr, 1, &toSrc);
+        source = half.image;
+        w /= 2;
+        h /= 2;
+    }
 }
 
 Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const MeshBuffers& mesh,
@@ -447,8 +519,9 @@ Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const 
     bufferBarrier(cmd, readback_.buffer, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
                   VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
     if (auto st = context.submitAndWait(); !st) return st.error();
-    const int ss = options.supersample;
-    const VkDeviceSize frameBytes = VkDeviceSize(width_) * height_ * 4;
+    // What the CPU still has to filter (supersample 3, or a device that cannot blit).
+    const int ss = options.supersample >> halvingCount_;
+    const VkDeviceSize frameBytes = VkDeviceSize(width_ >> halvingCount_) * (height_ >> halvingCount_) * 4;
     std::vector<Image> images(count);
     for (uint32_t slot = 0; slot < count; ++slot) {
         Image& image = images[slot];
@@ -459,7 +532,7 @@ Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const 
         if (ss == 1)
             std::memcpy(image.rgba.data(), src, image.rgba.size());
         else
-            downsample(src, width_, ss, image);
+            downsample(src, width_ >> halvingCount_, ss, image);
     }
     if (summary) {
         summary->deviceName = context.deviceName;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <array>
 #include <functional>
 #include <span>
 #include <vector>
@@ -29,9 +30,11 @@ struct MeshBuffers {
     Buffer indices;
     uint32_t vertexCount = 0;
     uint32_t indexCount = 0;
-    // The indices hold the opaque triangles first, then the alpha-tested ones (eyelash strands,
-    // hair shells: face.h's materials), each drawn by its own pipeline.
-    uint32_t opaqueIndexCount = 0;
+    // The indices in four consecutive groups, each drawn by its own pipeline (a triangle's
+    // material is its first vertex's, face.h): opaque one-sided (back faces culled), opaque
+    // two-sided, then the alpha-tested ones (hair shells one-sided, eyelash strips two-sided).
+    // groupStart[g] is where group g begins; groupStart[4] == indexCount.
+    std::array<uint32_t, 5> groupStart{};
 
     // Replaces the buffers by the mesh's; the vertex buffer is left for the caller to fill.
     Status upload(const VulkanContext& context, const FaceMesh& mesh);
@@ -65,30 +68,37 @@ public:
                                           uint32_t count, RenderSummary* summary, const RecordBefore& recordBefore);
 
 private:
-    Status createTarget(const VulkanContext& context, int width, int height, int samples);
+    Status createTarget(const VulkanContext& context, int width, int height, int samples, int supersample);
     Status createRenderPass(VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits sampleBits);
-    Status createPipeline(VkSampleCountFlagBits sampleBits);
+    Status createPipelines(VkSampleCountFlagBits sampleBits);
     void destroyTarget();
     RasterPushConstants pushConstants(const RenderOptions& options) const;
     void recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const RenderOptions& options,
                     const RasterPushConstants& push, uint32_t slot) const;
+    void recordHalvings(VkCommandBuffer cmd) const;
 
     VkDevice device_ = VK_NULL_HANDLE;
     VkShaderModule vert_ = VK_NULL_HANDLE, frag_ = VK_NULL_HANDLE;
     VkPipelineLayout pipelineLayout_ = VK_NULL_HANDLE;
     // The target, in pixels of the supersampled image.
-    int width_ = 0, height_ = 0, samples_ = 0;
+    int width_ = 0, height_ = 0, samples_ = 0, supersample_ = 0;
     ImageResource color_;    // the MSAA colour attachment (MSAA only)
     ImageResource resolve_;  // the single-sample colour the copy reads
     ImageResource depth_;
+    // The box filter of supersampling 2 and 4 on the device: each image is the previous one (the
+    // target first) halved by a linear blit, which on an sRGB format averages 2x2 texels in
+    // linear light. None when the CPU filters (supersample 1 or 3, or a device that cannot blit
+    // the format).
+    std::array<ImageResource, 2> halvings_;
+    size_t halvingCount_ = 0;
     Buffer readback_;
     uint32_t readbackSlots_ = 0;
     VkRenderPass renderPass_ = VK_NULL_HANDLE;
     VkFramebuffer framebuffer_ = VK_NULL_HANDLE;
-    // Two variants of face.frag (a specialisation constant): opaque, without a discard, so the
-    // depth test runs before shading; and alpha-tested, for what comes after.
-    VkPipeline pipeline_ = VK_NULL_HANDLE;
-    VkPipeline alphaPipeline_ = VK_NULL_HANDLE;
+    // One pipeline per index group of MeshBuffers: face.frag without a discard (a specialisation
+    // constant), so the depth test runs before shading, or alpha-tested, for what comes after;
+    // each with back faces culled or not.
+    std::array<VkPipeline, 4> pipelines_{};
 };
 
 }  // namespace labbra::gpu

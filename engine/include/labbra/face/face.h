@@ -28,7 +28,8 @@ struct FaceMesh {
     std::vector<Vec4> details;
     // What the fragment shader draws (optional; empty: every vertex kSurfaceDefault):
     // x = material (kMaterialOpaque, kMaterialEyelash: strands in a strip, kMaterialHairShell:
-    // one layer of a shell of hair, kMaterialEye: pupil, iris and white), y, z = pattern
+    // one layer of a shell of hair, kMaterialEye: pupil, iris and white, kMaterialOpaqueOneSided),
+    // y, z = pattern
     // coordinates (eyelash strips: along the lid 0..1, root to tip 0..1; hair shells: azimuth
     // and elevation on the skull in radians; eye: mm across the optical axis),
     // w = opaque: signed distance to the vermilion border in mm (> 0: lip), hair: the layer's
@@ -40,6 +41,11 @@ struct FaceMesh {
 };
 
 inline constexpr float kMaterialOpaque = 0.f, kMaterialEyelash = 1.f, kMaterialHairShell = 2.f, kMaterialEye = 3.f;
+// Shaded as kMaterialOpaque, but only ever seen from the front: a closed surface (the skin of a
+// scan, teeth), whose back faces the raster pass culls. kMaterialOpaque stays two-sided, since a
+// mesh's inner lips and cavity may be seen from behind; hair shells are culled too, eyelash
+// strips and eyes are not.
+inline constexpr float kMaterialOpaqueOneSided = 4.f;
 inline constexpr Vec4 kSurfaceDefault{kMaterialOpaque, 0.f, 0.f, -100.f};
 
 // What the face description says about the mesh: named regions (seed paper figure 1), the vertex

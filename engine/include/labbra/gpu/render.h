@@ -26,7 +26,8 @@ struct RenderOptions {
     int width = 512;  // pixels
     int height = 512;
     // Anti-aliasing. Supersampling renders at supersample x the size and box-filters in linear
-    // light on the CPU (exact and deterministic; lavapipe's cost is per triangle, not per pixel).
+    // light: by 2 and 4 on the device (linear blits of the sRGB target, halving each time), by 3
+    // on the CPU; deterministic either way.
     // MSAA is available too, but lavapipe 22.3 leaves sample-sized cracks along some shared
     // edges of thin triangles, so it is off by default.
     int samples = 1;      // MSAA sample count: 1, 2, 4 or 8
