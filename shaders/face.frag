@@ -106,7 +106,9 @@ void main() {
     // stays sharp and smooth whatever the vertex spacing. A little stipple breaks its edge.
     float stipple = fract(sin(dot(floor(inWorld.xy * 3.5 + inWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
     float hair = smoothstep(-1.2, 2.5, inDetail.x + (stipple - 0.5) * 2.0);
-    albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
+    // (A hair shell keeps its own colour: its layers darken towards the scalp, the strands
+    // shading one another.)
+    albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), material == 2 ? 0.0 : hair);
     float brow = inDetail.y * (0.85 + 0.3 * stipple);
     albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
     spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));

@@ -115,7 +115,7 @@ void main() {
   }
   float stipple = fract(sin(dot(floor(vWorld.xy * 3.5 + vWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
   float hair = smoothstep(-1.2, 2.5, vDetail.x + (stipple - 0.5) * 2.0);
-  albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
+  albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), material == 2 ? 0.0 : hair);
   float brow = vDetail.y * (0.85 + 0.3 * stipple);
   albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
   spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));

@@ -548,7 +548,9 @@ size_t capTheBust(Face& face, const std::vector<std::string>& partNames, const s
 // strands that reach its height (face.frag), shorter towards the hairline. The layers are
 // appended after the kit's vertices (whose order is kept) and move with the scalp's regions.
 size_t addHairShells(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
-    constexpr int kLayers = 6;
+    // Three layers: each costs about a tenth of a 512x512 frame on lavapipe (six cost 36 % of it;
+    // benchmarks/results/2026-12-15-ict-head-2vcpu.md), and their heights skip the bare tips.
+    constexpr int kLayers = 3;
     constexpr float kLengthMm = 5.5f;
     const glm::vec3 hair = srgb(62, 44, 34);
     FaceMesh& m = face.mesh;
@@ -575,7 +577,7 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
             scalpTriangles.insert(scalpTriangles.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
     std::vector<uint32_t> layerVertex(n, 0);
     for (int layer = 1; layer <= kLayers; ++layer) {
-        const float height = float(layer) / float(kLayers);
+        const float height = (float(layer) - 0.4f) / float(kLayers);
         for (size_t v = 0; v < n; ++v) {
             if (!onScalp[v]) continue;
             const glm::vec3 p = toGlm(m.positions[v]);
@@ -587,7 +589,7 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
             layerVertex[v] = uint32_t(m.positions.size());
             m.positions.push_back(toVec3(q));
             // Deeper layers are darker: the strands above shade them.
-            m.colors.push_back(toVec4(glm::vec4(hair * (0.55f + 0.45f * height), 0.12f)));
+            m.colors.push_back(toVec4(glm::vec4(hair * (0.45f + 0.55f * height), 0.12f)));
             m.details.push_back(Vec4{m.details[v].x, 0.f, 9.f, 0.f});
             m.surface.push_back(Vec4{kMaterialHairShell, azimuth, elevation, height});
             face.description.vertexRegion.push_back(face.description.vertexRegion[v]);
