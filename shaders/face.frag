@@ -14,9 +14,15 @@ layout(location = 4) in vec4 inSurface;  // material, pattern u, v, vermilion di
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
 layout(push_constant) uniform Push { RasterPushConstants camera; };
-// The opaque pipeline compiles the alpha-tested materials out, so no fragment of it can be
-// discarded and the depth test runs before shading; the alpha-tested pipeline draws after it.
-layout(constant_id = 0) const bool kAlphaTested = true;
+// Which material the pipeline draws (the raster pass has one pipeline per material group): on a
+// CPU rasteriser both sides of a branch on a varying run, so each variant compiles only its own
+// code. The opaque variants have no discard, so their depth test runs before shading; the
+// alpha-tested ones draw after them.
+const int kSkin = 0;       // kMaterialOpaque and kMaterialOpaqueOneSided: skin, lips, mouth, teeth
+const int kEye = 1;        // kMaterialEye
+const int kHairShell = 2;  // kMaterialHairShell (alpha-tested)
+const int kEyelash = 3;    // kMaterialEyelash (alpha-tested)
+layout(constant_id = 0) const int kVariant = kSkin;
 
 layout(location = 0) out vec4 outColor;
 
@@ -78,22 +84,19 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner surfaces of the lips and the cavity
     vec3 albedo = inColor.rgb;
     float spec = inColor.a;
-    float shininess = 0.0;  // > 0: a sharp catchlight (the wet cornea)
-    int material = int(inSurface.x + 0.5);
-    if (kAlphaTested && material == 1) {
+    if (kVariant == kEyelash) {
         if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
         albedo = kLash;
         spec = 0.0;
-    } else if (material == 3) {
-        // The eye (kMaterialEye): pupil 3.4 mm, iris 11.7 mm across with radial fibres and a
-        // darker limbal ring, then the white.
+    } else if (kVariant == kEye) {
+        // The eye: pupil 3.4 mm, iris 11.7 mm across with radial fibres and a darker limbal
+        // ring, then the white.
         float r = length(inSurface.yz);
         float fibres = 0.85 + 0.3 * hash1(floor(atan(inSurface.z, inSurface.y) * 40.0));
         vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
         iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
         albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
-        shininess = 2500.0;
-    } else if (kAlphaTested && material == 2) {
+    } else if (kVariant == kHairShell) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
         albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * 170.0) + 3.0);  // strand to strand
     } else {
@@ -102,27 +105,39 @@ void main() {
         albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.35, 0.35, inSurface.w));
         spec = mix(spec, 0.55, smoothstep(-0.35, 0.35, inSurface.w));
     }
-    // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
-    // stays sharp and smooth whatever the vertex spacing. A little stipple breaks its edge.
-    float stipple = fract(sin(dot(floor(inWorld.xy * 3.5 + inWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
-    float hair = smoothstep(-1.2, 2.5, inDetail.x + (stipple - 0.5) * 2.0);
-    // (A hair shell keeps its own colour: its layers darken towards the scalp, the strands
-    // shading one another.)
-    albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), material == 2 ? 0.0 : hair);
-    float brow = inDetail.y * (0.85 + 0.3 * stipple);
-    albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
-    spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));
-    // Nostril openings: dark, with a soft rim.
-    float nostril = 1.0 - smoothstep(0.55, 1.0, inDetail.z);
-    albedo = mix(albedo, kNostril, nostril);
+    if (kVariant == kSkin || kVariant == kHairShell) {
+        // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
+        // stays sharp and smooth whatever the vertex spacing. A little stipple breaks its edge.
+        // (A hair shell keeps its own colour: its layers darken towards the scalp, the strands
+        // shading one another; only its shine goes.)
+        float stipple = fract(sin(dot(floor(inWorld.xy * 3.5 + inWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
+        float hair = smoothstep(-1.2, 2.5, inDetail.x + (stipple - 0.5) * 2.0);
+        if (kVariant == kSkin) {
+            albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
+            float brow = clamp(inDetail.y * (0.85 + 0.3 * stipple), 0.0, 1.0);
+            albedo = mix(albedo, kBrow, brow);
+            hair = max(hair, brow);
+            // Nostril openings: dark, with a soft rim.
+            float nostril = 1.0 - smoothstep(0.55, 1.0, inDetail.z);
+            albedo = mix(albedo, kNostril, nostril);
+        }
+        spec *= 1.0 - hair;
+    }
     vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
     vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                  + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
-    vec3 h = normalize(kKeyDir + v);
-    float s = pow(max(dot(n, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
-              (shininess > 0.0 ? 1.2 : 0.55);
-    vec3 h2 = normalize(kFillDir + v);
-    s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
+    float s = 0.0;
+    if (kVariant != kEyelash) {
+        // Blinn-Phong: the wet cornea a sharp catchlight, the rest by its specular weight.
+        vec3 h = normalize(kKeyDir + v);
+        vec3 h2 = normalize(kFillDir + v);
+        if (kVariant == kEye) {
+            s = pow(max(dot(n, h), 0.0), 2500.0) * spec * 1.2 + pow(max(dot(n, h2), 0.0), 2500.0) * spec * 0.12;
+        } else {
+            s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55 +
+                pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
+        }
+    }
     vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
     // Gentle filmic shoulder so highlights do not clip harshly.
     color = color / (1.0 + 0.18 * color);

@@ -93,17 +93,18 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
         std::memcpy(attrs + i * 12 + 4, &mesh.details[i], 16);
         std::memcpy(attrs + i * 12 + 8, &surface, 16);
     }
-    // The four groups of triangles (raster_pass.h), each in the mesh's order.
+    // The groups of triangles (raster_pass.h), each in the mesh's order.
     auto groupOf = [&](uint32_t v) {
         const float m = mesh.surface.empty() ? kMaterialOpaque : mesh.surface[v].x;
         if (m == kMaterialOpaqueOneSided) return 0;
-        if (m == kMaterialHairShell) return 2;
-        if (m == kMaterialEyelash) return 3;
-        return 1;  // kMaterialOpaque, kMaterialEye
+        if (m == kMaterialEye) return 2;
+        if (m == kMaterialHairShell) return 3;
+        if (m == kMaterialEyelash) return 4;
+        return 1;  // kMaterialOpaque
     };
     auto* out = static_cast<uint32_t*>(indices.mapped);
     size_t written = 0;
-    for (int group = 0; group < 4; ++group) {
+    for (int group = 0; group < int(kGroups); ++group) {
         groupStart[size_t(group)] = static_cast<uint32_t>(written);
         for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
             if (groupOf(mesh.indices[t]) == group) {
@@ -111,7 +112,7 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
                 written += 3;
             }
     }
-    groupStart[4] = static_cast<uint32_t>(written);
+    groupStart[kGroups] = static_cast<uint32_t>(written);
     vertexCount = vertexTotal;
     indexCount = indexTotal;
     return {};
@@ -396,16 +397,26 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits) {
     info.pDynamicState = &dy;
     info.layout = pipelineLayout_;
     info.renderPass = renderPass_;
-    // constant_id 0 of face.frag: 1 compiles the alpha-tested materials in.
-    const VkSpecializationMapEntry entry{0, 0, sizeof(VkBool32)};
-    VkBool32 alpha = VK_FALSE;
-    const VkSpecializationInfo specialisation{1, &entry, sizeof(VkBool32), &alpha};
+    // constant_id 0 of face.frag: the material variant it compiles (kSkin 0, kEye 1, kHairShell 2,
+    // kEyelash 3), per group of MeshBuffers, and whether the group's back faces are culled.
+    struct GroupPipeline {
+        int32_t variant;
+        VkCullModeFlags cull;
+    };
+    constexpr std::array<GroupPipeline, MeshBuffers::kGroups> kGroupPipelines = {{
+        {0, VK_CULL_MODE_BACK_BIT},  // opaque one-sided
+        {0, VK_CULL_MODE_NONE},      // opaque two-sided
+        {1, VK_CULL_MODE_NONE},      // eyes (the sclera's back is seen through the iris)
+        {2, VK_CULL_MODE_BACK_BIT},  // hair shells
+        {3, VK_CULL_MODE_NONE},      // eyelash strips
+    }};
+    const VkSpecializationMapEntry entry{0, 0, sizeof(int32_t)};
+    int32_t variant = 0;
+    const VkSpecializationInfo specialisation{1, &entry, sizeof(int32_t), &variant};
     stages[1].pSpecializationInfo = &specialisation;
-    // The groups of MeshBuffers: opaque one-sided, opaque two-sided, hair shells (one-sided),
-    // eyelash strips (two-sided).
     for (size_t group = 0; group < pipelines_.size(); ++group) {
-        alpha = group >= 2 ? VK_TRUE : VK_FALSE;
-        rs.cullMode = group == 0 || group == 2 ? VK_CULL_MODE_BACK_BIT : VK_CULL_MODE_NONE;
+        variant = kGroupPipelines[group].variant;
+        rs.cullMode = kGroupPipelines[group].cull;
         LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipelines_[group]),
                   "vkCreateGraphicsPipelines");
     }

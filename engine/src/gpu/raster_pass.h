@@ -30,11 +30,12 @@ struct MeshBuffers {
     Buffer indices;
     uint32_t vertexCount = 0;
     uint32_t indexCount = 0;
-    // The indices in four consecutive groups, each drawn by its own pipeline (a triangle's
+    // The indices in five consecutive groups, each drawn by its own pipeline (a triangle's
     // material is its first vertex's, face.h): opaque one-sided (back faces culled), opaque
-    // two-sided, then the alpha-tested ones (hair shells one-sided, eyelash strips two-sided).
-    // groupStart[g] is where group g begins; groupStart[4] == indexCount.
-    std::array<uint32_t, 5> groupStart{};
+    // two-sided, eyes, then the alpha-tested ones (hair shells one-sided, eyelash strips
+    // two-sided). groupStart[g] is where group g begins; groupStart[5] == indexCount.
+    static constexpr size_t kGroups = 5;
+    std::array<uint32_t, kGroups + 1> groupStart{};
 
     // Replaces the buffers by the mesh's; the vertex buffer is left for the caller to fill.
     Status upload(const VulkanContext& context, const FaceMesh& mesh);
@@ -95,10 +96,10 @@ private:
     uint32_t readbackSlots_ = 0;
     VkRenderPass renderPass_ = VK_NULL_HANDLE;
     VkFramebuffer framebuffer_ = VK_NULL_HANDLE;
-    // One pipeline per index group of MeshBuffers: face.frag without a discard (a specialisation
-    // constant), so the depth test runs before shading, or alpha-tested, for what comes after;
-    // each with back faces culled or not.
-    std::array<VkPipeline, 4> pipelines_{};
+    // One pipeline per index group of MeshBuffers: face.frag specialised to the group's material
+    // (the opaque ones without a discard, so the depth test runs before shading), with back faces
+    // culled or not.
+    std::array<VkPipeline, MeshBuffers::kGroups> pipelines_{};
 };
 
 }  // namespace labbra::gpu
