@@ -99,7 +99,7 @@ int main(int argc, char** argv) {
 
     const std::filesystem::path dir = std::filesystem::temp_directory_path() / "labbra_speech_bench";
     std::filesystem::create_directories(dir);
-    for (int ss : {1, 2}) {
+    for (float ss : {1.f, 1.5f, 2.f}) {
         labbra::SayOptions o;
         o.text =
             "Nel mezzo del cammin di nostra vita mi ritrovai per una selva oscura, ché la diritta via era smarrita.";
@@ -115,8 +115,8 @@ int main(int argc, char** argv) {
         const double s = seconds(t);
         std::snprintf(
             row, sizeof row,
-            "| say to MP4, one sentence (%.1f s), 512x512, supersample %d | %.2f s | %.2fx real time | %ld MB |\n",
-            summary->audioS, ss, s, summary->audioS / s, peakRssMb());
+            "| say to MP4, one sentence (%.1f s), 512x512, supersample %g | %.2f s | %.2fx real time | %ld MB |\n",
+            summary->audioS, double(ss), s, summary->audioS / s, peakRssMb());
         md << row;
     }
     std::filesystem::remove_all(dir);

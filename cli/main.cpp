@@ -96,7 +96,8 @@ auto frameProgress() {
 // defaults, the flags override it.
 struct RenderFlags {
     std::string scene, view, size, lookAt;
-    int supersample = 0, samples = 0;
+    float supersample = 0;
+    int samples = 0;
     float zoom = 0;
     bool both = false;  // "--view both": front and profile side by side
     void add(CLI::App& app, bool allowBoth, bool camera) {
@@ -105,7 +106,8 @@ struct RenderFlags {
         app.add_option("--view", view,
                        allowBoth ? "front, profile, three-quarter or both" : "front, profile or three-quarter");
         app.add_option("--size", size, "WxH in pixels, e.g. 512x512");
-        app.add_option("--supersample", supersample, "anti-aliasing: render N x N larger and filter (1-4)");
+        app.add_option("--supersample", supersample,
+                       "anti-aliasing: render N x N larger and filter (1, 1.5, 2, 3 or 4; default 1.5)");
         if (!camera) return;
         app.add_option("--samples", samples, "MSAA samples (1, 2, 4, 8)");
         app.add_option("--zoom", zoom, "1 frames the head, 4 the mouth");

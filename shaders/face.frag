@@ -75,8 +75,8 @@ bool hairCovers(vec2 pattern, float height, float hairline) {
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 
 void main() {
-    vec3 kKeyDir = normalize(camera.keyLight.xyz);
-    vec3 kFillDir = normalize(camera.fillLight.xyz);
+    vec3 kKeyDir = camera.keyLight.xyz;  // unit vectors (RasterPass::pushConstants)
+    vec3 kFillDir = camera.fillLight.xyz;
     vec3 keyColor = kKeyColor * camera.keyLight.w;
     vec3 fillColor = kFillColor * camera.fillLight.w;
     vec3 n = normalize(inNormal);
@@ -124,8 +124,9 @@ void main() {
         spec *= 1.0 - hair;
     }
     vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
+    float rim = 1.0 - max(dot(n, v), 0.0);
     vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
-                 + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
+                 + kRimColor * (rim * rim * rim) * max(dot(n, kRimDir) + 0.6, 0.0);
     float s = 0.0;
     if (kVariant != kEyelash) {
         // Blinn-Phong: the wet cornea a sharp catchlight, the rest by its specular weight.

@@ -185,28 +185,53 @@ void RasterPass::destroyTarget() {
     color_.reset();
     depth_.reset();
     resolve_.reset();
-    for (ImageResource& half : halvings_) half.reset();
-    halvingCount_ = 0;
+    for (ImageResource& blit : blits_) blit.reset();
+    blitCount_ = 0;
+    cpuBox_ = 1;
     readback_.reset();
     readbackSlots_ = 0;
-    width_ = height_ = samples_ = supersample_ = 0;
+    width_ = height_ = samples_ = 0;
+    supersample_ = 0.f;
 }
 
 Status RasterPass::prepare(const VulkanContext& context, const RenderOptions& options) {
-    const int ss = options.supersample;
-    if (width_ == options.width * ss && height_ == options.height * ss && samples_ == options.samples &&
+    const float ss = options.supersample;
+    if (outputWidth_ == options.width && outputHeight_ == options.height && samples_ == options.samples &&
         supersample_ == ss)
         return {};
     vkDeviceWaitIdle(device_);
-    if (auto st = createTarget(context, options.width * ss, options.height * ss, options.samples, ss); !st) {
+    if (auto st = createTarget(context, options.width, options.height, options.samples, ss); !st) {
         destroyTarget();  // so that the next call tries again
         return st;
     }
     return {};
 }
 
-Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int s, int ss) {
+Status RasterPass::createTarget(const VulkanContext& context, int ow, int oh, int s, float ss) {
     destroyTarget();
+    // How the supersampled target is filtered: by linear blits on the device where the format
+    // allows them, else by a box filter on the CPU (1.5 then becomes 2).
+    VkFormatProperties formatProperties{};
+    vkGetPhysicalDeviceFormatProperties(context.physical, kColorFormat, &formatProperties);
+    constexpr VkFormatFeatureFlags kBlit = VK_FORMAT_FEATURE_BLIT_SRC_BIT | VK_FORMAT_FEATURE_BLIT_DST_BIT |
+                                           VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT;
+    const bool canBlit = (formatProperties.optimalTilingFeatures & kBlit) == kBlit;
+    const auto out = VkExtent2D{static_cast<uint32_t>(ow), static_cast<uint32_t>(oh)};
+    int w = ow, h = oh;
+    if (ss == 1.5f && canBlit) {
+        w = int(std::ceil(float(ow) * 1.5f));
+        h = int(std::ceil(float(oh) * 1.5f));
+        blitExtent_[blitCount_++] = out;
+    } else if ((ss == 2.f || ss == 4.f) && canBlit) {
+        w = ow * int(ss);
+        h = oh * int(ss);
+        if (ss == 4.f) blitExtent_[blitCount_++] = {out.width * 2, out.height * 2};
+        blitExtent_[blitCount_++] = out;
+    } else if (ss > 1.f) {
+        cpuBox_ = ss == 1.5f ? 2 : int(ss);
+        w = ow * cpuBox_;
+        h = oh * cpuBox_;
+    }
     const auto sampleBits = static_cast<VkSampleCountFlagBits>(s);
     const auto uw = static_cast<uint32_t>(w), uh = static_cast<uint32_t>(h);
     const bool msaa = s > 1;
@@ -226,27 +251,17 @@ Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int 
                                 VK_IMAGE_ASPECT_DEPTH_BIT);
         !st)
         return st;
-    // Supersampling by 2 or 4 is filtered on the device where the format can be blitted linearly.
-    VkFormatProperties formatProperties{};
-    vkGetPhysicalDeviceFormatProperties(context.physical, kColorFormat, &formatProperties);
-    constexpr VkFormatFeatureFlags kBlit = VK_FORMAT_FEATURE_BLIT_SRC_BIT | VK_FORMAT_FEATURE_BLIT_DST_BIT |
-                                           VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT;
-    const int halvings = (formatProperties.optimalTilingFeatures & kBlit) != kBlit ? 0 : ss == 2 ? 1 : ss == 4 ? 2 : 0;
-    uint32_t outW = uw, outH = uh;
-    for (int i = 0; i < halvings; ++i) {
-        outW /= 2;
-        outH /= 2;
-        if (auto st = halvings_[size_t(i)].create(context, outW, outH, kColorFormat,
+    for (size_t i = 0; i < blitCount_; ++i) {
+        if (auto st = blits_[i].create(context, blitExtent_[i].width, blitExtent_[i].height, kColorFormat,
                                               // (sampled: ImageResource makes a view, which needs a usage that has one)
                                               VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |
                                                   VK_IMAGE_USAGE_SAMPLED_BIT,
                                               VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
             !st)
             return st;
-        halvingCount_ = size_t(i) + 1;
     }
     // Room for a batch of frames, within 64 MiB (at least one frame).
-    const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(outW) * outH * 4;
+    const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(ow * cpuBox_) * VkDeviceSize(oh * cpuBox_) * 4;
     const auto slots = static_cast<uint32_t>(std::clamp<VkDeviceSize>((64u << 20) / frameBytes, 1, kMaxBatch));
     if (auto st = readback_.create(context, frameBytes * slots, VK_BUFFER_USAGE_TRANSFER_DST_BIT); !st) return st;
     if (auto st = createRenderPass(kColorFormat, kDepthFormat, sampleBits); !st) return st;
@@ -263,6 +278,8 @@ Status RasterPass::createTarget(const VulkanContext& context, int w, int h, int 
     width_ = w;
     height_ = h;
     samples_ = s;
+    outputWidth_ = ow;
+    outputHeight_ = oh;
     supersample_ = ss;
     readbackSlots_ = slots;
     return {};
@@ -429,8 +446,10 @@ RasterPushConstants RasterPass::pushConstants(const RenderOptions& options) cons
     static_assert(sizeof(push.viewProjection) == sizeof(cam.viewProjection));  // both column-major
     std::memcpy(&push.viewProjection, &cam.viewProjection, sizeof(push.viewProjection));
     push.eyePosition = toShared(glm::vec4(cam.eye, 1.f));
-    push.keyLight = toShared(glm::vec4(toGlm(options.keyLightDirection), options.keyLightIntensity));
-    push.fillLight = toShared(glm::vec4(toGlm(options.fillLightDirection), options.fillLightIntensity));
+    // Unit directions: face.frag uses them as they come.
+    push.keyLight = toShared(glm::vec4(glm::normalize(toGlm(options.keyLightDirection)), options.keyLightIntensity));
+    push.fillLight =
+        toShared(glm::vec4(glm::normalize(toGlm(options.fillLightDirection)), options.fillLightIntensity));
     return push;
 }
 
@@ -463,22 +482,22 @@ void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const 
         vkCmdDrawIndexed(cmd, count, 1, first, 0, 0);
     }
     vkCmdEndRenderPass(cmd);
-    recordHalvings(cmd);
-    const int shrink = 1 << halvingCount_;
-    const auto outW = static_cast<uint32_t>(width_ / shrink), outH = static_cast<uint32_t>(height_ / shrink);
+    recordBlits(cmd);
+    // What is read back: the last blit, else the target (the CPU filters it, or nothing to do).
+    const auto readW = static_cast<uint32_t>(outputWidth_ * cpuBox_), readH = static_cast<uint32_t>(outputHeight_ * cpuBox_);
     VkBufferImageCopy copy{};
-    copy.bufferOffset = slot * VkDeviceSize(outW) * outH * 4;
+    copy.bufferOffset = slot * VkDeviceSize(readW) * readH * 4;
     copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    copy.imageExtent = {outW, outH, 1};
-    vkCmdCopyImageToBuffer(cmd, halvingCount_ == 0 ? resolve_.image : halvings_[halvingCount_ - 1].image,
+    copy.imageExtent = {readW, readH, 1};
+    vkCmdCopyImageToBuffer(cmd, blitCount_ == 0 ? resolve_.image : blits_[blitCount_ - 1].image,
                            VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_.buffer, 1, &copy);
 }
 
-void RasterPass::recordHalvings(VkCommandBuffer cmd) const {
+void RasterPass::recordBlits(VkCommandBuffer cmd) const {
     VkImage source = resolve_.image;  // TRANSFER_SRC_OPTIMAL once the render pass ends
-    auto w = static_cast<int32_t>(width_), h = static_cast<int32_t>(height_);
-    for (size_t i = 0; i < halvingCount_; ++i) {
-        const ImageResource& half = halvings_[i];
+    VkExtent2D sourceExtent{static_cast<uint32_t>(width_), static_cast<uint32_t>(height_)};
+    for (size_t i = 0; i < blitCount_; ++i) {
+        const ImageResource& target = blits_[i];
         // The previous frame's blit or copy read this image (write after read); its old contents
         // are not needed.
         VkImageMemoryBarrier toDst{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER};
@@ -487,17 +506,17 @@ void RasterPass::recordHalvings(VkCommandBuffer cmd) const {
         toDst.oldLayout = VK_IMAGE_LAYOUT_UNDEFINED;
         toDst.newLayout = VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL;
         toDst.srcQueueFamilyIndex = toDst.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-        toDst.image = half.image;
+        toDst.image = target.image;
         toDst.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
                              nullptr, 1, &toDst);
         VkImageBlit blit{};
         blit.srcSubresource = blit.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-        blit.srcOffsets[1] = {w, h, 1};
-        blit.dstOffsets[1] = {w / 2, h / 2, 1};
-        // Each destination texel centre falls on the corner of four source texels: the linear
-        // filter is their mean, in linear light for an sRGB format.
-        vkCmdBlitImage(cmd, source, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, half.image,
+        blit.srcOffsets[1] = {int32_t(sourceExtent.width), int32_t(sourceExtent.height), 1};
+        blit.dstOffsets[1] = {int32_t(blitExtent_[i].width), int32_t(blitExtent_[i].height), 1};
+        // Halving, each destination texel centre falls on the corner of four source texels: the
+        // linear filter is their mean, in linear light for an sRGB format.
+        vkCmdBlitImage(cmd, source, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, target.image,
                        VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &blit, VK_FILTER_LINEAR);
         VkImageMemoryBarrier toSrc = toDst;
         toSrc.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
@@ -506,9 +525,8 @@ void RasterPass::recordHalvings(VkCommandBuffer cmd) const {
         toSrc.newLayout = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0,
                              nullptr, 1, &toSrc);
-        source = half.image;
-        w /= 2;
-        h /= 2;
+        source = target.image;
+        sourceExtent = blitExtent_[i];
     }
 }
 
@@ -531,8 +549,8 @@ Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const 
                   VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT);
     if (auto st = context.submitAndWait(); !st) return st.error();
     // What the CPU still has to filter (supersample 3, or a device that cannot blit).
-    const int ss = options.supersample >> halvingCount_;
-    const VkDeviceSize frameBytes = VkDeviceSize(width_ >> halvingCount_) * (height_ >> halvingCount_) * 4;
+    const int ss = cpuBox_;
+    const VkDeviceSize frameBytes = VkDeviceSize(outputWidth_ * ss) * VkDeviceSize(outputHeight_ * ss) * 4;
     std::vector<Image> images(count);
     for (uint32_t slot = 0; slot < count; ++slot) {
         Image& image = images[slot];
@@ -543,7 +561,7 @@ Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const 
         if (ss == 1)
             std::memcpy(image.rgba.data(), src, image.rgba.size());
         else
-            downsample(src, width_ >> halvingCount_, ss, image);
+            downsample(src, outputWidth_ * ss, ss, image);
     }
     if (summary) {
         summary->deviceName = context.deviceName;

@@ -69,29 +69,35 @@ public:
                                           uint32_t count, RenderSummary* summary, const RecordBefore& recordBefore);
 
 private:
-    Status createTarget(const VulkanContext& context, int width, int height, int samples, int supersample);
+    // The target for frames of outputWidth x outputHeight pixels, and how they are filtered.
+    Status createTarget(const VulkanContext& context, int outputWidth, int outputHeight, int samples, float supersample);
     Status createRenderPass(VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits sampleBits);
     Status createPipelines(VkSampleCountFlagBits sampleBits);
     void destroyTarget();
     RasterPushConstants pushConstants(const RenderOptions& options) const;
     void recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const RenderOptions& options,
                     const RasterPushConstants& push, uint32_t slot) const;
-    void recordHalvings(VkCommandBuffer cmd) const;
+    void recordBlits(VkCommandBuffer cmd) const;
 
     VkDevice device_ = VK_NULL_HANDLE;
     VkShaderModule vert_ = VK_NULL_HANDLE, frag_ = VK_NULL_HANDLE;
     VkPipelineLayout pipelineLayout_ = VK_NULL_HANDLE;
     // The target, in pixels of the supersampled image.
-    int width_ = 0, height_ = 0, samples_ = 0, supersample_ = 0;
+    int width_ = 0, height_ = 0, samples_ = 0;
+    int outputWidth_ = 0, outputHeight_ = 0;  // the frames returned
+    float supersample_ = 0.f;
     ImageResource color_;    // the MSAA colour attachment (MSAA only)
     ImageResource resolve_;  // the single-sample colour the copy reads
     ImageResource depth_;
-    // The box filter of supersampling 2 and 4 on the device: each image is the previous one (the
-    // target first) halved by a linear blit, which on an sRGB format averages 2x2 texels in
-    // linear light. None when the CPU filters (supersample 1 or 3, or a device that cannot blit
-    // the format).
-    std::array<ImageResource, 2> halvings_;
-    size_t halvingCount_ = 0;
+    // The filter of supersampling on the device: each image is the previous one (the target
+    // first) shrunk by a linear blit, which on an sRGB format filters in linear light. Halving,
+    // it is the mean of 2x2 texels (supersample 2 and 4: a box filter); shrinking by 1.5, a
+    // bilinear mean around each pixel centre. None when the CPU filters (supersample 1 or 3, or
+    // a device that cannot blit the format).
+    std::array<ImageResource, 2> blits_;
+    std::array<VkExtent2D, 2> blitExtent_{};
+    size_t blitCount_ = 0;
+    int cpuBox_ = 1;  // the box filter the CPU applies after the readback (1: none)
     Buffer readback_;
     uint32_t readbackSlots_ = 0;
     VkRenderPass renderPass_ = VK_NULL_HANDLE;

@@ -20,14 +20,15 @@ bool RenderOptions::isValid(std::string* why) const {
     if (samples != 1 && samples != 2 && samples != 4 && samples != 8)
         return invalid(why, "samples must be 1, 2, 4 or 8");
     if (!(zoom >= 0.25f && zoom <= 50.f)) return invalid(why, "zoom must be in [0.25, 50]");
-    if (supersample < 1 || supersample > 4) return invalid(why, "supersample must be 1, 2, 3 or 4");
+    if (supersample != 1.f && supersample != 1.5f && supersample != 2.f && supersample != 3.f && supersample != 4.f)
+        return invalid(why, "supersample must be 1, 1.5, 2, 3 or 4");
     for (Vec3 d : {keyLightDirection, fillLightDirection})
         if (!(std::fabs(d.x) + std::fabs(d.y) + std::fabs(d.z) > 1e-3f))
             return invalid(why, "light directions must be non-zero");
     if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f &&
           fillLightIntensity <= 10.f))
         return invalid(why, "light intensities must be in [0, 10]");
-    if (width * supersample > 8192 || height * supersample > 8192)
+    if (float(width) * supersample > 8192.f || float(height) * supersample > 8192.f)
         return invalid(why, "size x supersample exceeds 8192");
     return true;
 }

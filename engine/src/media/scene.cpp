@@ -42,8 +42,12 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
             r.width = static_cast<int>(json::integer(s[0], "size[0]", 16, 8192));
             r.height = static_cast<int>(json::integer(s[1], "size[1]", 16, 8192));
         }
-        if (root.contains("supersample"))
-            r.supersample = static_cast<int>(json::integer(root["supersample"], "supersample", 1, 4));
+        if (root.contains("supersample")) {
+            const double ss = json::numberIn(root["supersample"], "supersample", 1, 4);
+            if (ss != 1 && ss != 1.5 && ss != 2 && ss != 3 && ss != 4)
+                throw json::FieldError{"supersample: expected 1, 1.5, 2, 3 or 4"};
+            r.supersample = static_cast<float>(ss);
+        }
         if (root.contains("samples")) r.samples = static_cast<int>(json::integer(root["samples"], "samples", 1, 8));
         if (root.contains("background_srgb")) {
             const Vec3 c = json::vec3(root["background_srgb"], "background_srgb", 0, 255);

@@ -61,7 +61,7 @@ struct FrameData {
 struct RasterPushConstants {
     mat4 viewProjection;  // face frame to Vulkan clip space
     vec4 eyePosition;     // xyz; w = 1
-    vec4 keyLight;        // xyz direction toward the light (normalised in the shader), w intensity
+    vec4 keyLight;        // xyz unit direction toward the light, w intensity
     vec4 fillLight;       // as keyLight
 };
 

@@ -25,13 +25,17 @@ std::optional<View> parseView(std::string_view text);
 struct RenderOptions {
     int width = 512;  // pixels
     int height = 512;
-    // Anti-aliasing. Supersampling renders at supersample x the size and box-filters in linear
-    // light: by 2 and 4 on the device (linear blits of the sRGB target, halving each time), by 3
-    // on the CPU; deterministic either way.
+    // Anti-aliasing. Supersampling renders at supersample x the size and filters in linear light:
+    // 2 and 4 by a box filter on the device (linear blits of the sRGB target, halving each time),
+    // 3 by a box filter on the CPU, 1.5 by one linear blit on the device (each pixel a bilinear
+    // mean of the 2x2 target pixels around its centre; a device that cannot blit gets 2 on the
+    // CPU instead). Deterministic either way. 1.5 is the default: on lavapipe it costs about half
+    // of 2 per pixel, and over a spoken sentence the mouth keeps SSIM 0.995 against 2
+    // (docs/rendering.md).
     // MSAA is available too, but lavapipe 22.3 leaves sample-sized cracks along some shared
     // edges of thin triangles, so it is off by default.
     int samples = 1;      // MSAA sample count: 1, 2, 4 or 8
-    int supersample = 2;  // 1..4
+    float supersample = 1.5f;  // 1, 1.5, 2, 3 or 4
     View view = View::Front;
     Vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
     float zoom = 1.f;                     // 1 frames the whole head; 4 frames the mouth

@@ -23,7 +23,7 @@ struct Scene {
 };
 
 // {"format": "labbra-scene", "version": 1, "view": "front", "layout": "single",
-//  "size": [512, 512], "supersample": 2, "background_srgb": [219, 224, 229],
+//  "size": [512, 512], "supersample": 1.5, "background_srgb": [219, 224, 229],
 //  "camera": {"zoom": 1, "look_at_mm": [0, -12, 40]},
 //  "lights": {"key": {"direction": [-0.55, 0.55, 0.75], "intensity": 1},
 //             "fill": {"direction": [0.7, 0.05, 0.55], "intensity": 1}},
