@@ -322,8 +322,9 @@ std::vector<std::array<uint32_t, 3>> eyeShell(const labbra::Face& face, bool lef
     return out;
 }
 
-// Measured, not yet solved (docs/default_head.md, "Known limits"): the bounds are today's
-// values, so a change that makes either worse fails here. The goal is zero for both.
+// Measured, not fully solved (docs/default_head.md, "Known limits"): the bounds are today's
+// values, so a change that makes either worse fails here. The goal is zero for both. The lower
+// lip slides on the teeth (buildRig) and stays within 0.5 mm; the worst is the upper lip.
 TEST(ScannedHeadContact, PenetrationOfCorneaAndTeethStaysWithinTheMeasuredBounds) {
     const auto& head = labbra::test::defaultHead();
     const auto& face = head.face;
@@ -367,7 +368,7 @@ TEST(ScannedHeadContact, PenetrationOfCorneaAndTeethStaysWithinTheMeasuredBounds
         }
     }
     std::printf("speech: the lips go %.2f mm into the teeth at worst (%s)\n", lipWorst, worstPhone.c_str());
-    EXPECT_LT(lipWorst, 2.0f) << worstPhone;
+    EXPECT_LT(lipWorst, 1.0f) << worstPhone;
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "face/spatial.h"
 #include "util/glm_bridge.h"
 
 namespace labbra {
@@ -146,6 +147,44 @@ void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<
         out[i * 3] = nrm[i].x;
         out[i * 3 + 1] = nrm[i].y;
         out[i * 3 + 2] = nrm[i].z;
+    }
+}
+
+// Contact, not penetration: the lower lip slides on the teeth instead of passing through them.
+// A lower-lip vertex near a tooth at rest (the scan's inner lower lip lies on the incisors) loses
+// the part of each translation along the nearest tooth vertex's outward normal: all of it within
+// 2 mm of the tooth, none beyond 5 mm, smoothly between. The motion stays linear in the FAP value
+// (equation 1 with a direction per vertex), so the rig, and the CPU and GPU paths, are unchanged
+// in kind. Only the lower lip: it is the one pushed back against the lower incisors (/f v/) and
+// raised against them (compression at /p b m/); the upper lip mostly slides already, and on the
+// upper incisors' curved surface a rest tangent plane does not hold over millimetres of motion.
+void slideLowerLipOnTeeth(const Face& face, const std::vector<float>& restNormals,
+                          std::vector<std::map<uint32_t, glm::vec3>>& trans) {
+    constexpr float kFullMm = 2.f, kNoneMm = 5.f;
+    const auto& d = face.description;
+    const int upperTeeth = d.findRegion("upper_teeth"), lowerTeeth = d.findRegion("lower_teeth");
+    const int lowerLip = d.findRegion("lower_lip");
+    if ((upperTeeth < 0 && lowerTeeth < 0) || lowerLip < 0) return;
+    std::vector<Vec3> teeth;
+    std::vector<uint32_t> toothVertex;
+    for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v)
+        if (int(d.vertexRegion[v]) == upperTeeth || int(d.vertexRegion[v]) == lowerTeeth) {
+            teeth.push_back(face.mesh.positions[v]);
+            toothVertex.push_back(v);
+        }
+    if (teeth.empty()) return;
+    const NearestVertex nearest(teeth);
+    for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
+        if (trans[v].empty() || int(d.vertexRegion[v]) != lowerLip) continue;
+        const glm::vec3 p = toGlm(face.mesh.positions[v]);
+        const uint32_t k = nearest(p);
+        const float clearance = glm::length(toGlm(teeth[k]) - p);
+        if (clearance >= kNoneMm) continue;
+        const float t = std::clamp((clearance - kFullMm) / (kNoneMm - kFullMm), 0.f, 1.f);
+        const float share = 1.f - t * t * (3.f - 2.f * t);  // 1 within kFullMm, 0 from kNoneMm
+        const uint32_t w = toothVertex[k];
+        const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
+        for (auto& entry : trans[v]) entry.second -= normal * (share * glm::dot(entry.second, normal));
     }
 }
 
@@ -305,6 +344,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
             }
         }
     }
+    slideLowerLipOnTeeth(face, rig.restNormals, trans);
     rig.translationOffsets.push_back(0);
     rig.rotationOffsets.push_back(0);
     for (uint32_t v = 0; v < n; ++v) {
