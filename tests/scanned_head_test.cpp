@@ -193,6 +193,26 @@ TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
                                     jaw[face.description.featurePointVertex[labbra::test::fp(2, 2).denseIndex()]]);
     EXPECT_GT(lowerLip, 8.f);
     EXPECT_LT(upperLip, 0.1f * lowerLip);
+    // Each gum goes with its own teeth: in front of the molars no triangle joins an upper gum to
+    // a lower one and stretches as the jaw opens (the upper incisors overlap the lower ones, and
+    // the lower gum's labial side was once given to the upper teeth: a pink strip in the mouth).
+    const float incisorZ = rest[size_t(face.description.featurePointVertex[labbra::test::fp(9, 10).denseIndex()])].z;
+    const auto& m = face.mesh;
+    size_t stretched = 0;
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        bool upper = false, lower = false;
+        float z = 0.f, worst = 0.f;
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t a = m.indices[t + size_t(k)], b = m.indices[t + size_t((k + 1) % 3)];
+            upper |= face.description.vertexRegion[a] == upperTeeth;
+            lower |= face.description.vertexRegion[a] == lowerTeeth;
+            z += rest[a].z / 3.f;
+            const float r = distance(rest[a], rest[b]);
+            if (r > 1e-3f) worst = std::max(worst, distance(jaw[a], jaw[b]) / r);
+        }
+        if (upper && lower && z > incisorZ - 40.f && worst > 3.f) ++stretched;
+    }
+    EXPECT_EQ(stretched, 0u) << "gum triangles between the upper and lower teeth stretch as the jaw opens";
 }
 
 }  // namespace

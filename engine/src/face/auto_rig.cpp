@@ -632,7 +632,7 @@ void Rigger::refineByShapes() {
 
 // The gums and the tongue share one part (the kit's "gums and tongue"); FAPs 43-47 must move the
 // tongue alone. Within 8 mm of an upper or 4 mm of a lower tooth: the gums, fixed to their teeth (the upper ones to the
-// skull, the lower ones to the jaw). Farther, below the occlusal plane: the tongue; above it, the
+// skull, the lower ones to the jaw; which, jawOpen says where it can). Farther, below the occlusal plane: the tongue; above it, the
 // palate and the upper gums, except what faces up (the back of the tongue rising to the pharynx).
 void Rigger::splitGumsAndTongue() {
     const size_t n = in_.mesh.vertexCount();
@@ -660,8 +660,21 @@ void Rigger::splitGumsAndTongue() {
         const glm::vec3 p = pos(int32_t(v));
         const float du = glm::length(toGlm(upper[nearUpper(p)]) - p), dl = glm::length(toGlm(lower[nearLower(p)]) - p);
         uint16_t r;
-        // The upper gums rise higher above their crowns than the lower gums fall below theirs.
-        if (du < 8.f && du < dl + 4.f)
+        // Where jawOpen shows it, a gum goes with the teeth it moves with: at the front the upper
+        // incisors overlap the lower ones, and a distance rule gives the lower gum's labial side
+        // to the upper teeth (stretched into a pink strip when the jaw opens).
+        const bool gum = (du < 8.f && du < dl + 4.f) || dl < 4.f;
+        std::optional<bool> carried;
+        if (gum && jaw_) {
+            const glm::dvec3 q(p);
+            const double rigid = glm::length(jaw_->rotation * q + jaw_->translation - q);
+            if (rigid >= 1.0) carried = glm::length(glm::dvec3(toGlm(in_.shapes.at("jawOpen")[v]))) / rigid > 0.5;
+        }
+        // Else by distance: the upper gums rise higher above their crowns than the lower gums
+        // fall below theirs.
+        if (carried)
+            r = *carried ? lowerTeeth : upperTeeth;
+        else if (du < 8.f && du < dl + 4.f)
             r = upperTeeth;
         else if (dl < 4.f)
             r = lowerTeeth;
@@ -674,7 +687,8 @@ void Rigger::splitGumsAndTongue() {
     }
     sum_.derived.push_back("gums and tongue: " + std::to_string(counts[0]) + " upper gum and palate, " +
                            std::to_string(counts[1]) + " lower gum and " + std::to_string(counts[2]) +
-                           " tongue vertices (distance to the teeth, side of the occlusal plane, facing)");
+                           " tongue vertices (distance to the teeth and, for the gums, jawOpen; side of the "
+                           "occlusal plane, facing)");
 }
 
 void Rigger::placeTongue() {
