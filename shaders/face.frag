@@ -56,7 +56,8 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
     // Shorter towards the strip's ends (the lid corners), a third of the strands missing.
     float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
     float length = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
-    float width = 0.18 * (1.0 - 0.85 * pattern.y / length);
+    // The lower lashes (half as long) are finer, too.
+    float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / length);
     if (hash1(cell + 41.0) < 0.33) return false;
     return pattern.y < length && across < width;
 }
@@ -86,7 +87,7 @@ void main() {
     float spec = inColor.a;
     if (kVariant == kEyelash) {
         if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
-        albedo = kLash;
+        albedo = kLash * (3.0 - 2.0 * inSurface.w);  // the lower lashes lighter
         spec = 0.0;
     } else if (kVariant == kEye) {
         // The eye: pupil 3.4 mm, iris 11.7 mm across with radial fibres and a darker limbal

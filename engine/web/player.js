@@ -67,7 +67,7 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
   float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
   float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
   float len = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
-  float width = 0.18 * (1.0 - 0.85 * pattern.y / len);
+  float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / len);
   if (hash1(cell + 41.0) < 0.33) return false;
   return pattern.y < len && across < width;
 }
@@ -97,7 +97,7 @@ void main() {
   int material = int(vSurface.x + 0.5);
   if (material == 1) {
     if (!eyelashCovers(vSurface.yz, vSurface.w)) discard;
-    albedo = kLash;
+    albedo = kLash * (3.0 - 2.0 * vSurface.w);
     spec = 0.0;
   } else if (material == 3) {
     float r = length(vSurface.yz);

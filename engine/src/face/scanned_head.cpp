@@ -375,10 +375,10 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             const glm::vec3 pupil = left ? pupilL : pupilR;
             const glm::vec3 q = p - pupil;
             const float r = std::hypot(q.x, q.y);
-            m.surface[v] =
-                q.z > -8.f ? Vec4{kMaterialEye, q.x, q.y, 0.f} : Vec4{kMaterialEye, 2.f * r + 20.f, 0.f, 0.f};
-            c = pal.sclera;
-            (void)r;
+            // Its back half, seen only through the pupil's opening, is the dark inside of the
+            // eye (pattern 0: the pupil's colour); painted white it showed as a disc in the pupil.
+            m.surface[v] = q.z > -8.f ? Vec4{kMaterialEye, q.x, q.y, 0.f} : Vec4{kMaterialEye, 0.f, 0.f, 0.f};
+            c = q.z > -8.f || r > 6.f ? pal.sclera : pal.pupil;
             spec = 0.8f;
         } else if (part == "eyelashes_l" || part == "eyelashes_r") {
             c = pal.lash;
