@@ -308,6 +308,14 @@ TEST(ArticulationToFaps, RoundTripsTheWholeItalianTableWithinATenthOfAMillimetre
     std::vector<Vec3> pos, nrm;
     labbra::deform(rig.value(), p.value(), pos, nrm);
     EXPECT_LT(labbra::measureArticulation(face.value(), pos)[Articulator::LH], -3.f);
+    // ... as compression: the outer contours close past rest, the inner lips meet (pressed
+    // together) and do not pass through each other.
+    const auto& fpv = face->description.featurePointVertex;
+    const float innerGap = pos[size_t(fpv[labbra::FeaturePointId{2, 2}.denseIndex()])].y -
+                           pos[size_t(fpv[labbra::FeaturePointId{2, 3}.denseIndex()])].y;
+    std::printf("/p/: inner lips %.2f mm apart (< 0: overlapping)\n", innerGap);
+    EXPECT_GT(innerGap, -1.0f);  // pressed together (0.8 mm), not through each other (4 mm)
+    EXPECT_LT(innerGap, 0.f);
 }
 
 TEST(ArticulationToFaps, TheSameMillimetresOnASmallerHead) {

@@ -13,13 +13,15 @@ FeaturePointId fpId(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)
 
 struct FpVertices {
     uint32_t upper, lower, left, right, chin, innerUpper, innerLower;
+    // The inner contour's side points (2.6 / 2.8 on the left, 2.7 / 2.9 on the right).
+    uint32_t innerUpperL, innerUpperR, innerLowerL, innerLowerR;
 };
 
 FpVertices fpVertices(const Face& face) {
     auto v = [&](int g, int i) {
         return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
     };
-    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3)};
+    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3), v(2, 6), v(2, 7), v(2, 8), v(2, 9)};
 }
 
 ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Vec3 lower, Vec3 left, Vec3 right,
@@ -40,12 +42,26 @@ ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Ve
 
 // The six controls and the FAPs each drives (unit weight; inner and outer contours move together).
 constexpr int kControls = 6;  // jaw, upper vertical, lower vertical, width, upper protrusion, lower protrusion
-FapFrame framesOf(const std::array<double, kControls>& u) {
+// `compression`: the lips press together (LH < 0). The rest face has the inner lips in contact,
+// so the inner contour does not close further (its FAPs only open); the outer contour takes the
+// rest of the motion: the vermilion is compressed, the lips do not pass through each other.
+// `innerOpen` opens the inner contour by that many FAP units more (what the outer contour's
+// zones drag of it past contact), at the midpoints and at the sides.
+struct InnerOpening {
+    double mid = 0.0, side = 0.0;
+};
+FapFrame framesOf(const std::array<double, kControls>& u, bool compression, InnerOpening innerOpen = {}) {
     FapFrame f;
     f[3] = static_cast<float>(std::max(0.0, u[0]));
-    for (int n : {4, 8, 9, 51, 55, 56}) f[n] = static_cast<float>(u[1]);    // + down
-    for (int n : {5, 10, 11, 52, 57, 58}) f[n] = static_cast<float>(u[2]);  // + up
-    for (int n : {6, 7, 53, 54}) f[n] = static_cast<float>(u[3]);           // + outward
+    const double innerUpper = compression ? std::min(0.0, u[1]) : u[1];
+    const double innerLower = compression ? std::min(0.0, u[2]) : u[2];
+    f[4] = static_cast<float>(innerUpper - innerOpen.mid);  // + down
+    for (int n : {8, 9}) f[n] = static_cast<float>(innerUpper - innerOpen.side);
+    for (int n : {51, 55, 56}) f[n] = static_cast<float>(u[1]);
+    f[5] = static_cast<float>(innerLower - innerOpen.mid);  // + up
+    for (int n : {10, 11}) f[n] = static_cast<float>(innerLower - innerOpen.side);
+    for (int n : {52, 57, 58}) f[n] = static_cast<float>(u[2]);
+    for (int n : {6, 7, 53, 54}) f[n] = static_cast<float>(u[3]);  // + outward
     f[17] = static_cast<float>(u[4]);
     f[16] = static_cast<float>(u[5]);
     return f;
@@ -83,7 +99,8 @@ ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> po
 
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
                                     const ArticulationFapOptions& options) {
-    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}})
+    for (auto [g, i] :
+         {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}, {2, 6}, {2, 7}, {2, 8}, {2, 9}})
         if (!face.hasFeaturePoint(fpId(g, i)))
             return makeError(face.name + ": articulation needs feature point " + std::to_string(g) + "." +
                              std::to_string(i));
@@ -91,10 +108,13 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
         if (!face.implementsFap(n)) return makeError(face.name + ": articulation needs FAP " + std::to_string(n));
     const FpVertices fp = fpVertices(face);
     std::vector<Vec3> positions(rig.vertexCount);
+    const bool compression = target[Articulator::LH] < 0.f;
+    InnerOpening innerOpen;
     // Only the feature-point vertices are evaluated: deformPositions works on vertex ranges.
     auto state = [&](const std::array<double, kControls>& u) {
-        const gpu::FrameData data = makeFrameData(rig, framesOf(u));
-        for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin, fp.innerUpper, fp.innerLower})
+        const gpu::FrameData data = makeFrameData(rig, framesOf(u, compression, innerOpen));
+        for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin, fp.innerUpper, fp.innerLower, fp.innerUpperL,
+                           fp.innerUpperR, fp.innerLowerL, fp.innerLowerR})
             deformPositions(rig, data, positions, v, v + 1);
         return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
                        positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
@@ -111,39 +131,61 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
                                            Articulator::LP};
     std::array<double, kControls> u{};
     if (jawCarries) u[0] = std::max(0.0, double(target[Articulator::LL]) / face.fapu.mnsMm * 0.6);
-    for (int it = 0; it < options.iterations; ++it) {
-        const ArticulatoryState s = state(u);
-        std::array<double, kControls> residual{};
-        double worst = 0.0;
-        for (int k = 0; k < 5; ++k) {
-            residual[static_cast<size_t>(k)] = target[kEquations[k]] - s[kEquations[k]];
-            worst = std::max(worst, std::fabs(residual[static_cast<size_t>(k)]));
+    // In compression the inner lips end in contact: the outer contour is solved for the target,
+    // then the inner one opened by what it was dragged past contact, and the outer solved again.
+    for (int round = 0; round < (compression ? 4 : 1); ++round) {
+        if (round > 0) {
+            auto gap = [&](uint32_t upper, uint32_t lower) {  // < 0: overlap
+                return double(positions[upper].y - positions[lower].y);
+            };
+            // Contact is the lips pressed 0.8 mm into each other at the three inner points: soft
+            // tissue meets along the whole line, with no sliver of the cavity between the points
+            // (0.3 mm left a few dark pixels at a closure).
+            constexpr double kContactMm = -0.8;
+            const double mid = gap(fp.innerUpper, fp.innerLower) - kContactMm,
+                         side = 0.5 * (gap(fp.innerUpperL, fp.innerLowerL) + gap(fp.innerUpperR, fp.innerLowerR)) -
+                                kContactMm;
+            if (std::fabs(mid) < 0.05 && std::fabs(side) < 0.05) break;
+            // Half from each lip; never closing the inner contour past where it rests.
+            innerOpen.mid = std::max(0.0, innerOpen.mid - 0.5 * mid / face.fapu.mnsMm);
+            innerOpen.side = std::max(0.0, innerOpen.side - 0.5 * side / face.fapu.mnsMm);
         }
-        if (worst < options.toleranceMm) break;
-        // Jacobian by finite differences on the face's own deformation (50 FAP units per control).
-        std::array<std::array<double, kControls>, kControls> j{};
-        for (int k = 0; k < kControls; ++k)
-            j[static_cast<size_t>(k)][static_cast<size_t>(k)] = 1.0;  // unused rows: identity
-        for (int c = 0; c < 5; ++c) {
-            auto v = u;
-            const int control = active[static_cast<size_t>(c)];
-            v[static_cast<size_t>(control)] += 50.0;
-            const ArticulatoryState sv = state(v);
-            for (int k = 0; k < 5; ++k)
-                j[static_cast<size_t>(k)][static_cast<size_t>(c)] = (sv[kEquations[k]] - s[kEquations[k]]) / 50.0;
+        for (int it = 0; it < options.iterations; ++it) {
+            const ArticulatoryState s = state(u);
+            std::array<double, kControls> residual{};
+            double worst = 0.0;
+            for (int k = 0; k < 5; ++k) {
+                residual[static_cast<size_t>(k)] = target[kEquations[k]] - s[kEquations[k]];
+                worst = std::max(worst, std::fabs(residual[static_cast<size_t>(k)]));
+            }
+            if (worst < options.toleranceMm) break;
+            // Jacobian by finite differences on the face's own deformation (50 FAP units per control).
+            std::array<std::array<double, kControls>, kControls> j{};
+            for (int k = 0; k < kControls; ++k)
+                j[static_cast<size_t>(k)][static_cast<size_t>(k)] = 1.0;  // unused rows: identity
+            for (int c = 0; c < 5; ++c) {
+                auto v = u;
+                const int control = active[static_cast<size_t>(c)];
+                v[static_cast<size_t>(control)] += 50.0;
+                const ArticulatoryState sv = state(v);
+                for (int k = 0; k < 5; ++k)
+                    j[static_cast<size_t>(k)][static_cast<size_t>(c)] = (sv[kEquations[k]] - s[kEquations[k]]) / 50.0;
+            }
+            for (int k = 5; k < kControls; ++k) {
+                for (int c = 0; c < kControls; ++c)
+                    j[static_cast<size_t>(k)][static_cast<size_t>(c)] = c == k ? 1.0 : 0.0;
+                residual[static_cast<size_t>(k)] = 0.0;
+            }
+            for (int k = 0; k < 5; ++k) j[static_cast<size_t>(k)][5] = 0.0;
+            if (!solve(j, residual))
+                return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
+            for (int c = 0; c < 5; ++c)
+                u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
+            u[0] = std::max(0.0, u[0]);
         }
-        for (int k = 5; k < kControls; ++k) {
-            for (int c = 0; c < kControls; ++c) j[static_cast<size_t>(k)][static_cast<size_t>(c)] = c == k ? 1.0 : 0.0;
-            residual[static_cast<size_t>(k)] = 0.0;
-        }
-        for (int k = 0; k < 5; ++k) j[static_cast<size_t>(k)][5] = 0.0;
-        if (!solve(j, residual))
-            return makeError(face.name + ": the lip FAPs cannot reach this articulation (singular)");
-        for (int c = 0; c < 5; ++c)
-            u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
-        u[0] = std::max(0.0, u[0]);
+        (void)state(u);  // the positions of the solution, for the inner gap
     }
-    return framesOf(u);
+    return framesOf(u, compression, innerOpen);
 }
 
 float labiodentalWeight(const ArticulatoryState& s) {

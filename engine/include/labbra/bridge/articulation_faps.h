@@ -27,7 +27,10 @@ struct ArticulationFapOptions {
 // FAPUs and geometry: the same millimetres give the same lip shape on heads of different sizes.
 // Solved by Newton iterations on the face's own deformer (only the feature-point vertices are
 // evaluated). The jaw carries the lower lip (it is solved from LL; JAW is measured, not imposed);
-// for bilabial compression (LL < 0) the jaw rests and the lower-lip FAPs press the lip up.
+// for bilabial compression (LL < 0) the jaw rests and the lower-lip FAPs press the lip up. With
+// LH < 0 the lips compress, they do not overlap: the outer contour reaches the target, the inner
+// contour stops at contact (the inner points 2.2 / 2.3 and 2.6-2.9 pressed 0.8 mm together,
+// where they passed 4 mm through each other).
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
                                     const ArticulationFapOptions& options = {});
 
