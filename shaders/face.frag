@@ -143,5 +143,6 @@ void main() {
     vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
     // Gentle filmic shoulder so highlights do not clip harshly.
     color = color / (1.0 + 0.18 * color);
-    outColor = vec4(color * 1.12, 1.0);
+    // A bust fades into the background towards its cut (inDetail.w), as in a studio portrait.
+    outColor = vec4(mix(color * 1.12, camera.background.rgb, clamp(inDetail.w, 0.0, 1.0)), 1.0);
 }

@@ -5,7 +5,7 @@
 layout(location = 0) in vec3 inPosition;  // mm, face frame
 layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;     // linear albedo, a = specular weight
-layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebrow density
+layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebrow density, w: fade
 layout(location = 4) in vec4 inSurface;   // material, pattern coordinates, vermilion / layer (face.h)
 
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side

@@ -40,6 +40,7 @@ const fragmentShader = /* glsl */ `
 uniform vec3 eyePosition;
 uniform vec4 keyLight;
 uniform vec4 fillLight;
+uniform vec3 background;  // linear
 varying vec3 vWorld;
 varying vec3 vNormal;
 varying vec4 vColor;
@@ -131,7 +132,7 @@ void main() {
   s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
   vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
   color = color / (1.0 + 0.18 * color);
-  gl_FragColor = vec4(toSrgb(color * 1.12), 1.0);
+  gl_FragColor = vec4(toSrgb(mix(color * 1.12, background, clamp(vDetail.w, 0.0, 1.0))), 1.0);
 }`;
 
 THREE.ColorManagement.enabled = false;  // the shader writes sRGB itself; the backdrop is given in sRGB
@@ -153,6 +154,8 @@ const material = new THREE.ShaderMaterial({
     eyePosition: { value: new THREE.Vector3() },
     keyLight: { value: new THREE.Vector4(...info.lights.key) },
     fillLight: { value: new THREE.Vector4(...info.lights.fill) },
+    background: { value: new THREE.Vector3(...info.background_srgb.map(
+      (c) => (c / 255 <= 0.04045 ? c / 255 / 12.92 : Math.pow((c / 255 + 0.055) / 1.055, 2.4)))) },
   },
 });
 

@@ -541,6 +541,18 @@ size_t capTheBust(Face& face, const std::vector<std::string>& partNames, const s
     m.surface.push_back(m.surface[like]);
     face.description.vertexRegion.push_back(face.description.vertexRegion[like]);
     for (const auto& [a, b] : border) m.indices.insert(m.indices.end(), {b, a, c});
+    // The bust fades into the background over the last 45 mm before the cut (details.w), as a
+    // studio portrait ends: the cut's jagged border and the cap are not seen.
+    constexpr float kFadeMm = 45.f;
+    std::vector<Vec3> cut;
+    for (const auto& [a, b] : border) cut.push_back(m.positions[a]);
+    const NearestVertex nearestCut(cut);
+    for (size_t v = 0; v < m.vertexCount(); ++v) {
+        const glm::vec3 p = toGlm(m.positions[v]);
+        const float d = glm::length(toGlm(cut[nearestCut(p)]) - p);
+        if (d < kFadeMm) m.details[v].w = std::max(m.details[v].w, 1.f - smoothstep(0.f, kFadeMm, d));
+    }
+    m.details[c].w = 1.f;  // the cap is all cut
     return border.size();
 }
 

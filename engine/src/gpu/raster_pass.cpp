@@ -448,6 +448,7 @@ RasterPushConstants RasterPass::pushConstants(const RenderOptions& options) cons
     push.eyePosition = toShared(glm::vec4(cam.eye, 1.f));
     // Unit directions: face.frag uses them as they come.
     push.keyLight = toShared(glm::vec4(glm::normalize(toGlm(options.keyLightDirection)), options.keyLightIntensity));
+    push.background = toShared(glm::vec4(toGlm(options.background), 1.f));
     push.fillLight =
         toShared(glm::vec4(glm::normalize(toGlm(options.fillLightDirection)), options.fillLightIntensity));
     return push;

@@ -24,7 +24,8 @@ struct FaceMesh {
     std::vector<Vec4> colors;  // linear RGB albedo, alpha = specular weight 0..1
     // Surface detail resolved per fragment, so edges stay crisp at any vertex density:
     // x = signed distance to the hairline in mm (> 0: hair), y = eyebrow density 0..1,
-    // z = nostril metric (< 1 inside an opening), w = 0.
+    // z = nostril metric (< 1 inside an opening), w = fade into the
+    // background 0..1 (1: where a scan's bust is cut off).
     std::vector<Vec4> details;
     // What the fragment shader draws (optional; empty: every vertex kSurfaceDefault):
     // x = material (kMaterialOpaque, kMaterialEyelash: strands in a strip, kMaterialHairShell:

@@ -63,6 +63,7 @@ struct RasterPushConstants {
     vec4 eyePosition;     // xyz; w = 1
     vec4 keyLight;        // xyz unit direction toward the light, w intensity
     vec4 fillLight;       // as keyLight
+    vec4 background;      // rgb: the linear background colour (faded surfaces end in it), w = 1
 };
 
 #ifdef __cplusplus
@@ -73,7 +74,8 @@ static_assert(sizeof(FrameData) == kFapSlots * 4 + kMaxRotationChannels * 64 + 1
 static_assert(offsetof(RasterPushConstants, eyePosition) == 64);
 static_assert(offsetof(RasterPushConstants, keyLight) == 80);
 static_assert(offsetof(RasterPushConstants, fillLight) == 96);
-static_assert(sizeof(RasterPushConstants) == 112);
+static_assert(offsetof(RasterPushConstants, background) == 112);
+static_assert(sizeof(RasterPushConstants) == 128);
 // 128 bytes is the least maxPushConstantsSize a Vulkan device may have: every device takes it.
 static_assert(sizeof(RasterPushConstants) <= 128);
 }  // namespace labbra::gpu
