@@ -20,6 +20,23 @@ std::string HeadSummary::briefReport() const {
 
 std::string_view proceduralZonesJson() { return embedded::default_head_zones_json(); }
 
+namespace {
+
+// The procedural head's FAPUs, measured, and its committed zones: what makes its geometry and
+// region map (generated or vendored) an animatable face.
+Result<Face> withProceduralZones(Face face) {
+    auto fapu = measureFapu(face.mesh, face.description);
+    if (!fapu) return fapu.error();
+    face.fapu = fapu.value();
+    auto zones = parseZoneSet(proceduralZonesJson(), "engine/data/default_head/zones.json", face.description);
+    if (!zones) return zones.error();
+    face.zones = std::move(zones.value());
+    if (auto st = validateFace(face); !st) return st.error();
+    return face;
+}
+
+}  // namespace
+
 Result<Face> makeProceduralHead(const HeadOptions& options) {
     auto generated = generateHeadGeometry(options);
     if (!generated) return generated.error();
@@ -37,14 +54,7 @@ Result<Face> makeProceduralHead(const HeadOptions& options) {
     } else {
         face.description = std::move(generated->description);
     }
-    auto fapu = measureFapu(face.mesh, face.description);
-    if (!fapu) return fapu.error();
-    face.fapu = fapu.value();
-    auto zones = parseZoneSet(proceduralZonesJson(), "engine/data/default_head/zones.json", face.description);
-    if (!zones) return zones.error();
-    face.zones = std::move(zones.value());
-    if (auto st = validateFace(face); !st) return st.error();
-    return face;
+    return withProceduralZones(std::move(face));
 }
 
 std::string encodeRigTemplate(const FaceMesh& mesh) {
@@ -72,14 +82,7 @@ Result<Face> loadRigTemplate() {
                                             "engine/data/default_head/regions.json", face.mesh.vertexCount());
     if (!description) return description.error();
     face.description = std::move(description.value());
-    auto fapu = measureFapu(face.mesh, face.description);
-    if (!fapu) return fapu.error();
-    face.fapu = fapu.value();
-    auto zones = parseZoneSet(proceduralZonesJson(), "engine/data/default_head/zones.json", face.description);
-    if (!zones) return zones.error();
-    face.zones = std::move(zones.value());
-    if (auto st = validateFace(face); !st) return st.error();
-    return face;
+    return withProceduralZones(std::move(face));
 }
 
 Result<Face> makeDefaultHead() { return makeScannedHead(); }
