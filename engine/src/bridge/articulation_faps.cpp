@@ -183,7 +183,7 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
                 u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
             u[0] = std::max(0.0, u[0]);
         }
-        (void)state(u);  // the positions of the solution, for the inner gap
+        if (compression) (void)state(u);  // the positions of the solution, for the inner gap
     }
     return framesOf(u, compression, innerOpen);
 }

@@ -631,9 +631,10 @@ void Rigger::refineByShapes() {
 }
 
 // The gums and the tongue share one part (the kit's "gums and tongue"); FAPs 43-47 must move the
-// tongue alone. Within 8 mm of an upper or 4 mm of a lower tooth: the gums, fixed to their teeth (the upper ones to the
-// skull, the lower ones to the jaw; which, jawOpen says where it can). Farther, below the occlusal plane: the tongue; above it, the
-// palate and the upper gums, except what faces up (the back of the tongue rising to the pharynx).
+// tongue alone. Within 8 mm of an upper or 4 mm of a lower tooth: the gums, fixed to their teeth
+// (the upper ones to the skull, the lower ones to the jaw; which, jawOpen says where it can).
+// Farther, below the occlusal plane: the tongue; above it, the palate and the upper gums, except
+// what faces up (the back of the tongue rising to the pharynx).
 void Rigger::splitGumsAndTongue() {
     const size_t n = in_.mesh.vertexCount();
     std::vector<Vec3> upper, lower;

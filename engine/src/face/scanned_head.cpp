@@ -407,7 +407,6 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     }
 }
 
-
 // The kit's sclera mesh is the whole eyeball, cornea included, made for a refractive eye shader;
 // drawn opaque it hides the iris. Its triangles in front of the iris are left out.
 size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
@@ -548,8 +547,7 @@ size_t capTheBust(Face& face, const std::vector<std::string>& partNames, const s
     for (const auto& [a, b] : border) cut.push_back(m.positions[a]);
     const NearestVertex nearestCut(cut);
     for (size_t v = 0; v < m.vertexCount(); ++v) {
-        const glm::vec3 p = toGlm(m.positions[v]);
-        const float d = glm::length(toGlm(cut[nearestCut(p)]) - p);
+        const float d = nearestCut.distanceWithin(toGlm(m.positions[v]), kFadeMm);
         if (d < kFadeMm) m.details[v].w = std::max(m.details[v].w, 1.f - smoothstep(0.f, kFadeMm, d));
     }
     m.details[c].w = 1.f;  // the cap is all cut
@@ -560,8 +558,9 @@ size_t capTheBust(Face& face, const std::vector<std::string>& partNames, const s
 // strands that reach its height (face.frag), shorter towards the hairline. The layers are
 // appended after the kit's vertices (whose order is kept) and move with the scalp's regions.
 size_t addHairShells(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
-    // Three layers: each costs about a tenth of a 512x512 frame on lavapipe (six cost 36 % of it;
-    // benchmarks/results/2026-12-15-ict-head-2vcpu.md), and their heights skip the bare tips.
+    // Three layers: six cost a third of a 512x512 frame on lavapipe
+    // (benchmarks/results/2026-12-15-ict-head-2vcpu.md, -speed-2vcpu.md), and the layers'
+    // heights skip the bare tips.
     constexpr int kLayers = 3;
     constexpr float kLengthMm = 5.5f;
     const glm::vec3 hair = srgb(62, 44, 34);

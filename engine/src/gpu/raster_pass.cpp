@@ -251,15 +251,14 @@ Status RasterPass::createTarget(const VulkanContext& context, int ow, int oh, in
                                 VK_IMAGE_ASPECT_DEPTH_BIT);
         !st)
         return st;
-    for (size_t i = 0; i < blitCount_; ++i) {
-        if (auto st = blits_[i].create(context, blitExtent_[i].width, blitExtent_[i].height, kColorFormat,
-                                              // (sampled: ImageResource makes a view, which needs a usage that has one)
-                                              VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT |
-                                                  VK_IMAGE_USAGE_SAMPLED_BIT,
-                                              VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
+    // (Sampled too: ImageResource makes a view, which needs a usage that has one.)
+    constexpr VkImageUsageFlags kBlitUsage =
+        VK_IMAGE_USAGE_TRANSFER_SRC_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_SAMPLED_BIT;
+    for (size_t i = 0; i < blitCount_; ++i)
+        if (auto st = blits_[i].create(context, blitExtent_[i].width, blitExtent_[i].height, kColorFormat, kBlitUsage,
+                                       VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_COLOR_BIT);
             !st)
             return st;
-    }
     // Room for a batch of frames, within 64 MiB (at least one frame).
     const VkDeviceSize frameBytes = static_cast<VkDeviceSize>(ow * cpuBox_) * VkDeviceSize(oh * cpuBox_) * 4;
     const auto slots = static_cast<uint32_t>(std::clamp<VkDeviceSize>((64u << 20) / frameBytes, 1, kMaxBatch));
@@ -449,8 +448,7 @@ RasterPushConstants RasterPass::pushConstants(const RenderOptions& options) cons
     // Unit directions: face.frag uses them as they come.
     push.keyLight = toShared(glm::vec4(glm::normalize(toGlm(options.keyLightDirection)), options.keyLightIntensity));
     push.background = toShared(glm::vec4(toGlm(options.background), 1.f));
-    push.fillLight =
-        toShared(glm::vec4(glm::normalize(toGlm(options.fillLightDirection)), options.fillLightIntensity));
+    push.fillLight = toShared(glm::vec4(glm::normalize(toGlm(options.fillLightDirection)), options.fillLightIntensity));
     return push;
 }
 
@@ -485,7 +483,8 @@ void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const 
     vkCmdEndRenderPass(cmd);
     recordBlits(cmd);
     // What is read back: the last blit, else the target (the CPU filters it, or nothing to do).
-    const auto readW = static_cast<uint32_t>(outputWidth_ * cpuBox_), readH = static_cast<uint32_t>(outputHeight_ * cpuBox_);
+    const auto readW = static_cast<uint32_t>(outputWidth_ * cpuBox_),
+               readH = static_cast<uint32_t>(outputHeight_ * cpuBox_);
     VkBufferImageCopy copy{};
     copy.bufferOffset = slot * VkDeviceSize(readW) * readH * 4;
     copy.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
