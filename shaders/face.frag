@@ -97,6 +97,12 @@ void main() {
         vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
         iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
         albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
+        // The inside of the eye, seen only through the pupil's opening (a scan's iris may be a
+        // shell with a hole): dark from every angle, or the far wall shows as a second disc.
+        if (!gl_FrontFacing) {
+            albedo = kPupil;
+            spec = 0.0;
+        }
     } else if (kVariant == kHairShell) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
         albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * 170.0) + 3.0);  // strand to strand

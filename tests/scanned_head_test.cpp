@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -281,8 +282,6 @@ float newPenetration(const std::vector<float>& rest, const std::vector<float>& n
     return worst;
 }
 
-// How far the upper lid goes inside the eye's front surface, cornea included (mm, > 0: the
-// cornea pokes through): each lid vertex against the sclera mesh in its direction from the centre.
 // How far the upper lid goes inside the eye's outer surface, cornea included (mm, > 0: the cornea
 // pokes through): each lid vertex against the radius of the sclera shell, cornea triangles
 // included (they are not drawn, but they are where the cornea is), along the ray from the centre.
@@ -292,8 +291,14 @@ std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<
     const int lid = d.findRegion(left ? "upper_eyelid_l" : "upper_eyelid_r");
     const Vec3 c = d.pivots.at(left ? "eyeball_l" : "eyeball_r");
     std::vector<float> depth(p.size(), -1e9f);
+    // Only what is drawn: the lacrimal fluid and the eye blend share the lid's region but are
+    // culled (no triangle), so they cannot be seen poking through anything.
+    std::vector<char> drawn(p.size(), 0);
+    for (uint32_t i : face.mesh.indices) drawn[i] = 1;
     for (size_t v = 0; v < p.size(); ++v) {
-        if (d.vertexRegion[v] != lid || face.mesh.surface[v].x != labbra::kMaterialOpaque) continue;
+        const float material = face.mesh.surface[v].x;
+        const bool skin = material == labbra::kMaterialOpaque || material == labbra::kMaterialOpaqueOneSided;
+        if (d.vertexRegion[v] != lid || !skin || !drawn[v]) continue;
         const Vec3 r = p[v] - c;
         const float l = std::sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
         if (r.z < 0.f || l > 22.f) continue;  // the front of the eye only
@@ -342,31 +347,36 @@ std::vector<std::array<uint32_t, 3>> eyeShell(const labbra::Face& face, bool lef
     return out;
 }
 
-// Measured, not fully solved (docs/default_head.md, "Known limits"): the bounds are today's
-// values, so a change that makes either worse fails here. The goal is zero for both. The lower
-// lip slides on the teeth (buildRig) and stays within 0.5 mm; the worst is the upper lip.
-TEST(ScannedHeadContact, PenetrationOfCorneaAndTeethStaysWithinTheMeasuredBounds) {
+// The lids: no penetration (buildRig keeps them off the eye). The teeth: measured, not solved
+// (docs/default_head.md, "Known limits"); the bound is today's value, so a change that makes it
+// worse fails here. The lower lip slides on the teeth (buildRig); the worst is the upper lip.
+TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound) {
     const auto& head = labbra::test::defaultHead();
     const auto& face = head.face;
     const auto rest = labbra::test::deformed(head.rig, {});
     const auto normals = restNormals(face.mesh, rest);
-    // Blinks: the lids from open to shut (FAPs 19 and 20, in IRISD units; 1024 closes them).
+    // Blinks: the lids from open to shut (FAPs 19 and 20, in IRISD units; 1024 closes them), and
+    // raised as the expressions raise them (down to -220).
     const auto shellL = eyeShell(face, true), shellR = eyeShell(face, false);
     ASSERT_GT(shellL.size(), 500u);
     const auto lidRestL = corneaThroughLid(face, rest, true, shellL),
                lidRestR = corneaThroughLid(face, rest, false, shellR);
     float lidWorst = -1e9f;
-    for (float value : {256.f, 512.f, 768.f, 1024.f}) {
+    for (float value : {-256.f, 256.f, 512.f, 768.f, 1024.f}) {
         labbra::FapFrame f;
         f[19] = f[20] = value;
         const auto p = labbra::test::deformed(head.rig, f);
-        const float here = std::max(newPenetration(lidRestL, corneaThroughLid(face, p, true, shellL)),
-                                    newPenetration(lidRestR, corneaThroughLid(face, p, false, shellR)));
-        std::printf("  lids at %.0f: %.2f mm\n", value, here);
+        size_t whereL = 0, whereR = 0;
+        const float left = newPenetration(lidRestL, corneaThroughLid(face, p, true, shellL), &whereL);
+        const float right = newPenetration(lidRestR, corneaThroughLid(face, p, false, shellR), &whereR);
+        const float here = std::max(left, right);
+        std::printf("  lids at %.0f: %.2f mm (left %.2f at vertex %zu, right %.2f at vertex %zu)\n", value, here, left,
+                    whereL, right, whereR);
         lidWorst = std::max(lidWorst, here);
     }
     std::printf("blink: the cornea goes %.2f mm into the closing lids at worst (< 0: stays behind them)\n", lidWorst);
-    EXPECT_LT(lidWorst, 0.35f) << "the cornea pokes further through a closing lid";
+    // buildRig keeps 0.15 mm between a closing lid and the eye (keepLidsOffTheEyes).
+    EXPECT_LT(lidWorst, -0.1f) << "the cornea pokes through a closing lid";
     // Speech: every Italian phone's lip target, as speech poses it.
     auto targets = labbra::italianTargets();
     ASSERT_TRUE(targets.ok());

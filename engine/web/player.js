@@ -107,6 +107,10 @@ void main() {
     iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
     albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
     shininess = 2500.0;
+    if (!gl_FrontFacing) {  // the inside of the eye, seen through the pupil (face.frag)
+      albedo = kPupil;
+      spec = 0.0;
+    }
   } else if (material == 2) {
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
     albedo *= 0.7 + 0.6 * hash2(floor(vSurface.yz * 170.0) + 3.0);

@@ -6,10 +6,12 @@
 #include "labbra/face/deform.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <queue>
 #include <thread>
+#include <tuple>
 
 #include <glm/geometric.hpp>
 
@@ -168,7 +170,7 @@ void slideLowerLipOnTeeth(const Face& face, const std::vector<float>& restNormal
     std::vector<Vec3> teeth;
     std::vector<uint32_t> toothVertex;
     for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v)
-        if (int(d.vertexRegion[v]) == upperTeeth || int(d.vertexRegion[v]) == lowerTeeth) {
+        if ((int(d.vertexRegion[v]) == upperTeeth || int(d.vertexRegion[v]) == lowerTeeth)) {
             teeth.push_back(face.mesh.positions[v]);
             toothVertex.push_back(v);
         }
@@ -185,6 +187,146 @@ void slideLowerLipOnTeeth(const Face& face, const std::vector<float>& restNormal
         const uint32_t w = toothVertex[k];
         const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
         for (auto& entry : trans[v]) entry.second -= normal * (share * glm::dot(entry.second, normal));
+    }
+}
+
+// The eye's outer surface, seen from its centre: every triangle of the eyeball region, drawn or
+// solid but undrawn (a scan's cornea). The inner iris sphere may be among them; along a ray from
+// the centre the outermost hit is the surface.
+struct EyeSurface {
+    glm::vec3 centre{0.f};
+    std::vector<std::array<glm::vec3, 3>> triangles;  // relative to the centre, the front half
+    // Per triangle, a cone from the centre that holds it (unit axis, cosine of the half-angle):
+    // most rays are turned away by one dot product.
+    std::vector<glm::vec4> cones;
+
+    // Positive outside the eye, negative inside, in mm; no hit (beside the eye): far outside.
+    float clearance(glm::vec3 p) const {
+        const glm::vec3 r = p - centre;
+        const float l = glm::length(r);
+        if (l < 1e-4f) return -1e9f;
+        const glm::vec3 dir = r / l;
+        float surface = -1.f;
+        for (size_t i = 0; i < triangles.size(); ++i) {  // Moller-Trumbore, the ray from the centre along dir
+            if (glm::dot(dir, glm::vec3(cones[i])) < cones[i].w) continue;
+            const auto& t = triangles[i];
+            const glm::vec3 e1 = t[1] - t[0], e2 = t[2] - t[0];
+            const glm::vec3 h = glm::cross(dir, e2);
+            const float det = glm::dot(e1, h);
+            if (std::fabs(det) < 1e-9f) continue;
+            const glm::vec3 s = -t[0];
+            const float u = glm::dot(s, h) / det;
+            if (u < 0.f || u > 1.f) continue;
+            const glm::vec3 q = glm::cross(s, e1);
+            const float w = glm::dot(dir, q) / det;
+            if (w < 0.f || u + w > 1.f) continue;
+            surface = std::max(surface, glm::dot(e2, q) / det);
+        }
+        return surface > 0.f ? l - surface : 1e9f;
+    }
+};
+
+EyeSurface eyeSurface(const Face& face, const char* eyeRegion, const char* pivot) {
+    EyeSurface e;
+    const auto& d = face.description;
+    const int region = d.findRegion(eyeRegion);
+    auto it = d.pivots.find(pivot);
+    if (region < 0 || it == d.pivots.end()) return e;
+    e.centre = toGlm(it->second);
+    const auto& m = face.mesh;
+    for (const auto* list : {&m.indices, &m.solidUndrawn})
+        for (size_t t = 0; t + 2 < list->size(); t += 3) {
+            std::array<glm::vec3, 3> tri;
+            bool inside = true, front = false;
+            for (int k = 0; k < 3; ++k) {
+                const uint32_t v = (*list)[t + size_t(k)];
+                inside = inside && int(d.vertexRegion[v]) == region;
+                tri[size_t(k)] = toGlm(m.positions[v]) - e.centre;
+                front = front || tri[size_t(k)].z > 0.f;
+            }
+            if (!inside || !front) continue;
+            const glm::vec3 axis = glm::normalize(tri[0] + tri[1] + tri[2]);
+            float cosine = 1.f;
+            for (const glm::vec3& corner : tri) cosine = std::min(cosine, glm::dot(axis, glm::normalize(corner)));
+            e.triangles.push_back(tri);
+            e.cones.push_back(glm::vec4(axis, cosine - 1e-4f));
+        }
+    return e;
+}
+
+// Contact for the lids (MPEG-4 FAPs 19 and 20, close_t_l/r_eyelid): a closing upper lid rides over
+// the cornea instead of through it. The lid turns about its fitted pivot (the path eyeBlink
+// gives it), and a vertex that only partly follows the rotation cuts the chord of its arc, so
+// near the cornea's bulge some vertices dip into the eye on the way down. Each such vertex gets a
+// push outward from the eye's centre, linear in the FAP value like every translation of equation
+// (1), just large enough that over a blink (0 to 1024) it keeps kClearMm from the eye.
+void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
+                        const std::vector<std::vector<gpu::RotationInfluence>>& rots,
+                        std::vector<std::map<uint32_t, glm::vec3>>& trans) {
+    constexpr float kClearMm = 0.15f;
+    const auto& d = face.description;
+    std::vector<char> drawn(face.mesh.vertexCount(), 0);
+    for (uint32_t i : face.mesh.indices) drawn[i] = 1;
+    for (auto [fap, lidName, eyeName] :
+         {std::tuple{19, "upper_eyelid_l", "eyeball_l"}, {20, "upper_eyelid_r", "eyeball_r"}}) {
+        const int lid = d.findRegion(lidName);
+        const EyeSurface eye = eyeSurface(face, eyeName, eyeName);
+        if (lid < 0 || eye.triangles.empty()) continue;
+        const uint32_t fapIndex = uint32_t(fap - 1);
+        int channel = -1;
+        for (size_t c = 0; c < rig.channels.size(); ++c)
+            if (rig.channels[c].fapNumber == fap) channel = int(c);
+        std::vector<gpu::FrameData> frames;
+        std::vector<float> values;
+        for (int k = 1; k <= 16; ++k) {
+            FapFrame f;
+            f[fap] = 64.f * float(k);
+            values.push_back(f[fap]);
+            frames.push_back(makeFrameData(rig, f));
+        }
+        for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
+            const float material = face.mesh.surface.empty() ? kMaterialOpaque : face.mesh.surface[v].x;
+            if (int(d.vertexRegion[v]) != lid || !drawn[v] ||
+                (material != kMaterialOpaque && material != kMaterialOpaqueOneSided))
+                continue;
+            const glm::vec3 rest = toGlm(face.mesh.positions[v]);
+            // Tucked behind the eye in the scan, or close to it at rest: it keeps what it has.
+            const float restClearance = eye.clearance(rest);
+            if (restClearance <= 0.f) continue;
+            const float keep = std::min(kClearMm, restClearance);
+            // Out from the eye, across the lid's own motion (y, the FAP's direction): the feature
+            // point still moves by value x FAPU.
+            glm::vec3 out = rest - eye.centre;
+            out.y = 0.f;
+            if (glm::length(out) < 1e-3f) continue;
+            out = glm::normalize(out);
+            // Where FAP `fap` alone puts the vertex at each sampled value (the arithmetic of
+            // deformPositions for this vertex and this FAP).
+            auto moved = [&](size_t s) {
+                glm::vec3 p = rest;
+                auto t = trans[v].find(fapIndex);
+                if (t != trans[v].end()) p += values[s] * t->second;
+                for (const auto& r : rots[v]) {
+                    if (int(r.channel) != channel) continue;
+                    const gpu::RotationChannel& c = frames[s].channels[r.channel];
+                    if (c.pivot.w == 0.f) continue;
+                    const glm::vec3 q = p - glm::vec3(c.pivot.x, c.pivot.y, c.pivot.z);
+                    const glm::vec3 dq{c.row0.x * q.x + c.row0.y * q.y + c.row0.z * q.z + c.row0.w,
+                                       c.row1.x * q.x + c.row1.y * q.y + c.row1.z * q.z + c.row1.w,
+                                       c.row2.x * q.x + c.row2.y * q.y + c.row2.z * q.z + c.row2.w};
+                    p += r.weight * dq;
+                }
+                return p;
+            };
+            // A few rounds: the push is rotated with the vertex, so its outward share is measured.
+            for (int round = 0; round < 4; ++round) {
+                float need = 0.f;
+                for (size_t s = 0; s < values.size(); ++s)
+                    need = std::max(need, (keep - eye.clearance(moved(s))) / values[s]);
+                if (need <= 0.f) break;
+                trans[v][fapIndex] += out * (need * 1.05f);
+            }
+        }
     }
 }
 
@@ -345,6 +487,14 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         }
     }
     slideLowerLipOnTeeth(face, rig.restNormals, trans);
+    keepLidsOffTheEyes(face, rig, rots, trans);
+    for (RotationChannelDef& def : rig.channels) {
+        if (!def.solveFromFeaturePoint) continue;
+        const int32_t fv = d.featurePointVertex[fapInfo(def.fapNumber).featurePoint.denseIndex()];
+        if (fv < 0) continue;
+        auto shift = trans[size_t(fv)].find(uint32_t(def.fapNumber - 1));
+        if (shift != trans[size_t(fv)].end()) def.featurePointShiftPerUnit = toVec3(shift->second);
+    }
     rig.translationOffsets.push_back(0);
     rig.rotationOffsets.push_back(0);
     for (uint32_t v = 0; v < n; ++v) {
@@ -376,9 +526,11 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
             // Rotation about +x: a point at (dy, dz) from the pivot, i.e. rho (sin b, cos b),
             // goes to rho sin(b - angle) in y. Choose the angle that moves y by value x unit; past
             // maxAngleRad (or past the circle's reach) the rest is a vertical glide.
-            const double dy = def.featurePoint.y - def.pivot.y, dz = def.featurePoint.z - def.pivot.z;
-            const double rho = std::sqrt(dy * dy + dz * dz);
-            const double beta = std::atan2(dy, dz);
+            const double dy = def.featurePoint.y - def.pivot.y,
+                         sy = dy + double(value) * def.featurePointShiftPerUnit.y,
+                         sz = def.featurePoint.z - def.pivot.z + double(value) * def.featurePointShiftPerUnit.z;
+            const double rho = std::sqrt(sy * sy + sz * sz);
+            const double beta = std::atan2(sy, sz);
             const double wanted = dy + double(value) * def.signedUnitMm;
             angle = beta - std::asin(std::clamp(wanted / rho, -1.0, 1.0));
             angle = std::clamp(angle, -double(def.maxAngleRad), double(def.maxAngleRad));

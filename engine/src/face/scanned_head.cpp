@@ -4,9 +4,11 @@
 #include "labbra/face/scanned_head.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <tuple>
 
 #include <glm/common.hpp>
@@ -247,8 +249,25 @@ struct Palette {
 
 // Colours (linear albedo, alpha = specular weight) and the per-fragment details of FaceMesh
 // (hairline distance, brow density, nostril metric) for the rigged head.
+// The centre of a pupil, from the kit's PupilDilate shape: the pupil's rim moves out from it (a
+// ring 2.7 mm across with no vertex at its centre), weighted by how far each vertex moves. The
+// rig's 3.5 and 3.6 sit on the ring (feature points are vertices), 1.4 mm off the centre: the
+// iris painted about them left the real opening showing beside the painted pupil.
+std::optional<glm::vec3> pupilCentre(const FaceMesh& m, const std::vector<Vec3>& dilate) {
+    glm::vec3 sum(0.f);
+    float weight = 0.f;
+    for (size_t v = 0; v < dilate.size() && v < m.vertexCount(); ++v) {
+        const float moves = glm::length(toGlm(dilate[v]));
+        if (moves < 0.05f) continue;
+        sum += moves * toGlm(m.positions[v]);
+        weight += moves;
+    }
+    if (weight <= 0.f) return std::nullopt;
+    return sum / weight;
+}
+
 void paint(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart,
-           const std::vector<int32_t>& landmarks) {
+           const std::vector<int32_t>& landmarks, const std::array<std::optional<glm::vec3>, 2>& pupils) {
     const Palette pal;
     FaceMesh& m = face.mesh;
     const size_t n = m.vertexCount();
@@ -282,7 +301,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     }
     for (int i = 22; i <= 26; ++i) browL.push_back(glm::vec2(lm(i)));
     for (int i = 17; i <= 21; ++i) browR.push_back(glm::vec2(lm(i)));
-    const glm::vec3 pupilL = fpAt("3.5"), pupilR = fpAt("3.6");
+    const glm::vec3 pupilL = pupils[0].value_or(fpAt("3.5")), pupilR = pupils[1].value_or(fpAt("3.6"));
     const glm::vec3 trichion = fpAt("11.1"), noseTip = fpAt("9.3");
     const float lipFrontZ = fpAt("8.3").z - 14.f;
     const float mouthFrontZ = fpAt("9.10").z;  // the upper incisal edge
@@ -408,7 +427,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
 }
 
 // The kit's sclera mesh is the whole eyeball, cornea included, made for a refractive eye shader;
-// drawn opaque it hides the iris. Its triangles in front of the iris are left out.
+// drawn opaque it hides the iris. Its triangles in front of the iris are not drawn, but kept as
+// solid (the closing lids ride over them).
 size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
     FaceMesh& m = face.mesh;
     size_t dropped = 0;
@@ -427,6 +447,7 @@ size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const 
         for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
             if (covers(m.indices[t]) && covers(m.indices[t + 1]) && covers(m.indices[t + 2])) {
                 ++dropped;
+                m.solidUndrawn.insert(m.solidUndrawn.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
                 continue;
             }
             kept.insert(kept.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
@@ -645,7 +666,13 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     auto face = autoRig(std::move(input), {}, &s.rig);
     if (!face) return face.error();
     face->name = "ict_head";
-    paint(face.value(), head->partNames, head->vertexPart, head->landmarks);
+    std::array<std::optional<glm::vec3>, 2> pupils;
+    for (int side = 0; side < 2; ++side) {
+        auto dilate = loadShape(files, head->manifest, side == 0 ? "PupilDilate_L" : "PupilDilate_R", n);
+        if (!dilate) return dilate.error();
+        pupils[size_t(side)] = pupilCentre(face->mesh, *dilate);
+    }
+    paint(face.value(), head->partNames, head->vertexPart, head->landmarks, pupils);
     dropCorneas(face.value(), head->partNames, head->vertexPart);
     setEyelashPatterns(face.value(), head->mesh, head->partNames, head->vertexPart);
     s.hairVertices = addHairShells(face.value(), head->partNames, head->vertexPart);

@@ -24,7 +24,10 @@ struct RotationChannelDef {
     // AU FAPs: angle = value * 1e-5 rad. Distance FAPs: the angle that moves the feature point
     // vertically by value * FAPU (solved per frame), so the FAP keeps its MPEG-4 meaning.
     bool solveFromFeaturePoint = false;
-    Vec3 featurePoint{0.f};    // neutral position, for solving
+    Vec3 featurePoint{0.f};  // neutral position, for solving
+    // The feature point's own translation per unit of this FAP, applied before the rotation
+    // (a lid's push off the cornea): the solve starts from where it puts the point.
+    Vec3 featurePointShiftPerUnit{0.f};
     float signedUnitMm = 0.f;  // vertical mm per FAP unit (+ up)
     // Beyond this angle the motion continues as a vertical translation of the whole rotating part
     // (the jaw: pure hinge rotation first, then the condyles glide; Posselt).
