@@ -225,7 +225,7 @@ TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
 
 namespace {
 
-std::vector<Vec3> restNormals(const labbra::FaceMesh& m, const std::vector<Vec3>& positions) {
+std::vector<Vec3> vertexNormals(const labbra::FaceMesh& m, const std::vector<Vec3>& positions) {
     std::vector<Vec3> n(positions.size(), Vec3{0.f});
     for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
         const Vec3 a = positions[m.indices[t]], b = positions[m.indices[t + 1]], c = positions[m.indices[t + 2]];
@@ -347,14 +347,15 @@ std::vector<std::array<uint32_t, 3>> eyeShell(const labbra::Face& face, bool lef
     return out;
 }
 
-// The lids: no penetration (buildRig keeps them off the eye). The teeth: measured, not solved
-// (docs/default_head.md, "Known limits"); the bound is today's value, so a change that makes it
-// worse fails here. The lower lip slides on the teeth (buildRig); the worst is the upper lip.
+// The lids: no penetration (buildRig keeps them off the eye). The teeth: measured against the
+// nearest tooth vertex's tangent plane, as posed (the lower teeth turn with the jaw), so within
+// the tooth mesh's spacing; the bound is today's value (docs/default_head.md, "Known limits"), so
+// a change that makes it worse fails here. The lips slide on the teeth (buildRig).
 TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound) {
     const auto& head = labbra::test::defaultHead();
     const auto& face = head.face;
     const auto rest = labbra::test::deformed(head.rig, {});
-    const auto normals = restNormals(face.mesh, rest);
+    const auto normals = vertexNormals(face.mesh, rest);
     // Blinks: the lids from open to shut (FAPs 19 and 20, in IRISD units; 1024 closes them), and
     // raised as the expressions raise them (down to -220).
     const auto shellL = eyeShell(face, true), shellR = eyeShell(face, false);
@@ -390,7 +391,7 @@ TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound)
         ASSERT_TRUE(withContact.ok());
         const auto p = labbra::test::deformed(head.rig, *withContact);
         size_t where = 0;
-        const float depth = newPenetration(lipRest, lipsIntoTeeth(face, p, normals), &where);
+        const float depth = newPenetration(lipRest, lipsIntoTeeth(face, p, vertexNormals(face.mesh, p)), &where);
         if (depth > lipWorst) {
             lipWorst = depth;
             worstPhone = t.phone + " at vertex " + std::to_string(where) + " (" +
@@ -398,7 +399,7 @@ TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound)
         }
     }
     std::printf("speech: the lips go %.2f mm into the teeth at worst (%s)\n", lipWorst, worstPhone.c_str());
-    EXPECT_LT(lipWorst, 1.0f) << worstPhone;
+    EXPECT_LT(lipWorst, 0.3f) << worstPhone;
 }
 
 }  // namespace

@@ -152,41 +152,53 @@ void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<
     }
 }
 
-// Contact, not penetration: the lower lip slides on the teeth instead of passing through them.
-// A lower-lip vertex near a tooth at rest (the scan's inner lower lip lies on the incisors) loses
-// the part of each translation along the nearest tooth vertex's outward normal: all of it within
-// 2 mm of the tooth, none beyond 5 mm, smoothly between. The motion stays linear in the FAP value
-// (equation 1 with a direction per vertex), so the rig, and the CPU and GPU paths, are unchanged
-// in kind. Only the lower lip: it is the one pushed back against the lower incisors (/f v/) and
-// raised against them (compression at /p b m/); the upper lip mostly slides already, and on the
-// upper incisors' curved surface a rest tangent plane does not hold over millimetres of motion.
-void slideLowerLipOnTeeth(const Face& face, const std::vector<float>& restNormals,
-                          std::vector<std::map<uint32_t, glm::vec3>>& trans) {
+// Contact, not penetration: the lips slide on the teeth instead of passing through them. A lip
+// vertex near a tooth at rest (the scan's inner lips lie on the incisors) loses the part of a
+// translation along the nearest tooth vertex's outward normal: all of it within 2 mm of the
+// tooth, none beyond 5 mm, smoothly between. The motion stays linear in the FAP value (equation 1
+// with a direction per vertex), so the rig, and the CPU and GPU paths, are unchanged in kind.
+// - The lower lip, every FAP: it is pushed back against the lower incisors (/f v/) and raised
+//   against them (compression at /p b m/).
+// - The upper lip, only its protrusion (FAP 17, push_t_lip, and 16): retraction (/ʎ ɲ/, spread
+//   lips) pushes it straight back into the upper incisors (0.9 mm before). Its raising FAPs keep
+//   their motion: rising over the incisors' curved labial face, a vertex leaves the rest tangent
+//   plane within millimetres, and sliding on it took the lining behind the lip into the teeth.
+void slideLipsOnTeeth(const Face& face, const std::vector<float>& restNormals,
+                      std::vector<std::map<uint32_t, glm::vec3>>& trans) {
     constexpr float kFullMm = 2.f, kNoneMm = 5.f;
+    constexpr uint32_t kPushBottomLip = 16 - 1, kPushTopLip = 17 - 1;  // FAP indices
     const auto& d = face.description;
     const int upperTeeth = d.findRegion("upper_teeth"), lowerTeeth = d.findRegion("lower_teeth");
-    const int lowerLip = d.findRegion("lower_lip");
-    if ((upperTeeth < 0 && lowerTeeth < 0) || lowerLip < 0) return;
-    std::vector<Vec3> teeth;
-    std::vector<uint32_t> toothVertex;
-    for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v)
-        if ((int(d.vertexRegion[v]) == upperTeeth || int(d.vertexRegion[v]) == lowerTeeth)) {
-            teeth.push_back(face.mesh.positions[v]);
-            toothVertex.push_back(v);
+    const int upperLip = d.findRegion("upper_lip"), lowerLip = d.findRegion("lower_lip");
+    for (const bool lower : {true, false}) {
+        const int lip = lower ? lowerLip : upperLip;
+        if (lip < 0 || (upperTeeth < 0 && lowerTeeth < 0)) continue;
+        // The lower lip meets either row (at /f v/ the upper incisors), the upper lip its own.
+        std::vector<Vec3> teeth;
+        std::vector<uint32_t> toothVertex;
+        for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
+            const int region = int(d.vertexRegion[v]);
+            if (region == upperTeeth || (lower && region == lowerTeeth)) {
+                teeth.push_back(face.mesh.positions[v]);
+                toothVertex.push_back(v);
+            }
         }
-    if (teeth.empty()) return;
-    const NearestVertex nearest(teeth);
-    for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
-        if (trans[v].empty() || int(d.vertexRegion[v]) != lowerLip) continue;
-        const glm::vec3 p = toGlm(face.mesh.positions[v]);
-        const uint32_t k = nearest(p);
-        const float clearance = glm::length(toGlm(teeth[k]) - p);
-        if (clearance >= kNoneMm) continue;
-        const float t = std::clamp((clearance - kFullMm) / (kNoneMm - kFullMm), 0.f, 1.f);
-        const float share = 1.f - t * t * (3.f - 2.f * t);  // 1 within kFullMm, 0 from kNoneMm
-        const uint32_t w = toothVertex[k];
-        const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
-        for (auto& entry : trans[v]) entry.second -= normal * (share * glm::dot(entry.second, normal));
+        if (teeth.empty()) continue;
+        const NearestVertex nearest(teeth);
+        for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
+            if (trans[v].empty() || int(d.vertexRegion[v]) != lip) continue;
+            const glm::vec3 p = toGlm(face.mesh.positions[v]);
+            const uint32_t k = nearest(p);
+            const float clearance = glm::length(toGlm(teeth[k]) - p);
+            if (clearance >= kNoneMm) continue;
+            const float t = std::clamp((clearance - kFullMm) / (kNoneMm - kFullMm), 0.f, 1.f);
+            const float share = 1.f - t * t * (3.f - 2.f * t);  // 1 within kFullMm, 0 from kNoneMm
+            const uint32_t w = toothVertex[k];
+            const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
+            for (auto& [fapIndex, motion] : trans[v])
+                if (lower || fapIndex == kPushTopLip || fapIndex == kPushBottomLip)
+                    motion -= normal * (share * glm::dot(motion, normal));
+        }
     }
 }
 
@@ -486,7 +498,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
             }
         }
     }
-    slideLowerLipOnTeeth(face, rig.restNormals, trans);
+    slideLipsOnTeeth(face, rig.restNormals, trans);
     keepLidsOffTheEyes(face, rig, rots, trans);
     for (RotationChannelDef& def : rig.channels) {
         if (!def.solveFromFeaturePoint) continue;
