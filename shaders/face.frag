@@ -37,7 +37,7 @@ const vec3 kBrow = vec3(0.040, 0.021, 0.013);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 // The vermilion as a tint of the skin's albedo (the lip colour over the skin colour), so the
 // baked occlusion and mottling carry over.
-const vec3 kLipTint = vec3(0.60, 0.29, 0.32);
+const vec3 kLipTint = vec3(0.62, 0.33, 0.38);
 const vec3 kLash = vec3(0.012, 0.008, 0.006);
 const vec3 kIris = vec3(0.117, 0.054, 0.021);
 const vec3 kIrisDark = vec3(0.034, 0.017, 0.009);
@@ -65,12 +65,53 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
 // A shell of hair (kMaterialHairShell): each layer draws the strands that reach its height;
 // strands are cells on the skull in (azimuth, elevation), denser near the scalp.
 bool hairCovers(vec2 pattern, float height, float hairline) {
-    vec2 cell = floor(pattern * vec2(170.0, 170.0));
+    // Cells four times longer in elevation than in azimuth: strands combed over the scalp, not
+    // the dots of a felt.
+    vec2 cell = floor(pattern * vec2(170.0, 45.0));
     float reach = hash2(cell);
     // Past the hairline (a distance interpolated across the triangle) no strand grows; near it
     // they thin out, so the edge is soft and irregular.
-    float density = smoothstep(-1.5, 4.0, hairline + (hash2(cell + 7.0) - 0.5) * 3.0);
+    float density = smoothstep(-2.0, 7.0, hairline + (hash2(cell + 7.0) - 0.5) * 5.0);
     return reach * density > height * 0.9 + 0.06;
+}
+
+// The wet front of the eye, for its catchlight: over the iris (within 5.9 mm of the optical
+// axis) the cornea bulges as a sphere of 7.8 mm radius, so its normal tilts away from the axis by
+// the distance across it; beyond, the eye's own surface. The iris drawn behind the cornea is
+// flat (and a scan's pupil is a pit); lit by its own normal it had no catchlight. The axis is the
+// face's forward (+z): a catchlight stays almost still on a turning eye, as on a real cornea.
+vec3 corneaNormal(vec3 n, vec2 across) {
+    const float kRadius = 7.8;
+    float r2 = dot(across, across);
+    if (r2 > 5.9 * 5.9 || !gl_FrontFacing) return n;
+    return normalize(vec3(across, sqrt(kRadius * kRadius - r2)));
+}
+
+// Hair shines along its strands, not like a surface (Kajiya and Kay 1989): a band where the
+// half vector is across the strand. A short crop combed back and down: the strand runs along
+// the scalp towards the nape. The outer layers, the tips, shine more.
+float hairSheen(vec3 n, vec3 h, float height) {
+    vec3 comb = normalize(vec3(0.0, -0.35, -1.0));
+    vec3 strand = comb - n * dot(comb, n);
+    float len = length(strand);
+    if (len < 1e-3) return 0.0;
+    float across = dot(strand / len, h);
+    return 0.07 * pow(sqrt(max(1.0 - across * across, 0.0)), 80.0) * (0.3 + 0.7 * height);
+}
+
+// Eyebrow hairs, drawn in the brow's own coordinates (mm along it from the inner end, mm above
+// it): slanted strands, upward at the head and lying along the tail, tapering at both ends; some
+// lanes left bare so the skin shows between them.
+float browHairs(vec2 q, float density) {
+    if (density <= 0.0) return 0.0;
+    float angle = mix(1.15, 0.3, smoothstep(3.0, 14.0, q.x));
+    vec2 dir = vec2(cos(angle), sin(angle));
+    float along = dot(q, dir), across = dot(q, vec2(-dir.y, dir.x));
+    float lane = floor(across / 0.16);
+    float shifted = along / 2.4 + hash1(lane);
+    float f = fract(shifted);
+    float taper = smoothstep(0.0, 0.2, f) * (1.0 - smoothstep(0.65, 1.0, f));
+    return step(hash2(vec2(lane, floor(shifted))), min(density * 1.1, 0.95)) * taper;
 }
 
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
@@ -105,12 +146,12 @@ void main() {
         }
     } else if (kVariant == kHairShell) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
-        albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * 170.0) + 3.0);  // strand to strand
+        albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * vec2(170.0, 45.0)) + 3.0);  // strand to strand
     } else {
         // The vermilion border is a distance interpolated across the triangle: a crisp, smooth
         // edge whatever the vertex spacing.
-        albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.35, 0.35, inSurface.w));
-        spec = mix(spec, 0.55, smoothstep(-0.35, 0.35, inSurface.w));
+        albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.5, 0.5, inSurface.w));
+        spec = mix(spec, 0.4, smoothstep(-0.5, 0.5, inSurface.w));
     }
     if (kVariant == kSkin || kVariant == kHairShell) {
         // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
@@ -118,10 +159,12 @@ void main() {
         // (A hair shell keeps its own colour: its layers darken towards the scalp, the strands
         // shading one another; only its shine goes.)
         float stipple = fract(sin(dot(floor(inWorld.xy * 3.5 + inWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
-        float hair = smoothstep(-1.2, 2.5, inDetail.x + (stipple - 0.5) * 2.0);
+        float hair = 0.8 * smoothstep(0.0, 6.0, inDetail.x + (stipple - 0.5) * 3.0);
         if (kVariant == kSkin) {
             albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), hair);
-            float brow = clamp(inDetail.y * (0.85 + 0.3 * stipple), 0.0, 1.0);
+            // Under the brow the skin is a little darker; over it, the hairs.
+            albedo = mix(albedo, albedo * 0.55 + kBrow * 0.6, 0.6 * inDetail.y);
+            float brow = browHairs(inSurface.yz, inDetail.y);
             albedo = mix(albedo, kBrow, brow);
             hair = max(hair, brow);
             // Nostril openings: dark, with a soft rim.
@@ -140,7 +183,10 @@ void main() {
         vec3 h = normalize(kKeyDir + v);
         vec3 h2 = normalize(kFillDir + v);
         if (kVariant == kEye) {
-            s = pow(max(dot(n, h), 0.0), 2500.0) * spec * 1.2 + pow(max(dot(n, h2), 0.0), 2500.0) * spec * 0.12;
+            vec3 wet = corneaNormal(n, inSurface.yz);
+            s = pow(max(dot(wet, h), 0.0), 700.0) * spec * 1.5 + pow(max(dot(wet, h2), 0.0), 700.0) * spec * 0.2;
+        } else if (kVariant == kHairShell) {
+            s = hairSheen(n, h, inSurface.w);
         } else {
             s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55 +
                 pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;

@@ -94,8 +94,11 @@ void checkFap(int number, float value) {
         const float expected = value * unit * (info.direction == labbra::FapDirection::Up ? 1.f : -1.f);
         EXPECT_NEAR(delta.y, expected, std::fabs(expected) * 0.02f + 1e-3f);
     } else if (rig.motion == labbra::FapMotion::Pupil) {
-        // The pupil rim (a third of the iris) grows radially by half of value x IRISD.
-        const Vec3 c = rest[fv];
+        // The pupil rim (a third of the iris) grows radially by half of value x IRISD, about the
+        // zone's centre: the pupil's centre, fitted to PupilDilate on a scan (3.5 and 3.6 lie on
+        // the scanned pupil's ring, which has no vertex at its centre).
+        const auto& zone = rig.zones.front();
+        const Vec3 c = face.featurePoint(zone.centre) + zone.offsetMm;
         const float rim = 11.7f / 6.f;
         int rimVertices = 0;
         for (uint32_t v = 0; v < rest.size(); ++v) {
@@ -103,16 +106,22 @@ void checkFap(int number, float value) {
             if (rest[v].z < c.z - 1.f || std::fabs(std::hypot(r0[0], r0[1]) - rim) > 0.1f * rim) continue;
             if (face.description.vertexRegion[v] != face.description.vertexRegion[fv]) continue;
             const std::array<float, 2> r1{moved[v].x - c.x, moved[v].y - c.y};
-            // Within 25 %: the scanned eye's pupil is a stack of rings up to 0.5 mm off the iris
-            // plane around a centre with no vertex (3.5 is on the innermost ring), where the
-            // zone's falloff is below 1. (The painted pupil follows the rest pattern: dilation
-            // does not show on the scanned head yet; docs/default_head.md.)
+            // Within 25 %: the scanned pupil is a stack of rings up to 0.5 mm off the iris plane,
+            // where the zone's falloff is below 1. (The painted pupil follows the rest pattern;
+            // the scan's pupil pit, drawn dark, grows with the FAP.)
             EXPECT_NEAR(std::hypot(r1[0], r1[1]) - std::hypot(r0[0], r0[1]), 0.5f * value * unit,
                         std::fabs(0.5f * value * unit) * 0.25f);
             ++rimVertices;
         }
-        EXPECT_GE(rimVertices, 10);       // the scanned iris sphere has ~13 vertices on that ring
-        EXPECT_LT(length(delta), 1e-5f);  // the centre stays
+        EXPECT_GE(rimVertices, 10);  // the scanned iris sphere has ~13 vertices on that ring
+        // The feature point, at or inside the rim, moves straight away from the centre (or stays).
+        const float r = std::hypot(rest[fv].x - c.x, rest[fv].y - c.y);
+        if (r > 1e-3f) {
+            const float out = ((rest[fv].x - c.x) * delta.x + (rest[fv].y - c.y) * delta.y) / r;
+            EXPECT_NEAR(out * (value > 0.f ? 1.f : -1.f), length(delta), 1e-3f + 0.02f * length(delta));
+        } else {
+            EXPECT_LT(length(delta), 1e-5f);
+        }
     } else if (number == 47) {
         // Tongue roll: the border rises by angle x its distance from the midline.
         const auto& z = rig.zones.front();

@@ -54,7 +54,7 @@ const vec3 kGround = vec3(0.16, 0.13, 0.12);
 const vec3 kHair = vec3(0.046, 0.025, 0.016);
 const vec3 kBrow = vec3(0.040, 0.021, 0.013);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
-const vec3 kLipTint = vec3(0.60, 0.29, 0.32);
+const vec3 kLipTint = vec3(0.62, 0.33, 0.38);
 const vec3 kLash = vec3(0.012, 0.008, 0.006);
 const vec3 kIris = vec3(0.117, 0.054, 0.021);
 const vec3 kIrisDark = vec3(0.034, 0.017, 0.009);
@@ -73,11 +73,38 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
   return pattern.y < len && across < width;
 }
 bool hairCovers(vec2 pattern, float height, float hairline) {
-  vec2 cell = floor(pattern * vec2(170.0, 170.0));
+  vec2 cell = floor(pattern * vec2(170.0, 45.0));
   float reach = hash2(cell);
-  float density = smoothstep(-1.5, 4.0, hairline + (hash2(cell + 7.0) - 0.5) * 3.0);
+  float density = smoothstep(-2.0, 7.0, hairline + (hash2(cell + 7.0) - 0.5) * 5.0);
   return reach * density > height * 0.9 + 0.06;
 }
+vec3 corneaNormal(vec3 n, vec2 across) {  // face.frag: the cornea's bulge, for the catchlight
+  float r2 = dot(across, across);
+  if (r2 > 5.9 * 5.9 || !gl_FrontFacing) return n;
+  return normalize(vec3(across, sqrt(7.8 * 7.8 - r2)));
+}
+
+float hairSheen(vec3 n, vec3 h, float height) {  // face.frag: along the strands, combed back
+  vec3 comb = normalize(vec3(0.0, -0.35, -1.0));
+  vec3 strand = comb - n * dot(comb, n);
+  float len = length(strand);
+  if (len < 1e-3) return 0.0;
+  float across = dot(strand / len, h);
+  return 0.07 * pow(sqrt(max(1.0 - across * across, 0.0)), 80.0) * (0.3 + 0.7 * height);
+}
+
+float browHairs(vec2 q, float density) {  // face.frag: slanted strands in the brow's coordinates
+  if (density <= 0.0) return 0.0;
+  float angle = mix(1.15, 0.3, smoothstep(3.0, 14.0, q.x));
+  vec2 dir = vec2(cos(angle), sin(angle));
+  float along = dot(q, dir), across = dot(q, vec2(-dir.y, dir.x));
+  float lane = floor(across / 0.16);
+  float shifted = along / 2.4 + hash1(lane);
+  float f = fract(shifted);
+  float taper = smoothstep(0.0, 0.2, f) * (1.0 - smoothstep(0.65, 1.0, f));
+  return step(hash2(vec2(lane, floor(shifted))), min(density * 1.1, 0.95)) * taper;
+}
+
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 vec3 toSrgb(vec3 c) {
   c = clamp(c, 0.0, 1.0);
@@ -106,23 +133,24 @@ void main() {
     vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
     iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
     albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
-    shininess = 2500.0;
+    shininess = 700.0;
     if (!gl_FrontFacing) {  // the inside of the eye, seen through the pupil (face.frag)
       albedo = kPupil;
       spec = 0.0;
     }
   } else if (material == 2) {
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
-    albedo *= 0.7 + 0.6 * hash2(floor(vSurface.yz * 170.0) + 3.0);
+    albedo *= 0.7 + 0.6 * hash2(floor(vSurface.yz * vec2(170.0, 45.0)) + 3.0);
   } else {
-    albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.35, 0.35, vSurface.w));
-    spec = mix(spec, 0.55, smoothstep(-0.35, 0.35, vSurface.w));
+    albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.5, 0.5, vSurface.w));
+    spec = mix(spec, 0.4, smoothstep(-0.5, 0.5, vSurface.w));
   }
   float stipple = fract(sin(dot(floor(vWorld.xy * 3.5 + vWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
-  float hair = smoothstep(-1.2, 2.5, vDetail.x + (stipple - 0.5) * 2.0);
+  float hair = 0.8 * smoothstep(0.0, 6.0, vDetail.x + (stipple - 0.5) * 3.0);
   albedo = mix(albedo, kHair * (0.85 + 0.3 * stipple), material == 2 ? 0.0 : hair);
-  float brow = vDetail.y * (0.85 + 0.3 * stipple);
-  albedo = mix(albedo, kBrow, clamp(brow, 0.0, 1.0));
+  float brow = material == 2 ? 0.0 : browHairs(vSurface.yz, vDetail.y);
+  albedo = mix(albedo, albedo * 0.55 + kBrow * 0.6, material == 2 ? 0.0 : 0.6 * vDetail.y);
+  albedo = mix(albedo, kBrow, brow);
   spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));
   float nostril = 1.0 - smoothstep(0.55, 1.0, vDetail.z);
   albedo = mix(albedo, kNostril, nostril);
@@ -130,10 +158,12 @@ void main() {
   vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
   vec3 h = normalize(kKeyDir + v);
-  float s = pow(max(dot(n, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
-            (shininess > 0.0 ? 1.2 : 0.55);
+  vec3 wet = material == 3 ? corneaNormal(n, vSurface.yz) : n;
+  float s = pow(max(dot(wet, h), 0.0), shininess > 0.0 ? shininess : mix(18.0, 90.0, spec)) * spec *
+            (shininess > 0.0 ? 1.5 : 0.55);
   vec3 h2 = normalize(kFillDir + v);
-  s += pow(max(dot(n, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * 0.12;
+  s += pow(max(dot(wet, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * (shininess > 0.0 ? 0.2 : 0.12);
+  if (material == 2) s = hairSheen(n, h, vSurface.w);
   vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
   color = color / (1.0 + 0.18 * color);
   gl_FragColor = vec4(toSrgb(mix(color * 1.12, background, clamp(vDetail.w, 0.0, 1.0))), 1.0);

@@ -280,6 +280,7 @@ private:
     void refineByShapes();
     void fitEyeballs();
     void fitLids();
+    void fitPupils();
 
     AutoRigInput& in_;
     const Face& tmpl_;
@@ -755,6 +756,32 @@ void Rigger::fitLids() {
     }
 }
 
+// The pupils' centres from PupilDilate_L/R: the rim moves out from the centre, so the centre is
+// the mean of the moved vertices weighted by how far each moves. A scan's pupil may be a ring
+// with no vertex at its centre (the ICT iris: 2.7 mm across); 3.5 and 3.6 then lie on the ring,
+// and the pupil FAPs' zones are moved onto the centre (fitPupilZones).
+void Rigger::fitPupils() {
+    for (auto [shape, name] : {std::pair{"PupilDilate_L", "pupil_l"}, {"PupilDilate_R", "pupil_r"}}) {
+        auto it = in_.shapes.find(shape);
+        if (it == in_.shapes.end() || it->second.size() != kinds_.size()) continue;
+        glm::dvec3 sum(0.0);
+        double weight = 0.0;
+        for (size_t v = 0; v < kinds_.size(); ++v) {
+            const double moves = glm::length(glm::dvec3(toGlm(it->second[v])));
+            if (moves < 0.05) continue;
+            sum += moves * glm::dvec3(pos(int32_t(v)));
+            weight += moves;
+        }
+        if (weight <= 0.0) continue;
+        const glm::vec3 centre(sum / weight);
+        d_.pivots[name] = toVec3(centre);
+        char line[160];
+        std::snprintf(line, sizeof line, "%s: the pupil's centre at (%.1f, %.1f, %.1f) mm", shape, centre.x, centre.y,
+                      centre.z);
+        sum_.derived.push_back(line);
+    }
+}
+
 void Rigger::fitEyeballs() {
     for (int side = 0; side < 2; ++side) {
         std::vector<glm::dvec3> points;
@@ -805,6 +832,7 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     placeTongue();
     fitEyeballs();
     fitLids();
+    fitPupils();
     // What is still missing comes from the template through the warp, snapped to the nearest
     // vertex of the same region.
     size_t warped = 0;
@@ -889,6 +917,13 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     for (auto [number, pivotName] : {std::pair{19, "upper_lid_l"}, {20, "upper_lid_r"}})
         if (face.zones.faps[size_t(number - 1)] && face.description.pivots.count(pivotName))
             face.zones.faps[size_t(number - 1)]->pivot = pivotName;
+    // The pupils dilate about their fitted centres (fitPupils).
+    for (auto [number, pivotName] : {std::pair{29, "pupil_l"}, {30, "pupil_r"}}) {
+        auto& rig = face.zones.faps[size_t(number - 1)];
+        auto centre = face.description.pivots.find(pivotName);
+        if (!rig || centre == face.description.pivots.end()) continue;
+        for (Zone& zone : rig->zones) zone.offsetMm = centre->second - face.featurePoint(zone.centre);
+    }
     keepFeaturePointsAtFullWeight(face);
     if (auto st = validateFace(face); !st) return st.error();
     if (auto st = sealLips(face); !st) return st.error();

@@ -4,11 +4,9 @@
 #include "labbra/face/scanned_head.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <map>
 #include <numeric>
-#include <optional>
 #include <tuple>
 
 #include <glm/common.hpp>
@@ -189,7 +187,8 @@ float hashUnit(float a, float b) {
 }
 
 // Distance from q to the polyline through points, in the image plane (x, y).
-float polylineDistance(glm::vec2 q, const std::vector<glm::vec2>& points, float* along = nullptr) {
+float polylineDistance(glm::vec2 q, const std::vector<glm::vec2>& points, float* along = nullptr,
+                       glm::vec2* closest = nullptr) {
     float best = 1e30f, bestT = 0.f, total = 0.f, walked = 0.f;
     for (size_t i = 1; i < points.size(); ++i) total += glm::length(points[i] - points[i - 1]);
     for (size_t i = 1; i < points.size(); ++i) {
@@ -200,6 +199,7 @@ float polylineDistance(glm::vec2 q, const std::vector<glm::vec2>& points, float*
         if (d < best) {
             best = d;
             bestT = (walked + t * std::sqrt(len2)) / std::max(total, 1e-6f);
+            if (closest) *closest = a + t * e;
         }
         walked += std::sqrt(len2);
     }
@@ -237,8 +237,8 @@ struct Palette {
     glm::vec3 lip = srgb(178, 92, 88);
     glm::vec3 mouth = srgb(72, 22, 26);
     glm::vec3 teeth = srgb(236, 230, 212);
-    glm::vec3 gum = srgb(196, 104, 104);
-    glm::vec3 tongue = srgb(190, 96, 96);
+    glm::vec3 gum = srgb(204, 124, 120);
+    glm::vec3 tongue = srgb(198, 112, 108);
     glm::vec3 sclera = srgb(222, 214, 204);  // a white that is not paper: warm, a little grey
     glm::vec3 iris = srgb(96, 66, 40);
     glm::vec3 irisDark = srgb(52, 36, 24);
@@ -249,25 +249,8 @@ struct Palette {
 
 // Colours (linear albedo, alpha = specular weight) and the per-fragment details of FaceMesh
 // (hairline distance, brow density, nostril metric) for the rigged head.
-// The centre of a pupil, from the kit's PupilDilate shape: the pupil's rim moves out from it (a
-// ring 2.7 mm across with no vertex at its centre), weighted by how far each vertex moves. The
-// rig's 3.5 and 3.6 sit on the ring (feature points are vertices), 1.4 mm off the centre: the
-// iris painted about them left the real opening showing beside the painted pupil.
-std::optional<glm::vec3> pupilCentre(const FaceMesh& m, const std::vector<Vec3>& dilate) {
-    glm::vec3 sum(0.f);
-    float weight = 0.f;
-    for (size_t v = 0; v < dilate.size() && v < m.vertexCount(); ++v) {
-        const float moves = glm::length(toGlm(dilate[v]));
-        if (moves < 0.05f) continue;
-        sum += moves * toGlm(m.positions[v]);
-        weight += moves;
-    }
-    if (weight <= 0.f) return std::nullopt;
-    return sum / weight;
-}
-
 void paint(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart,
-           const std::vector<int32_t>& landmarks, const std::array<std::optional<glm::vec3>, 2>& pupils) {
+           const std::vector<int32_t>& landmarks) {
     const Palette pal;
     FaceMesh& m = face.mesh;
     const size_t n = m.vertexCount();
@@ -301,7 +284,20 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     }
     for (int i = 22; i <= 26; ++i) browL.push_back(glm::vec2(lm(i)));
     for (int i = 17; i <= 21; ++i) browR.push_back(glm::vec2(lm(i)));
-    const glm::vec3 pupilL = pupils[0].value_or(fpAt("3.5")), pupilR = pupils[1].value_or(fpAt("3.6"));
+    auto polylineLength = [](const std::vector<glm::vec2>& line) {
+        float total = 0.f;
+        for (size_t i = 1; i < line.size(); ++i) total += glm::length(line[i] - line[i - 1]);
+        return total;
+    };
+    const float browLengthL = polylineLength(browL), browLengthR = polylineLength(browR);
+    // The iris is painted about the pupils' centres (the rig fits them to PupilDilate; the
+    // feature points 3.5 and 3.6 lie on the kit's pupil ring, 1.4 mm off): painted about 3.5,
+    // the real pupil showed beside the painted one as a second disc.
+    auto pupilCentre = [&](const char* pivot, const char* point) {
+        auto it = face.description.pivots.find(pivot);
+        return it != face.description.pivots.end() ? toGlm(it->second) : fpAt(point);
+    };
+    const glm::vec3 pupilL = pupilCentre("pupil_l", "3.5"), pupilR = pupilCentre("pupil_r", "3.6");
     const glm::vec3 trichion = fpAt("11.1"), noseTip = fpAt("9.3");
     const float lipFrontZ = fpAt("8.3").z - 14.f;
     const float mouthFrontZ = fpAt("9.10").z;  // the upper incisal edge
@@ -354,19 +350,46 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             // temple, the sideburn in front of the ear, a margin above the ear, the nape.
             const float a = std::fabs(std::atan2(p.x, p.z - 20.f));
             float y = trichion.y + 2.f * std::cos(a * 2.f) - 2.f - 7.f * smoothstep(0.2f, 0.75f, a);
-            y = y + (earTopY - 14.f - y) * smoothstep(0.8f, 1.3f, a);  // sideburn
-            y = y + (earTopY + 3.f - y) * smoothstep(1.25f, 1.6f, a);  // above the ear
-            y = y + (napeY - y) * smoothstep(1.7f, 2.6f, a);           // behind the ear to the nape
+            y += 1.2f * std::sin(a * 11.f + 0.7f) + 0.6f * std::sin(a * 27.f + 2.1f);  // not a ruled line
+            y = y + (earTopY - 14.f - y) * smoothstep(0.8f, 1.3f, a);                  // sideburn
+            y = y + (earTopY + 3.f - y) * smoothstep(1.25f, 1.6f, a);                  // above the ear
+            y = y + (napeY - y) * smoothstep(1.7f, 2.6f, a);                           // behind the ear to the nape
             m.details[v].x = p.y - y;
             // Brows along landmarks 17-21 and 22-26: thick at the head, thin at the tail.
+            // The brow's own coordinates go to surface.yz (mm along it from the inner end, mm
+            // above it), for face.frag to draw its hairs in: slanted strands, not a stipple.
             if (p.z > browZ) {
+                float nearestBrow = 12.f;  // coordinates from the nearer brow, within 12 mm of it
                 for (const auto* brow : {&browL, &browR}) {
                     float t = 0.f;
-                    const float d = polylineDistance(glm::vec2(p), *brow, &t);
+                    glm::vec2 closest(0.f);
+                    const float d = polylineDistance(glm::vec2(p), *brow, &t, &closest);
                     const bool leftBrow = brow == &browL;
                     const float tail = leftBrow ? t : 1.f - t;  // 0 at the inner end
                     const float halfH = 3.6f - 2.0f * tail;
                     const float density = (1.f - smoothstep(0.6f * halfH, halfH + 0.8f, d)) * 0.92f;
+                    if (d < nearestBrow) {
+                        nearestBrow = d;
+                        const float length = leftBrow ? browLengthL : browLengthR;
+                        float along = tail * length, across = p.y >= closest.y ? d : -d;
+                        // Beyond either end, straight on along the end segment (measured from
+                        // the end point, the coordinates would turn in circles there).
+                        if (t <= 0.f || t >= 1.f) {
+                            const auto& line = *brow;
+                            const bool first = t <= 0.f;
+                            const glm::vec2 end = first ? line.front() : line.back();
+                            const glm::vec2 next = first ? line[1] : line[line.size() - 2];
+                            const glm::vec2 out = glm::normalize(end - next);
+                            const glm::vec2 q = glm::vec2(p) - end;
+                            const float beyond = glm::dot(q, out);
+                            const bool innerEnd = (tail < 0.5f);
+                            along = innerEnd ? -beyond : length + beyond;
+                            across = q.y - out.y * beyond >= 0.f ? std::fabs(out.x * q.y - out.y * q.x)
+                                                                 : -std::fabs(out.x * q.y - out.y * q.x);
+                        }
+                        m.surface[v].y = along;
+                        m.surface[v].z = across;
+                    }
                     m.details[v].y = std::max(m.details[v].y, density);
                 }
             }
@@ -418,9 +441,13 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         }
         // Inside the mouth less light arrives the deeper one looks (the lips and cheeks shade
         // it): the opening reads dark, as in a photograph.
+        // The teeth catch more of the light that comes in than the cavity's walls: they stay
+        // readable (the lower row was a grey-green, unlit blur). The tongue stays in the shade:
+        // the opening must read dark (lip reading; docs/lipreading.md).
         if (part == "mouth_socket" || part == "gums_tongue" || part == "upper_teeth" || part == "lower_teeth") {
             const float depth = mouthFrontZ - p.z;
-            c *= 1.f - 0.94f * smoothstep(0.f, 16.f, depth);
+            const bool lit = part == "upper_teeth" || part == "lower_teeth";
+            c *= lit ? 1.f - 0.7f * smoothstep(2.f, 24.f, depth) : 1.f - 0.94f * smoothstep(0.f, 16.f, depth);
         }
         m.colors[v] = toVec4(glm::vec4(c, spec));
     }
@@ -656,7 +683,7 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     input.partNames = head->partNames;
     input.vertexPart = head->vertexPart;
     input.landmarks68 = head->landmarks;
-    for (const char* shape : {"jawOpen", "eyeBlink_L", "eyeBlink_R"}) {
+    for (const char* shape : {"jawOpen", "eyeBlink_L", "eyeBlink_R", "PupilDilate_L", "PupilDilate_R"}) {
         auto d = loadShape(files, head->manifest, shape, n);
         if (!d) return d.error();
         input.shapes[shape] = std::move(d.value());
@@ -666,13 +693,7 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     auto face = autoRig(std::move(input), {}, &s.rig);
     if (!face) return face.error();
     face->name = "ict_head";
-    std::array<std::optional<glm::vec3>, 2> pupils;
-    for (int side = 0; side < 2; ++side) {
-        auto dilate = loadShape(files, head->manifest, side == 0 ? "PupilDilate_L" : "PupilDilate_R", n);
-        if (!dilate) return dilate.error();
-        pupils[size_t(side)] = pupilCentre(face->mesh, *dilate);
-    }
-    paint(face.value(), head->partNames, head->vertexPart, head->landmarks, pupils);
+    paint(face.value(), head->partNames, head->vertexPart, head->landmarks);
     dropCorneas(face.value(), head->partNames, head->vertexPart);
     setEyelashPatterns(face.value(), head->mesh, head->partNames, head->vertexPart);
     s.hairVertices = addHairShells(face.value(), head->partNames, head->vertexPart);

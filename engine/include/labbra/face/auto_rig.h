@@ -37,7 +37,8 @@ struct AutoRigInput {
     std::array<int32_t, kFeaturePointCount> featurePointVertex;
     // The 68 Multi-PIE landmarks as vertex indices (empty: none).
     std::vector<int32_t> landmarks68;
-    // ARKit-named shapes as per-vertex displacements in mm (jawOpen, eyeBlink_L, eyeBlink_R).
+    // ARKit-named shapes as per-vertex displacements in mm (jawOpen, eyeBlink_L, eyeBlink_R; the
+    // pupils' PupilDilate_L, PupilDilate_R).
     std::map<std::string, std::vector<Vec3>, std::less<>> shapes;
     AutoRigInput() { featurePointVertex.fill(-1); }
 };
