@@ -62,17 +62,28 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
     return pattern.y < length && across < width;
 }
 
-// A shell of hair (kMaterialHairShell): each layer draws the strands that reach its height;
-// strands are cells on the skull in (azimuth, elevation), denser near the scalp.
+// A strand's cell on the skull, in (azimuth, elevation): columns across the azimuth, four times
+// longer in elevation (combed over the scalp), each column staggered so the strand ends do not
+// line up.
+vec2 hairCell(vec2 pattern) {
+    float column = floor(pattern.x * 170.0);
+    return vec2(column, floor(pattern.y * 45.0 + hash1(column)));
+}
+
+// A shell of hair (kMaterialHairShell): each layer draws the strands that reach its height,
+// denser near the scalp.
 bool hairCovers(vec2 pattern, float height, float hairline) {
-    // Cells four times longer in elevation than in azimuth: strands combed over the scalp, not
-    // the dots of a felt.
-    vec2 cell = floor(pattern * vec2(170.0, 45.0));
+    vec2 cell = hairCell(pattern);
     float reach = hash2(cell);
     // Past the hairline (a distance interpolated across the triangle) no strand grows; near it
     // they thin out, so the edge is soft and irregular.
     float density = smoothstep(-2.0, 7.0, hairline + (hash2(cell + 7.0) - 0.5) * 5.0);
-    return reach * density > height * 0.9 + 0.06;
+    // The strand is a line within its column, not the whole cell (blocks up close), tapering to
+    // its tip.
+    float column = floor(pattern.x * 170.0);
+    float tip = fract(pattern.y * 45.0 + hash1(column));
+    float across = abs(fract(pattern.x * 170.0) - 0.5 - (hash2(cell + 3.0) - 0.5) * 0.5);
+    return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * 0.9 + 0.06;
 }
 
 // The wet front of the eye, for its catchlight: over the iris (within 5.9 mm of the optical
@@ -107,8 +118,8 @@ float browHairs(vec2 q, float density) {
     float angle = mix(1.15, 0.3, smoothstep(3.0, 14.0, q.x));
     vec2 dir = vec2(cos(angle), sin(angle));
     float along = dot(q, dir), across = dot(q, vec2(-dir.y, dir.x));
-    float lane = floor(across / 0.16);
-    float shifted = along / 2.4 + hash1(lane);
+    float lane = floor(across / 0.2);
+    float shifted = along / 3.0 + hash1(lane);
     float f = fract(shifted);
     float taper = smoothstep(0.0, 0.2, f) * (1.0 - smoothstep(0.65, 1.0, f));
     return step(hash2(vec2(lane, floor(shifted))), min(density * 1.1, 0.95)) * taper;
@@ -146,7 +157,7 @@ void main() {
         }
     } else if (kVariant == kHairShell) {
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
-        albedo *= 0.7 + 0.6 * hash2(floor(inSurface.yz * vec2(170.0, 45.0)) + 3.0);  // strand to strand
+        albedo *= 0.7 + 0.6 * hash2(hairCell(inSurface.yz) + 3.0);  // strand to strand
     } else {
         // The vermilion border is a distance interpolated across the triangle: a crisp, smooth
         // edge whatever the vertex spacing.

@@ -285,10 +285,11 @@ float newPenetration(const std::vector<float>& rest, const std::vector<float>& n
 // How far the upper lid goes inside the eye's outer surface, cornea included (mm, > 0: the cornea
 // pokes through): each lid vertex against the radius of the sclera shell, cornea triangles
 // included (they are not drawn, but they are where the cornea is), along the ray from the centre.
-std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<Vec3>& p, bool left,
+std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<Vec3>& p, bool left, bool upper,
                                     const std::vector<std::array<uint32_t, 3>>& shell) {
     const auto& d = face.description;
-    const int lid = d.findRegion(left ? "upper_eyelid_l" : "upper_eyelid_r");
+    const int lid = d.findRegion(upper ? (left ? "upper_eyelid_l" : "upper_eyelid_r")
+                                       : (left ? "lower_eyelid_l" : "lower_eyelid_r"));
     const Vec3 c = d.pivots.at(left ? "eyeball_l" : "eyeball_r");
     std::vector<float> depth(p.size(), -1e9f);
     // Only what is drawn: the lacrimal fluid and the eye blend share the lid's region but are
@@ -322,18 +323,18 @@ std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<
     return depth;
 }
 
-// The outer shell of each eye (the kit's sclera mesh, cornea included), from the packed mesh's
-// polygons: every triangle of the eyeball region whose vertices are not the painted inner sphere.
-std::vector<std::array<uint32_t, 3>> eyeShell(const labbra::Face& face, bool left) {
-    const auto& d = face.description;
-    const int eye = d.findRegion(left ? "eyeball_l" : "eyeball_r");
-    auto sclera = [&](uint32_t v) {
-        return d.vertexRegion[v] == eye && face.mesh.surface[v].x == labbra::kMaterialOpaque;
-    };
+// The outer shell of each eye: the kit's sclera mesh, cornea included, its part's polygons in the
+// packed file (the vertex ranges of manifest.json).
+std::vector<std::array<uint32_t, 3>> eyeShell(bool left) {
+    auto manifest = nlohmann::json::parse(*labbra::readFile(kData + "/manifest.json"));
+    uint32_t first = 0, count = 0;
+    for (const auto& part : manifest["parts"])
+        if (part["name"] == (left ? "sclera_l" : "sclera_r")) {
+            first = part["first_vertex"].get<uint32_t>();
+            count = part["vertex_count"].get<uint32_t>();
+        }
+    auto sclera = [&](uint32_t v) { return v >= first && v < first + count; };
     std::vector<std::array<uint32_t, 3>> out;
-    // The cornea's triangles were left out of the drawn mesh; the kit's full sclera comes back
-    // from the packed file.
-    labbra::ScannedHeadOptions o;
     auto bytes = labbra::readFile(kData + "/neutral.bin");
     auto packed = labbra::decodePackedMesh(*bytes, "neutral.bin");
     size_t c = 0;
@@ -356,28 +357,38 @@ TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound)
     const auto& face = head.face;
     const auto rest = labbra::test::deformed(head.rig, {});
     const auto normals = vertexNormals(face.mesh, rest);
-    // Blinks: the lids from open to shut (FAPs 19 and 20, in IRISD units; 1024 closes them), and
-    // raised as the expressions raise them (down to -220).
-    const auto shellL = eyeShell(face, true), shellR = eyeShell(face, false);
+    const auto shellL = eyeShell(true), shellR = eyeShell(false);
     ASSERT_GT(shellL.size(), 500u);
-    const auto lidRestL = corneaThroughLid(face, rest, true, shellL),
-               lidRestR = corneaThroughLid(face, rest, false, shellR);
     float lidWorst = -1e9f;
-    for (float value : {-256.f, 256.f, 512.f, 768.f, 1024.f}) {
-        labbra::FapFrame f;
-        f[19] = f[20] = value;
-        const auto p = labbra::test::deformed(head.rig, f);
-        size_t whereL = 0, whereR = 0;
-        const float left = newPenetration(lidRestL, corneaThroughLid(face, p, true, shellL), &whereL);
-        const float right = newPenetration(lidRestR, corneaThroughLid(face, p, false, shellR), &whereR);
-        const float here = std::max(left, right);
-        std::printf("  lids at %.0f: %.2f mm (left %.2f at vertex %zu, right %.2f at vertex %zu)\n", value, here, left,
-                    whereL, right, whereR);
-        lidWorst = std::max(lidWorst, here);
+    // The upper lids through a blink (FAPs 19 and 20, IRISD units: 1024 shuts them) and raised as
+    // the expressions raise them (to -220); the lower lids closing (21, 22) and pushed up by the
+    // cheeks (41, 42), as far as keepLidsOffTheEyes looks (512).
+    struct Motion {
+        int left, right;
+        bool upper;
+        std::vector<float> values;
+    };
+    for (const Motion& m :
+         {Motion{19, 20, true, {-256.f, 256.f, 512.f, 768.f, 1024.f}}, Motion{21, 22, false, {128.f, 256.f, 512.f}},
+          Motion{41, 42, false, {128.f, 256.f, 512.f}}}) {
+        const auto restL = corneaThroughLid(face, rest, true, m.upper, shellL),
+                   restR = corneaThroughLid(face, rest, false, m.upper, shellR);
+        for (float value : m.values) {
+            labbra::FapFrame f;
+            f[m.left] = f[m.right] = value;
+            const auto p = labbra::test::deformed(head.rig, f);
+            size_t whereL = 0, whereR = 0;
+            const float left = newPenetration(restL, corneaThroughLid(face, p, true, m.upper, shellL), &whereL);
+            const float right = newPenetration(restR, corneaThroughLid(face, p, false, m.upper, shellR), &whereR);
+            const float here = std::max(left, right);
+            std::printf("  FAPs %d, %d at %.0f: %.2f mm (left %.2f at vertex %zu, right %.2f at vertex %zu)\n", m.left,
+                        m.right, value, here, left, whereL, right, whereR);
+            lidWorst = std::max(lidWorst, here);
+        }
     }
-    std::printf("blink: the cornea goes %.2f mm into the closing lids at worst (< 0: stays behind them)\n", lidWorst);
-    // buildRig keeps 0.15 mm between a closing lid and the eye (keepLidsOffTheEyes).
-    EXPECT_LT(lidWorst, -0.1f) << "the cornea pokes through a closing lid";
+    std::printf("lids: the eye goes %.2f mm into them at worst (< 0: stays behind them)\n", lidWorst);
+    // buildRig keeps 0.15 mm between a moving lid and the eye (keepLidsOffTheEyes).
+    EXPECT_LT(lidWorst, -0.1f) << "the eye pokes through a lid";
     // Speech: every Italian phone's lip target, as speech poses it.
     auto targets = labbra::italianTargets();
     ASSERT_TRUE(targets.ok());

@@ -16,7 +16,7 @@ declare -A poses=(
   [u]="--phone u1"
   # AU12 + AU6 + AU10 + AU26: the lip corners pulled up (more than out), the cheeks raised, the
   # upper lip lifted off the teeth and the jaw a little open: a smile that shows the teeth.
-  [smile]="--fap stretch_l_cornerlip=150 --fap stretch_r_cornerlip=150 --fap raise_l_cornerlip=420 --fap raise_r_cornerlip=420 --fap lift_l_cheek=250 --fap lift_r_cheek=250 --fap lower_t_midlip=-120 --fap lower_t_lip_lm=-100 --fap lower_t_lip_rm=-100 --fap open_jaw=120"
+  [smile]="--fap stretch_l_cornerlip=150 --fap stretch_r_cornerlip=150 --fap raise_l_cornerlip=420 --fap raise_r_cornerlip=420 --fap lift_l_cheek=150 --fap lift_r_cheek=150 --fap lower_t_midlip=-120 --fap lower_t_lip_lm=-100 --fap lower_t_lip_rm=-100 --fap open_jaw=120"
 )
 for pose in neutral a p f u smile; do
   for view in front three-quarter profile; do

@@ -72,11 +72,18 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
   if (hash1(cell + 41.0) < 0.33) return false;
   return pattern.y < len && across < width;
 }
+vec2 hairCell(vec2 pattern) {  // face.frag: columns across the azimuth, staggered
+  float column = floor(pattern.x * 170.0);
+  return vec2(column, floor(pattern.y * 45.0 + hash1(column)));
+}
 bool hairCovers(vec2 pattern, float height, float hairline) {
-  vec2 cell = floor(pattern * vec2(170.0, 45.0));
+  vec2 cell = hairCell(pattern);
   float reach = hash2(cell);
   float density = smoothstep(-2.0, 7.0, hairline + (hash2(cell + 7.0) - 0.5) * 5.0);
-  return reach * density > height * 0.9 + 0.06;
+  float column = floor(pattern.x * 170.0);
+  float tip = fract(pattern.y * 45.0 + hash1(column));
+  float across = abs(fract(pattern.x * 170.0) - 0.5 - (hash2(cell + 3.0) - 0.5) * 0.5);
+  return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * 0.9 + 0.06;
 }
 vec3 corneaNormal(vec3 n, vec2 across) {  // face.frag: the cornea's bulge, for the catchlight
   float r2 = dot(across, across);
@@ -98,8 +105,8 @@ float browHairs(vec2 q, float density) {  // face.frag: slanted strands in the b
   float angle = mix(1.15, 0.3, smoothstep(3.0, 14.0, q.x));
   vec2 dir = vec2(cos(angle), sin(angle));
   float along = dot(q, dir), across = dot(q, vec2(-dir.y, dir.x));
-  float lane = floor(across / 0.16);
-  float shifted = along / 2.4 + hash1(lane);
+  float lane = floor(across / 0.2);
+  float shifted = along / 3.0 + hash1(lane);
   float f = fract(shifted);
   float taper = smoothstep(0.0, 0.2, f) * (1.0 - smoothstep(0.65, 1.0, f));
   return step(hash2(vec2(lane, floor(shifted))), min(density * 1.1, 0.95)) * taper;
@@ -140,7 +147,7 @@ void main() {
     }
   } else if (material == 2) {
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
-    albedo *= 0.7 + 0.6 * hash2(floor(vSurface.yz * vec2(170.0, 45.0)) + 3.0);
+    albedo *= 0.7 + 0.6 * hash2(hairCell(vSurface.yz) + 3.0);
   } else {
     albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.5, 0.5, vSurface.w));
     spec = mix(spec, 0.4, smoothstep(-0.5, 0.5, vSurface.w));

@@ -202,9 +202,9 @@ void slideLipsOnTeeth(const Face& face, const std::vector<float>& restNormals,
     }
 }
 
-// The eye's outer surface, seen from its centre: every triangle of the eyeball region, drawn or
-// solid but undrawn (a scan's cornea). The inner iris sphere may be among them; along a ray from
-// the centre the outermost hit is the surface.
+// The eye's outer surface, seen from its centre: every triangle of the eyeball region (a scan's
+// sclera includes the cornea). The inner iris sphere may be among them; along a ray from the
+// centre the outermost hit is the surface.
 struct EyeSurface {
     glm::vec3 centre{0.f};
     std::vector<std::array<glm::vec3, 3>> triangles;  // relative to the centre, the front half
@@ -246,32 +246,32 @@ EyeSurface eyeSurface(const Face& face, const char* eyeRegion, const char* pivot
     if (region < 0 || it == d.pivots.end()) return e;
     e.centre = toGlm(it->second);
     const auto& m = face.mesh;
-    for (const auto* list : {&m.indices, &m.solidUndrawn})
-        for (size_t t = 0; t + 2 < list->size(); t += 3) {
-            std::array<glm::vec3, 3> tri;
-            bool inside = true, front = false;
-            for (int k = 0; k < 3; ++k) {
-                const uint32_t v = (*list)[t + size_t(k)];
-                inside = inside && int(d.vertexRegion[v]) == region;
-                tri[size_t(k)] = toGlm(m.positions[v]) - e.centre;
-                front = front || tri[size_t(k)].z > 0.f;
-            }
-            if (!inside || !front) continue;
-            const glm::vec3 axis = glm::normalize(tri[0] + tri[1] + tri[2]);
-            float cosine = 1.f;
-            for (const glm::vec3& corner : tri) cosine = std::min(cosine, glm::dot(axis, glm::normalize(corner)));
-            e.triangles.push_back(tri);
-            e.cones.push_back(glm::vec4(axis, cosine - 1e-4f));
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        std::array<glm::vec3, 3> tri;
+        bool inside = true, front = false;
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t v = m.indices[t + size_t(k)];
+            inside = inside && int(d.vertexRegion[v]) == region;
+            tri[size_t(k)] = toGlm(m.positions[v]) - e.centre;
+            front = front || tri[size_t(k)].z > 0.f;
         }
+        if (!inside || !front) continue;
+        const glm::vec3 axis = glm::normalize(tri[0] + tri[1] + tri[2]);
+        float cosine = 1.f;
+        for (const glm::vec3& corner : tri) cosine = std::min(cosine, glm::dot(axis, glm::normalize(corner)));
+        e.triangles.push_back(tri);
+        e.cones.push_back(glm::vec4(axis, cosine - 1e-4f));
+    }
     return e;
 }
 
-// Contact for the lids (MPEG-4 FAPs 19 and 20, close_t_l/r_eyelid): a closing upper lid rides over
-// the cornea instead of through it. The lid turns about its fitted pivot (the path eyeBlink
-// gives it), and a vertex that only partly follows the rotation cuts the chord of its arc, so
-// near the cornea's bulge some vertices dip into the eye on the way down. Each such vertex gets a
-// push outward from the eye's centre, linear in the FAP value like every translation of equation
-// (1), just large enough that over a blink (0 to 1024) it keeps kClearMm from the eye.
+// Contact for the lids: a closing lid rides over the eye instead of through it. An upper lid
+// (FAPs 19 and 20, close_t_l/r_eyelid) turns about its fitted pivot (the path eyeBlink gives it),
+// and a vertex that only partly follows the rotation cuts the chord of its arc, so near the
+// cornea's bulge some vertices dip into the eye on the way down; a lower lid rises straight up
+// (FAPs 21, 22, and 41, 42, the cheek pushing it in a smile), into the curve of the eye. Each
+// such vertex gets a push outward from the eye's centre, linear in the FAP value like every
+// translation of equation (1), just large enough to keep kClearMm from the eye over the range.
 void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
                         const std::vector<std::vector<gpu::RotationInfluence>>& rots,
                         std::vector<std::map<uint32_t, glm::vec3>>& trans) {
@@ -279,8 +279,14 @@ void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
     const auto& d = face.description;
     std::vector<char> drawn(face.mesh.vertexCount(), 0);
     for (uint32_t i : face.mesh.indices) drawn[i] = 1;
-    for (auto [fap, lidName, eyeName] :
-         {std::tuple{19, "upper_eyelid_l", "eyeball_l"}, {20, "upper_eyelid_r", "eyeball_r"}}) {
+    // The upper lids through a blink; the lower lids as far as they rise (closing, or pushed up
+    // by the cheek in a smile, FAPs 41 and 42).
+    for (auto [fap, lidName, eyeName, most] : {std::tuple{19, "upper_eyelid_l", "eyeball_l", 1024.f},
+                                               {20, "upper_eyelid_r", "eyeball_r", 1024.f},
+                                               {21, "lower_eyelid_l", "eyeball_l", 512.f},
+                                               {22, "lower_eyelid_r", "eyeball_r", 512.f},
+                                               {41, "lower_eyelid_l", "eyeball_l", 512.f},
+                                               {42, "lower_eyelid_r", "eyeball_r", 512.f}}) {
         const int lid = d.findRegion(lidName);
         const EyeSurface eye = eyeSurface(face, eyeName, eyeName);
         if (lid < 0 || eye.triangles.empty()) continue;
@@ -292,7 +298,7 @@ void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
         std::vector<float> values;
         for (int k = 1; k <= 16; ++k) {
             FapFrame f;
-            f[fap] = 64.f * float(k);
+            f[fap] = most * float(k) / 16.f;
             values.push_back(f[fap]);
             frames.push_back(makeFrameData(rig, f));
         }

@@ -403,10 +403,15 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             c = region == "tongue" ? pal.tongue : pal.gum;
             spec = 0.5f;
         } else if (part == "sclera_l" || part == "sclera_r") {
-            // The shell's back half is only ever seen from inside, through the openings of the
-            // inner sphere (the kit's iris mesh has them): dark, as the inside of an eye is.
+            // The kit's sclera is the whole eyeball, cornea included (made for a refractive
+            // shader). Its front carries the iris pattern, as seen through the cornea along the
+            // optical axis: from the front it lies over the iris, and from the side the eye keeps
+            // its bulge (with the cornea left out, a profile showed a flat white triangle).
+            // The back half is only ever seen from inside: dark, as the inside of an eye is.
             const glm::vec3 pupil = part == "sclera_l" ? pupilL : pupilR;
-            c = p.z < pupil.z - 9.f ? pal.pupil : pal.sclera;
+            const glm::vec3 q = p - pupil;
+            if (q.z > -9.f) m.surface[v] = Vec4{kMaterialEye, q.x, q.y, 0.f};
+            c = q.z < -9.f ? pal.pupil : pal.sclera;
             spec = 0.9f;
         } else if (part == "iris_l" || part == "iris_r") {
             // The kit's "iris" is a whole sphere inside the sclera, textured in its UVs; here the
@@ -451,37 +456,6 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         }
         m.colors[v] = toVec4(glm::vec4(c, spec));
     }
-}
-
-// The kit's sclera mesh is the whole eyeball, cornea included, made for a refractive eye shader;
-// drawn opaque it hides the iris. Its triangles in front of the iris are not drawn, but kept as
-// solid (the closing lids ride over them).
-size_t dropCorneas(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
-    FaceMesh& m = face.mesh;
-    size_t dropped = 0;
-    for (auto [scleraPart, pupil] : {std::pair{"sclera_l", "3.5"}, {"sclera_r", "3.6"}}) {
-        const std::string sclera = scleraPart;  // lambdas may not capture structured bindings (clang)
-        // The cornea: in front of the iris, which is 11.7 mm across (face.frag paints it on the
-        // inner sphere around the pupil, straight ahead).
-        const glm::vec3 centre = toGlm(face.featurePoint(*FeaturePointId::parse(pupil)));
-        auto covers = [&](uint32_t v) {
-            const glm::vec3 p = toGlm(m.positions[v]);
-            return partNames[vertexPart[v]] == sclera && p.z > centre.z - 4.f &&
-                   std::hypot(p.x - centre.x, p.y - centre.y) < 9.f;  // wider than the iris: seen obliquely too
-        };
-        std::vector<uint32_t> kept;
-        kept.reserve(m.indices.size());
-        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
-            if (covers(m.indices[t]) && covers(m.indices[t + 1]) && covers(m.indices[t + 2])) {
-                ++dropped;
-                m.solidUndrawn.insert(m.solidUndrawn.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
-                continue;
-            }
-            kept.insert(kept.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
-        }
-        m.indices = std::move(kept);
-    }
-    return dropped;
 }
 
 // Each eyelash strip of the kit is a grid in its own rectangle of the UV layout; the strands are
@@ -694,7 +668,6 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     if (!face) return face.error();
     face->name = "ict_head";
     paint(face.value(), head->partNames, head->vertexPart, head->landmarks);
-    dropCorneas(face.value(), head->partNames, head->vertexPart);
     setEyelashPatterns(face.value(), head->mesh, head->partNames, head->vertexPart);
     s.hairVertices = addHairShells(face.value(), head->partNames, head->vertexPart);
     capTheBust(face.value(), head->partNames, head->vertexPart);

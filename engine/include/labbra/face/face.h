@@ -37,9 +37,6 @@ struct FaceMesh {
     // height 0..1 over the scalp.
     std::vector<Vec4> surface;
     std::vector<uint32_t> indices;  // triangles, counter-clockwise seen from outside
-    // Triangles that are solid but not drawn (optional): a scan's cornea, which the painted iris
-    // is seen through. Contact keeps the closing lids off them (buildRig).
-    std::vector<uint32_t> solidUndrawn;
     size_t vertexCount() const { return positions.size(); }
     size_t triangleCount() const { return indices.size() / 3; }
 };
