@@ -458,6 +458,30 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     }
 }
 
+// The kit's iris is a sphere inside the sclera, made to be seen through a refracting cornea.
+// The sclera's front carries the iris pattern here (paint), so the sphere lies wholly behind an
+// opaque surface: its triangles are left out (the vertices stay, in the kit's order, and the
+// rig's pupil ring still moves with the pupil FAPs).
+size_t dropIrisSpheres(Face& face, const std::vector<std::string>& partNames, const std::vector<uint16_t>& vertexPart) {
+    FaceMesh& m = face.mesh;
+    auto iris = [&](uint32_t v) {
+        const std::string& part = partNames[vertexPart[v]];
+        return part == "iris_l" || part == "iris_r";
+    };
+    std::vector<uint32_t> kept;
+    kept.reserve(m.indices.size());
+    size_t dropped = 0;
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+        if (iris(m.indices[t]) && iris(m.indices[t + 1]) && iris(m.indices[t + 2])) {
+            ++dropped;
+            continue;
+        }
+        kept.insert(kept.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
+    }
+    m.indices = std::move(kept);
+    return dropped;
+}
+
 // Each eyelash strip of the kit is a grid in its own rectangle of the UV layout; the strands are
 // drawn in the strip's own coordinates (along the lid, root to tip), the root being the end
 // nearer the eyeball.
@@ -668,6 +692,7 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     if (!face) return face.error();
     face->name = "ict_head";
     paint(face.value(), head->partNames, head->vertexPart, head->landmarks);
+    dropIrisSpheres(face.value(), head->partNames, head->vertexPart);
     setEyelashPatterns(face.value(), head->mesh, head->partNames, head->vertexPart);
     s.hairVertices = addHairShells(face.value(), head->partNames, head->vertexPart);
     capTheBust(face.value(), head->partNames, head->vertexPart);
