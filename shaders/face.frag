@@ -53,12 +53,13 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
     float cell = floor(pattern.x * kStrands);
     float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;  // strands lean a little
     float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
-    // Shorter towards the strip's ends (the lid corners), a third of the strands missing.
+    // Shorter towards the strip's ends (the lid corners), a third of the strands missing (more
+    // than half in the lower row, whose short strands read as specks when dense).
     float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
     float length = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
     // The lower lashes (half as long) are finer, too.
     float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / length);
-    if (hash1(cell + 41.0) < 0.33) return false;
+    if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.6 : 0.33)) return false;  // the lower row sparser
     return pattern.y < length && across < width;
 }
 

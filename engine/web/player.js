@@ -69,7 +69,7 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
   float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
   float len = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
   float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / len);
-  if (hash1(cell + 41.0) < 0.33) return false;
+  if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.6 : 0.33)) return false;  // the lower row sparser
   return pattern.y < len && across < width;
 }
 vec2 hairCell(vec2 pattern) {  // face.frag: columns across the azimuth, staggered
