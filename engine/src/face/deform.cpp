@@ -211,6 +211,35 @@ struct EyeSurface {
     // Per triangle, a cone from the centre that holds it (unit axis, cosine of the half-angle):
     // most rays are turned away by one dot product.
     std::vector<glm::vec4> cones;
+    // The triangles whose cones reach each cell of directions (azimuth atan2(x, z), elevation
+    // asin(y), kCellRad square): a ray looks at a handful, not at the whole eye.
+    static constexpr float kCellRad = 0.05f;
+    static constexpr int kAzimuthCells = 126, kElevationCells = 63;  // 2 pi and pi
+    std::vector<std::vector<uint32_t>> cells;
+
+    static int azimuthCell(float a) { return std::clamp(int((a + 3.14159265f) / kCellRad), 0, kAzimuthCells - 1); }
+    static int elevationCell(float e) { return std::clamp(int((e + 1.5707963f) / kCellRad), 0, kElevationCells - 1); }
+
+    void index() {
+        cells.assign(size_t(kAzimuthCells * kElevationCells), {});
+        for (uint32_t i = 0; i < cones.size(); ++i) {
+            const glm::vec3 axis(cones[i]);
+            const float half = std::acos(std::clamp(cones[i].w, -1.f, 1.f)) + kCellRad;
+            const float elevation = std::asin(std::clamp(axis.y, -1.f, 1.f)), azimuth = std::atan2(axis.x, axis.z);
+            const float widest = std::cos(std::min(std::fabs(elevation) + half, 1.55f));
+            const float spread = half / std::max(widest, 0.02f);
+            for (int e = elevationCell(elevation - half); e <= elevationCell(elevation + half); ++e)
+                for (int a = azimuthCell(azimuth - spread); a <= azimuthCell(azimuth + spread); ++a)
+                    cells[size_t(e * kAzimuthCells + a)].push_back(i);
+            // Across the seam at azimuth +-pi.
+            if (azimuth + spread > 3.14159265f || azimuth - spread < -3.14159265f)
+                for (int e = elevationCell(elevation - half); e <= elevationCell(elevation + half); ++e)
+                    for (int a = 0; a < kAzimuthCells; ++a) {
+                        auto& list = cells[size_t(e * kAzimuthCells + a)];
+                        if (list.empty() || list.back() != i) list.push_back(i);
+                    }
+        }
+    }
 
     // Positive outside the eye, negative inside, in mm; no hit (beside the eye): far outside.
     float clearance(glm::vec3 p) const {
@@ -219,7 +248,9 @@ struct EyeSurface {
         if (l < 1e-4f) return -1e9f;
         const glm::vec3 dir = r / l;
         float surface = -1.f;
-        for (size_t i = 0; i < triangles.size(); ++i) {  // Moller-Trumbore, the ray from the centre along dir
+        const auto& candidates = cells[size_t(elevationCell(std::asin(std::clamp(dir.y, -1.f, 1.f))) * kAzimuthCells +
+                                              azimuthCell(std::atan2(dir.x, dir.z)))];
+        for (uint32_t i : candidates) {  // Moller-Trumbore, the ray from the centre along dir
             if (glm::dot(dir, glm::vec3(cones[i])) < cones[i].w) continue;
             const auto& t = triangles[i];
             const glm::vec3 e1 = t[1] - t[0], e2 = t[2] - t[0];
@@ -262,6 +293,7 @@ EyeSurface eyeSurface(const Face& face, const char* eyeRegion, const char* pivot
         e.triangles.push_back(tri);
         e.cones.push_back(glm::vec4(axis, cosine - 1e-4f));
     }
+    e.index();
     return e;
 }
 
