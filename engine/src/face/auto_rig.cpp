@@ -759,7 +759,7 @@ void Rigger::fitLids() {
 // The pupils' centres from PupilDilate_L/R: the rim moves out from the centre, so the centre is
 // the mean of the moved vertices weighted by how far each moves. A scan's pupil may be a ring
 // with no vertex at its centre (the ICT iris: 2.7 mm across); 3.5 and 3.6 then lie on the ring,
-// and the pupil FAPs' zones are moved onto the centre (fitPupilZones).
+// and the pupil FAPs' zones are moved onto the centre (Rigger::run, after the zones are set).
 void Rigger::fitPupils() {
     for (auto [shape, name] : {std::pair{"PupilDilate_L", "pupil_l"}, {"PupilDilate_R", "pupil_r"}}) {
         auto it = in_.shapes.find(shape);

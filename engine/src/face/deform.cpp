@@ -311,6 +311,9 @@ void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
     const auto& d = face.description;
     std::vector<char> drawn(face.mesh.vertexCount(), 0);
     for (uint32_t i : face.mesh.indices) drawn[i] = 1;
+    const std::map<std::string, EyeSurface, std::less<>> eyes{
+        {"eyeball_l", eyeSurface(face, "eyeball_l", "eyeball_l")},
+        {"eyeball_r", eyeSurface(face, "eyeball_r", "eyeball_r")}};
     // The upper lids through a blink; the lower lids as far as they rise (closing, or pushed up
     // by the cheek in a smile, FAPs 41 and 42).
     for (auto [fap, lidName, eyeName, most] : {std::tuple{19, "upper_eyelid_l", "eyeball_l", 1024.f},
@@ -320,7 +323,7 @@ void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
                                                {41, "lower_eyelid_l", "eyeball_l", 512.f},
                                                {42, "lower_eyelid_r", "eyeball_r", 512.f}}) {
         const int lid = d.findRegion(lidName);
-        const EyeSurface eye = eyeSurface(face, eyeName, eyeName);
+        const EyeSurface& eye = eyes.find(eyeName)->second;
         if (lid < 0 || eye.triangles.empty()) continue;
         const uint32_t fapIndex = uint32_t(fap - 1);
         int channel = -1;
