@@ -97,6 +97,7 @@ auto frameProgress() {
 struct RenderFlags {
     std::string scene, view, size, lookAt;
     float supersample = 0;
+    float shadows = -1;
     int samples = 0;
     float zoom = 0;
     bool both = false;  // "--view both": front and profile side by side
@@ -108,6 +109,9 @@ struct RenderFlags {
         app.add_option("--size", size, "WxH in pixels, e.g. 512x512");
         app.add_option("--supersample", supersample,
                        "anti-aliasing: render N x N larger and filter (1, 1.5, 2, 3 or 4; default 1.5)");
+        app.add_option("--shadows", shadows,
+                       "the key light's soft cast shadows, 0 to 1 (0.85: a studio's; default off, they cost about a "
+                       "third more time per frame on lavapipe)");
         if (!camera) return;
         app.add_option("--samples", samples, "MSAA samples (1, 2, 4, 8)");
         app.add_option("--zoom", zoom, "1 frames the head, 4 the mouth");
@@ -132,6 +136,10 @@ struct RenderFlags {
         if (!size.empty() && !parseSize(size, s->render.width, s->render.height))
             return labbra::makeError("--size expects WxH, e.g. 512x512");
         if (supersample) s->render.supersample = supersample;
+        if (shadows >= 0) {
+            if (shadows > 1) return labbra::makeError("--shadows expects a strength from 0 to 1");
+            s->render.shadowStrength = shadows;
+        }
         if (samples) s->render.samples = samples;
         if (zoom) s->render.zoom = zoom;
         if (!lookAt.empty()) {

@@ -10,10 +10,16 @@ layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;
 layout(location = 3) in vec4 inDetail;
 layout(location = 4) in vec4 inSurface;  // material, pattern u, v, vermilion distance / layer (face.h)
+layout(location = 5) in vec3 inRest;     // the rest position (mm): where the skin's texture lies
 
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
 layout(push_constant) uniform Push { RasterPushConstants camera; };
+// The key light's shadow map (RasterPass: the skin and the teeth, as deformed, seen from the
+// light), sampled only by pipelines made with kShadows.
+layout(set = 0, binding = 0) uniform sampler2DShadow shadowMap;
+layout(set = 0, binding = 1) uniform ShadowBlock { ShadowUniforms shadow; };
+layout(set = 0, binding = 2) uniform sampler2D shadowDepth;  // the same map, its depths as they are
 // Which material the pipeline draws (the raster pass has one pipeline per material group): on a
 // CPU rasteriser both sides of a branch on a varying run, so each variant compiles only its own
 // code. The opaque variants have no discard, so their depth test runs before shading; the
@@ -126,6 +132,121 @@ float browHairs(vec2 q, float density) {
     return step(hash2(vec2(lane, floor(shifted))), min(density * 1.1, 0.95)) * taper;
 }
 
+// A hash of a lattice point (multiply-xorshift rounds on integers): the same bits on every
+// device, and cheaper than sin() on a CPU rasteriser.
+float latticeHash(ivec3 c) {
+    uint h = (uint(c.x) * 0x8da6b343u) ^ (uint(c.y) * 0xd8163841u) ^ (uint(c.z) * 0xcb1ab31fu);
+    h ^= h >> 16;
+    h *= 0x7feb352du;
+    h ^= h >> 15;
+    h *= 0x846ca68bu;
+    h ^= h >> 16;
+    return float(h >> 8) * (1.0 / 16777216.0);
+}
+
+// Value noise in [0, 1): the lattice's values blended smoothly in each axis.
+float valueNoise(vec3 p) {
+    vec3 cell = floor(p);
+    vec3 f = p - cell;
+    f = f * f * (3.0 - 2.0 * f);
+    ivec3 c = ivec3(cell);
+    float x00 = mix(latticeHash(c), latticeHash(c + ivec3(1, 0, 0)), f.x);
+    float x10 = mix(latticeHash(c + ivec3(0, 1, 0)), latticeHash(c + ivec3(1, 1, 0)), f.x);
+    float x01 = mix(latticeHash(c + ivec3(0, 0, 1)), latticeHash(c + ivec3(1, 0, 1)), f.x);
+    float x11 = mix(latticeHash(c + ivec3(0, 1, 1)), latticeHash(c + ivec3(1, 1, 1)), f.x);
+    return mix(mix(x00, x10, f.y), mix(x01, x11, f.y), f.z);
+}
+
+// The skin's fine texture, below what the vertices can carry (scanned_head.cpp paints the
+// centimetre-scale colour): a millimetre mottle, and pores (or, on the vermilion, the lip's
+// vertical lines). It lies in the rest pose's coordinates, so it moves with the skin instead of
+// swimming over it. A scale finer than about two pixels fades out: it could only alias, and
+// shimmer where the skin moves.
+// Whether the pipeline draws the skin's fine texture: only where the target's pixels are small
+// enough to show it (RasterPass: below kSkinTextureCoarsestMm per pixel, gpu_shared.h). A
+// constant, not a branch on a push constant: a CPU rasteriser runs both sides of a branch,
+// whatever it decides.
+layout(constant_id = 1) const bool kSkinTexture = false;
+// Whether the pipeline draws the key light's cast shadows (RenderOptions::shadowStrength > 0):
+// about a third more time per frame on lavapipe, so a constant, and off unless asked for.
+layout(constant_id = 2) const bool kShadows = false;
+struct SkinTexture {
+    float tone;    // albedo factor
+    float gloss;   // specular factor: pores and lines hold less oil
+    float height;  // mm, for the bump
+};
+SkinTexture skinTexture(vec3 rest, float amount, float lip) {
+    float pixelMm = max(length(dFdx(rest)), length(dFdy(rest)));
+    float mottle = 0.5 + (valueNoise(rest * (1.0 / 1.7)) - 0.5) * (1.0 - smoothstep(0.3, kSkinTextureCoarsestMm, pixelMm));
+    // Pores: the sparse peaks of a 0.4 mm noise; lip lines: the same noise stretched along y.
+    vec3 fineAt = mix(rest * (1.0 / 0.42), vec3(rest.x * (1.0 / 0.32), rest.y * (1.0 / 2.6), rest.z * (1.0 / 0.32)), lip);
+    float fine = valueNoise(fineAt + 17.0);
+    float fineFade = 1.0 - smoothstep(0.2, kSkinTextureCoarsestMm, pixelMm);
+    float pore = mix(smoothstep(0.66, 0.9, fine), smoothstep(0.45, 0.8, fine), lip) * fineFade * amount;
+    SkinTexture t;
+    t.tone = 1.0 + amount * 0.06 * (mottle - 0.5) - 0.04 * pore;
+    t.gloss = (1.0 - 0.55 * pore) * (1.0 + amount * 0.3 * (mottle - 0.5));
+    t.height = amount * 0.03 * mottle - 0.02 * pore;
+    return t;
+}
+
+// The normal bent by a height field given per fragment (Mikkelsen 2010, "Bump mapping
+// unparametrized surfaces on the GPU"): from the screen derivatives of the position and the
+// height, so no tangent frame is needed.
+vec3 bumped(vec3 n, vec3 position, float height) {
+    vec3 dpdx = dFdx(position), dpdy = dFdy(position);
+    vec3 r1 = cross(dpdy, n), r2 = cross(n, dpdx);
+    float det = dot(dpdx, r1);
+    vec3 gradient = sign(det) * (dFdx(height) * r1 + dFdy(height) * r2);
+    vec3 bent = abs(det) * n - gradient;
+    float len = length(bent);
+    return len > 1e-12 ? bent / len : n;
+}
+
+// How much of the key light reaches the point. The key is a large source (a studio's soft box),
+// so a shadow's edge widens with the distance from the occluder to the surface it falls on
+// (percentage-closer soft shadows, Fernando 2005): sharp where a lid meets the eye, soft where the
+// nose shades the cheek, softer still where the jaw shades the neck. Five depth taps find the
+// occluders' mean depth; eight comparison taps (each the bilinear share of its 2x2 texels), on a
+// disc turned per pixel, filter over the penumbra that gives. Looked up a little out along the
+// normal, so a lit curved surface does not shadow itself; where the surface turns from the light
+// the wrapped diffuse already darkens it, and the map's verdict fades instead of cutting a hard
+// terminator.
+const vec2 kDisc[8] = vec2[8](vec2(-0.326, -0.406), vec2(-0.840, -0.074), vec2(-0.696, 0.457), vec2(-0.203, 0.621),
+                              vec2(0.962, -0.195), vec2(0.473, -0.480), vec2(0.519, 0.767), vec2(0.185, -0.893));
+float keyLightReaches(vec3 position, vec3 normal, vec3 toLight) {
+    if (!kShadows) return 1.0;
+    float texel = shadow.sampling.x, texelMm = shadow.sampling.y;
+    float depthMm = shadow.sampling.w;  // the map's depth range in mm
+    vec4 clip = shadow.lightViewProjection * vec4(position + normal * (2.0 * texelMm), 1.0);
+    vec2 at = clip.xy * 0.5 + 0.5;  // orthographic: w is 1
+    // The occluders: the mean depth of the taps nearer the light than the point.
+    // (Explicit level 0 throughout: the taps sit in branches that differ between neighbours.)
+    float centre = textureLod(shadowDepth, at, 0.0).r;
+    float blockers = centre < clip.z ? 1.0 : 0.0, blockerDepth = centre < clip.z ? centre : 0.0;
+    for (int i = 0; i < 4; ++i) {
+        float d = textureLod(shadowDepth, at + kDisc[2 * i] * (10.0 * texel), 0.0).r;
+        if (d < clip.z) {
+            blockers += 1.0;
+            blockerDepth += d;
+        }
+    }
+    float lit = 1.0;
+    if (blockers > 0.0) {
+        // The penumbra: a fifth of the distance to the occluders (a source about 11 degrees
+        // across), a texel and a half to ten (as far as the search reached).
+        float distanceMm = (clip.z - blockerDepth / blockers) * depthMm;
+        float radius = clamp(0.1 * distanceMm / texelMm, 1.5, 10.0) * texel;
+        float turn = 6.2831853 * hash2(floor(gl_FragCoord.xy));
+        mat2 rotate = mat2(cos(turn), sin(turn), -sin(turn), cos(turn));
+        lit = 0.0;
+        for (int i = 0; i < 8; ++i) lit += textureLod(shadowMap, vec3(at + rotate * kDisc[i] * radius, clip.z), 0.0);
+        lit *= 0.125;
+    }
+    float facing = smoothstep(-0.2, 0.2, dot(normal, toLight));
+    return mix(1.0, lit, shadow.sampling.z * facing);
+}
+
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 
 void main() {
@@ -138,6 +259,7 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner surfaces of the lips and the cavity
     vec3 albedo = inColor.rgb;
     float spec = inColor.a;
+    float fresnelSheen = 0.0;  // skin: how much the specular rises towards grazing (Fresnel)
     if (kVariant == kEyelash) {
         if (!eyelashCovers(inSurface.yz, inSurface.w)) discard;
         albedo = kLash * (3.0 - 2.0 * inSurface.w);  // the lower lashes lighter
@@ -162,8 +284,20 @@ void main() {
     } else {
         // The vermilion border is a distance interpolated across the triangle: a crisp, smooth
         // edge whatever the vertex spacing.
-        albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.5, 0.5, inSurface.w));
-        spec = mix(spec, 0.4, smoothstep(-0.5, 0.5, inSurface.w));
+        float lip = smoothstep(-0.5, 0.5, inSurface.w);
+        albedo = mix(albedo, albedo * kLipTint, lip);
+        spec = mix(spec, 0.4, lip);
+        // The skin's texture (kMaterialSkin 5, faded across a triangle into another material),
+        // where the target's pixels are fine enough to show it (a branch on a push constant: the
+        // same for the whole draw, so a frame too coarse for it does not pay for it).
+        float amount = clamp(inSurface.x - 4.0, 0.0, 1.0);
+        if (kSkinTexture) {
+            SkinTexture t = skinTexture(inRest, amount, lip);
+            albedo *= t.tone;
+            spec *= t.gloss;
+            n = bumped(n, inWorld, t.height);
+        }
+        fresnelSheen = amount;
     }
     if (kVariant == kSkin || kVariant == kHairShell) {
         // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
@@ -182,12 +316,17 @@ void main() {
             // Nostril openings: dark, with a soft rim.
             float nostril = 1.0 - smoothstep(0.55, 1.0, inDetail.z);
             albedo = mix(albedo, kNostril, nostril);
+            spec *= 1.0 - nostril;
         }
         spec *= 1.0 - hair;
     }
+    float keyReaches = keyLightReaches(inWorld, normalize(gl_FrontFacing ? inNormal : -inNormal), kKeyDir);
+    // Light scattered under the skin comes out past a shadow's edge, more of it red: the
+    // penumbra warms, as on real skin, instead of greying.
+    vec3 keyShade = kVariant == kSkin ? vec3(pow(keyReaches, 0.75), keyReaches, keyReaches) : vec3(keyReaches);
     vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
     float rim = 1.0 - max(dot(n, v), 0.0);
-    vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
+    vec3 diffuse = keyColor * keyShade * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                  + kRimColor * (rim * rim * rim) * max(dot(n, kRimDir) + 0.6, 0.0);
     float s = 0.0;
     if (kVariant != kEyelash) {
@@ -202,9 +341,13 @@ void main() {
         } else {
             s = pow(max(dot(n, h), 0.0), mix(18.0, 90.0, spec)) * spec * 0.55 +
                 pow(max(dot(n, h2), 0.0), 40.0) * spec * 0.12;
+            // Skin reflects more towards grazing (Schlick's Fresnel, from a reflectance of 4 %):
+            // the sheen along the cheek's and the nose's edges.
+            float fresnel = 0.04 + 0.96 * pow(1.0 - max(dot(n, v), 0.0), 5.0);
+            s *= mix(1.0, 0.75 + 6.0 * fresnel, fresnelSheen);
         }
     }
-    vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
+    vec3 color = albedo * (ambient + diffuse) + vec3(s * keyReaches) * keyColor;
     // Gentle filmic shoulder so highlights do not clip harshly.
     color = color / (1.0 + 0.18 * color);
     // A bust fades into the background towards its cut (inDetail.w), as in a studio portrait.

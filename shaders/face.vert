@@ -7,16 +7,18 @@ layout(location = 1) in vec3 inNormal;
 layout(location = 2) in vec4 inColor;     // linear albedo, a = specular weight
 layout(location = 3) in vec4 inDetail;    // x: hairline distance (mm), y: eyebrow density, w: fade
 layout(location = 4) in vec4 inSurface;   // material, pattern coordinates, vermilion / layer (face.h)
+layout(location = 5) in vec4 inRest;      // xyz: the rest position (mm), where the skin's texture lies
 
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
 layout(push_constant) uniform Push { RasterPushConstants camera; };
-
 layout(location = 0) out vec3 outWorld;
 layout(location = 1) out vec3 outNormal;
 layout(location = 2) out vec4 outColor;
 layout(location = 3) out vec4 outDetail;
 layout(location = 4) out vec4 outSurface;
+layout(location = 5) out vec3 outRest;
+
 
 void main() {
     outWorld = inPosition;
@@ -24,5 +26,6 @@ void main() {
     outColor = inColor;
     outDetail = inDetail;
     outSurface = inSurface;
+    outRest = inRest.xyz;
     gl_Position = camera.viewProjection * vec4(inPosition, 1.0);
 }

@@ -32,12 +32,15 @@ labbra::Renderer& renderer() {
     return *r;
 }
 
-labbra::Image renderPose(const labbra::FapFrame& frame, labbra::View view, int size = 256) {
+labbra::Image renderPose(const labbra::FapFrame& frame, labbra::View view, int size = 256, float shadowStrength = -1.f,
+                         float zoom = 1.f) {
     std::vector<Vec3> n;
     const auto p = labbra::test::deformed(defaultHead().rig, frame, &n);
     labbra::RenderOptions o;
     o.width = o.height = size;
     o.view = view;
+    o.zoom = zoom;
+    if (shadowStrength >= 0.f) o.shadowStrength = shadowStrength;
     auto image = renderer().render(p, n, o);
     EXPECT_TRUE(image.ok()) << (image.ok() ? "" : image.error().message);
     return image.ok() ? image.value() : labbra::Image{};
@@ -128,6 +131,62 @@ TEST(Render, GoldenClosedEyes) {
     labbra::FapFrame f;
     f[19] = f[20] = 1024.f;  // one IRISD: the upper lid margin meets the lower lid
     compareWithGolden("closed_eyes_front", renderPose(f, labbra::View::Front));
+    expectNoValidationMessages();
+}
+
+// Mean luma of a box of pixels, in fractions of the frame.
+double meanLuma(const labbra::Image& image, double x0, double y0, double x1, double y1) {
+    double sum = 0.0;
+    int count = 0;
+    for (int y = int(y0 * image.height); y < int(y1 * image.height); ++y)
+        for (int x = int(x0 * image.width); x < int(x1 * image.width); ++x) {
+            const uint8_t* q = &image.rgba[(size_t(y) * size_t(image.width) + size_t(x)) * 4];
+            sum += 0.299 * q[0] + 0.587 * q[1] + 0.114 * q[2];
+            ++count;
+        }
+    return count ? sum / count : 0.0;
+}
+
+TEST(Render, TheKeyLightCastsShadows) {
+    // The key comes from the face's right, above: the nose shades the cheek on its left (the
+    // image's right of the nose) and the jaw shades the neck; the forehead and the lit cheek
+    // stay as they are.
+    const auto lit = renderPose({}, labbra::View::Front, 256, 0.f);
+    const auto shaded = renderPose({}, labbra::View::Front, 256, 1.f);
+    const std::string outDir = std::string(LABBRA_BINARY_DIR) + "/test-output";
+    std::filesystem::create_directories(outDir);
+    EXPECT_TRUE(labbra::writePng(lit, outDir + "/shadows-none.png").ok());
+    EXPECT_TRUE(labbra::writePng(shaded, outDir + "/shadows-full.png").ok());
+    const double besideNose = meanLuma(lit, 0.53, 0.47, 0.58, 0.51) - meanLuma(shaded, 0.53, 0.47, 0.58, 0.51);
+    const double neck = meanLuma(lit, 0.55, 0.76, 0.66, 0.86) - meanLuma(shaded, 0.55, 0.76, 0.66, 0.86);
+    EXPECT_GT(besideNose, 8.0);
+    EXPECT_GT(neck, 15.0);
+    EXPECT_LT(std::fabs(meanLuma(lit, 0.42, 0.2, 0.58, 0.26) - meanLuma(shaded, 0.42, 0.2, 0.58, 0.26)), 1.0);
+    EXPECT_LT(std::fabs(meanLuma(lit, 0.3, 0.45, 0.4, 0.52) - meanLuma(shaded, 0.3, 0.45, 0.4, 0.52)), 1.5);
+    expectNoValidationMessages();
+}
+
+TEST(Render, SkinTextureOnlyWherePixelsShowIt) {
+    // The skin's mottle and pores are drawn where a pixel spans under 0.4 mm
+    // (kSkinTextureCoarsestMm): at zoom 4 on 256x256 (0.21 mm), not at zoom 2 (0.42 mm). On the
+    // same patch of cheek beside the nose (x -28..-20 mm, y -6..2 mm), the texture shows as
+    // detail finer than the shading: second differences between neighbouring pixels.
+    auto fineDetail = [](const labbra::Image& image, double u0, double v0, double u1, double v1) {
+        double sum = 0.0;
+        int count = 0;
+        for (int y = int(v0 * image.height); y < int(v1 * image.height); ++y)
+            for (int x = int(u0 * image.width); x < int(u1 * image.width); ++x) {
+                auto g = [&](int px) { return int(image.rgba[(size_t(y) * size_t(image.width) + size_t(px)) * 4 + 1]); };
+                sum += std::abs(2 * g(x) - g(x - 1) - g(x + 1));
+                ++count;
+            }
+        return sum / count;
+    };
+    const auto textured = renderPose({}, labbra::View::Front, 256, -1.f, 4.f);
+    const auto plain = renderPose({}, labbra::View::Front, 256, -1.f, 2.f);
+    const double withTexture = fineDetail(textured, 0.153, 0.327, 0.252, 0.426);
+    const double without = fineDetail(plain, 0.327, 0.413, 0.376, 0.463);
+    EXPECT_GT(withTexture, 2.0 * without + 0.2) << withTexture << " vs " << without;
     expectNoValidationMessages();
 }
 

@@ -298,7 +298,7 @@ std::vector<float> corneaThroughLid(const labbra::Face& face, const std::vector<
     for (uint32_t i : face.mesh.indices) drawn[i] = 1;
     for (size_t v = 0; v < p.size(); ++v) {
         const float material = face.mesh.surface[v].x;
-        const bool skin = material == labbra::kMaterialOpaque || material == labbra::kMaterialOpaqueOneSided;
+        const bool skin = labbra::isOpaqueMaterial(material);
         if (d.vertexRegion[v] != lid || !skin || !drawn[v]) continue;
         const Vec3 r = p[v] - c;
         const float l = std::sqrt(r.x * r.x + r.y * r.y + r.z * r.z);

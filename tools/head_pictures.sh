@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The default head's pictures: neutral, /a/, /p/, /f/, /u/ and a smile, each in front,
-# three-quarter and profile view at 1024x1024 (18 PNGs, not committed), and one strip per pose
+# three-quarter and profile view at 1024x1024 with the key light's soft shadows (18 PNGs, not
+# committed), and one strip per pose
 # (the three views side by side at 512x512, JPEG) for the README and docs/default_head.md.
 #   bash tools/head_pictures.sh [OUTPUT_DIR]   (default docs/images/head; needs build/labbra, ffmpeg)
 set -euo pipefail
@@ -21,7 +22,7 @@ declare -A poses=(
 for pose in neutral a p f u smile; do
   for view in front three-quarter profile; do
     # shellcheck disable=SC2086
-    "$labbra" pose ${poses[$pose]} --view "$view" --size 1024x1024 -o "$out/${pose}_${view}.png" >/dev/null
+    "$labbra" pose ${poses[$pose]} --shadows 0.85 --view "$view" --size 1024x1024 -o "$out/${pose}_${view}.png" >/dev/null
   done
   ffmpeg -nostdin -loglevel error -y -i "$out/${pose}_front.png" -i "$out/${pose}_three-quarter.png" \
     -i "$out/${pose}_profile.png" -filter_complex "[0]scale=512:512[a];[1]scale=512:512[b];[2]scale=512:512[c];[a][b][c]hstack=3" \

@@ -19,6 +19,7 @@ varying vec3 vNormal;
 varying vec4 vColor;
 varying vec4 vDetail;
 varying vec4 vSurface;
+varying vec3 vRest;           // the rest position (mm): where the skin's texture lies (face.frag)
 void main() {
   #include <morphinstance_vertex>
   #include <beginnormal_vertex>
@@ -31,6 +32,7 @@ void main() {
   vColor = labbraColor;
   vDetail = _details;
   vSurface = _surface;
+  vRest = (modelMatrix * vec4(position, 1.0)).xyz * 1000.0;
   gl_Position = projectionMatrix * viewMatrix * world;
 }`;
 
@@ -46,6 +48,7 @@ varying vec3 vNormal;
 varying vec4 vColor;
 varying vec4 vDetail;
 varying vec4 vSurface;
+varying vec3 vRest;
 const vec3 kKeyColor = vec3(1.05, 0.97, 0.88);
 const vec3 kFillColor = vec3(0.30, 0.34, 0.40);
 const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
@@ -112,6 +115,44 @@ float browHairs(vec2 q, float density) {  // face.frag: slanted strands in the b
   return step(hash2(vec2(lane, floor(shifted))), min(density * 1.1, 0.95)) * taper;
 }
 
+float latticeHash(ivec3 c) {  // face.frag: integer hash of a lattice point
+  uint h = (uint(c.x) * 0x8da6b343u) ^ (uint(c.y) * 0xd8163841u) ^ (uint(c.z) * 0xcb1ab31fu);
+  h ^= h >> 16; h *= 0x7feb352du; h ^= h >> 15; h *= 0x846ca68bu; h ^= h >> 16;
+  return float(h >> 8) * (1.0 / 16777216.0);
+}
+float valueNoise(vec3 p) {
+  vec3 cell = floor(p);
+  vec3 f = p - cell;
+  f = f * f * (3.0 - 2.0 * f);
+  ivec3 c = ivec3(cell);
+  float x00 = mix(latticeHash(c), latticeHash(c + ivec3(1, 0, 0)), f.x);
+  float x10 = mix(latticeHash(c + ivec3(0, 1, 0)), latticeHash(c + ivec3(1, 1, 0)), f.x);
+  float x01 = mix(latticeHash(c + ivec3(0, 0, 1)), latticeHash(c + ivec3(1, 0, 1)), f.x);
+  float x11 = mix(latticeHash(c + ivec3(0, 1, 1)), latticeHash(c + ivec3(1, 1, 1)), f.x);
+  return mix(mix(x00, x10, f.y), mix(x01, x11, f.y), f.z);
+}
+// face.frag skinTexture: x tone, y gloss, z height (mm) of the skin's mottle and pores.
+vec3 skinTexture(vec3 rest, float amount, float lip) {
+  float pixelMm = max(length(dFdx(rest)), length(dFdy(rest)));
+  float mottle = valueNoise(rest * (1.0 / 1.7));
+  vec3 fineAt = mix(rest * (1.0 / 0.42), vec3(rest.x * (1.0 / 0.32), rest.y * (1.0 / 2.6), rest.z * (1.0 / 0.32)), lip);
+  float fine = valueNoise(fineAt + 17.0);
+  float fineFade = 1.0 - smoothstep(0.22, 0.45, pixelMm);
+  float pore = mix(smoothstep(0.66, 0.9, fine), smoothstep(0.45, 0.8, fine), lip) * fineFade * amount;
+  return vec3(1.0 + amount * 0.06 * (mottle - 0.5) - 0.04 * pore,
+              (1.0 - 0.55 * pore) * (1.0 + amount * 0.3 * (mottle - 0.5)),
+              amount * 0.03 * mottle - 0.02 * pore);
+}
+vec3 bumped(vec3 n, vec3 position, float height) {  // face.frag: Mikkelsen's screen-space bump
+  vec3 dpdx = dFdx(position), dpdy = dFdy(position);
+  vec3 r1 = cross(dpdy, n), r2 = cross(n, dpdx);
+  float det = dot(dpdx, r1);
+  vec3 gradient = sign(det) * (dFdx(height) * r1 + dFdy(height) * r2);
+  vec3 bent = abs(det) * n - gradient;
+  float len = length(bent);
+  return len > 1e-12 ? bent / len : n;
+}
+
 float wrapped(vec3 n, vec3 l, float w) { return max((dot(n, l) + w) / (1.0 + w), 0.0); }
 vec3 toSrgb(vec3 c) {
   c = clamp(c, 0.0, 1.0);
@@ -130,6 +171,13 @@ void main() {
   float spec = vColor.a;
   float shininess = 0.0;  // > 0: a sharp catchlight (the wet cornea)
   int material = int(vSurface.x + 0.5);
+  // The skin's texture, worked out for every fragment: screen derivatives need every fragment of
+  // a quad to take them (the engine's pipelines are specialised per material instead).
+  float lip = smoothstep(-0.5, 0.5, vSurface.w);
+  float skinAmount = clamp(vSurface.x - 4.0, 0.0, 1.0);
+  vec3 skin = skinTexture(vRest, skinAmount, lip);
+  vec3 skinNormal = bumped(n, vWorld, skin.z);
+  float fresnelSheen = 0.0;
   if (material == 1) {
     if (!eyelashCovers(vSurface.yz, vSurface.w)) discard;
     albedo = kLash * (3.0 - 2.0 * vSurface.w);
@@ -149,8 +197,12 @@ void main() {
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
     albedo *= 0.7 + 0.6 * hash2(hairCell(vSurface.yz) + 3.0);
   } else {
-    albedo = mix(albedo, albedo * kLipTint, smoothstep(-0.5, 0.5, vSurface.w));
-    spec = mix(spec, 0.4, smoothstep(-0.5, 0.5, vSurface.w));
+    albedo = mix(albedo, albedo * kLipTint, lip);
+    spec = mix(spec, 0.4, lip);
+    albedo *= skin.x;
+    spec *= skin.y;
+    n = skinNormal;
+    fresnelSheen = skinAmount;
   }
   float stipple = fract(sin(dot(floor(vWorld.xy * 3.5 + vWorld.z * 2.1), vec2(12.9898, 78.233))) * 43758.5453);
   float hair = 0.8 * smoothstep(0.0, 6.0, vDetail.x + (stipple - 0.5) * 3.0);
@@ -161,6 +213,7 @@ void main() {
   spec *= 1.0 - max(hair, clamp(brow, 0.0, 1.0));
   float nostril = 1.0 - smoothstep(0.55, 1.0, vDetail.z);
   albedo = mix(albedo, kNostril, nostril);
+  spec *= 1.0 - nostril;
   vec3 ambient = mix(kGround, kSky, 0.5 + 0.5 * n.y);
   vec3 diffuse = keyColor * wrapped(n, kKeyDir, 0.25) + fillColor * wrapped(n, kFillDir, 0.4)
                + kRimColor * pow(1.0 - max(dot(n, v), 0.0), 3.0) * max(dot(n, kRimDir) + 0.6, 0.0);
@@ -170,6 +223,8 @@ void main() {
             (shininess > 0.0 ? 1.5 : 0.55);
   vec3 h2 = normalize(kFillDir + v);
   s += pow(max(dot(wet, h2), 0.0), shininess > 0.0 ? shininess : 40.0) * spec * (shininess > 0.0 ? 0.2 : 0.12);
+  float fresnel = 0.04 + 0.96 * pow(1.0 - max(dot(n, v), 0.0), 5.0);  // face.frag: skin's Fresnel
+  s *= mix(1.0, 0.75 + 6.0 * fresnel, fresnelSheen);
   if (material == 2) s = hairSheen(n, h, vSurface.w);
   vec3 color = albedo * (ambient + diffuse) + vec3(s) * keyColor;
   color = color / (1.0 + 0.18 * color);

@@ -340,7 +340,7 @@ void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
         for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
             const float material = face.mesh.surface.empty() ? kMaterialOpaque : face.mesh.surface[v].x;
             if (int(d.vertexRegion[v]) != lid || !drawn[v] ||
-                (material != kMaterialOpaque && material != kMaterialOpaqueOneSided))
+                !isOpaqueMaterial(material))
                 continue;
             const glm::vec3 rest = toGlm(face.mesh.positions[v]);
             // Tucked behind the eye in the scan, or close to it at rest: it keeps what it has.

@@ -180,10 +180,28 @@ float smoothstep(float e0, float e1, float x) {
     return t * t * (3.f - 2.f * t);
 }
 
-// A value in [0, 1) from a position: mottling that is the same on every run.
-float hashUnit(float a, float b) {
-    const float s = std::sin(a * 12.9898f + b * 78.233f) * 43758.5453f;
-    return s - std::floor(s);
+// Smooth value noise in [0, 1) (a hash of the integer lattice, blended with a smoothstep in each
+// axis): the skin's centimetre-scale blotches, the same on every run.
+float latticeValue(int x, int y, int z) {
+    uint32_t h = (uint32_t(x) * 0x8da6b343u) ^ (uint32_t(y) * 0xd8163841u) ^ (uint32_t(z) * 0xcb1ab31fu);
+    h ^= h >> 16;
+    h *= 0x7feb352du;
+    h ^= h >> 15;
+    h *= 0x846ca68bu;
+    h ^= h >> 16;
+    return float(h >> 8) * (1.f / 16777216.f);
+}
+float valueNoise(glm::vec3 p) {
+    const glm::vec3 cell = glm::floor(p);
+    glm::vec3 f = p - cell;
+    f = f * f * (3.f - 2.f * f);
+    const int x = int(cell.x), y = int(cell.y), z = int(cell.z);
+    auto lerp = [](float a, float b, float t) { return a + (b - a) * t; };
+    const float x00 = lerp(latticeValue(x, y, z), latticeValue(x + 1, y, z), f.x);
+    const float x10 = lerp(latticeValue(x, y + 1, z), latticeValue(x + 1, y + 1, z), f.x);
+    const float x01 = lerp(latticeValue(x, y, z + 1), latticeValue(x + 1, y, z + 1), f.x);
+    const float x11 = lerp(latticeValue(x, y + 1, z + 1), latticeValue(x + 1, y + 1, z + 1), f.x);
+    return lerp(lerp(x00, x10, f.y), lerp(x01, x11, f.y), f.z);
 }
 
 // Distance from q to the polyline through points, in the image plane (x, y).
@@ -261,8 +279,9 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     // from any camera); the mouth socket, gums, tongue and eyes stay two-sided.
     for (size_t v = 0; v < n; ++v) {
         const std::string& part = partNames[vertexPart[v]];
-        if (part == "face" || part == "head_neck" || part == "eye_socket_l" || part == "eye_socket_r" ||
-            part == "upper_teeth" || part == "lower_teeth")
+        if (part == "face" || part == "head_neck" || part == "eye_socket_l" || part == "eye_socket_r")
+            m.surface[v].x = kMaterialSkin;
+        else if (part == "upper_teeth" || part == "lower_teeth")
             m.surface[v].x = kMaterialOpaqueOneSided;
     }
     auto lm = [&](int i) { return toGlm(m.positions[size_t(landmarks[size_t(i)])]); };
@@ -304,6 +323,10 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const float browZ = lm(24).z - 25.f;
     const float earTopY = 0.5f * (fpAt("10.1").y + fpAt("10.2").y);
     const float napeY = 0.5f * (fpAt("10.5").y + fpAt("10.6").y) - 22.f;  // below the lobes
+    const glm::vec3 noseBase = fpAt("9.15"), chin = fpAt("2.1");
+    const glm::vec3 earLobe = 0.5f * (fpAt("10.7") + fpAt("10.8") * glm::vec3(-1.f, 1.f, 1.f));  // as on the left
+    const float earFrontAx = std::fabs(earLobe.x) - 2.f;
+    const float browY = 0.5f * (lm(19).y + lm(24).y);
 
     // Vertex normals, for the ambient occlusion probe.
     const std::vector<glm::vec3> normals = vertexNormals(m);
@@ -332,10 +355,35 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
                 return std::exp(-0.5f * (dx * dx / (sx * sx) + dy * dy / (sy * sy)));
             };
             // Warmer cheeks, nose tip and ears: more blood near the surface.
+            const float ear = smoothstep(earFrontAx - 4.f, earFrontAx + 6.f, ax) *
+                              smoothstep(earLobe.y - 8.f, earLobe.y, p.y) * (1.f - smoothstep(earTopY, earTopY + 8.f, p.y)) *
+                              (1.f - smoothstep(22.f, 32.f, std::fabs(p.z - earLobe.z + 10.f)));
             const float flush = 0.5f * gauss2(ax - 40.f, p.y - (pupilL.y - 40.f), 16.f, 14.f) +
-                                0.45f * gauss2(p.x, p.y - noseTip.y, 9.f, 8.f);
-            c = glm::mix(c, pal.skinRed, std::clamp(flush, 0.f, 1.f));
-            c *= 0.97f + 0.05f * hashUnit(p.x + p.z, p.y);
+                                0.45f * gauss2(p.x, p.y - noseTip.y, 9.f, 8.f) + 0.5f * ear;
+            // Blotches of a few millimetres to a centimetre: brightness and blood both vary.
+            const float blotch = 0.6f * valueNoise(p / 9.f) + 0.4f * valueNoise(p / 3.5f + 31.f);
+            const float blood = valueNoise(p / 6.f + 57.f);
+            c = glm::mix(c, pal.skinRed, std::clamp(flush + 0.35f * (blood - 0.5f), 0.f, 1.f));
+            c *= 0.94f + 0.12f * blotch;
+            // The forehead a little more yellow, the skin under the eyes a little darker and cooler
+            // (thinner skin over the orbicularis).
+            const float forehead = smoothstep(browY, browY + 15.f, p.y) * (1.f - smoothstep(0.f, 20.f, p.y - trichion.y));
+            c *= glm::mix(glm::vec3(1.f), glm::vec3(1.02f, 1.f, 0.95f), forehead);
+            const float underEye = gauss2(ax - std::fabs(pupilL.x) + 2.f, p.y - (pupilL.y - 11.f), 11.f, 5.f) *
+                                   smoothstep(pupilL.z - 30.f, pupilL.z - 10.f, p.z);
+            c *= glm::mix(glm::vec3(1.f), glm::vec3(0.92f, 0.88f, 0.92f), underEye);
+            // A shaved beard's shadow: the follicles grey the upper lip, the chin and the jaw up
+            // to a line from the nose's base to below the sideburn, and the throat under the jaw.
+            // Not on the vermilion, and not behind the jaw's angle.
+            const float beardTop = noseBase.y - 1.f + (earLobe.y + 12.f - (noseBase.y - 1.f)) * smoothstep(18.f, 62.f, ax);
+            const float beardBottom = chin.y - 38.f + 18.f * smoothstep(20.f, 60.f, ax);
+            float beard = (1.f - smoothstep(beardTop - 6.f, beardTop + 2.f, p.y)) * smoothstep(beardBottom - 8.f, beardBottom + 4.f, p.y) *
+                          smoothstep(earLobe.z - 4.f, earLobe.z + 12.f, p.z) * (1.f - smoothstep(-3.f, -0.8f, m.surface[v].w));
+            beard *= 0.75f + 0.5f * valueNoise(p / 4.f + 91.f);
+            c *= glm::mix(glm::vec3(1.f), glm::vec3(0.86f, 0.86f, 0.9f), std::clamp(beard, 0.f, 1.f));
+            // Oil: the forehead and the nose shine more than the cheeks; the beard's area less.
+            const float tZone = std::max(forehead, gauss2(p.x, p.y - noseTip.y - 10.f, 8.f, 22.f));
+            spec = 0.22f + 0.1f * tZone - 0.05f * std::clamp(beard, 0.f, 1.f);
             // The vermilion: a signed distance to the outer lip contour seen from the front
             // (> 0 inside), resolved per fragment (face.frag). The inner lip surfaces, behind
             // the contour, are inside too.

@@ -8,9 +8,12 @@
 
 #include "face_frag_spv.h"
 #include "face_vert_spv.h"
+#include "shadow_vert_spv.h"
 #include "gpu/camera.h"
 #include "labbra/face/gpu_shared.h"
 #include "util/glm_bridge.h"
+
+#include <glm/gtc/matrix_transform.hpp>
 
 namespace labbra::gpu {
 
@@ -18,6 +21,7 @@ namespace {
 
 constexpr VkFormat kColorFormat = VK_FORMAT_R8G8B8A8_SRGB;
 constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
+constexpr VkFormat kShadowFormat = VK_FORMAT_D32_SFLOAT;
 constexpr VkShaderStageFlags kPushStages = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
 
 // Box filter in linear light: sRGB bytes -> linear (table) -> mean -> sRGB (nearest code).
@@ -82,21 +86,36 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
                                   VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
         !st)
         return st;
-    if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * 48, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT); !st)
+    if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * kAttributeStride, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+        !st)
         return st;
     if (auto st = indices.create(context, VkDeviceSize(indexTotal) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st)
         return st;
     auto* attrs = static_cast<float*>(attributes.mapped);
     for (size_t i = 0; i < mesh.colors.size(); ++i) {
         const Vec4 surface = mesh.surface.empty() ? kSurfaceDefault : mesh.surface[i];
-        std::memcpy(attrs + i * 12, &mesh.colors[i], 16);
-        std::memcpy(attrs + i * 12 + 4, &mesh.details[i], 16);
-        std::memcpy(attrs + i * 12 + 8, &surface, 16);
+        // The rest position: the coordinates the skin's texture is laid in (face.frag).
+        const Vec4 rest(mesh.positions[i], 1.f);
+        float* a = attrs + i * (kAttributeStride / 4);
+        std::memcpy(a, &mesh.colors[i], 16);
+        std::memcpy(a + 4, &mesh.details[i], 16);
+        std::memcpy(a + 8, &surface, 16);
+        std::memcpy(a + 12, &rest, 16);
+    }
+    // The shadow map's sphere: the rest mesh's bounding box, and 20 mm for what the FAPs move.
+    if (vertexTotal > 0) {
+        glm::vec3 lo(toGlm(mesh.positions[0])), hi = lo;
+        for (const Vec3& p : mesh.positions) {
+            lo = glm::min(lo, toGlm(p));
+            hi = glm::max(hi, toGlm(p));
+        }
+        boundsCentre = toVec3(0.5f * (lo + hi));
+        boundsRadius = 0.5f * glm::length(hi - lo) + 20.f;
     }
     // The groups of triangles (raster_pass.h), each in the mesh's order.
     auto groupOf = [&](uint32_t v) {
         const float m = mesh.surface.empty() ? kMaterialOpaque : mesh.surface[v].x;
-        if (m == kMaterialOpaqueOneSided) return 0;
+        if (m == kMaterialOpaqueOneSided || m == kMaterialSkin) return 0;
         if (m == kMaterialEye) return 2;
         if (m == kMaterialHairShell) return 3;
         if (m == kMaterialEyelash) return 4;
@@ -115,7 +134,38 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     groupStart[kGroups] = static_cast<uint32_t>(written);
     vertexCount = vertexTotal;
     indexCount = indexTotal;
+    restNormals.clear();
+    for (uint32_t i = groupStart[0]; i + 2 < groupStart[1]; i += 3) {
+        const glm::vec3 a = toGlm(mesh.positions[out[i]]), b = toGlm(mesh.positions[out[i + 1]]),
+                        c = toGlm(mesh.positions[out[i + 2]]);
+        const glm::vec3 n = glm::cross(b - a, c - a);
+        const float len = glm::length(n);
+        restNormals.push_back(toVec3(len > 0.f ? n / len : glm::vec3(0.f)));
+    }
+    if (auto st = casterIndices.create(context, VkDeviceSize(std::max<uint32_t>(groupStart[1], 1)) * 4,
+                                       VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+        !st)
+        return st;
+    casterCount = 0;
+    casterLight = Vec3(0.f);
     return {};
+}
+
+void MeshBuffers::updateCasters(Vec3 toLight) {
+    if (toLight == casterLight) return;
+    // A triangle turned up to 70 degrees past the terminator at rest may face the light once the
+    // FAPs move it (the lips, the jaw): kept.
+    constexpr float kMargin = -0.35f;
+    const auto* all = static_cast<const uint32_t*>(indices.mapped);
+    auto* out = static_cast<uint32_t*>(casterIndices.mapped);
+    uint32_t written = 0;
+    for (size_t t = 0; t < restNormals.size(); ++t) {
+        if (glm::dot(toGlm(restNormals[t]), toGlm(toLight)) < kMargin) continue;
+        std::memcpy(out + written, all + groupStart[0] + 3 * t, 12);
+        written += 3;
+    }
+    casterCount = written;
+    casterLight = toLight;
 }
 
 void MeshBuffers::writeVertices(std::span<const Vec3> positions, std::span<const Vec3> normals) {
@@ -145,6 +195,9 @@ void MeshBuffers::reset() {
     vertices.reset();
     attributes.reset();
     indices.reset();
+    casterIndices.reset();
+    restNormals.clear();
+    casterCount = 0;
     vertexCount = indexCount = 0;
     groupStart = {};
 }
@@ -153,11 +206,186 @@ Status RasterPass::create(const VulkanContext& context) {
     device_ = context.device;
     if (auto st = createShaderModule(context, face_vert_spv, sizeof(face_vert_spv), vert_); !st) return st;
     if (auto st = createShaderModule(context, face_frag_spv, sizeof(face_frag_spv), frag_); !st) return st;
+    // Set 0 of face.frag: the shadow map and the light's matrix.
+    VkDescriptorSetLayoutBinding bindings[3]{};
+    bindings[0] = {0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr};
+    bindings[1] = {1, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr};
+    bindings[2] = {2, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr};
+    VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
+    dl.bindingCount = 3;
+    dl.pBindings = bindings;
+    LABBRA_VK(vkCreateDescriptorSetLayout(device_, &dl, nullptr, &setLayout_), "vkCreateDescriptorSetLayout");
     VkPushConstantRange pc{kPushStages, 0, sizeof(RasterPushConstants)};
     VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+    pl.setLayoutCount = 1;
+    pl.pSetLayouts = &setLayout_;
     pl.pushConstantRangeCount = 1;
     pl.pPushConstantRanges = &pc;
     LABBRA_VK(vkCreatePipelineLayout(device_, &pl, nullptr, &pipelineLayout_), "vkCreatePipelineLayout");
+    return createShadowResources(context);
+}
+
+Status RasterPass::createShadowResources(const VulkanContext& context) {
+    if (auto st = createShaderModule(context, shadow_vert_spv, sizeof(shadow_vert_spv), shadowVert_); !st) return st;
+    if (auto st = shadowDepth_.create(context, kShadowMapSize, kShadowMapSize, kShadowFormat,
+                                      VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT,
+                                      VK_SAMPLE_COUNT_1_BIT, VK_IMAGE_ASPECT_DEPTH_BIT);
+        !st)
+        return st;
+    if (auto st = shadowUniforms_.create(context, sizeof(ShadowUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT); !st)
+        return st;
+    // A comparison sampler: each tap is the share of the 2x2 texels around it that are nearer the
+    // light than the surface (bilinear where the device filters the format, else the nearest).
+    // Outside the map there is nothing to shade: lit.
+    VkFormatProperties formatProperties{};
+    vkGetPhysicalDeviceFormatProperties(context.physical, kShadowFormat, &formatProperties);
+    const bool linear = (formatProperties.optimalTilingFeatures & VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT) != 0;
+    VkSamplerCreateInfo si{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+    si.magFilter = si.minFilter = linear ? VK_FILTER_LINEAR : VK_FILTER_NEAREST;
+    si.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
+    si.addressModeU = si.addressModeV = si.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_BORDER;
+    si.borderColor = VK_BORDER_COLOR_FLOAT_OPAQUE_WHITE;
+    si.compareEnable = VK_TRUE;
+    si.compareOp = VK_COMPARE_OP_LESS_OR_EQUAL;
+    si.maxLod = 0.f;
+    LABBRA_VK(vkCreateSampler(device_, &si, nullptr, &shadowSampler_), "vkCreateSampler");
+    // And the depths themselves, nearest, for the search of the occluders.
+    si.magFilter = si.minFilter = VK_FILTER_NEAREST;
+    si.compareEnable = VK_FALSE;
+    LABBRA_VK(vkCreateSampler(device_, &si, nullptr, &depthSampler_), "vkCreateSampler");
+    VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 2}, {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1}};
+    VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+    dp.maxSets = 1;
+    dp.poolSizeCount = 2;
+    dp.pPoolSizes = sizes;
+    LABBRA_VK(vkCreateDescriptorPool(device_, &dp, nullptr, &descriptorPool_), "vkCreateDescriptorPool");
+    VkDescriptorSetAllocateInfo da{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    da.descriptorPool = descriptorPool_;
+    da.descriptorSetCount = 1;
+    da.pSetLayouts = &setLayout_;
+    LABBRA_VK(vkAllocateDescriptorSets(device_, &da, &set_), "vkAllocateDescriptorSets");
+    const VkDescriptorImageInfo imageInfo{shadowSampler_, shadowDepth_.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
+    const VkDescriptorImageInfo depthInfo{depthSampler_, shadowDepth_.view, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
+    const VkDescriptorBufferInfo bufferInfo{shadowUniforms_.buffer, 0, sizeof(ShadowUniforms)};
+    VkWriteDescriptorSet writes[3]{};
+    for (auto& w : writes) {
+        w.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
+        w.dstSet = set_;
+        w.descriptorCount = 1;
+    }
+    writes[0].dstBinding = 0;
+    writes[0].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+    writes[0].pImageInfo = &imageInfo;
+    writes[1].dstBinding = 1;
+    writes[1].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
+    writes[1].pBufferInfo = &bufferInfo;
+    writes[2].dstBinding = 2;
+    writes[2].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+    writes[2].pImageInfo = &depthInfo;
+    vkUpdateDescriptorSets(device_, 3, writes, 0, nullptr);
+
+    // The depth-only pass. In: the previous frame's draw sampled the map (write after read).
+    // Out: this frame's draw samples it.
+    VkAttachmentDescription att{};
+    att.format = kShadowFormat;
+    att.samples = VK_SAMPLE_COUNT_1_BIT;
+    att.loadOp = VK_ATTACHMENT_LOAD_OP_CLEAR;
+    att.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+    att.stencilLoadOp = VK_ATTACHMENT_LOAD_OP_DONT_CARE;
+    att.stencilStoreOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
+    att.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+    att.finalLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    VkAttachmentReference depthRef{0, VK_IMAGE_LAYOUT_DEPTH_STENCIL_ATTACHMENT_OPTIMAL};
+    VkSubpassDescription subpass{};
+    subpass.pipelineBindPoint = VK_PIPELINE_BIND_POINT_GRAPHICS;
+    subpass.pDepthStencilAttachment = &depthRef;
+    VkSubpassDependency deps[2]{};
+    deps[0].srcSubpass = VK_SUBPASS_EXTERNAL;
+    deps[0].dstSubpass = 0;
+    deps[0].srcStageMask = VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT;
+    deps[0].srcAccessMask = 0;
+    deps[0].dstStageMask = VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+    deps[0].dstAccessMask = VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_READ_BIT | VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
+    deps[1].srcSubpass = 0;
+    deps[1].dstSubpass = VK_SUBPASS_EXTERNAL;
+    deps[1].srcStageMask = VK_PIPELINE_STAGE_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_LATE_FRAGMENT_TESTS_BIT;
+    deps[1].srcAccessMask = VK_ACCESS_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT;
+    deps[1].dstStageMask = VK_PIPELINE_STAGE_FRAGMENT_SHADER_BIT;
+    deps[1].dstAccessMask = VK_ACCESS_SHADER_READ_BIT;
+    VkRenderPassCreateInfo rp{VK_STRUCTURE_TYPE_RENDER_PASS_CREATE_INFO};
+    rp.attachmentCount = 1;
+    rp.pAttachments = &att;
+    rp.subpassCount = 1;
+    rp.pSubpasses = &subpass;
+    rp.dependencyCount = 2;
+    rp.pDependencies = deps;
+    LABBRA_VK(vkCreateRenderPass(device_, &rp, nullptr, &shadowRenderPass_), "vkCreateRenderPass (shadow)");
+    VkFramebufferCreateInfo fb{VK_STRUCTURE_TYPE_FRAMEBUFFER_CREATE_INFO};
+    fb.renderPass = shadowRenderPass_;
+    fb.attachmentCount = 1;
+    fb.pAttachments = &shadowDepth_.view;
+    fb.width = fb.height = kShadowMapSize;
+    fb.layers = 1;
+    LABBRA_VK(vkCreateFramebuffer(device_, &fb, nullptr, &shadowFramebuffer_), "vkCreateFramebuffer (shadow)");
+
+    VkPushConstantRange pc{VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(mat4)};
+    VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
+    pl.pushConstantRangeCount = 1;
+    pl.pPushConstantRanges = &pc;
+    LABBRA_VK(vkCreatePipelineLayout(device_, &pl, nullptr, &shadowLayout_), "vkCreatePipelineLayout (shadow)");
+    VkPipelineShaderStageCreateInfo stage{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
+    stage.stage = VK_SHADER_STAGE_VERTEX_BIT;
+    stage.module = shadowVert_;
+    stage.pName = "main";
+    const VkVertexInputBindingDescription binding{0, 24, VK_VERTEX_INPUT_RATE_VERTEX};
+    const VkVertexInputAttributeDescription position{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0};
+    VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
+    vi.vertexBindingDescriptionCount = 1;
+    vi.pVertexBindingDescriptions = &binding;
+    vi.vertexAttributeDescriptionCount = 1;
+    vi.pVertexAttributeDescriptions = &position;
+    VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
+    ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
+    const VkViewport viewport{0.f, 0.f, float(kShadowMapSize), float(kShadowMapSize), 0.f, 1.f};
+    const VkRect2D scissor{{0, 0}, {kShadowMapSize, kShadowMapSize}};
+    VkPipelineViewportStateCreateInfo vp{VK_STRUCTURE_TYPE_PIPELINE_VIEWPORT_STATE_CREATE_INFO};
+    vp.viewportCount = 1;
+    vp.pViewports = &viewport;
+    vp.scissorCount = 1;
+    vp.pScissors = &scissor;
+    // The closed surfaces' sides facing the light: what faces away lies behind them. The
+    // slope-scaled bias keeps a lit surface from shadowing itself (acne).
+    VkPipelineRasterizationStateCreateInfo rs{VK_STRUCTURE_TYPE_PIPELINE_RASTERIZATION_STATE_CREATE_INFO};
+    rs.polygonMode = VK_POLYGON_MODE_FILL;
+    rs.cullMode = VK_CULL_MODE_BACK_BIT;
+    // The light's projection keeps y up (the camera's flips it for Vulkan), so a triangle
+    // counter-clockwise seen from outside lands clockwise in the map.
+    rs.frontFace = VK_FRONT_FACE_CLOCKWISE;
+    rs.lineWidth = 1.f;
+    rs.depthBiasEnable = VK_TRUE;
+    rs.depthBiasConstantFactor = 2.f;
+    rs.depthBiasSlopeFactor = 2.f;
+    VkPipelineMultisampleStateCreateInfo ms{VK_STRUCTURE_TYPE_PIPELINE_MULTISAMPLE_STATE_CREATE_INFO};
+    ms.rasterizationSamples = VK_SAMPLE_COUNT_1_BIT;
+    VkPipelineDepthStencilStateCreateInfo ds{VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO};
+    ds.depthTestEnable = VK_TRUE;
+    ds.depthWriteEnable = VK_TRUE;
+    ds.depthCompareOp = VK_COMPARE_OP_LESS;
+    VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
+    VkGraphicsPipelineCreateInfo info{VK_STRUCTURE_TYPE_GRAPHICS_PIPELINE_CREATE_INFO};
+    info.stageCount = 1;
+    info.pStages = &stage;
+    info.pVertexInputState = &vi;
+    info.pInputAssemblyState = &ia;
+    info.pViewportState = &vp;
+    info.pRasterizationState = &rs;
+    info.pMultisampleState = &ms;
+    info.pDepthStencilState = &ds;
+    info.pColorBlendState = &cb;
+    info.layout = shadowLayout_;
+    info.renderPass = shadowRenderPass_;
+    LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &shadowPipeline_),
+              "vkCreateGraphicsPipelines (shadow)");
     return {};
 }
 
@@ -167,9 +395,27 @@ void RasterPass::destroy() {
         if (pipelineLayout_) vkDestroyPipelineLayout(device_, pipelineLayout_, nullptr);
         if (vert_) vkDestroyShaderModule(device_, vert_, nullptr);
         if (frag_) vkDestroyShaderModule(device_, frag_, nullptr);
+        if (shadowPipeline_) vkDestroyPipeline(device_, shadowPipeline_, nullptr);
+        if (shadowLayout_) vkDestroyPipelineLayout(device_, shadowLayout_, nullptr);
+        if (shadowFramebuffer_) vkDestroyFramebuffer(device_, shadowFramebuffer_, nullptr);
+        if (shadowRenderPass_) vkDestroyRenderPass(device_, shadowRenderPass_, nullptr);
+        if (shadowVert_) vkDestroyShaderModule(device_, shadowVert_, nullptr);
+        if (shadowSampler_) vkDestroySampler(device_, shadowSampler_, nullptr);
+        if (depthSampler_) vkDestroySampler(device_, depthSampler_, nullptr);
+        if (descriptorPool_) vkDestroyDescriptorPool(device_, descriptorPool_, nullptr);  // frees the set
+        if (setLayout_) vkDestroyDescriptorSetLayout(device_, setLayout_, nullptr);
     }
-    pipelineLayout_ = VK_NULL_HANDLE;
-    vert_ = frag_ = VK_NULL_HANDLE;
+    shadowDepth_.reset();
+    shadowUniforms_.reset();
+    pipelineLayout_ = shadowLayout_ = VK_NULL_HANDLE;
+    vert_ = frag_ = shadowVert_ = VK_NULL_HANDLE;
+    shadowPipeline_ = VK_NULL_HANDLE;
+    shadowFramebuffer_ = VK_NULL_HANDLE;
+    shadowRenderPass_ = VK_NULL_HANDLE;
+    shadowSampler_ = depthSampler_ = VK_NULL_HANDLE;
+    descriptorPool_ = VK_NULL_HANDLE;
+    setLayout_ = VK_NULL_HANDLE;
+    set_ = VK_NULL_HANDLE;
 }
 
 void RasterPass::destroyTarget() {
@@ -197,17 +443,28 @@ void RasterPass::destroyTarget() {
 Status RasterPass::prepare(const VulkanContext& context, const RenderOptions& options) {
     const float ss = options.supersample;
     if (outputWidth_ == options.width && outputHeight_ == options.height && samples_ == options.samples &&
-        supersample_ == ss)
-        return {};
+        supersample_ == ss) {
+        if (skinTexture_ == (pixelMm(options) < kSkinTextureCoarsestMm) && shadows_ == (options.shadowStrength > 0.f))
+            return {};
+        vkDeviceWaitIdle(device_);
+        return createPipelines(static_cast<VkSampleCountFlagBits>(samples_), options);
+    }
     vkDeviceWaitIdle(device_);
-    if (auto st = createTarget(context, options.width, options.height, options.samples, ss); !st) {
+    if (auto st = createTarget(context, options, options.width, options.height, options.samples, ss); !st) {
         destroyTarget();  // so that the next call tries again
         return st;
     }
     return {};
 }
 
-Status RasterPass::createTarget(const VulkanContext& context, int ow, int oh, int s, float ss) {
+float RasterPass::pixelMm(const RenderOptions& options) const {
+    const CameraPose pose = cameraPose(options.view, options.zoom, options.lookAtMm);
+    return 2.f * glm::length(toGlm(pose.eyeMm) - toGlm(pose.targetMm)) * std::tan(0.5f * pose.fovYRad) /
+           float(std::max(height_, 1));
+}
+
+Status RasterPass::createTarget(const VulkanContext& context, const RenderOptions& options, int ow, int oh, int s,
+                                float ss) {
     destroyTarget();
     // How the supersampled target is filtered: by linear blits on the device where the format
     // allows them, else by a box filter on the CPU (1.5 then becomes 2).
@@ -273,9 +530,9 @@ Status RasterPass::createTarget(const VulkanContext& context, int ow, int oh, in
     fb.height = uh;
     fb.layers = 1;
     LABBRA_VK(vkCreateFramebuffer(device_, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer");
-    if (auto st = createPipelines(sampleBits); !st) return st;
     width_ = w;
     height_ = h;
+    if (auto st = createPipelines(sampleBits, options); !st) return st;
     samples_ = s;
     outputWidth_ = ow;
     outputHeight_ = oh;
@@ -351,7 +608,12 @@ Status RasterPass::createRenderPass(VkFormat colorFormat, VkFormat depthFormat, 
     return {};
 }
 
-Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits) {
+Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const RenderOptions& options) {
+    for (VkPipeline& pipeline : pipelines_)
+        if (pipeline) vkDestroyPipeline(device_, pipeline, nullptr);
+    pipelines_ = {};
+    skinTexture_ = pixelMm(options) < kSkinTextureCoarsestMm;
+    shadows_ = options.shadowStrength > 0.f;
     VkPipelineShaderStageCreateInfo stages[2]{};
     stages[0].sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
     stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
@@ -361,18 +623,19 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits) {
     stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
     stages[1].module = frag_;
     // Binding 0: the vertex buffer (position, normal); binding 1: the attributes (colour, detail,
-    // surface).
+    // surface, rest position).
     VkVertexInputBindingDescription bindings[2] = {{0, 24, VK_VERTEX_INPUT_RATE_VERTEX},
-                                                   {1, 48, VK_VERTEX_INPUT_RATE_VERTEX}};
-    VkVertexInputAttributeDescription attrs[5] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
+                                                   {1, MeshBuffers::kAttributeStride, VK_VERTEX_INPUT_RATE_VERTEX}};
+    VkVertexInputAttributeDescription attrs[6] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
                                                   {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
                                                   {2, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 0},
                                                   {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16},
-                                                  {4, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 32}};
+                                                  {4, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 32},
+                                                  {5, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 48}};
     VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
     vi.vertexBindingDescriptionCount = 2;
     vi.pVertexBindingDescriptions = bindings;
-    vi.vertexAttributeDescriptionCount = 5;
+    vi.vertexAttributeDescriptionCount = 6;
     vi.pVertexAttributeDescriptions = attrs;
     VkPipelineInputAssemblyStateCreateInfo ia{VK_STRUCTURE_TYPE_PIPELINE_INPUT_ASSEMBLY_STATE_CREATE_INFO};
     ia.topology = VK_PRIMITIVE_TOPOLOGY_TRIANGLE_LIST;
@@ -426,12 +689,22 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits) {
         {2, VK_CULL_MODE_BACK_BIT},  // hair shells
         {3, VK_CULL_MODE_NONE},      // eyelash strips
     }};
-    const VkSpecializationMapEntry entry{0, 0, sizeof(int32_t)};
-    int32_t variant = 0;
-    const VkSpecializationInfo specialisation{1, &entry, sizeof(int32_t), &variant};
+    // constant_id 1: whether the skin's fine texture is drawn at this pixel size; 2: whether
+    // the key light's shadows are.
+    struct Constants {
+        int32_t variant = 0;
+        VkBool32 skinTexture = VK_FALSE;
+        VkBool32 shadows = VK_FALSE;
+    } constants;
+    constants.skinTexture = skinTexture_ ? VK_TRUE : VK_FALSE;
+    constants.shadows = shadows_ ? VK_TRUE : VK_FALSE;
+    const VkSpecializationMapEntry entries[3] = {{0, offsetof(Constants, variant), sizeof(int32_t)},
+                                                 {1, offsetof(Constants, skinTexture), sizeof(VkBool32)},
+                                                 {2, offsetof(Constants, shadows), sizeof(VkBool32)}};
+    const VkSpecializationInfo specialisation{3, entries, sizeof(Constants), &constants};
     stages[1].pSpecializationInfo = &specialisation;
     for (size_t group = 0; group < pipelines_.size(); ++group) {
-        variant = kGroupPipelines[group].variant;
+        constants.variant = kGroupPipelines[group].variant;
         rs.cullMode = kGroupPipelines[group].cull;
         LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipelines_[group]),
                   "vkCreateGraphicsPipelines");
@@ -444,12 +717,57 @@ RasterPushConstants RasterPass::pushConstants(const RenderOptions& options) cons
     RasterPushConstants push;
     static_assert(sizeof(push.viewProjection) == sizeof(cam.viewProjection));  // both column-major
     std::memcpy(&push.viewProjection, &cam.viewProjection, sizeof(push.viewProjection));
-    push.eyePosition = toShared(glm::vec4(cam.eye, 1.f));
+    // w: how many mm one target pixel spans where the camera looks (the skin's fine texture
+    // fades out as pixels grow).
+    push.eyePosition = toShared(glm::vec4(cam.eye, pixelMm(options)));
     // Unit directions: face.frag uses them as they come.
     push.keyLight = toShared(glm::vec4(glm::normalize(toGlm(options.keyLightDirection)), options.keyLightIntensity));
     push.background = toShared(glm::vec4(toGlm(options.background), 1.f));
     push.fillLight = toShared(glm::vec4(glm::normalize(toGlm(options.fillLightDirection)), options.fillLightIntensity));
     return push;
+}
+
+ShadowUniforms RasterPass::shadowUniforms(const MeshBuffers& mesh, const RenderOptions& options) {
+    // An orthographic view along the key light, round the mesh's sphere (a light far away, as a
+    // studio's key is to a head).
+    const glm::vec3 toLight = glm::normalize(toGlm(options.keyLightDirection));
+    const glm::vec3 centre = toGlm(mesh.boundsCentre);
+    const float r = std::max(mesh.boundsRadius, 1.f);
+    const glm::vec3 up = std::fabs(toLight.y) > 0.99f ? glm::vec3(0.f, 0.f, 1.f) : glm::vec3(0.f, 1.f, 0.f);
+    const glm::mat4 view = glm::lookAtRH(centre + toLight * (2.f * r), centre, up);
+    const glm::mat4 projection = glm::orthoRH_ZO(-r, r, -r, r, r, 3.f * r);
+    const glm::mat4 light = projection * view;
+    ShadowUniforms u{};
+    static_assert(sizeof(u.lightViewProjection) == sizeof(light));  // both column-major
+    std::memcpy(&u.lightViewProjection, &light, sizeof(light));
+    // Map coordinates span [0, 1] over 2r, depths [0, 1] over the 2r from near to far.
+    u.sampling = toShared(glm::vec4(1.f / float(kShadowMapSize), 2.f * r / float(kShadowMapSize),
+                                    options.shadowStrength, 2.f * r));
+    return u;
+}
+
+void RasterPass::recordShadow(VkCommandBuffer cmd, const MeshBuffers& mesh, const ShadowUniforms& shadow,
+                              bool draw) const {
+    VkClearValue clear{};
+    clear.depthStencil = {1.f, 0};
+    VkRenderPassBeginInfo rpb{VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO};
+    rpb.renderPass = shadowRenderPass_;
+    rpb.framebuffer = shadowFramebuffer_;
+    rpb.renderArea = {{0, 0}, {kShadowMapSize, kShadowMapSize}};
+    rpb.clearValueCount = 1;
+    rpb.pClearValues = &clear;
+    vkCmdBeginRenderPass(cmd, &rpb, VK_SUBPASS_CONTENTS_INLINE);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, shadowPipeline_);
+    vkCmdPushConstants(cmd, shadowLayout_, VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(mat4), &shadow.lightViewProjection);
+    const VkDeviceSize offset = 0;
+    vkCmdBindVertexBuffers(cmd, 0, 1, &mesh.vertices.buffer, &offset);
+    // The closed surfaces, the skin and the teeth (group 0), where they face the light
+    // (MeshBuffers::updateCasters): they cast every shadow a viewer sees. The mouth's lining, the
+    // tongue and the eyes lie behind them, and the alpha-tested strands would need their
+    // fragment shader (and cast little).
+    vkCmdBindIndexBuffer(cmd, mesh.casterIndices.buffer, 0, VK_INDEX_TYPE_UINT32);
+    if (draw && mesh.casterCount > 0) vkCmdDrawIndexed(cmd, mesh.casterCount, 1, 0, 0, 0);
+    vkCmdEndRenderPass(cmd);
 }
 
 void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const RenderOptions& options,
@@ -470,6 +788,7 @@ void RasterPass::recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const 
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &scissor);
     vkCmdPushConstants(cmd, pipelineLayout_, kPushStages, 0, sizeof(push), &push);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipelineLayout_, 0, 1, &set_, 0, nullptr);
     VkBuffer vbs[2] = {mesh.vertices.buffer, mesh.attributes.buffer};
     VkDeviceSize offs[2] = {0, 0};
     vkCmdBindVertexBuffers(cmd, 0, 2, vbs, offs);
@@ -530,7 +849,7 @@ void RasterPass::recordBlits(VkCommandBuffer cmd) const {
     }
 }
 
-Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const MeshBuffers& mesh,
+Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, MeshBuffers& mesh,
                                                   const RenderOptions& options, uint32_t count, RenderSummary* summary,
                                                   const RecordBefore& recordBefore) {
     if (auto st = prepare(context, options); !st) return st.error();
@@ -541,8 +860,16 @@ Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, const 
     if (auto st = context.beginCommands(); !st) return st.error();
     VkCommandBuffer cmd = context.commandBuffer;
     const RasterPushConstants push = pushConstants(options);
+    // The device is idle here (every batch waits for its fence): the uniforms can be rewritten.
+    const ShadowUniforms shadow = shadowUniforms(mesh, options);
+    mesh.updateCasters(toVec3(glm::normalize(toGlm(options.keyLightDirection))));
+    std::memcpy(shadowUniforms_.mapped, &shadow, sizeof(shadow));
     for (uint32_t slot = 0; slot < count; ++slot) {
         recordBefore(cmd, slot);
+        // Without shadows the map is not drawn, except once: face.frag's set still names it, in
+        // the layout the pass leaves it in.
+        if (shadows_ || !shadowMapInitialised_) recordShadow(cmd, mesh, shadow, shadows_);
+        shadowMapInitialised_ = true;
         recordDraw(cmd, mesh, options, push, slot);
     }
     bufferBarrier(cmd, readback_.buffer, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,

@@ -23,7 +23,8 @@ namespace labbra::gpu {
 
 // The face on the GPU: the vertex buffer (interleaved position and normal, 24 bytes per vertex,
 // as labbra/gpu/vulkan_interop.h promises the host) is written by the CPU in Renderer::render or
-// by the compute passes; the attributes (colour, detail) and the indices are static.
+// by the compute passes; the attributes (colour, detail, surface, rest position) and the indices
+// are static.
 struct MeshBuffers {
     Buffer vertices;
     Buffer attributes;
@@ -35,12 +36,29 @@ struct MeshBuffers {
     // two-sided, eyes, then the alpha-tested ones (hair shells one-sided, eyelash strips
     // two-sided). groupStart[g] is where group g begins; groupStart[5] == indexCount.
     static constexpr size_t kGroups = 5;
+    // Bytes per vertex of the attributes: colour, detail, surface and the rest position, a vec4
+    // each (face.vert locations 2-5).
+    static constexpr uint32_t kAttributeStride = 64;
+    // A sphere round the rest mesh with room for the deformation: what the key light's shadow
+    // map covers.
+    Vec3 boundsCentre{0.f};
+    float boundsRadius = 0.f;
+    // The shadow casters: the triangles of group 0 whose rest normal does not face away from the
+    // key light (RasterPass::updateCasters). Those facing away would be culled in the shadow pass
+    // anyway; left out, their vertices are not shaded either. restNormals: group 0's, in order.
+    Buffer casterIndices;
+    uint32_t casterCount = 0;  // indices
+    Vec3 casterLight{0.f};     // the key direction the list was made for
+    std::vector<Vec3> restNormals;
     std::array<uint32_t, kGroups + 1> groupStart{};
 
     // Replaces the buffers by the mesh's; the vertex buffer is left for the caller to fill.
     Status upload(const VulkanContext& context, const FaceMesh& mesh);
     void writeVertices(std::span<const Vec3> positions, std::span<const Vec3> normals);
     void readVertices(std::vector<Vec3>& positions, std::vector<Vec3>& normals) const;
+    // Rebuilds the caster list for a key light direction (unit, toward the light); the device
+    // must be done with the list.
+    void updateCasters(Vec3 toLight);
     void reset();
 };
 
@@ -65,16 +83,23 @@ public:
     // pass, or nothing), the draw and the copy into readback slot `slot`; submits, waits and
     // returns the images, box-filtered when supersampled.
     using RecordBefore = std::function<void(VkCommandBuffer cmd, uint32_t slot)>;
-    Result<std::vector<Image>> drawFrames(VulkanContext& context, const MeshBuffers& mesh, const RenderOptions& options,
+    Result<std::vector<Image>> drawFrames(VulkanContext& context, MeshBuffers& mesh, const RenderOptions& options,
                                           uint32_t count, RenderSummary* summary, const RecordBefore& recordBefore);
 
 private:
     // The target for frames of outputWidth x outputHeight pixels, and how they are filtered.
-    Status createTarget(const VulkanContext& context, int outputWidth, int outputHeight, int samples, float supersample);
+    Status createTarget(const VulkanContext& context, const RenderOptions& options, int outputWidth, int outputHeight,
+                        int samples, float supersample);
     Status createRenderPass(VkFormat colorFormat, VkFormat depthFormat, VkSampleCountFlagBits sampleBits);
-    Status createPipelines(VkSampleCountFlagBits sampleBits);
+    Status createPipelines(VkSampleCountFlagBits sampleBits, const RenderOptions& options);
+    // mm per target pixel where the camera looks.
+    float pixelMm(const RenderOptions& options) const;
     void destroyTarget();
     RasterPushConstants pushConstants(const RenderOptions& options) const;
+    static ShadowUniforms shadowUniforms(const MeshBuffers& mesh, const RenderOptions& options);
+    Status createShadowResources(const VulkanContext& context);
+    // The shadow pass: cleared, and the casters drawn when `draw`.
+    void recordShadow(VkCommandBuffer cmd, const MeshBuffers& mesh, const ShadowUniforms& shadow, bool draw) const;
     void recordDraw(VkCommandBuffer cmd, const MeshBuffers& mesh, const RenderOptions& options,
                     const RasterPushConstants& push, uint32_t slot) const;
     void recordBlits(VkCommandBuffer cmd) const;
@@ -106,6 +131,25 @@ private:
     // (the opaque ones without a discard, so the depth test runs before shading), with back faces
     // culled or not.
     std::array<VkPipeline, MeshBuffers::kGroups> pipelines_{};
+    bool skinTexture_ = false;  // whether the pipelines draw the skin's fine texture (face.frag)
+    bool shadows_ = false;      // whether they draw the key light's shadows (face.frag kShadows)
+
+    // The key light's shadow map (shaders/shadow.vert): before each frame's draw, the skin and
+    // the teeth, as deformed, are drawn depth-only from the light; face.frag samples it through
+    // set 0 (binding 0 the map compared, 1 the light's matrix, 2 the map's depths).
+    VkShaderModule shadowVert_ = VK_NULL_HANDLE;
+    VkPipelineLayout shadowLayout_ = VK_NULL_HANDLE;
+    VkRenderPass shadowRenderPass_ = VK_NULL_HANDLE;
+    VkFramebuffer shadowFramebuffer_ = VK_NULL_HANDLE;
+    VkPipeline shadowPipeline_ = VK_NULL_HANDLE;
+    ImageResource shadowDepth_;
+    VkSampler shadowSampler_ = VK_NULL_HANDLE;  // comparing (binding 0)
+    VkSampler depthSampler_ = VK_NULL_HANDLE;   // the depths as they are (binding 2)
+    Buffer shadowUniforms_;
+    VkDescriptorSetLayout setLayout_ = VK_NULL_HANDLE;
+    VkDescriptorPool descriptorPool_ = VK_NULL_HANDLE;
+    VkDescriptorSet set_ = VK_NULL_HANDLE;
+    bool shadowMapInitialised_ = false;  // a pass has left the map in its sampled layout
 };
 
 }  // namespace labbra::gpu

@@ -28,6 +28,7 @@ bool RenderOptions::isValid(std::string* why) const {
     if (!(keyLightIntensity >= 0.f && keyLightIntensity <= 10.f && fillLightIntensity >= 0.f &&
           fillLightIntensity <= 10.f))
         return invalid(why, "light intensities must be in [0, 10]");
+    if (!(shadowStrength >= 0.f && shadowStrength <= 1.f)) return invalid(why, "shadowStrength must be in [0, 1]");
     if (float(width) * supersample > 8192.f || float(height) * supersample > 8192.f)
         return invalid(why, "size x supersample exceeds 8192");
     return true;

@@ -15,7 +15,7 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
     const json::Json& root = parsed.value();
     try {
         json::onlyKeys(root, "",
-                       {"format", "version", "comment", "view", "layout", "size", "supersample", "samples",
+                       {"format", "version", "comment", "view", "layout", "size", "supersample", "shadow_strength", "samples",
                         "background_srgb", "camera", "lights", "head"});
         if (json::string(json::member(root, "format", ""), "format") != "labbra-scene")
             throw json::FieldError{"format: expected \"labbra-scene\""};
@@ -48,6 +48,8 @@ Result<Scene> parseScene(std::string_view text, std::string_view source) {
                 throw json::FieldError{"supersample: expected 1, 1.5, 2, 3 or 4"};
             r.supersample = static_cast<float>(ss);
         }
+        if (root.contains("shadow_strength"))
+            r.shadowStrength = static_cast<float>(json::numberIn(root["shadow_strength"], "shadow_strength", 0, 1));
         if (root.contains("samples")) r.samples = static_cast<int>(json::integer(root["samples"], "samples", 1, 8));
         if (root.contains("background_srgb")) {
             const Vec3 c = json::vec3(root["background_srgb"], "background_srgb", 0, 255);

@@ -29,7 +29,8 @@ struct FaceMesh {
     std::vector<Vec4> details;
     // What the fragment shader draws (optional; empty: every vertex kSurfaceDefault):
     // x = material (kMaterialOpaque, kMaterialEyelash: strands in a strip, kMaterialHairShell:
-    // one layer of a shell of hair, kMaterialEye: pupil, iris and white, kMaterialOpaqueOneSided),
+    // one layer of a shell of hair, kMaterialEye: pupil, iris and white, kMaterialOpaqueOneSided,
+    // kMaterialSkin),
     // y, z = pattern
     // coordinates (eyelash strips: along the lid 0..1, root to tip 0..1; hair shells: azimuth
     // and elevation on the skull in radians; eye: mm across the optical axis),
@@ -47,6 +48,15 @@ inline constexpr float kMaterialOpaque = 0.f, kMaterialEyelash = 1.f, kMaterialH
 // mesh's inner lips and cavity may be seen from behind; hair shells are culled too, eyelash
 // strips and eyes are not.
 inline constexpr float kMaterialOpaqueOneSided = 4.f;
+// Skin: drawn as kMaterialOpaqueOneSided, with the skin's fine texture on top (face.frag
+// skinTexture: mottling, pores, the specular broken up by them), laid in the rest pose's
+// coordinates so it stays on the skin as it moves. Across a triangle from skin to another
+// opaque material the texture fades out with the interpolated material value.
+inline constexpr float kMaterialSkin = 5.f;
+// The solid surfaces (skin, lips, mouth, teeth): not strands, shells or eyes.
+inline constexpr bool isOpaqueMaterial(float m) {
+    return m == kMaterialOpaque || m == kMaterialOpaqueOneSided || m == kMaterialSkin;
+}
 inline constexpr Vec4 kSurfaceDefault{kMaterialOpaque, 0.f, 0.f, -100.f};
 
 // What the face description says about the mesh: named regions (seed paper figure 1), the vertex

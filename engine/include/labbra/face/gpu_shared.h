@@ -60,13 +60,28 @@ struct FrameData {
 // frame (mm). Only vec4 and mat4 members: std140 and std430 lay them out alike, with no padding.
 struct RasterPushConstants {
     mat4 viewProjection;  // face frame to Vulkan clip space
-    vec4 eyePosition;     // xyz; w = 1
+    vec4 eyePosition;     // xyz; w: mm per target pixel at the point looked at
     vec4 keyLight;        // xyz unit direction toward the light, w intensity
     vec4 fillLight;       // as keyLight
     vec4 background;      // rgb: the linear background colour (faded surfaces end in it), w = 1
 };
 
+// The key light's shadow map, as the raster pass samples it (shaders/face.frag, set 0 binding 1,
+// std140: a mat4 and a vec4 lay out as in C++).
+struct ShadowUniforms {
+    mat4 lightViewProjection;  // face frame to the shadow map's clip space (orthographic, Vulkan depth 0..1)
+    vec4 sampling;             // x: one texel in map coordinates, y: one texel in mm, z: strength 0..1,
+                               // w: the depth range (mm) that 0..1 spans
+};
+
+// The shadow map's side in texels.
+LABBRA_CONST uint kShadowMapSize = 1024u;
+// Above this size of a target pixel (mm, where the camera looks), face.frag leaves out the skin's
+// fine texture: pores and mottle finer than two pixels could only alias.
+LABBRA_CONST float kSkinTextureCoarsestMm = 0.4f;
+
 #ifdef __cplusplus
+static_assert(sizeof(ShadowUniforms) == 80);
 static_assert(sizeof(TranslationInfluence) == 16);
 static_assert(sizeof(RotationInfluence) == 8);
 static_assert(sizeof(RotationChannel) == 64);
