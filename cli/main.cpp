@@ -110,8 +110,8 @@ struct RenderFlags {
         app.add_option("--supersample", supersample,
                        "anti-aliasing: render N x N larger and filter (1, 1.5, 2, 3 or 4; default 1.5)");
         app.add_option("--shadows", shadows,
-                       "the key light's soft cast shadows, 0 to 1 (0.85: a studio's; default off, they cost about a "
-                       "third more time per frame on lavapipe)");
+                       "the key light's soft cast shadows, 0 to 1 (0.85: a studio's; default off: a frame takes 1.65x "
+                       "the time with them on lavapipe)");
         if (!camera) return;
         app.add_option("--samples", samples, "MSAA samples (1, 2, 4, 8)");
         app.add_option("--zoom", zoom, "1 frames the head, 4 the mouth");

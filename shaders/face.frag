@@ -15,7 +15,7 @@ layout(location = 5) in vec3 inRest;     // the rest position (mm): where the sk
 #include "labbra/face/gpu_shared.h"  // RasterPushConstants, shared with the C++ side
 
 layout(push_constant) uniform Push { RasterPushConstants camera; };
-// The key light's shadow map (RasterPass: the skin and the teeth, as deformed, seen from the
+// The key light's shadow map (RasterPass: the opaque surfaces, as deformed, seen from the
 // light), sampled only by pipelines made with kShadows.
 layout(set = 0, binding = 0) uniform sampler2DShadow shadowMap;
 layout(set = 0, binding = 1) uniform ShadowBlock { ShadowUniforms shadow; };
@@ -168,7 +168,7 @@ float valueNoise(vec3 p) {
 // whatever it decides.
 layout(constant_id = 1) const bool kSkinTexture = false;
 // Whether the pipeline draws the key light's cast shadows (RenderOptions::shadowStrength > 0):
-// about a third more time per frame on lavapipe, so a constant, and off unless asked for.
+// 1.65x the time per frame on lavapipe, so a constant, and off unless asked for.
 layout(constant_id = 2) const bool kShadows = false;
 struct SkinTexture {
     float tone;    // albedo factor

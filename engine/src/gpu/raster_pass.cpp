@@ -135,14 +135,14 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     vertexCount = vertexTotal;
     indexCount = indexTotal;
     restNormals.clear();
-    for (uint32_t i = groupStart[0]; i + 2 < groupStart[1]; i += 3) {
+    for (uint32_t i = groupStart[0]; i + 2 < groupStart[2]; i += 3) {
         const glm::vec3 a = toGlm(mesh.positions[out[i]]), b = toGlm(mesh.positions[out[i + 1]]),
                         c = toGlm(mesh.positions[out[i + 2]]);
         const glm::vec3 n = glm::cross(b - a, c - a);
         const float len = glm::length(n);
         restNormals.push_back(toVec3(len > 0.f ? n / len : glm::vec3(0.f)));
     }
-    if (auto st = casterIndices.create(context, VkDeviceSize(std::max<uint32_t>(groupStart[1], 1)) * 4,
+    if (auto st = casterIndices.create(context, VkDeviceSize(std::max<uint32_t>(groupStart[2], 1)) * 4,
                                        VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
         !st)
         return st;
@@ -761,10 +761,10 @@ void RasterPass::recordShadow(VkCommandBuffer cmd, const MeshBuffers& mesh, cons
     vkCmdPushConstants(cmd, shadowLayout_, VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(mat4), &shadow.lightViewProjection);
     const VkDeviceSize offset = 0;
     vkCmdBindVertexBuffers(cmd, 0, 1, &mesh.vertices.buffer, &offset);
-    // The closed surfaces, the skin and the teeth (group 0), where they face the light
-    // (MeshBuffers::updateCasters): they cast every shadow a viewer sees. The mouth's lining, the
-    // tongue and the eyes lie behind them, and the alpha-tested strands would need their
-    // fragment shader (and cast little).
+    // The opaque surfaces (groups 0 and 1: the skin, the teeth, the mouth; all of a head that
+    // has no materials), where they face the light (MeshBuffers::updateCasters). The eyes lie
+    // behind the lids, and the alpha-tested strands would need their fragment shader (and cast
+    // little).
     vkCmdBindIndexBuffer(cmd, mesh.casterIndices.buffer, 0, VK_INDEX_TYPE_UINT32);
     if (draw && mesh.casterCount > 0) vkCmdDrawIndexed(cmd, mesh.casterCount, 1, 0, 0, 0);
     vkCmdEndRenderPass(cmd);

@@ -48,7 +48,7 @@ struct RenderOptions {
     // The key light's cast shadows, soft (a shadow map: the nose's on the cheek, the brows' and
     // lids' on the eyes, the upper lip's into the mouth, the jaw's on the neck): 0 none, 1 the
     // key wholly blocked; 0.85 leaves what a studio's walls bounce. Off by default: on lavapipe
-    // they cost about a third more time per frame (benchmarks/results); stills and close-ups
+    // a frame takes 1.65x the time with them (benchmarks/results); stills and close-ups
     // are where they pay.
     float shadowStrength = 0.f;
     bool isValid(std::string* why) const;
