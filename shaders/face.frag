@@ -38,8 +38,8 @@ const vec3 kRimDir = normalize(vec3(0.2, 0.5, -0.9));
 const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
 const vec3 kSky = vec3(0.26, 0.28, 0.32);
 const vec3 kGround = vec3(0.16, 0.13, 0.12);
-const vec3 kHair = vec3(0.046, 0.025, 0.016);
-const vec3 kBrow = vec3(0.040, 0.021, 0.013);
+const vec3 kHair = vec3(0.036, 0.020, 0.014);
+const vec3 kBrow = vec3(0.038, 0.022, 0.015);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 // The vermilion as a tint of the skin's albedo (the lip colour over the skin colour), so the
 // baked occlusion and mottling carry over.
@@ -60,12 +60,12 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
     float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;  // strands lean a little
     float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
     // Shorter towards the strip's ends (the lid corners), a third of the strands missing (more
-    // than half in the lower row, whose short strands read as specks when dense).
+    // three quarters in the lower row, whose short strands read as specks when dense).
     float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
     float length = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
     // The lower lashes (half as long) are finer, too.
     float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / length);
-    if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.6 : 0.33)) return false;  // the lower row sparser
+    if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.75 : 0.33)) return false;  // the lower row sparser
     return pattern.y < length && across < width;
 }
 
@@ -78,8 +78,10 @@ vec2 hairCell(vec2 pattern) {
 }
 
 // A shell of hair (kMaterialHairShell): each layer draws the strands that reach its height,
-// denser near the scalp.
-bool hairCovers(vec2 pattern, float height, float hairline) {
+// denser near the scalp. `edgeOn` (0 to 1): how nearly the layer is seen edge-on. There a strand
+// crosses the outer layers as a row of separate dots, one per layer, a speckled halo around the
+// head; so at the silhouette a layer keeps only the strands that reach well past it.
+bool hairCovers(vec2 pattern, float height, float hairline, float edgeOn) {
     vec2 cell = hairCell(pattern);
     float reach = hash2(cell);
     // Past the hairline (a distance interpolated across the triangle) no strand grows; near it
@@ -90,7 +92,7 @@ bool hairCovers(vec2 pattern, float height, float hairline) {
     float column = floor(pattern.x * 170.0);
     float tip = fract(pattern.y * 45.0 + hash1(column));
     float across = abs(fract(pattern.x * 170.0) - 0.5 - (hash2(cell + 3.0) - 0.5) * 0.5);
-    return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * 0.9 + 0.06;
+    return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * (0.9 + 1.0 * edgeOn) + 0.06;
 }
 
 // The wet front of the eye, for its catchlight: over the iris (within 5.9 mm of the optical
@@ -225,7 +227,7 @@ float keyLightReaches(vec3 position, vec3 normal, vec3 toLight) {
     float centre = textureLod(shadowDepth, at, 0.0).r;
     float blockers = centre < clip.z ? 1.0 : 0.0, blockerDepth = centre < clip.z ? centre : 0.0;
     for (int i = 0; i < 4; ++i) {
-        float d = textureLod(shadowDepth, at + kDisc[2 * i] * (10.0 * texel), 0.0).r;
+        float d = textureLod(shadowDepth, at + kDisc[2 * i] * (20.0 * texel), 0.0).r;
         if (d < clip.z) {
             blockers += 1.0;
             blockerDepth += d;
@@ -234,9 +236,10 @@ float keyLightReaches(vec3 position, vec3 normal, vec3 toLight) {
     float lit = 1.0;
     if (blockers > 0.0) {
         // The penumbra: a fifth of the distance to the occluders (a source about 11 degrees
-        // across), a texel and a half to ten (as far as the search reached).
+        // across), a texel and a half to twenty (as far as the search reached: the jaw shades
+        // the neck from 10 cm away, and a penumbra of ten texels drew it as a hard band).
         float distanceMm = (clip.z - blockerDepth / blockers) * depthMm;
-        float radius = clamp(0.1 * distanceMm / texelMm, 1.5, 10.0) * texel;
+        float radius = clamp(0.1 * distanceMm / texelMm, 1.5, 20.0) * texel;
         float turn = 6.2831853 * hash2(floor(gl_FragCoord.xy));
         mat2 rotate = mat2(cos(turn), sin(turn), -sin(turn), cos(turn));
         lit = 0.0;
@@ -279,7 +282,8 @@ void main() {
             spec = 0.0;
         }
     } else if (kVariant == kHairShell) {
-        if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x)) discard;
+        float edgeOn = 1.0 - smoothstep(0.1, 0.6, abs(dot(n, v)));
+        if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x, edgeOn)) discard;
         albedo *= 0.7 + 0.6 * hash2(hairCell(inSurface.yz) + 3.0);  // strand to strand
     } else {
         // The vermilion border is a distance interpolated across the triangle: a crisp, smooth

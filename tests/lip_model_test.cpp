@@ -1,3 +1,4 @@
+#include <algorithm>
 // The Italian lip model: target table facts, the VCV format, the synthetic corpus, the RBF fitter
 // (analytic gradients against central differences, accuracy, shared-consonant recovery).
 #include <cmath>
@@ -286,10 +287,14 @@ void roundTrip(const labbra::Face& face, const labbra::DeformRig& rig) {
         for (Articulator a :
              {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL})
             EXPECT_NEAR(measured[a], t.target[a], 0.2) << labbra::toString(a);
-        // The jaw carries an opening lower lip: it opens, and the lower-lip FAPs stay at rest.
+        // The jaw carries an opening lower lip: it opens, and the lower lip's own FAPs only drop it
+        // against the lower teeth, by at most 2 mm (15 % of LL past 2 mm).
         if (t.target[Articulator::LL] > 1.f) {
             EXPECT_GT(faps.value()[3], 0.f);
-            EXPECT_EQ(faps.value()[52], 0.f);
+            const float dropMm = -faps.value()[52] * face.fapu.mnsMm;
+            EXPECT_GE(dropMm, 0.f);
+            EXPECT_NEAR(dropMm, std::clamp(0.15f * (t.target[Articulator::LL] - 2.f), 0.f, 2.f), 1e-3f);
+            EXPECT_EQ(faps.value()[5], faps.value()[52]);  // inner and outer contours together
         }
     }
 }

@@ -54,8 +54,8 @@ const vec3 kFillColor = vec3(0.30, 0.34, 0.40);
 const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
 const vec3 kSky = vec3(0.26, 0.28, 0.32);
 const vec3 kGround = vec3(0.16, 0.13, 0.12);
-const vec3 kHair = vec3(0.046, 0.025, 0.016);
-const vec3 kBrow = vec3(0.040, 0.021, 0.013);
+const vec3 kHair = vec3(0.036, 0.020, 0.014);
+const vec3 kBrow = vec3(0.038, 0.022, 0.015);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 const vec3 kLipTint = vec3(0.62, 0.33, 0.38);
 const vec3 kLash = vec3(0.012, 0.008, 0.006);
@@ -72,21 +72,21 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
   float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
   float len = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
   float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / len);
-  if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.6 : 0.33)) return false;  // the lower row sparser
+  if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.75 : 0.33)) return false;  // the lower row sparser
   return pattern.y < len && across < width;
 }
 vec2 hairCell(vec2 pattern) {  // face.frag: columns across the azimuth, staggered
   float column = floor(pattern.x * 170.0);
   return vec2(column, floor(pattern.y * 45.0 + hash1(column)));
 }
-bool hairCovers(vec2 pattern, float height, float hairline) {
+bool hairCovers(vec2 pattern, float height, float hairline, float edgeOn) {  // edgeOn: face.frag
   vec2 cell = hairCell(pattern);
   float reach = hash2(cell);
   float density = smoothstep(-2.0, 7.0, hairline + (hash2(cell + 7.0) - 0.5) * 5.0);
   float column = floor(pattern.x * 170.0);
   float tip = fract(pattern.y * 45.0 + hash1(column));
   float across = abs(fract(pattern.x * 170.0) - 0.5 - (hash2(cell + 3.0) - 0.5) * 0.5);
-  return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * 0.9 + 0.06;
+  return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * (0.9 + 1.0 * edgeOn) + 0.06;
 }
 vec3 corneaNormal(vec3 n, vec2 across) {  // face.frag: the cornea's bulge, for the catchlight
   float r2 = dot(across, across);
@@ -194,7 +194,8 @@ void main() {
       spec = 0.0;
     }
   } else if (material == 2) {
-    if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x)) discard;
+    float edgeOn = 1.0 - smoothstep(0.1, 0.6, abs(dot(n, v)));
+    if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x, edgeOn)) discard;
     albedo *= 0.7 + 0.6 * hash2(hairCell(vSurface.yz) + 3.0);
   } else {
     albedo = mix(albedo, albedo * kLipTint, lip);

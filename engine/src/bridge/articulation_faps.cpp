@@ -67,6 +67,11 @@ FapFrame framesOf(const std::array<double, kControls>& u, bool compression, Inne
     return f;
 }
 
+// How far the lower lip drops against the lower teeth for a lower-lip opening LL (mm): nothing
+// below 2 mm, then 15 % of the rest, at most 2 mm (the incisal edges of the lower teeth show by
+// a millimetre or two in an open vowel).
+float lowerLipDropMm(float lowerLipOpeningMm) { return std::clamp(0.15f * (lowerLipOpeningMm - 2.f), 0.f, 2.f); }
+
 bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<double, kControls>& x) {
     // Gaussian elimination with partial pivoting; a * x = x (in place).
     for (int c = 0; c < kControls; ++c) {
@@ -131,6 +136,10 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
                                            Articulator::LP};
     std::array<double, kControls> u{};
     if (jawCarries) u[0] = std::max(0.0, double(target[Articulator::LL]) / face.fapu.mnsMm * 0.6);
+    // As the mouth opens, the lower lip drops a little against the lower teeth (depressor labii
+    // inferioris): the incisal edges show clear of its inner edge instead of grazing it. The lower
+    // lip's own FAPs take that share of LL, fixed; the jaw is solved for the rest.
+    if (jawCarries) u[2] = -double(lowerLipDropMm(target[Articulator::LL])) / face.fapu.mnsMm;
     // In compression the inner lips end in contact: the outer contour is solved for the target,
     // then the inner one opened by what it was dragged past contact, and the outer solved again.
     for (int round = 0; round < (compression ? 4 : 1); ++round) {

@@ -249,15 +249,57 @@ std::vector<glm::vec3> vertexNormals(const FaceMesh& m) {
     return normals;
 }
 
+// Per vertex of the teeth: 0 at its tooth's biting edge, 1 at its neck (the gum line), from the
+// tooth's own extent in y (each of the kit's teeth is a separate piece of the mesh: the
+// triangles' connected components). Upper teeth bite downwards, lower ones upwards. 0 elsewhere.
+std::vector<float> heightWithinTooth(const FaceMesh& m, const std::vector<std::string>& partNames,
+                                     const std::vector<uint16_t>& vertexPart) {
+    const size_t n = m.vertexCount();
+    std::vector<uint32_t> root(n);
+    for (size_t v = 0; v < n; ++v) root[v] = uint32_t(v);
+    auto find = [&](uint32_t v) {
+        while (root[v] != v) v = root[v] = root[root[v]];
+        return v;
+    };
+    auto isTooth = [&](uint32_t v) {
+        const std::string& part = partNames[vertexPart[v]];
+        return part == "upper_teeth" || part == "lower_teeth";
+    };
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        for (int e = 0; e < 3; ++e) {
+            const uint32_t a = m.indices[t + size_t(e)], b = m.indices[t + size_t((e + 1) % 3)];
+            if (isTooth(a) && isTooth(b)) root[find(a)] = find(b);
+        }
+    std::vector<float> low(n, 1e9f), high(n, -1e9f);
+    for (uint32_t v = 0; v < n; ++v)
+        if (isTooth(v)) {
+            const uint32_t r = find(v);
+            low[r] = std::min(low[r], m.positions[v].y);
+            high[r] = std::max(high[r], m.positions[v].y);
+        }
+    std::vector<float> height(n, 0.f);
+    for (uint32_t v = 0; v < n; ++v) {
+        if (!isTooth(v)) continue;
+        const uint32_t r = find(v);
+        const float extent = std::max(high[r] - low[r], 1e-3f);
+        const float fromBottom = (m.positions[v].y - low[r]) / extent;
+        height[v] = partNames[vertexPart[v]] == "upper_teeth" ? fromBottom : 1.f - fromBottom;
+    }
+    return height;
+}
+
 struct Palette {
     glm::vec3 skin = srgb(222, 170, 146);
     glm::vec3 skinRed = srgb(214, 140, 122);
     glm::vec3 lip = srgb(178, 92, 88);
     glm::vec3 mouth = srgb(72, 22, 26);
-    glm::vec3 teeth = srgb(236, 230, 212);
-    glm::vec3 gum = srgb(204, 124, 120);
+    glm::vec3 teeth = srgb(230, 222, 200);
+    glm::vec3 toothEdge = srgb(212, 210, 202);
+    glm::vec3 toothNeck = srgb(222, 204, 166);
+    glm::vec3 gum = srgb(188, 112, 110);
     glm::vec3 tongue = srgb(198, 112, 108);
     glm::vec3 sclera = srgb(222, 214, 204);  // a white that is not paper: warm, a little grey
+    glm::vec3 scleraCorner = srgb(204, 170, 160);
     glm::vec3 iris = srgb(96, 66, 40);
     glm::vec3 irisDark = srgb(52, 36, 24);
     glm::vec3 pupil = srgb(8, 6, 6);
@@ -341,6 +383,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             drawnPoints.push_back(m.positions[v]);
     }
     const NearestVertex nearest(drawnPoints);
+    const std::vector<float> toothHeight = heightWithinTooth(m, partNames, vertexPart);
 
     for (size_t v = 0; v < n; ++v) {
         const std::string& part = partNames[vertexPart[v]];
@@ -445,7 +488,11 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             c = pal.mouth;
             spec = 0.3f;
         } else if (part == "upper_teeth" || part == "lower_teeth") {
-            c = pal.teeth;
+            // Enamel is thin and translucent at the biting edge (a grey-blue rim), and the dentine
+            // shows through, yellower, towards the gum: uniform white read as plastic.
+            const float h = toothHeight[v];
+            c = glm::mix(pal.toothEdge, pal.teeth, smoothstep(0.f, 0.15f, h));
+            c = glm::mix(c, pal.toothNeck, smoothstep(0.55f, 1.f, h));
             spec = 0.6f;
         } else if (part == "gums_tongue") {
             c = region == "tongue" ? pal.tongue : pal.gum;
@@ -459,7 +506,10 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             const glm::vec3 pupil = part == "sclera_l" ? pupilL : pupilR;
             const glm::vec3 q = p - pupil;
             if (q.z > -9.f) m.surface[v] = Vec4{kMaterialEye, q.x, q.y, 0.f};
-            c = q.z < -9.f ? pal.pupil : pal.sclera;
+            // Towards the corners the white is pinker and duller (the conjunctiva's vessels, the
+            // caruncle's shade): an even white across the eye read as a doll's.
+            const float fromAxis = std::hypot(q.x, q.y);
+            c = q.z < -9.f ? pal.pupil : glm::mix(pal.sclera, pal.scleraCorner, smoothstep(7.5f, 12.5f, fromAxis));
             spec = 0.9f;
         } else if (part == "iris_l" || part == "iris_r") {
             // The kit's "iris" is a whole sphere inside the sclera, textured in its UVs; here the
@@ -490,7 +540,10 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
                 occlusion += weight * std::max(0.f, h - d) / h;
                 weight *= 0.55f;
             }
-            c *= std::clamp(1.f - occlusion * 1.1f, 0.35f, 1.f);
+            // (The mouth's walls lie in a cavity, where every probe is near a surface: the depth
+            // below darkens them instead, and this only a little, or the far cheek's inside read
+            // as a black hole in a three-quarter view.)
+            c *= std::clamp(1.f - occlusion * 1.1f, part == "mouth_socket" ? 0.6f : 0.35f, 1.f);
         }
         // Inside the mouth less light arrives the deeper one looks (the lips and cheeks shade
         // it): the opening reads dark, as in a photograph.
@@ -500,7 +553,12 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         if (part == "mouth_socket" || part == "gums_tongue" || part == "upper_teeth" || part == "lower_teeth") {
             const float depth = mouthFrontZ - p.z;
             const bool lit = part == "upper_teeth" || part == "lower_teeth";
-            c *= lit ? 1.f - 0.7f * smoothstep(2.f, 24.f, depth) : 1.f - 0.94f * smoothstep(0.f, 16.f, depth);
+            const bool tongue = part == "gums_tongue" && region == "tongue";
+            // The lower row lies under the upper lip's and the upper teeth's shade: a little darker.
+            const float row = part == "lower_teeth" ? 0.85f : 1.f;
+            c *= lit      ? row * (1.f - 0.8f * smoothstep(2.f, 18.f, depth))
+                 : tongue ? 1.f - 0.85f * smoothstep(0.f, 16.f, depth)
+                          : 1.f - 0.9f * smoothstep(0.f, 22.f, depth);
         }
         m.colors[v] = toVec4(glm::vec4(c, spec));
     }
@@ -657,7 +715,7 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
     // heights skip the bare tips.
     constexpr int kLayers = 3;
     constexpr float kLengthMm = 5.5f;
-    const glm::vec3 hair = srgb(62, 44, 34);
+    const glm::vec3 hair = srgb(52, 38, 31);
     FaceMesh& m = face.mesh;
     const size_t n = m.vertexCount();
     const std::vector<glm::vec3> normals = vertexNormals(m);
