@@ -39,7 +39,7 @@ const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
 const vec3 kSky = vec3(0.26, 0.28, 0.32);
 const vec3 kGround = vec3(0.16, 0.13, 0.12);
 const vec3 kHair = vec3(0.036, 0.020, 0.014);
-const vec3 kBrow = vec3(0.038, 0.022, 0.015);
+const vec3 kBrow = vec3(0.052, 0.032, 0.022);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 // The vermilion as a tint of the skin's albedo (the lip colour over the skin colour), so the
 // baked occlusion and mottling carry over.
@@ -92,7 +92,7 @@ bool hairCovers(vec2 pattern, float height, float hairline, float edgeOn) {
     float column = floor(pattern.x * 170.0);
     float tip = fract(pattern.y * 45.0 + hash1(column));
     float across = abs(fract(pattern.x * 170.0) - 0.5 - (hash2(cell + 3.0) - 0.5) * 0.5);
-    return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * (0.9 + 1.0 * edgeOn) + 0.06;
+    return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * (0.9 + 1.5 * edgeOn) + 0.06;
 }
 
 // The wet front of the eye, for its catchlight: over the iris (within 5.9 mm of the optical
@@ -172,6 +172,9 @@ layout(constant_id = 1) const bool kSkinTexture = false;
 // Whether the pipeline draws the key light's cast shadows (RenderOptions::shadowStrength > 0):
 // 1.65x the time per frame on lavapipe, so a constant, and off unless asked for.
 layout(constant_id = 2) const bool kShadows = false;
+// Whether the skin variant draws the hair painted on the scalp, the brows and the nostrils
+// (RasterPass: off for the triangles where all three are absent, most of the face).
+layout(constant_id = 3) const bool kSkinDetails = true;
 struct SkinTexture {
     float tone;    // albedo factor
     float gloss;   // specular factor: pores and lines hold less oil
@@ -282,7 +285,7 @@ void main() {
             spec = 0.0;
         }
     } else if (kVariant == kHairShell) {
-        float edgeOn = 1.0 - smoothstep(0.1, 0.6, abs(dot(n, v)));
+        float edgeOn = 1.0 - smoothstep(0.1, 0.7, abs(dot(n, v)));
         if (!hairCovers(inSurface.yz, inSurface.w, inDetail.x, edgeOn)) discard;
         albedo *= 0.7 + 0.6 * hash2(hairCell(inSurface.yz) + 3.0);  // strand to strand
     } else {
@@ -303,7 +306,7 @@ void main() {
         }
         fresnelSheen = amount;
     }
-    if (kVariant == kSkin || kVariant == kHairShell) {
+    if ((kVariant == kSkin && kSkinDetails) || kVariant == kHairShell) {
         // Hair: a short crop; the hairline is a distance interpolated across the triangle, so it
         // stays sharp and smooth whatever the vertex spacing. A little stipple breaks its edge.
         // (A hair shell keeps its own colour: its layers darken towards the scalp, the strands

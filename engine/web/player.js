@@ -55,7 +55,7 @@ const vec3 kRimColor = vec3(0.35, 0.35, 0.38);
 const vec3 kSky = vec3(0.26, 0.28, 0.32);
 const vec3 kGround = vec3(0.16, 0.13, 0.12);
 const vec3 kHair = vec3(0.036, 0.020, 0.014);
-const vec3 kBrow = vec3(0.038, 0.022, 0.015);
+const vec3 kBrow = vec3(0.052, 0.032, 0.022);
 const vec3 kNostril = vec3(0.035, 0.012, 0.010);
 const vec3 kLipTint = vec3(0.62, 0.33, 0.38);
 const vec3 kLash = vec3(0.012, 0.008, 0.006);
@@ -86,7 +86,7 @@ bool hairCovers(vec2 pattern, float height, float hairline, float edgeOn) {  // 
   float column = floor(pattern.x * 170.0);
   float tip = fract(pattern.y * 45.0 + hash1(column));
   float across = abs(fract(pattern.x * 170.0) - 0.5 - (hash2(cell + 3.0) - 0.5) * 0.5);
-  return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * (0.9 + 1.0 * edgeOn) + 0.06;
+  return across < 0.3 * (1.0 - 0.6 * tip) && reach * density > height * (0.9 + 1.5 * edgeOn) + 0.06;
 }
 vec3 corneaNormal(vec3 n, vec2 across) {  // face.frag: the cornea's bulge, for the catchlight
   float r2 = dot(across, across);
@@ -194,7 +194,7 @@ void main() {
       spec = 0.0;
     }
   } else if (material == 2) {
-    float edgeOn = 1.0 - smoothstep(0.1, 0.6, abs(dot(n, v)));
+    float edgeOn = 1.0 - smoothstep(0.1, 0.7, abs(dot(n, v)));
     if (!hairCovers(vSurface.yz, vSurface.w, vDetail.x, edgeOn)) discard;
     albedo *= 0.7 + 0.6 * hash2(hairCell(vSurface.yz) + 3.0);
   } else {

@@ -113,20 +113,30 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
         boundsRadius = 0.5f * glm::length(hi - lo) + 20.f;
     }
     // The groups of triangles (raster_pass.h), each in the mesh's order.
-    auto groupOf = [&](uint32_t v) {
+    // A vertex whose details face.frag's skin would not draw: no hair (the hairline term is 0 at
+    // -1.5 mm even with its stipple; 3 for margin), no brow, no nostril (1 - smoothstep(0.55, 1)
+    // is 0 past 1). Over a triangle of such vertices those terms are exactly 0, so the plain
+    // pipeline draws the same bits.
+    auto plainSkin = [&](uint32_t v) {
+        const Vec4& d = mesh.details[v];
+        return d.x <= -3.f && d.y == 0.f && d.z >= 1.1f;
+    };
+    auto groupOf = [&](size_t t) {
+        const uint32_t v = mesh.indices[t];
         const float m = mesh.surface.empty() ? kMaterialOpaque : mesh.surface[v].x;
-        if (m == kMaterialOpaqueOneSided || m == kMaterialSkin) return 0;
-        if (m == kMaterialEye) return 2;
-        if (m == kMaterialHairShell) return 3;
-        if (m == kMaterialEyelash) return 4;
-        return 1;  // kMaterialOpaque
+        if (m == kMaterialOpaqueOneSided || m == kMaterialSkin)
+            return plainSkin(v) && plainSkin(mesh.indices[t + 1]) && plainSkin(mesh.indices[t + 2]) ? 0 : 1;
+        if (m == kMaterialEye) return 3;
+        if (m == kMaterialHairShell) return 4;
+        if (m == kMaterialEyelash) return 5;
+        return 2;  // kMaterialOpaque
     };
     auto* out = static_cast<uint32_t*>(indices.mapped);
     size_t written = 0;
     for (int group = 0; group < int(kGroups); ++group) {
         groupStart[size_t(group)] = static_cast<uint32_t>(written);
         for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
-            if (groupOf(mesh.indices[t]) == group) {
+            if (groupOf(t) == group) {
                 std::memcpy(out + written, &mesh.indices[t], 12);
                 written += 3;
             }
@@ -135,14 +145,14 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     vertexCount = vertexTotal;
     indexCount = indexTotal;
     restNormals.clear();
-    for (uint32_t i = groupStart[0]; i + 2 < groupStart[2]; i += 3) {
+    for (uint32_t i = groupStart[0]; i + 2 < groupStart[kOpaqueGroups]; i += 3) {
         const glm::vec3 a = toGlm(mesh.positions[out[i]]), b = toGlm(mesh.positions[out[i + 1]]),
                         c = toGlm(mesh.positions[out[i + 2]]);
         const glm::vec3 n = glm::cross(b - a, c - a);
         const float len = glm::length(n);
         restNormals.push_back(toVec3(len > 0.f ? n / len : glm::vec3(0.f)));
     }
-    if (auto st = casterIndices.create(context, VkDeviceSize(std::max<uint32_t>(groupStart[2], 1)) * 4,
+    if (auto st = casterIndices.create(context, VkDeviceSize(std::max<uint32_t>(groupStart[kOpaqueGroups], 1)) * 4,
                                        VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
         !st)
         return st;
@@ -677,17 +687,21 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
     info.layout = pipelineLayout_;
     info.renderPass = renderPass_;
     // constant_id 0 of face.frag: the material variant it compiles (kSkin 0, kEye 1, kHairShell 2,
-    // kEyelash 3), per group of MeshBuffers, and whether the group's back faces are culled.
+    // kEyelash 3), per group of MeshBuffers; constant_id 3: whether a skin variant draws hair,
+    // brows and nostrils; and whether the group's back faces are culled.
     struct GroupPipeline {
         int32_t variant;
+        bool skinDetails;
         VkCullModeFlags cull;
     };
+    constexpr size_t kTwoSidedOpaqueGroup = 2;
     constexpr std::array<GroupPipeline, MeshBuffers::kGroups> kGroupPipelines = {{
-        {0, VK_CULL_MODE_BACK_BIT},  // opaque one-sided
-        {0, VK_CULL_MODE_NONE},      // opaque two-sided
-        {1, VK_CULL_MODE_NONE},      // eyes (the sclera's back is seen through the iris)
-        {2, VK_CULL_MODE_BACK_BIT},  // hair shells
-        {3, VK_CULL_MODE_NONE},      // eyelash strips
+        {0, false, VK_CULL_MODE_BACK_BIT},  // opaque one-sided, plain skin
+        {0, true, VK_CULL_MODE_BACK_BIT},   // opaque one-sided, skin with details
+        {0, true, VK_CULL_MODE_NONE},       // opaque two-sided
+        {1, true, VK_CULL_MODE_NONE},       // eyes (the sclera's back is seen through the iris)
+        {2, true, VK_CULL_MODE_BACK_BIT},   // hair shells
+        {3, true, VK_CULL_MODE_NONE},       // eyelash strips
     }};
     // constant_id 1: whether the skin's fine texture is drawn at this pixel size; 2: whether
     // the key light's shadows are.
@@ -695,16 +709,22 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
         int32_t variant = 0;
         VkBool32 skinTexture = VK_FALSE;
         VkBool32 shadows = VK_FALSE;
+        VkBool32 skinDetails = VK_TRUE;
     } constants;
     constants.skinTexture = skinTexture_ ? VK_TRUE : VK_FALSE;
-    constants.shadows = shadows_ ? VK_TRUE : VK_FALSE;
-    const VkSpecializationMapEntry entries[3] = {{0, offsetof(Constants, variant), sizeof(int32_t)},
+    const VkSpecializationMapEntry entries[4] = {{0, offsetof(Constants, variant), sizeof(int32_t)},
                                                  {1, offsetof(Constants, skinTexture), sizeof(VkBool32)},
-                                                 {2, offsetof(Constants, shadows), sizeof(VkBool32)}};
-    const VkSpecializationInfo specialisation{3, entries, sizeof(Constants), &constants};
+                                                 {2, offsetof(Constants, shadows), sizeof(VkBool32)},
+                                                 {3, offsetof(Constants, skinDetails), sizeof(VkBool32)}};
+    const VkSpecializationInfo specialisation{4, entries, sizeof(Constants), &constants};
     stages[1].pSpecializationInfo = &specialisation;
     for (size_t group = 0; group < pipelines_.size(); ++group) {
         constants.variant = kGroupPipelines[group].variant;
+        constants.skinDetails = kGroupPipelines[group].skinDetails ? VK_TRUE : VK_FALSE;
+        // The mouth's inside (the two-sided opaque group: its walls, gums and tongue) takes no
+        // cast shadow: its depth already darkens it (scanned_head.cpp), and in the lips' shadow
+        // as well the far cheek's inside went black, a hole in a three-quarter view.
+        constants.shadows = shadows_ && group != kTwoSidedOpaqueGroup ? VK_TRUE : VK_FALSE;
         rs.cullMode = kGroupPipelines[group].cull;
         LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipelines_[group]),
                   "vkCreateGraphicsPipelines");

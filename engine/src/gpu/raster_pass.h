@@ -31,11 +31,15 @@ struct MeshBuffers {
     Buffer indices;
     uint32_t vertexCount = 0;
     uint32_t indexCount = 0;
-    // The indices in five consecutive groups, each drawn by its own pipeline (a triangle's
-    // material is its first vertex's, face.h): opaque one-sided (back faces culled), opaque
-    // two-sided, eyes, then the alpha-tested ones (hair shells one-sided, eyelash strips
-    // two-sided). groupStart[g] is where group g begins; groupStart[5] == indexCount.
-    static constexpr size_t kGroups = 5;
+    // The indices in six consecutive groups, each drawn by its own pipeline (a triangle's
+    // material is its first vertex's, face.h): opaque one-sided (back faces culled) in two, the
+    // plain skin and the skin with details (hair, brows or nostrils at one of its vertices: the
+    // plain skin's pipeline compiles that code out, and a CPU rasteriser pays for every branch of
+    // it on every fragment), opaque two-sided, eyes, then the alpha-tested ones (hair shells
+    // one-sided, eyelash strips two-sided). groupStart[g] is where group g begins;
+    // groupStart[kGroups] == indexCount. Groups [0, kOpaqueGroups) are opaque.
+    static constexpr size_t kGroups = 6;
+    static constexpr size_t kOpaqueGroups = 3;
     // Bytes per vertex of the attributes: colour, detail, surface and the rest position, a vec4
     // each (face.vert locations 2-5).
     static constexpr uint32_t kAttributeStride = 64;
