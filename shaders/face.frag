@@ -297,7 +297,9 @@ void main() {
         // The skin's texture (kMaterialSkin 5, faded across a triangle into another material),
         // where the target's pixels are fine enough to show it (a branch on a push constant: the
         // same for the whole draw, so a frame too coarse for it does not pay for it).
-        float amount = clamp(inSurface.x - 4.0, 0.0, 1.0);
+        // (From skin, 5, towards the mouth's inside, 6, it fades over the first fifth, as it does
+        // towards kMaterialOpaque, 0, over the last fifth.)
+        float amount = inSurface.x <= 5.0 ? clamp(inSurface.x - 4.0, 0.0, 1.0) : clamp(26.0 - 5.0 * inSurface.x, 0.0, 1.0);
         if (kSkinTexture) {
             SkinTexture t = skinTexture(inRest, amount, lip);
             albedo *= t.tone;
@@ -328,6 +330,8 @@ void main() {
         spec *= 1.0 - hair;
     }
     float keyReaches = keyLightReaches(inWorld, normalize(gl_FrontFacing ? inNormal : -inNormal), kKeyDir);
+    // The mouth's inside takes no cast shadow (face.h kMaterialMouthInside).
+    if (kShadows && kVariant == kSkin) keyReaches = mix(keyReaches, 1.0, clamp(inSurface.x - 5.0, 0.0, 1.0));
     // Light scattered under the skin comes out past a shadow's edge, more of it red: the
     // penumbra warms, as on real skin, instead of greying.
     vec3 keyShade = kVariant == kSkin ? vec3(pow(keyReaches, 0.75), keyReaches, keyReaches) : vec3(keyReaches);

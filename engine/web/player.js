@@ -174,7 +174,8 @@ void main() {
   // The skin's texture, worked out for every fragment: screen derivatives need every fragment of
   // a quad to take them (the engine's pipelines are specialised per material instead).
   float lip = smoothstep(-0.5, 0.5, vSurface.w);
-  float skinAmount = clamp(vSurface.x - 4.0, 0.0, 1.0);
+  // face.frag: fading towards kMaterialOpaque (0) and kMaterialMouthInside (6) alike
+  float skinAmount = vSurface.x <= 5.0 ? clamp(vSurface.x - 4.0, 0.0, 1.0) : clamp(26.0 - 5.0 * vSurface.x, 0.0, 1.0);
   vec3 skin = skinTexture(vRest, skinAmount, lip);
   vec3 skinNormal = bumped(n, vWorld, skin.z);
   float fresnelSheen = 0.0;

@@ -325,6 +325,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             m.surface[v].x = kMaterialSkin;
         else if (part == "upper_teeth" || part == "lower_teeth")
             m.surface[v].x = kMaterialOpaqueOneSided;
+        else if (part == "mouth_socket" || part == "gums_tongue")
+            m.surface[v].x = kMaterialMouthInside;
     }
     auto lm = [&](int i) { return toGlm(m.positions[size_t(landmarks[size_t(i)])]); };
     auto fpAt = [&](const char* name) { return toGlm(face.featurePoint(*FeaturePointId::parse(name))); };

@@ -129,7 +129,7 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
         if (m == kMaterialEye) return 3;
         if (m == kMaterialHairShell) return 4;
         if (m == kMaterialEyelash) return 5;
-        return 2;  // kMaterialOpaque
+        return 2;  // kMaterialOpaque, kMaterialMouthInside
     };
     auto* out = static_cast<uint32_t*>(indices.mapped);
     size_t written = 0;
@@ -694,7 +694,6 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
         bool skinDetails;
         VkCullModeFlags cull;
     };
-    constexpr size_t kTwoSidedOpaqueGroup = 2;
     constexpr std::array<GroupPipeline, MeshBuffers::kGroups> kGroupPipelines = {{
         {0, false, VK_CULL_MODE_BACK_BIT},  // opaque one-sided, plain skin
         {0, true, VK_CULL_MODE_BACK_BIT},   // opaque one-sided, skin with details
@@ -712,6 +711,7 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
         VkBool32 skinDetails = VK_TRUE;
     } constants;
     constants.skinTexture = skinTexture_ ? VK_TRUE : VK_FALSE;
+    constants.shadows = shadows_ ? VK_TRUE : VK_FALSE;
     const VkSpecializationMapEntry entries[4] = {{0, offsetof(Constants, variant), sizeof(int32_t)},
                                                  {1, offsetof(Constants, skinTexture), sizeof(VkBool32)},
                                                  {2, offsetof(Constants, shadows), sizeof(VkBool32)},
@@ -721,10 +721,6 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
     for (size_t group = 0; group < pipelines_.size(); ++group) {
         constants.variant = kGroupPipelines[group].variant;
         constants.skinDetails = kGroupPipelines[group].skinDetails ? VK_TRUE : VK_FALSE;
-        // The mouth's inside (the two-sided opaque group: its walls, gums and tongue) takes no
-        // cast shadow: its depth already darkens it (scanned_head.cpp), and in the lips' shadow
-        // as well the far cheek's inside went black, a hole in a three-quarter view.
-        constants.shadows = shadows_ && group != kTwoSidedOpaqueGroup ? VK_TRUE : VK_FALSE;
         rs.cullMode = kGroupPipelines[group].cull;
         LABBRA_VK(vkCreateGraphicsPipelines(device_, VK_NULL_HANDLE, 1, &info, nullptr, &pipelines_[group]),
                   "vkCreateGraphicsPipelines");

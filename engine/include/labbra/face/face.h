@@ -30,7 +30,7 @@ struct FaceMesh {
     // What the fragment shader draws (optional; empty: every vertex kSurfaceDefault):
     // x = material (kMaterialOpaque, kMaterialEyelash: strands in a strip, kMaterialHairShell:
     // one layer of a shell of hair, kMaterialEye: pupil, iris and white, kMaterialOpaqueOneSided,
-    // kMaterialSkin),
+    // kMaterialSkin, kMaterialMouthInside),
     // y, z = pattern
     // coordinates (eyelash strips: along the lid 0..1, root to tip 0..1; hair shells: azimuth
     // and elevation on the skull in radians; eye: mm across the optical axis),
@@ -53,9 +53,13 @@ inline constexpr float kMaterialOpaqueOneSided = 4.f;
 // coordinates so it stays on the skin as it moves. Across a triangle from skin to another
 // opaque material the texture fades out with the interpolated material value.
 inline constexpr float kMaterialSkin = 5.f;
+// The mouth's inside (its walls, gums, tongue): drawn as kMaterialOpaque (two-sided), but it takes
+// no cast shadow. How deep it lies already darkens it (the head's paint), and in the lips' shadow
+// as well the far cheek's inside went black, a hole in a three-quarter view.
+inline constexpr float kMaterialMouthInside = 6.f;
 // The solid surfaces (skin, lips, mouth, teeth): not strands, shells or eyes.
 inline constexpr bool isOpaqueMaterial(float m) {
-    return m == kMaterialOpaque || m == kMaterialOpaqueOneSided || m == kMaterialSkin;
+    return m == kMaterialOpaque || m == kMaterialOpaqueOneSided || m == kMaterialSkin || m == kMaterialMouthInside;
 }
 inline constexpr Vec4 kSurfaceDefault{kMaterialOpaque, 0.f, 0.f, -100.f};
 
