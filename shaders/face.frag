@@ -295,8 +295,8 @@ void main() {
         albedo = mix(albedo, albedo * kLipTint, lip);
         spec = mix(spec, 0.4, lip);
         // The skin's texture (kMaterialSkin 5, faded across a triangle into another material),
-        // where the target's pixels are fine enough to show it (a branch on a push constant: the
-        // same for the whole draw, so a frame too coarse for it does not pay for it).
+        // where the target's pixels are fine enough to show it (kSkinTexture, a specialisation
+        // constant: a frame too coarse for it does not pay for it).
         // (From skin, 5, towards the mouth's inside, 6, it fades over the first fifth, as it does
         // towards kMaterialOpaque, 0, over the last fifth.)
         float amount = inSurface.x <= 5.0 ? clamp(inSurface.x - 4.0, 0.0, 1.0) : clamp(26.0 - 5.0 * inSurface.x, 0.0, 1.0);

@@ -490,7 +490,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             c = pal.mouth;
             spec = 0.3f;
         } else if (part == "upper_teeth" || part == "lower_teeth") {
-            // Enamel is thin and translucent at the biting edge (a grey-blue rim), and the dentine
+            // Enamel is thin and translucent at the biting edge (a greyer rim), and the dentine
             // shows through, yellower, towards the gum: uniform white read as plastic.
             const float h = toothHeight[v];
             c = glm::mix(pal.toothEdge, pal.teeth, smoothstep(0.f, 0.15f, h));

@@ -777,10 +777,10 @@ void RasterPass::recordShadow(VkCommandBuffer cmd, const MeshBuffers& mesh, cons
     vkCmdPushConstants(cmd, shadowLayout_, VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(mat4), &shadow.lightViewProjection);
     const VkDeviceSize offset = 0;
     vkCmdBindVertexBuffers(cmd, 0, 1, &mesh.vertices.buffer, &offset);
-    // The opaque surfaces (groups 0 and 1: the skin, the teeth, the mouth; all of a head that
-    // has no materials), where they face the light (MeshBuffers::updateCasters). The eyes lie
-    // behind the lids, and the alpha-tested strands would need their fragment shader (and cast
-    // little).
+    // The opaque surfaces (groups [0, kOpaqueGroups): the skin, the teeth, the mouth; all of a
+    // head that has no materials), where they face the light (MeshBuffers::updateCasters). The
+    // eyes lie behind the lids, and the alpha-tested strands would need their fragment shader
+    // (and cast little).
     vkCmdBindIndexBuffer(cmd, mesh.casterIndices.buffer, 0, VK_INDEX_TYPE_UINT32);
     if (draw && mesh.casterCount > 0) vkCmdDrawIndexed(cmd, mesh.casterCount, 1, 0, 0, 0);
     vkCmdEndRenderPass(cmd);

@@ -47,9 +47,10 @@ struct MeshBuffers {
     // map covers.
     Vec3 boundsCentre{0.f};
     float boundsRadius = 0.f;
-    // The shadow casters: the opaque triangles (groups 0 and 1) whose rest normal does not face
-    // away from the key light (updateCasters). Those facing away would be culled in the shadow
-    // pass anyway; left out, their vertices are not shaded either. restNormals: theirs, in order.
+    // The shadow casters: the opaque triangles (groups [0, kOpaqueGroups)) whose rest normal does
+    // not face away from the key light (updateCasters). Those facing away would be culled in the
+    // shadow pass anyway; left out, their vertices are not shaded either. restNormals: theirs, in
+    // order.
     Buffer casterIndices;
     uint32_t casterCount = 0;  // indices
     Vec3 casterLight{0.f};     // the key direction the list was made for
