@@ -13,7 +13,7 @@ layout(std430, binding = 1) readonly buffer TOffsets { uint translationOffsets[]
 layout(std430, binding = 2) readonly buffer TInfluences { TranslationInfluence translations[]; };
 layout(std430, binding = 3) readonly buffer ROffsets { uint rotationOffsets[]; };
 layout(std430, binding = 4) readonly buffer RInfluences { RotationInfluence rotations[]; };
-layout(std430, binding = 5) readonly buffer Frame { FrameData frame; };
+layout(std140, binding = 5) uniform Frame { FrameData frame; };
 layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };  // position, normal
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
@@ -26,7 +26,7 @@ void main() {
     precise float pz = rest[v * 3u + 2u];
     for (uint k = translationOffsets[v]; k < translationOffsets[v + 1u]; ++k) {
         TranslationInfluence t = translations[k];
-        precise float value = frame.fapValue[t.fapIndex];
+        precise float value = frame.fapValues[t.fapIndex >> 2u][t.fapIndex & 3u];
         if (value == 0.0) continue;  // as the CPU reference
         precise float mx = value * t.dx;
         precise float my = value * t.dy;

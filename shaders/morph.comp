@@ -8,7 +8,7 @@ layout(local_size_x = 64) in;
 
 layout(std430, binding = 0) readonly buffer Rest { float rest[]; };
 layout(std430, binding = 1) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
-layout(std430, binding = 5) readonly buffer Frame { FrameData frame; };
+layout(std140, binding = 5) uniform Frame { FrameData frame; };
 layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
@@ -20,7 +20,7 @@ void main() {
     precise float py = rest[v * 3u + 1u];
     precise float pz = rest[v * 3u + 2u];
     for (uint s = 0u; s < 66u; ++s) {
-        precise float value = frame.fapValue[s + 2u];
+        precise float value = frame.fapValues[(s + 2u) >> 2u][(s + 2u) & 3u];
         uint base = (s * push.vertexCount + v) * 3u;
         px = px + value * deltas[base];
         py = py + value * deltas[base + 1u];

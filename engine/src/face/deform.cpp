@@ -569,7 +569,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
 
 gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
     gpu::FrameData data{};
-    for (int i = 0; i < kFapCount; ++i) data.fapValue[i] = frame.values[static_cast<size_t>(i)];
+    for (int i = 0; i < kFapCount; ++i) data.fapValues[i / 4][i % 4] = frame.values[static_cast<size_t>(i)];
     data.channelCount = static_cast<uint32_t>(rig.channels.size());
     for (size_t c = 0; c < rig.channels.size(); ++c) {
         const RotationChannelDef& def = rig.channels[c];
@@ -624,7 +624,7 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
         // Equations (1) and (2): sum of value x (precomputed displacement per unit).
         for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
             const gpu::TranslationInfluence& t = rig.translations[k];
-            const float value = frame.fapValue[t.fapIndex];
+            const float value = frame.fapValues[t.fapIndex >> 2u][t.fapIndex & 3u];
             if (value == 0.f) continue;  // most FAPs rest in most frames (the shader skips too)
             px = px + value * t.dx;
             py = py + value * t.dy;

@@ -29,7 +29,7 @@ Status createComputePipeline(const VulkanContext& context, const uint32_t* code,
 Status createComputeSet(const VulkanContext& context, VkDescriptorSetLayout layout, VkDescriptorPool& pool,
                         VkDescriptorSet& set) {
     VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kComputeBindings - 1},
-                                     {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC, 1}};
+                                     {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC, 1}};
     VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     dp.maxSets = 1;
     dp.poolSizeCount = 2;
@@ -56,7 +56,7 @@ void writeComputeSet(VkDevice device, VkDescriptorSet set, std::span<const Buffe
         writes[i].dstBinding = bindings[i];
         writes[i].descriptorCount = 1;
         writes[i].descriptorType =
-            frameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+            frameBinding ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         writes[i].pBufferInfo = &infos[i];
     }
     vkUpdateDescriptorSets(device, count, writes, 0, nullptr);
@@ -77,7 +77,7 @@ Status DeformPass::create(const VulkanContext& context) {
     VkDescriptorSetLayoutBinding bindings[kComputeBindings]{};
     for (uint32_t i = 0; i < kComputeBindings; ++i)
         bindings[i] = {
-            i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_STORAGE_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1,
+            i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1,
             VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
     VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
     dl.bindingCount = kComputeBindings;
@@ -139,9 +139,9 @@ Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, co
     if (auto st = triangles_.upload(context, rig.triangles); !st) return st;
     if (auto st = adjacencyOffsets_.upload(context, rig.adjacencyOffsets); !st) return st;
     if (auto st = adjacentTriangles_.upload(context, rig.adjacentTriangles); !st) return st;
-    const VkDeviceSize alignment = context.minStorageAlignment;
+    const VkDeviceSize alignment = context.minUniformAlignment;
     frameStride_ = (sizeof(FrameData) + alignment - 1) / alignment * alignment;
-    if (auto st = frameData_.create(context, frameStride_ * kMaxBatch, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
+    if (auto st = frameData_.create(context, frameStride_ * kMaxBatch, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT); !st)
         return st;
     rigTriangleCount_ = static_cast<uint32_t>(rig.triangles.size() / 3);
     if (auto st =

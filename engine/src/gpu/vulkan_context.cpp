@@ -145,7 +145,7 @@ void VulkanContext::readDeviceProperties() {
     VkPhysicalDeviceProperties props;
     vkGetPhysicalDeviceProperties(physical, &props);
     deviceName = props.deviceName;
-    minStorageAlignment = std::max<VkDeviceSize>(16, props.limits.minStorageBufferOffsetAlignment);
+    minUniformAlignment = std::max<VkDeviceSize>(16, props.limits.minUniformBufferOffsetAlignment);
     vkGetPhysicalDeviceMemoryProperties(physical, &memoryProperties);
 }
 

@@ -63,7 +63,7 @@ public:
     VkCommandBuffer commandBuffer = VK_NULL_HANDLE;
     VkPhysicalDeviceMemoryProperties memoryProperties{};
     std::string deviceName;
-    VkDeviceSize minStorageAlignment = 16;  // of a dynamic storage-buffer offset, at least 16
+    VkDeviceSize minUniformAlignment = 16;  // of a dynamic uniform-buffer offset, at least 16
 
 private:
     // What every context needs once the device exists, created or lent.

@@ -11,6 +11,9 @@ namespace labbra::gpu {
 using uint = uint32_t;
 struct vec4 {
     float x, y, z, w;
+    // GLSL's v[i]: the members are four consecutive floats (static_asserts below).
+    float& operator[](uint i) { return (&x)[i]; }
+    float operator[](uint i) const { return (&x)[i]; }
 };
 struct mat4 {
     vec4 columns[4];  // column-major, as GLSL's mat4 and glm::mat4
@@ -48,9 +51,12 @@ struct RotationChannel {
     vec4 pivot;  // xyz: pivot in mm; w: 1 when the channel turns this frame, 0 when it is idle
 };
 
-// Everything that changes per frame.
+// Everything that changes per frame: a uniform buffer (std140), since lavapipe reads a storage
+// buffer lane by lane and a uniform buffer with one gather (benchmarks/results, 2026-12-21). The
+// FAP values are packed four to a vec4, as std140 would pad a float array to 16 bytes an element:
+// FAP n is fapValues[(n - 1) / 4][(n - 1) % 4].
 struct FrameData {
-    float fapValue[kFapSlots];  // FAP values in FAP units, index = FAP number - 1
+    vec4 fapValues[kFapSlots / 4u];  // FAP values in FAP units
     RotationChannel channels[kMaxRotationChannels];
     uint channelCount;
     uint pad0, pad1, pad2;
@@ -81,6 +87,7 @@ LABBRA_CONST uint kShadowMapSize = 1024u;
 LABBRA_CONST float kSkinTextureCoarsestMm = 0.4f;
 
 #ifdef __cplusplus
+static_assert(sizeof(vec4) == 16 && offsetof(vec4, w) == 12);
 static_assert(sizeof(ShadowUniforms) == 80);
 static_assert(sizeof(TranslationInfluence) == 16);
 static_assert(sizeof(RotationInfluence) == 8);
