@@ -8,11 +8,15 @@
 
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 0) readonly buffer Rest { float rest[]; };
-layout(std430, binding = 1) readonly buffer TOffsets { uint translationOffsets[]; };
-layout(std430, binding = 2) readonly buffer TInfluences { TranslationInfluence translations[]; };
-layout(std430, binding = 3) readonly buffer ROffsets { uint rotationOffsets[]; };
-layout(std430, binding = 4) readonly buffer RInfluences { RotationInfluence rotations[]; };
+// The rig is read through uniform texel buffers (gpu/deform_pass.h: lavapipe gathers them; it
+// would read a storage buffer lane by lane). The influences are the structs of gpu_shared.h, a
+// texel each: TranslationInfluence as (fapIndex, dx, dy, dz bits), RotationInfluence as
+// (channel, weight bits).
+layout(binding = 0) uniform samplerBuffer rest;
+layout(binding = 1) uniform usamplerBuffer translationOffsets;
+layout(binding = 2) uniform usamplerBuffer translations;
+layout(binding = 3) uniform usamplerBuffer rotationOffsets;
+layout(binding = 4) uniform usamplerBuffer rotations;
 layout(std140, binding = 5) uniform Frame { FrameData frame; };
 layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };  // position, normal
 
@@ -21,23 +25,26 @@ layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 void main() {
     uint v = gl_GlobalInvocationID.x + push.firstVertex;
     if (v >= push.vertexCount) return;
-    precise float px = rest[v * 3u];
-    precise float py = rest[v * 3u + 1u];
-    precise float pz = rest[v * 3u + 2u];
-    for (uint k = translationOffsets[v]; k < translationOffsets[v + 1u]; ++k) {
-        TranslationInfluence t = translations[k];
-        precise float value = frame.fapValues[t.fapIndex >> 2u][t.fapIndex & 3u];
+    precise float px = texelFetch(rest, int(v * 3u)).x;
+    precise float py = texelFetch(rest, int(v * 3u + 1u)).x;
+    precise float pz = texelFetch(rest, int(v * 3u + 2u)).x;
+    uint tEnd = texelFetch(translationOffsets, int(v + 1u)).x;
+    for (uint k = texelFetch(translationOffsets, int(v)).x; k < tEnd; ++k) {
+        uvec4 t = texelFetch(translations, int(k));  // fapIndex, dx, dy, dz
+        precise float value = frame.fapValues[t.x >> 2u][t.x & 3u];
         if (value == 0.0) continue;  // as the CPU reference
-        precise float mx = value * t.dx;
-        precise float my = value * t.dy;
-        precise float mz = value * t.dz;
+        precise float mx = value * uintBitsToFloat(t.y);
+        precise float my = value * uintBitsToFloat(t.z);
+        precise float mz = value * uintBitsToFloat(t.w);
         px = px + mx;
         py = py + my;
         pz = pz + mz;
     }
-    for (uint k = rotationOffsets[v]; k < rotationOffsets[v + 1u]; ++k) {
-        RotationInfluence r = rotations[k];
-        RotationChannel c = frame.channels[r.channel];
+    uint rEnd = texelFetch(rotationOffsets, int(v + 1u)).x;
+    for (uint k = texelFetch(rotationOffsets, int(v)).x; k < rEnd; ++k) {
+        uvec2 r = texelFetch(rotations, int(k)).xy;  // channel, weight
+        RotationChannel c = frame.channels[r.x];
+        precise float weight = uintBitsToFloat(r.y);
         if (c.pivot.w == 0.0) continue;  // idle channel, as the CPU reference
         precise float qx = px - c.pivot.x;
         precise float qy = py - c.pivot.y;
@@ -54,9 +61,9 @@ void main() {
         precise float bz = c.row2.y * qy;
         precise float cz = c.row2.z * qz;
         precise float dz = ((az + bz) + cz) + c.row2.w;
-        precise float wx = r.weight * dx;
-        precise float wy = r.weight * dy;
-        precise float wz = r.weight * dz;
+        precise float wx = weight * dx;
+        precise float wy = weight * dy;
+        precise float wz = weight * dz;
         px = px + wx;
         py = py + wy;
         pz = pz + wz;

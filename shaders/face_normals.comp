@@ -6,20 +6,25 @@
 
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 6) readonly buffer Out { float vertices[]; };  // position, normal
-layout(std430, binding = 7) readonly buffer Triangles { uint triangles[]; };
+// Read through texel buffers, as deform.comp reads the rig: the vertex buffer deform.comp wrote
+// (binding 6) through its view at binding 11.
+layout(binding = 11) uniform samplerBuffer vertices;  // position, normal
+layout(binding = 7) uniform usamplerBuffer triangles;
 layout(std430, binding = 10) writeonly buffer FaceNormals { float faceNormals[]; };
 
 layout(push_constant) uniform Push { uint count; uint first; } push;
 
-vec3 positionOf(uint i) { return vec3(vertices[i * 6u], vertices[i * 6u + 1u], vertices[i * 6u + 2u]); }
+vec3 positionOf(uint i) {
+    return vec3(texelFetch(vertices, int(i * 6u)).x, texelFetch(vertices, int(i * 6u + 1u)).x,
+                texelFetch(vertices, int(i * 6u + 2u)).x);
+}
 
 void main() {
     uint t = gl_GlobalInvocationID.x + push.first;
     if (t >= push.count) return;
-    vec3 a = positionOf(triangles[t * 3u]);
-    vec3 b = positionOf(triangles[t * 3u + 1u]);
-    vec3 c = positionOf(triangles[t * 3u + 2u]);
+    vec3 a = positionOf(texelFetch(triangles, int(t * 3u)).x);
+    vec3 b = positionOf(texelFetch(triangles, int(t * 3u + 1u)).x);
+    vec3 c = positionOf(texelFetch(triangles, int(t * 3u + 2u)).x);
     precise float e1x = b.x - a.x;
     precise float e1y = b.y - a.y;
     precise float e1z = b.z - a.z;

@@ -6,8 +6,9 @@
 
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 0) readonly buffer Rest { float rest[]; };
-layout(std430, binding = 1) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
+layout(binding = 0) uniform samplerBuffer rest;  // as deform.comp reads it
+// A storage buffer: at 1M vertices the deltas pass maxTexelBufferElements.
+layout(std430, binding = 13) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
 layout(std140, binding = 5) uniform Frame { FrameData frame; };
 layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };
 
@@ -16,9 +17,9 @@ layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 void main() {
     uint v = gl_GlobalInvocationID.x + push.firstVertex;
     if (v >= push.vertexCount) return;
-    precise float px = rest[v * 3u];
-    precise float py = rest[v * 3u + 1u];
-    precise float pz = rest[v * 3u + 2u];
+    precise float px = texelFetch(rest, int(v * 3u)).x;
+    precise float py = texelFetch(rest, int(v * 3u + 1u)).x;
+    precise float pz = texelFetch(rest, int(v * 3u + 2u)).x;
     for (uint s = 0u; s < 66u; ++s) {
         precise float value = frame.fapValues[(s + 2u) >> 2u][(s + 2u) & 3u];
         uint base = (s * push.vertexCount + v) * 3u;

@@ -6,33 +6,35 @@
 
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 6) buffer Out { float vertices[]; };  // normal (written)
-layout(std430, binding = 8) readonly buffer AOffsets { uint adjacencyOffsets[]; };
-layout(std430, binding = 9) readonly buffer ATriangles { uint adjacentTriangles[]; };
-layout(std430, binding = 10) readonly buffer FaceNormals { float faceNormals[]; };
+layout(std430, binding = 6) writeonly buffer Out { float vertices[]; };  // normal (written)
+// Read through texel buffers, as deform.comp reads the rig; the face normals through the view
+// (binding 12) of what face_normals.comp wrote at binding 10.
+layout(binding = 8) uniform usamplerBuffer adjacencyOffsets;
+layout(binding = 9) uniform usamplerBuffer adjacentTriangles;
+layout(binding = 12) uniform samplerBuffer faceNormals;
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 
 void main() {
     uint v = gl_GlobalInvocationID.x + push.firstVertex;
     if (v >= push.vertexCount) return;
-    uint k0 = adjacencyOffsets[v];
-    uint k1 = adjacencyOffsets[v + 1u];
+    uint k0 = texelFetch(adjacencyOffsets, int(v)).x;
+    uint k1 = texelFetch(adjacencyOffsets, int(v + 1u)).x;
     if (k0 == k1) {
         vertices[v * 6u + 3u] = 0.0;
         vertices[v * 6u + 4u] = 0.0;
         vertices[v * 6u + 5u] = 1.0;
         return;
     }
-    uint t0 = adjacentTriangles[k0];
-    precise float nx = faceNormals[t0 * 3u];
-    precise float ny = faceNormals[t0 * 3u + 1u];
-    precise float nz = faceNormals[t0 * 3u + 2u];
+    uint t0 = texelFetch(adjacentTriangles, int(k0)).x;
+    precise float nx = texelFetch(faceNormals, int(t0 * 3u)).x;
+    precise float ny = texelFetch(faceNormals, int(t0 * 3u + 1u)).x;
+    precise float nz = texelFetch(faceNormals, int(t0 * 3u + 2u)).x;
     for (uint k = k0 + 1u; k < k1; ++k) {
-        uint t = adjacentTriangles[k];
-        nx = nx + faceNormals[t * 3u];
-        ny = ny + faceNormals[t * 3u + 1u];
-        nz = nz + faceNormals[t * 3u + 2u];
+        uint t = texelFetch(adjacentTriangles, int(k)).x;
+        nx = nx + texelFetch(faceNormals, int(t * 3u)).x;
+        ny = ny + texelFetch(faceNormals, int(t * 3u + 1u)).x;
+        nz = nz + texelFetch(faceNormals, int(t * 3u + 2u)).x;
     }
     precise float sx = nx * nx;
     precise float sy = ny * ny;

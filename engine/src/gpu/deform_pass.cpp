@@ -26,13 +26,30 @@ Status createComputePipeline(const VulkanContext& context, const uint32_t* code,
     return {};
 }
 
+VkDescriptorType computeBindingType(uint32_t binding) {
+    switch (binding) {
+        case kFrameBinding: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC;
+        case kVertexBinding:
+        case kFaceNormalsBinding:
+        case kMorphDeltasBinding: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+        default: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+    }
+}
+
 Status createComputeSet(const VulkanContext& context, VkDescriptorSetLayout layout, VkDescriptorPool& pool,
                         VkDescriptorSet& set) {
-    VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kComputeBindings - 1},
+    uint32_t texels = 0, storage = 0;
+    for (uint32_t b = 0; b < kComputeBindings; ++b) {
+        const VkDescriptorType type = computeBindingType(b);
+        texels += type == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+        storage += type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    }
+    VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, texels},
+                                     {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, storage},
                                      {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC, 1}};
     VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     dp.maxSets = 1;
-    dp.poolSizeCount = 2;
+    dp.poolSizeCount = 3;
     dp.pPoolSizes = sizes;
     LABBRA_VK(vkCreateDescriptorPool(context.device, &dp, nullptr, &pool), "vkCreateDescriptorPool");
     VkDescriptorSetAllocateInfo da{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
@@ -43,21 +60,25 @@ Status createComputeSet(const VulkanContext& context, VkDescriptorSetLayout layo
     return {};
 }
 
-void writeComputeSet(VkDevice device, VkDescriptorSet set, std::span<const Buffer* const> buffers,
-                     std::span<const uint32_t> bindings) {
+void writeComputeSet(VkDevice device, VkDescriptorSet set, std::span<const ComputeSetEntry> entries) {
     VkDescriptorBufferInfo infos[kComputeBindings];
     VkWriteDescriptorSet writes[kComputeBindings];
-    const auto count = static_cast<uint32_t>(std::min<size_t>(buffers.size(), kComputeBindings));
+    const auto count = static_cast<uint32_t>(std::min<size_t>(entries.size(), kComputeBindings));
     for (uint32_t i = 0; i < count; ++i) {
-        const bool frameBinding = bindings[i] == kFrameBinding;
-        infos[i] = {buffers[i]->buffer, 0, frameBinding ? VkDeviceSize(sizeof(FrameData)) : VK_WHOLE_SIZE};
+        const ComputeSetEntry& e = entries[i];
+        const VkDescriptorType type = computeBindingType(e.binding);
         writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
         writes[i].dstSet = set;
-        writes[i].dstBinding = bindings[i];
+        writes[i].dstBinding = e.binding;
         writes[i].descriptorCount = 1;
-        writes[i].descriptorType =
-            frameBinding ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-        writes[i].pBufferInfo = &infos[i];
+        writes[i].descriptorType = type;
+        if (type == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER) {
+            writes[i].pTexelBufferView = &e.buffer->texelView;
+        } else {
+            const bool frameBinding = e.binding == kFrameBinding;
+            infos[i] = {e.buffer->buffer, 0, frameBinding ? VkDeviceSize(sizeof(FrameData)) : VK_WHOLE_SIZE};
+            writes[i].pBufferInfo = &infos[i];
+        }
     }
     vkUpdateDescriptorSets(device, count, writes, 0, nullptr);
 }
@@ -76,9 +97,7 @@ Status DeformPass::create(const VulkanContext& context) {
     device_ = context.device;
     VkDescriptorSetLayoutBinding bindings[kComputeBindings]{};
     for (uint32_t i = 0; i < kComputeBindings; ++i)
-        bindings[i] = {
-            i, i == kFrameBinding ? VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1,
-            VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+        bindings[i] = {i, computeBindingType(i), 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
     VkDescriptorSetLayoutCreateInfo dl{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
     dl.bindingCount = kComputeBindings;
     dl.pBindings = bindings;
@@ -131,29 +150,60 @@ void DeformPass::resetRig() {
 
 Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, const Buffer& vertices) {
     resetRig();
-    if (auto st = rest_.upload(context, rig.restPositions); !st) return st;
-    if (auto st = translationOffsets_.upload(context, rig.translationOffsets); !st) return st;
-    if (auto st = translations_.upload(context, rig.translations); !st) return st;
-    if (auto st = rotationOffsets_.upload(context, rig.rotationOffsets); !st) return st;
-    if (auto st = rotations_.upload(context, rig.rotations); !st) return st;
-    if (auto st = triangles_.upload(context, rig.triangles); !st) return st;
-    if (auto st = adjacencyOffsets_.upload(context, rig.adjacencyOffsets); !st) return st;
-    if (auto st = adjacentTriangles_.upload(context, rig.adjacentTriangles); !st) return st;
+    struct Upload {
+        Buffer& buffer;
+        VkFormat format;
+        uint32_t texelBytes;
+        const char* what;
+    };
+    static_assert(sizeof(TranslationInfluence) == 16 && sizeof(RotationInfluence) == 8);
+    auto upload = [&](const auto& data, const Upload& u) -> Status {
+        if (auto st = u.buffer.upload(context, data); !st) return st;
+        return u.buffer.createTexelView(context, u.format, u.texelBytes, u.what);
+    };
+    if (auto st = upload(rig.restPositions, {rest_, VK_FORMAT_R32_SFLOAT, 4, "the rest positions"}); !st) return st;
+    if (auto st = upload(rig.translationOffsets, {translationOffsets_, VK_FORMAT_R32_UINT, 4, "the zones' offsets"}); !st)
+        return st;
+    if (auto st = upload(rig.translations, {translations_, VK_FORMAT_R32G32B32A32_UINT, 16, "the zones' influences"});
+        !st)
+        return st;
+    if (auto st = upload(rig.rotationOffsets, {rotationOffsets_, VK_FORMAT_R32_UINT, 4, "the rotations' offsets"}); !st)
+        return st;
+    if (auto st = upload(rig.rotations, {rotations_, VK_FORMAT_R32G32_UINT, 8, "the rotations' influences"}); !st)
+        return st;
+    if (auto st = upload(rig.triangles, {triangles_, VK_FORMAT_R32_UINT, 4, "the triangles"}); !st) return st;
+    if (auto st = upload(rig.adjacencyOffsets, {adjacencyOffsets_, VK_FORMAT_R32_UINT, 4, "the adjacency offsets"}); !st)
+        return st;
+    if (auto st = upload(rig.adjacentTriangles, {adjacentTriangles_, VK_FORMAT_R32_UINT, 4, "the adjacent triangles"});
+        !st)
+        return st;
     const VkDeviceSize alignment = context.minUniformAlignment;
     frameStride_ = (sizeof(FrameData) + alignment - 1) / alignment * alignment;
     if (auto st = frameData_.create(context, frameStride_ * kMaxBatch, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT); !st)
         return st;
     rigTriangleCount_ = static_cast<uint32_t>(rig.triangles.size() / 3);
-    if (auto st =
-            faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 12, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+    if (auto st = faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 12,
+                                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
         !st)
         return st;
-    const Buffer* buffers[kComputeBindings] = {
-        &rest_,    &translationOffsets_, &translations_,     &rotationOffsets_,   &rotations_,  &frameData_,
-        &vertices, &triangles_,          &adjacencyOffsets_, &adjacentTriangles_, &faceNormals_};
-    uint32_t bindings[kComputeBindings];
-    for (uint32_t i = 0; i < kComputeBindings; ++i) bindings[i] = i;
-    writeComputeSet(device_, set_, buffers, bindings);
+    if (auto st = faceNormals_.createTexelView(context, VK_FORMAT_R32_SFLOAT, 4, "the face normals"); !st) return st;
+    if (vertices.texelView == VK_NULL_HANDLE) return makeError("DeformPass::setRig: the vertex buffer has no texel view");
+    const ComputeSetEntry entries[] = {
+        {kRestBinding, &rest_},
+        {kTranslationOffsetsBinding, &translationOffsets_},
+        {kTranslationsBinding, &translations_},
+        {kRotationOffsetsBinding, &rotationOffsets_},
+        {kRotationsBinding, &rotations_},
+        {kFrameBinding, &frameData_},
+        {kVertexBinding, &vertices},
+        {kTrianglesBinding, &triangles_},
+        {kAdjacencyOffsetsBinding, &adjacencyOffsets_},
+        {kAdjacentTrianglesBinding, &adjacentTriangles_},
+        {kFaceNormalsBinding, &faceNormals_},
+        {kVertexTexelsBinding, &vertices},
+        {kFaceNormalTexelsBinding, &faceNormals_},
+    };
+    writeComputeSet(device_, set_, entries);
     rigChannels_.channels = rig.channels;
     rigVertexCount_ = rig.vertexCount;
     return {};

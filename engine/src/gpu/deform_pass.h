@@ -16,11 +16,29 @@
 
 namespace labbra::gpu {
 
-// The descriptor set layout every compute shader shares: bindings 0-6 in shaders/deform.comp, 6-10
-// in shaders/face_normals.comp and shaders/normals.comp; a shader leaves the others unused.
-inline constexpr uint32_t kComputeBindings = 11;
-inline constexpr uint32_t kFrameBinding = 5;   // per-frame data, a dynamic offset per batch slot
-inline constexpr uint32_t kVertexBinding = 6;  // the vertex buffer the compute passes write
+// The descriptor set layout every compute shader shares; a shader leaves the bindings it does not
+// declare unused. What the shaders only read is a uniform texel buffer, or for the per-frame data a
+// uniform buffer: lavapipe reads a storage buffer lane by lane, one bounds-checked float at a time,
+// and a texel buffer with one gather (benchmarks/results/2026-12-21-render-profile-2vcpu.md). What a
+// pass writes is a storage buffer, read by the next pass through a texel view of the same memory.
+enum ComputeBinding : uint32_t {
+    kRestBinding = 0,                 // R32_SFLOAT: x, y, z per vertex (deform.comp, morph.comp)
+    kTranslationOffsetsBinding = 1,   // R32_UINT
+    kTranslationsBinding = 2,         // R32G32B32A32_UINT: a TranslationInfluence per texel
+    kRotationOffsetsBinding = 3,      // R32_UINT
+    kRotationsBinding = 4,            // R32G32_UINT: a RotationInfluence per texel
+    kFrameBinding = 5,                // uniform buffer: FrameData, a dynamic offset per batch slot
+    kVertexBinding = 6,               // storage: the vertex buffer (position, normal) the passes write
+    kTrianglesBinding = 7,            // R32_UINT
+    kAdjacencyOffsetsBinding = 8,     // R32_UINT
+    kAdjacentTrianglesBinding = 9,    // R32_UINT
+    kFaceNormalsBinding = 10,         // storage: written by face_normals.comp
+    kVertexTexelsBinding = 11,        // R32_SFLOAT view of kVertexBinding, read by face_normals.comp
+    kFaceNormalTexelsBinding = 12,    // R32_SFLOAT view of kFaceNormalsBinding, read by normals.comp
+    kMorphDeltasBinding = 13,         // storage: the dense baseline's deltas (morph.comp)
+    kComputeBindings = 14,
+};
+VkDescriptorType computeBindingType(uint32_t binding);
 inline constexpr uint32_t kGroupSize = 64;     // local_size_x of the compute shaders
 inline constexpr uint32_t kMaxGroups = 65535;  // maxComputeWorkGroupCount[0] guaranteed minimum
 
@@ -30,10 +48,14 @@ Status createComputePipeline(const VulkanContext& context, const uint32_t* code,
 // A pool holding exactly one set of the shared layout, and that set.
 Status createComputeSet(const VulkanContext& context, VkDescriptorSetLayout layout, VkDescriptorPool& pool,
                         VkDescriptorSet& set);
-// Points `bindings[i]` of `set` at the whole of `buffers[i]` (the frame binding at one FrameData,
-// moved per slot by its dynamic offset).
-void writeComputeSet(VkDevice device, VkDescriptorSet set, std::span<const Buffer* const> buffers,
-                     std::span<const uint32_t> bindings);
+// One binding of a compute set: the buffer, or for a texel binding the buffer's texelView.
+struct ComputeSetEntry {
+    uint32_t binding;
+    const Buffer* buffer;
+};
+// Points each entry's binding of `set` at the whole of its buffer (the frame binding at one
+// FrameData, moved per slot by its dynamic offset; a texel binding at the buffer's texelView).
+void writeComputeSet(VkDevice device, VkDescriptorSet set, std::span<const ComputeSetEntry> entries);
 // Binds `pipeline` and covers `total` invocations in dispatches of at most kMaxGroups groups;
 // the push constants tell each invocation the total and its first index.
 void dispatchAll(VkCommandBuffer cmd, VkPipelineLayout layout, VkPipeline pipeline, uint32_t total);

@@ -49,9 +49,11 @@ Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas) {
     }
     MorphBaseline& b = *m.morph;
     if (auto st = b.deltas.upload(m.context, deltas); !st) return st;
-    const Buffer* buffers[4] = {&m.deform.restPositions(), &b.deltas, &m.deform.frameData(), &m.mesh.vertices};
-    const uint32_t bindings[4] = {0, 1, kFrameBinding, kVertexBinding};
-    writeComputeSet(m.context.device, b.set, buffers, bindings);
+    const ComputeSetEntry entries[] = {{kRestBinding, &m.deform.restPositions()},
+                                       {kMorphDeltasBinding, &b.deltas},
+                                       {kFrameBinding, &m.deform.frameData()},
+                                       {kVertexBinding, &m.mesh.vertices}};
+    writeComputeSet(m.context.device, b.set, entries);
     return {};
 }
 

@@ -83,9 +83,12 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     const auto vertexTotal = static_cast<uint32_t>(mesh.positions.size());
     const auto indexTotal = static_cast<uint32_t>(mesh.indices.size());
     if (auto st = vertices.create(context, VkDeviceSize(vertexTotal) * 24,
-                                  VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+                                  VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                      VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
         !st)
         return st;
+    // The face normals pass reads the positions through this view (gpu/deform_pass.h).
+    if (auto st = vertices.createTexelView(context, VK_FORMAT_R32_SFLOAT, 4, "the vertex buffer"); !st) return st;
     if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * kAttributeStride, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
         !st)
         return st;

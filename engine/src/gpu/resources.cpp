@@ -33,6 +33,7 @@ Buffer& Buffer::operator=(Buffer&& other) noexcept {
         buffer = std::exchange(other.buffer, VK_NULL_HANDLE);
         size = std::exchange(other.size, 0);
         mapped = std::exchange(other.mapped, nullptr);
+        texelView = std::exchange(other.texelView, VK_NULL_HANDLE);
         device_ = std::exchange(other.device_, VK_NULL_HANDLE);
         memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
     }
@@ -58,13 +59,31 @@ Status Buffer::create(const VulkanContext& context, VkDeviceSize bytes, VkBuffer
     return {};
 }
 
+Status Buffer::createTexelView(const VulkanContext& context, VkFormat format, uint32_t texelBytes, const char* what) {
+    if (texelView) vkDestroyBufferView(device_, texelView, nullptr);
+    texelView = VK_NULL_HANDLE;
+    if (size / texelBytes > context.maxTexelBufferElements)
+        return makeError(std::string(what) + ": " + std::to_string(size / texelBytes) +
+                         " texels exceed this device's maxTexelBufferElements (" +
+                         std::to_string(context.maxTexelBufferElements) + ")");
+    VkBufferViewCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+    info.buffer = buffer;
+    info.format = format;
+    info.offset = 0;
+    info.range = size / texelBytes * texelBytes;
+    LABBRA_VK(vkCreateBufferView(device_, &info, nullptr, &texelView), "vkCreateBufferView");
+    return {};
+}
+
 void Buffer::reset() {
     // Freeing mapped memory unmaps it.
+    if (texelView) vkDestroyBufferView(device_, texelView, nullptr);
     if (buffer) vkDestroyBuffer(device_, buffer, nullptr);
     if (memory_) vkFreeMemory(device_, memory_, nullptr);
     buffer = VK_NULL_HANDLE;
     size = 0;
     mapped = nullptr;
+    texelView = VK_NULL_HANDLE;
     device_ = VK_NULL_HANDLE;
     memory_ = VK_NULL_HANDLE;
 }

@@ -29,20 +29,27 @@ public:
     // Replaces what it held by a buffer of at least 16 bytes (Vulkan has no empty buffers, and an
     // empty rig array is still bound).
     Status create(const VulkanContext& context, VkDeviceSize size, VkBufferUsageFlags usage);
-    // A storage buffer holding `data`.
+    // A buffer holding `data`, to be read by shaders as a storage or a uniform texel buffer.
     template <class T>
     Status upload(const VulkanContext& context, const std::vector<T>& data) {
-        if (auto st = create(context, VkDeviceSize(data.size() * sizeof(T)), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT); !st)
+        if (auto st = create(context, VkDeviceSize(data.size() * sizeof(T)),
+                             VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
+            !st)
             return st;
         if (!data.empty()) std::memcpy(mapped, data.data(), data.size() * sizeof(T));
         return {};
     }
-    // Frees the buffer and its memory; the device must be done with them.
+    // A view of the whole buffer as texels of `format` (the buffer was created with
+    // VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT), replacing any view it had. An error, naming
+    // `what`, when the device's maxTexelBufferElements is too small for it.
+    Status createTexelView(const VulkanContext& context, VkFormat format, uint32_t texelBytes, const char* what);
+    // Frees the view, the buffer and its memory; the device must be done with them.
     void reset();
 
     VkBuffer buffer = VK_NULL_HANDLE;
     VkDeviceSize size = 0;
     void* mapped = nullptr;
+    VkBufferView texelView = VK_NULL_HANDLE;
 
 private:
     VkDevice device_ = VK_NULL_HANDLE;

@@ -146,6 +146,7 @@ void VulkanContext::readDeviceProperties() {
     vkGetPhysicalDeviceProperties(physical, &props);
     deviceName = props.deviceName;
     minUniformAlignment = std::max<VkDeviceSize>(16, props.limits.minUniformBufferOffsetAlignment);
+    maxTexelBufferElements = props.limits.maxTexelBufferElements;
     vkGetPhysicalDeviceMemoryProperties(physical, &memoryProperties);
 }
 

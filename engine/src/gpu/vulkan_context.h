@@ -64,6 +64,7 @@ public:
     VkPhysicalDeviceMemoryProperties memoryProperties{};
     std::string deviceName;
     VkDeviceSize minUniformAlignment = 16;  // of a dynamic uniform-buffer offset, at least 16
+    uint32_t maxTexelBufferElements = 65536;  // the least the Vulkan specification allows
 
 private:
     // What every context needs once the device exists, created or lent.
