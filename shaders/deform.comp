@@ -18,7 +18,7 @@ layout(binding = 2) uniform usamplerBuffer translations;
 layout(binding = 3) uniform usamplerBuffer rotationOffsets;
 layout(binding = 4) uniform usamplerBuffer rotations;
 layout(std140, binding = 5) uniform Frame { FrameData frame; };
-layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };  // position, normal
+layout(binding = 6, r32f) uniform writeonly imageBuffer outVertices;  // position, normal
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 
@@ -68,7 +68,7 @@ void main() {
         py = py + wy;
         pz = pz + wz;
     }
-    outVertices[v * 6u] = px;
-    outVertices[v * 6u + 1u] = py;
-    outVertices[v * 6u + 2u] = pz;
+    imageStore(outVertices, int(v * 6u), vec4(px));
+    imageStore(outVertices, int(v * 6u + 1u), vec4(py));
+    imageStore(outVertices, int(v * 6u + 2u), vec4(pz));
 }

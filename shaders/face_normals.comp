@@ -10,7 +10,7 @@ layout(local_size_x = 64) in;
 // (binding 6) through its view at binding 11.
 layout(binding = 11) uniform samplerBuffer vertices;  // position, normal
 layout(binding = 7) uniform usamplerBuffer triangles;
-layout(std430, binding = 10) writeonly buffer FaceNormals { float faceNormals[]; };
+layout(binding = 10, r32f) uniform writeonly imageBuffer faceNormals;
 
 layout(push_constant) uniform Push { uint count; uint first; } push;
 
@@ -40,7 +40,7 @@ void main() {
     precise float cx = p1 - p2;
     precise float cy = p3 - p4;
     precise float cz = p5 - p6;
-    faceNormals[t * 3u] = cx;
-    faceNormals[t * 3u + 1u] = cy;
-    faceNormals[t * 3u + 2u] = cz;
+    imageStore(faceNormals, int(t * 3u), vec4(cx));
+    imageStore(faceNormals, int(t * 3u + 1u), vec4(cy));
+    imageStore(faceNormals, int(t * 3u + 2u), vec4(cz));
 }

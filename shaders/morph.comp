@@ -10,7 +10,7 @@ layout(binding = 0) uniform samplerBuffer rest;  // as deform.comp reads it
 // A storage buffer: at 1M vertices the deltas pass maxTexelBufferElements.
 layout(std430, binding = 13) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
 layout(std140, binding = 5) uniform Frame { FrameData frame; };
-layout(std430, binding = 6) writeonly buffer Out { float outVertices[]; };
+layout(binding = 6, r32f) uniform writeonly imageBuffer outVertices;
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 
@@ -27,7 +27,7 @@ void main() {
         py = py + value * deltas[base + 1u];
         pz = pz + value * deltas[base + 2u];
     }
-    outVertices[v * 6u] = px;
-    outVertices[v * 6u + 1u] = py;
-    outVertices[v * 6u + 2u] = pz;
+    imageStore(outVertices, int(v * 6u), vec4(px));
+    imageStore(outVertices, int(v * 6u + 1u), vec4(py));
+    imageStore(outVertices, int(v * 6u + 2u), vec4(pz));
 }

@@ -6,7 +6,7 @@
 
 layout(local_size_x = 64) in;
 
-layout(std430, binding = 6) writeonly buffer Out { float vertices[]; };  // normal (written)
+layout(binding = 6, r32f) uniform writeonly imageBuffer vertices;  // normal (written)
 // Read through texel buffers, as deform.comp reads the rig; the face normals through the view
 // (binding 12) of what face_normals.comp wrote at binding 10.
 layout(binding = 8) uniform usamplerBuffer adjacencyOffsets;
@@ -21,9 +21,9 @@ void main() {
     uint k0 = texelFetch(adjacencyOffsets, int(v)).x;
     uint k1 = texelFetch(adjacencyOffsets, int(v + 1u)).x;
     if (k0 == k1) {
-        vertices[v * 6u + 3u] = 0.0;
-        vertices[v * 6u + 4u] = 0.0;
-        vertices[v * 6u + 5u] = 1.0;
+        imageStore(vertices, int(v * 6u + 3u), vec4(0.0));
+        imageStore(vertices, int(v * 6u + 4u), vec4(0.0));
+        imageStore(vertices, int(v * 6u + 5u), vec4(1.0));
         return;
     }
     uint t0 = texelFetch(adjacentTriangles, int(k0)).x;
@@ -42,12 +42,12 @@ void main() {
     precise float len2 = (sx + sy) + sz;
     if (len2 > 0.0) {
         precise float len = sqrt(len2);
-        vertices[v * 6u + 3u] = nx / len;
-        vertices[v * 6u + 4u] = ny / len;
-        vertices[v * 6u + 5u] = nz / len;
+        imageStore(vertices, int(v * 6u + 3u), vec4(nx / len));
+        imageStore(vertices, int(v * 6u + 4u), vec4(ny / len));
+        imageStore(vertices, int(v * 6u + 5u), vec4(nz / len));
     } else {
-        vertices[v * 6u + 3u] = 0.0;
-        vertices[v * 6u + 4u] = 0.0;
-        vertices[v * 6u + 5u] = 1.0;
+        imageStore(vertices, int(v * 6u + 3u), vec4(0.0));
+        imageStore(vertices, int(v * 6u + 4u), vec4(0.0));
+        imageStore(vertices, int(v * 6u + 5u), vec4(1.0));
     }
 }

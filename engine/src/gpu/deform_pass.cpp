@@ -30,7 +30,7 @@ VkDescriptorType computeBindingType(uint32_t binding) {
     switch (binding) {
         case kFrameBinding: return VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC;
         case kVertexBinding:
-        case kFaceNormalsBinding:
+        case kFaceNormalsBinding: return VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER;
         case kMorphDeltasBinding: return VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
         default: return VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
     }
@@ -38,18 +38,20 @@ VkDescriptorType computeBindingType(uint32_t binding) {
 
 Status createComputeSet(const VulkanContext& context, VkDescriptorSetLayout layout, VkDescriptorPool& pool,
                         VkDescriptorSet& set) {
-    uint32_t texels = 0, storage = 0;
+    uint32_t texels = 0, storageTexels = 0, storage = 0;
     for (uint32_t b = 0; b < kComputeBindings; ++b) {
         const VkDescriptorType type = computeBindingType(b);
         texels += type == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER;
+        storageTexels += type == VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER;
         storage += type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
     }
-    VkDescriptorPoolSize sizes[3] = {{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, texels},
+    VkDescriptorPoolSize sizes[4] = {{VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, texels},
+                                     {VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER, storageTexels},
                                      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, storage},
                                      {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER_DYNAMIC, 1}};
     VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     dp.maxSets = 1;
-    dp.poolSizeCount = 3;
+    dp.poolSizeCount = 4;
     dp.pPoolSizes = sizes;
     LABBRA_VK(vkCreateDescriptorPool(context.device, &dp, nullptr, &pool), "vkCreateDescriptorPool");
     VkDescriptorSetAllocateInfo da{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
@@ -72,7 +74,7 @@ void writeComputeSet(VkDevice device, VkDescriptorSet set, std::span<const Compu
         writes[i].dstBinding = e.binding;
         writes[i].descriptorCount = 1;
         writes[i].descriptorType = type;
-        if (type == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER) {
+        if (type == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER || type == VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER) {
             writes[i].pTexelBufferView = &e.buffer->texelView;
         } else {
             const bool frameBinding = e.binding == kFrameBinding;
@@ -183,7 +185,7 @@ Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, co
         return st;
     rigTriangleCount_ = static_cast<uint32_t>(rig.triangles.size() / 3);
     if (auto st = faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 12,
-                                      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
+                                      VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
         !st)
         return st;
     if (auto st = faceNormals_.createTexelView(context, VK_FORMAT_R32_SFLOAT, 4, "the face normals"); !st) return st;

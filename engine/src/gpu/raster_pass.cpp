@@ -84,7 +84,8 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     const auto indexTotal = static_cast<uint32_t>(mesh.indices.size());
     if (auto st = vertices.create(context, VkDeviceSize(vertexTotal) * 24,
                                   VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
-                                      VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
+                                      VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
+                                      VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
         !st)
         return st;
     // The face normals pass reads the positions through this view (gpu/deform_pass.h).
