@@ -10,7 +10,7 @@ layout(local_size_x = 64) in;
 // (binding 6) through its view at binding 11.
 layout(binding = 11) uniform samplerBuffer vertices;  // position, normal
 layout(binding = 7) uniform usamplerBuffer triangles;
-layout(binding = 10, r32f) uniform writeonly imageBuffer faceNormals;
+layout(binding = 10, rgba32f) uniform writeonly imageBuffer faceNormals;  // xyz, a texel a triangle
 
 layout(push_constant) uniform Push { uint count; uint first; } push;
 
@@ -40,7 +40,5 @@ void main() {
     precise float cx = p1 - p2;
     precise float cy = p3 - p4;
     precise float cz = p5 - p6;
-    imageStore(faceNormals, int(t * 3u), vec4(cx));
-    imageStore(faceNormals, int(t * 3u + 1u), vec4(cy));
-    imageStore(faceNormals, int(t * 3u + 2u), vec4(cz));
+    imageStore(faceNormals, int(t), vec4(cx, cy, cz, 0.0));
 }

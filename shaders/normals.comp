@@ -11,7 +11,7 @@ layout(binding = 6, r32f) uniform writeonly imageBuffer vertices;  // normal (wr
 // (binding 12) of what face_normals.comp wrote at binding 10.
 layout(binding = 8) uniform usamplerBuffer adjacencyOffsets;
 layout(binding = 9) uniform usamplerBuffer adjacentTriangles;
-layout(binding = 12) uniform samplerBuffer faceNormals;
+layout(binding = 12) uniform samplerBuffer faceNormals;  // xyz, a texel a triangle
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 
@@ -27,14 +27,16 @@ void main() {
         return;
     }
     uint t0 = texelFetch(adjacentTriangles, int(k0)).x;
-    precise float nx = texelFetch(faceNormals, int(t0 * 3u)).x;
-    precise float ny = texelFetch(faceNormals, int(t0 * 3u + 1u)).x;
-    precise float nz = texelFetch(faceNormals, int(t0 * 3u + 2u)).x;
+    vec4 n0 = texelFetch(faceNormals, int(t0));
+    precise float nx = n0.x;
+    precise float ny = n0.y;
+    precise float nz = n0.z;
     for (uint k = k0 + 1u; k < k1; ++k) {
         uint t = texelFetch(adjacentTriangles, int(k)).x;
-        nx = nx + texelFetch(faceNormals, int(t * 3u)).x;
-        ny = ny + texelFetch(faceNormals, int(t * 3u + 1u)).x;
-        nz = nz + texelFetch(faceNormals, int(t * 3u + 2u)).x;
+        vec4 n = texelFetch(faceNormals, int(t));
+        nx = nx + n.x;
+        ny = ny + n.y;
+        nz = nz + n.z;
     }
     precise float sx = nx * nx;
     precise float sy = ny * ny;

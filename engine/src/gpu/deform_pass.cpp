@@ -184,11 +184,13 @@ Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, co
     if (auto st = frameData_.create(context, frameStride_ * kMaxBatch, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT); !st)
         return st;
     rigTriangleCount_ = static_cast<uint32_t>(rig.triangles.size() / 3);
-    if (auto st = faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 12,
+    if (auto st = faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 16,
                                       VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
         !st)
         return st;
-    if (auto st = faceNormals_.createTexelView(context, VK_FORMAT_R32_SFLOAT, 4, "the face normals"); !st) return st;
+    // xyz and a pad: one texel a triangle, written and read whole.
+    if (auto st = faceNormals_.createTexelView(context, VK_FORMAT_R32G32B32A32_SFLOAT, 16, "the face normals"); !st)
+        return st;
     if (vertices.texelView == VK_NULL_HANDLE) return makeError("DeformPass::setRig: the vertex buffer has no texel view");
     const ComputeSetEntry entries[] = {
         {kRestBinding, &rest_},

@@ -34,7 +34,7 @@ enum ComputeBinding : uint32_t {
     kAdjacentTrianglesBinding = 9,    // R32_UINT
     kFaceNormalsBinding = 10,         // storage: written by face_normals.comp
     kVertexTexelsBinding = 11,        // R32_SFLOAT view of kVertexBinding, read by face_normals.comp
-    kFaceNormalTexelsBinding = 12,    // R32_SFLOAT view of kFaceNormalsBinding, read by normals.comp
+    kFaceNormalTexelsBinding = 12,    // R32G32B32A32_SFLOAT view of kFaceNormalsBinding, read by normals.comp
     kMorphDeltasBinding = 13,         // storage: the dense baseline's deltas (morph.comp)
     kComputeBindings = 14,
 };
