@@ -339,9 +339,7 @@ void keepLidsOffTheEyes(const Face& face, const DeformRig& rig,
         }
         for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
             const float material = face.mesh.surface.empty() ? kMaterialOpaque : face.mesh.surface[v].x;
-            if (int(d.vertexRegion[v]) != lid || !drawn[v] ||
-                !isOpaqueMaterial(material))
-                continue;
+            if (int(d.vertexRegion[v]) != lid || !drawn[v] || !isOpaqueMaterial(material)) continue;
             const glm::vec3 rest = toGlm(face.mesh.positions[v]);
             // Tucked behind the eye in the scan, or close to it at rest: it keeps what it has.
             const float restClearance = eye.clearance(rest);
@@ -513,7 +511,12 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                     const float inside = rim > 0.f ? std::min(1.f, len / rim) : 1.f;
                     trans[v][fapIndex] += (radial / len) * (0.5f * unit * w * inside);
                 } else {
-                    trans[v][fapIndex] += dir * (unit * w);
+                    // The arch as a parabola about the midline (x = 0): its slope grows with x,
+                    // and archDepthPerMm is the slope at the zone's centre (face.h).
+                    const float arch = zone.archDepthPerMm == 0.f || std::fabs(centre.x) < 1.f
+                                           ? 0.f
+                                           : zone.archDepthPerMm * std::clamp(p.x / centre.x, 0.f, 1.5f);
+                    trans[v][fapIndex] += (dir + glm::vec3(0.f, 0.f, arch)) * (unit * w);
                 }
             }
         }

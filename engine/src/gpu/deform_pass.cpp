@@ -164,7 +164,8 @@ Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, co
         return u.buffer.createTexelView(context, u.format, u.texelBytes, u.what);
     };
     if (auto st = upload(rig.restPositions, {rest_, VK_FORMAT_R32_SFLOAT, 4, "the rest positions"}); !st) return st;
-    if (auto st = upload(rig.translationOffsets, {translationOffsets_, VK_FORMAT_R32_UINT, 4, "the zones' offsets"}); !st)
+    if (auto st = upload(rig.translationOffsets, {translationOffsets_, VK_FORMAT_R32_UINT, 4, "the zones' offsets"});
+        !st)
         return st;
     if (auto st = upload(rig.translations, {translations_, VK_FORMAT_R32G32B32A32_UINT, 16, "the zones' influences"});
         !st)
@@ -174,7 +175,8 @@ Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, co
     if (auto st = upload(rig.rotations, {rotations_, VK_FORMAT_R32G32_UINT, 8, "the rotations' influences"}); !st)
         return st;
     if (auto st = upload(rig.triangles, {triangles_, VK_FORMAT_R32_UINT, 4, "the triangles"}); !st) return st;
-    if (auto st = upload(rig.adjacencyOffsets, {adjacencyOffsets_, VK_FORMAT_R32_UINT, 4, "the adjacency offsets"}); !st)
+    if (auto st = upload(rig.adjacencyOffsets, {adjacencyOffsets_, VK_FORMAT_R32_UINT, 4, "the adjacency offsets"});
+        !st)
         return st;
     if (auto st = upload(rig.adjacentTriangles, {adjacentTriangles_, VK_FORMAT_R32_UINT, 4, "the adjacent triangles"});
         !st)
@@ -184,14 +186,16 @@ Status DeformPass::setRig(const VulkanContext& context, const DeformRig& rig, co
     if (auto st = frameData_.create(context, frameStride_ * kMaxBatch, VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT); !st)
         return st;
     rigTriangleCount_ = static_cast<uint32_t>(rig.triangles.size() / 3);
-    if (auto st = faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 16,
-                                      VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
+    if (auto st =
+            faceNormals_.create(context, VkDeviceSize(rigTriangleCount_) * 16,
+                                VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT);
         !st)
         return st;
     // xyz and a pad: one texel a triangle, written and read whole.
     if (auto st = faceNormals_.createTexelView(context, VK_FORMAT_R32G32B32A32_SFLOAT, 16, "the face normals"); !st)
         return st;
-    if (vertices.texelView == VK_NULL_HANDLE) return makeError("DeformPass::setRig: the vertex buffer has no texel view");
+    if (vertices.texelView == VK_NULL_HANDLE)
+        return makeError("DeformPass::setRig: the vertex buffer has no texel view");
     const ComputeSetEntry entries[] = {
         {kRestBinding, &rest_},
         {kTranslationOffsetsBinding, &translationOffsets_},

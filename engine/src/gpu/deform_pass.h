@@ -22,20 +22,20 @@ namespace labbra::gpu {
 // and a texel buffer with one gather (benchmarks/results/2026-12-21-render-profile-2vcpu.md). What a
 // pass writes is a storage buffer, read by the next pass through a texel view of the same memory.
 enum ComputeBinding : uint32_t {
-    kRestBinding = 0,                 // R32_SFLOAT: x, y, z per vertex (deform.comp, morph.comp)
-    kTranslationOffsetsBinding = 1,   // R32_UINT
-    kTranslationsBinding = 2,         // R32G32B32A32_UINT: a TranslationInfluence per texel
-    kRotationOffsetsBinding = 3,      // R32_UINT
-    kRotationsBinding = 4,            // R32G32_UINT: a RotationInfluence per texel
-    kFrameBinding = 5,                // uniform buffer: FrameData, a dynamic offset per batch slot
-    kVertexBinding = 6,               // storage: the vertex buffer (position, normal) the passes write
-    kTrianglesBinding = 7,            // R32_UINT
-    kAdjacencyOffsetsBinding = 8,     // R32_UINT
-    kAdjacentTrianglesBinding = 9,    // R32_UINT
-    kFaceNormalsBinding = 10,         // storage: written by face_normals.comp
-    kVertexTexelsBinding = 11,        // R32_SFLOAT view of kVertexBinding, read by face_normals.comp
-    kFaceNormalTexelsBinding = 12,    // R32G32B32A32_SFLOAT view of kFaceNormalsBinding, read by normals.comp
-    kMorphDeltasBinding = 13,         // storage: the dense baseline's deltas (morph.comp)
+    kRestBinding = 0,                // R32_SFLOAT: x, y, z per vertex (deform.comp, morph.comp)
+    kTranslationOffsetsBinding = 1,  // R32_UINT
+    kTranslationsBinding = 2,        // R32G32B32A32_UINT: a TranslationInfluence per texel
+    kRotationOffsetsBinding = 3,     // R32_UINT
+    kRotationsBinding = 4,           // R32G32_UINT: a RotationInfluence per texel
+    kFrameBinding = 5,               // uniform buffer: FrameData, a dynamic offset per batch slot
+    kVertexBinding = 6,              // storage: the vertex buffer (position, normal) the passes write
+    kTrianglesBinding = 7,           // R32_UINT
+    kAdjacencyOffsetsBinding = 8,    // R32_UINT
+    kAdjacentTrianglesBinding = 9,   // R32_UINT
+    kFaceNormalsBinding = 10,        // storage: written by face_normals.comp
+    kVertexTexelsBinding = 11,       // R32_SFLOAT view of kVertexBinding, read by face_normals.comp
+    kFaceNormalTexelsBinding = 12,   // R32G32B32A32_SFLOAT view of kFaceNormalsBinding, read by normals.comp
+    kMorphDeltasBinding = 13,        // storage: the dense baseline's deltas (morph.comp)
     kComputeBindings = 14,
 };
 VkDescriptorType computeBindingType(uint32_t binding);

@@ -8,9 +8,9 @@
 
 #include "face_frag_spv.h"
 #include "face_vert_spv.h"
-#include "shadow_vert_spv.h"
 #include "gpu/camera.h"
 #include "labbra/face/gpu_shared.h"
+#include "shadow_vert_spv.h"
 #include "util/glm_bridge.h"
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -82,15 +82,16 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     reset();
     const auto vertexTotal = static_cast<uint32_t>(mesh.positions.size());
     const auto indexTotal = static_cast<uint32_t>(mesh.indices.size());
-    if (auto st = vertices.create(context, VkDeviceSize(vertexTotal) * 24,
-                                  VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
-                                      VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT |
-                                      VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
+    if (auto st =
+            vertices.create(context, VkDeviceSize(vertexTotal) * 24,
+                            VK_BUFFER_USAGE_VERTEX_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_BUFFER_BIT |
+                                VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT);
         !st)
         return st;
     // The face normals pass reads the positions through this view (gpu/deform_pass.h).
     if (auto st = vertices.createTexelView(context, VK_FORMAT_R32_SFLOAT, 4, "the vertex buffer"); !st) return st;
-    if (auto st = attributes.create(context, VkDeviceSize(vertexTotal) * kAttributeStride, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+    if (auto st =
+            attributes.create(context, VkDeviceSize(vertexTotal) * kAttributeStride, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
         !st)
         return st;
     if (auto st = indices.create(context, VkDeviceSize(indexTotal) * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT); !st)
@@ -253,7 +254,8 @@ Status RasterPass::createShadowResources(const VulkanContext& context) {
     // Outside the map there is nothing to shade: lit.
     VkFormatProperties formatProperties{};
     vkGetPhysicalDeviceFormatProperties(context.physical, kShadowFormat, &formatProperties);
-    const bool linear = (formatProperties.optimalTilingFeatures & VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT) != 0;
+    const bool linear =
+        (formatProperties.optimalTilingFeatures & VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT) != 0;
     VkSamplerCreateInfo si{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
     si.magFilter = si.minFilter = linear ? VK_FILTER_LINEAR : VK_FILTER_NEAREST;
     si.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
@@ -267,7 +269,8 @@ Status RasterPass::createShadowResources(const VulkanContext& context) {
     si.magFilter = si.minFilter = VK_FILTER_NEAREST;
     si.compareEnable = VK_FALSE;
     LABBRA_VK(vkCreateSampler(device_, &si, nullptr, &depthSampler_), "vkCreateSampler");
-    VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 2}, {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1}};
+    VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 2},
+                                     {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1}};
     VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
     dp.maxSets = 1;
     dp.poolSizeCount = 2;
@@ -640,12 +643,10 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
     // surface, rest position).
     VkVertexInputBindingDescription bindings[2] = {{0, 24, VK_VERTEX_INPUT_RATE_VERTEX},
                                                    {1, MeshBuffers::kAttributeStride, VK_VERTEX_INPUT_RATE_VERTEX}};
-    VkVertexInputAttributeDescription attrs[6] = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},
-                                                  {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
-                                                  {2, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 0},
-                                                  {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16},
-                                                  {4, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 32},
-                                                  {5, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 48}};
+    VkVertexInputAttributeDescription attrs[6] = {
+        {0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0},     {1, 0, VK_FORMAT_R32G32B32_SFLOAT, 12},
+        {2, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 0},  {3, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 16},
+        {4, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 32}, {5, 1, VK_FORMAT_R32G32B32A32_SFLOAT, 48}};
     VkPipelineVertexInputStateCreateInfo vi{VK_STRUCTURE_TYPE_PIPELINE_VERTEX_INPUT_STATE_CREATE_INFO};
     vi.vertexBindingDescriptionCount = 2;
     vi.pVertexBindingDescriptions = bindings;
@@ -761,8 +762,8 @@ ShadowUniforms RasterPass::shadowUniforms(const MeshBuffers& mesh, const RenderO
     static_assert(sizeof(u.lightViewProjection) == sizeof(light));  // both column-major
     std::memcpy(&u.lightViewProjection, &light, sizeof(light));
     // Map coordinates span [0, 1] over 2r, depths [0, 1] over the 2r from near to far.
-    u.sampling = toShared(glm::vec4(1.f / float(kShadowMapSize), 2.f * r / float(kShadowMapSize),
-                                    options.shadowStrength, 2.f * r));
+    u.sampling = toShared(
+        glm::vec4(1.f / float(kShadowMapSize), 2.f * r / float(kShadowMapSize), options.shadowStrength, 2.f * r));
     return u;
 }
 

@@ -63,7 +63,7 @@ public:
     VkCommandBuffer commandBuffer = VK_NULL_HANDLE;
     VkPhysicalDeviceMemoryProperties memoryProperties{};
     std::string deviceName;
-    VkDeviceSize minUniformAlignment = 16;  // of a dynamic uniform-buffer offset, at least 16
+    VkDeviceSize minUniformAlignment = 16;    // of a dynamic uniform-buffer offset, at least 16
     uint32_t maxTexelBufferElements = 65536;  // the least the Vulkan specification allows
 
 private:
