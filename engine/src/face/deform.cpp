@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <queue>
 #include <thread>
@@ -622,12 +623,16 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
 // The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
 void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
                      uint32_t end) {
+    // The FAP values as one flat array (FrameData packs them four to a vec4 for std140).
+    float fapValues[gpu::kFapSlots];
+    static_assert(sizeof(fapValues) == sizeof(frame.fapValues));
+    std::memcpy(fapValues, frame.fapValues, sizeof(fapValues));
     for (uint32_t v = begin; v < end; ++v) {
         float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
         // Equations (1) and (2): sum of value x (precomputed displacement per unit).
         for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
             const gpu::TranslationInfluence& t = rig.translations[k];
-            const float value = frame.fapValues[t.fapIndex >> 2u][t.fapIndex & 3u];
+            const float value = fapValues[t.fapIndex];
             if (value == 0.f) continue;  // most FAPs rest in most frames (the shader skips too)
             px = px + value * t.dx;
             py = py + value * t.dy;

@@ -11,9 +11,9 @@ namespace labbra::gpu {
 using uint = uint32_t;
 struct vec4 {
     float x, y, z, w;
-    // GLSL's v[i]: the members are four consecutive floats (static_asserts below).
-    float& operator[](uint i) { return (&x)[i]; }
-    float operator[](uint i) const { return (&x)[i]; }
+    // GLSL's v[i], i < 4.
+    float& operator[](uint i) { return i == 0 ? x : i == 1 ? y : i == 2 ? z : w; }
+    float operator[](uint i) const { return i == 0 ? x : i == 1 ? y : i == 2 ? z : w; }
 };
 struct mat4 {
     vec4 columns[4];  // column-major, as GLSL's mat4 and glm::mat4
