@@ -133,12 +133,7 @@ void checkFap(int number, float value) {
         const float expected = value * unit;
         const float along = dot(delta, dir);
         EXPECT_NEAR(along, expected, std::fabs(expected) * 0.02f + 1e-3f);
-        // Besides: the depth a lip corner takes on as it slides along the dental arch.
-        const float arch = rig.zones.front().archDepthPerMm;
-        if (number == 6 || number == 7 || number == 53 || number == 54) {
-            EXPECT_LT(arch, -0.5f);
-        }
-        EXPECT_LE(length(delta - dir * along - Vec3(0.f, 0.f, arch * along)), std::fabs(expected) * 0.05f + 1e-3f);
+        EXPECT_LE(length(delta - dir * along), std::fabs(expected) * 0.05f + 1e-3f);
     }
     // Equation (1): W_j = 0 outside the zone, W_ki = 0 in unweighted regions: not a bit moves.
     size_t outside = 0, unweighted = 0;

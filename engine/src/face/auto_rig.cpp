@@ -274,7 +274,6 @@ private:
     void placeEars();
     void splitGumsAndTongue();
     void keepFeaturePointsAtFullWeight(Face& face);
-    void followDentalArch(Face& face);
     Status sealLips(Face& face);
     Status warpRegions();
     void fitJaw();
@@ -913,7 +912,6 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
         char line[120];
         std::snprintf(line, sizeof line, "zones of all 66 FAPs from the template, scaled by %.3f (mean FAPU ratio)", s);
         sum_.derived.push_back(line);
-        followDentalArch(face);
     }
     // The upper lids close about their fitted pivots (fitLids), when the head has them.
     for (auto [number, pivotName] : {std::pair{19, "upper_lid_l"}, {20, "upper_lid_r"}})
@@ -930,52 +928,6 @@ Result<Face> Rigger::run(const AutoRigOptions& options) {
     if (auto st = validateFace(face); !st) return st.error();
     if (auto st = sealLips(face); !st) return st.error();
     return face;
-}
-
-// The lip corners sit where the lips wrap round the dental arch. The stretch FAPs (6, 7, 53, 54)
-// are horizontal displacements (ISO/IEC 14496-2), but a corner moving straight out would leave the
-// teeth, and straight in (rounding) would press into the canines: it slides along the arch
-// instead, its depth changing with x as the lip contour's does next to it. The slope is measured
-// per corner, from the corner to the contour's two midway points (8.5 and 8.7 for the outer left
-// corner 8.3; 2.6 and 2.8 for the inner 2.4). On the ICT head it is -1.0 (outer) and -0.8 (inner)
-// mm of depth per mm outward; the scan's own mouthStretch moves the corners back by 1.07 and 0.96
-// (docs/zones.md).
-void Rigger::followDentalArch(Face& face) {
-    struct Corner {
-        int fap;
-        const char* corner;
-        const char* upper;
-        const char* lower;
-    };
-    const Corner corners[] = {
-        {6, "2.4", "2.6", "2.8"}, {7, "2.5", "2.7", "2.9"}, {53, "8.3", "8.5", "8.7"}, {54, "8.4", "8.6", "8.8"}};
-    char line[200];
-    std::string measured;
-    for (const Corner& c : corners) {
-        auto& rig = face.zones.faps[size_t(c.fap - 1)];
-        if (!rig || rig->motion != FapMotion::Translate) continue;
-        if (!face.hasFeaturePoint(fp(c.corner)) || !face.hasFeaturePoint(fp(c.upper)) ||
-            !face.hasFeaturePoint(fp(c.lower)))
-            continue;
-        const Vec3 corner = face.featurePoint(fp(c.corner));
-        float slope = 0.f;  // dz/dx of the contour at the corner
-        int points = 0;
-        for (const char* q : {c.upper, c.lower}) {
-            const Vec3 p = face.featurePoint(fp(q));
-            if (std::fabs(p.x - corner.x) < 1.f) continue;
-            slope += (p.z - corner.z) / (p.x - corner.x);
-            ++points;
-        }
-        if (points == 0) continue;
-        slope /= float(points);
-        const float alongX = directionVector(fapInfo(c.fap).direction).x;  // +1 left, -1 right
-        const float arch = std::clamp(slope * alongX, -2.f, 0.f);
-        for (Zone& zone : rig->zones) zone.archDepthPerMm = arch;
-        std::snprintf(line, sizeof line, "%s%d %.2f", measured.empty() ? "" : ", ", c.fap, arch);
-        measured += line;
-    }
-    if (!measured.empty())
-        sum_.derived.push_back("lip corners follow the dental arch (mm of depth per mm along FAPs " + measured + ")");
 }
 
 // MPEG-4's neutral face has the lips in contact (ISO/IEC 14496-2, the neutral face); a scan may

@@ -512,12 +512,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                     const float inside = rim > 0.f ? std::min(1.f, len / rim) : 1.f;
                     trans[v][fapIndex] += (radial / len) * (0.5f * unit * w * inside);
                 } else {
-                    // The arch as a parabola about the midline (x = 0): its slope grows with x,
-                    // and archDepthPerMm is the slope at the zone's centre (face.h).
-                    const float arch = zone.archDepthPerMm == 0.f || std::fabs(centre.x) < 1.f
-                                           ? 0.f
-                                           : zone.archDepthPerMm * std::clamp(p.x / centre.x, 0.f, 1.5f);
-                    trans[v][fapIndex] += (dir + glm::vec3(0.f, 0.f, arch)) * (unit * w);
+                    trans[v][fapIndex] += dir * (unit * w);
                 }
             }
         }

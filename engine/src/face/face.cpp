@@ -141,7 +141,6 @@ std::string writeZoneSet(const ZoneSet& zones, std::string_view faceName) {
         if (!z.rigidRegions.empty()) out["rigid"] = z.rigidRegions;
         if (z.leverX) out["lever_x"] = true;
         if (z.blendMm >= 0.f) out["blend_mm"] = double(z.blendMm);
-        if (z.archDepthPerMm != 0.f) out["arch_depth_per_mm"] = double(z.archDepthPerMm);
         return out;
     };
     Json root;
@@ -170,7 +169,6 @@ std::string writeZoneSet(const ZoneSet& zones, std::string_view faceName) {
                 Json j = zoneJson(b.zone);
                 j.erase("rigid");
                 j.erase("lever_x");
-                j.erase("arch_depth_per_mm");
                 j["border_point_mm"] = vec3(b.borderPointOffsetMm);
                 j["border_normal"] = vec3(b.borderNormal);
                 j["width_mm"] = double(b.widthMm);
@@ -221,8 +219,7 @@ namespace {
 
 Zone parseZone(const Json& z, const std::string& path, const FaceDescription& d) {
     json::onlyKeys(z, path,
-                   {"centre", "offset_mm", "radii_mm", "core", "regions", "rigid", "lever_x", "blend_mm",
-                    "arch_depth_per_mm", "comment"});
+                   {"centre", "offset_mm", "radii_mm", "core", "regions", "rigid", "lever_x", "blend_mm", "comment"});
     Zone zone;
     const std::string c = json::string(json::member(z, "centre", path), json::join(path, "centre"));
     auto id = FeaturePointId::parse(c);
@@ -256,9 +253,6 @@ Zone parseZone(const Json& z, const std::string& path, const FaceDescription& d)
     }
     if (z.contains("blend_mm"))
         zone.blendMm = static_cast<float>(json::numberIn(z["blend_mm"], json::join(path, "blend_mm"), 0, 100));
-    if (z.contains("arch_depth_per_mm"))
-        zone.archDepthPerMm =
-            static_cast<float>(json::numberIn(z["arch_depth_per_mm"], json::join(path, "arch_depth_per_mm"), -4, 4));
     if (z.contains("lever_x")) {
         if (!z["lever_x"].is_boolean()) throw FieldError{json::join(path, "lever_x") + ": expected true or false"};
         zone.leverX = z["lever_x"].get<bool>();

@@ -89,12 +89,6 @@ struct Zone {
     bool leverX = false;
     // Geodesic distance over which region weights blend at borders; < 0: the zone set's default.
     float blendMm = -1.f;
-    // A translation also moves in depth (+z) by this many mm per mm along the FAP's direction at
-    // the zone's centre: a lip corner slides along the dental arch, back as it stretches outward
-    // and forward as the lips round, instead of leaving the teeth or pressing into them. The arch
-    // is a parabola about the midline: at a vertex the slope is this times x / centre x (0 at
-    // the midline, at most 1.5 times the centre's).
-    float archDepthPerMm = 0.f;
 };
 
 // A bulge or furrow (seed paper equation 2, figures 5-8): the zone's points beyond the A/B
