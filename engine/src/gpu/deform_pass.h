@@ -19,8 +19,8 @@ namespace labbra::gpu {
 // The descriptor set layout every compute shader shares; a shader leaves the bindings it does not
 // declare unused. What the shaders only read is a uniform texel buffer, or for the per-frame data a
 // uniform buffer: lavapipe reads a storage buffer lane by lane, one bounds-checked float at a time,
-// and a texel buffer with one gather (benchmarks/results/2026-12-21-render-profile-2vcpu.md). What a
-// pass writes is a storage buffer, read by the next pass through a texel view of the same memory.
+// and a texel buffer with one gather (benchmarks/results/2026-12-21-compute-texel-2vcpu.md). What a
+// pass writes is a storage texel buffer (imageStore), read by the next pass through the same view.
 enum ComputeBinding : uint32_t {
     kRestBinding = 0,                // R32_SFLOAT: x, y, z per vertex (deform.comp, morph.comp)
     kTranslationOffsetsBinding = 1,  // R32_UINT
@@ -28,11 +28,11 @@ enum ComputeBinding : uint32_t {
     kRotationOffsetsBinding = 3,     // R32_UINT
     kRotationsBinding = 4,           // R32G32_UINT: a RotationInfluence per texel
     kFrameBinding = 5,               // uniform buffer: FrameData, a dynamic offset per batch slot
-    kVertexBinding = 6,              // storage: the vertex buffer (position, normal) the passes write
+    kVertexBinding = 6,              // storage texel, R32_SFLOAT: the vertex buffer the passes write
     kTrianglesBinding = 7,           // R32_UINT
     kAdjacencyOffsetsBinding = 8,    // R32_UINT
     kAdjacentTrianglesBinding = 9,   // R32_UINT
-    kFaceNormalsBinding = 10,        // storage: written by face_normals.comp
+    kFaceNormalsBinding = 10,        // storage texel, R32G32B32A32_SFLOAT: written by face_normals.comp
     kVertexTexelsBinding = 11,       // R32_SFLOAT view of kVertexBinding, read by face_normals.comp
     kFaceNormalTexelsBinding = 12,   // R32G32B32A32_SFLOAT view of kFaceNormalsBinding, read by normals.comp
     kMorphDeltasBinding = 13,        // storage: the dense baseline's deltas (morph.comp)
