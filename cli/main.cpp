@@ -258,6 +258,8 @@ Command addSay(CLI::App& app) {
     cmd->add_option("--text-file", *textFile, "read the text from FILE (- for standard input)")->excludes(text);
     cmd->add_option("--align", *align, "AUDIO.wav PHONES.(TextGrid|segs|pho|lab): your recording and its phones")
         ->expected(2);
+    cmd->add_option("--audio", options->recordingPath,
+                    "REC.wav: your recording of the text; its phones are found by aligning it with Festival's");
     cmd->add_option("--voice", options->festival.voice, "Festival voice: pc (male) or lp (female)")
         ->check(oneOf({"pc", "lp"}, "must be pc (male) or lp (female)"));
     cmd->add_option("--fps", options->fps, "frames per second")

@@ -89,7 +89,9 @@ add_library(labbra
   src/media/image_draw.cpp
   src/media/scene.cpp
   src/media/video.cpp
+  src/speech/aligner.cpp
   src/speech/alignment.cpp
+  src/speech/audio_features.cpp
   src/speech/audio.cpp
   src/speech/articulation.cpp
   src/speech/coarticulation.cpp

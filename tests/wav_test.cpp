@@ -1,8 +1,13 @@
-// WAV audio: 16-bit PCM written and read back, and what cannot be read.
+// WAV audio: 16-bit PCM written and read back, the other PCM and float formats and channel
+// counts read, and what cannot be read.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
+#include <vector>
 
 #include "labbra/speech/speech.h"
 
@@ -19,9 +24,86 @@ TEST(Wav, RoundTripsAndRejectsWhatItCannotRead) {
     EXPECT_NEAR(back->durationS(), 1000.0 / 16000.0, 1e-12);
     EXPECT_NE(labbra::parseWav("not a wav", "b.wav").error().message.find("b.wav: not a RIFF/WAVE file"),
               std::string::npos);
-    std::string eightBit = labbra::wavBytes(a);
-    eightBit[34] = 8;  // bits per sample
-    EXPECT_NE(labbra::parseWav(eightBit, "c.wav").error().message.find("only 16-bit PCM"), std::string::npos);
+    std::string twelveBit = labbra::wavBytes(a);
+    twelveBit[34] = 12;  // bits per sample
+    EXPECT_NE(labbra::parseWav(twelveBit, "c.wav").error().message.find("c.wav: only PCM (8, 16, 24 or 32 bits)"),
+              std::string::npos);
+    std::string adpcm = labbra::wavBytes(a);
+    adpcm[20] = 2;  // format tag: Microsoft ADPCM
+    EXPECT_NE(labbra::parseWav(adpcm, "d.wav").error().message.find("format 2"), std::string::npos);
+}
+
+// A WAV of any common sample format and channel count, written by hand: the header, then
+// `channels` interleaved copies of each sample (the right channel negated when there are two, so
+// a mix-down that does not average shows).
+std::string wavOf(const std::vector<double>& mono, int rate, int channels, int bits, bool ieeeFloat) {
+    std::string data;
+    auto put = [&](uint64_t v, int bytes) {
+        for (int k = 0; k < bytes; ++k) data += static_cast<char>((v >> (8 * k)) & 0xFF);
+    };
+    for (double x : mono)
+        for (int c = 0; c < channels; ++c) {
+            const double v = (channels == 2 && c == 1) ? x * 0.5 : x;  // full scale +-1
+            if (ieeeFloat && bits == 32) {
+                const float f = static_cast<float>(v);
+                uint32_t u;
+                std::memcpy(&u, &f, 4);
+                put(u, 4);
+            } else if (ieeeFloat) {
+                uint64_t u;
+                std::memcpy(&u, &v, 8);
+                put(u, 8);
+            } else if (bits == 8) {
+                put(static_cast<uint64_t>(std::clamp(std::lround(v * 128.0), -128L, 127L) + 128), 1);
+            } else {
+                const int64_t q = std::llround(v * double((int64_t(1) << (bits - 1)) - 1));
+                put(static_cast<uint64_t>(q), bits / 8);
+            }
+        }
+    std::string h = "RIFF";
+    auto put32 = [&](uint32_t v) {
+        for (int k = 0; k < 4; ++k) h += static_cast<char>((v >> (8 * k)) & 0xFF);
+    };
+    auto put16 = [&](uint16_t v) {
+        for (int k = 0; k < 2; ++k) h += static_cast<char>((v >> (8 * k)) & 0xFF);
+    };
+    put32(static_cast<uint32_t>(36 + data.size()));
+    h += "WAVEfmt ";
+    put32(16);
+    put16(ieeeFloat ? 3 : 1);
+    put16(static_cast<uint16_t>(channels));
+    put32(static_cast<uint32_t>(rate));
+    put32(static_cast<uint32_t>(rate * channels * bits / 8));
+    put16(static_cast<uint16_t>(channels * bits / 8));
+    put16(static_cast<uint16_t>(bits));
+    h += "data";
+    put32(static_cast<uint32_t>(data.size()));
+    return h + data;
+}
+
+TEST(Wav, ReadsEveryCommonSampleFormatAndMixesChannelsDown) {
+    std::vector<double> mono;
+    for (int i = 0; i < 441; ++i) mono.push_back(0.6 * std::sin(2 * 3.14159265358979 * 440.0 * i / 44100.0));
+    struct Case {
+        int bits;
+        bool ieeeFloat;
+        int channels;
+        double tolerance;  // in 16-bit units
+    };
+    for (const Case c : {Case{8, false, 1, 130}, Case{16, false, 2, 1.5}, Case{24, false, 1, 1.5},
+                         Case{32, false, 6, 1.5}, Case{32, true, 2, 1}, Case{64, true, 1, 1}}) {
+        const std::string name = std::to_string(c.bits) + (c.ieeeFloat ? "f" : "i") + "x" + std::to_string(c.channels);
+        auto a = labbra::parseWav(wavOf(mono, 44100, c.channels, c.bits, c.ieeeFloat), name);
+        ASSERT_TRUE(a) << a.error().message;
+        EXPECT_EQ(a->sampleRate, 44100) << name;
+        ASSERT_EQ(a->samples.size(), mono.size()) << name;
+        // Two channels: the right is half the left, so the mix is 0.75 of it.
+        const double gain = c.channels == 2 ? 0.75 : 1.0;
+        double worst = 0;
+        for (size_t i = 0; i < mono.size(); ++i)
+            worst = std::max(worst, std::abs(a->samples[i] - mono[i] * gain * 32767.0));
+        EXPECT_LE(worst, c.tolerance) << name;
+    }
 }
 
 }  // namespace

@@ -24,10 +24,15 @@ bool SayOptions::isValidSpeech(std::string* why) const {
     if (aligned && (alignAudioPath.empty() || alignPath.empty()))
         return invalid(why, "--align needs both the WAV and the alignment file");
     if (aligned && !text.empty()) return invalid(why, "give either text or --align AUDIO ALIGNMENT, not both");
+    if (aligned && !recordingPath.empty())
+        return invalid(why, "give either --audio REC.wav with its text, or --align AUDIO ALIGNMENT, not both");
+    if (!recordingPath.empty() && text.empty())
+        return invalid(why, "--audio " + recordingPath + " needs its transcript (the text, or --text-file)");
     if (!aligned && text.empty())
         return invalid(why, "nothing to say: give the text, --text-file, or --align AUDIO ALIGNMENT");
     if (!(fps >= 1 && fps <= 240)) return invalid(why, "fps must be in [1, 240]");
     if (!aligned && !festival.isValid(why)) return false;
+    if (!recordingPath.empty() && !aligner.isValid(why)) return false;
     return coarticulation.isValid(why) && liveliness.isValid(why);
 }
 
@@ -58,17 +63,23 @@ Result<std::string> readWholeFile(const std::string& path) { return readFile(pat
 
 namespace {
 
+Result<Audio> readRecordingWav(const std::string& path) {
+    auto wav = readWholeFile(path);
+    if (!wav) return wav.error();
+    auto audio = parseWav(*wav, path);
+    if (!audio) return audio.error();
+    if (audio->samples.empty()) return makeError(path + ": the recording is empty");
+    return audio;
+}
+
 // The audio and phones of a recording with its alignment; the alignment is padded with a pause to
 // the end of the audio.
 Status readRecording(const SayOptions& o, Speech& sp) {
     auto format = alignmentFormatFromPath(o.alignPath);
     if (!format) return makeError(o.alignPath + ": unknown alignment format (expected .segs, .pho, .lab or .TextGrid)");
-    auto wav = readWholeFile(o.alignAudioPath);
-    if (!wav) return wav.error();
-    auto parsedAudio = parseWav(*wav, o.alignAudioPath);
-    if (!parsedAudio) return parsedAudio.error();
-    sp.audio = std::move(parsedAudio.value());
-    if (sp.audio.samples.empty()) return makeError(o.alignAudioPath + ": the recording is empty");
+    auto audio = readRecordingWav(o.alignAudioPath);
+    if (!audio) return audio.error();
+    sp.audio = std::move(audio.value());
     auto text = readWholeFile(o.alignPath);
     if (!text) return text.error();
     auto parsed = parseAlignment(*text, o.alignPath, *format);
@@ -99,6 +110,28 @@ Status synthesise(const SayOptions& o, Festival* festival, Speech& sp) {
     sp.alignment = std::move(spoken->alignment);
     sp.warnings = std::move(spoken->warnings);
     sp.utterances = spoken->utterances;
+    return {};
+}
+
+// A recording of the text: Festival says the text, the aligner maps its phones onto the recording.
+Status alignRecording(const SayOptions& o, Festival* festival, Speech& sp) {
+    auto audio = readRecordingWav(o.recordingPath);
+    if (!audio) return audio.error();
+    std::unique_ptr<Festival> own;
+    if (!festival) {
+        auto started = Festival::start(o.festival);
+        if (!started) return started.error();
+        own = std::move(started.value());
+        festival = own.get();
+    }
+    auto aligned = alignTranscript(*audio, o.text, *festival, o.aligner, o.recordingPath, o.textSource);
+    if (!aligned) return aligned.error();
+    sp.audio = std::move(audio.value());
+    sp.alignment = std::move(aligned->alignment);
+    sp.phoneConfidence = std::move(aligned->phoneConfidence);
+    sp.alignmentMatch = aligned->match;
+    sp.warnings = std::move(aligned->warnings);
+    sp.utterances = 1;
     return {};
 }
 
@@ -157,7 +190,10 @@ Result<Speech> prepareSpeech(const SayOptions& o, const Face& face, const Deform
     if (!o.isValidSpeech(&why)) return makeError(why);
     Speech sp;
 
-    if (auto st = o.alignPath.empty() ? synthesise(o, festival, sp) : readRecording(o, sp); !st) return st.error();
+    const Status timed = !o.alignPath.empty()       ? readRecording(o, sp)
+                         : !o.recordingPath.empty() ? alignRecording(o, festival, sp)
+                                                    : synthesise(o, festival, sp);
+    if (!timed) return timed.error();
     if (auto st = coarticulateSpeech(o, sp); !st) return st.error();
     if (auto st = speechOnFace(o, face, rig, sp); !st) return st.error();
     return sp;
@@ -170,6 +206,13 @@ std::string SaySummary::briefReport() const {
                   phones, utterances, utterances == 1 ? "" : "s", audioS, frames, fps, videoS, wallS,
                   deviceName.c_str());
     std::string out = line;
+    if (!phoneConfidence.empty()) {
+        int unsure = 0;
+        for (double c : phoneConfidence) unsure += c < 0.5;
+        std::snprintf(line, sizeof line, "aligned the recording with its text: match %.2f, %d of %zu phones unsure\n",
+                      alignmentMatch, unsure, phoneConfidence.size());
+        out += line;
+    }
     for (const std::string& f : written) out += "wrote " + f + "\n";
     return out;
 }
@@ -270,10 +313,13 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
         summary.written.push_back(o.tracksPath);
     }
     if (!o.textGridPath.empty()) {
-        if (auto st = writeFileAtomically(o.textGridPath, writeTextGrid(alignment)); !st) return st.error();
+        if (auto st = writeFileAtomically(o.textGridPath, writeTextGrid(alignment, speech->phoneConfidence)); !st)
+            return st.error();
         summary.written.push_back(o.textGridPath);
     }
     summary.alignment = alignment;
+    summary.phoneConfidence = speech->phoneConfidence;
+    summary.alignmentMatch = speech->alignmentMatch;
     summary.deviceName = rendered->deviceName;
     summary.frames = rendered->frames;
     summary.videoS = rendered->frames / o.fps;

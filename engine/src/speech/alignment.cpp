@@ -409,7 +409,7 @@ Alignment parseTextGrid(std::string_view text) {
 
 }  // namespace
 
-std::string writeTextGrid(const Alignment& a) {
+std::string writeTextGrid(const Alignment& a, std::span<const double> phoneConfidence) {
     struct Interval {
         double s, e;
         std::string text;
@@ -432,6 +432,15 @@ std::string writeTextGrid(const Alignment& a) {
     tiers.push_back(
         {"phones", tier(a.phones, [](const PhoneSegment& p) { return p.phone == "#" ? std::string() : p.phone; })});
     if (!a.words.empty()) tiers.push_back({"words", tier(a.words, [](const WordSegment& w) { return w.word; })});
+    if (!phoneConfidence.empty() && phoneConfidence.size() == a.phones.size()) {
+        // The aligner's confidence in each phone (pauses too), on the phones' intervals.
+        std::vector<Interval> confidence = tier(a.phones, [&](const PhoneSegment& p) {
+            char b[16];
+            std::snprintf(b, sizeof b, "%.2f", phoneConfidence[size_t(&p - a.phones.data())]);
+            return std::string(b);
+        });
+        tiers.push_back({"confidence", std::move(confidence)});
+    }
     auto quoted = [](const std::string& text) {
         std::string out = "\"";
         for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);

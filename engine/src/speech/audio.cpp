@@ -1,5 +1,9 @@
-// 16-bit PCM RIFF/WAVE audio in and out (speech.h).
+// RIFF/WAVE audio in (PCM 8-32 bits, IEEE float, any channels, mixed down to 16-bit mono) and
+// 16-bit PCM out (speech.h).
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "labbra/speech/speech.h"
@@ -12,6 +16,33 @@ uint32_t le32(std::string_view b, size_t at) {
            uint32_t(uint8_t(b[at + 3])) << 24;
 }
 uint16_t le16(std::string_view b, size_t at) { return uint16_t(uint8_t(b[at]) | uint8_t(b[at + 1]) << 8); }
+// One sample in 16-bit units: 8-bit WAV is unsigned, the wider integers are signed little-endian,
+// floats are +-1 full scale (NaN reads as silence, overflow clips).
+double sampleAs16Bit(std::string_view b, size_t at, int bits, bool ieeeFloat) {
+    if (ieeeFloat) {
+        double v = 0;
+        if (bits == 32) {
+            const uint32_t u = le32(b, at);
+            float x;
+            std::memcpy(&x, &u, 4);
+            v = x;
+        } else {
+            const uint64_t u = uint64_t(le32(b, at)) | uint64_t(le32(b, at + 4)) << 32;
+            std::memcpy(&v, &u, 8);
+        }
+        return std::isfinite(v) ? std::clamp(v, -1.0, 1.0) * 32767.0 : 0.0;
+    }
+    switch (bits) {
+        case 8: return (double(uint8_t(b[at])) - 128.0) * 256.0;
+        case 16: return double(int16_t(le16(b, at)));
+        case 24: {
+            const int32_t v = int32_t(uint32_t(uint8_t(b[at])) << 8 | uint32_t(uint8_t(b[at + 1])) << 16 |
+                                      uint32_t(uint8_t(b[at + 2])) << 24);
+            return double(v) / 65536.0;
+        }
+        default: return double(int32_t(le32(b, at))) / 65536.0;
+    }
+}
 void put32(std::string& s, uint32_t v) {
     for (int k = 0; k < 4; ++k) s += static_cast<char>((v >> (8 * k)) & 0xFF);
 }
@@ -43,23 +74,28 @@ Result<Audio> parseWav(std::string_view b, std::string_view source) {
             haveFormat = true;
         } else if (id == "data") {
             if (!haveFormat) return makeError(src + ": the 'data' chunk comes before 'fmt '");
-            if (format != 1 || bits != 16)
-                return makeError(src + ": only 16-bit PCM WAV is supported (format " + std::to_string(format) + ", " +
-                                 std::to_string(bits) + " bits)");
-            if (channels < 1 || channels > 16)
+            const bool pcm = format == 1 && (bits == 8 || bits == 16 || bits == 24 || bits == 32);
+            const bool ieeeFloat = format == 3 && (bits == 32 || bits == 64);
+            if (!pcm && !ieeeFloat)
+                return makeError(
+                    src + ": only PCM (8, 16, 24 or 32 bits) and IEEE float (32 or 64 bits) WAV is supported (format " +
+                    std::to_string(format) + ", " + std::to_string(bits) + " bits)");
+            if (channels < 1 || channels > 64)
                 return makeError(src + ": " + std::to_string(channels) + " channels is not supported");
             if (rate < 1000 || rate > 384000)
                 return makeError(src + ": sample rate " + std::to_string(rate) + " Hz is out of range");
             // A truncated data chunk (a recorder killed mid-write) keeps the samples present.
+            const size_t bytesPerSample = size_t(bits) / 8;
             const size_t bytes = std::min<size_t>(size, available);
-            const size_t frames = bytes / (2 * size_t(channels));
+            const size_t frames = bytes / (bytesPerSample * size_t(channels));
             Audio a;
             a.sampleRate = static_cast<int>(rate);
             a.samples.resize(frames);
             for (size_t f = 0; f < frames; ++f) {
-                int sum = 0;
-                for (int c = 0; c < channels; ++c) sum += int16_t(le16(b, at + 2 * (f * size_t(channels) + size_t(c))));
-                a.samples[f] = static_cast<int16_t>(sum / channels);
+                double sum = 0;  // the channels mixed down, in 16-bit units
+                for (int c = 0; c < channels; ++c)
+                    sum += sampleAs16Bit(b, at + bytesPerSample * (f * size_t(channels) + size_t(c)), bits, ieeeFloat);
+                a.samples[f] = static_cast<int16_t>(std::clamp(std::lround(sum / channels), -32768L, 32767L));
             }
             return a;
         }

@@ -12,6 +12,7 @@
 #include "labbra/gpu/render.h"
 #include "labbra/media/video.h"
 #include "labbra/mpeg4/mpeg4.h"
+#include "labbra/speech/aligner.h"
 #include "labbra/speech/coarticulation.h"
 #include "labbra/speech/festival.h"
 #include "labbra/speech/speech.h"
@@ -21,11 +22,14 @@ namespace labbra {
 enum class Captions : uint8_t { None, Phones, Words };
 
 struct SayOptions {
-    // What to say: UTF-8 text through Festival, or a recording and its phone alignment.
+    // What to say: UTF-8 text through Festival; a recording and its phone alignment; or a
+    // recording and its text (the transcript), aligned here (aligner.h).
     std::string text;
     std::string textSource = "text";  // names the text in errors (a file name, "stdin")
-    std::string alignAudioPath;       // WAV (16-bit PCM)
+    std::string alignAudioPath;       // WAV (any PCM or float format)
     std::string alignPath;            // .segs, .pho, .lab or .TextGrid
+    std::string recordingPath;        // WAV: a recording of `text`, aligned with Festival's rendition
+    AlignerOptions aligner;
     FestivalOptions festival;
     CoarticulationOptions coarticulation;
     LivelinessOptions liveliness;
@@ -54,6 +58,8 @@ struct SayOptions {
 struct Speech {
     Audio audio;
     Alignment alignment;
+    std::vector<double> phoneConfidence;  // a recording aligned here: the aligner's, per phone
+    double alignmentMatch = 0;            // and its overall match (AlignedSpeech::match)
     ArticulatoryTrajectory trajectory;
     Liveliness liveliness;
     SpeechFrames frames;
@@ -73,9 +79,11 @@ struct SaySummary {
     double audioS = 0;
     double videoS = 0;
     double wallS = 0;
-    std::vector<std::string> warnings;  // replaced characters
-    std::vector<std::string> written;   // the files written
-    Alignment alignment;                // the phones (and words) on the audio's clock
+    std::vector<std::string> warnings;    // replaced characters
+    std::vector<std::string> written;     // the files written
+    Alignment alignment;                  // the phones (and words) on the audio's clock
+    std::vector<double> phoneConfidence;  // a recording aligned here: per phone
+    double alignmentMatch = 0;
     double fps = 0;
     std::string briefReport() const;  // what was said and the files written
 };

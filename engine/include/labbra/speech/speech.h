@@ -86,8 +86,10 @@ Result<Alignment> parseAlignment(std::string_view text, std::string_view sourceN
 
 // A Praat TextGrid (long text format) with a "phones" tier (Festival names, pauses as empty
 // intervals) and, when the alignment has words, a "words" tier; gaps become empty intervals, so
-// both tiers cover [0, duration]. parseAlignment reads it back to the same phones and words.
-std::string writeTextGrid(const Alignment& alignment);
+// both tiers cover [0, duration]. parseAlignment reads it back to the same phones and words. With
+// one confidence per phone (the aligner's), a third tier "confidence" holds them on the phones'
+// intervals.
+std::string writeTextGrid(const Alignment& alignment, std::span<const double> phoneConfidence = {});
 
 // ---- Text for Festival ----
 
@@ -113,7 +115,8 @@ struct Audio {
     std::vector<int16_t> samples;  // mono
     double durationS() const { return sampleRate > 0 ? double(samples.size()) / sampleRate : 0.0; }
 };
-// RIFF/WAVE, 16-bit PCM, any rate, mono (several channels are mixed down). Errors name the source.
+// RIFF/WAVE: PCM of 8, 16, 24 or 32 bits or IEEE float (32 or 64), any rate and channel count
+// (mixed down to mono, 16-bit). Errors name the source.
 Result<Audio> parseWav(std::string_view bytes, std::string_view sourceName);
 std::string wavBytes(const Audio& audio);
 
