@@ -19,6 +19,8 @@ find_package(glm REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+# espeak-ng: the alignment evaluation's third synthetic speaker (engine/src/speech/espeak.cpp).
+pkg_check_modules(ESPEAK REQUIRED IMPORTED_TARGET espeak-ng)
 find_package(Threads REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
 

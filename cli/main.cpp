@@ -17,6 +17,7 @@
 
 #include "labbra/apps/batch.h"
 #include "labbra/apps/export.h"
+#include "labbra/apps/align.h"
 #include "labbra/apps/lipreading.h"
 #include "labbra/apps/pose.h"
 #include "labbra/apps/render.h"
@@ -254,7 +255,7 @@ Command addSay(CLI::App& app) {
     auto align = std::make_shared<std::vector<std::string>>();
     auto model = std::make_shared<std::string>("rbf");
     auto captions = std::make_shared<std::string>();
-    auto* text = cmd->add_option("text", options->text, "the Italian text to say");
+    auto* text = cmd->add_option("text,--text", options->text, "the Italian text to say");
     cmd->add_option("--text-file", *textFile, "read the text from FILE (- for standard input)")->excludes(text);
     cmd->add_option("--align", *align, "AUDIO.wav PHONES.(TextGrid|segs|pho|lab): your recording and its phones")
         ->expected(2);
@@ -307,6 +308,42 @@ Command addSay(CLI::App& app) {
                 }
                 options->onProgress = frameProgress();
                 auto summary = labbra::say(*options);
+                if (!summary) return failure(summary.error().message);
+                for (const std::string& w : summary->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
+                std::printf("%s", summary->briefReport().c_str());
+                return 0;
+            }};
+}
+
+Command addAlign(CLI::App& app) {
+    auto* cmd = app.add_subcommand("align", "a recording and its text -> its phones and words (Praat TextGrid)");
+    auto options = std::make_shared<labbra::AlignOptions>();
+    auto textFile = std::make_shared<std::string>();
+    cmd->add_option("recording", options->recordingPath, "REC.wav (any PCM or float format, rate, channels)")
+        ->required();
+    auto* text = cmd->add_option("text,--text", options->text, "what the recording says (Italian)");
+    cmd->add_option("--text-file", *textFile, "read the text from FILE (- for standard input)")->excludes(text);
+    cmd->add_option("--voice", options->festival.voice, "the Festival voice to align with: pc (male) or lp (female)")
+        ->check(oneOf({"pc", "lp"}, "must be pc (male) or lp (female)"));
+    cmd->add_option("--textgrid", options->textGridPath, "OUT.TextGrid: phones, words and confidence tiers")
+        ->required();
+    return {cmd, [=]() -> std::variant<int, Failure> {
+                if (!textFile->empty()) {
+                    std::stringstream in;
+                    if (*textFile == "-") {
+                        in << std::cin.rdbuf();
+                        options->textSource = "stdin";
+                    } else {
+                        auto read = labbra::readFile(*textFile);
+                        if (!read) return failure(read.error().message);
+                        in << *read;
+                        options->textSource = *textFile;
+                    }
+                    options->text = in.str();
+                }
+                if (options->text.find_first_not_of(" \t\r\n") == std::string::npos)
+                    return failure(options->textSource + ": the text is empty (the recording's transcript is needed)");
+                auto summary = labbra::alignRecording(*options);
                 if (!summary) return failure(summary.error().message);
                 for (const std::string& w : summary->warnings) std::fprintf(stderr, "labbra: warning: %s\n", w.c_str());
                 std::printf("%s", summary->briefReport().c_str());
@@ -466,7 +503,28 @@ Command addEvaluate(CLI::App& app) {
     lip->add_option("--size", options->size, "pixels of the front and profile renders")->check(CLI::Range(64, 2048));
     lip->add_option("--small-size", options->smallSize, "pixels of the small conditions")->check(CLI::Range(32, 2048));
     addValidate(*lip, options->validation);
+    auto* al = cmd->add_subcommand("alignment", "the aligner's boundary errors on speech with known phone boundaries");
+    auto alignOptions = std::make_shared<labbra::AlignmentEvaluationOptions>();
+    auto alignConditions = std::make_shared<std::string>();
+    al->add_option("--report", alignOptions->reportPath, "the JSON report");
+    al->add_option("--corpus", alignOptions->corpusDirectory, "DIR of NAME.wav + NAME.TextGrid (+ NAME.txt) pairs");
+    al->add_option("--conditions", *alignConditions,
+                   "cross_speaker_clean,cross_speaker_noise,cross_speaker_reverb,espeak_clean,corpus");
+    al->add_option("--sentences", alignOptions->sentences, "test sentences per condition")->check(CLI::Range(1, 200));
+    al->add_option("--seed", alignOptions->seed, "seed of the test speakers' variability");
     return {cmd, [=]() -> std::variant<int, Failure> {
+                if (al->parsed()) {
+                    if (!alignConditions->empty()) alignOptions->conditions = splitList(*alignConditions);
+                    alignOptions->onProgress = [](const std::string& condition, int done, int total) {
+                        std::fprintf(stderr, "\r%s: %d/%d   ", condition.c_str(), done + 1, total);
+                    };
+                    auto report = labbra::evaluateAlignment(*alignOptions);
+                    std::fprintf(stderr, "\n");
+                    if (!report) return failure(report.error().message);
+                    std::printf("%s", report->briefReport().c_str());
+                    if (!alignOptions->reportPath.empty()) std::printf("wrote %s\n", alignOptions->reportPath.c_str());
+                    return 0;
+                }
                 if (!consonants->empty()) options->consonants = splitList(*consonants);
                 if (!vowels->empty()) options->vowels = splitList(*vowels);
                 if (!conditions->empty()) options->conditions = splitList(*conditions);
@@ -560,7 +618,7 @@ int main(int argc, char** argv) {
     CLI::App app{"labbra: an MPEG-4 talking head that speaks Italian (README.md, docs/)", "labbra"};
     app.require_subcommand(1);
     app.failure_message(failureMessage);
-    const Command commands[] = {addSay(app),   addRender(app),       addPose(app),           addExport(app),
+    const Command commands[] = {addSay(app),   addAlign(app), addRender(app),       addPose(app),           addExport(app),
                                 addFaps(app),  addFit(app, argv[0]), addBatch(app, argv[0]), addEvaluate(app),
                                 addCheck(app), addGenerateHead(app), addDescribeHead(app)};
     app.add_subcommand("help", "this list")->callback([&] { throw CLI::CallForHelp(); });

@@ -95,6 +95,7 @@ add_library(labbra
   src/speech/audio.cpp
   src/speech/articulation.cpp
   src/speech/coarticulation.cpp
+  src/speech/espeak.cpp
   src/speech/festival.cpp
   src/speech/italian_text.cpp
   src/speech/lip_model.cpp
@@ -105,6 +106,7 @@ add_library(labbra
   src/interop/gltf_export.cpp
   src/interop/gltf_import.cpp
   src/interop/web_export.cpp
+  src/apps/align.cpp
   src/apps/batch.cpp
   src/apps/export.cpp
   src/apps/lipreading.cpp
@@ -123,10 +125,10 @@ target_include_directories(labbra
   PRIVATE ${CMAKE_BINARY_DIR}/generated src)
 # The header-only libraries (GLM, JSON) stay out of the installed interface: no public header
 # includes them (labbra/util/vec.h is the API's vector type). The static
-# library's link dependencies (Vulkan, Debian's libstb and libtinygltf, threads) are found again
-# by labbraConfig.cmake.
+# library's link dependencies (Vulkan, Debian's libstb, libtinygltf and libespeak-ng, threads)
+# are found again by labbraConfig.cmake.
 target_link_libraries(labbra
-  PRIVATE $<BUILD_INTERFACE:glm::glm> Vulkan::Vulkan PkgConfig::STB Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  PRIVATE $<BUILD_INTERFACE:glm::glm> Vulkan::Vulkan PkgConfig::STB PkgConfig::ESPEAK Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
 target_compile_definitions(labbra PRIVATE LABBRA_VERSION="${PROJECT_VERSION}" LABBRA_THREE_DIR="${LABBRA_NODE_MODULES}/three")
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})

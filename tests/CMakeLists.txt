@@ -36,6 +36,7 @@ labbra_test(wav_test)
 labbra_test(fap_stream_test)
 labbra_test(coarticulation_test)
 labbra_test(festival_test)
+labbra_test(espeak_test)
 labbra_test(speech_faps_test)
 labbra_test(scanned_head_test)
 # It checks the private packed-file format and the checksums with the engine's own code.

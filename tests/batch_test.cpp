@@ -117,9 +117,15 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
         "{\"id\": \"rec\", \"wav\": \"r/a.wav\", \"alignment\": \"/abs/a.TextGrid\", \"view\": \"both\", \"size\": "
         "[320, 240]}\r\n"
         "{\"id\": \"empty\", \"text\": \"\"}\n"
-        "{\"id\": \"model\", \"text\": \"Ciao\", \"model\": \"lstm\"}\n";
+        "{\"id\": \"model\", \"text\": \"Ciao\", \"model\": \"lstm\"}\n"
+        "{\"id\": \"said\", \"text\": \"Ciao\", \"wav\": \"s.wav\", \"voice\": \"lp\"}\n";
     const labbra::Manifest m = labbra::parseManifest(text, "m.jsonl", "/data");
-    ASSERT_EQ(m.items.size(), 2u);
+    ASSERT_EQ(m.items.size(), 3u);
+    // A recording with its transcript: aligned by the item's voice.
+    EXPECT_EQ(m.items[2].id, "said");
+    EXPECT_EQ(m.items[2].wavPath, "/data/s.wav");
+    EXPECT_EQ(m.items[2].text, "Ciao");
+    EXPECT_EQ(m.items[2].voice, "lp");
     EXPECT_EQ(m.items[0].id, "ok");
     EXPECT_EQ(m.items[1].id, "rec");
     EXPECT_EQ(m.items[1].line, 12);

@@ -1,6 +1,7 @@
 // Festival itself: Italian synthesis with phone times on the audio clock, accents and numbers,
-// both voices, words given by their syllables, what to install, and the coarticulation
-// guarantees on real sentences and on 2,000 words in bounded memory.
+// both voices, words given by their syllables, retimed synthesis (the test speakers of the
+// alignment evaluation), what to install, and the coarticulation guarantees on real sentences
+// and on 2,000 words in bounded memory.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -128,6 +129,194 @@ TEST(Festival, SaysAWordGivenByItsSyllablesAtAStretch) {
     EXPECT_FALSE(festival().sayPronunciation(std::vector<labbra::Syllable>{{{"#"}, true}}));  // a pause is no phone
     EXPECT_FALSE(festival().sayPronunciation(word, 10.0));
     EXPECT_FALSE(festival().sayPronunciation({}));
+}
+
+// ---- Retimed synthesis: the alignment must be the audio's ground truth ----
+
+std::vector<const labbra::PhoneSegment*> spokenPhones(const labbra::Alignment& a) {
+    std::vector<const labbra::PhoneSegment*> out;
+    for (const auto& p : a.phones)
+        if (p.phone != "#") out.push_back(&p);
+    return out;
+}
+
+double rms(const labbra::Audio& a, double t0S, double t1S) {
+    const size_t i0 = size_t(std::max(0.0, t0S) * a.sampleRate);
+    const size_t i1 = std::min(a.samples.size(), size_t(std::max(0.0, t1S) * a.sampleRate));
+    double e = 0;
+    for (size_t i = i0; i < i1; ++i) e += double(a.samples[i]) * a.samples[i];
+    return i1 > i0 ? std::sqrt(e / double(i1 - i0)) : 0.0;
+}
+
+// How far apart two renditions of the same phones sound when each is read at its own
+// alignment: the mean |level difference| (dB, 10 ms windows) at 10 %, 20 %, ... 90 % of every
+// phone. Small when the audio follows the alignment; large when it does not.
+double levelMismatchDb(const labbra::SpokenText& a, const labbra::SpokenText& b, const labbra::Alignment& bTiming) {
+    const auto pa = spokenPhones(a.alignment), pb = spokenPhones(bTiming);
+    auto db = [](const labbra::Audio& audio, double t) {
+        return 20 * std::log10(rms(audio, t - 0.005, t + 0.005) + 1);
+    };
+    double sum = 0;
+    int n = 0;
+    for (size_t i = 0; i < std::min(pa.size(), pb.size()); ++i)
+        for (int k = 1; k < 10; ++k) {
+            const double f = k / 10.0;
+            sum += std::fabs(db(a.audio, pa[i]->startS + f * (pa[i]->endS - pa[i]->startS)) -
+                             db(b.audio, pb[i]->startS + f * (pb[i]->endS - pb[i]->startS)));
+            ++n;
+        }
+    return n ? sum / n : 1e9;
+}
+
+constexpr const char* kRetimeText = "La pappa col pomodoro. Il gatto dorme sul divano, vicino alla finestra.";
+
+TEST(Festival, RetimedWithoutChangesIsSay) {
+    auto said = festival().say(kRetimeText);
+    ASSERT_TRUE(said) << said.error().message;
+    labbra::Retiming unchanged;
+    unchanged.phoneFactors.assign(10, 1.0);
+    unchanged.pauseAfterWordS.assign(5, 0.0);
+    auto retimed = festival().sayRetimed(kRetimeText, unchanged);
+    ASSERT_TRUE(retimed) << retimed.error().message;
+    EXPECT_EQ(retimed->utterances, 2);
+    ASSERT_EQ(retimed->alignment.phones.size(), said->alignment.phones.size());
+    for (size_t i = 0; i < said->alignment.phones.size(); ++i) {
+        EXPECT_EQ(retimed->alignment.phones[i].phone, said->alignment.phones[i].phone) << i;
+        EXPECT_NEAR(retimed->alignment.phones[i].startS, said->alignment.phones[i].startS, 0.001) << i;
+        EXPECT_NEAR(retimed->alignment.phones[i].endS, said->alignment.phones[i].endS, 0.001) << i;
+    }
+    ASSERT_EQ(retimed->alignment.words.size(), said->alignment.words.size());
+    EXPECT_NEAR(retimed->audio.durationS(), said->audio.durationS(), 0.001);
+}
+
+TEST(Festival, RetimedPhonesLastTheirFactorTimesAndTheAudioFollows) {
+    auto said = festival().say(kRetimeText);
+    ASSERT_TRUE(said) << said.error().message;
+    const auto base = spokenPhones(said->alignment);
+    ASSERT_EQ(base.size(), 57u);
+    labbra::Retiming r;
+    for (size_t i = 0; i < base.size(); ++i) r.phoneFactors.push_back(0.5 + double(i * 37 % 11) / 5.0);  // 0.5-2.5
+    auto retimed = festival().sayRetimed(kRetimeText, r);
+    ASSERT_TRUE(retimed) << retimed.error().message;
+    const auto changed = spokenPhones(retimed->alignment);
+    ASSERT_EQ(changed.size(), base.size());
+    // Across both utterances: the n-th phone of the text got the n-th factor.
+    for (size_t i = 0; i < base.size(); ++i) {
+        EXPECT_EQ(changed[i]->phone, base[i]->phone);
+        EXPECT_NEAR(changed[i]->endS - changed[i]->startS, r.phoneFactors[i] * (base[i]->endS - base[i]->startS), 0.001)
+            << i << " " << base[i]->phone;
+    }
+    for (size_t i = 1; i < retimed->alignment.phones.size(); ++i)
+        EXPECT_NEAR(retimed->alignment.phones[i].startS, retimed->alignment.phones[i - 1].endS, 1e-6);
+    EXPECT_NEAR(retimed->alignment.durationS(), retimed->audio.durationS(), 1e-9);
+    // The waveform has the new durations: read at the new alignment it sounds like say()'s audio
+    // at say()'s (measured 2.3 dB apart); read at say()'s times it does not (23 dB).
+    const double followed = levelMismatchDb(*said, *retimed, retimed->alignment);
+    const double ignored = levelMismatchDb(*said, *retimed, said->alignment);
+    EXPECT_LT(followed, 5.0);
+    EXPECT_GT(ignored, 3 * followed);
+
+    // A word spoken at twice its length lasts twice as long in the audio (from the first to the
+    // last loud 10 ms window; measured 1.92: the release of the last vowel is not stretched).
+    auto audibleSpan = [](const labbra::Audio& a) {
+        double peak = 0, first = -1, last = -1;
+        for (double t = 0; t + 0.01 < a.durationS(); t += 0.005) peak = std::max(peak, rms(a, t, t + 0.01));
+        for (double t = 0; t + 0.01 < a.durationS(); t += 0.005)
+            if (rms(a, t, t + 0.01) > 0.05 * peak) {
+                if (first < 0) first = t;
+                last = t + 0.01;
+            }
+        return last - first;
+    };
+    auto once = festival().say("Pappa.");
+    labbra::Retiming twice;
+    twice.phoneFactors.assign(5, 2.0);
+    auto slow = festival().sayRetimed("Pappa.", twice);
+    ASSERT_TRUE(once && slow) << (slow ? "" : slow.error().message);
+    EXPECT_NEAR(audibleSpan(slow->audio) / audibleSpan(once->audio), 2.0, 0.15);
+
+    // The stretch applies first, then the factors.
+    r.durationStretch = 1.5;
+    auto stretched = festival().sayRetimed(kRetimeText, r);
+    ASSERT_TRUE(stretched) << stretched.error().message;
+    const auto both = spokenPhones(stretched->alignment);
+    ASSERT_EQ(both.size(), base.size());
+    double total = 0, expected = 0;
+    for (size_t i = 0; i < base.size(); ++i) {
+        total += both[i]->endS - both[i]->startS;
+        expected += 1.5 * r.phoneFactors[i] * (base[i]->endS - base[i]->startS);
+    }
+    EXPECT_NEAR(total / expected, 1.0, 0.03);
+    EXPECT_LT(levelMismatchDb(*said, *stretched, stretched->alignment), 5.0);
+}
+
+TEST(Festival, RetimedPausesAreSilentAndWhereAsked) {
+    auto said = festival().say(kRetimeText);
+    ASSERT_TRUE(said) << said.error().message;
+    // Words: la pappa col pomodoro | il gatto dorme sul divano, vicino alla finestra.
+    labbra::Retiming r;
+    r.pauseAfterWordS = {0, 0.5, 0, 0, 0, 0.3, 0, 0, 0.2 /* before the comma's own pause: none added */};
+    auto retimed = festival().sayRetimed(kRetimeText, r);
+    ASSERT_TRUE(retimed) << retimed.error().message;
+    const auto& words = retimed->alignment.words;
+    ASSERT_EQ(words.size(), said->alignment.words.size());
+    ASSERT_EQ(words.size(), 12u);
+    const double speech = rms(retimed->audio, words[0].startS, words[3].endS);
+    int inserted = 0;
+    for (size_t w : {size_t(1), size_t(5)}) {
+        // The pause lies between the word and the next, exactly as long as asked.
+        auto it =
+            std::find_if(retimed->alignment.phones.begin(), retimed->alignment.phones.end(),
+                         [&](const labbra::PhoneSegment& p) { return std::fabs(p.startS - words[w].endS) < 1e-6; });
+        ASSERT_NE(it, retimed->alignment.phones.end()) << words[w].word;
+        EXPECT_EQ(it->phone, "#") << words[w].word;
+        EXPECT_NEAR(it->endS - it->startS, r.pauseAfterWordS[w], 0.001) << words[w].word;
+        EXPECT_NEAR(words[w + 1].startS, it->endS, 1e-6);
+        // And it is silent in the audio (measured: 7.4 and 103 against ~8,000 for speech).
+        const double quiet =
+            rms(retimed->audio, it->startS + 0.25 * (it->endS - it->startS), it->endS - 0.25 * (it->endS - it->startS));
+        EXPECT_LT(quiet, 0.03 * speech) << words[w].word;
+        ++inserted;
+    }
+    EXPECT_EQ(inserted, 2);
+    // Two pauses more than say() gave (none after "divano", where the comma made one), and the
+    // text 0.8 s longer; the phones are the same.
+    int pausesSaid = 0, pausesRetimed = 0;
+    for (const auto& p : said->alignment.phones) pausesSaid += p.phone == "#";
+    for (const auto& p : retimed->alignment.phones) pausesRetimed += p.phone == "#";
+    EXPECT_EQ(pausesRetimed, pausesSaid + 2);
+    EXPECT_EQ(joined(phonesOf(retimed->alignment)), joined(phonesOf(said->alignment)));
+    EXPECT_NEAR(retimed->audio.durationS() - said->audio.durationS(), 0.8, 0.02);
+}
+
+TEST(Festival, RetimingOutOfRangeIsAnErrorNamingTheEntry) {
+    struct Case {
+        labbra::Retiming retiming;
+        const char* message;
+    };
+    const double nan = std::nan("");
+    const Case cases[] = {
+        {{0.1, {}, {}}, "durationStretch must be within 0.25-4"},
+        {{1.0, {1.0, 0.1}, {}}, "retiming.phoneFactors[1] is 0.1: a factor must be within 0.2-5"},
+        {{1.0, {6.0}, {}}, "retiming.phoneFactors[0] is 6"},
+        {{1.0, {nan}, {}}, "retiming.phoneFactors[0] is nan"},
+        {{1.0, {}, {0, -0.5}}, "retiming.pauseAfterWordS[1] is -0.5: a pause must be within 0-3 s"},
+        {{1.0, {}, {HUGE_VAL}}, "retiming.pauseAfterWordS[0] is inf"},
+        // More than the text has ("Ciao a tutti": 9 phones, 3 words).
+        {{1.0, {1, 1, 1, 1, 1, 1, 1, 1, 1, 2}, {}}, "phoneFactors[9] is 2, but the text has only 9 non-pause segments"},
+        {{1.0, {}, {0, 0, 0, 0.1}}, "pauseAfterWordS[3] is 0.1, but the text has only 3 words"},
+    };
+    for (const Case& c : cases) {
+        auto s = festival().sayRetimed("Ciao a tutti", c.retiming);
+        ASSERT_FALSE(s) << c.message;
+        EXPECT_NE(s.error().message.find(c.message), std::string::npos) << s.error().message;
+    }
+    // Neutral entries past the end change nothing and are no error.
+    labbra::Retiming neutral;
+    neutral.phoneFactors.assign(40, 1.0);
+    neutral.pauseAfterWordS.assign(40, 0.0);
+    EXPECT_TRUE(festival().sayRetimed("Ciao a tutti", neutral));
+    EXPECT_FALSE(festival().sayRetimed("  ", neutral));
 }
 
 TEST(Festival, MissingFestivalOrVoiceSaysWhatToInstall) {

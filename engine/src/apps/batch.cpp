@@ -106,7 +106,7 @@ struct ItemResult {
     std::vector<std::string> written;  // the item's files, in the order the metadata lists them
 };
 
-// A text or a recording with its alignment, through `say` with the worker's Festival and face.
+// A text, a recording with its alignment, or a recording with its text, through `say` with the worker's Festival and face.
 Result<ItemResult> speakItem(const BatchItem& item, const fs::path& dir, Worker& worker, const BatchOptions& o,
                              const RenderOptions& render, Layout layout) {
     const ItemFiles files = itemFiles(item);
@@ -116,6 +116,7 @@ Result<ItemResult> speakItem(const BatchItem& item, const fs::path& dir, Worker&
     so.textSource = "manifest line " + std::to_string(item.line);
     so.alignAudioPath = item.alignmentPath.empty() ? "" : item.wavPath;
     so.alignPath = item.alignmentPath;
+    so.recordingPath = item.text.empty() ? "" : item.wavPath;
     so.festival.voice = item.voice;
     so.festival.festivalPath = o.festivalPath;
     so.coarticulation.model = item.model == "rbf" ? CoarticulationModel::Rbf : CoarticulationModel::CohenMassaro;

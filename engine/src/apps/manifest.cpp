@@ -61,8 +61,11 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
     item.text = string("text");
     const std::string fap = string("fap"), wav = string("wav"), alignment = string("alignment");
     if (!item.text.empty()) {
-        if (!fap.empty() || !wav.empty() || !alignment.empty())
-            throw LineError{"give one input: 'text', or 'fap' (+ 'wav'), or 'wav' + 'alignment'"};
+        if (!fap.empty() || !alignment.empty())
+            throw LineError{"give one input: 'text' (+ 'wav', a recording of it), or 'fap' (+ 'wav'), or 'wav' + "
+                            "'alignment'"};
+        // A recording of the text: its phones are found by the aligner (aligner.h).
+        if (!wav.empty()) item.wavPath = resolved(base, wav);
         if (j.contains("voice")) {
             item.voice = string("voice");
             if (item.voice != "pc" && item.voice != "lp")
@@ -75,7 +78,7 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
             throw LineError{"give one input: 'fap' (+ 'wav') or 'wav' + 'alignment', not both"};
         if (fap.empty() && alignment.empty())
             throw LineError{wav.empty() ? "no input: give 'text', or 'fap' (+ 'wav'), or 'wav' + 'alignment'"
-                                        : "'wav' needs 'alignment' (a recording and its phones) or 'fap'"};
+                                        : "'wav' needs 'text' (its transcript), 'alignment' (its phones) or 'fap'"};
         if (!alignment.empty() && wav.empty()) throw LineError{"'alignment' needs the recording it aligns ('wav')"};
         if (!fap.empty()) item.fapPath = resolved(base, fap);
         if (!wav.empty()) item.wavPath = resolved(base, wav);

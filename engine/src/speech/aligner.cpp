@@ -10,6 +10,7 @@
 
 #include "speech/audio_features.h"
 #include "util/options.h"
+#include "util/random.h"
 
 namespace labbra {
 
@@ -20,10 +21,13 @@ bool AlignerOptions::isValid(std::string* why) const {
     if (!(refineRadiusS >= 2 * hopS && refineRadiusS <= 2.0))
         return invalid(why, "refineRadiusS must be within 2 hopS-2 s");
     if (!(bandFraction > 0.02 && bandFraction <= 1.0)) return invalid(why, "bandFraction must be within 0.02-1");
+    if (!(minBandS >= 0.05 && minBandS <= maxBandS && maxBandS <= 600))
+        return invalid(why, "minBandS and maxBandS must satisfy 0.05 <= minBandS <= maxBandS <= 600");
     if (maxDirectCells < 1000) return invalid(why, "maxDirectCells must be at least 1000");
     if (!(minPauseS >= 0 && minPauseS <= 2)) return invalid(why, "minPauseS must be within 0-2 s");
     if (!(unsureBelow >= 0 && unsureBelow <= 1)) return invalid(why, "unsureBelow must be within 0-1");
-    if (!(minMatch >= 0 && minMatch <= 1)) return invalid(why, "minMatch must be within 0-1");
+    if (!(minMatch >= 0 && minMatch <= poorMatch && poorMatch <= 1))
+        return invalid(why, "minMatch and poorMatch must satisfy 0 <= minMatch <= poorMatch <= 1");
     if (frequencyWarps.empty() || frequencyWarps.size() > 32)
         return invalid(why, "frequencyWarps needs 1-32 values (1.0 for none)");
     for (double w : frequencyWarps)
@@ -186,18 +190,28 @@ std::vector<int> warp(const Sequence& rec, const Sequence& tpl, const Band& band
     return templateOf;
 }
 
-// A band of half-width `half` around the line through (recStart, tplStart) and (recEnd, tplEnd),
-// flat before and after; it always holds the start and the end cells.
-Band diagonalBand(size_t n, size_t m, double recStart, double recEnd, double tplStart, double tplEnd, double half) {
+// A band of half-width `half` around the line that pairs the recording's and the template's
+// speech in proportion: row i is centred on the template frame that has as large a share of
+// the template's speech before it as row i has of the recording's. Pauses on either side then
+// move the centre the way they move the path, so a long recording needs no wide band.
+Band speechBand(const std::vector<uint8_t>& recSpeech, const std::vector<uint8_t>& tplSpeech, double half) {
+    const size_t n = recSpeech.size(), m = tplSpeech.size();
+    std::vector<double> tplCount(m + 1, 0.0);
+    for (size_t j = 0; j < m; ++j) tplCount[j + 1] = tplCount[j] + tplSpeech[j];
+    double recTotal = 0;
+    for (uint8_t v : recSpeech) recTotal += v;
+    const double scale = recTotal > 0 ? tplCount[m] / recTotal : 0.0;
     Band b;
     b.lo.resize(n);
     b.hi.resize(n);
-    const double slope = recEnd > recStart ? (tplEnd - tplStart) / (recEnd - recStart) : 1.0;
+    double recCount = 0;
     for (size_t i = 0; i < n; ++i) {
-        const double x = std::clamp(double(i), recStart, recEnd);
-        const double line = tplStart + (x - recStart) * slope;
-        b.lo[i] = double(i) <= recStart ? 0 : std::clamp(int(std::floor(line - half)), 0, int(m) - 1);
-        b.hi[i] = double(i) >= recEnd ? int(m) - 1 : std::clamp(int(std::ceil(line + half)), 0, int(m) - 1);
+        recCount += recSpeech[i];
+        const double target = recCount * scale;
+        const long centre =
+            long(std::lower_bound(tplCount.begin() + 1, tplCount.end(), target - 1e-9) - tplCount.begin()) - 1;
+        b.lo[i] = std::clamp(int(std::floor(double(centre) - half)), 0, int(m) - 1);
+        b.hi[i] = std::clamp(int(std::ceil(double(centre) + half)), 0, int(m) - 1);
     }
     b.lo[0] = 0;
     b.hi[n - 1] = int(m) - 1;
@@ -205,6 +219,14 @@ Band diagonalBand(size_t n, size_t m, double recStart, double recEnd, double tpl
     for (size_t i = n - 1; i-- > 0;) b.hi[i] = std::min(b.hi[i], b.hi[i + 1]);
     for (size_t i = 0; i < n; ++i) b.hi[i] = std::max(b.hi[i], b.lo[i]);
     return b;
+}
+
+// Per group, whether any of its fine frames is speech.
+std::vector<uint8_t> groupedSpeech(const std::vector<uint8_t>& fine, const std::vector<int>& first) {
+    std::vector<uint8_t> out(first.size() - 1, 0);
+    for (size_t g = 0; g + 1 < first.size(); ++g)
+        for (int k = first[g]; k < first[g + 1]; ++k) out[g] = out[g] || fine[size_t(k)];
+    return out;
 }
 
 // Groups of consecutive frames averaged into one (the coarse pass). A template frame that may
@@ -266,12 +288,6 @@ Band refinedBand(const std::vector<int>& coarsePath, const Grouping& rec, const 
     for (size_t i = n - 1; i-- > 0;) b.hi[i] = std::min(b.hi[i], b.hi[i + 1]);
     for (size_t i = 0; i < n; ++i) b.hi[i] = std::max(b.hi[i], b.lo[i]);
     return b;
-}
-
-// The coarse frame that holds a fine frame.
-double coarseIndex(const Grouping& g, double fine) {
-    const auto it = std::upper_bound(g.first.begin(), g.first.end(), int(fine));
-    return double(std::max<long>(0, long(it - g.first.begin()) - 1));
 }
 
 Sequence sequenceOf(const features::Features& f) {
@@ -436,88 +452,77 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     Sequence rec = sequenceOf(recF);
     const size_t n = rec.size();
 
-    // ---- Speech spans, for the band's diagonal.
-    const double recStart = double(std::find(recSpeech.begin(), recSpeech.end(), 1) - recSpeech.begin());
-    const double recEnd = double(recSpeech.rend() - std::find(recSpeech.rbegin(), recSpeech.rend(), 1) - 1);
-    double tplStartT = 0, tplEndT = synthetic.alignment.durationS();
-    for (const PhoneSegment& p : phones)
-        if (p.phone != "#") {
-            tplStartT = p.startS;
-            break;
-        }
-    for (auto p = phones.rbegin(); p != phones.rend(); ++p)
-        if (p->phone != "#") {
-            tplEndT = p->endS;
-            break;
-        }
-    const double tplStart = extended(framePosition(tplStartT)), tplEnd = extended(framePosition(tplEndT));
-    const double speechLength = std::max(tplEnd - tplStart, recEnd - recStart);
-    const double bandHalf = std::max(options.bandFraction * speechLength, 0.5 / hop);
+    // ---- The band: the recording's speech paired with the template's in proportion.
+    std::vector<uint8_t> tplSpeech;  // extended frames; an optional pause is not speech
+    {
+        const std::vector<uint8_t> festivalSpeech = features::speechFrames(tplF);
+        size_t k = 0;
+        for (uint8_t isInserted : inserted) tplSpeech.push_back(isInserted ? 0 : festivalSpeech[k++]);
+    }
+    const double speechLength =
+        double(std::max<size_t>(speechCount, size_t(std::count(tplSpeech.begin(), tplSpeech.end(), 1))));
+    const double bandHalf =
+        std::clamp(options.bandFraction * speechLength, options.minBandS / hop, options.maxBandS / hop);
 
     // ---- The warp: a coarse pass, then the fine pass in a band around it (or, when that is
-    // small enough, directly in the diagonal band).
+    // small enough, directly in the speech band).
     const size_t factor = size_t(std::max(2.0, std::round(options.coarseHopS / hop)));
     const Grouping recG = group(rec, factor, {});
+    const std::vector<uint8_t> recCoarseSpeech = groupedSpeech(recSpeech, recG.first);
+    auto coarseWarp = [&](const Grouping& g, const std::vector<uint8_t>& speech, double* cost) {
+        return warp(recG.coarse, g.coarse,
+                    speechBand(recCoarseSpeech, groupedSpeech(speech, g.first), bandHalf / double(factor)), cost);
+    };
     // Vocal-tract length normalisation: Festival's voice is read through the filter-bank warp
-    // that makes its coarse warp cheapest (a man's voice against a woman's, or the reverse).
-    Sequence tpl;
-    Grouping tplG;
+    // whose frames lie closest to the recording's along the unwarped voice's coarse path (a man's
+    // voice against a woman's, or the reverse); the coarse pass is then run again with it.
+    Sequence tpl = templateFrames(tplF);
+    Grouping tplG = group(tpl, factor, inserted);
     double chosenWarp = 1, coarseCost = 0;
-    std::vector<int> coarsePath;
+    std::vector<int> coarsePath = coarseWarp(tplG, tplSpeech, &coarseCost);
+    if (coarsePath.empty())
+        return makeError(src + ": the recording could not be aligned with the text (no warp fits: is it the same " +
+                         "text, spoken at most twice as fast or slow as Festival?)");
     {
-        double bestCost = kInf;
+        auto pathCost = [&](const Grouping& g) {
+            double sum = 0;
+            for (size_t ci = 0; ci < coarsePath.size(); ++ci)
+                sum += frameDistance(recG.coarse.frame(ci), g.coarse.frame(size_t(coarsePath[ci])));
+            return sum;
+        };
+        double best = pathCost(tplG);
+        Sequence bestTpl;
+        Grouping bestG;
         for (const double frequencyWarp : options.frequencyWarps) {
+            if (frequencyWarp == 1.0) continue;
             features::FeatureOptions wo = fo;
             wo.frequencyWarp = frequencyWarp;
-            Sequence candidate =
-                templateFrames(frequencyWarp == 1.0 ? tplF : features::computeFeatures(tplSamples, wo));
+            Sequence candidate = templateFrames(features::computeFeatures(tplSamples, wo));
             Grouping g = group(candidate, factor, inserted);
-            const Band band =
-                diagonalBand(recG.coarse.size(), g.coarse.size(), recStart / double(factor), recEnd / double(factor),
-                             coarseIndex(g, tplStart), coarseIndex(g, tplEnd), bandHalf / double(factor));
-            double cost = kInf;
-            std::vector<int> path = warp(recG.coarse, g.coarse, band, &cost);
-            if (path.empty()) cost = kInf;
-            if (cost < bestCost) {
-                bestCost = cost;
-                coarseCost = cost;
+            if (const double c = pathCost(g); c < best) {
+                best = c;
                 chosenWarp = frequencyWarp;
-                tpl = std::move(candidate);
-                tplG = std::move(g);
-                coarsePath = std::move(path);
+                bestTpl = std::move(candidate);
+                bestG = std::move(g);
             }
         }
-        if (bestCost == kInf)
-            return makeError(src + ": the recording could not be aligned with the text (no warp fits: is it the " +
-                             "same text, spoken at most twice as fast or slow as Festival?)");
+        if (chosenWarp != 1.0) {
+            std::vector<int> path = coarseWarp(bestG, tplSpeech, &coarseCost);
+            if (path.empty())
+                return makeError(src + ": the recording could not be aligned with the text (no warp fits)");
+            tpl = std::move(bestTpl);
+            tplG = std::move(bestG);
+            coarsePath = std::move(path);
+        }
     }
     const size_t m = tpl.size();
-    // A decoy: the same template played backwards (the same sounds, the deltas reversed) warped
-    // the same way. A recording of the text matches the template clearly better than the decoy;
-    // one of other words matches both about as badly.
-    double decoyCost = 0;
-    {
-        Grouping decoy;
-        const size_t cm = tplG.coarse.size();
-        for (size_t k = cm; k-- > 0;) {
-            const float* f = tplG.coarse.frame(k);
-            for (int d = 0; d < kDims; ++d)
-                decoy.coarse.values.push_back(d >= features::kStaticDims && d < 2 * features::kStaticDims ? -f[d]
-                                                                                                          : f[d]);
-            decoy.coarse.pause.push_back(tplG.coarse.pause[k]);
-        }
-        const double cStart = double(cm) - 1 - coarseIndex(tplG, tplEnd),
-                     cEnd = double(cm) - 1 - coarseIndex(tplG, tplStart);
-        const Band decoyBand = diagonalBand(recG.coarse.size(), cm, recStart / double(factor), recEnd / double(factor),
-                                            cStart, cEnd, bandHalf / double(factor));
-        if (warp(recG.coarse, decoy.coarse, decoyBand, &decoyCost).empty()) decoyCost = coarseCost;
-    }
     double meanCost = 0;
     std::vector<int> templateOf;
-    const Band direct = diagonalBand(n, m, recStart, recEnd, tplStart, tplEnd, bandHalf);
+    const Band direct = speechBand(recSpeech, tplSpeech, bandHalf);
     long directCells = 0;
     for (size_t i = 0; i < n; ++i) directCells += direct.hi[i] - direct.lo[i] + 1;
-    if (directCells <= options.maxDirectCells)
+    const bool usedDirect = directCells <= options.maxDirectCells;
+    if (usedDirect)
         templateOf = warp(rec, tpl, direct, &meanCost);
     else
         templateOf = warp(rec, tpl, refinedBand(coarsePath, recG, tplG, int(std::lround(options.refineRadiusS / hop))),
@@ -525,54 +530,88 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     if (templateOf.empty())
         return makeError(src + ": the recording could not be aligned with the text (no warp fits: is it the same " +
                          "text, spoken at most twice as fast or slow as Festival?)");
-    if (getenv("ALDEBUG")) {
-        Sequence dec;
-        for (size_t k = m; k-- > 0;) {
-            const float* f = tpl.frame(k);
-            for (int d = 0; d < kDims; ++d)
-                dec.values.push_back(d >= features::kStaticDims && d < 2 * features::kStaticDims ? -f[d] : f[d]);
-            dec.pause.push_back(tpl.pause[k]);
-        }
-        double dc = 0;
-        warp(rec, dec, diagonalBand(n, m, recStart, recEnd, double(m) - 1 - tplEnd, double(m) - 1 - tplStart, bandHalf),
-             &dc);
-        long diag = 0;
-        for (size_t i = 1; i < n; ++i) diag += templateOf[i] - templateOf[i - 1] == 1;
-        fprintf(stderr, "DEBUG fine cost %.3f decoy %.3f ratio %.3f  coarse %.3f decoy %.3f  diag %.2f\n", meanCost, dc,
-                meanCost / dc, coarseCost, decoyCost, double(diag) / double(n));
-    }
 
-    // ---- How good the match is: the path's distances against those of unrelated frame pairs.
-    std::vector<float> pathDistance(n);
+    // ---- How well the recording matches the text. A decoy template holds Festival's phones in a
+    // shuffled order (its pauses where they were): the same voice and the same sounds, in an
+    // order the recording does not have. Speaker, channel, noise and room raise the template's
+    // and the decoy's costs alike; only the right words make the template clearly cheaper. The
+    // decoy is warped like the template: in the fine band when the recording is short enough,
+    // else coarsely (per recording frame, the coarse frame's distances stand for it).
+    std::vector<float> pathDistance(n), decoyDistance(n);
     for (size_t i = 0; i < n; ++i) pathDistance[i] = frameDistance(rec.frame(i), tpl.frame(size_t(templateOf[i])));
-    // Per speech frame, the share of unrelated template frames (a fixed pseudo-random sample) that
-    // are farther from it than the frame the path chose: near 1 when the words are the same,
-    // near what any warp can find by chance when they are not.
-    double unrelated = 0, onPath = 0, beaten = 0;
-    size_t speechFrames = 0;
     {
-        constexpr int kSamples = 16;
-        uint64_t state = 0x9E3779B97F4A7C15ull;  // a fixed sequence: the score is deterministic
-        for (size_t i = 0; i < n; ++i) {
-            if (!recSpeech[i]) continue;
-            onPath += pathDistance[i];
-            ++speechFrames;
-            for (int r = 0; r < kSamples; ++r) {
-                state = state * 6364136223846793005ull + 1442695040888963407ull;
-                const size_t j = size_t((state >> 33) % m);
-                const float d = frameDistance(rec.frame(i), tpl.frame(j));
-                unrelated += d;
-                beaten += d > pathDistance[i];
+        Sequence decoy;
+        std::vector<uint8_t> decoySpeech, decoyInserted;
+        {
+            std::vector<std::pair<int, int>> spans;  // the extended frames of each phone
+            std::vector<size_t> speechPhones;
+            for (const PhoneSegment& p : phones) {
+                const int from = std::clamp(int(std::lround(extended(framePosition(p.startS)))), 0, int(m));
+                const int to = std::clamp(int(std::lround(extended(framePosition(p.endS)))), 0, int(m));
+                if (p.phone != "#") speechPhones.push_back(spans.size());
+                spans.push_back({from, std::max(from, to)});
+            }
+            std::vector<size_t> order = speechPhones;
+            Random shuffle{0x5DEECE66Dull};  // fixed: the score is deterministic
+            for (size_t k = order.size(); k > 1; --k)
+                std::swap(order[k - 1], order[std::min(k - 1, size_t(shuffle.uniform() * double(k)))]);
+            auto copy = [&](int from, int to) {
+                for (int j = from; j < to; ++j) {
+                    decoy.values.insert(decoy.values.end(), tpl.frame(size_t(j)), tpl.frame(size_t(j)) + kDims);
+                    decoy.pause.push_back(tpl.pause[size_t(j)]);
+                    decoySpeech.push_back(tplSpeech[size_t(j)]);
+                    decoyInserted.push_back(inserted[size_t(j)]);
+                }
+            };
+            int covered = 0;
+            size_t next = 0;
+            for (size_t k = 0; k < spans.size(); ++k) {
+                if (spans[k].first > covered) copy(covered, spans[k].first);
+                const bool speech = phones[k].phone != "#";
+                const auto [from, to] = speech ? spans[order[next++]] : spans[k];
+                copy(from, to);
+                covered = std::max(covered, spans[k].second);
+            }
+            if (covered < int(m)) copy(covered, int(m));
+        }
+        if (usedDirect) {
+            const std::vector<int> decoyPath = warp(rec, decoy, speechBand(recSpeech, decoySpeech, bandHalf), nullptr);
+            for (size_t i = 0; i < n; ++i)
+                decoyDistance[i] = decoyPath.empty() ? pathDistance[i]
+                                                     : frameDistance(rec.frame(i), decoy.frame(size_t(decoyPath[i])));
+        } else {
+            const Grouping decoyG = group(decoy, factor, decoyInserted);
+            const std::vector<int> decoyPath =
+                warp(recG.coarse, decoyG.coarse,
+                     speechBand(recCoarseSpeech, groupedSpeech(decoySpeech, decoyG.first), bandHalf / double(factor)),
+                     nullptr);
+            for (size_t ci = 0; ci < coarsePath.size(); ++ci) {
+                const float* r = recG.coarse.frame(ci);
+                const float onPath = frameDistance(r, tplG.coarse.frame(size_t(coarsePath[ci])));
+                const float onDecoy =
+                    decoyPath.empty() ? onPath : frameDistance(r, decoyG.coarse.frame(size_t(decoyPath[ci])));
+                for (int i = recG.first[ci]; i < recG.first[ci + 1]; ++i) {
+                    pathDistance[size_t(i)] = onPath;
+                    decoyDistance[size_t(i)] = onDecoy;
+                }
             }
         }
-        unrelated /= double(std::max<size_t>(speechFrames * kSamples, 1));
-        beaten /= double(std::max<size_t>(speechFrames * kSamples, 1));
-        onPath /= double(std::max<size_t>(speechFrames, 1));
     }
+    // The margin of a stretch of the recording: how much cheaper the template is than the decoy
+    // (0 or less: no cheaper at all).
+    auto marginOver = [&](long from, long to) {
+        double onPath = 0, onDecoy = 0;
+        for (long i = std::max(0L, from); i <= std::min(long(n) - 1, to); ++i)
+            if (recSpeech[size_t(i)]) onPath += pathDistance[size_t(i)], onDecoy += decoyDistance[size_t(i)];
+        return onDecoy > 0 ? 1 - onPath / onDecoy : 0.1;
+    };
+    // A margin of 10 % is a clear match (measured: recordings of the text 4-13 %, of other
+    // sentences -3-5 %; docs/speech.md).
+    constexpr double kClearMargin = 0.1;
+    const double margin = marginOver(0, long(n) - 1);
     AlignedSpeech out;
     out.frequencyWarp = chosenWarp;
-    out.match = std::clamp(1.0 - coarseCost / std::max(decoyCost, 1e-9), 0.0, 1.0);
-    (void)beaten;
+    out.match = std::clamp(margin / kClearMargin, 0.0, 1.0);
     if (out.match < options.minMatch) {
         char b[160];
         std::snprintf(b, sizeof b, "%.2f, below %.2f", out.match, options.minMatch);
@@ -655,23 +694,28 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
         }
     }
 
-    // ---- Confidence per phone: its frames' distances between the path's typical and unrelated pairs.
-    std::vector<float> sortedPath;
-    for (size_t i = 0; i < n; ++i)
-        if (recSpeech[i]) sortedPath.push_back(pathDistance[i]);
-    std::sort(sortedPath.begin(), sortedPath.end());
-    const double typical = sortedPath.empty() ? 0.0 : sortedPath[sortedPath.size() / 2];
+    // ---- Confidence per phone: the match over its word or the 0.6 s around it, whichever is
+    // longer (a short word alone is too short to tell), and 1 for a pause.
+    auto frameOf = [&](double t) { return long(std::lround(framePosition(t))); };
     for (const PhoneSegment& p : a.phones) {
-        const long i0 = std::max<long>(0, long(std::ceil(framePosition(p.startS)))),
-                   i1 = std::min<long>(long(n) - 1, long(std::floor(framePosition(p.endS))));
-        double sum = 0;
-        long count = 0;
-        for (long i = i0; i <= i1; ++i) {
-            sum += pathDistance[size_t(i)];
-            ++count;
-        }
-        const double mean = count > 0 ? sum / double(count) : typical;
-        out.phoneConfidence.push_back(std::clamp((unrelated - mean) / std::max(unrelated - typical, 1e-9), 0.0, 1.0));
+        double from = p.startS, to = p.endS;
+        for (const WordSegment& w : a.words)
+            if (p.phone != "#" && w.startS <= p.startS + 1e-9 && w.endS >= p.endS - 1e-9) from = w.startS, to = w.endS;
+        const double middle = (p.startS + p.endS) / 2;
+        from = std::min(from, middle - 0.3);
+        to = std::max(to, middle + 0.3);
+        // Against the recording's own margin when that is low (a reverberant room, noise): the
+        // stretches that match worse than the rest are the unsure ones.
+        out.phoneConfidence.push_back(p.phone == "#" ? 1.0
+                                                     : std::clamp(marginOver(frameOf(from), frameOf(to) - 1) /
+                                                                      std::clamp(margin, 0.02, kClearMargin),
+                                                                  0.0, 1.0));
+    }
+    if (out.match < options.poorMatch) {
+        char b[160];
+        std::snprintf(b, sizeof b, "%.2f", out.match);
+        out.warnings.push_back(src + ": the recording matches the text poorly (match " + b +
+                               "): check that the transcript is what was said");
     }
     // ---- Unsure stretches: runs of speech phones under the threshold, named by their words.
     for (size_t k = 0; k < a.phones.size();) {
@@ -695,13 +739,48 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     return out;
 }
 
+namespace {
+
+// Seconds of speech in a recording (frames above the energy threshold of speechFrames).
+double speechSeconds(const Audio& audio, const AlignerOptions& options) {
+    features::FeatureOptions fo;
+    fo.hopS = options.hopS;
+    fo.windowS = options.windowS;
+    const features::Features f = features::computeFeatures(at16k(audio), fo);
+    const std::vector<uint8_t> speech = features::speechFrames(f);
+    return double(std::count(speech.begin(), speech.end(), 1)) * options.hopS;
+}
+
+}  // namespace
+
 Result<AlignedSpeech> alignTranscript(const Audio& recording, std::string_view text, Festival& festival,
                                       const AlignerOptions& options, std::string_view sourceName,
                                       std::string_view textSource) {
+    std::string why;
+    if (!options.isValid(&why)) return makeError("aligner: " + why);
+    if (recording.samples.empty()) return makeError(std::string(sourceName) + ": the recording is empty");
     auto spoken = festival.say(text, textSource);
     if (!spoken) return spoken.error();
+    double stretch = 1;
+    if (options.matchDurations) {
+        // Festival speaks again at the recording's rate, so the warp's slope stays near 1, far
+        // from its limits of 1/2 and 2.
+        const double recorded = speechSeconds(recording, options), synthetic = speechSeconds(spoken->audio, options);
+        if (recorded > 0 && synthetic > 0) {
+            const double ratio = std::clamp(recorded / synthetic, 0.5, 2.0);
+            if (std::abs(ratio - 1) > 0.08) {
+                Retiming retiming;
+                retiming.durationStretch = ratio;
+                auto again = festival.sayRetimed(text, retiming, textSource);
+                if (!again) return again.error();
+                spoken = std::move(again);
+                stretch = ratio;
+            }
+        }
+    }
     auto aligned = alignSynthetic(recording, *spoken, options, sourceName);
     if (!aligned) return aligned.error();
+    aligned->durationStretch = stretch;
     for (const std::string& w : spoken->warnings) aligned->warnings.insert(aligned->warnings.begin(), w);
     return aligned;
 }

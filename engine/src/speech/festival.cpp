@@ -35,17 +35,48 @@ bool FestivalOptions::isValid(std::string* why) const {
 
 namespace {
 
+// "retiming.phoneFactors[3] is 7": the messages about one entry of a list.
+std::string retimingEntry(const char* list, size_t i, double value) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "retiming.%s[%zu] is %g", list, i, value);
+    return buf;
+}
+
+}  // namespace
+
+bool Retiming::isValid(std::string* why) const {
+    if (!(durationStretch >= 0.25 && durationStretch <= 4.0))
+        return invalid(why, "retiming.durationStretch must be within 0.25-4, not " + std::to_string(durationStretch));
+    for (size_t i = 0; i < phoneFactors.size(); ++i)
+        if (!(phoneFactors[i] >= 0.2 && phoneFactors[i] <= 5.0))
+            return invalid(why, retimingEntry("phoneFactors", i, phoneFactors[i]) + ": a factor must be within 0.2-5");
+    for (size_t i = 0; i < pauseAfterWordS.size(); ++i)
+        if (!(pauseAfterWordS[i] >= 0.0 && pauseAfterWordS[i] <= 3.0))
+            return invalid(why,
+                           retimingEntry("pauseAfterWordS", i, pauseAfterWordS[i]) + ": a pause must be within 0-3 s");
+    return true;
+}
+
+namespace {
+
 constexpr const char* kInstallHint = "Debian: apt-get install festival festvox-itapc16k festvox-italp16k";
 
 // Synthesises one utterance at a duration stretch (Festival's Duration_Stretch, 1 = its own
 // rate), then writes its wave and a segment list: "P start end phone" for the
 // Segment relation and "W start end word" for the Word relation. (Utterance Text ...) does not
 // evaluate its argument, hence the eval (docs/reference/italian.md section 7).
+//
+// labbra-say-retimed runs the utterance type's modules one by one, as utt.synth does (hooks
+// included), and changes the segments' ends between Duration and Int_Targets: the pitch targets
+// and the diphone concatenation that follow read those ends, so the wave has the new durations.
+// The module list is the voice's own (the Italian voices redefine Text with extra modules,
+// italian_module_flush.scm), never a copy of it. Factors go to the non-pause segments in order,
+// pauses to the words in order; the lists may be shorter than the utterance (missing: unchanged).
+// A pause is inserted after the word's last segment as the Pauses module inserts its own
+// (pauses.scm insert_pause), unless a pause follows already.
 constexpr const char* kDefinitions = R"scm(
-(define (labbra-say text stretch wavfile segfile)
-  (Parameter.set 'Duration_Stretch stretch)
-  (let ((utt (eval (list 'Utterance 'Text text))) (fd nil))
-    (utt.synth utt)
+(define (labbra-write utt wavfile segfile)
+  (let ((fd nil))
     (utt.save.wave utt wavfile 'riff)
     (set! fd (fopen segfile "w"))
     (mapcar (lambda (s) (format fd "P %f %f %s\n" (item.feat s "segment_start") (item.feat s "segment_end") (item.name s)))
@@ -54,9 +85,48 @@ constexpr const char* kDefinitions = R"scm(
             (utt.relation.items utt 'Word))
     (fclose fd)
     (format t "LABBRA-OK\n")))
+(define (labbra-say text stretch wavfile segfile)
+  (Parameter.set 'Duration_Stretch stretch)
+  (let ((utt (eval (list 'Utterance 'Text text))))
+    (utt.synth utt)
+    (labbra-write utt wavfile segfile)))
 (define (labbra-say-word syllables stretch wavfile segfile)
   (lex.add.entry (list "labbrastimolo" nil syllables))
   (labbra-say "labbrastimolo" stretch wavfile segfile))
+(define (labbra-pause? seg) (string-equal (item.name seg) "#"))
+(define (labbra-retime utt factors pauses)
+  (mapcar (lambda (w)
+            (let ((p (if pauses (car pauses) 0)) (syl (item.relation.daughtern w 'SylStructure)))
+              (if pauses (set! pauses (cdr pauses)))
+              (if (and (> p 0) syl (item.daughtern syl))
+                  (item.set_feat (item.daughtern syl) "labbra_pause" p))))
+          (utt.relation.items utt 'Word))
+  (let ((old-end 0.0) (new-end 0.0))
+    (mapcar (lambda (s)
+              (let ((f 1.0) (end (item.feat s "end")) (p (item.feat s "labbra_pause")) (next (item.next s)))
+                (if (and (not (labbra-pause? s)) factors)
+                    (begin (set! f (car factors)) (set! factors (cdr factors))))
+                (set! new-end (+ new-end (* f (- end old-end))))
+                (set! old-end end)
+                (item.set_feat s "end" new-end)
+                (if (and (> p 0) (or (null next) (not (labbra-pause? next))))
+                    (begin (set! new-end (+ new-end p))
+                           (item.set_feat (item.relation.insert s 'Segment (list "#") 'after) "end" new-end)))))
+            (utt.relation.items utt 'Segment)))
+  utt)
+(define (labbra-say-retimed text stretch factors pauses wavfile segfile)
+  (Parameter.set 'Duration_Stretch stretch)
+  (let ((utt (eval (list 'Utterance 'Text text))) (retimed nil))
+    (set! utt (apply_hooks before_synth_hooks utt))
+    (mapcar (lambda (module)
+              (set! utt ((eval (car module)) utt))
+              (if (eq? (car module) 'Duration)
+                  (begin (set! utt (labbra-retime utt factors pauses)) (set! retimed t))))
+            (cdr (assoc (utt.type utt) UttTypes)))
+    (set! utt (apply_hooks after_synth_hooks utt))
+    (if retimed
+        (labbra-write utt wavfile segfile)
+        (format t "the utterance type has no Duration module\n"))))
 )scm";
 
 // A Scheme string literal: only the quote and the backslash need escaping. Newlines become spaces.
@@ -243,22 +313,87 @@ Status Festival::speakOne(const std::string& request, const std::string& shown, 
     return {};
 }
 
-Result<SpokenText> Festival::say(std::string_view utf8Text, std::string_view sourceName) {
+namespace {
+
+// A Scheme list of numbers, list[from, to), each as %.6f (the values are checked finite first).
+std::string schemeNumbers(const std::vector<double>& list, size_t from, size_t to) {
+    std::string out = "'(";
+    char buf[32];
+    for (size_t i = from; i < to; ++i) {
+        std::snprintf(buf, sizeof buf, "%.6f ", list[i]);
+        out += buf;
+    }
+    return out + ")";
+}
+
+// One past the last entry that changes anything (a factor other than 1, a pause above 0): what
+// is after it need not reach Festival.
+size_t activeLength(const std::vector<double>& list, double neutral) {
+    size_t n = list.size();
+    while (n > 0 && list[n - 1] == neutral) --n;
+    return n;
+}
+
+}  // namespace
+
+Result<SpokenText> Festival::speakText(std::string_view utf8Text, std::string_view sourceName,
+                                       const Retiming* retiming) {
     auto text = toFestivalText(utf8Text, sourceName);
     if (!text) return text.error();
     SpokenText out;
     out.warnings = text->warnings;
     const std::vector<std::string> utterances = splitUtterances(text->latin1, options_.maxUtteranceChars);
     if (utterances.empty()) return makeError(std::string(sourceName) + ": the text is empty (nothing to say)");
+    const size_t factorsActive = retiming ? activeLength(retiming->phoneFactors, 1.0) : 0;
+    const size_t pausesActive = retiming ? activeLength(retiming->pauseAfterWordS, 0.0) : 0;
+    size_t segmentsDone = 0, wordsDone = 0;  // over the whole text, so far
     for (const std::string& u : utterances) {
         const std::string shown = latin1ToUtf8(u.size() > 60 ? u.substr(0, 57) + "..." : u);
-        if (auto st = speakOne("labbra-say " + schemeString(u) + " 1.0", shown, sourceName, out); !st)
-            return st.error();
+        std::string request;
+        if (!retiming) {
+            request = "labbra-say " + schemeString(u) + " 1.0";
+        } else {
+            char stretch[32];
+            std::snprintf(stretch, sizeof stretch, "%.6f", retiming->durationStretch);
+            request = "labbra-say-retimed " + schemeString(u) + " " + stretch + " " +
+                      schemeNumbers(retiming->phoneFactors, std::min(segmentsDone, factorsActive), factorsActive) +
+                      " " + schemeNumbers(retiming->pauseAfterWordS, std::min(wordsDone, pausesActive), pausesActive);
+        }
+        const size_t phonesBefore = out.alignment.phones.size(), wordsBefore = out.alignment.words.size();
+        if (auto st = speakOne(request, shown, sourceName, out); !st) return st.error();
+        // Consecutive pauses merge into the last one, so the phones other than "#" from
+        // phonesBefore on are this utterance's non-pause segments, the ones its factors went to.
+        segmentsDone +=
+            size_t(std::count_if(out.alignment.phones.begin() + std::ptrdiff_t(phonesBefore),
+                                 out.alignment.phones.end(), [](const PhoneSegment& p) { return p.phone != "#"; }));
+        wordsDone += out.alignment.words.size() - wordsBefore;
     }
     bool spoken = false;
     for (const PhoneSegment& p : out.alignment.phones) spoken = spoken || p.phone != "#";
     if (!spoken) return makeError(std::string(sourceName) + ": Festival produced no phones (nothing to say)");
+    // An entry for a segment or a word the text does not have is a mistake in counting, never
+    // silently dropped: the alignment would not be what the caller asked for.
+    if (factorsActive > segmentsDone)
+        return makeError(std::string(sourceName) + ": " +
+                         retimingEntry("phoneFactors", factorsActive - 1, retiming->phoneFactors[factorsActive - 1]) +
+                         ", but the text has only " + std::to_string(segmentsDone) + " non-pause segments");
+    if (pausesActive > wordsDone)
+        return makeError(
+            std::string(sourceName) + ": " +
+            retimingEntry("pauseAfterWordS", pausesActive - 1, retiming->pauseAfterWordS[pausesActive - 1]) +
+            ", but the text has only " + std::to_string(wordsDone) + " words");
     return out;
+}
+
+Result<SpokenText> Festival::say(std::string_view utf8Text, std::string_view sourceName) {
+    return speakText(utf8Text, sourceName, nullptr);
+}
+
+Result<SpokenText> Festival::sayRetimed(std::string_view utf8Text, const Retiming& retiming,
+                                        std::string_view sourceName) {
+    std::string why;
+    if (!retiming.isValid(&why)) return makeError("festival: " + why);
+    return speakText(utf8Text, sourceName, &retiming);
 }
 
 Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllables, double durationStretch) {

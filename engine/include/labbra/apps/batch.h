@@ -28,7 +28,7 @@ struct BatchItem {
     std::string text;  // UTF-8 text for Festival...
     std::string voice = "pc";
     std::string fapPath;  // ...or an MPEG-4 .fap stream (optionally with wavPath)...
-    std::string wavPath;  // ...or a recording with alignmentPath
+    std::string wavPath;  // ...or a recording with alignmentPath, or with `text` (its transcript, aligned)
     std::string alignmentPath;
     std::string view = "front";
     int width = 512, height = 512;

@@ -19,16 +19,18 @@
 namespace labbra {
 
 struct AlignerOptions {
-    double hopS = 0.005;               // the fine frame step (boundaries are this precise)
-    double windowS = 0.025;            // the analysis window
-    double coarseHopS = 0.04;          // the first pass over long recordings
-    double refineRadiusS = 0.15;       // the fine pass looks this far from the coarse path
-    double bandFraction = 0.25;        // how far from the diagonal either pass may go, of the speech length
-    long maxDirectCells = 30'000'000;  // below this many cells the fine pass runs alone, in the band
-    double minPauseS = 0.06;           // a pause the speaker makes at a word boundary, written if longer
-    double unsureBelow = 0.5;          // phones less confident than this are reported
-    double minMatch = 0.05;            // an overall match below this: the transcript is not what was said
-    bool matchDurations = true;        // Festival speaks at the recording's rate (a second synthesis)
+    double hopS = 0.005;                     // the fine frame step (boundaries are this precise)
+    double windowS = 0.025;                  // the analysis window
+    double coarseHopS = 0.04;                // the first pass over long recordings
+    double refineRadiusS = 0.15;             // the fine pass looks this far from the coarse path
+    double bandFraction = 0.25;              // how far from the speech-proportional line the warp may go, of the speech
+    double minBandS = 0.5, maxBandS = 15.0;  // ... bounded in seconds
+    long maxDirectCells = 30'000'000;        // below this many cells the fine pass runs alone, in the band
+    double minPauseS = 0.06;                 // a pause the speaker makes at a word boundary, written if longer
+    double unsureBelow = 0.5;                // phones less confident than this are reported
+    double minMatch = 0.1;       // an overall match below this: the transcript is not what was said (an error)
+    double poorMatch = 0.35;     // below this: a warning that it may not be
+    bool matchDurations = true;  // Festival speaks at the recording's rate (a second synthesis)
     // Festival's voice is heard through each of these filter-bank warps and the best fitting one
     // is kept (vocal-tract length normalisation: other speakers have other formants).
     std::vector<double> frequencyWarps{0.82, 0.88, 0.94, 1.0, 1.06, 1.12, 1.18};

@@ -30,6 +30,21 @@ struct SpokenText {
     int utterances = 0;
 };
 
+// How a synthetic test speaker departs from Festival's own timing (labbra evaluate alignment).
+// The new durations are set inside Festival before its waveform is generated, so the audio has
+// them and the returned alignment is exact ground truth. Counts run over the whole text, across
+// utterances: the n-th non-pause segment is the n-th phone other than "#" of the returned
+// alignment (inserted pauses not counted), the n-th word its n-th word.
+struct Retiming {
+    // Festival's Duration_Stretch for the whole text (0.25-4).
+    double durationStretch = 1.0;
+    // The n-th non-pause segment of the text lasts factor[n] times Festival's duration (missing: 1); 0.2-5.
+    std::vector<double> phoneFactors;
+    // A pause of this many seconds inserted after the n-th word (missing or 0: none); 0-3 s.
+    std::vector<double> pauseAfterWordS;
+    bool isValid(std::string* why) const;
+};
+
 // One syllable of a word given by its pronunciation: Festival phone names ("a1" is a stressed /a/).
 struct Syllable {
     std::vector<std::string> phones;
@@ -52,10 +67,17 @@ public:
     // nonsense items such as /'aʎʎa/ for perception tests, timed by Festival's own duration model.
     // durationStretch > 1 speaks slower (Festival's Duration_Stretch, 0.25-4).
     Result<SpokenText> sayPronunciation(std::span<const Syllable> syllables, double durationStretch = 1.0);
+    // say() with the timing changed: the stretch, then each segment's duration times its factor,
+    // then a pause "#" of the given length after each chosen word (none where a pause follows the
+    // word already, as at the end of an utterance). Factors other than 1 and pauses beyond the
+    // text's segments or words are errors, as are values out of range.
+    Result<SpokenText> sayRetimed(std::string_view utf8Text, const Retiming& retiming,
+                                  std::string_view sourceName = "text");
     const FestivalOptions& options() const { return options_; }
 
 private:
     Festival() = default;
+    Result<SpokenText> speakText(std::string_view utf8Text, std::string_view sourceName, const Retiming* retiming);
     Status speakOne(const std::string& request, const std::string& shown, std::string_view sourceName, SpokenText& out);
     struct Process;
     std::unique_ptr<Process> process_;
