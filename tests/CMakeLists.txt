@@ -37,6 +37,9 @@ labbra_test(fap_stream_test)
 labbra_test(coarticulation_test)
 labbra_test(festival_test)
 labbra_test(espeak_test)
+labbra_test(aligner_test)
+# It checks the private resampler too.
+target_include_directories(aligner_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
 labbra_test(speech_faps_test)
 labbra_test(scanned_head_test)
 # It checks the private packed-file format and the checksums with the engine's own code.

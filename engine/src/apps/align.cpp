@@ -30,17 +30,13 @@ bool AlignOptions::isValid(std::string* why) const {
 }
 
 std::string AlignSummary::briefReport() const {
-    int unsure = 0, phones = 0;
-    for (size_t k = 0; k < alignment.phones.size(); ++k) {
-        if (alignment.phones[k].phone == "#") continue;
-        ++phones;
-        unsure += k < phoneConfidence.size() && phoneConfidence[k] < 0.5;
-    }
+    int phones = 0;
+    for (const PhoneSegment& p : alignment.phones) phones += p.phone != "#";
     char line[320];
     std::snprintf(line, sizeof line,
                   "aligned %d phones and %zu words over %.2f s of audio in %.1f s: match %.2f, %d phones unsure "
                   "(Festival's rate x%.2f, its voice heard through a x%.2f filter-bank warp)\n",
-                  phones, alignment.words.size(), audioS, wallS, match, unsure, durationStretch, frequencyWarp);
+                  phones, alignment.words.size(), audioS, wallS, match, unsurePhones, durationStretch, frequencyWarp);
     std::string out = line;
     for (const std::string& f : written) out += "wrote " + f + "\n";
     return out;
@@ -68,6 +64,7 @@ Result<AlignSummary> alignRecording(const AlignOptions& o, Festival* festival) {
     s.alignment = std::move(aligned->alignment);
     s.phoneConfidence = std::move(aligned->phoneConfidence);
     s.match = aligned->match;
+    s.unsurePhones = aligned->unsurePhones;
     s.durationStretch = aligned->durationStretch;
     s.frequencyWarp = aligned->frequencyWarp;
     s.warnings = std::move(aligned->warnings);

@@ -130,6 +130,7 @@ Status alignRecording(const SayOptions& o, Festival* festival, Speech& sp) {
     sp.alignment = std::move(aligned->alignment);
     sp.phoneConfidence = std::move(aligned->phoneConfidence);
     sp.alignmentMatch = aligned->match;
+    sp.unsurePhones = aligned->unsurePhones;
     sp.warnings = std::move(aligned->warnings);
     sp.utterances = 1;
     return {};
@@ -207,10 +208,8 @@ std::string SaySummary::briefReport() const {
                   deviceName.c_str());
     std::string out = line;
     if (!phoneConfidence.empty()) {
-        int unsure = 0;
-        for (double c : phoneConfidence) unsure += c < 0.5;
-        std::snprintf(line, sizeof line, "aligned the recording with its text: match %.2f, %d of %zu phones unsure\n",
-                      alignmentMatch, unsure, phoneConfidence.size());
+        std::snprintf(line, sizeof line, "aligned the recording with its text: match %.2f, %d phones unsure\n",
+                      alignmentMatch, unsurePhones);
         out += line;
     }
     for (const std::string& f : written) out += "wrote " + f + "\n";
@@ -320,6 +319,7 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
     summary.alignment = alignment;
     summary.phoneConfidence = speech->phoneConfidence;
     summary.alignmentMatch = speech->alignmentMatch;
+    summary.unsurePhones = speech->unsurePhones;
     summary.deviceName = rendered->deviceName;
     summary.frames = rendered->frames;
     summary.videoS = rendered->frames / o.fps;

@@ -26,6 +26,9 @@ bool AlignerOptions::isValid(std::string* why) const {
     if (maxDirectCells < 1000) return invalid(why, "maxDirectCells must be at least 1000");
     if (!(minPauseS >= 0 && minPauseS <= 2)) return invalid(why, "minPauseS must be within 0-2 s");
     if (!(unsureBelow >= 0 && unsureBelow <= 1)) return invalid(why, "unsureBelow must be within 0-1");
+    if (!(unsureMinS >= 0 && unsureMinS <= 10)) return invalid(why, "unsureMinS must be within 0-10 s");
+    if (!(minRateRatio >= 0.3 && minRateRatio < 1 && maxRateRatio > 1 && maxRateRatio <= 3))
+        return invalid(why, "minRateRatio must be within 0.3-1 and maxRateRatio within 1-3");
     if (!(minMatch >= 0 && minMatch <= poorMatch && poorMatch <= 1))
         return invalid(why, "minMatch and poorMatch must satisfy 0 <= minMatch <= poorMatch <= 1");
     if (frequencyWarps.empty() || frequencyWarps.size() > 32)
@@ -406,11 +409,16 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     }
     // The template's frames from Festival's features: an optional pause looks like the mean of
     // Festival's own pause frames.
+    // Silence is one frame: the mean of Festival's quiet pause frames stands for all of them and
+    // for every optional pause, so the warp gains nothing by holding one pause rather than
+    // another (with several slightly different silences, a speaker's long silence goes to the
+    // one that resembles it most, dragging the phones around it along).
+    const std::vector<uint8_t> festivalSpeech = features::speechFrames(tplF);
     auto templateFrames = [&](const features::Features& f) {
         std::vector<float> silence(kDims, 0.0f);
         size_t count = 0;
         for (size_t k = 0; k < tplFrames; ++k)
-            if (framePause[k]) {
+            if (framePause[k] && !festivalSpeech[k]) {
                 for (int d = 0; d < kDims; ++d) silence[size_t(d)] += f.frame(k)[d];
                 ++count;
             }
@@ -424,14 +432,14 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
         Sequence t;
         size_t k = 0;
         for (uint8_t isInserted : inserted) {
-            if (isInserted) {
+            if (isInserted || (framePause[k] && !festivalSpeech[k])) {
                 t.values.insert(t.values.end(), silence.begin(), silence.end());
                 t.pause.push_back(1);
             } else {
                 t.values.insert(t.values.end(), f.frame(k), f.frame(k) + kDims);
                 t.pause.push_back(framePause[k]);
-                ++k;
             }
+            k += !isInserted;
         }
         return t;
     };
@@ -455,7 +463,6 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     // ---- The band: the recording's speech paired with the template's in proportion.
     std::vector<uint8_t> tplSpeech;  // extended frames; an optional pause is not speech
     {
-        const std::vector<uint8_t> festivalSpeech = features::speechFrames(tplF);
         size_t k = 0;
         for (uint8_t isInserted : inserted) tplSpeech.push_back(isInserted ? 0 : festivalSpeech[k++]);
     }
@@ -717,6 +724,8 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
         out.warnings.push_back(src + ": the recording matches the text poorly (match " + b +
                                "): check that the transcript is what was said");
     }
+    for (size_t k = 0; k < a.phones.size(); ++k)
+        out.unsurePhones += a.phones[k].phone != "#" && out.phoneConfidence[k] < options.unsureBelow;
     // ---- Unsure stretches: runs of speech phones under the threshold, named by their words.
     for (size_t k = 0; k < a.phones.size();) {
         if (a.phones[k].phone == "#" || out.phoneConfidence[k] >= options.unsureBelow) {
@@ -728,6 +737,10 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
                (a.phones[end + 1].phone == "#" || out.phoneConfidence[end + 1] < options.unsureBelow))
             ++end;
         while (end > k && a.phones[end].phone == "#") --end;
+        if (a.phones[end].endS - a.phones[k].startS < options.unsureMinS) {
+            k = end + 1;
+            continue;
+        }
         std::string words;
         for (const WordSegment& w : a.words)
             if (w.endS > a.phones[k].startS && w.startS < a.phones[end].endS)
@@ -767,7 +780,16 @@ Result<AlignedSpeech> alignTranscript(const Audio& recording, std::string_view t
         // from its limits of 1/2 and 2.
         const double recorded = speechSeconds(recording, options), synthetic = speechSeconds(spoken->audio, options);
         if (recorded > 0 && synthetic > 0) {
-            const double ratio = std::clamp(recorded / synthetic, 0.5, 2.0);
+            // People speak at 0.8-1.25 times Festival's rate, a teacher for learners at half of
+            // it; beyond that the words are not the recording's.
+            const double ratio = recorded / synthetic;
+            if (ratio < options.minRateRatio || ratio > options.maxRateRatio) {
+                char b[200];
+                std::snprintf(b, sizeof b, "%.1f s of speech, and Festival says the text in %.1f s", recorded,
+                              synthetic);
+                return makeError(std::string(sourceName) + ": the recording does not match the text (it has " + b +
+                                 "): is the transcript what was said?");
+            }
             if (std::abs(ratio - 1) > 0.08) {
                 Retiming retiming;
                 retiming.durationStretch = ratio;

@@ -30,6 +30,8 @@ bool FestivalOptions::isValid(std::string* why) const {
     if (festivalPath.empty()) return invalid(why, "festivalPath is empty");
     if (!(timeoutPerUtteranceS > 0)) return invalid(why, "timeoutPerUtteranceS must be positive");
     if (maxUtteranceChars < 20) return invalid(why, "maxUtteranceChars must be at least 20");
+    if (heapCells < 200'000 || heapCells > 100'000'000)
+        return invalid(why, "heapCells must be within 200,000-100,000,000");
     return true;
 }
 
@@ -209,7 +211,8 @@ Result<std::unique_ptr<Festival>> Festival::start(const FestivalOptions& options
     if (ec || !::mkdtemp(templ.data())) return makeError("festival: cannot create a temporary directory");
     f->workDir_ = templ;
 
-    auto child = ChildProcess::start({options.festivalPath, "--pipe"}, ChildStreams::SharedSocket);
+    auto child = ChildProcess::start({options.festivalPath, "--heap", std::to_string(options.heapCells), "--pipe"},
+                                     ChildStreams::SharedSocket);
     if (!child)
         return makeError("festival: cannot start '" + options.festivalPath + "' (" + child.error().message +
                          "): Festival is not installed (" + kInstallHint + ")");

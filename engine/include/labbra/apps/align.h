@@ -33,6 +33,7 @@ struct AlignSummary {
     Alignment alignment;
     std::vector<double> phoneConfidence;
     double match = 0;
+    int unsurePhones = 0;
     double durationStretch = 1, frequencyWarp = 1;
     double audioS = 0, wallS = 0;
     std::vector<std::string> warnings;

@@ -60,6 +60,7 @@ struct Speech {
     Alignment alignment;
     std::vector<double> phoneConfidence;  // a recording aligned here: the aligner's, per phone
     double alignmentMatch = 0;            // and its overall match (AlignedSpeech::match)
+    int unsurePhones = 0;
     ArticulatoryTrajectory trajectory;
     Liveliness liveliness;
     SpeechFrames frames;
@@ -84,6 +85,7 @@ struct SaySummary {
     Alignment alignment;                  // the phones (and words) on the audio's clock
     std::vector<double> phoneConfidence;  // a recording aligned here: per phone
     double alignmentMatch = 0;
+    int unsurePhones = 0;
     double fps = 0;
     std::string briefReport() const;  // what was said and the files written
 };

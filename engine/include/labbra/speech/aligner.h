@@ -27,9 +27,13 @@ struct AlignerOptions {
     double minBandS = 0.5, maxBandS = 15.0;  // ... bounded in seconds
     long maxDirectCells = 30'000'000;        // below this many cells the fine pass runs alone, in the band
     double minPauseS = 0.06;                 // a pause the speaker makes at a word boundary, written if longer
-    double unsureBelow = 0.5;                // phones less confident than this are reported
-    double minMatch = 0.1;       // an overall match below this: the transcript is not what was said (an error)
-    double poorMatch = 0.35;     // below this: a warning that it may not be
+    double unsureBelow = 0.25;               // stretches of phones less confident than this are reported...
+    double unsureMinS = 0.5;                 // ...when they last this long
+    double minMatch = 0.1;   // an overall match below this: the transcript is not what was said (an error)
+    double poorMatch = 0.3;  // below this: a warning that it may not be
+    // The recording's speech (pauses left out) against Festival's rendition of the text, in
+    // seconds: outside these ratios the transcript is not what was said (an error).
+    double minRateRatio = 0.55, maxRateRatio = 2.2;
     bool matchDurations = true;  // Festival speaks at the recording's rate (a second synthesis)
     // Festival's voice is heard through each of these filter-bank warps and the best fitting one
     // is kept (vocal-tract length normalisation: other speakers have other formants).
@@ -40,6 +44,7 @@ struct AlignerOptions {
 struct AlignedSpeech {
     Alignment alignment;                  // phones (Festival names, "#" pauses) and words, recording clock
     std::vector<double> phoneConfidence;  // one per alignment.phones, 0-1
+    int unsurePhones = 0;                 // speech phones under options.unsureBelow
     double match = 0;                     // 0 (unrelated) - 1; how well the recording matched
     double durationStretch = 1;           // Festival's rate used for the template
     double frequencyWarp = 1;             // the filter-bank warp that fitted Festival's voice best

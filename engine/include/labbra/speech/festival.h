@@ -20,6 +20,10 @@ struct FestivalOptions {
     std::string festivalPath = "festival";
     double timeoutPerUtteranceS = 120.0;  // a stuck Festival is an error, never a hang
     size_t maxUtteranceChars = 300;       // longer sentences are split (splitUtterances)
+    // Festival's Scheme heap, in cells. Its default (10 million) makes every Festival process
+    // 330 MB; a million serve a 300-character utterance with the same audio, bit for bit, in
+    // 80 MB (measured: docs/speech.md).
+    long heapCells = 1'000'000;
     bool isValid(std::string* why) const;
 };
 
