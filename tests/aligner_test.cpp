@@ -309,6 +309,43 @@ TEST(AlignCli, SayWithYourOwnRecordingAndItsText) {
     EXPECT_FALSE(fs::exists(workDir() / "x.mp4"));
 }
 
+TEST(EvaluateAlignment, MeasuresAUsersLabelledCorpus) {
+    // Two labelled recordings: one with its text beside it, one whose text is its words tier.
+    const fs::path corpus = workDir() / "corpus";
+    fs::remove_all(corpus);
+    fs::create_directories(corpus);
+    for (int k = 0; k < 2; ++k) {
+        const Recording r = otherSpeaker(kSentences[k]);
+        const std::string name = "item" + std::to_string(k);
+        ASSERT_TRUE(labbra::writeFileAtomically((corpus / (name + ".wav")).string(), labbra::wavBytes(r.audio)));
+        ASSERT_TRUE(
+            labbra::writeFileAtomically((corpus / (name + ".TextGrid")).string(), labbra::writeTextGrid(r.truth)));
+        if (k == 0) std::ofstream(corpus / (name + ".txt")) << kSentences[k];
+    }
+    std::ofstream(corpus / "lonely.wav") << "no TextGrid beside it";
+    const auto r = run("evaluate alignment --conditions corpus --corpus corpus --report corpus.json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = nlohmann::json::parse(slurp(workDir() / "corpus.json"));
+    const auto& c = j["conditions"]["corpus"];
+    EXPECT_EQ(c["items"].get<int>(), 2);
+    EXPECT_LT(c["median_ms"].get<double>(), 20.0);
+    EXPECT_NE(r.out.find("lonely.wav: no lonely.TextGrid beside it"), std::string::npos) << r.out;
+    fs::create_directories(workDir() / "empty_corpus");
+    const auto none = run("evaluate alignment --conditions corpus --corpus empty_corpus");
+    EXPECT_NE(none.code, 0);
+    EXPECT_NE(none.err.find("no NAME.wav + NAME.TextGrid pairs"), std::string::npos) << none.err;
+}
+
+TEST(Aligner, TheSameInputGivesTheSameAlignment) {
+    const Recording r = otherSpeaker(kSentences[0]);
+    auto a = labbra::alignTranscript(r.audio, kSentences[0], labbra::test::festival(), {}, "a");
+    auto b = labbra::alignTranscript(r.audio, kSentences[0], labbra::test::festival(), {}, "b");
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(labbra::writeTextGrid(a->alignment, a->phoneConfidence),
+              labbra::writeTextGrid(b->alignment, b->phoneConfidence));
+    EXPECT_EQ(a->match, b->match);
+}
+
 TEST(EvaluateAlignment, ReportsEveryConditionWithItsBaseline) {
     const auto r =
         run("evaluate alignment --sentences 2 --conditions cross_speaker_clean,espeak_clean --report "
