@@ -23,8 +23,6 @@
 #include "labbra/speech/festival.h"
 #include "labbra/util/files.h"
 
-extern char** environ;
-
 namespace {
 
 namespace fs = std::filesystem;
@@ -36,35 +34,8 @@ std::string fmt(const char* f, double v) {
     return b;
 }
 
-struct RunResult {
-    double wallS = 0;
-    long maxRssKb = 0;
-    int status = -1;
-};
-
-RunResult runCommand(const std::vector<std::string>& args) {
-    std::vector<std::string> copy = args;
-    std::vector<char*> argv;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-    pid_t pid = 0;
-    RunResult r;
-    const auto start = Clock::now();
-    const int spawned = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (spawned != 0) return r;
-    int status = 0;
-    rusage usage{};
-    wait4(pid, &status, 0, &usage);
-    r.wallS = std::chrono::duration<double>(Clock::now() - start).count();
-    r.maxRssKb = usage.ru_maxrss;
-    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
-}
+using labbra::bench::runCommand;
+using labbra::bench::RunResult;
 
 // A long text from a small grammar (deterministic): every sentence different, all Italian.
 std::string longText(int sentences) {

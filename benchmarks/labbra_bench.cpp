@@ -44,8 +44,6 @@
 #include "labbra/speech/speech.h"
 #include "labbra/util/files.h"
 
-extern char** environ;
-
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -422,35 +420,8 @@ struct EndToEnd {
     long peakRssMib = 0;
 };
 
-struct RunResult {
-    double wallS = 0;
-    long maxRssKb = 0;
-    int status = -1;
-};
-
-RunResult runCommand(const std::vector<std::string>& args) {
-    std::vector<char*> argv;
-    std::vector<std::string> copy = args;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-    pid_t pid = 0;
-    RunResult r;
-    const auto a = Clock::now();
-    const int spawned = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    if (spawned != 0) return r;
-    int status = 0;
-    rusage usage{};
-    wait4(pid, &status, 0, &usage);
-    r.wallS = std::chrono::duration<double>(Clock::now() - a).count();
-    r.maxRssKb = usage.ru_maxrss;
-    r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return r;
-}
+using labbra::bench::runCommand;
+using labbra::bench::RunResult;
 
 // The end-to-end runs: `labbra render --demo` at 512x512 without and with 2x2 supersampling,
 // and the README demo sentence through `labbra say` (Festival), each a process of its own run

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -38,6 +39,22 @@ struct Failure {
     std::string message;
 };
 Failure failure(const std::string& message) { return {message}; }
+
+// --text-file FILE, or - for standard input: the text, and the name errors give it.
+std::optional<Failure> readTextFile(const std::string& path, std::string& text, std::string& source) {
+    if (path == "-") {
+        std::stringstream in;
+        in << std::cin.rdbuf();
+        text = in.str();
+        source = "stdin";
+        return std::nullopt;
+    }
+    auto read = labbra::readFile(path);
+    if (!read) return failure(read.error().message);
+    text = std::move(read.value());
+    source = path;
+    return std::nullopt;
+}
 
 // One number parser for the values the CLI splits itself (WxH, I/N, X,Y,Z): the whole text must be
 // the number, nothing after it ("2x" is not 2).
@@ -292,17 +309,7 @@ Command addSay(CLI::App& app) {
                 if (!captions->empty())
                     options->captions = *captions == "phones" ? labbra::Captions::Phones : labbra::Captions::Words;
                 if (!textFile->empty()) {
-                    std::stringstream in;
-                    if (*textFile == "-") {
-                        in << std::cin.rdbuf();
-                        options->textSource = "stdin";
-                    } else {
-                        auto read = labbra::readFile(*textFile);
-                        if (!read) return failure(read.error().message);
-                        in << *read;
-                        options->textSource = *textFile;
-                    }
-                    options->text = in.str();
+                    if (auto read = readTextFile(*textFile, options->text, options->textSource)) return *read;
                     if (options->text.empty())
                         return failure(options->textSource + ": the text is empty (nothing to say)");
                 }
@@ -328,19 +335,8 @@ Command addAlign(CLI::App& app) {
     cmd->add_option("--textgrid", options->textGridPath, "OUT.TextGrid: phones, words and confidence tiers")
         ->required();
     return {cmd, [=]() -> std::variant<int, Failure> {
-                if (!textFile->empty()) {
-                    std::stringstream in;
-                    if (*textFile == "-") {
-                        in << std::cin.rdbuf();
-                        options->textSource = "stdin";
-                    } else {
-                        auto read = labbra::readFile(*textFile);
-                        if (!read) return failure(read.error().message);
-                        in << *read;
-                        options->textSource = *textFile;
-                    }
-                    options->text = in.str();
-                }
+                if (!textFile->empty())
+                    if (auto read = readTextFile(*textFile, options->text, options->textSource)) return *read;
                 if (options->text.find_first_not_of(" \t\r\n") == std::string::npos)
                     return failure(options->textSource + ": the text is empty (the recording's transcript is needed)");
                 auto summary = labbra::alignRecording(*options);

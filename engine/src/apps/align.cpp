@@ -42,33 +42,36 @@ std::string AlignSummary::briefReport() const {
     return out;
 }
 
-Result<AlignSummary> alignRecording(const AlignOptions& o, Festival* festival) {
-    std::string why;
-    if (!o.isValid(&why)) return makeError(why);
-    const auto start = std::chrono::steady_clock::now();
-    removeStaleTemporaries(o.textGridPath);
+Result<AlignedRecording> readAndAlign(const AlignOptions& o, Festival* festival) {
     auto bytes = readFile(o.recordingPath);
     if (!bytes) return bytes.error();
     auto audio = parseWav(*bytes, o.recordingPath);
     if (!audio) return audio.error();
     std::unique_ptr<Festival> own;
-    if (!festival) {
-        auto started = Festival::start(o.festival);
-        if (!started) return started.error();
-        own = std::move(started.value());
-        festival = own.get();
-    }
-    auto aligned = alignTranscript(*audio, o.text, *festival, o.aligner, o.recordingPath, o.textSource);
+    auto chosen = Festival::givenOrStarted(festival, own, o.festival);
+    if (!chosen) return chosen.error();
+    auto aligned = alignTranscript(*audio, o.text, **chosen, o.aligner, o.recordingPath, o.textSource);
     if (!aligned) return aligned.error();
+    return AlignedRecording{std::move(audio.value()), std::move(aligned.value())};
+}
+
+Result<AlignSummary> alignRecording(const AlignOptions& o, Festival* festival) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const auto start = std::chrono::steady_clock::now();
+    removeStaleTemporaries(o.textGridPath);
+    auto done = readAndAlign(o, festival);
+    if (!done) return done.error();
+    AlignedSpeech& aligned = done->aligned;
     AlignSummary s;
-    s.alignment = std::move(aligned->alignment);
-    s.phoneConfidence = std::move(aligned->phoneConfidence);
-    s.match = aligned->match;
-    s.unsurePhones = aligned->unsurePhones;
-    s.durationStretch = aligned->durationStretch;
-    s.frequencyWarp = aligned->frequencyWarp;
-    s.warnings = std::move(aligned->warnings);
-    s.audioS = audio->durationS();
+    s.alignment = std::move(aligned.alignment);
+    s.phoneConfidence = std::move(aligned.phoneConfidence);
+    s.match = aligned.match;
+    s.unsurePhones = aligned.unsurePhones;
+    s.durationStretch = aligned.durationStretch;
+    s.frequencyWarp = aligned.frequencyWarp;
+    s.warnings = std::move(aligned.warnings);
+    s.audioS = done->audio.durationS();
     if (auto st = writeFileAtomically(o.textGridPath, writeTextGrid(s.alignment, s.phoneConfidence)); !st)
         return st.error();
     s.written.push_back(o.textGridPath);
@@ -492,15 +495,12 @@ Result<AlignmentEvaluationReport> evaluateAlignment(const AlignmentEvaluationOpt
         conditions = {"cross_speaker_clean", "cross_speaker_noise", "cross_speaker_reverb", "espeak_clean"};
         if (!o.corpusDirectory.empty()) conditions.push_back("corpus");
     }
-    std::map<std::string, std::unique_ptr<Festival>> festivals;
-    for (const char* voice : {"pc", "lp"}) {
-        FestivalOptions fo;
-        fo.voice = voice;
-        fo.festivalPath = o.festivalPath;
-        auto f = Festival::start(fo);
-        if (!f) return f.error();
-        festivals[voice] = std::move(f.value());
-    }
+    FestivalOptions fo;
+    fo.festivalPath = o.festivalPath;
+    const std::vector<std::string> voices{"pc", "lp"};
+    auto started = Festival::startVoices(voices, fo);
+    if (!started) return started.error();
+    std::map<std::string, std::unique_ptr<Festival>> festivals = std::move(started.value());
     const int sentences = std::min(o.sentences, kSentenceCount);
     AlignmentEvaluationReport report;
 

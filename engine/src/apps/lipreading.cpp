@@ -328,16 +328,11 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
     }
 
     // ---- 1. The stimuli: Festival's timing of each /'VCV/, varied per repetition ----
-    std::map<std::string, std::unique_ptr<Festival>> festivals;
-    for (const std::string& voice : o.voices) {
-        if (festivals.count(voice)) continue;
-        FestivalOptions fo;
-        fo.voice = voice;
-        fo.festivalPath = o.festivalPath;
-        auto f = Festival::start(fo);
-        if (!f) return f.error();
-        festivals[voice] = std::move(f.value());
-    }
+    FestivalOptions festivalOptions;
+    festivalOptions.festivalPath = o.festivalPath;
+    auto startedVoices = Festival::startVoices(o.voices, festivalOptions);
+    if (!startedVoices) return startedVoices.error();
+    std::map<std::string, std::unique_ptr<Festival>> festivals = std::move(startedVoices.value());
     FaceRenderer own;
     auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, o.face, o.validation);
     if (!chosen) return chosen.error();

@@ -1,5 +1,6 @@
 // `labbra say`: speech timing -> coarticulation -> FAPs -> video with the voice (speak.h).
 #include "labbra/apps/speak.h"
+#include "labbra/apps/align.h"
 #include "labbra/bridge/articulation_faps.h"
 
 #include <algorithm>
@@ -98,12 +99,9 @@ Status readRecording(const SayOptions& o, Speech& sp) {
 // The audio and phones of the text, synthesised by Festival (`festival`, or one started here).
 Status synthesise(const SayOptions& o, Festival* festival, Speech& sp) {
     std::unique_ptr<Festival> own;
-    if (!festival) {
-        auto started = Festival::start(o.festival);
-        if (!started) return started.error();
-        own = std::move(started.value());
-        festival = own.get();
-    }
+    auto chosen = Festival::givenOrStarted(festival, own, o.festival);
+    if (!chosen) return chosen.error();
+    festival = *chosen;
     auto spoken = festival->say(o.text, o.textSource);
     if (!spoken) return spoken.error();
     sp.audio = std::move(spoken->audio);
@@ -115,23 +113,21 @@ Status synthesise(const SayOptions& o, Festival* festival, Speech& sp) {
 
 // A recording of the text: Festival says the text, the aligner maps its phones onto the recording.
 Status alignRecording(const SayOptions& o, Festival* festival, Speech& sp) {
-    auto audio = readRecordingWav(o.recordingPath);
-    if (!audio) return audio.error();
-    std::unique_ptr<Festival> own;
-    if (!festival) {
-        auto started = Festival::start(o.festival);
-        if (!started) return started.error();
-        own = std::move(started.value());
-        festival = own.get();
-    }
-    auto aligned = alignTranscript(*audio, o.text, *festival, o.aligner, o.recordingPath, o.textSource);
-    if (!aligned) return aligned.error();
-    sp.audio = std::move(audio.value());
-    sp.alignment = std::move(aligned->alignment);
-    sp.phoneConfidence = std::move(aligned->phoneConfidence);
-    sp.alignmentMatch = aligned->match;
-    sp.unsurePhones = aligned->unsurePhones;
-    sp.warnings = std::move(aligned->warnings);
+    AlignOptions ao;
+    ao.recordingPath = o.recordingPath;
+    ao.text = o.text;
+    ao.textSource = o.textSource;
+    ao.festival = o.festival;
+    ao.aligner = o.aligner;
+    auto done = readAndAlign(ao, festival);
+    if (!done) return done.error();
+    if (done->audio.samples.empty()) return makeError(o.recordingPath + ": the recording is empty");
+    sp.audio = std::move(done->audio);
+    sp.alignment = std::move(done->aligned.alignment);
+    sp.phoneConfidence = std::move(done->aligned.phoneConfidence);
+    sp.alignmentMatch = done->aligned.match;
+    sp.unsurePhones = done->aligned.unsurePhones;
+    sp.warnings = std::move(done->aligned.warnings);
     sp.utterances = 1;
     return {};
 }

@@ -193,6 +193,17 @@ std::vector<int> warp(const Sequence& rec, const Sequence& tpl, const Band& band
     return templateOf;
 }
 
+// Makes a band one the warp can walk: it holds the first and the last cell, and both of its
+// edges only move forwards.
+void closeBand(Band& b, size_t m) {
+    const size_t n = b.lo.size();
+    b.lo[0] = 0;
+    b.hi[n - 1] = int(m) - 1;
+    for (size_t i = 1; i < n; ++i) b.lo[i] = std::max(b.lo[i], b.lo[i - 1]);
+    for (size_t i = n - 1; i-- > 0;) b.hi[i] = std::min(b.hi[i], b.hi[i + 1]);
+    for (size_t i = 0; i < n; ++i) b.hi[i] = std::max(b.hi[i], b.lo[i]);
+}
+
 // A band of half-width `half` around the line that pairs the recording's and the template's
 // speech in proportion: row i is centred on the template frame that has as large a share of
 // the template's speech before it as row i has of the recording's. Pauses on either side then
@@ -216,11 +227,7 @@ Band speechBand(const std::vector<uint8_t>& recSpeech, const std::vector<uint8_t
         b.lo[i] = std::clamp(int(std::floor(double(centre) - half)), 0, int(m) - 1);
         b.hi[i] = std::clamp(int(std::ceil(double(centre) + half)), 0, int(m) - 1);
     }
-    b.lo[0] = 0;
-    b.hi[n - 1] = int(m) - 1;
-    for (size_t i = 1; i < n; ++i) b.lo[i] = std::max(b.lo[i], b.lo[i - 1]);
-    for (size_t i = n - 1; i-- > 0;) b.hi[i] = std::min(b.hi[i], b.hi[i + 1]);
-    for (size_t i = 0; i < n; ++i) b.hi[i] = std::max(b.hi[i], b.lo[i]);
+    closeBand(b, m);
     return b;
 }
 
@@ -285,11 +292,7 @@ Band refinedBand(const std::vector<int>& coarsePath, const Grouping& rec, const 
         b.lo[i] = std::max(0, lo - radius);
         b.hi[i] = std::min(int(m) - 1, hi + radius);
     }
-    b.lo[0] = 0;
-    b.hi[n - 1] = int(m) - 1;
-    for (size_t i = 1; i < n; ++i) b.lo[i] = std::max(b.lo[i], b.lo[i - 1]);
-    for (size_t i = n - 1; i-- > 0;) b.hi[i] = std::min(b.hi[i], b.hi[i + 1]);
-    for (size_t i = 0; i < n; ++i) b.hi[i] = std::max(b.hi[i], b.lo[i]);
+    closeBand(b, m);
     return b;
 }
 

@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "util/options.h"
+#include "util/text_tokens.h"
 
 namespace labbra {
 
@@ -226,18 +227,11 @@ Result<TextIndex> indexText(std::string_view text, std::string_view source) {
     size_t line = 1, column = 0, i = 0;
     auto where = [&] { return std::string(source) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": "; };
     while (i < text.size()) {
-        const unsigned char b = static_cast<unsigned char>(text[i]);
-        const size_t n = b < 0x80 ? 1 : (b & 0xE0) == 0xC0 ? 2 : (b & 0xF0) == 0xE0 ? 3 : (b & 0xF8) == 0xF0 ? 4 : 0;
+        const labbra::text::Utf8Char u = labbra::text::decodeUtf8(text, i);
         ++column;
-        if (n == 0 || i + n > text.size()) return makeError(where() + "invalid UTF-8");
-        char32_t c = n == 1 ? b : b & (0x7F >> n);
-        for (size_t k = 1; k < n; ++k) {
-            const unsigned char cb = static_cast<unsigned char>(text[i + k]);
-            if ((cb & 0xC0) != 0x80) return makeError(where() + "invalid UTF-8");
-            c = (c << 6) | (cb & 0x3F);
-        }
-        static constexpr char32_t kMin[] = {0, 0, 0x80, 0x800, 0x10000};
-        if (c < kMin[n] || c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF)) return makeError(where() + "invalid UTF-8");
+        if (!u.problem.empty()) return makeError(where() + u.problem);
+        const char32_t c = u.code;
+        const size_t n = u.length;
         if ((c < 0x20 && c != '\n' && c != '\t' && c != '\r') || (c >= 0x7F && c < 0xA0)) {
             char code[16];
             std::snprintf(code, sizeof code, "U+%04X", static_cast<unsigned>(c));

@@ -231,6 +231,29 @@ Result<std::unique_ptr<Festival>> Festival::start(const FestivalOptions& options
     return f;
 }
 
+Result<Festival*> Festival::givenOrStarted(Festival* given, std::unique_ptr<Festival>& own,
+                                           const FestivalOptions& options) {
+    if (given) return given;
+    auto started = start(options);
+    if (!started) return started.error();
+    own = std::move(started.value());
+    return own.get();
+}
+
+Result<std::map<std::string, std::unique_ptr<Festival>>> Festival::startVoices(std::span<const std::string> voices,
+                                                                               const FestivalOptions& options) {
+    std::map<std::string, std::unique_ptr<Festival>> out;
+    for (const std::string& voice : voices) {
+        if (out.count(voice)) continue;
+        FestivalOptions o = options;
+        o.voice = voice;
+        auto f = start(o);
+        if (!f) return f.error();
+        out[voice] = std::move(f.value());
+    }
+    return out;
+}
+
 Festival::~Festival() {
     process_.reset();
     std::error_code ec;

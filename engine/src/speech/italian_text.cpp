@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "labbra/speech/speech.h"
+#include "util/text_tokens.h"
 
 namespace labbra {
 
@@ -114,37 +115,11 @@ Result<FestivalText> toFestivalText(std::string_view text, std::string_view sour
     if (text.starts_with("\xEF\xBB\xBF")) i = 3;  // a byte order mark is not text
     auto where = [&] { return std::string(source) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": "; };
     while (i < text.size()) {
-        const unsigned char b = static_cast<unsigned char>(text[i]);
-        char32_t c = 0;
-        size_t n = 1;
-        if (b < 0x80)
-            c = b;
-        else if ((b & 0xE0) == 0xC0) {
-            c = b & 0x1F;
-            n = 2;
-        } else if ((b & 0xF0) == 0xE0) {
-            c = b & 0x0F;
-            n = 3;
-        } else if ((b & 0xF8) == 0xF0) {
-            c = b & 0x07;
-            n = 4;
-        } else {
-            ++column;
-            return makeError(where() + "invalid UTF-8 (byte 0x" + [&] {
-                char h[4];
-                std::snprintf(h, 4, "%02X", b);
-                return std::string(h);
-            }() + ")");
-        }
+        const labbra::text::Utf8Char u = labbra::text::decodeUtf8(text, i);
         ++column;
-        if (i + n > text.size()) return makeError(where() + "invalid UTF-8 (truncated character)");
-        for (size_t k = 1; k < n; ++k) {
-            const unsigned char cb = static_cast<unsigned char>(text[i + k]);
-            if ((cb & 0xC0) != 0x80) return makeError(where() + "invalid UTF-8");
-            c = (c << 6) | (cb & 0x3F);
-        }
-        static constexpr char32_t kMin[] = {0, 0, 0x80, 0x800, 0x10000};
-        if (c < kMin[n] || c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF)) return makeError(where() + "invalid UTF-8");
+        if (!u.problem.empty()) return makeError(where() + u.problem);
+        const char32_t c = u.code;
+        const size_t n = u.length;
         i += n;
         if (c == '\n') {
             out.latin1 += '\n';

@@ -10,6 +10,46 @@
 
 namespace labbra::text {
 
+// One UTF-8 character at byte `at`: its code point and length, or why it is not one (a bad lead
+// byte, a truncated or broken sequence, an overlong form, a surrogate, past U+10FFFF). The
+// problem reads "invalid UTF-8 (...)" and is empty for a valid character.
+struct Utf8Char {
+    char32_t code = 0;
+    size_t length = 0;
+    std::string problem;
+};
+inline Utf8Char decodeUtf8(std::string_view text, size_t at) {
+    Utf8Char u;
+    const unsigned char b = static_cast<unsigned char>(text[at]);
+    const size_t n = b < 0x80 ? 1 : (b & 0xE0) == 0xC0 ? 2 : (b & 0xF0) == 0xE0 ? 3 : (b & 0xF8) == 0xF0 ? 4 : 0;
+    if (n == 0) {
+        static constexpr char kHex[] = "0123456789ABCDEF";
+        u.problem = std::string("invalid UTF-8 (byte 0x") + kHex[b >> 4] + kHex[b & 15] + ")";
+        return u;
+    }
+    if (at + n > text.size()) {
+        u.problem = "invalid UTF-8 (truncated character)";
+        return u;
+    }
+    char32_t c = n == 1 ? b : b & (0x7F >> n);
+    for (size_t k = 1; k < n; ++k) {
+        const unsigned char cb = static_cast<unsigned char>(text[at + k]);
+        if ((cb & 0xC0) != 0x80) {
+            u.problem = "invalid UTF-8";
+            return u;
+        }
+        c = (c << 6) | (cb & 0x3F);
+    }
+    static constexpr char32_t kMin[] = {0, 0, 0x80, 0x800, 0x10000};
+    if (c < kMin[n] || c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF)) {
+        u.problem = "invalid UTF-8";
+        return u;
+    }
+    u.code = c;
+    u.length = n;
+    return u;
+}
+
 // Reads text line by line, counting lines from 1 so errors can name them. A line excludes its '\n'
 // and a CR before it (CRLF files); text after the last '\n' is a line too.
 //   text::LineReader lines(text);

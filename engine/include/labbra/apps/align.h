@@ -44,6 +44,14 @@ struct AlignSummary {
 // With `festival` null a Festival process is started for the call.
 Result<AlignSummary> alignRecording(const AlignOptions& options, Festival* festival = nullptr);
 
+// What `labbra align` and `say --audio` share: the WAV at recordingPath read and aligned with its
+// text (options' recording, text, voice and aligner; the TextGrid is not written).
+struct AlignedRecording {
+    Audio audio;
+    AlignedSpeech aligned;
+};
+Result<AlignedRecording> readAndAlign(const AlignOptions& options, Festival* festival = nullptr);
+
 // ---- labbra evaluate alignment ----
 
 struct AlignmentEvaluationOptions {

@@ -4,6 +4,7 @@
 // with its phone and word segmentation.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <span>
 #include <string>
@@ -60,6 +61,13 @@ public:
     // Starts Festival with the voice. Errors say which package to install when Festival or the
     // voice is missing.
     static Result<std::unique_ptr<Festival>> start(const FestivalOptions& options = {});
+    // `given` when there is one (a host or a batch keeps its Festival), else one started into
+    // `own` for the caller's scope.
+    static Result<Festival*> givenOrStarted(Festival* given, std::unique_ptr<Festival>& own,
+                                            const FestivalOptions& options);
+    // One Festival per voice (a voice listed twice is started once), with the options' path.
+    static Result<std::map<std::string, std::unique_ptr<Festival>>> startVoices(std::span<const std::string> voices,
+                                                                                const FestivalOptions& options = {});
     ~Festival();
     Festival(const Festival&) = delete;
     Festival& operator=(const Festival&) = delete;
