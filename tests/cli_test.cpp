@@ -186,8 +186,9 @@ TEST(Cli, EverySubcommandAnswersHelp) {
 // Every command of the README's "Using the tool" runs as written, from a folder that holds the
 // files a user would bring (made here: a text, an animation, a recording with its TextGrid, a
 // .fap stream, a glTF head, a manifest). Paths outside the folder (/shared) are redirected into
-// it. The full lip-reading evaluation and the fits take minutes and run in benchmarks/ (their
-// reduced forms are in lipreading_test and the fitting consumer); under the sanitizers only the
+// it. The full lip-reading and alignment evaluations and the fits take minutes and run in
+// benchmarks/ (their reduced forms are in lipreading_test, aligner_test and the fitting
+// consumer); under the sanitizers only the
 // quick commands run.
 TEST(Cli, TheReadmeCommandsRunAsWritten) {
     const fs::path dir = labbra::test::testDir("cli-readme", true);
@@ -220,10 +221,14 @@ TEST(Cli, TheReadmeCommandsRunAsWritten) {
     };
     const bool quickOnly = kSanitized;
     if (!quickOnly) {
-        prepare("say Ciao --size 64x64 -o prep/ --wav voice.wav --textgrid voice.TextGrid --fap greta.fap");
+        // The recording the README's --align, --audio and align commands take, with its text.
+        prepare(
+            "say \"Buongiorno a tutti.\" --size 64x64 -o prep/ --wav voice.wav --textgrid voice.TextGrid --fap "
+            "greta.fap");
+        std::ofstream(dir / "voice.txt") << "Buongiorno a tutti.\n";
         prepare("export --gltf my_head.glb --face-description my_head.face.json");
     }
-    const std::vector<std::string> slow = {"evaluate lipreading", "fit"};
+    const std::vector<std::string> slow = {"evaluate lipreading", "evaluate alignment", "fit"};
     int ran = 0;
     for (std::string command : commands) {
         const bool quick = command.starts_with("pose") || command.starts_with("faps") ||
