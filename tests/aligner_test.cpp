@@ -272,7 +272,7 @@ TEST(AlignCli, WritesATextGridAndRefusesBadInput) {
          {Case{"align notes.wav --text Ciao --textgrid a.TextGrid", "notes.wav: not a RIFF/WAVE file"},
           Case{"align quiet.wav --text Ciao --textgrid b.TextGrid", "quiet.wav: the recording is silent"},
           Case{"align missing.wav --text Ciao --textgrid c.TextGrid", "missing.wav"},
-          Case{"align voice.wav --text \"Bevo un caffè al bar.\" --textgrid d.TextGrid",
+          Case{"align voice.wav --text \"Mamma compra il pane e il latte.\" --textgrid d.TextGrid",
                "voice.wav: the recording does not match the text (match"},
           Case{"align voice.wav --text \"Quanto costa questo libro di storia? Vorrei prenotare una camera doppia per "
                "tre notti, grazie mille.\" --textgrid f.TextGrid",

@@ -526,7 +526,10 @@ Result<AlignmentEvaluationReport> evaluateAlignment(const AlignmentEvaluationOpt
         AlignmentConditionReport c;
         c.name = condition;
         std::vector<TestItem> items;
-        Random degrade{o.seed * 0xD1B54A32D192ED03ull + std::hash<std::string>{}(condition) % 1000003};
+        // A seed of its own per condition, the same on every platform (no std::hash).
+        uint64_t conditionSeed = 0;
+        for (char ch : condition) conditionSeed = conditionSeed * 131 + uint8_t(ch);
+        Random degrade{o.seed * 0xD1B54A32D192ED03ull + conditionSeed};
         if (condition.rfind("cross_speaker", 0) == 0) {
             if (crossSpeaker.empty())
                 if (auto st = makeCrossSpeaker(); !st) return st.error();
@@ -575,22 +578,23 @@ Result<AlignmentEvaluationReport> evaluateAlignment(const AlignmentEvaluationOpt
             Festival& festival = *festivals[item.alignerVoice];
             const std::string name = condition + " item " + std::to_string(k + 1);
             auto aligned = alignTranscript(item.recording, item.text, festival, o.aligner, name);
-            {
-                // The same recording with another item's transcript: the aligner should refuse it.
-                const TestItem& other = items[(k + 1) % items.size()];
+            // The same recording with another item's transcript (when it is another): the aligner
+            // should refuse it.
+            const TestItem& other = items[(k + 1) % items.size()];
+            if (other.text != item.text) {
                 auto wrong = alignTranscript(item.recording, other.text, festival, o.aligner, name + " (wrong text)");
                 ++c.wrongTranscripts;
                 c.wrongTranscriptsRejected += !wrong;
                 c.wrongTranscriptsFlagged += !wrong || !wrong->warnings.empty();
             }
-            auto rendition = festival.say(item.text, name);
-            if (!rendition) return rendition.error();
-            const Alignment baseline = linearAlignment(item.recording, *rendition);
             if (!aligned) {
                 report.warnings.push_back(aligned.error().message);
                 ++c.rejected;
                 continue;
             }
+            auto rendition = festival.say(item.text, name);
+            if (!rendition) return rendition.error();  // it was said once already: Festival is gone
+            const Alignment baseline = linearAlignment(item.recording, *rendition);
             const BoundaryComparison a = compareBoundaries(item.truth, aligned->alignment);
             const BoundaryComparison b = compareBoundaries(item.truth, baseline);
             errors.insert(errors.end(), a.errorsS.begin(), a.errorsS.end());

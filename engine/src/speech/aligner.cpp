@@ -562,7 +562,9 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
                 spans.push_back({from, std::max(from, to)});
             }
             std::vector<size_t> order = speechPhones;
-            Random shuffle{0x5DEECE66Dull};  // fixed: the score is deterministic
+            // A fixed shuffle: the score is deterministic. (A text of under four phones is not
+            // checked against its decoy at all: below.)
+            Random shuffle{0x5DEECE66Dull};
             for (size_t k = order.size(); k > 1; --k)
                 std::swap(order[k - 1], order[std::min(k - 1, size_t(shuffle.uniform() * double(k)))]);
             auto copy = [&](int from, int to) {
@@ -622,7 +624,16 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     AlignedSpeech out;
     out.frequencyWarp = chosenWarp;
     out.match = std::clamp(margin / kClearMargin, 0.0, 1.0);
-    if (out.match < options.minMatch) {
+    // A word of one to three phones has too few to shuffle into a decoy that tells: its match is
+    // reported, not held against it.
+    size_t speechPhones = 0;
+    for (const PhoneSegment& p : phones) speechPhones += p.phone != "#";
+    const bool checkable = speechPhones >= 4;
+    if (!checkable)
+        out.warnings.push_back(src + ": the text is too short (" + std::to_string(speechPhones) +
+                               (speechPhones == 1 ? " phone" : " phones") +
+                               ") to check that it is what the recording says");
+    if (checkable && out.match < options.minMatch) {
         char b[160];
         std::snprintf(b, sizeof b, "%.2f, below %.2f", out.match, options.minMatch);
         return makeError(src + ": the recording does not match the text (match " + b +
@@ -655,7 +666,7 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
                     a.phones.push_back({"#", from, to});
                     start = to;
                 } else {
-                    start = (from + to) / 2;
+                    start = std::round((from + to) / 2 * 1e6) / 1e6;
                     if (!a.phones.empty()) a.phones.back().endS = start;
                 }
             }
@@ -721,7 +732,7 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
                                                                       std::clamp(margin, 0.02, kClearMargin),
                                                                   0.0, 1.0));
     }
-    if (out.match < options.poorMatch) {
+    if (checkable && out.match < options.poorMatch) {
         char b[160];
         std::snprintf(b, sizeof b, "%.2f", out.match);
         out.warnings.push_back(src + ": the recording matches the text poorly (match " + b +
@@ -782,7 +793,8 @@ Result<AlignedSpeech> alignTranscript(const Audio& recording, std::string_view t
         // Festival speaks again at the recording's rate, so the warp's slope stays near 1, far
         // from its limits of 1/2 and 2.
         const double recorded = speechSeconds(recording, options), synthetic = speechSeconds(spoken->audio, options);
-        if (recorded > 0 && synthetic > 0) {
+        // Under a second of speech the ratio says little (a syllable's length is its own).
+        if (recorded >= 1.0 && synthetic >= 1.0) {
             // People speak at 0.8-1.25 times Festival's rate, a teacher for learners at half of
             // it; beyond that the words are not the recording's.
             const double ratio = recorded / synthetic;

@@ -44,8 +44,10 @@ std::vector<float> resample(std::span<const int16_t> samples, int fromRate, int 
     const double i0Beta = besselI0(kBeta);
     const size_t outCount = static_cast<size_t>((samples.size() * uint64_t(up)) / uint64_t(down));
     out.resize(outCount);
-    // One filter per output phase (n * down mod up): a table when there are few phases.
-    const bool tabled = up <= 4096;
+    // One filter per output phase (n * down mod up), in a table. Rates with many phases (16001 Hz,
+    // 383999 Hz) share 4096 of them: the output's position is then rounded by at most 1/4096 of
+    // an input sample, far below anything audible, and the cost stays that of a table.
+    const long phases = std::min<long>(up, 4096);
     std::vector<float> table;
     const int width = 2 * taps + 1;
     auto weight = [&](double offset) {  // offset: input position minus the output's exact position
@@ -55,23 +57,22 @@ std::vector<float> resample(std::span<const int16_t> samples, int fromRate, int 
         const double sinc = arg == 0 ? 1.0 : std::sin(std::numbers::pi * arg) / (std::numbers::pi * arg);
         return 2 * cutoff * sinc * besselI0(kBeta * std::sqrt(1 - x * x)) / i0Beta;
     };
-    if (tabled) {
-        table.resize(size_t(up) * size_t(width));
-        for (long phase = 0; phase < up; ++phase) {
-            const double frac = double(phase) / up;
-            for (int t = 0; t < width; ++t) table[size_t(phase) * width + t] = float(weight(double(t - taps) - frac));
-        }
+    table.resize(size_t(phases) * size_t(width));
+    for (long phase = 0; phase < phases; ++phase) {
+        const double frac = double(phase) / double(phases);
+        for (int t = 0; t < width; ++t) table[size_t(phase) * width + t] = float(weight(double(t - taps) - frac));
     }
     const long last = static_cast<long>(samples.size()) - 1;
     for (size_t n = 0; n < outCount; ++n) {
         const uint64_t num = uint64_t(n) * uint64_t(down);
         const long base = static_cast<long>(num / uint64_t(up));
         const long phase = static_cast<long>(num % uint64_t(up));
+        const long tablePhase = static_cast<long>((uint64_t(phase) * uint64_t(phases)) / uint64_t(up));
         double acc = 0;
         for (int t = 0; t < width; ++t) {
             const long at = base + t - taps;
             if (at < 0 || at > last) continue;
-            const double w = tabled ? table[size_t(phase) * width + t] : weight(double(t - taps) - double(phase) / up);
+            const double w = table[size_t(tablePhase) * width + t];
             acc += w * samples[size_t(at)];
         }
         out[n] = static_cast<float>(acc);
@@ -222,9 +223,13 @@ std::vector<uint8_t> speechFrames(const Features& features) {
     std::vector<float> sorted = features.logEnergy;
     std::sort(sorted.begin(), sorted.end());
     auto percentile = [&](double p) { return sorted[static_cast<size_t>(p * double(sorted.size() - 1))]; };
-    const float p10 = percentile(0.10), p97 = percentile(0.97);
+    // The loud end: the 99.5th percentile, so that speech is found when it is a few percent of a
+    // long recording. The quiet end (the 10th percentile: room noise, or digital silence) counts
+    // only when it is well below the loud end; a recording trimmed to its speech has none.
+    const float p10 = percentile(0.10), top = percentile(0.995);
+    const float noiseFloor = top - p10 > 25.0f ? p10 + 10.0f : -1e9f;
     // 20 dB in 16-bit units is an RMS of 3 LSB: below it there is nothing to hear.
-    const float threshold = std::max({std::min(std::max(p10 + 10.0f, p97 - 40.0f), p97 - 10.0f), 20.0f});
+    const float threshold = std::max({std::min(std::max(noiseFloor, top - 40.0f), top - 10.0f), 20.0f});
     for (size_t k = 0; k < speech.size(); ++k) speech[k] = features.logEnergy[k] > threshold;
     return speech;
 }

@@ -47,10 +47,11 @@ struct Features {
 // 16-bit units at options.sampleRate.
 Features computeFeatures(std::span<const float> samples, const FeatureOptions& options);
 
-// Speech frames by energy: 1 where the log energy is above max(10th percentile + 10 dB,
-// 97th percentile - 40 dB) and above an absolute floor (digital silence is never speech), capped
-// at 97th percentile - 10 dB. A decision for the speech span and the silent stretches, not a
-// phonetic one.
+// Speech frames by energy: 1 where the log energy is above the 99.5th percentile - 40 dB, and
+// above the 10th percentile + 10 dB when that is more than 25 dB under the 99.5th (a recording
+// with silence or room noise in it), never above the 99.5th - 10 dB, never below an absolute
+// floor (digital silence is never speech). A decision for the speech span and the silent
+// stretches, not a phonetic one.
 std::vector<uint8_t> speechFrames(const Features& features);
 
 }  // namespace labbra::features

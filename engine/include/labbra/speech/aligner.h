@@ -29,7 +29,7 @@ struct AlignerOptions {
     double minPauseS = 0.06;                 // a pause the speaker makes at a word boundary, written if longer
     double unsureBelow = 0.25;               // stretches of phones less confident than this are reported...
     double unsureMinS = 0.5;                 // ...when they last this long
-    double minMatch = 0.1;   // an overall match below this: the transcript is not what was said (an error)
+    double minMatch = 0.08;  // an overall match below this: the transcript is not what was said (an error)
     double poorMatch = 0.3;  // below this: a warning that it may not be
     // The recording's speech (pauses left out) against Festival's rendition of the text, in
     // seconds: outside these ratios the transcript is not what was said (an error).
