@@ -350,21 +350,26 @@ Alignment linearAlignment(const Audio& recording, const SpokenText& synthetic) {
     return out;
 }
 
-Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& synthetic, const AlignerOptions& options,
-                                     std::string_view sourceName) {
-    const std::string src(sourceName);
-    std::string why;
-    if (!options.isValid(&why)) return makeError("aligner: " + why);
-    if (recording.samples.empty() || recording.sampleRate <= 0) return makeError(src + ": the recording is empty");
-    if (synthetic.audio.samples.empty() || synthetic.alignment.phones.empty())
-        return makeError("aligner: the synthetic rendition has no audio or no phones");
+namespace {
 
+features::FeatureOptions featureOptions(const AlignerOptions& options, int recordingRate, int syntheticRate) {
     features::FeatureOptions fo;
     fo.hopS = options.hopS;
     fo.windowS = options.windowS;
     // Both sides see the band the narrower of the two carries.
-    fo.highHz = std::min({fo.highHz, 0.46 * recording.sampleRate, 0.46 * synthetic.audio.sampleRate});
-    const features::Features recF = features::computeFeatures(at16k(recording), fo);
+    fo.highHz = std::min({fo.highHz, 0.46 * recordingRate, 0.46 * syntheticRate});
+    return fo;
+}
+
+// alignSynthetic with the recording's features already computed (alignTranscript needs them
+// first, for the speaking rate).
+Result<AlignedSpeech> alignWithFeatures(const Audio& recording, const features::Features& recF,
+                                        const SpokenText& synthetic, const AlignerOptions& options,
+                                        std::string_view sourceName) {
+    const std::string src(sourceName);
+    if (synthetic.audio.samples.empty() || synthetic.alignment.phones.empty())
+        return makeError("aligner: the synthetic rendition has no audio or no phones");
+    const features::FeatureOptions fo = featureOptions(options, recording.sampleRate, synthetic.audio.sampleRate);
     const std::vector<float> tplSamples = at16k(synthetic.audio);
     const features::Features tplF = features::computeFeatures(tplSamples, fo);
     if (recF.frames() < 4)
@@ -410,8 +415,6 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
             inserted.push_back(0);
         }
     }
-    // The template's frames from Festival's features: an optional pause looks like the mean of
-    // Festival's own pause frames.
     // Silence is one frame: the mean of Festival's quiet pause frames stands for all of them and
     // for every optional pause, so the warp gains nothing by holding one pause rather than
     // another (with several slightly different silences, a speaker's long silence goes to the
@@ -766,19 +769,24 @@ Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& s
     return out;
 }
 
-namespace {
-
-// Seconds of speech in a recording (frames above the energy threshold of speechFrames).
-double speechSeconds(const Audio& audio, const AlignerOptions& options) {
-    features::FeatureOptions fo;
-    fo.hopS = options.hopS;
-    fo.windowS = options.windowS;
-    const features::Features f = features::computeFeatures(at16k(audio), fo);
+// Seconds of speech in a signal's features (frames above the energy threshold of speechFrames).
+double speechSeconds(const features::Features& f, const AlignerOptions& options) {
     const std::vector<uint8_t> speech = features::speechFrames(f);
     return double(std::count(speech.begin(), speech.end(), 1)) * options.hopS;
 }
 
 }  // namespace
+
+Result<AlignedSpeech> alignSynthetic(const Audio& recording, const SpokenText& synthetic, const AlignerOptions& options,
+                                     std::string_view sourceName) {
+    std::string why;
+    if (!options.isValid(&why)) return makeError("aligner: " + why);
+    if (recording.samples.empty() || recording.sampleRate <= 0)
+        return makeError(std::string(sourceName) + ": the recording is empty");
+    const features::Features recF = features::computeFeatures(
+        at16k(recording), featureOptions(options, recording.sampleRate, synthetic.audio.sampleRate));
+    return alignWithFeatures(recording, recF, synthetic, options, sourceName);
+}
 
 Result<AlignedSpeech> alignTranscript(const Audio& recording, std::string_view text, Festival& festival,
                                       const AlignerOptions& options, std::string_view sourceName,
@@ -788,11 +796,15 @@ Result<AlignedSpeech> alignTranscript(const Audio& recording, std::string_view t
     if (recording.samples.empty()) return makeError(std::string(sourceName) + ": the recording is empty");
     auto spoken = festival.say(text, textSource);
     if (!spoken) return spoken.error();
+    // The recording's features, once: for its speaking rate here and for the warp.
+    const features::FeatureOptions fo = featureOptions(options, recording.sampleRate, spoken->audio.sampleRate);
+    const features::Features recF = features::computeFeatures(at16k(recording), fo);
     double stretch = 1;
     if (options.matchDurations) {
         // Festival speaks again at the recording's rate, so the warp's slope stays near 1, far
         // from its limits of 1/2 and 2.
-        const double recorded = speechSeconds(recording, options), synthetic = speechSeconds(spoken->audio, options);
+        const double recorded = speechSeconds(recF, options),
+                     synthetic = speechSeconds(features::computeFeatures(at16k(spoken->audio), fo), options);
         // Under a second of speech the ratio says little (a syllable's length is its own).
         if (recorded >= 1.0 && synthetic >= 1.0) {
             // People speak at 0.8-1.25 times Festival's rate, a teacher for learners at half of
@@ -815,7 +827,7 @@ Result<AlignedSpeech> alignTranscript(const Audio& recording, std::string_view t
             }
         }
     }
-    auto aligned = alignSynthetic(recording, *spoken, options, sourceName);
+    auto aligned = alignWithFeatures(recording, recF, *spoken, options, sourceName);
     if (!aligned) return aligned.error();
     aligned->durationStretch = stretch;
     for (const std::string& w : spoken->warnings) aligned->warnings.insert(aligned->warnings.begin(), w);
