@@ -240,12 +240,6 @@ constexpr const char* kSentences[] = {
 };
 constexpr int kSentenceCount = int(sizeof kSentences / sizeof kSentences[0]);
 
-double rms(const std::vector<float>& x) {
-    double s = 0;
-    for (float v : x) s += double(v) * v;
-    return x.empty() ? 0.0 : std::sqrt(s / double(x.size()));
-}
-
 Audio toAudio(const std::vector<float>& x, int rate) {
     Audio a;
     a.sampleRate = rate;
@@ -307,7 +301,6 @@ Audio withReverb(const Audio& clean, double rt60S, Random& random) {
         const float v = x[n];
         for (size_t k : taps) y[n + k] += v * ir[k];
     }
-    (void)rms;
     return toAudio(y, rate);
 }
 
