@@ -19,6 +19,7 @@
 #include "labbra/apps/align.h"
 #include "labbra/apps/batch.h"
 #include "labbra/apps/export.h"
+#include "labbra/apps/human_test.h"
 #include "labbra/apps/lipreading.h"
 #include "labbra/apps/pose.h"
 #include "labbra/apps/render.h"
@@ -523,7 +524,84 @@ Command addEvaluate(CLI::App& app) {
                    "cross_speaker_clean,cross_speaker_noise,cross_speaker_reverb,espeak_clean,corpus");
     al->add_option("--sentences", alignOptions->sentences, "test sentences per condition")->check(CLI::Range(1, 200));
     al->add_option("--seed", alignOptions->seed, "seed of the test speakers' variability");
+    auto* human = cmd->add_subcommand(
+        "human-test", "write a consonant identification test for people: clips, a browser page, the key");
+    auto humanOptions = std::make_shared<labbra::HumanTestOptions>();
+    auto humanDir = std::make_shared<std::string>();
+    auto humanConsonants = std::make_shared<std::string>(), humanVowels = std::make_shared<std::string>();
+    auto humanConditions = std::make_shared<std::string>(), humanSnr = std::make_shared<std::string>();
+    auto humanSize = std::make_shared<int>(512);
+    human->add_option("-o,--output", *humanDir, "the test's folder (new or empty)")->required();
+    human->add_option("--consonants", *humanConsonants, "p,b,m,... (Festival names; default: all 21)");
+    human->add_option("--vowels", *humanVowels, "a,i,u");
+    human->add_option("--repetitions", humanOptions->repetitions, "tokens of each consonant and vowel")
+        ->check(CLI::Range(1, 20));
+    human->add_option("--conditions", *humanConditions,
+                      "video,audio-noise,audiovisual-noise (also audio, audiovisual: without noise)");
+    human->add_option("--snr", *humanSnr, "the noisy conditions' SNRs in dB, e.g. --snr=-6,-12");
+    human->add_option("--replays", humanOptions->replays, "more plays a listener may ask for")->check(CLI::Range(0, 5));
+    human->add_option("--padding", humanOptions->paddingS, "seconds of rest before and after each token");
+    human->add_option("--title", humanOptions->title, "the page's title");
+    human->add_option("--identity", humanOptions->identity, "the speaker's name in the key");
+    human->add_option("--seed", humanOptions->seed, "seed of the tokens, the noise and the clip numbers");
+    human->add_option("--size", *humanSize, "pixels of the (square) video")->check(CLI::Range(64, 2048));
+    auto humanFace = std::make_shared<FaceFlag>();
+    humanFace->add(*human);
+    addValidate(*human, humanOptions->validation);
+    auto* results = cmd->add_subcommand("human-results", "score the answers of a human test against its key");
+    auto resultFiles = std::make_shared<std::vector<std::string>>();
+    auto resultOutputs = std::make_shared<labbra::LipreadingOutputs>();
+    resultOutputs->directory = "human-results";
+    results->add_option("files", *resultFiles, "the test's key.json and the answers-*.json files")->required();
+    results->add_option("-o,--output", resultOutputs->directory, "the report's directory");
+    results->add_option("--report", resultOutputs->reportPath, "the JSON report (default: DIR/report.json)");
     return {cmd, [=]() -> std::variant<int, Failure> {
+                if (human->parsed()) {
+                    if (!humanConsonants->empty()) humanOptions->consonants = splitList(*humanConsonants);
+                    if (!humanVowels->empty()) humanOptions->vowels = splitList(*humanVowels);
+                    if (!humanConditions->empty()) {
+                        humanOptions->presentations.clear();
+                        for (const std::string& c : splitList(*humanConditions)) {
+                            auto p = labbra::presentationNamed(c);
+                            if (!p)
+                                return failure("--conditions: '" + c +
+                                               "' is not video, audio, audiovisual, audio-noise or audiovisual-noise");
+                            humanOptions->presentations.push_back(*p);
+                        }
+                    }
+                    if (!humanSnr->empty()) {
+                        humanOptions->snrDb.clear();
+                        for (const std::string& v : splitList(*humanSnr)) {
+                            char* end = nullptr;
+                            const double db = std::strtod(v.c_str(), &end);
+                            if (v.empty() || *end != 0) return failure("--snr: '" + v + "' is not a number of dB");
+                            humanOptions->snrDb.push_back(db);
+                        }
+                    }
+                    humanOptions->render.width = humanOptions->render.height = *humanSize;
+                    humanOptions->face = humanFace->source("");
+                    const auto start = std::chrono::steady_clock::now();
+                    humanOptions->onProgress = [start](int done, int total) {
+                        const double elapsed =
+                            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                        showProgress(done, total, elapsed, "steps (tokens spoken, then rendered)");
+                    };
+                    auto summary = labbra::writeHumanTest(*humanOptions, *humanDir);
+                    if (!summary) return failure(summary.error().message);
+                    std::printf("%s\n", summary->briefReport().c_str());
+                    return 0;
+                }
+                if (results->parsed()) {
+                    labbra::HumanResultsOptions scoring;
+                    scoring.inputs = *resultFiles;
+                    auto report = labbra::scoreHumanResults(scoring);
+                    if (!report) return failure(report.error().message);
+                    auto written = labbra::writeHumanResults(*report, *resultOutputs);
+                    if (!written) return failure(written.error().message);
+                    std::printf("%s", report->briefReport().c_str());
+                    for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
+                    return 0;
+                }
                 if (al->parsed()) {
                     if (!alignConditions->empty()) alignOptions->conditions = splitList(*alignConditions);
                     alignOptions->onProgress = [](const std::string& condition, int done, int total) {

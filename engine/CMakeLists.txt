@@ -23,7 +23,8 @@ foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
              "italian_targets_csv=engine/data/italian/targets.csv"
              "italian_lip_model_json=engine/data/italian/lip_model.json"
              "web_index_html=engine/web/index.html"
-             "web_player_js=engine/web/player.js")
+             "web_player_js=engine/web/player.js"
+             "web_human_test_html=engine/web/human_test.html")
   string(REPLACE "=" ";" parts "${pair}")
   list(GET parts 0 symbol)
   list(GET parts 1 input)
@@ -42,7 +43,7 @@ file(WRITE ${embedded_header}.in
   "#include \"default_head_zones_json.inc\"\n#include \"default_head_regions_json.inc\"\n"
   "#include \"default_scene_json.inc\"\n#include \"italian_targets_csv.inc\"\n"
   "#include \"italian_lip_model_json.inc\"\n#include \"default_head_high_level_json.inc\"\n"
-  "#include \"web_index_html.inc\"\n#include \"web_player_js.inc\"\n}\n")
+  "#include \"web_index_html.inc\"\n#include \"web_player_js.inc\"\n#include \"web_human_test_html.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
 # The vendored scanned head (docs/ict_head.md) and the rig template's positions: binary files
@@ -99,6 +100,7 @@ add_library(labbra
   src/speech/festival.cpp
   src/speech/italian_text.cpp
   src/speech/lip_model.cpp
+  src/speech/noise.cpp
   src/bridge/articulation_faps.cpp
   src/bridge/high_level_faps.cpp
   src/bridge/speech_faps.cpp
@@ -109,6 +111,7 @@ add_library(labbra
   src/apps/align.cpp
   src/apps/batch.cpp
   src/apps/export.cpp
+  src/apps/human_test.cpp
   src/apps/lipreading.cpp
   src/apps/lipreading_analysis.cpp
   src/apps/lipreading_reader.cpp

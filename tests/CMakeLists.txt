@@ -76,6 +76,10 @@ if(LABBRA_BUILD_CLI)
     labbra_test(web_test)
     add_dependencies(web_test labbra_cli)
     target_compile_definitions(web_test PRIVATE LABBRA_NODE_MODULES="${LABBRA_NODE_MODULES}")
+    # The perception test kit, taken by scripted listeners in headless Chromium and scored.
+    labbra_test(human_test_test)
+    add_dependencies(human_test_test labbra_cli)
+    target_compile_definitions(human_test_test PRIVATE LABBRA_NODE_MODULES="${LABBRA_NODE_MODULES}")
     # A real one-node Slurm (munge + slurm-wlm) running a job array of labbra batch shards. The
     # daemons run the labbra binary, not test code: no point repeating it under the sanitizers.
     add_test(NAME slurm_test COMMAND bash ${CMAKE_SOURCE_DIR}/tests/slurm/slurm_test.sh $<TARGET_FILE:labbra_cli>

@@ -26,11 +26,6 @@ namespace {
 constexpr std::array<std::string_view, 5> kConditionNames = {"front", "profile", "front-profile", "front-small",
                                                              "mouth-small"};
 
-// Italian /ʎ ɲ ʃ ts dz/ are always long between vowels (docs/reference/italian.md section 7): the item is
-// /'aʎʎa/, as a speaker says it, with the consonant split across the syllables as Festival's
-// lexicon writes geminates.
-bool intrinsicallyLong(std::string_view c) { return c == "L" || c == "J" || c == "S" || c == "ts" || c == "dz"; }
-
 // The renders the reader looks at. The mouth search boxes are the known framing of each camera.
 enum Config { kFront, kProfile, kFrontSmall, kMouthSmall, kConfigCount };
 
@@ -155,6 +150,48 @@ constexpr int kCellW = 108, kCellH = 72, kSheetLeft = 44, kSheetTop = 22, kGap =
 
 }  // namespace
 
+namespace {
+// Italian /ʎ ɲ ʃ ts dz/ are always long between vowels (docs/reference/italian.md section 7): the item is
+// /'aʎʎa/, as a speaker says it, with the consonant split across the syllables as Festival's
+// lexicon writes geminates.
+bool intrinsicallyLong(std::string_view c) { return c == "L" || c == "J" || c == "S" || c == "ts" || c == "dz"; }
+}  // namespace
+
+Result<lipreading::SpokenToken> lipreading::speakToken(
+    const std::string& consonant, const std::string& vowel, int repetition, const lipreading::TokenVariation& variation,
+    const std::map<std::string, std::unique_ptr<Festival>>& festivals) {
+    // One generator per token, from the seed and the token alone: any subset of the consonants
+    // gives the same tokens for the consonants it keeps.
+    const std::string key = consonant + "/" + vowel + "/" + std::to_string(repetition);
+    uint64_t h = 1469598103934665603ull ^ (uint64_t(variation.seed) * 0x9E3779B97F4A7C15ull);
+    for (char ch : key) h = (h ^ uint8_t(ch)) * 1099511628211ull;
+    SpokenToken token;
+    token.hash = h;
+    token.random = Random{h};
+    Random& random = token.random;
+    token.voice = variation.voices[size_t(repetition) % variation.voices.size()];
+    // Rates stratified over the repetitions: each covers its own slice of 1 +- jitter.
+    token.stretch = 1.0 + variation.rateJitter *
+                              (2.0 * (double(repetition) + random.uniform()) / double(variation.repetitions) - 1.0);
+    std::vector<Syllable> word;
+    if (intrinsicallyLong(consonant))
+        word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
+    else
+        word = {{{vowel + "1"}, true}, {{consonant, vowel}, false}};
+    // Each segment's duration varies a little between repetitions, as a speaker's do.
+    Retiming retiming;
+    retiming.durationStretch = token.stretch;
+    for (const Syllable& syllable : word)
+        for (size_t p = 0; p < syllable.phones.size(); ++p)
+            retiming.phoneFactors.push_back(std::clamp(std::exp(variation.segmentJitter * random.normal()), 0.2, 5.0));
+    auto found = festivals.find(token.voice);
+    if (found == festivals.end()) return makeError("lipreading: the voice '" + token.voice + "' was not started");
+    auto spoken = found->second->sayPronunciation(word, retiming);
+    if (!spoken) return spoken.error();
+    token.spoken = std::move(spoken.value());
+    return token;
+}
+
 bool LipreadingOptions::isValid(std::string* why) const {
     for (const std::string& c : consonants)
         if (std::find(lipreadingConsonants().begin(), lipreadingConsonants().end(), c) == lipreadingConsonants().end())
@@ -203,33 +240,22 @@ Result<Stimulus> makeStimulus(int c, int v, int r, const std::vector<std::string
                               const LipModel& lipModel) {
     const std::string& consonant = consonants[size_t(c)];
     const std::string& vowel = o.vowels[size_t(v)];
-    // One generator per item, from the seed and the item alone: any subset of the
-    // consonants gives the same stimuli for the consonants it keeps.
     const std::string key = consonant + "/" + vowel + "/" + std::to_string(r);
-    uint64_t h = 1469598103934665603ull ^ (uint64_t(o.seed) * 0x9E3779B97F4A7C15ull);
-    for (char ch : key) h = (h ^ uint8_t(ch)) * 1099511628211ull;
-    Random random{h};
+    lipreading::TokenVariation variation;
+    variation.seed = o.seed;
+    variation.repetitions = o.repetitions;
+    variation.voices = o.voices;
+    variation.rateJitter = o.rateJitter;
+    variation.segmentJitter = o.segmentJitter;
+    auto token = lipreading::speakToken(consonant, vowel, r, variation, festivals);
+    if (!token) return token.error();
     Stimulus s;
     s.consonant = c, s.vowel = v, s.repetition = r;
-    s.voice = o.voices[size_t(r) % o.voices.size()];
-    // Rates stratified over the repetitions: each covers its own slice of 1 +- jitter.
-    s.stretch = 1.0 + o.rateJitter * (2.0 * (double(r) + random.uniform()) / double(o.repetitions) - 1.0);
-    std::vector<Syllable> word;
-    if (intrinsicallyLong(consonant))
-        word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
-    else
-        word = {{{vowel + "1"}, true}, {{consonant, vowel}, false}};
-    auto spoken = festivals.at(s.voice)->sayPronunciation(word, s.stretch);
-    if (!spoken) return spoken.error();
-    Alignment alignment = std::move(spoken->alignment);
-    // Each segment's duration varies a little between repetitions, as a speaker's do.
-    double t = 0;
-    for (PhoneSegment& p : alignment.phones) {
-        double d = p.endS - p.startS;
-        if (p.phone != "#") d *= std::exp(o.segmentJitter * random.normal());
-        p.startS = t;
-        p.endS = t += d;
-    }
+    s.voice = token->voice;
+    s.stretch = token->stretch;
+    const uint64_t h = token->hash;
+    Random& random = token->random;
+    const Alignment& alignment = token->spoken.alignment;
     auto trajectory = coarticulate(alignment, table, lipModel);
     if (!trajectory) return makeError("lipreading: /" + key + "/: " + trajectory.error().message);
     LivelinessOptions lively;

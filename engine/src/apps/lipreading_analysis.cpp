@@ -371,6 +371,10 @@ nlohmann::ordered_json detectionJson(const DetectionScore& d) {
             {"balanced_accuracy", rounded(d.balancedAccuracy)}};
 }
 
+}  // namespace
+
+namespace lipreading {
+
 nlohmann::ordered_json conditionJson(const LipreadingCondition& c, const std::vector<std::string>& consonants) {
     nlohmann::ordered_json j;
     j["description"] = c.description;
@@ -407,14 +411,14 @@ std::string confusionCsv(const LipreadingCondition& c, const std::vector<std::st
     return out;
 }
 
-}  // namespace
+}  // namespace lipreading
 
 std::string lipreadingJson(const LipreadingReport& r) {
     nlohmann::ordered_json j;
     j["format"] = "labbra-lipreading-report";
     j["version"] = 1;
     if (!r.conditions.empty()) {
-        const nlohmann::ordered_json headline = conditionJson(r.conditions.front(), r.consonants);
+        const nlohmann::ordered_json headline = lipreading::conditionJson(r.conditions.front(), r.consonants);
         j["condition"] = r.conditions.front().name;
         for (const char* key :
              {"accuracy", "chance", "group_accuracy", "group_accuracy_overall", "bilabial_vs_rest",
@@ -437,7 +441,7 @@ std::string lipreadingJson(const LipreadingReport& r) {
     }
     j["reference_groups"] = reference;
     nlohmann::ordered_json conditions = nlohmann::ordered_json::object();
-    for (const LipreadingCondition& c : r.conditions) conditions[c.name] = conditionJson(c, r.consonants);
+    for (const LipreadingCondition& c : r.conditions) conditions[c.name] = lipreading::conditionJson(c, r.consonants);
     j["conditions"] = conditions;
     j["warnings"] = r.warnings;
     return j.dump(1) + "\n";
@@ -451,7 +455,7 @@ Result<std::vector<std::string>> writeLipreadingReport(const LipreadingReport& r
     std::vector<std::string> written;
     for (const LipreadingCondition& c : r.conditions) {
         const std::string csv = (fs::path(o.directory) / ("confusion_" + c.name + ".csv")).string();
-        if (auto st = writeFileAtomically(csv, confusionCsv(c, r.consonants)); !st) return st.error();
+        if (auto st = writeFileAtomically(csv, lipreading::confusionCsv(c, r.consonants)); !st) return st.error();
         written.push_back(csv);
         const std::string png = (fs::path(o.directory) / ("confusion_" + c.name + ".png")).string();
         if (auto st = writePng(confusionHeatMap(c, r.consonants), png); !st) return st.error();

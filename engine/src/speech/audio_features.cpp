@@ -80,9 +80,6 @@ std::vector<float> resample(std::span<const int16_t> samples, int fromRate, int 
     return out;
 }
 
-namespace {
-
-// An in-place iterative radix-2 FFT.
 void fft(std::vector<std::complex<double>>& a) {
     const size_t n = a.size();
     for (size_t i = 1, j = 0; i < n; ++i) {
@@ -105,6 +102,8 @@ void fft(std::vector<std::complex<double>>& a) {
         }
     }
 }
+
+namespace {
 
 double hzToMel(double hz) { return 2595.0 * std::log10(1.0 + hz / 700.0); }
 double melToHz(double mel) { return 700.0 * (std::pow(10.0, mel / 2595.0) - 1.0); }

@@ -3,6 +3,7 @@
 // speech subsystem.
 #pragma once
 
+#include <complex>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -13,6 +14,9 @@ namespace labbra::features {
 // lower of the two rates, cut-off at 0.92 of its Nyquist frequency): 44.1 or 48 kHz recordings
 // and espeak's 22.05 kHz meet Festival's 16 kHz on one clock. Deterministic, any pair of rates.
 std::vector<float> resample(std::span<const int16_t> samples, int fromRate, int toRate);
+
+// An in-place iterative radix-2 FFT (forward, unnormalised); a.size() is a power of two.
+void fft(std::vector<std::complex<double>>& a);
 
 struct FeatureOptions {
     int sampleRate = 16000;

@@ -116,6 +116,9 @@ constexpr const char* kDefinitions = R"scm(
                            (item.set_feat (item.relation.insert s 'Segment (list "#") 'after) "end" new-end)))))
             (utt.relation.items utt 'Segment)))
   utt)
+(define (labbra-say-word-retimed syllables stretch factors pauses wavfile segfile)
+  (lex.add.entry (list "labbrastimolo" nil syllables))
+  (labbra-say-retimed "labbrastimolo" stretch factors pauses wavfile segfile))
 (define (labbra-say-retimed text stretch factors pauses wavfile segfile)
   (Parameter.set 'Duration_Stretch stretch)
   (let ((utt (eval (list 'Utterance 'Text text))) (retimed nil))
@@ -423,13 +426,20 @@ Result<SpokenText> Festival::sayRetimed(std::string_view utf8Text, const Retimin
 }
 
 Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllables, double durationStretch) {
+    Retiming retiming;
+    retiming.durationStretch = durationStretch;
+    return sayPronunciation(syllables, retiming);
+}
+
+Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllables, const Retiming& retiming) {
     if (syllables.empty()) return makeError("festival: a pronunciation needs at least one syllable");
-    if (!(durationStretch >= 0.25 && durationStretch <= 4.0))
-        return makeError("festival: durationStretch must be within 0.25-4, not " + std::to_string(durationStretch));
+    std::string why;
+    if (!retiming.isValid(&why)) return makeError("festival: " + why);
     // Festival's lexical entry: (("p" "a") 1) per syllable, phones as symbols. Every name is checked
     // against the phone set first, so nothing but known phones reaches the Scheme reader.
     std::string entry = "'(", shown = "/";
     int stressed = 0;
+    size_t phones = 0;
     for (const Syllable& syllable : syllables) {
         if (syllable.phones.empty()) return makeError("festival: a syllable of the pronunciation is empty");
         entry += "((";
@@ -439,6 +449,7 @@ Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllable
                 return makeError("festival: '" + phone + "' is not a phone of the Italian phone set");
             entry += phone + " ";
             shown += phone;
+            ++phones;
         }
         entry += syllable.stressed ? ") 1)" : ") 0)";
         shown += syllable.stressed ? "'." : ".";
@@ -449,11 +460,28 @@ Result<SpokenText> Festival::sayPronunciation(std::span<const Syllable> syllable
                          std::to_string(stressed));
     shown.back() = '/';
     entry += ")";
+    const size_t factorsActive = activeLength(retiming.phoneFactors, 1.0);
+    const size_t pausesActive = activeLength(retiming.pauseAfterWordS, 0.0);
+    if (factorsActive > phones)
+        return makeError(
+            "festival: " + retimingEntry("phoneFactors", factorsActive - 1, retiming.phoneFactors[factorsActive - 1]) +
+            ", but " + shown + " has only " + std::to_string(phones) + " phones");
+    if (pausesActive > 1)
+        return makeError(
+            "festival: " +
+            retimingEntry("pauseAfterWordS", pausesActive - 1, retiming.pauseAfterWordS[pausesActive - 1]) +
+            ", but a pronunciation is one word");
     SpokenText out;
     char stretch[32];
-    std::snprintf(stretch, sizeof stretch, "%.6f", durationStretch);
-    if (auto st = speakOne("labbra-say-word " + entry + " " + stretch, shown, "pronunciation", out); !st)
-        return st.error();
+    std::snprintf(stretch, sizeof stretch, "%.6f", retiming.durationStretch);
+    std::string request;
+    if (factorsActive == 0 && pausesActive == 0)
+        request = "labbra-say-word " + entry + " " + stretch;
+    else
+        request = "labbra-say-word-retimed " + entry + " " + stretch + " " +
+                  schemeNumbers(retiming.phoneFactors, 0, factorsActive) + " " +
+                  schemeNumbers(retiming.pauseAfterWordS, 0, pausesActive);
+    if (auto st = speakOne(request, shown, "pronunciation", out); !st) return st.error();
     return out;
 }
 

@@ -79,6 +79,10 @@ public:
     // nonsense items such as /'aʎʎa/ for perception tests, timed by Festival's own duration model.
     // durationStretch > 1 speaks slower (Festival's Duration_Stretch, 0.25-4).
     Result<SpokenText> sayPronunciation(std::span<const Syllable> syllables, double durationStretch = 1.0);
+    // The same with its timing changed inside Festival, as sayRetimed does: the phones of the
+    // syllables, in order, are the non-pause segments of retiming.phoneFactors; the audio has the
+    // new durations (a perception test's tokens vary as a speaker's repetitions do).
+    Result<SpokenText> sayPronunciation(std::span<const Syllable> syllables, const Retiming& retiming);
     // say() with the timing changed: the stretch, then each segment's duration times its factor,
     // then a pause "#" of the given length after each chosen word (none where a pause follows the
     // word already, as at the end of an utterance). Factors other than 1 and pauses beyond the

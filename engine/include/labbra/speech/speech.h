@@ -120,4 +120,13 @@ struct Audio {
 Result<Audio> parseWav(std::string_view bytes, std::string_view sourceName);
 std::string wavBytes(const Audio& audio);
 
+// Speech-shaped noise, the masker of a speech-in-noise test: stationary Gaussian noise whose
+// spectrum is the long-term average spectrum of `speech` (every recording given, 64 ms Hann
+// frames at half overlap, their power averaged), made by giving each frequency of one long
+// inverse FFT that magnitude and a random phase. `length` samples (a power of two, 2^10-2^22) at
+// the recordings' common rate, RMS 1, periodic: its end runs on into its start, so a window
+// taken anywhere, wrapping around, has no seam. The same recordings and seed give the same noise.
+// Errors: no recordings, recordings of different rates, no samples, silence only.
+Result<std::vector<float>> speechShapedNoise(std::span<const Audio> speech, size_t length, uint64_t seed);
+
 }  // namespace labbra
