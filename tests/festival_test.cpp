@@ -201,6 +201,35 @@ TEST(Festival, RetimedWithoutChangesIsSay) {
     EXPECT_NEAR(retimed->audio.durationS(), said->audio.durationS(), 0.001);
 }
 
+TEST(Festival, APronunciationRetimedPhoneByPhone) {
+    // A perception test's token: /'aʎʎa/ with each phone's duration changed inside Festival, so
+    // the audio is as long as the phones say.
+    const std::vector<labbra::Syllable> word = {{{"a1", "L"}, true}, {{"L", "a"}, false}};
+    auto plain = festival().sayPronunciation(word);
+    ASSERT_TRUE(plain) << plain.error().message;
+    labbra::Retiming r;
+    r.durationStretch = 1.1;
+    r.phoneFactors = {1.3, 0.8, 1.0, 1.6};
+    auto retimed = festival().sayPronunciation(word, r);
+    ASSERT_TRUE(retimed) << retimed.error().message;
+    const auto base = spokenPhones(plain->alignment), changed = spokenPhones(retimed->alignment);
+    ASSERT_EQ(changed.size(), 4u);
+    for (size_t i = 0; i < 4; ++i)
+        EXPECT_NEAR(changed[i]->endS - changed[i]->startS, 1.1 * r.phoneFactors[i] * (base[i]->endS - base[i]->startS),
+                    0.003)
+            << i;
+    EXPECT_NEAR(retimed->alignment.durationS(), retimed->audio.durationS(), 1e-9);
+    EXPECT_LT(levelMismatchDb(*plain, *retimed, retimed->alignment), 5.0);
+    // More factors than phones, or a pause inside one word, are named.
+    r.phoneFactors.push_back(1.2);
+    auto tooMany = festival().sayPronunciation(word, r);
+    ASSERT_FALSE(tooMany);
+    EXPECT_NE(tooMany.error().message.find("phoneFactors[4]"), std::string::npos) << tooMany.error().message;
+    labbra::Retiming paused;
+    paused.pauseAfterWordS = {0, 0.2};
+    EXPECT_FALSE(festival().sayPronunciation(word, paused));
+}
+
 TEST(Festival, RetimedPhonesLastTheirFactorTimesAndTheAudioFollows) {
     auto said = festival().say(kRetimeText);
     ASSERT_TRUE(said) << said.error().message;

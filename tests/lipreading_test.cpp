@@ -2,11 +2,13 @@
 // matrices, a reduced evaluation (the bilabial and labiodental detection docs/lipreading.md reports),
 // determinism, and `labbra evaluate lipreading` with bad input.
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "cli_support.h"
+#include "labbra/apps/human_test.h"
 #include "labbra/apps/lipreading.h"
 #include "labbra/apps/pose.h"
 
@@ -243,3 +245,115 @@ TEST(LipreadingCli, WritesTheReportAndRefusesBadArguments) {
 }
 
 }  // namespace
+
+namespace {
+
+// A key of two consonants in two presentations (audio-noise and audiovisual-noise at -6 dB), a
+// clip each per consonant, as writeHumanTest writes it.
+std::string smallKey(const std::string& test = "abc123") {
+    nlohmann::ordered_json key = {{"format", "labbra-human-test-key"}, {"version", 1}, {"test", test}, {"seed", 1},
+                                  {"consonants", {"p", "t"}}, {"vowels", {"a"}}};
+    nlohmann::ordered_json clips = nlohmann::ordered_json::array();
+    int n = 1;
+    for (const char* p : {"audio-noise", "audiovisual-noise"})
+        for (const char* c : {"p", "t"}) {
+            char number[16];
+            std::snprintf(number, sizeof number, "%04d", n++);
+            clips.push_back({{"clip", number}, {"file", std::string("clips/") + number + ".wav"}, {"consonant", c},
+                             {"vowel", "a"}, {"repetition", 0}, {"identity", "default"}, {"presentation", p},
+                             {"snr_db", -6.0}});
+        }
+    key["clips"] = clips;
+    return key.dump(1);
+}
+
+std::string answersFile(const std::string& listener, const std::vector<std::pair<std::string, std::string>>& answers,
+                        const std::string& test = "abc123") {
+    nlohmann::ordered_json j = {{"format", "labbra-human-test-answers"}, {"version", 1}, {"test", test},
+                                {"listener", listener}};
+    nlohmann::ordered_json list = nlohmann::ordered_json::array();
+    for (const auto& [clip, answer] : answers) list.push_back({{"clip", clip}, {"answer", answer}, {"plays", 1}});
+    j["answers"] = list;
+    return j.dump(1);
+}
+
+fs::path writeText(const std::string& name, const std::string& text) {
+    const fs::path p = workDir() / name;
+    std::ofstream(p) << text;
+    return p;
+}
+
+}  // namespace
+
+TEST(HumanResults, PoolsListenersIntoConfusionsGroupsAndTheAudiovisualBenefit) {
+    const fs::path key = writeText("key.json", smallKey());
+    // Clips 0001 p, 0002 t (audio in noise); 0003 p, 0004 t (with the face). Listener A hears
+    // /p/ as /t/ without the face and gets everything with it; listener B answers 3 of 4 and
+    // gets 0001 right.
+    const fs::path a = writeText("a.json", answersFile("A", {{"0001", "t"}, {"0002", "t"}, {"0003", "p"}, {"0004", "t"}}));
+    const fs::path b = writeText("b.json", answersFile("B", {{"0001", "p"}, {"0002", "p"}, {"0004", "t"}}));
+    labbra::HumanResultsOptions o;
+    o.inputs = {a.string(), key.string(), b.string()};  // the key anywhere among the files
+    auto report = labbra::scoreHumanResults(o);
+    ASSERT_TRUE(report) << report.error().message;
+    ASSERT_EQ(report->conditions.size(), 2u);
+    const labbra::HumanCondition& audio = report->conditions[0];
+    const labbra::HumanCondition& av = report->conditions[1];
+    EXPECT_EQ(audio.name, "audio-noise -6 dB");
+    EXPECT_EQ(av.name, "audiovisual-noise -6 dB");
+    EXPECT_EQ(audio.scores.confusion, (std::vector<std::vector<int>>{{1, 1}, {1, 1}}));
+    EXPECT_EQ(av.scores.confusion, (std::vector<std::vector<int>>{{1, 0}, {0, 2}}));
+    EXPECT_DOUBLE_EQ(audio.scores.accuracy, 0.5);
+    EXPECT_DOUBLE_EQ(av.scores.accuracy, 1.0);
+    ASSERT_EQ(report->benefits.size(), 1u);
+    EXPECT_EQ(report->benefits[0].snrDb, -6.0);
+    EXPECT_DOUBLE_EQ(report->benefits[0].benefit, 1.0);  // (1 - 0.5) / (1 - 0.5)
+    ASSERT_EQ(report->listeners.size(), 2u);
+    EXPECT_EQ(report->listeners[1].missing, 1);
+    ASSERT_EQ(report->warnings.size(), 1u);
+    EXPECT_NE(report->warnings[0].find("answered 3 of 4"), std::string::npos) << report->warnings[0];
+    // The figures are the pixel reader's, from the same matrix.
+    auto direct = labbra::scoreConfusions(av.scores.confusion, {"p", "t"});
+    ASSERT_TRUE(direct);
+    EXPECT_EQ(direct->groupAccuracy, av.scores.groupAccuracy);
+    auto written = labbra::writeHumanResults(*report, {(workDir() / "human").string(), ""});
+    ASSERT_TRUE(written) << written.error().message;
+    const auto json = nlohmann::json::parse(labbra::test::slurp(workDir() / "human" / "report.json"));
+    EXPECT_EQ(json["audiovisual_benefit"][0]["benefit"], 1.0);
+    EXPECT_TRUE(fs::exists(workDir() / "human" / "confusion_audio-noise_-6_dB.csv"));
+}
+
+TEST(HumanResults, NamesTheFileAndEntryOfEveryMistake) {
+    const fs::path key = writeText("key.json", smallKey());
+    auto fails = [&](const std::string& answers, const std::string& expected) {
+        const fs::path f = writeText("bad.json", answers);
+        labbra::HumanResultsOptions o;
+        o.inputs = {key.string(), f.string()};
+        auto r = labbra::scoreHumanResults(o);
+        ASSERT_FALSE(r) << answers;
+        EXPECT_NE(r.error().message.find(expected), std::string::npos) << r.error().message;
+    };
+    fails(answersFile("A", {{"0001", "t"}, {"0001", "p"}}), "bad.json: answers[1].clip: '0001' is answered twice");
+    fails(answersFile("A", {{"0099", "t"}}), "answers[0].clip: '0099' is not a clip of the test");
+    fails(answersFile("A", {{"0001", "k"}}), "answers[0].answer: 'k' is not one of the test's consonants");
+    fails(answersFile("A", {{"0001", "t"}}, "other"), "bad.json: test: the answers are to test other");
+    fails("{\"format\": \"labbra-human-test-answers\", \"version\": 1, \"test\": \"abc123\"}", "bad.json: answers: missing");
+    fails("{\"format\": \"labbra-human-test-answers\",\n \"version\": 1, \"test\": }", "bad.json:2: invalid JSON");
+    fails("{\"format\": \"something else\"}", "bad.json: format: expected");
+    // Two keys of different tests; a key alone.
+    const fs::path other = writeText("other_key.json", smallKey("zzz"));
+    labbra::HumanResultsOptions two;
+    two.inputs = {key.string(), other.string()};
+    auto r = labbra::scoreHumanResults(two);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("a second key, of another test"), std::string::npos) << r.error().message;
+    labbra::HumanResultsOptions alone;
+    alone.inputs = {key.string()};
+    EXPECT_FALSE(labbra::scoreHumanResults(alone));
+    // A key with a consonant outside its list, named by its path.
+    auto broken = labbra::parseHumanTestKey(
+        std::string(smallKey()).replace(smallKey().find("\"consonant\": \"t\""), 16, "\"consonant\": \"k\""), "k.json");
+    ASSERT_FALSE(broken);
+    EXPECT_NE(broken.error().message.find("k.json: clips[1].consonant: 'k'"), std::string::npos)
+        << broken.error().message;
+}

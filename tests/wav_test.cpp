@@ -107,3 +107,62 @@ TEST(Wav, ReadsEveryCommonSampleFormatAndMixesChannelsDown) {
 }
 
 }  // namespace
+
+namespace {
+
+// Power in a band of frequencies (Hz) by a direct DFT over one window: enough for a test.
+double bandPower(const std::vector<double>& x, int rate, double lo, double hi) {
+    double total = 0;
+    for (double f = lo; f < hi; f += 50) {
+        double re = 0, im = 0;
+        for (size_t n = 0; n < x.size(); ++n) {
+            re += x[n] * std::cos(2 * 3.14159265358979 * f * double(n) / rate);
+            im -= x[n] * std::sin(2 * 3.14159265358979 * f * double(n) / rate);
+        }
+        total += re * re + im * im;
+    }
+    return total;
+}
+
+}  // namespace
+
+TEST(SpeechShapedNoise, HasTheSpectrumOfTheSpeechUnitRmsAndNoSeam) {
+    // "Speech": a low tone loud, a high tone 20 dB softer.
+    labbra::Audio speech;
+    speech.sampleRate = 16000;
+    for (int n = 0; n < 16000; ++n)
+        speech.samples.push_back(int16_t(std::lround(8000 * std::sin(2 * 3.14159265358979 * 400.0 * n / 16000) +
+                                                     800 * std::sin(2 * 3.14159265358979 * 3000.0 * n / 16000))));
+    auto noise = labbra::speechShapedNoise(std::span(&speech, 1), 1 << 14, 7);
+    ASSERT_TRUE(noise) << noise.error().message;
+    ASSERT_EQ(noise->size(), size_t(1) << 14);
+    double sum = 0;
+    for (float v : *noise) sum += double(v) * v;
+    EXPECT_NEAR(std::sqrt(sum / double(noise->size())), 1.0, 1e-6);
+    // Its power is where the speech's is: about 20 dB more around 400 Hz than around 3 kHz, and
+    // little between.
+    std::vector<double> window(noise->begin(), noise->begin() + 4096);
+    const double low = bandPower(window, 16000, 300, 500), high = bandPower(window, 16000, 2900, 3100);
+    const double between = bandPower(window, 16000, 1400, 1600);
+    EXPECT_NEAR(10 * std::log10(low / high), 20.0, 4.0);
+    EXPECT_GT(10 * std::log10(high / between), 10.0);
+    // Periodic: the step from the last sample to the first is an ordinary step.
+    double meanStep = 0;
+    for (size_t i = 1; i < noise->size(); ++i) meanStep += std::abs((*noise)[i] - (*noise)[i - 1]);
+    meanStep /= double(noise->size() - 1);
+    EXPECT_LT(std::abs(noise->front() - noise->back()), 5 * meanStep);
+    // The same seed, the same noise; another seed, other noise.
+    auto same = labbra::speechShapedNoise(std::span(&speech, 1), 1 << 14, 7);
+    auto other = labbra::speechShapedNoise(std::span(&speech, 1), 1 << 14, 8);
+    ASSERT_TRUE(same && other);
+    EXPECT_EQ(*same, *noise);
+    EXPECT_NE(*other, *noise);
+    // What it cannot make from.
+    EXPECT_FALSE(labbra::speechShapedNoise({}, 1 << 14, 1));
+    EXPECT_FALSE(labbra::speechShapedNoise(std::span(&speech, 1), 1000, 1));  // not a power of two
+    labbra::Audio silent;
+    silent.samples.assign(4000, 0);
+    auto quiet = labbra::speechShapedNoise(std::span(&silent, 1), 1 << 12, 1);
+    ASSERT_FALSE(quiet);
+    EXPECT_NE(quiet.error().message.find("silent"), std::string::npos) << quiet.error().message;
+}

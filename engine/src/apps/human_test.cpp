@@ -660,7 +660,7 @@ Result<HumanAnswers> parseHumanAnswers(std::string_view text, std::string_view s
         json::integer(json::member(root, "version", ""), "version", 1, 1);
         HumanAnswers out;
         out.testId = json::string(json::member(root, "test", ""), "test");
-        out.listener = json::string(json::member(root, "listener", ""), "listener");
+        if (root.contains("listener")) out.listener = json::string(root["listener"], "listener");
         if (out.listener.size() > 200) throw json::FieldError{"listener: longer than 200 characters"};
         const json::Json& list = json::member(root, "answers", "");
         if (!list.is_array()) throw json::FieldError{"answers: expected a list"};
