@@ -541,6 +541,9 @@ Command addEvaluate(CLI::App& app) {
     human->add_option("--snr", *humanSnr, "the noisy conditions' SNRs in dB, e.g. --snr=-6,-12");
     human->add_option("--replays", humanOptions->replays, "more plays a listener may ask for")->check(CLI::Range(0, 5));
     human->add_option("--padding", humanOptions->paddingS, "seconds of rest before and after each token");
+    human->add_option("--stretch", humanOptions->durationStretch,
+                      "Festival's Duration_Stretch: 1 its running-speech timing (the pixel reader's), 1.5-2 a word "
+                      "said on its own");
     human->add_option("--title", humanOptions->title, "the page's title");
     human->add_option("--identity", humanOptions->identity, "the speaker's name in the key");
     human->add_option("--seed", humanOptions->seed, "seed of the tokens, the noise and the clip numbers");
@@ -555,6 +558,9 @@ Command addEvaluate(CLI::App& app) {
     results->add_option("files", *resultFiles, "the test's key.json and the answers-*.json files")->required();
     results->add_option("-o,--output", resultOutputs->directory, "the report's directory");
     results->add_option("--report", resultOutputs->reportPath, "the JSON report (default: DIR/report.json)");
+    auto pixelReport = std::make_shared<std::string>();
+    results->add_option("--pixel-report", *pixelReport,
+                        "a pixel reader's report.json (evaluate lipreading), scored beside the people's");
     return {cmd, [=]() -> std::variant<int, Failure> {
                 if (human->parsed()) {
                     if (!humanConsonants->empty()) humanOptions->consonants = splitList(*humanConsonants);
@@ -594,6 +600,7 @@ Command addEvaluate(CLI::App& app) {
                 if (results->parsed()) {
                     labbra::HumanResultsOptions scoring;
                     scoring.inputs = *resultFiles;
+                    scoring.pixelReportPath = *pixelReport;
                     auto report = labbra::scoreHumanResults(scoring);
                     if (!report) return failure(report.error().message);
                     auto written = labbra::writeHumanResults(*report, *resultOutputs);

@@ -228,7 +228,9 @@ TEST(Cli, TheReadmeCommandsRunAsWritten) {
         std::ofstream(dir / "voice.txt") << "Buongiorno a tutti.\n";
         prepare("export --gltf my_head.glb --face-description my_head.face.json");
     }
-    const std::vector<std::string> slow = {"evaluate lipreading", "evaluate alignment", "fit"};
+    // The human test takes minutes at its defaults and human-results needs people's answers:
+    // human_test_test runs both on a small test with scripted listeners.
+    const std::vector<std::string> slow = {"evaluate lipreading", "evaluate alignment", "evaluate human-", "fit"};
     int ran = 0;
     for (std::string command : commands) {
         const bool quick = command.starts_with("pose") || command.starts_with("faps") ||

@@ -251,16 +251,21 @@ namespace {
 // A key of two consonants in two presentations (audio-noise and audiovisual-noise at -6 dB), a
 // clip each per consonant, as writeHumanTest writes it.
 std::string smallKey(const std::string& test = "abc123") {
-    nlohmann::ordered_json key = {{"format", "labbra-human-test-key"}, {"version", 1}, {"test", test}, {"seed", 1},
-                                  {"consonants", {"p", "t"}}, {"vowels", {"a"}}};
+    nlohmann::ordered_json key = {{"format", "labbra-human-test-key"}, {"version", 1},   {"test", test}, {"seed", 1},
+                                  {"consonants", {"p", "t"}},          {"vowels", {"a"}}};
     nlohmann::ordered_json clips = nlohmann::ordered_json::array();
     int n = 1;
     for (const char* p : {"audio-noise", "audiovisual-noise"})
         for (const char* c : {"p", "t"}) {
             char number[16];
             std::snprintf(number, sizeof number, "%04d", n++);
-            clips.push_back({{"clip", number}, {"file", std::string("clips/") + number + ".wav"}, {"consonant", c},
-                             {"vowel", "a"}, {"repetition", 0}, {"identity", "default"}, {"presentation", p},
+            clips.push_back({{"clip", number},
+                             {"file", std::string("clips/") + number + ".wav"},
+                             {"consonant", c},
+                             {"vowel", "a"},
+                             {"repetition", 0},
+                             {"identity", "default"},
+                             {"presentation", p},
                              {"snr_db", -6.0}});
         }
     key["clips"] = clips;
@@ -269,8 +274,8 @@ std::string smallKey(const std::string& test = "abc123") {
 
 std::string answersFile(const std::string& listener, const std::vector<std::pair<std::string, std::string>>& answers,
                         const std::string& test = "abc123") {
-    nlohmann::ordered_json j = {{"format", "labbra-human-test-answers"}, {"version", 1}, {"test", test},
-                                {"listener", listener}};
+    nlohmann::ordered_json j = {
+        {"format", "labbra-human-test-answers"}, {"version", 1}, {"test", test}, {"listener", listener}};
     nlohmann::ordered_json list = nlohmann::ordered_json::array();
     for (const auto& [clip, answer] : answers) list.push_back({{"clip", clip}, {"answer", answer}, {"plays", 1}});
     j["answers"] = list;
@@ -290,7 +295,8 @@ TEST(HumanResults, PoolsListenersIntoConfusionsGroupsAndTheAudiovisualBenefit) {
     // Clips 0001 p, 0002 t (audio in noise); 0003 p, 0004 t (with the face). Listener A hears
     // /p/ as /t/ without the face and gets everything with it; listener B answers 3 of 4 and
     // gets 0001 right.
-    const fs::path a = writeText("a.json", answersFile("A", {{"0001", "t"}, {"0002", "t"}, {"0003", "p"}, {"0004", "t"}}));
+    const fs::path a =
+        writeText("a.json", answersFile("A", {{"0001", "t"}, {"0002", "t"}, {"0003", "p"}, {"0004", "t"}}));
     const fs::path b = writeText("b.json", answersFile("B", {{"0001", "p"}, {"0002", "p"}, {"0004", "t"}}));
     labbra::HumanResultsOptions o;
     o.inputs = {a.string(), key.string(), b.string()};  // the key anywhere among the files
@@ -316,10 +322,28 @@ TEST(HumanResults, PoolsListenersIntoConfusionsGroupsAndTheAudiovisualBenefit) {
     auto direct = labbra::scoreConfusions(av.scores.confusion, {"p", "t"});
     ASSERT_TRUE(direct);
     EXPECT_EQ(direct->groupAccuracy, av.scores.groupAccuracy);
+    // Beside the pixel reader's report, whose matrices are scored again the same way.
+    const fs::path pixel = writeText("pixel.json", R"({"format": "labbra-lipreading-report", "consonants": ["p", "t"],
+        "conditions": {"front": {"description": "front", "confusion": [[3, 1], [0, 4]]}}})");
+    o.pixelReportPath = pixel.string();
+    report = labbra::scoreHumanResults(o);
+    ASSERT_TRUE(report) << report.error().message;
+    ASSERT_EQ(report->pixelReader.size(), 1u);
+    EXPECT_DOUBLE_EQ(report->pixelReader[0].accuracy, 7.0 / 8.0);
+    EXPECT_NE(report->briefReport().find("pixel reader: front"), std::string::npos) << report->briefReport();
+    std::vector<std::string> consonants;
+    auto ragged = labbra::parseLipreadingConfusions(
+        R"({"format": "labbra-lipreading-report", "consonants": ["p", "t"], "conditions": {"front": {"confusion": [[3], [0, 4]]}}})",
+        "ragged.json", consonants);
+    ASSERT_FALSE(ragged);
+    EXPECT_NE(ragged.error().message.find("ragged.json: conditions.front.confusion[0]: expected 2 counts"),
+              std::string::npos)
+        << ragged.error().message;
     auto written = labbra::writeHumanResults(*report, {(workDir() / "human").string(), ""});
     ASSERT_TRUE(written) << written.error().message;
     const auto json = nlohmann::json::parse(labbra::test::slurp(workDir() / "human" / "report.json"));
     EXPECT_EQ(json["audiovisual_benefit"][0]["benefit"], 1.0);
+    EXPECT_EQ(json["pixel_reader"]["front"]["accuracy"], 0.875);
     EXPECT_TRUE(fs::exists(workDir() / "human" / "confusion_audio-noise_-6_dB.csv"));
 }
 
@@ -337,7 +361,8 @@ TEST(HumanResults, NamesTheFileAndEntryOfEveryMistake) {
     fails(answersFile("A", {{"0099", "t"}}), "answers[0].clip: '0099' is not a clip of the test");
     fails(answersFile("A", {{"0001", "k"}}), "answers[0].answer: 'k' is not one of the test's consonants");
     fails(answersFile("A", {{"0001", "t"}}, "other"), "bad.json: test: the answers are to test other");
-    fails("{\"format\": \"labbra-human-test-answers\", \"version\": 1, \"test\": \"abc123\"}", "bad.json: answers: missing");
+    fails("{\"format\": \"labbra-human-test-answers\", \"version\": 1, \"test\": \"abc123\"}",
+          "bad.json: answers: missing");
     fails("{\"format\": \"labbra-human-test-answers\",\n \"version\": 1, \"test\": }", "bad.json:2: invalid JSON");
     fails("{\"format\": \"something else\"}", "bad.json: format: expected");
     // Two keys of different tests; a key alone.

@@ -3,9 +3,9 @@
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
 // 11 Praat TextGrid (and the writer: what it reads, written and read again, is the same),
-// 12 .fap stream, 13 WAV, 14 and 21-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
+// 12 .fap stream, 13 WAV, 14 and 22-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
 // 17 a packed head mesh, 18 a packed shape (engine/src/face/packed_mesh.h), 19 a perception
-// test's key, 20 a listener's answers (labbra/apps/human_test.h).
+// test's key, 20 a listener's answers, 21 a pixel reader's report (labbra/apps/human_test.h).
 #pragma once
 
 #include <cstddef>
@@ -103,6 +103,11 @@ inline void parseAny(const uint8_t* data, size_t size) {
         }
         case 19: (void)parseHumanTestKey(text, "fuzz"); break;
         case 20: (void)parseHumanAnswers(text, "fuzz"); break;
+        case 21: {
+            std::vector<std::string> consonants;
+            (void)parseLipreadingConfusions(text, "fuzz", consonants);
+            break;
+        }
         default: {
             auto t = toFestivalText(text, "fuzz");
             if (t) (void)splitUtterances(t->latin1, 40);

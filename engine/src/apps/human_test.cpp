@@ -173,6 +173,7 @@ std::string keyJson(const HumanTestKey& key, const HumanTestOptions& o, double s
     j["consonants"] = key.consonants;
     j["vowels"] = key.vowels;
     j["repetitions"] = o.repetitions;
+    j["duration_stretch"] = o.durationStretch;
     std::vector<std::string> presentations;
     for (Presentation p : o.presentations) presentations.emplace_back(presentationName(p));
     j["presentations"] = presentations;
@@ -276,25 +277,21 @@ std::optional<Presentation> presentationNamed(std::string_view name) {
     return std::nullopt;
 }
 
+namespace {
+lipreading::TokenVariation tokenVariation(const HumanTestOptions& o) {
+    lipreading::TokenVariation variation;
+    variation.seed = o.seed;
+    variation.repetitions = o.repetitions;
+    variation.voices = o.voices;
+    variation.durationStretch = o.durationStretch;
+    variation.rateJitter = o.rateJitter;
+    variation.segmentJitter = o.segmentJitter;
+    return variation;
+}
+}  // namespace
+
 bool HumanTestOptions::isValid(std::string* why) const {
-    for (const std::string& c : consonants)
-        if (std::find(lipreadingConsonants().begin(), lipreadingConsonants().end(), c) == lipreadingConsonants().end())
-            return invalid(why, "consonants: '" + c +
-                                    "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s "
-                                    "z ts dz l r L J S tS dZ)");
-    for (size_t i = 0; i < consonants.size(); ++i)
-        for (size_t k = 0; k < i; ++k)
-            if (consonants[i] == consonants[k])
-                return invalid(why, "consonants: '" + consonants[i] + "' is listed twice");
-    if (vowels.empty()) return invalid(why, "vowels: at least one vowel is needed");
-    for (const std::string& v : vowels) {
-        const PhoneInfo* plain = findPhone(v);
-        if (!plain || plain->phoneClass != PhoneClass::Vowel || plain->stressed || !findPhone(v + "1"))
-            return invalid(why, "vowels: '" + v + "' is not an unstressed Italian vowel (a e E i o O u)");
-    }
-    for (size_t i = 0; i < vowels.size(); ++i)
-        for (size_t k = 0; k < i; ++k)
-            if (vowels[i] == vowels[k]) return invalid(why, "vowels: '" + vowels[i] + "' is listed twice");
+    if (!lipreading::validTokens(consonants, vowels, tokenVariation(*this), why)) return false;
     if (repetitions < 1 || repetitions > 20) return invalid(why, "repetitions must be 1-20");
     if (presentations.empty()) return invalid(why, "conditions: at least one is needed");
     for (size_t i = 0; i < presentations.size(); ++i)
@@ -309,11 +306,7 @@ bool HumanTestOptions::isValid(std::string* why) const {
     for (size_t i = 0; i < snrDb.size(); ++i)
         for (size_t k = 0; k < i; ++k)
             if (snrDb[i] == snrDb[k]) return invalid(why, "snr: " + std::to_string(snrDb[i]) + " dB is listed twice");
-    if (voices.empty()) return invalid(why, "voices: at least one voice is needed");
-    for (const std::string& v : voices)
-        if (v != "pc" && v != "lp") return invalid(why, "voices: '" + v + "' is not an Italian voice (pc, lp)");
-    if (!(rateJitter >= 0 && rateJitter <= 0.5)) return invalid(why, "rateJitter must be within 0-0.5");
-    if (!(segmentJitter >= 0 && segmentJitter <= 0.5)) return invalid(why, "segmentJitter must be within 0-0.5");
+    if (!(durationStretch >= 0.5 && durationStretch <= 2.5)) return invalid(why, "stretch must be within 0.5-2.5");
     if (!(paddingS >= 0.1 && paddingS <= 3)) return invalid(why, "padding must be 0.1-3 s");
     if (!(fps >= 10 && fps <= 120)) return invalid(why, "fps must be 10-120");
     if (replays < 0 || replays > 5) return invalid(why, "replays must be 0-5");
@@ -370,12 +363,7 @@ Result<HumanTestSummary> writeHumanTest(const HumanTestOptions& o, const std::st
     if (!table) return table.error();
     auto model = italianLipModel();
     if (!model) return model.error();
-    lipreading::TokenVariation variation;
-    variation.seed = o.seed;
-    variation.repetitions = o.repetitions;
-    variation.voices = o.voices;
-    variation.rateJitter = o.rateJitter;
-    variation.segmentJitter = o.segmentJitter;
+    const lipreading::TokenVariation variation = tokenVariation(o);
     std::vector<Token> tokens;
     const int tokenCount = int(key.consonants.size() * o.vowels.size()) * o.repetitions;
     const int totalSteps = 2 * tokenCount;
@@ -683,6 +671,55 @@ Result<HumanAnswers> parseHumanAnswers(std::string_view text, std::string_view s
     }
 }
 
+Result<std::vector<LipreadingCondition>> parseLipreadingConfusions(std::string_view text, std::string_view source,
+                                                                   std::vector<std::string>& consonants) {
+    auto parsed = json::parseText(text, source);
+    if (!parsed) return parsed.error();
+    const json::Json& root = parsed.value();
+    std::vector<LipreadingCondition> out;
+    try {
+        if (!root.is_object()) throw json::FieldError{"expected an object"};
+        if (json::string(json::member(root, "format", ""), "format") != "labbra-lipreading-report")
+            throw json::FieldError{"format: expected \"labbra-lipreading-report\""};
+        const json::Json& list = json::member(root, "consonants", "");
+        if (!list.is_array() || list.size() < 2 || list.size() > 21)
+            throw json::FieldError{"consonants: expected a list of 2-21 consonants"};
+        consonants.clear();
+        for (size_t i = 0; i < list.size(); ++i)
+            consonants.push_back(json::string(list[i], json::join("consonants", i)));
+        const json::Json& conditions = json::member(root, "conditions", "");
+        if (!conditions.is_object()) throw json::FieldError{"conditions: expected an object"};
+        for (auto it = conditions.begin(); it != conditions.end(); ++it) {
+            const std::string path = json::join("conditions", it.key());
+            const json::Json& m = json::member(it.value(), "confusion", path);
+            const std::string mp = json::join(path, "confusion");
+            if (!m.is_array() || m.size() != consonants.size())
+                throw json::FieldError{mp + ": expected " + std::to_string(consonants.size()) + " rows"};
+            std::vector<std::vector<int>> confusion;
+            for (size_t r = 0; r < m.size(); ++r) {
+                if (!m[r].is_array() || m[r].size() != consonants.size())
+                    throw json::FieldError{json::join(mp, r) + ": expected " + std::to_string(consonants.size()) +
+                                           " counts"};
+                std::vector<int> row;
+                for (size_t c = 0; c < m[r].size(); ++c)
+                    row.push_back(int(json::integer(m[r][c], json::join(json::join(mp, r), c), 0, 1000000)));
+                confusion.push_back(std::move(row));
+            }
+            auto scored = scoreConfusions(confusion, consonants);
+            if (!scored) throw json::FieldError{path + ": " + scored.error().message};
+            scored->name = it.key();
+            if (it.value().contains("description"))
+                scored->description = json::string(it.value()["description"], json::join(path, "description"));
+            out.push_back(std::move(scored.value()));
+        }
+        return out;
+    } catch (const json::FieldError& e) {
+        return makeError(std::string(source) + ": " + e.message);
+    } catch (const json::Json::exception& e) {
+        return makeError(std::string(source) + ": " + e.what());
+    }
+}
+
 // ---- The scores ----
 
 bool HumanResultsOptions::isValid(std::string* why) const {
@@ -716,9 +753,16 @@ Result<HumanResultsReport> scoreHumanResults(const HumanResultsOptions& o) {
         files.emplace_back(path, std::move(a.value()));
     }
     if (!key) return makeError("human-results: no key among the files (the test's key.json, written beside test/)");
+    HumanResultsReport report;
+    if (!o.pixelReportPath.empty()) {
+        auto text = readFile(o.pixelReportPath);
+        if (!text) return text.error();
+        auto pixel = parseLipreadingConfusions(*text, o.pixelReportPath, report.pixelConsonants);
+        if (!pixel) return pixel.error();
+        report.pixelReader = std::move(pixel.value());
+    }
     if (files.empty()) return makeError("human-results: no answer files, only the key " + keyPath);
 
-    HumanResultsReport report;
     report.testId = key->testId;
     report.consonants = key->consonants;
     report.vowels = key->vowels;
@@ -859,6 +903,13 @@ std::string humanResultsJson(const HumanResultsReport& r) {
                              {"accuracy", acc}});
     }
     j["per_listener"] = listeners;
+    if (!r.pixelReader.empty()) {
+        nlohmann::ordered_json pixel = nlohmann::ordered_json::object();
+        pixel["consonants"] = r.pixelConsonants;
+        for (const LipreadingCondition& c : r.pixelReader)
+            pixel[c.name] = lipreading::conditionJson(c, r.pixelConsonants);
+        j["pixel_reader"] = pixel;
+    }
     j["warnings"] = r.warnings;
     return j.dump(1) + "\n";
 }
@@ -902,6 +953,15 @@ std::string HumanResultsReport::briefReport() const {
                       100 * s.labiodentalVsRest.accuracy, 100 * s.errorsWithinGroups);
         out += line;
     }
+    for (const LipreadingCondition& s : pixelReader) {
+        std::snprintf(line, sizeof line, "%-26s %8s %8.1f%% %8.1f%% %12.1f%% %12.1f%% %11.1f%%\n",
+                      ("pixel reader: " + s.name).c_str(), "", 100 * s.accuracy, 100 * s.groupAccuracy,
+                      100 * s.bilabialVsRest.accuracy, 100 * s.labiodentalVsRest.accuracy, 100 * s.errorsWithinGroups);
+        out += line;
+    }
+    if (!pixelReader.empty() && pixelConsonants != consonants)
+        out +=
+            "(the pixel reader's figures are over its own " + std::to_string(pixelConsonants.size()) + " consonants)\n";
     for (const AudiovisualBenefit& b : benefits) {
         std::snprintf(
             line, sizeof line,

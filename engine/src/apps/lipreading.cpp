@@ -171,8 +171,9 @@ Result<lipreading::SpokenToken> lipreading::speakToken(
     Random& random = token.random;
     token.voice = variation.voices[size_t(repetition) % variation.voices.size()];
     // Rates stratified over the repetitions: each covers its own slice of 1 +- jitter.
-    token.stretch = 1.0 + variation.rateJitter *
-                              (2.0 * (double(repetition) + random.uniform()) / double(variation.repetitions) - 1.0);
+    token.stretch = variation.durationStretch *
+                    (1.0 + variation.rateJitter *
+                               (2.0 * (double(repetition) + random.uniform()) / double(variation.repetitions) - 1.0));
     std::vector<Syllable> word;
     if (intrinsicallyLong(consonant))
         word = {{{vowel + "1", consonant}, true}, {{consonant, vowel}, false}};
@@ -192,26 +193,45 @@ Result<lipreading::SpokenToken> lipreading::speakToken(
     return token;
 }
 
-bool LipreadingOptions::isValid(std::string* why) const {
-    for (const std::string& c : consonants)
+bool lipreading::validTokens(const std::vector<std::string>& consonants, const std::vector<std::string>& vowels,
+                             const TokenVariation& variation, std::string* why) {
+    for (size_t i = 0; i < consonants.size(); ++i) {
+        const std::string& c = consonants[i];
         if (std::find(lipreadingConsonants().begin(), lipreadingConsonants().end(), c) == lipreadingConsonants().end())
-            return invalid(
-                why, "consonants: '" + c +
-                         "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s z ts dz l r "
-                         "L J S tS dZ)");
+            return invalid(why, "consonants: '" + c +
+                                    "' is not one of the 21 Italian consonants (Festival names: p b m f v t d n k g s "
+                                    "z ts dz l r L J S tS dZ)");
+        if (std::find(consonants.begin(), consonants.begin() + std::ptrdiff_t(i), c) !=
+            consonants.begin() + std::ptrdiff_t(i))
+            return invalid(why, "consonants: '" + c + "' is listed twice");
+    }
     if (vowels.empty()) return invalid(why, "vowels: at least one vowel is needed");
-    for (const std::string& v : vowels) {
+    for (size_t i = 0; i < vowels.size(); ++i) {
+        const std::string& v = vowels[i];
         const PhoneInfo* plain = findPhone(v);
         if (!plain || plain->phoneClass != PhoneClass::Vowel || plain->stressed || !findPhone(v + "1"))
             return invalid(why, "vowels: '" + v + "' is not an unstressed Italian vowel (a e E i o O u)");
+        if (std::find(vowels.begin(), vowels.begin() + std::ptrdiff_t(i), v) != vowels.begin() + std::ptrdiff_t(i))
+            return invalid(why, "vowels: '" + v + "' is listed twice");
     }
+    if (variation.voices.empty()) return invalid(why, "voices: at least one voice is needed");
+    for (const std::string& v : variation.voices)
+        if (v != "pc" && v != "lp") return invalid(why, "voices: '" + v + "' is not an Italian voice (pc, lp)");
+    if (!(variation.rateJitter >= 0 && variation.rateJitter <= 0.5))
+        return invalid(why, "rateJitter must be within 0-0.5");
+    if (!(variation.segmentJitter >= 0 && variation.segmentJitter <= 0.5))
+        return invalid(why, "segmentJitter must be within 0-0.5");
+    return true;
+}
+
+bool LipreadingOptions::isValid(std::string* why) const {
+    lipreading::TokenVariation variation;
+    variation.voices = voices;
+    variation.rateJitter = rateJitter;
+    variation.segmentJitter = segmentJitter;
+    if (!lipreading::validTokens(consonants, vowels, variation, why)) return false;
     if (repetitions < 2 || repetitions > 50)
         return invalid(why, "repetitions must be 2-50 (held-out repetitions need at least two)");
-    if (voices.empty()) return invalid(why, "voices: at least one voice is needed");
-    for (const std::string& v : voices)
-        if (v != "pc" && v != "lp") return invalid(why, "voices: '" + v + "' is not an Italian voice (pc, lp)");
-    if (!(rateJitter >= 0 && rateJitter <= 0.5)) return invalid(why, "rateJitter must be within 0-0.5");
-    if (!(segmentJitter >= 0 && segmentJitter <= 0.5)) return invalid(why, "segmentJitter must be within 0-0.5");
     if (!(lightJitterDeg >= 0 && lightJitterDeg <= 45)) return invalid(why, "lightJitterDeg must be within 0-45");
     if (!(lightIntensityJitter >= 0 && lightIntensityJitter <= 0.5))
         return invalid(why, "lightIntensityJitter must be within 0-0.5");

@@ -20,9 +20,15 @@ struct TokenVariation {
     uint32_t seed = 1;
     int repetitions = 1;
     std::vector<std::string> voices{"pc", "lp"};  // repetition r in voices[r % size]
-    double rateJitter = 0.20;                     // Duration_Stretch in 1 +- this, stratified over the repetitions
+    double durationStretch = 1.0;                 // Festival's Duration_Stretch, before the jitter
+    double rateJitter = 0.20;                     // times 1 +- this, stratified over the repetitions
     double segmentJitter = 0.08;                  // each segment's duration times exp(N(0, this))
 };
+
+// The choice of tokens checked: Italian consonants and unstressed vowels (each once), Italian
+// voices, the jitters within 0-0.5. The messages name the option ("consonants: 'x' is not ...").
+bool validTokens(const std::vector<std::string>& consonants, const std::vector<std::string>& vowels,
+                 const TokenVariation& variation, std::string* why);
 
 // One spoken /'VCV/ token: Festival's audio and phones of repetition r of the consonant between
 // the vowels, in this repetition's voice and rate, each segment's duration varied inside

@@ -46,6 +46,10 @@ struct HumanTestOptions {
     uint32_t seed = 1;                   // the tokens (as lipreading's seed), the noise, the clip numbers
     // The tokens vary as the evaluation's do (LipreadingOptions): voice, rate, segment durations.
     std::vector<std::string> voices{"pc", "lp"};
+    // Festival's Duration_Stretch before the jitter. 1 is Festival's running-speech timing, the
+    // pixel reader's: the spoken part of /'aʎʎa/ lasts about 0.25 s. 1.5-2 is nearer to a
+    // nonsense word said on its own, as perception tests usually present them.
+    double durationStretch = 1.0;
     double rateJitter = 0.20;
     double segmentJitter = 0.08;
     bool headMotion = true;
@@ -119,6 +123,9 @@ Result<HumanAnswers> parseHumanAnswers(std::string_view text, std::string_view s
 struct HumanResultsOptions {
     // The key and the answer files, in any order: each is recognised by its "format".
     std::vector<std::string> inputs;
+    // Optional: a pixel reader's report.json (`labbra evaluate lipreading`), whose conditions are
+    // scored again here beside the people's.
+    std::string pixelReportPath;
     double clusterThreshold = 0.10;
     bool isValid(std::string* why) const;
 };
@@ -152,9 +159,17 @@ struct HumanResultsReport {
     std::vector<HumanCondition> conditions;  // in the key's order of presentations and SNRs
     std::vector<AudiovisualBenefit> benefits;
     std::vector<ListenerScore> listeners;
+    // The pixel reader's conditions from options.pixelReportPath, over its own consonants.
+    std::vector<std::string> pixelConsonants;
+    std::vector<LipreadingCondition> pixelReader;
     std::vector<std::string> warnings;
     std::string briefReport() const;
 };
+
+// The conditions' confusion matrices of a pixel reader's report.json, scored again (their
+// consonants in `consonants`). Errors name the source and the field.
+Result<std::vector<LipreadingCondition>> parseLipreadingConfusions(std::string_view text, std::string_view source,
+                                                                   std::vector<std::string>& consonants);
 
 // Errors: no key or two different keys, an answer file of another test, a clip the key lacks,
 // a clip answered twice in one file, an answer that is not a consonant of the test; each names
