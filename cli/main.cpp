@@ -538,7 +538,7 @@ Command addEvaluate(CLI::App& app) {
         ->check(CLI::Range(1, 20));
     human->add_option("--conditions", *humanConditions,
                       "video,audio-noise,audiovisual-noise (also audio, audiovisual: without noise)");
-    human->add_option("--snr", *humanSnr, "the noisy conditions' SNRs in dB, e.g. --snr=-6,-12");
+    human->add_option("--snr", *humanSnr, "the noisy conditions' SNRs in dB, e.g. --snr -6,-12");
     human->add_option("--replays", humanOptions->replays, "more plays a listener may ask for")->check(CLI::Range(0, 5));
     human->add_option("--padding", humanOptions->paddingS, "seconds of rest before and after each token");
     human->add_option("--stretch", humanOptions->durationStretch,
