@@ -134,7 +134,9 @@ struct RenderFlags {
         if (!camera) return;
         app.add_option("--samples", samples, "MSAA samples (1, 2, 4, 8)");
         app.add_option("--zoom", zoom, "1 frames the head, 4 the mouth");
-        app.add_option("--look-at", lookAt, "X,Y,Z: the point the camera looks at (mm, face frame)");
+        app.add_option(
+            "--look-at", lookAt,
+            "X,Y,Z: the point the camera looks at (mm, the default head's frame; another face is framed alike)");
     }
     labbra::Result<labbra::Scene> apply() const {
         auto text = scene.empty() ? labbra::Result<std::string>(std::string(labbra::defaultSceneJson()))

@@ -8,6 +8,7 @@
 
 #include <stb/stb_image.h>
 
+#include "labbra/gpu/face_renderer.h"
 #include "labbra/gpu/render.h"
 #include "test_support.h"
 
@@ -176,7 +177,9 @@ TEST(Render, SkinTextureOnlyWherePixelsShowIt) {
         int count = 0;
         for (int y = int(v0 * image.height); y < int(v1 * image.height); ++y)
             for (int x = int(u0 * image.width); x < int(u1 * image.width); ++x) {
-                auto g = [&](int px) { return int(image.rgba[(size_t(y) * size_t(image.width) + size_t(px)) * 4 + 1]); };
+                auto g = [&](int px) {
+                    return int(image.rgba[(size_t(y) * size_t(image.width) + size_t(px)) * 4 + 1]);
+                };
                 sum += std::abs(2 * g(x) - g(x - 1) - g(x + 1));
                 ++count;
             }
@@ -188,6 +191,72 @@ TEST(Render, SkinTextureOnlyWherePixelsShowIt) {
     const double without = fineDetail(plain, 0.327, 0.413, 0.376, 0.463);
     EXPECT_GT(withTexture, 2.0 * without + 0.2) << withTexture << " vs " << without;
     expectNoValidationMessages();
+}
+
+namespace {
+
+// The mean absolute difference per channel (0-255) of two images of one size.
+double meanDifference(const labbra::Image& a, const labbra::Image& b) {
+    double sum = 0;
+    for (size_t i = 0; i < a.rgba.size(); ++i)
+        if (i % 4 != 3) sum += std::abs(int(a.rgba[i]) - int(b.rgba[i]));
+    return sum / double(a.rgba.size() * 3 / 4);
+}
+
+labbra::Image renderWith(labbra::FaceRenderer& setup, const labbra::FapFrame& frame, labbra::View view) {
+    labbra::RenderOptions o;
+    o.width = o.height = 192;
+    o.view = view;
+    auto image = setup.renderer->renderFrame(frame, o);
+    EXPECT_TRUE(image.ok()) << (image.ok() ? "" : image.error().message);
+    return image.ok() ? image.value() : labbra::Image{};
+}
+
+}  // namespace
+
+// Issue: a game avatar's head stood 1.6 m up in its full-body file and the camera, fixed on the
+// default head, rendered an empty frame. The camera now follows the face's own feature points.
+TEST(Render, AFaceAnywhereIsFramedAsTheDefaultHead) {
+    const labbra::Face& head = defaultHead().face;
+    EXPECT_TRUE(labbra::framingOf(head).isIdentity());
+    // The same head standing 1.6 m up, 40 mm aside and 300 mm back; and 15 % larger.
+    const Vec3 shift{40.f, 1600.f, -300.f};
+    labbra::Face moved = head, grown = head;
+    for (Vec3& p : moved.mesh.positions) p += shift;
+    for (auto& [name, p] : moved.description.pivots) p += shift;
+    const float k = 1.15f;
+    for (Vec3& p : grown.mesh.positions) p *= k;
+    for (auto& [name, p] : grown.description.pivots) p *= k;
+    for (float* u : {&grown.fapu.esMm, &grown.fapu.irisdMm, &grown.fapu.ensMm, &grown.fapu.mnsMm, &grown.fapu.mwMm})
+        *u *= k;
+    const labbra::FaceFraming movedFraming = labbra::framingOf(moved), grownFraming = labbra::framingOf(grown);
+    EXPECT_FLOAT_EQ(movedFraming.scale, 1.f);
+    EXPECT_NEAR(movedFraming.offsetMm.y, 1600.f, 0.01f);
+    EXPECT_NEAR(grownFraming.scale, k, 1e-4f);
+
+    auto original = labbra::makeFaceRenderer(head, true);
+    auto standing = labbra::makeFaceRenderer(moved, true);
+    auto larger = labbra::makeFaceRenderer(grown, true);
+    ASSERT_TRUE(original && standing && larger);
+    labbra::FapFrame open;
+    open[3] = 500.f;  // the jaw: the rig, built on the moved head, opens it as on the default one
+    for (labbra::View view : {labbra::View::Front, labbra::View::Profile}) {
+        const labbra::Image reference = renderWith(*original, open, view);
+        const labbra::Image there = renderWith(*standing, open, view);
+        EXPECT_LT(meanDifference(reference, there), 0.5) << labbra::toString(view);
+        const labbra::Image bigger = renderWith(*larger, {}, view);
+        EXPECT_LT(meanDifference(renderWith(*original, {}, view), bigger), 0.5) << labbra::toString(view);
+    }
+    // Without the framing, the camera looks at where the default head stands: nothing but the
+    // background.
+    standing->renderer->setFraming({});
+    const labbra::Image empty = renderWith(*standing, {}, labbra::View::Front);
+    size_t face = 0;
+    for (size_t i = 0; i < empty.rgba.size(); i += 4)
+        if (std::abs(int(empty.rgba[i]) - int(empty.rgba[0])) > 20) ++face;
+    EXPECT_EQ(face, 0u);
+    for (auto* setup : {&*original, &*standing, &*larger})
+        for (const auto& m : setup->renderer->validationMessages()) ADD_FAILURE() << "validation: " << m;
 }
 
 TEST(Render, RejectsBadOptions) {

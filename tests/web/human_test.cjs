@@ -5,7 +5,7 @@
 // usage: node human_test.cjs NODE_MODULES KIT_DIR OUT_DIR
 // Listeners: "perfect" (answers what the key says, from file://), "random" (a seeded uniform
 // guess; reloads the page half-way and must resume where it stopped), "grouper" (always another
-// member of the presented consonant's visual group: p<->b, f<->v, ...). Writes OUT_DIR/answers-
+// member of the presented consonant's visual group that the test has: p->b, f->v, ...). Writes OUT_DIR/answers-
 // <listener>.json for each and OUT_DIR/result.json (the order each saw, the resumption check).
 'use strict';
 const fs = require('fs');
@@ -17,7 +17,9 @@ const { chromium } = require(path.join(nodeModules, 'playwright-core'));
 const testDir = path.join(kitDir, 'test');
 const key = JSON.parse(fs.readFileSync(path.join(kitDir, 'key.json'), 'utf8'));
 const consonantOf = Object.fromEntries(key.clips.map((c) => [c.clip, c.consonant]));
-const partner = { p: 'b', b: 'p', m: 'p', f: 'v', v: 'f', t: 'd', d: 't', s: 'z', z: 's', l: 'r', r: 'l' };
+// The next member of each visual group (docs/lipreading.md), round the group.
+const partner = { p: 'b', b: 'm', m: 'p', f: 'v', v: 'f', t: 'd', d: 'n', n: 'k', k: 'g', g: 't', s: 'z', z: 'ts',
+                  ts: 'dz', dz: 's', l: 'r', r: 'l', L: 'J', J: 'L', S: 'tS', tS: 'dZ', dZ: 'S' };
 
 const types = { '.html': 'text/html', '.js': 'text/javascript', '.mp4': 'video/mp4', '.wav': 'audio/wav' };
 const server = http.createServer((req, res) => {
@@ -42,6 +44,12 @@ function generator(seed) {
     t ^= t + Math.imul(t ^ (t >>> 7), t | 61);
     return ((t ^ (t >>> 14)) >>> 0) / 4294967296;
   };
+}
+
+// The next member of the consonant's group that the test has (itself when it has no other).
+function otherInGroup(c) {
+  for (let next = partner[c]; next && next !== c; next = partner[next]) if (key.consonants.includes(next)) return next;
+  return c;
 }
 
 async function start(page, url, listener) {
@@ -111,7 +119,7 @@ async function save(page, listener) {
     const strategies = {
       perfect: { url: fileUrl, choose: (clip) => consonantOf[clip] },
       random: { url: httpUrl, choose: () => consonants[Math.floor(random() * consonants.length)], resumeAfter: 5 },
-      grouper: { url: httpUrl, choose: (clip) => partner[consonantOf[clip]] },
+      grouper: { url: httpUrl, choose: (clip) => otherInGroup(consonantOf[clip]) },
     };
     for (const [listener, s] of Object.entries(strategies)) {
       const context = await browser.newContext({ acceptDownloads: true, viewport: { width: 900, height: 1000 } });

@@ -18,6 +18,20 @@ int FaceDescription::findRegion(std::string_view name) const {
     return -1;
 }
 
+FaceFraming framingOf(const Face& face) {
+    const FeaturePointId rightPupil{3, 5}, leftPupil{3, 6};
+    const float size = 1024.f * (face.fapu.ensMm + face.fapu.mnsMm);
+    if (!face.hasFeaturePoint(rightPupil) || !face.hasFeaturePoint(leftPupil) || !(size > 0.f)) return {};
+    const Vec3 origin = 0.5f * (face.featurePoint(rightPupil) + face.featurePoint(leftPupil));
+    FaceFraming framing;
+    framing.scale = size / kDefaultFrameSizeMm;
+    // origin = scale * kDefaultFrameOriginMm + offset
+    framing.offsetMm = origin - framing.scale * kDefaultFrameOriginMm;
+    const Vec3 d = origin - kDefaultFrameOriginMm;
+    if (std::fabs(framing.scale - 1.f) <= 1e-3f && std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z) <= 0.5f) return {};
+    return framing;
+}
+
 bool Face::hasFeaturePoint(FeaturePointId id) const {
     return id.valid() && description.featurePointVertex[id.denseIndex()] >= 0;
 }

@@ -15,6 +15,6 @@ struct CameraSetup {
 };
 
 // `aspect` is width / height of the target.
-CameraSetup makeCamera(View view, float aspect, float zoom, Vec3 target);
+CameraSetup makeCamera(View view, float aspect, float zoom, Vec3 target, const FaceFraming& framing = {});
 
 }  // namespace labbra::gpu

@@ -10,6 +10,7 @@ Result<FaceRenderer> makeFaceRenderer(Face face, bool validation) {
     auto renderer = Renderer::create(ro);
     if (!renderer) return renderer.error();
     if (auto st = renderer.value()->setMesh(face.mesh); !st) return st.error();
+    renderer.value()->setFraming(framingOf(face));
     // The deformation runs in compute shaders and feeds the raster pass directly.
     if (auto st = renderer.value()->setRig(rig.value()); !st) return st.error();
     return FaceRenderer{std::move(face), std::move(rig.value()), std::move(renderer.value())};

@@ -475,7 +475,7 @@ Status RasterPass::prepare(const VulkanContext& context, const RenderOptions& op
 }
 
 float RasterPass::pixelMm(const RenderOptions& options) const {
-    const CameraPose pose = cameraPose(options.view, options.zoom, options.lookAtMm);
+    const CameraPose pose = cameraPose(options.view, options.zoom, options.lookAtMm, framing_);
     return 2.f * glm::length(toGlm(pose.eyeMm) - toGlm(pose.targetMm)) * std::tan(0.5f * pose.fovYRad) /
            float(std::max(height_, 1));
 }
@@ -734,7 +734,8 @@ Status RasterPass::createPipelines(VkSampleCountFlagBits sampleBits, const Rende
 }
 
 RasterPushConstants RasterPass::pushConstants(const RenderOptions& options) const {
-    const CameraSetup cam = makeCamera(options.view, float(width_) / float(height_), options.zoom, options.lookAtMm);
+    const CameraSetup cam =
+        makeCamera(options.view, float(width_) / float(height_), options.zoom, options.lookAtMm, framing_);
     RasterPushConstants push;
     static_assert(sizeof(push.viewProjection) == sizeof(cam.viewProjection));  // both column-major
     std::memcpy(&push.viewProjection, &cam.viewProjection, sizeof(push.viewProjection));

@@ -3,8 +3,8 @@
 // of what comes back.
 #pragma once
 
-#include <cstdint>
 #include <array>
+#include <cstdint>
 #include <functional>
 #include <span>
 #include <vector>
@@ -83,6 +83,8 @@ public:
     Status prepare(const VulkanContext& context, const RenderOptions& options);
     // How many frames the readback buffer holds once prepared (at most kMaxBatch).
     uint32_t batchCapacity() const { return readbackSlots_; }
+    // Where the face stands: the camera of every view is framed on it.
+    void setFraming(const FaceFraming& framing) { framing_ = framing; }
 
     // Records `count` frames into one submission: for each, `recordBefore(cmd, slot)` (the compute
     // pass, or nothing), the draw and the copy into readback slot `slot`; submits, waits and
@@ -116,6 +118,7 @@ private:
     int width_ = 0, height_ = 0, samples_ = 0;
     int outputWidth_ = 0, outputHeight_ = 0;  // the frames returned
     float supersample_ = 0.f;
+    FaceFraming framing_;
     ImageResource color_;    // the MSAA colour attachment (MSAA only)
     ImageResource resolve_;  // the single-sample colour the copy reads
     ImageResource depth_;

@@ -91,6 +91,8 @@ Status Renderer::setMesh(const FaceMesh& mesh) {
     return m.mesh.upload(m.context, mesh);
 }
 
+void Renderer::setFraming(const FaceFraming& framing) { impl_->raster.setFraming(framing); }
+
 Result<Image> Renderer::render(std::span<const Vec3> positions, std::span<const Vec3> normals,
                                const RenderOptions& options, RenderSummary* summary) {
     Impl& m = *impl_;

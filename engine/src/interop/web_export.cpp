@@ -122,7 +122,7 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
     nlohmann::ordered_json views;
     float fov = 0;
     for (View v : {View::Front, View::Profile}) {
-        const CameraPose pose = cameraPose(v, o.render.zoom, o.render.lookAtMm);
+        const CameraPose pose = cameraPose(v, o.render.zoom, o.render.lookAtMm, framingOf(face));
         fov = pose.fovYRad;
         views[std::string(toString(v))] = {{"eye_mm", {pose.eyeMm.x, pose.eyeMm.y, pose.eyeMm.z}},
                                            {"target_mm", {pose.targetMm.x, pose.targetMm.y, pose.targetMm.z}}};

@@ -149,6 +149,25 @@ struct Face {
     bool implementsFap(int number) const;  // the zone set drives this FAP
 };
 
+// Where a face stands and how big it is, for framing it (ISO/IEC 14496-2 gives a face units but
+// no place): the similarity, a uniform scale then a translation, that takes the default head's
+// frame onto this face's. A camera set up for the default head (RenderOptions: view, zoom,
+// look-at) frames any face the same way through it, a head standing 1.6 m up in a full-body
+// file as much as the default head itself. The frame's origin is the midpoint of the pupils (3.5,
+// 3.6) and its size the face's height from the eyes to the mouth (ENS0 + MNS0, FAPU table), both
+// measured once on the default head (kDefaultFrameOriginMm, kDefaultFrameSizeMm). A face within
+// 0.5 mm and 0.1 % of them is framed as the default head exactly, so those renders stay bit for bit.
+struct FaceFraming {
+    float scale = 1.f;
+    Vec3 offsetMm{0.f};
+    Vec3 apply(Vec3 p) const { return p * scale + offsetMm; }
+    bool isIdentity() const { return scale == 1.f && offsetMm.x == 0.f && offsetMm.y == 0.f && offsetMm.z == 0.f; }
+};
+inline constexpr Vec3 kDefaultFrameOriginMm{0.f, 36.17f, 94.75f};
+inline constexpr float kDefaultFrameSizeMm = 69.80635f;
+// The identity for a face without pupils or FAPU (nothing to measure by).
+FaceFraming framingOf(const Face& face);
+
 // FAPUs measured on the neutral face's feature points (ISO/IEC 14496-2 FAPU table).
 Result<Fapu> measureFapu(const FaceMesh& mesh, const FaceDescription& description);
 

@@ -34,12 +34,12 @@ struct RenderOptions {
     // (docs/rendering.md).
     // MSAA is available too, but lavapipe 22.3 leaves sample-sized cracks along some shared
     // edges of thin triangles, so it is off by default.
-    int samples = 1;      // MSAA sample count: 1, 2, 4 or 8
+    int samples = 1;           // MSAA sample count: 1, 2, 4 or 8
     float supersample = 1.5f;  // 1, 1.5, 2, 3 or 4
     View view = View::Front;
     Vec3 background{0.86f, 0.88f, 0.9f};  // linear RGB
     float zoom = 1.f;                     // 1 frames the whole head; 4 frames the mouth
-    Vec3 lookAtMm{0.f, -12.f, 40.f};      // the point the camera looks at, face frame (mm)
+    Vec3 lookAtMm{0.f, -12.f, 40.f};      // the point the camera looks at, default head's frame (mm)
     // Lights (face frame, toward the light): a warm key and a cool fill; intensities scale them.
     Vec3 keyLightDirection{-0.55f, 0.55f, 0.75f};
     float keyLightIntensity = 1.f;
@@ -54,14 +54,14 @@ struct RenderOptions {
     bool isValid(std::string* why) const;
 };
 
-// The camera of a view (face frame, mm, y up): the renderer's, for a host that draws the face
-// itself with the same framing (the web player does).
+// The camera of a view (the default head's frame, mm, y up), taken onto a face by its framing:
+// the renderer's, for a host that draws the face itself the same way (the web player does).
 struct CameraPose {
     Vec3 eyeMm{0.f};
     Vec3 targetMm{0.f};
     float fovYRad = 0.f;  // vertical field of view
 };
-CameraPose cameraPose(View view, float zoom, Vec3 lookAtMm);
+CameraPose cameraPose(View view, float zoom, Vec3 lookAtMm, const FaceFraming& framing = {});
 
 struct RendererOptions {
     // Enable VK_LAYER_KHRONOS_validation with synchronization validation; messages are
@@ -86,6 +86,8 @@ public:
 
     // Uploads the static part of a face (topology, colours). Positions come per frame.
     Status setMesh(const FaceMesh& mesh);
+    // Where the face stands (framingOf): every view is framed on it. Identity until set.
+    void setFraming(const FaceFraming& framing);
     // Renders one frame from deformed positions and normals (one per mesh vertex).
     Result<Image> render(std::span<const Vec3> positions, std::span<const Vec3> normals, const RenderOptions& options,
                          RenderSummary* summary = nullptr);
