@@ -16,6 +16,7 @@
 #include "labbra/bridge/high_level_faps.h"
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
+#include "labbra/gpu/face_renderer.h"
 #include "labbra/mpeg4/fap_stream.h"
 #include "labbra/mpeg4/high_level.h"
 #include "labbra/speech/articulation.h"
@@ -416,6 +417,125 @@ void writeGlb(const fs::path& path, const std::vector<float>& positions, const s
     ASSERT_TRUE(writer.WriteGltfSceneToFile(&m, path.string(), true, true, false, true));
 }
 }  // namespace
+
+// A head as game assets ship it: under an armature that moves, turns and scales it, or skinned to
+// a root joint (the mesh node's own transform then does not count, glTF 2.0 3.7.3). It must load
+// where it stands in the scene, in millimetres, and render framed as the default head.
+TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    labbra::GltfExportOptions o;
+    o.output = (dir / "placed_source.glb").string();
+    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
+    // Feature points only (vertex indices): the pivots are derived, not given in some frame.
+    std::string fps = "{\"format\": \"labbra-face-description\", \"version\": 1, \"feature_points\": {";
+    int k = 0;
+    for (const auto& info : labbra::featurePointTable())
+        if (setup().face.hasFeaturePoint(info.id))
+            fps += (k++ ? ", " : "") + ("\"" + info.id.toString() + "\": ") +
+                   std::to_string(setup().face.description.featurePointVertex[info.id.denseIndex()]);
+    std::ofstream(dir / "placed.face.json") << fps + "}}";
+    const double pi = 3.14159265358979323846;
+
+    struct Variant {
+        const char* name;
+        Vec3 shiftMm;
+    };
+    for (const Variant variant : {Variant{"armature", {40.f, 1600.f, -300.f}}, Variant{"skinned", {0.f, 1600.f, 0.f}}}) {
+        tinygltf::Model m;
+        tinygltf::TinyGLTF io;
+        std::string err, warn;
+        ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
+        int faceNode = -1;
+        for (size_t i = 0; i < m.nodes.size(); ++i)
+            if (m.nodes[i].mesh >= 0) faceNode = int(i);
+        ASSERT_GE(faceNode, 0);
+        tinygltf::Node& head = m.nodes[size_t(faceNode)];
+        tinygltf::Node parent;
+        if (std::string(variant.name) == "armature") {
+            // Armature: T * Rx(90) * S(0.01); the head under it: Rx(-90) * S(0.1). Together T * S(0.001).
+            parent.name = "Armature";
+            parent.translation = {0.04, 1.6, -0.3};
+            parent.rotation = {std::sin(pi / 4), 0, 0, std::cos(pi / 4)};
+            parent.scale = {0.01, 0.01, 0.01};
+            head.rotation = {-std::sin(pi / 4), 0, 0, std::cos(pi / 4)};
+            head.scale = {0.1, 0.1, 0.1};
+        } else {
+            // A root joint at 1.6 m holding the millimetre mesh; the mesh node's own transform is
+            // nonsense, as it must be ignored.
+            parent.name = "Root";
+            parent.translation = {0, 1.6, 0};
+            parent.scale = {0.001, 0.001, 0.001};
+            head.translation = {5, 5, 5};
+            const size_t n = m.accessors[size_t(m.meshes[size_t(head.mesh)].primitives[0].attributes["POSITION"])].count;
+            auto& data = m.buffers[0].data;
+            while (data.size() % 4) data.push_back(0);
+            const size_t jointsAt = data.size();
+            data.resize(jointsAt + n * 4, 0);  // JOINTS_0: four unsigned bytes, all joint 0
+            const size_t weightsAt = data.size();
+            data.resize(weightsAt + n * 16, 0);
+            for (size_t v = 0; v < n; ++v) {
+                const float one = 1.f;
+                std::memcpy(data.data() + weightsAt + v * 16, &one, 4);
+            }
+            for (const auto& [at, length] : {std::pair(jointsAt, n * 4), std::pair(weightsAt, n * 16)}) {
+                tinygltf::BufferView view;
+                view.buffer = 0;
+                view.byteOffset = at;
+                view.byteLength = length;
+                m.bufferViews.push_back(view);
+            }
+            tinygltf::Accessor joints, weights;
+            joints.bufferView = int(m.bufferViews.size()) - 2;
+            joints.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+            joints.type = TINYGLTF_TYPE_VEC4;
+            joints.count = n;
+            weights.bufferView = int(m.bufferViews.size()) - 1;
+            weights.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+            weights.type = TINYGLTF_TYPE_VEC4;
+            weights.count = n;
+            m.accessors.push_back(joints);
+            m.accessors.push_back(weights);
+            auto& prim = m.meshes[size_t(head.mesh)].primitives[0];
+            prim.attributes["JOINTS_0"] = int(m.accessors.size()) - 2;
+            prim.attributes["WEIGHTS_0"] = int(m.accessors.size()) - 1;
+            tinygltf::Skin skin;
+            skin.joints = {int(m.nodes.size())};  // the parent, added below
+            m.skins.push_back(skin);
+            head.skin = 0;
+        }
+        parent.children = {faceNode};
+        m.nodes.push_back(parent);
+        m.scenes[0].nodes = {int(m.nodes.size()) - 1};
+        const fs::path glb = dir / (std::string("placed_") + variant.name + ".glb");
+        ASSERT_TRUE(io.WriteGltfSceneToFile(&m, glb.string(), true, true, false, true));
+
+        labbra::GltfFaceOptions in;
+        in.gltfPath = glb.string();
+        in.descriptionPath = (dir / "placed.face.json").string();
+        auto face = labbra::loadGltfFace(in);
+        ASSERT_TRUE(face) << variant.name << ": " << face.error().message;
+        double worst = 0;
+        for (size_t i = 0; i < face->mesh.positions.size(); ++i) {
+            const Vec3 d = face->mesh.positions[i] - (setup().face.mesh.positions[i] + variant.shiftMm);
+            worst = std::max({worst, double(std::fabs(d.x)), double(std::fabs(d.y)), double(std::fabs(d.z))});
+        }
+        EXPECT_LT(worst, 0.01) << variant.name << ": mm off where the scene puts the vertex";
+        // Framed by its feature points, it renders as the default head does.
+        auto placed = labbra::makeFaceRenderer(*face, true);
+        ASSERT_TRUE(placed) << placed.error().message;
+        auto original = labbra::makeFaceRenderer(setup().face, true);
+        ASSERT_TRUE(original);
+        labbra::RenderOptions view;
+        view.width = view.height = 160;
+        auto a = original->renderer->renderFrame({}, view), b = placed->renderer->renderFrame({}, view);
+        ASSERT_TRUE(a && b);
+        double sum = 0;
+        for (size_t i = 0; i < a->rgba.size(); ++i) sum += std::abs(int(a->rgba[i]) - int(b->rgba[i]));
+        EXPECT_LT(sum / double(a->rgba.size()), 0.5) << variant.name;
+        EXPECT_TRUE(placed->renderer->validationMessages().empty());
+    }
+}
 
 TEST(GltfFaces, BadFacesGetClearErrors) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";

@@ -7,6 +7,10 @@
 #include <tiny_gltf.h>
 #include <cstdio>
 #include <glm/common.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat4x4.hpp>
+#include <glm/matrix.hpp>
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
@@ -197,6 +201,127 @@ Result<Face> rigFromFeaturePoints(FaceMesh mesh, std::string_view text, const st
     return face;
 }
 
+namespace {
+
+// A node's own transform: its matrix, or translation * rotation * scale (glTF 2.0, 3.5.3).
+Result<glm::dmat4> nodeLocalMatrix(const tinygltf::Node& n, const std::string& what) {
+    glm::dmat4 out(1.0);
+    if (!n.matrix.empty()) {
+        if (n.matrix.size() != 16) return makeError(what + ": a matrix has 16 numbers");
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) out[c][r] = n.matrix[size_t(c * 4 + r)];  // column-major, as glm
+    } else {
+        glm::dmat4 t(1.0), r(1.0), sc(1.0);
+        if (!n.translation.empty()) {
+            if (n.translation.size() != 3) return makeError(what + ": a translation has 3 numbers");
+            t = glm::translate(glm::dmat4(1.0), glm::dvec3(n.translation[0], n.translation[1], n.translation[2]));
+        }
+        if (!n.rotation.empty()) {
+            if (n.rotation.size() != 4) return makeError(what + ": a rotation has 4 numbers (a quaternion)");
+            const glm::dquat q(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]);  // glTF: x y z w
+            if (!(glm::length(q) > 1e-9)) return makeError(what + ": the rotation is not a unit quaternion");
+            r = glm::mat4_cast(glm::normalize(q));
+        }
+        if (!n.scale.empty()) {
+            if (n.scale.size() != 3) return makeError(what + ": a scale has 3 numbers");
+            sc = glm::scale(glm::dmat4(1.0), glm::dvec3(n.scale[0], n.scale[1], n.scale[2]));
+        }
+        out = t * r * sc;
+    }
+    for (int c = 0; c < 4; ++c)
+        for (int r = 0; r < 4; ++r)
+            if (!std::isfinite(out[c][r])) return makeError(what + ": the transform is not finite");
+    return out;
+}
+
+// A node's transform in the scene: its own, then its parents' up to the root.
+Result<glm::dmat4> nodeWorldMatrix(const tinygltf::Model& m, int node, const std::string& path) {
+    std::vector<int> parent(m.nodes.size(), -1);
+    for (size_t i = 0; i < m.nodes.size(); ++i)
+        for (int c : m.nodes[i].children) {
+            if (c < 0 || size_t(c) >= m.nodes.size())
+                return makeError(path + ": node " + std::to_string(i) + " has a child " + std::to_string(c) +
+                                 " that does not exist");
+            if (parent[size_t(c)] >= 0)
+                return makeError(path + ": node " + std::to_string(c) + " has two parents");
+            parent[size_t(c)] = int(i);
+        }
+    glm::dmat4 world(1.0);
+    size_t depth = 0;
+    for (int at = node; at >= 0; at = parent[size_t(at)]) {
+        if (++depth > m.nodes.size()) return makeError(path + ": the nodes above node " + std::to_string(node) + " form a cycle");
+        auto local = nodeLocalMatrix(m.nodes[size_t(at)], path + ": node " + std::to_string(at) +
+                                                                (m.nodes[size_t(at)].name.empty() ? "" : " ('" + m.nodes[size_t(at)].name + "')"));
+        if (!local) return local.error();
+        world = local.value() * world;
+    }
+    return world;
+}
+
+// Each vertex's transform in the skin's bind pose: its joints' world transforms times their
+// inverse bind matrices, weighted by WEIGHTS_0 (normalised to sum 1).
+Result<std::vector<glm::dmat4>> skinBindPose(const tinygltf::Model& m, const tinygltf::Node& node,
+                                             const tinygltf::Primitive& prim, size_t vertexCount,
+                                             const std::string& path) {
+    if (size_t(node.skin) >= m.skins.size()) return makeError(path + ": the mesh's skin does not exist");
+    const tinygltf::Skin& skin = m.skins[size_t(node.skin)];
+    const std::string what = path + ": skin " + std::to_string(node.skin);
+    if (skin.joints.empty()) return makeError(what + " has no joints");
+    std::vector<glm::dmat4> jointMatrices;
+    std::vector<float> inverseBind;
+    if (skin.inverseBindMatrices >= 0) {
+        auto ibm = readFloats(m, skin.inverseBindMatrices, 16, what + ": inverseBindMatrices");
+        if (!ibm) return ibm.error();
+        if (ibm->size() != skin.joints.size() * 16)
+            return makeError(what + ": inverseBindMatrices has not one matrix per joint");
+        inverseBind = std::move(ibm.value());
+    }
+    for (size_t j = 0; j < skin.joints.size(); ++j) {
+        if (skin.joints[j] < 0 || size_t(skin.joints[j]) >= m.nodes.size())
+            return makeError(what + ": joint " + std::to_string(j) + " is not a node");
+        auto global = nodeWorldMatrix(m, skin.joints[j], path);
+        if (!global) return global.error();
+        glm::dmat4 ib(1.0);
+        if (!inverseBind.empty())
+            for (int c = 0; c < 4; ++c)
+                for (int r = 0; r < 4; ++r) ib[c][r] = inverseBind[j * 16 + size_t(c * 4 + r)];
+        jointMatrices.push_back(global.value() * ib);
+    }
+    auto joints = prim.attributes.find("JOINTS_0"), weights = prim.attributes.find("WEIGHTS_0");
+    if (joints == prim.attributes.end() || weights == prim.attributes.end())
+        return makeError(what + ": a skinned mesh needs JOINTS_0 and WEIGHTS_0");
+    auto j = readFloats(m, joints->second, 4, path + ": JOINTS_0");
+    if (!j) return j.error();
+    auto w = readFloats(m, weights->second, 4, path + ": WEIGHTS_0");
+    if (!w) return w.error();
+    if (j->size() != vertexCount * 4 || w->size() != vertexCount * 4)
+        return makeError(what + ": JOINTS_0 and WEIGHTS_0 need one entry per vertex");
+    // readFloats normalises integer components; joint indices are not normalised.
+    const tinygltf::Accessor& ja = m.accessors[size_t(joints->second)];
+    const double jointScale = ja.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE    ? 255.0
+                              : ja.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ? 65535.0
+                                                                                            : 1.0;
+    std::vector<glm::dmat4> out(vertexCount, glm::dmat4(0.0));
+    for (size_t v = 0; v < vertexCount; ++v) {
+        double total = 0;
+        for (int k = 0; k < 4; ++k) {
+            const double weight = (*w)[v * 4 + size_t(k)];
+            if (weight == 0) continue;
+            const long joint = std::lround((*j)[v * 4 + size_t(k)] * jointScale);
+            if (joint < 0 || size_t(joint) >= jointMatrices.size())
+                return makeError(what + ": vertex " + std::to_string(v) + " names joint " + std::to_string(joint) +
+                                 ", which the skin does not have");
+            out[v] += weight * jointMatrices[size_t(joint)];
+            total += weight;
+        }
+        if (!(total > 1e-6)) return makeError(what + ": vertex " + std::to_string(v) + " has no weight on any joint");
+        out[v] /= total;
+    }
+    return out;
+}
+
+}  // namespace
+
 Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices) {
     // The face: the first node that holds a mesh.
     const tinygltf::Node* node = nullptr;
@@ -207,17 +332,20 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
         }
     if (!node || size_t(node->mesh) >= m.meshes.size() || m.meshes[size_t(node->mesh)].primitives.empty())
         return makeError(path + ": no mesh");
-    if (!node->matrix.empty() || !node->rotation.empty() || !node->translation.empty())
-        return makeError(path +
-                         ": the face node has a rotation, translation or matrix; only a uniform scale is supported "
-                         "(apply the transform to the mesh)");
-    double scale = 1.0;
-    if (!node->scale.empty()) {
-        if (node->scale.size() != 3 || node->scale[0] != node->scale[1] || node->scale[1] != node->scale[2] ||
-            !(node->scale[0] > 0) || !std::isfinite(node->scale[0]))
-            return makeError(path + ": the face node's scale must be uniform and positive");
-        scale = node->scale[0];
-    }
+    const int nodeIndex = int(node - m.nodes.data());
+    // Where the mesh stands in the scene: its node's world transform (parents applied), or, for
+    // a skinned mesh, its bind pose (glTF 2.0, 3.7.3: a skinned mesh's own node transform is
+    // ignored; each vertex moves by its joints' world transforms times their inverse bind
+    // matrices, weighted).
+    auto world = nodeWorldMatrix(m, nodeIndex, path);
+    if (!world) return world.error();
+    const glm::dmat4& W = world.value();
+    // A plain uniform scale (labbra's own exports: millimetres under 0.001) keeps the exact path.
+    const bool uniformScaleOnly = node->skin < 0 && W[0][0] > 0 && W[0][0] == W[1][1] && W[1][1] == W[2][2] &&
+                                  W[3][3] == 1.0 && W[0][1] == 0 && W[0][2] == 0 && W[0][3] == 0 && W[1][0] == 0 &&
+                                  W[1][2] == 0 && W[1][3] == 0 && W[2][0] == 0 && W[2][1] == 0 && W[2][3] == 0 &&
+                                  W[3][0] == 0 && W[3][1] == 0 && W[3][2] == 0;
+    const double scale = uniformScaleOnly ? W[0][0] : 1.0;
     const double mmPerUnit = scale * 1000.0;  // glTF metres; exactly 1 for labbra's mm under 0.001
     const tinygltf::Primitive& prim = m.meshes[size_t(node->mesh)].primitives[0];
     if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
@@ -232,11 +360,21 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     if (!positions) return positions.error();
     const size_t n = positions->size() / 3;
     if (n < 3) return makeError(path + ": the mesh has fewer than 3 vertices");
+    std::vector<glm::dmat4> perVertex;  // a skinned mesh: each vertex's bind-pose transform
+    if (node->skin >= 0) {
+        auto bind = skinBindPose(m, *node, prim, n, path);
+        if (!bind) return bind.error();
+        perVertex = std::move(bind.value());
+    }
     FaceMesh mesh;
     mesh.positions.resize(n);
     for (size_t i = 0; i < n; ++i) {
-        const glm::dvec3 p =
-            glm::dvec3((*positions)[3 * i], (*positions)[3 * i + 1], (*positions)[3 * i + 2]) * mmPerUnit;
+        const glm::dvec3 local((*positions)[3 * i], (*positions)[3 * i + 1], (*positions)[3 * i + 2]);
+        glm::dvec3 p;
+        if (uniformScaleOnly)
+            p = local * mmPerUnit;
+        else
+            p = glm::dvec3((perVertex.empty() ? W : perVertex[i]) * glm::dvec4(local, 1.0)) * 1000.0;
         if (!(std::fabs(p.x) < 1e6 && std::fabs(p.y) < 1e6 && std::fabs(p.z) < 1e6))
             return makeError(path + ": vertex " + std::to_string(i) + " is more than a kilometre away");
         mesh.positions[i] = toVec3(glm::vec3(p));
@@ -244,6 +382,9 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     auto indices = readIndices(m, prim.indices, n, path);
     if (!indices) return indices.error();
     mesh.indices = std::move(indices.value());
+    // A mirroring transform turns the triangles inside out: their order is turned back.
+    if (!uniformScaleOnly && perVertex.empty() && glm::determinant(glm::dmat3(W)) < 0)
+        for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) std::swap(mesh.indices[t + 1], mesh.indices[t + 2]);
     if (mesh.indices.empty()) return makeError(path + ": the mesh has no triangles");
     for (size_t t = 0; t < mesh.indices.size() / 3; ++t) {
         const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
