@@ -178,15 +178,19 @@ private:
 
 // --face FACE.glb DESCRIPTION.json: a glTF head instead of the default one.
 struct FaceFlag {
-    std::vector<std::string> paths;
+    std::vector<std::string> paths, meshes;
     void add(CLI::App& app) {
         // Exactly two values: what follows them is the command's own (say's text).
         app.add_option("--face", paths, "FACE.glb DESCRIPTION.json: your own glTF head (docs/interop.md)")
             ->expected(2)
             ->allow_extra_args(false);
+        app.add_option("--mesh", meshes, "NAME: a mesh of the --face file that makes the face (repeatable)")
+            ->expected(1)
+            ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+            ->allow_extra_args(false);
     }
     labbra::FaceSource source(const std::string& zonesPath) const {
-        return {zonesPath, paths.size() == 2 ? paths[0] : "", paths.size() == 2 ? paths[1] : ""};
+        return {zonesPath, paths.size() == 2 ? paths[0] : "", paths.size() == 2 ? paths[1] : "", meshes};
     }
 };
 
@@ -229,6 +233,7 @@ Command addPose(CLI::App& app) {
                 const labbra::FaceSource source = face->source(options->zonesPath);
                 options->gltfFacePath = source.gltfPath;
                 options->faceDescriptionPath = source.descriptionPath;
+                options->faceMeshes = source.meshes;
                 for (const std::string& f : *faps)
                     if (auto st = labbra::parseFapAssignment(f, options->faps); !st) return failure(st.error().message);
                 auto summary = labbra::renderPose(*options);

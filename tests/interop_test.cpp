@@ -441,7 +441,8 @@ TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
         const char* name;
         Vec3 shiftMm;
     };
-    for (const Variant variant : {Variant{"armature", {40.f, 1600.f, -300.f}}, Variant{"skinned", {0.f, 1600.f, 0.f}}}) {
+    for (const Variant variant :
+         {Variant{"armature", {40.f, 1600.f, -300.f}}, Variant{"skinned", {0.f, 1600.f, 0.f}}}) {
         tinygltf::Model m;
         tinygltf::TinyGLTF io;
         std::string err, warn;
@@ -467,7 +468,8 @@ TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
             parent.translation = {0, 1.6, 0};
             parent.scale = {0.001, 0.001, 0.001};
             head.translation = {5, 5, 5};
-            const size_t n = m.accessors[size_t(m.meshes[size_t(head.mesh)].primitives[0].attributes["POSITION"])].count;
+            const size_t n =
+                m.accessors[size_t(m.meshes[size_t(head.mesh)].primitives[0].attributes["POSITION"])].count;
             auto& data = m.buffers[0].data;
             while (data.size() % 4) data.push_back(0);
             const size_t jointsAt = data.size();
@@ -535,6 +537,122 @@ TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
         EXPECT_LT(sum / double(a->rgba.size()), 0.5) << variant.name;
         EXPECT_TRUE(placed->renderer->validationMessages().empty());
     }
+}
+
+// A game avatar's file holds many meshes: the head's parts are taken by their names, the body
+// left out, and errors say which meshes were chosen.
+TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    labbra::GltfExportOptions o;
+    o.output = (dir / "avatar_source.glb").string();
+    o.descriptionOutput = (dir / "avatar.face.json").string();
+    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
+    tinygltf::Model m;
+    tinygltf::TinyGLTF io;
+    std::string err, warn;
+    ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
+    int headNode = -1;
+    for (size_t i = 0; i < m.nodes.size(); ++i)
+        if (m.nodes[i].mesh >= 0) headNode = int(i);
+    ASSERT_GE(headNode, 0);
+    m.nodes[size_t(headNode)].name = "Wolf3D_Head";
+    // A tetrahedron (metres) as another mesh, named as the caller says, appended to the file.
+    auto addTetrahedron = [&](const std::string& name, float y) {
+        const std::vector<float> p = {0, y, 0, 0.05f, y, 0, 0, y + 0.05f, 0, 0, y, 0.05f};
+        const std::vector<uint32_t> t = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
+        auto& data = m.buffers[0].data;
+        while (data.size() % 4) data.push_back(0);
+        const size_t at = data.size();
+        data.resize(at + p.size() * 4 + t.size() * 4);
+        std::memcpy(data.data() + at, p.data(), p.size() * 4);
+        std::memcpy(data.data() + at + p.size() * 4, t.data(), t.size() * 4);
+        tinygltf::BufferView pv, iv;
+        pv.buffer = iv.buffer = 0;
+        pv.byteOffset = at;
+        pv.byteLength = p.size() * 4;
+        iv.byteOffset = at + p.size() * 4;
+        iv.byteLength = t.size() * 4;
+        m.bufferViews.push_back(pv);
+        m.bufferViews.push_back(iv);
+        tinygltf::Accessor pa, ia;
+        pa.bufferView = int(m.bufferViews.size()) - 2;
+        pa.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+        pa.type = TINYGLTF_TYPE_VEC3;
+        pa.count = 4;
+        pa.minValues = {0, y, 0};
+        pa.maxValues = {0.05, y + 0.05, 0.05};
+        ia.bufferView = int(m.bufferViews.size()) - 1;
+        ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+        ia.type = TINYGLTF_TYPE_SCALAR;
+        ia.count = t.size();
+        m.accessors.push_back(pa);
+        m.accessors.push_back(ia);
+        tinygltf::Primitive prim;
+        prim.attributes["POSITION"] = int(m.accessors.size()) - 2;
+        prim.indices = int(m.accessors.size()) - 1;
+        prim.mode = TINYGLTF_MODE_TRIANGLES;
+        tinygltf::Mesh mesh;
+        mesh.name = name;
+        mesh.primitives.push_back(prim);
+        m.meshes.push_back(mesh);
+        tinygltf::Node node;
+        node.name = name;
+        node.mesh = int(m.meshes.size()) - 1;
+        m.nodes.push_back(node);
+        m.scenes[0].nodes.push_back(int(m.nodes.size()) - 1);
+    };
+    addTetrahedron("Wolf3D_Body", -0.5f);
+    const fs::path withBody = dir / "avatar_body.glb";
+    ASSERT_TRUE(io.WriteGltfSceneToFile(&m, withBody.string(), true, true, false, true));
+
+    labbra::GltfFaceOptions in;
+    in.gltfPath = withBody.string();
+    in.descriptionPath = o.descriptionOutput;
+    labbra::GltfFaceSummary summary;
+    auto face = labbra::loadGltfFace(in, &summary);
+    ASSERT_TRUE(face) << face.error().message;
+    EXPECT_EQ(face->mesh.positions, setup().face.mesh.positions);  // the head alone, bit for bit
+    ASSERT_GE(summary.derived.size(), 2u);
+    EXPECT_NE(summary.derived[0].find("meshes: 'Wolf3D_Head'"), std::string::npos) << summary.derived[0];
+    EXPECT_NE(summary.derived[1].find("left out: 'Wolf3D_Body'"), std::string::npos) << summary.derived[1];
+    // The body alone does not fit the head's description: the error says which mesh it read.
+    in.meshes = {"Wolf3D_Body"};
+    auto body = labbra::loadGltfFace(in);
+    ASSERT_FALSE(body);
+    EXPECT_NE(body.error().message.find("meshes: 'Wolf3D_Body'"), std::string::npos) << body.error().message;
+    EXPECT_NE(body.error().message.find("4 vertices"), std::string::npos) << body.error().message;
+    in.meshes = {"Nope"};
+    auto nope = labbra::loadGltfFace(in);
+    ASSERT_FALSE(nope);
+    EXPECT_NE(nope.error().message.find("no mesh named 'Nope'; the nodes with a mesh are 'Wolf3D_Head'"),
+              std::string::npos)
+        << nope.error().message;
+    // Teeth as a mesh of their own join the head, after it: its indices keep their meaning.
+    addTetrahedron("Wolf3D_Teeth", -0.01f);
+    const fs::path withTeeth = dir / "avatar_teeth.glb";
+    ASSERT_TRUE(io.WriteGltfSceneToFile(&m, withTeeth.string(), true, true, false, true));
+    std::string fps = "{\"format\": \"labbra-face-description\", \"version\": 1, \"feature_points\": {";
+    int k = 0;
+    for (const auto& info : labbra::featurePointTable())
+        if (setup().face.hasFeaturePoint(info.id))
+            fps += (k++ ? ", " : "") + ("\"" + info.id.toString() + "\": ") +
+                   std::to_string(setup().face.description.featurePointVertex[info.id.denseIndex()]);
+    std::ofstream(dir / "avatar_points.face.json") << fps + "}}";
+    in.gltfPath = withTeeth.string();
+    in.descriptionPath = (dir / "avatar_points.face.json").string();
+    in.meshes.clear();
+    auto merged = labbra::loadGltfFace(in, &summary);
+    ASSERT_TRUE(merged) << merged.error().message;
+    const size_t n = setup().face.mesh.vertexCount();
+    ASSERT_EQ(merged->mesh.vertexCount(), n + 4);
+    EXPECT_TRUE(std::equal(setup().face.mesh.positions.begin(), setup().face.mesh.positions.end(),
+                           merged->mesh.positions.begin()));
+    EXPECT_NEAR(merged->mesh.positions[n].y, -10.f, 1e-4f);
+    EXPECT_EQ(merged->mesh.indices.size(), setup().face.mesh.indices.size() + 12);
+    EXPECT_NE(summary.derived[0].find("'Wolf3D_Head' (node " + std::to_string(headNode) + "), 'Wolf3D_Teeth'"),
+              std::string::npos)
+        << summary.derived[0];
 }
 
 TEST(GltfFaces, BadFacesGetClearErrors) {
@@ -627,7 +745,8 @@ TEST(GltfFaces, EveryCommandTakesAGltfFace) {
     for (const char* file : {"say.mp4", "render.mp4", "again.glb", "lr/report.json"})
         EXPECT_GT(fs::exists(dir / file) ? fs::file_size(dir / file) : 0u, 1000u) << file;
     for (const char* command : {"say ciao --face nowhere.glb head.face.json -o x.mp4",
-                                "render --face head.glb nowhere.json --demo 0.4 -o x.mp4"}) {
+                                "render --face head.glb nowhere.json --demo 0.4 -o x.mp4",
+                                "say --face head.glb head.face.json --mesh nowhere ciao -o x.mp4"}) {
         EXPECT_NE(std::system((cli + command + " > err.txt 2>&1").c_str()), 0) << command;
         EXPECT_NE(readText(dir / "err.txt").find("nowhere"), std::string::npos) << readText(dir / "err.txt");
         EXPECT_FALSE(fs::exists(dir / "x.mp4"));

@@ -23,8 +23,9 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
     std::string why;
     if (!options.isValid(&why)) return makeError(why);
     removeStaleTemporaries(options.outputPath);
-    auto setup = makeFaceRenderer(FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath},
-                                  options.validation);
+    auto setup = makeFaceRenderer(
+        FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath, options.faceMeshes},
+        options.validation);
     if (!setup) return setup.error();
     auto& face = setup->face;
     auto& renderer = setup->renderer;

@@ -11,6 +11,7 @@ Result<Face> loadFace(const FaceSource& source) {
         o.gltfPath = source.gltfPath;
         o.descriptionPath = source.descriptionPath;
         o.zonesPath = source.zonesPath;
+        o.meshes = source.meshes;
         return loadGltfFace(o);
     }
     return loadDefaultHead(source.zonesPath);

@@ -7,11 +7,11 @@
 #include <tiny_gltf.h>
 #include <cstdio>
 #include <glm/common.hpp>
+#include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/mat4x4.hpp>
 #include <glm/matrix.hpp>
-#include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -242,16 +242,17 @@ Result<glm::dmat4> nodeWorldMatrix(const tinygltf::Model& m, int node, const std
             if (c < 0 || size_t(c) >= m.nodes.size())
                 return makeError(path + ": node " + std::to_string(i) + " has a child " + std::to_string(c) +
                                  " that does not exist");
-            if (parent[size_t(c)] >= 0)
-                return makeError(path + ": node " + std::to_string(c) + " has two parents");
+            if (parent[size_t(c)] >= 0) return makeError(path + ": node " + std::to_string(c) + " has two parents");
             parent[size_t(c)] = int(i);
         }
     glm::dmat4 world(1.0);
     size_t depth = 0;
     for (int at = node; at >= 0; at = parent[size_t(at)]) {
-        if (++depth > m.nodes.size()) return makeError(path + ": the nodes above node " + std::to_string(node) + " form a cycle");
-        auto local = nodeLocalMatrix(m.nodes[size_t(at)], path + ": node " + std::to_string(at) +
-                                                                (m.nodes[size_t(at)].name.empty() ? "" : " ('" + m.nodes[size_t(at)].name + "')"));
+        if (++depth > m.nodes.size())
+            return makeError(path + ": the nodes above node " + std::to_string(node) + " form a cycle");
+        auto local = nodeLocalMatrix(
+            m.nodes[size_t(at)], path + ": node " + std::to_string(at) +
+                                     (m.nodes[size_t(at)].name.empty() ? "" : " ('" + m.nodes[size_t(at)].name + "')"));
         if (!local) return local.error();
         world = local.value() * world;
     }
@@ -300,7 +301,7 @@ Result<std::vector<glm::dmat4>> skinBindPose(const tinygltf::Model& m, const tin
     const tinygltf::Accessor& ja = m.accessors[size_t(joints->second)];
     const double jointScale = ja.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE    ? 255.0
                               : ja.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ? 65535.0
-                                                                                            : 1.0;
+                                                                                           : 1.0;
     std::vector<glm::dmat4> out(vertexCount, glm::dmat4(0.0));
     for (size_t v = 0; v < vertexCount; ++v) {
         double total = 0;
@@ -322,32 +323,11 @@ Result<std::vector<glm::dmat4>> skinBindPose(const tinygltf::Model& m, const tin
 
 }  // namespace
 
-Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices) {
-    // The face: the first node that holds a mesh.
-    const tinygltf::Node* node = nullptr;
-    for (const tinygltf::Node& n : m.nodes)
-        if (n.mesh >= 0) {
-            node = &n;
-            break;
-        }
-    if (!node || size_t(node->mesh) >= m.meshes.size() || m.meshes[size_t(node->mesh)].primitives.empty())
-        return makeError(path + ": no mesh");
-    const int nodeIndex = int(node - m.nodes.data());
-    // Where the mesh stands in the scene: its node's world transform (parents applied), or, for
-    // a skinned mesh, its bind pose (glTF 2.0, 3.7.3: a skinned mesh's own node transform is
-    // ignored; each vertex moves by its joints' world transforms times their inverse bind
-    // matrices, weighted).
-    auto world = nodeWorldMatrix(m, nodeIndex, path);
-    if (!world) return world.error();
-    const glm::dmat4& W = world.value();
-    // A plain uniform scale (labbra's own exports: millimetres under 0.001) keeps the exact path.
-    const bool uniformScaleOnly = node->skin < 0 && W[0][0] > 0 && W[0][0] == W[1][1] && W[1][1] == W[2][2] &&
-                                  W[3][3] == 1.0 && W[0][1] == 0 && W[0][2] == 0 && W[0][3] == 0 && W[1][0] == 0 &&
-                                  W[1][2] == 0 && W[1][3] == 0 && W[2][0] == 0 && W[2][1] == 0 && W[2][3] == 0 &&
-                                  W[3][0] == 0 && W[3][1] == 0 && W[3][2] == 0;
-    const double scale = uniformScaleOnly ? W[0][0] : 1.0;
-    const double mmPerUnit = scale * 1000.0;  // glTF metres; exactly 1 for labbra's mm under 0.001
-    const tinygltf::Primitive& prim = m.meshes[size_t(node->mesh)].primitives[0];
+// One primitive of a chosen node, where the scene puts it: positions in mm, its triangles, its
+// colours. `path` names the file, the node and the primitive in errors.
+Result<FaceMesh> readPrimitive(const tinygltf::Model& m, const tinygltf::Node* node, const tinygltf::Primitive& prim,
+                               const glm::dmat4& W, bool uniformScaleOnly, double mmPerUnit, const std::string& path,
+                               size_t maxVertices) {
     if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
         return makeError(path + ": the mesh is not made of triangles");
     auto pos = prim.attributes.find("POSITION");
@@ -439,6 +419,124 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     return mesh;
 }
 
+// The words that name the parts of a head in game avatars' node and mesh names (Ready Player
+// Me: Wolf3D_Head, Wolf3D_Teeth, EyeLeft, Wolf3D_Hair, Wolf3D_Beard...), and those that name the
+// rest of a body.
+bool namesHeadPart(std::string name) {
+    for (char& c : name) c = char(std::tolower(static_cast<unsigned char>(c)));
+    for (const char* w : {"body", "outfit", "shoe", "top", "bottom", "glove", "hand", "leg", "arm", "foot", "torso"})
+        if (name.find(w) != std::string::npos) return false;
+    for (const char* w :
+         {"head", "face", "teeth", "tooth", "tongue", "eye", "hair", "beard", "brow", "lash", "mouth", "gum"})
+        if (name.find(w) != std::string::npos) return true;
+    return false;
+}
+
+std::string nodeLabel(const tinygltf::Model& m, int i) {
+    const tinygltf::Node& n = m.nodes[size_t(i)];
+    std::string name = n.name;
+    if (name.empty() && n.mesh >= 0 && size_t(n.mesh) < m.meshes.size()) name = m.meshes[size_t(n.mesh)].name;
+    return name.empty() ? "node " + std::to_string(i) : "'" + name + "' (node " + std::to_string(i) + ")";
+}
+
+Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices,
+                               const std::vector<std::string>& meshNames = {},
+                               std::vector<std::string>* chosen = nullptr) {
+    // The face: the meshes asked for by node (or mesh) name; else the one mesh of the file; else
+    // those whose names say they are parts of a head; else the first.
+    std::vector<int> withMesh;
+    for (size_t i = 0; i < m.nodes.size(); ++i)
+        if (m.nodes[i].mesh >= 0) withMesh.push_back(int(i));
+    if (withMesh.empty()) return makeError(path + ": no mesh");
+    auto names = [&](const std::vector<int>& nodes) {
+        std::string out;
+        for (int i : nodes) out += (out.empty() ? "" : ", ") + nodeLabel(m, i);
+        return out;
+    };
+    std::vector<int> nodes;
+    std::string why;
+    if (!meshNames.empty()) {
+        for (const std::string& want : meshNames) {
+            int found = -1;
+            for (int i : withMesh) {
+                const tinygltf::Node& n = m.nodes[size_t(i)];
+                const std::string meshName = size_t(n.mesh) < m.meshes.size() ? m.meshes[size_t(n.mesh)].name : "";
+                if (n.name == want || meshName == want) found = i;
+            }
+            if (found < 0)
+                return makeError(path + ": no mesh named '" + want + "'; the nodes with a mesh are " + names(withMesh));
+            if (std::find(nodes.begin(), nodes.end(), found) == nodes.end()) nodes.push_back(found);
+        }
+        why = "asked for";
+    } else if (withMesh.size() == 1) {
+        nodes = withMesh;
+        why = "the file's only mesh";
+    } else {
+        for (int i : withMesh) {
+            const tinygltf::Node& n = m.nodes[size_t(i)];
+            const std::string meshName = size_t(n.mesh) < m.meshes.size() ? m.meshes[size_t(n.mesh)].name : "";
+            if (namesHeadPart(n.name) || namesHeadPart(meshName)) nodes.push_back(i);
+        }
+        why = "their names say they are parts of a head";
+        if (nodes.empty()) {
+            nodes = {withMesh.front()};
+            why = "the first of " + std::to_string(withMesh.size()) + " meshes, none named as a head's part";
+        }
+    }
+    if (chosen) {
+        chosen->push_back("meshes: " + names(nodes) + " (" + why + ")");
+        std::vector<int> left;
+        for (int i : withMesh)
+            if (std::find(nodes.begin(), nodes.end(), i) == nodes.end()) left.push_back(i);
+        if (!left.empty()) chosen->push_back("left out: " + names(left) + " (--mesh NAME chooses)");
+    }
+    FaceMesh mesh;
+    for (int nodeIndex : nodes) {
+        const tinygltf::Node* node = &m.nodes[size_t(nodeIndex)];
+        const std::string where = nodes.size() > 1 || !meshNames.empty() || withMesh.size() > 1
+                                      ? path + ": mesh " + nodeLabel(m, nodeIndex)
+                                      : path;
+        if (size_t(node->mesh) >= m.meshes.size() || m.meshes[size_t(node->mesh)].primitives.empty())
+            return makeError(where + ": no primitives");
+        // Where the mesh stands in the scene: its node's world transform (parents applied), or,
+        // for a skinned mesh, its bind pose (glTF 2.0, 3.7.3: a skinned mesh's own node
+        // transform is ignored; each vertex moves by its joints' world transforms times their
+        // inverse bind matrices, weighted).
+        auto world = nodeWorldMatrix(m, nodeIndex, path);
+        if (!world) return world.error();
+        const glm::dmat4& W = world.value();
+        // A plain uniform scale (labbra's own exports: millimetres under 0.001) keeps the exact path.
+        const bool uniformScaleOnly = node->skin < 0 && W[0][0] > 0 && W[0][0] == W[1][1] && W[1][1] == W[2][2] &&
+                                      W[3][3] == 1.0 && W[0][1] == 0 && W[0][2] == 0 && W[0][3] == 0 && W[1][0] == 0 &&
+                                      W[1][2] == 0 && W[1][3] == 0 && W[2][0] == 0 && W[2][1] == 0 && W[2][3] == 0 &&
+                                      W[3][0] == 0 && W[3][1] == 0 && W[3][2] == 0;
+        const double mmPerUnit = (uniformScaleOnly ? W[0][0] : 1.0) * 1000.0;  // metres; 1 for labbra's mm
+        const auto& primitives = m.meshes[size_t(node->mesh)].primitives;
+        for (size_t k = 0; k < primitives.size(); ++k) {
+            const std::string part = primitives.size() > 1 ? where + ", primitive " + std::to_string(k) : where;
+            auto piece = readPrimitive(m, node, primitives[k], W, uniformScaleOnly, mmPerUnit, part,
+                                       maxVertices - std::min(maxVertices, mesh.positions.size()));
+            if (!piece) return piece.error();
+            const uint32_t offset = uint32_t(mesh.positions.size());
+            if (mesh.positions.empty()) {
+                mesh = std::move(piece.value());
+                continue;
+            }
+            const bool surfaces = !mesh.surface.empty() || !piece->surface.empty();
+            if (surfaces) {
+                mesh.surface.resize(mesh.positions.size(), kSurfaceDefault);
+                piece->surface.resize(piece->positions.size(), kSurfaceDefault);
+            }
+            mesh.positions.insert(mesh.positions.end(), piece->positions.begin(), piece->positions.end());
+            mesh.colors.insert(mesh.colors.end(), piece->colors.begin(), piece->colors.end());
+            mesh.details.insert(mesh.details.end(), piece->details.begin(), piece->details.end());
+            if (surfaces) mesh.surface.insert(mesh.surface.end(), piece->surface.begin(), piece->surface.end());
+            for (uint32_t v : piece->indices) mesh.indices.push_back(v + offset);
+        }
+    }
+    return mesh;
+}
+
 }  // namespace
 
 Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices) {
@@ -466,7 +564,8 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
         binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
     if (!loaded)
         return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
-    auto mesh = parseGltfMesh(m, path, o.maxVertices);
+    std::vector<std::string> chosen;
+    auto mesh = parseGltfMesh(m, path, o.maxVertices, o.meshes, &chosen);
     if (!mesh) return mesh.error();
     Face face;
     face.name = std::filesystem::path(path).stem().string();
@@ -474,16 +573,20 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     const size_t n = face.mesh.vertexCount();
     auto description = readFile(o.descriptionPath);
     if (!description) return description.error();
-    std::vector<std::string> derived;
+    std::vector<std::string> derived = chosen;
     const auto probe = nlohmann::json::parse(*description, nullptr, false);
     if (probe.is_object() && !probe.contains("regions") && !probe.contains("vertex_regions_rle")) {
         auto rigged = rigFromFeaturePoints(std::move(face.mesh), *description, o.descriptionPath, o.zonesPath, derived);
-        if (!rigged) return rigged.error();
+        if (!rigged)
+            return makeError(rigged.error().message + " (the face from " + path + ": " + chosen.front() + ", " +
+                             std::to_string(n) + " vertices)");
         rigged->name = face.name;
         face = std::move(rigged.value());
     } else {
         auto parsed = parseFaceDescription(*description, o.descriptionPath, n);
-        if (!parsed) return parsed.error();
+        if (!parsed)
+            return makeError(parsed.error().message + " (the face from " + path + ": " + chosen.front() + ", " +
+                             std::to_string(n) + " vertices)");
         face.description = std::move(parsed.value());
         auto fapu = measureFapu(face.mesh, face.description);
         if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "labbra/face/face.h"
 #include "labbra/gpu/face_renderer.h"
@@ -11,9 +12,10 @@
 namespace labbra {
 
 struct FaceSource {
-    std::string zonesPath;        // optional zones.json, parsed against the face's region map
-    std::string gltfPath;         // empty: the default head
-    std::string descriptionPath;  // with gltfPath: feature points and regions (gltf.h)
+    std::string zonesPath;            // optional zones.json, parsed against the face's region map
+    std::string gltfPath;             // empty: the default head
+    std::string descriptionPath;      // with gltfPath: feature points and regions (gltf.h)
+    std::vector<std::string> meshes;  // with gltfPath: the meshes by name (GltfFaceOptions::meshes)
 };
 Result<Face> loadFace(const FaceSource& source);
 

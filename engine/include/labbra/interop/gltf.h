@@ -80,7 +80,12 @@ Result<WebPlayerSummary> exportWebPlayer(const Face& face, const DeformRig& rig,
 // ---- faces in ----
 
 struct GltfFaceOptions {
-    std::string gltfPath;         // .glb or .gltf: the first mesh of the scene is the face
+    std::string gltfPath;  // .glb or .gltf
+    // The meshes that make the face, by node or mesh name, merged in this order (the
+    // description's vertex indices count through them so). Empty: the file's only mesh; else
+    // the meshes whose names say they are a head's parts (head, teeth, tongue, eyes, hair,
+    // beard, brows, lashes; not body, outfit, hands...); else the first. The summary says which.
+    std::vector<std::string> meshes;
     std::string descriptionPath;  // the face description (the format of regions.json): feature
                                   // points as vertex indices, the region of each vertex, pivots;
                                   // or feature points only (indices or [x, y, z] in mm): the rest
@@ -90,11 +95,13 @@ struct GltfFaceOptions {
     bool isValid(std::string* why) const;
 };
 
-// Loads a face: positions from POSITION (glTF metres, times the node's uniform scale; labbra's own
-// files keep millimetres under a 0.001 scale, so they load bit for bit), COLOR_0 and _DETAILS when
-// present. Errors name the file: a missing or non-triangle mesh, indices out of range, degenerate
-// triangles, node transforms other than a uniform scale, too many vertices, a description that
-// does not fit the mesh, zones naming regions the description lacks. Normals are the engine's.
+// Loads a face: positions from POSITION where the scene puts them (node transforms with their
+// parents; a skinned mesh in its bind pose), in mm (labbra's own files keep millimetres under a
+// 0.001 scale, so they load bit for bit), COLOR_0 and _DETAILS when present; every primitive of
+// every chosen mesh. Errors name the file and the mesh: a missing or non-triangle mesh, a mesh
+// name the file lacks (listing those it has), indices out of range, degenerate triangles, a
+// transform that is not finite, too many vertices, a description that does not fit the mesh,
+// zones naming regions the description lacks. Normals are the engine's.
 //
 // A description with feature points only ({"format": "labbra-face-description", "version": 1,
 // "feature_points": {"2.1": 1234, "8.1": [0, -48, 96], ...}}; positions snap to the nearest
