@@ -418,6 +418,19 @@ void writeGlb(const fs::path& path, const std::vector<float>& positions, const s
 }
 }  // namespace
 
+namespace {
+// The default head's description as feature points only, by vertex index: the rest is derived.
+std::string featurePointsOnly() {
+    std::string fps = "{\"format\": \"labbra-face-description\", \"version\": 1, \"feature_points\": {";
+    int k = 0;
+    for (const auto& info : labbra::featurePointTable())
+        if (setup().face.hasFeaturePoint(info.id))
+            fps += (k++ ? ", " : "") + ("\"" + info.id.toString() + "\": ") +
+                   std::to_string(setup().face.description.featurePointVertex[info.id.denseIndex()]);
+    return fps + "}}";
+}
+}  // namespace
+
 // A head as game assets ship it: under an armature that moves, turns and scales it, or skinned to
 // a root joint (the mesh node's own transform then does not count, glTF 2.0 3.7.3). It must load
 // where it stands in the scene, in millimetres, and render framed as the default head.
@@ -428,13 +441,7 @@ TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
     o.output = (dir / "placed_source.glb").string();
     ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
     // Feature points only (vertex indices): the pivots are derived, not given in some frame.
-    std::string fps = "{\"format\": \"labbra-face-description\", \"version\": 1, \"feature_points\": {";
-    int k = 0;
-    for (const auto& info : labbra::featurePointTable())
-        if (setup().face.hasFeaturePoint(info.id))
-            fps += (k++ ? ", " : "") + ("\"" + info.id.toString() + "\": ") +
-                   std::to_string(setup().face.description.featurePointVertex[info.id.denseIndex()]);
-    std::ofstream(dir / "placed.face.json") << fps + "}}";
+    std::ofstream(dir / "placed.face.json") << featurePointsOnly();
     const double pi = 3.14159265358979323846;
 
     struct Variant {
@@ -632,13 +639,7 @@ TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
     addTetrahedron("Wolf3D_Teeth", -0.01f);
     const fs::path withTeeth = dir / "avatar_teeth.glb";
     ASSERT_TRUE(io.WriteGltfSceneToFile(&m, withTeeth.string(), true, true, false, true));
-    std::string fps = "{\"format\": \"labbra-face-description\", \"version\": 1, \"feature_points\": {";
-    int k = 0;
-    for (const auto& info : labbra::featurePointTable())
-        if (setup().face.hasFeaturePoint(info.id))
-            fps += (k++ ? ", " : "") + ("\"" + info.id.toString() + "\": ") +
-                   std::to_string(setup().face.description.featurePointVertex[info.id.denseIndex()]);
-    std::ofstream(dir / "avatar_points.face.json") << fps + "}}";
+    std::ofstream(dir / "avatar_points.face.json") << featurePointsOnly();
     in.gltfPath = withTeeth.string();
     in.descriptionPath = (dir / "avatar_points.face.json").string();
     in.meshes.clear();
