@@ -656,6 +656,91 @@ TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
         << summary.derived[0];
 }
 
+// gltfpack quantises positions (KHR_mesh_quantization: normalised 16-bit integers, dequantised by
+// the node's transform) and may compress the buffers (EXT_meshopt_compression).
+TEST(GltfFaces, QuantisedPositionsLoadAndCompressedFilesAreNamed) {
+    const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
+    fs::create_directories(dir);
+    labbra::GltfExportOptions o;
+    o.output = (dir / "quantised_source.glb").string();
+    o.descriptionOutput = (dir / "quantised.face.json").string();
+    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
+    tinygltf::Model m;
+    tinygltf::TinyGLTF io;
+    std::string err, warn;
+    ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
+    int headNode = -1;
+    for (size_t i = 0; i < m.nodes.size(); ++i)
+        if (m.nodes[i].mesh >= 0) headNode = int(i);
+    ASSERT_GE(headNode, 0);
+    const auto& positions = setup().face.mesh.positions;
+    Vec3 lo = positions[0], hi = positions[0];
+    for (const Vec3& p : positions) {
+        lo = Vec3(std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z));
+        hi = Vec3(std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z));
+    }
+    const Vec3 centre = 0.5f * (lo + hi);
+    const double half = 0.5 * std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+    auto& data = m.buffers[0].data;
+    while (data.size() % 4) data.push_back(0);
+    const size_t at = data.size();
+    data.resize(at + positions.size() * 8, 0);  // SHORT x 3, padded to 8 bytes a vertex
+    for (size_t i = 0; i < positions.size(); ++i)
+        for (int c = 0; c < 3; ++c) {
+            const double v = (c == 0   ? positions[i].x - centre.x
+                              : c == 1 ? positions[i].y - centre.y
+                                       : positions[i].z - centre.z) /
+                             half;
+            const auto q = int16_t(std::lround(v * 32767.0));
+            std::memcpy(data.data() + at + i * 8 + size_t(c) * 2, &q, 2);
+        }
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = at;
+    view.byteLength = positions.size() * 8;
+    view.byteStride = 8;
+    m.bufferViews.push_back(view);
+    tinygltf::Accessor accessor;
+    accessor.bufferView = int(m.bufferViews.size()) - 1;
+    accessor.componentType = TINYGLTF_COMPONENT_TYPE_SHORT;
+    accessor.normalized = true;
+    accessor.type = TINYGLTF_TYPE_VEC3;
+    accessor.count = positions.size();
+    accessor.minValues = {-1, -1, -1};
+    accessor.maxValues = {1, 1, 1};
+    m.accessors.push_back(accessor);
+    tinygltf::Node& head = m.nodes[size_t(headNode)];
+    m.meshes[size_t(head.mesh)].primitives[0].attributes["POSITION"] = int(m.accessors.size()) - 1;
+    head.translation = {centre.x * 0.001, centre.y * 0.001, centre.z * 0.001};
+    head.scale = {half * 0.001, half * 0.001, half * 0.001};
+    m.extensionsUsed = {"KHR_mesh_quantization"};
+    m.extensionsRequired = {"KHR_mesh_quantization"};
+    const fs::path quantised = dir / "quantised.glb";
+    ASSERT_TRUE(io.WriteGltfSceneToFile(&m, quantised.string(), true, true, false, true));
+    labbra::GltfFaceOptions in;
+    in.gltfPath = quantised.string();
+    in.descriptionPath = o.descriptionOutput;
+    auto face = labbra::loadGltfFace(in);
+    ASSERT_TRUE(face) << face.error().message;
+    double worst = 0;
+    for (size_t i = 0; i < positions.size(); ++i) {
+        const Vec3 d = face->mesh.positions[i] - positions[i];
+        worst = std::max({worst, double(std::fabs(d.x)), double(std::fabs(d.y)), double(std::fabs(d.z))});
+    }
+    EXPECT_LT(worst, half / 32767.0 + 1e-3) << "mm: no more than half a quantisation step, and float rounding";
+
+    m.extensionsUsed = {"KHR_mesh_quantization", "EXT_meshopt_compression"};
+    m.extensionsRequired = {"KHR_mesh_quantization", "EXT_meshopt_compression"};
+    const fs::path compressed = dir / "compressed.glb";
+    ASSERT_TRUE(io.WriteGltfSceneToFile(&m, compressed.string(), true, true, false, true));
+    in.gltfPath = compressed.string();
+    auto refused = labbra::loadGltfFace(in);
+    ASSERT_FALSE(refused);
+    EXPECT_NE(refused.error().message.find("compressed.glb: the file requires EXT_meshopt_compression"),
+              std::string::npos)
+        << refused.error().message;
+}
+
 TEST(GltfFaces, BadFacesGetClearErrors) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);

@@ -61,13 +61,26 @@ Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int c
         for (int c = 0; c < have; ++c) {
             const unsigned char* p = data.data() + begin + i * stride + size_t(c * componentBytes);
             float x = 0;
+            // Integers as KHR_mesh_quantization allows them: normalised to [0, 1] or [-1, 1] when
+            // the accessor says so (glTF 2.0, 3.11), else their value.
             switch (a.componentType) {
                 case TINYGLTF_COMPONENT_TYPE_FLOAT: std::memcpy(&x, p, 4); break;
-                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: x = float(*p) / 255.f; break;
+                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: x = a.normalized ? float(*p) / 255.f : float(*p); break;
+                case TINYGLTF_COMPONENT_TYPE_BYTE: {
+                    const auto b = static_cast<int8_t>(*p);
+                    x = a.normalized ? std::max(float(b) / 127.f, -1.f) : float(b);
+                    break;
+                }
                 case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
                     uint16_t u;
                     std::memcpy(&u, p, 2);
-                    x = float(u) / 65535.f;
+                    x = a.normalized ? float(u) / 65535.f : float(u);
+                    break;
+                }
+                case TINYGLTF_COMPONENT_TYPE_SHORT: {
+                    int16_t u;
+                    std::memcpy(&u, p, 2);
+                    x = a.normalized ? std::max(float(u) / 32767.f, -1.f) : float(u);
                     break;
                 }
                 default: return makeError(what + ": unsupported component type " + std::to_string(a.componentType));
@@ -297,18 +310,13 @@ Result<std::vector<glm::dmat4>> skinBindPose(const tinygltf::Model& m, const tin
     if (!w) return w.error();
     if (j->size() != vertexCount * 4 || w->size() != vertexCount * 4)
         return makeError(what + ": JOINTS_0 and WEIGHTS_0 need one entry per vertex");
-    // readFloats normalises integer components; joint indices are not normalised.
-    const tinygltf::Accessor& ja = m.accessors[size_t(joints->second)];
-    const double jointScale = ja.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE    ? 255.0
-                              : ja.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ? 65535.0
-                                                                                           : 1.0;
     std::vector<glm::dmat4> out(vertexCount, glm::dmat4(0.0));
     for (size_t v = 0; v < vertexCount; ++v) {
         double total = 0;
         for (int k = 0; k < 4; ++k) {
             const double weight = (*w)[v * 4 + size_t(k)];
             if (weight == 0) continue;
-            const long joint = std::lround((*j)[v * 4 + size_t(k)] * jointScale);
+            const long joint = std::lround((*j)[v * 4 + size_t(k)]);  // joint indices: never normalised
             if (joint < 0 || size_t(joint) >= jointMatrices.size())
                 return makeError(what + ": vertex " + std::to_string(v) + " names joint " + std::to_string(joint) +
                                  ", which the skin does not have");
@@ -537,6 +545,33 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     return mesh;
 }
 
+// The extensions a file requires (glTF 2.0, 3.12: a reader that lacks one must not load the file)
+// that change the geometry and that labbra does not decode, named before tinygltf reads the
+// buffers: a meshopt-compressed file otherwise fails on its fallback buffer's byte length, a
+// message that says nothing of the cause. Those that change only the look (materials, texture
+// formats) are read past. `bytes` is the .glb or the .gltf's JSON.
+Status checkRequiredExtensions(std::string_view bytes, const std::string& path) {
+    std::string_view json = bytes;
+    if (bytes.size() >= 20 && bytes.substr(0, 4) == "glTF") {
+        uint32_t length = 0;
+        std::memcpy(&length, bytes.data() + 12, 4);
+        if (bytes.substr(16, 4) != "JSON" || length > bytes.size() - 20) return {};  // tinygltf says what is wrong
+        json = bytes.substr(20, length);
+    }
+    const auto root = nlohmann::json::parse(json.begin(), json.end(), nullptr, false);
+    if (!root.is_object() || !root.contains("extensionsRequired") || !root["extensionsRequired"].is_array()) return {};
+    for (const auto& e : root["extensionsRequired"]) {
+        if (!e.is_string()) continue;
+        const std::string name = e.get<std::string>();
+        if (name == "EXT_meshopt_compression" || name == "KHR_meshopt_compression" ||
+            name == "KHR_draco_mesh_compression" || name == "EXT_mesh_gpu_instancing")
+            return makeError(path + ": the file requires " + name +
+                             ", which labbra does not decode yet; write the file without it (e.g. gltfpack without "
+                             "-c/-cc, or gltf-transform copy after decompressing)");
+    }
+    return {};
+}
+
 }  // namespace
 
 Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices) {
@@ -544,6 +579,7 @@ Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourc
     tinygltf::TinyGLTF loader;
     std::string err, warn;
     const std::string source(sourceName);
+    if (auto st = checkRequiredExtensions(bytes, source); !st) return st.error();
     if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
                                      static_cast<unsigned int>(bytes.size()), ""))
         return makeError(source + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
@@ -560,6 +596,11 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     tinygltf::TinyGLTF loader;
     std::string err, warn;
     const bool binary = path.ends_with(".glb");
+    {
+        auto bytes = readFile(path);
+        if (!bytes) return bytes.error();
+        if (auto st = checkRequiredExtensions(*bytes, path); !st) return st.error();
+    }
     const bool loaded =
         binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
     if (!loaded)
