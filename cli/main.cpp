@@ -675,6 +675,39 @@ Command addGenerateHead(CLI::App& app) {
         }};
 }
 
+Command addRig(CLI::App& app) {
+    auto* cmd = app.add_subcommand("rig", "what the rig of your glTF head derived, and whether it works");
+    auto paths = std::make_shared<std::vector<std::string>>();
+    auto meshes = std::make_shared<std::vector<std::string>>();
+    auto zones = std::make_shared<std::string>(), report = std::make_shared<std::string>();
+    cmd->add_option("files", *paths, "HEAD.glb DESCRIPTION.json")->expected(2)->required();
+    cmd->add_option("--mesh", *meshes, "NAME: a mesh that makes the face (repeatable)")
+        ->expected(1)
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+        ->allow_extra_args(false);
+    cmd->add_option("--zones", *zones, "zones.json (default: the default head's)");
+    cmd->add_option("--report", *report, "also write the report as JSON");
+    return {cmd, [=]() -> std::variant<int, Failure> {
+                labbra::GltfFaceOptions o;
+                o.gltfPath = (*paths)[0];
+                o.descriptionPath = (*paths)[1];
+                o.zonesPath = *zones;
+                o.meshes = *meshes;
+                labbra::GltfFaceSummary summary;
+                auto face = labbra::loadGltfFace(o, &summary);
+                if (!face) return failure(face.error().message);
+                auto described = labbra::describeRig(*face, summary);
+                if (!described) return failure(described.error().message);
+                std::printf("%s", described->text().c_str());
+                if (!report->empty()) {
+                    if (auto st = labbra::writeFileAtomically(*report, described->json()); !st)
+                        return failure(st.error().message);
+                    std::printf("wrote %s\n", report->c_str());
+                }
+                return 0;
+            }};
+}
+
 Command addDescribeHead(CLI::App& app) {
     auto* cmd =
         app.add_subcommand("describe-head", "how the default head (the ICT scan) was rigged: parts, fits, zones");
@@ -724,7 +757,8 @@ int main(int argc, char** argv) {
     app.failure_message(failureMessage);
     const Command commands[] = {addSay(app),      addAlign(app), addRender(app),       addPose(app),
                                 addExport(app),   addFaps(app),  addFit(app, argv[0]), addBatch(app, argv[0]),
-                                addEvaluate(app), addCheck(app), addGenerateHead(app), addDescribeHead(app)};
+                                addEvaluate(app), addCheck(app), addGenerateHead(app), addDescribeHead(app),
+                                addRig(app)};
     app.add_subcommand("help", "this list")->callback([&] { throw CLI::CallForHelp(); });
     if (argc < 2) {
         std::fputs(app.help().c_str(), stderr);

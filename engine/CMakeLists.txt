@@ -107,6 +107,7 @@ add_library(labbra
   src/interop/face_source.cpp
   src/interop/gltf_export.cpp
   src/interop/gltf_import.cpp
+  src/interop/rig_report.cpp
   src/interop/web_export.cpp
   src/apps/align.cpp
   src/apps/batch.cpp

@@ -1,6 +1,7 @@
 // Interoperability: .fap streams from other players in their real-world variants, the
 // high-level FAPs (visemes and expressions) of the default head, and .fap playback.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <cstdlib>
@@ -418,6 +419,8 @@ void writeGlb(const fs::path& path, const std::vector<float>& positions, const s
 }
 }  // namespace
 
+std::string readText(const fs::path& path);  // below
+
 namespace {
 // The default head's description as feature points only, by vertex index: the rest is derived.
 std::string featurePointsOnly() {
@@ -654,6 +657,23 @@ TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
     EXPECT_NE(summary.derived[0].find("'Wolf3D_Head' (node " + std::to_string(headNode) + "), 'Wolf3D_Teeth'"),
               std::string::npos)
         << summary.derived[0];
+    // `labbra rig` says what was taken and derived, and what a jaw opening does to the lips.
+    const std::string cli = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' ";
+    ASSERT_EQ(
+        std::system((cli + "rig avatar_teeth.glb avatar_points.face.json --report rig.json > rig.txt 2>&1").c_str()), 0)
+        << readText(dir / "rig.txt");
+    const std::string text = readText(dir / "rig.txt");
+    for (const char* line :
+         {"meshes: 'Wolf3D_Head'", "left out: 'Wolf3D_Body'", "pivot jaw_hinge at", "open_jaw 500 opens the lips by"})
+        EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
+    const auto report = nlohmann::json::parse(readText(dir / "rig.json"));
+    EXPECT_EQ(report["vertices"], n + 4);
+    EXPECT_GT(report["region_vertices"]["lower_lip"].get<int>(), 100);
+    EXPECT_GT(report["open_jaw_500_lip_opening_mm"].get<double>(), 3.0);
+    EXPECT_TRUE(report["warnings"].empty()) << report["warnings"].dump();
+    EXPECT_NE(std::system((cli + "rig avatar_teeth.glb avatar_points.face.json --mesh Nope > rig.txt 2>&1").c_str()),
+              0);
+    EXPECT_NE(readText(dir / "rig.txt").find("no mesh named 'Nope'"), std::string::npos) << readText(dir / "rig.txt");
 }
 
 // gltfpack quantises positions (KHR_mesh_quantization: normalised 16-bit integers, dequantised by

@@ -113,6 +113,26 @@ struct GltfFaceSummary {
     std::vector<std::string> derived;  // one line per derived part of the face
 };
 Result<Face> loadGltfFace(const GltfFaceOptions& options, GltfFaceSummary* summary = nullptr);
+// What the rig of a face is, for a user to check their own head (`labbra rig`): what loading
+// derived, the vertices of each region, the pivots, the FAPU, the framing, and what a jaw
+// opening does to the lips, with warnings where the rig would not work (no lip regions, lips
+// that open_jaw leaves together, missing pivots).
+struct RigReport {
+    std::string name;
+    size_t vertices = 0, triangles = 0;
+    int featurePoints = 0;  // of the 84
+    std::vector<std::string> derived;
+    std::vector<std::pair<std::string, size_t>> regionVertices;  // in the description's order
+    std::vector<std::pair<std::string, Vec3>> pivots;
+    Fapu fapu;
+    FaceFraming framing;
+    float jawOpeningLipsMm = 0;  // the lips' opening (LH) with open_jaw at 500 MNS, from rest
+    std::vector<std::string> warnings;
+    std::string text() const;
+    std::string json() const;
+};
+Result<RigReport> describeRig(const Face& face, const GltfFaceSummary& summary);
+
 // The mesh part of loadGltfFace from the bytes of a .glb (fuzzed).
 Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000);
 
