@@ -177,6 +177,14 @@ private:
 };
 
 // --face FACE.glb DESCRIPTION.json: a glTF head instead of the default one.
+// --mesh NAME, repeatable, one name each time (so that say's text may follow it).
+void addMeshOption(CLI::App& app, std::vector<std::string>& meshes) {
+    app.add_option("--mesh", meshes, "NAME: a mesh of the glTF file that makes the face (repeatable)")
+        ->expected(1)
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+        ->allow_extra_args(false);
+}
+
 struct FaceFlag {
     std::vector<std::string> paths, meshes;
     void add(CLI::App& app) {
@@ -184,10 +192,7 @@ struct FaceFlag {
         app.add_option("--face", paths, "FACE.glb DESCRIPTION.json: your own glTF head (docs/interop.md)")
             ->expected(2)
             ->allow_extra_args(false);
-        app.add_option("--mesh", meshes, "NAME: a mesh of the --face file that makes the face (repeatable)")
-            ->expected(1)
-            ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
-            ->allow_extra_args(false);
+        addMeshOption(app, meshes);
     }
     labbra::FaceSource source(const std::string& zonesPath) const {
         return {zonesPath, paths.size() == 2 ? paths[0] : "", paths.size() == 2 ? paths[1] : "", meshes};
@@ -681,10 +686,7 @@ Command addRig(CLI::App& app) {
     auto meshes = std::make_shared<std::vector<std::string>>();
     auto zones = std::make_shared<std::string>(), report = std::make_shared<std::string>();
     cmd->add_option("files", *paths, "HEAD.glb DESCRIPTION.json")->expected(2)->required();
-    cmd->add_option("--mesh", *meshes, "NAME: a mesh that makes the face (repeatable)")
-        ->expected(1)
-        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
-        ->allow_extra_args(false);
+    addMeshOption(*cmd, *meshes);
     cmd->add_option("--zones", *zones, "zones.json (default: the default head's)");
     cmd->add_option("--report", *report, "also write the report as JSON");
     return {cmd, [=]() -> std::variant<int, Failure> {

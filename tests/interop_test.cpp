@@ -432,6 +432,34 @@ std::string featurePointsOnly() {
                    std::to_string(setup().face.description.featurePointVertex[info.id.denseIndex()]);
     return fps + "}}";
 }
+
+// The default head exported as labbra writes it (DIR/STEM.glb and DIR/STEM.face.json) and read
+// back as a tinygltf model, for a test to turn into what another tool would write; headNode is
+// the node of its mesh.
+struct ExportedHead {
+    tinygltf::Model model;
+    int headNode = -1;
+    std::string glb, description;
+};
+ExportedHead exportDefaultHead(const fs::path& dir, const std::string& stem) {
+    ExportedHead e;
+    labbra::GltfExportOptions o;
+    e.glb = o.output = (dir / (stem + ".glb")).string();
+    e.description = o.descriptionOutput = (dir / (stem + ".face.json")).string();
+    if (auto st = labbra::exportGltf(setup().face, setup().rig, o); !st) {
+        ADD_FAILURE() << st.error().message;
+        return e;
+    }
+    tinygltf::TinyGLTF io;
+    std::string err, warn;
+    if (!io.LoadBinaryFromFile(&e.model, &err, &warn, e.glb)) {
+        ADD_FAILURE() << err;
+        return e;
+    }
+    for (size_t i = 0; i < e.model.nodes.size(); ++i)
+        if (e.model.nodes[i].mesh >= 0) e.headNode = int(i);
+    return e;
+}
 }  // namespace
 
 // A head as game assets ship it: under an armature that moves, turns and scales it, or skinned to
@@ -440,9 +468,8 @@ std::string featurePointsOnly() {
 TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
-    labbra::GltfExportOptions o;
-    o.output = (dir / "placed_source.glb").string();
-    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
+    const ExportedHead exported = exportDefaultHead(dir, "placed_source");
+    ASSERT_GE(exported.headNode, 0);
     // Feature points only (vertex indices): the pivots are derived, not given in some frame.
     std::ofstream(dir / "placed.face.json") << featurePointsOnly();
     const double pi = 3.14159265358979323846;
@@ -453,14 +480,9 @@ TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
     };
     for (const Variant variant :
          {Variant{"armature", {40.f, 1600.f, -300.f}}, Variant{"skinned", {0.f, 1600.f, 0.f}}}) {
-        tinygltf::Model m;
+        tinygltf::Model m = exported.model;
         tinygltf::TinyGLTF io;
-        std::string err, warn;
-        ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
-        int faceNode = -1;
-        for (size_t i = 0; i < m.nodes.size(); ++i)
-            if (m.nodes[i].mesh >= 0) faceNode = int(i);
-        ASSERT_GE(faceNode, 0);
+        const int faceNode = exported.headNode;
         tinygltf::Node& head = m.nodes[size_t(faceNode)];
         tinygltf::Node parent;
         if (std::string(variant.name) == "armature") {
@@ -554,18 +576,11 @@ TEST(GltfFaces, NodeTransformsAndSkinsPlaceTheHeadWhereItStands) {
 TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
-    labbra::GltfExportOptions o;
-    o.output = (dir / "avatar_source.glb").string();
-    o.descriptionOutput = (dir / "avatar.face.json").string();
-    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
-    tinygltf::Model m;
+    const ExportedHead exported = exportDefaultHead(dir, "avatar");
+    ASSERT_GE(exported.headNode, 0);
+    tinygltf::Model m = exported.model;
     tinygltf::TinyGLTF io;
-    std::string err, warn;
-    ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
-    int headNode = -1;
-    for (size_t i = 0; i < m.nodes.size(); ++i)
-        if (m.nodes[i].mesh >= 0) headNode = int(i);
-    ASSERT_GE(headNode, 0);
+    const int headNode = exported.headNode;
     m.nodes[size_t(headNode)].name = "Wolf3D_Head";
     // A tetrahedron (metres) as another mesh, named as the caller says, appended to the file.
     auto addTetrahedron = [&](const std::string& name, float y) {
@@ -618,7 +633,7 @@ TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
 
     labbra::GltfFaceOptions in;
     in.gltfPath = withBody.string();
-    in.descriptionPath = o.descriptionOutput;
+    in.descriptionPath = exported.description;
     labbra::GltfFaceSummary summary;
     auto face = labbra::loadGltfFace(in, &summary);
     ASSERT_TRUE(face) << face.error().message;
@@ -681,18 +696,11 @@ TEST(GltfFaces, TheHeadsMeshesAreChosenByNameAndMerged) {
 TEST(GltfFaces, QuantisedPositionsLoadAndCompressedFilesAreNamed) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "gltf";
     fs::create_directories(dir);
-    labbra::GltfExportOptions o;
-    o.output = (dir / "quantised_source.glb").string();
-    o.descriptionOutput = (dir / "quantised.face.json").string();
-    ASSERT_TRUE(labbra::exportGltf(setup().face, setup().rig, o));
-    tinygltf::Model m;
+    const ExportedHead exported = exportDefaultHead(dir, "quantised_source");
+    ASSERT_GE(exported.headNode, 0);
+    tinygltf::Model m = exported.model;
     tinygltf::TinyGLTF io;
-    std::string err, warn;
-    ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
-    int headNode = -1;
-    for (size_t i = 0; i < m.nodes.size(); ++i)
-        if (m.nodes[i].mesh >= 0) headNode = int(i);
-    ASSERT_GE(headNode, 0);
+    const int headNode = exported.headNode;
     const auto& positions = setup().face.mesh.positions;
     Vec3 lo = positions[0], hi = positions[0];
     for (const Vec3& p : positions) {
@@ -739,7 +747,7 @@ TEST(GltfFaces, QuantisedPositionsLoadAndCompressedFilesAreNamed) {
     ASSERT_TRUE(io.WriteGltfSceneToFile(&m, quantised.string(), true, true, false, true));
     labbra::GltfFaceOptions in;
     in.gltfPath = quantised.string();
-    in.descriptionPath = o.descriptionOutput;
+    in.descriptionPath = exported.description;
     auto face = labbra::loadGltfFace(in);
     ASSERT_TRUE(face) << face.error().message;
     double worst = 0;

@@ -737,8 +737,11 @@ Result<HumanResultsReport> scoreHumanResults(const HumanResultsOptions& o) {
     for (const std::string& path : o.inputs) {
         auto text = readFile(path);
         if (!text) return text.error();
-        // The format field says what the file is; a file that is neither is named.
-        const bool isKey = text->find("\"labbra-human-test-key\"") != std::string::npos;
+        // The format field says what the file is (a title or a name may hold any text); a file
+        // that is neither is named by the answers' parser.
+        const auto probe = nlohmann::json::parse(*text, nullptr, false);
+        const bool isKey =
+            probe.is_object() && probe.contains("format") && probe["format"] == nlohmann::json("labbra-human-test-key");
         if (isKey) {
             auto k = parseHumanTestKey(*text, path);
             if (!k) return k.error();

@@ -224,12 +224,20 @@ bool lipreading::validTokens(const std::vector<std::string>& consonants, const s
     return true;
 }
 
-bool LipreadingOptions::isValid(std::string* why) const {
+namespace {
+lipreading::TokenVariation tokenVariation(const LipreadingOptions& o) {
     lipreading::TokenVariation variation;
-    variation.voices = voices;
-    variation.rateJitter = rateJitter;
-    variation.segmentJitter = segmentJitter;
-    if (!lipreading::validTokens(consonants, vowels, variation, why)) return false;
+    variation.seed = o.seed;
+    variation.repetitions = o.repetitions;
+    variation.voices = o.voices;
+    variation.rateJitter = o.rateJitter;
+    variation.segmentJitter = o.segmentJitter;
+    return variation;
+}
+}  // namespace
+
+bool LipreadingOptions::isValid(std::string* why) const {
+    if (!lipreading::validTokens(consonants, vowels, tokenVariation(*this), why)) return false;
     if (repetitions < 2 || repetitions > 50)
         return invalid(why, "repetitions must be 2-50 (held-out repetitions need at least two)");
     if (!(lightJitterDeg >= 0 && lightJitterDeg <= 45)) return invalid(why, "lightJitterDeg must be within 0-45");
@@ -261,13 +269,7 @@ Result<Stimulus> makeStimulus(int c, int v, int r, const std::vector<std::string
     const std::string& consonant = consonants[size_t(c)];
     const std::string& vowel = o.vowels[size_t(v)];
     const std::string key = consonant + "/" + vowel + "/" + std::to_string(r);
-    lipreading::TokenVariation variation;
-    variation.seed = o.seed;
-    variation.repetitions = o.repetitions;
-    variation.voices = o.voices;
-    variation.rateJitter = o.rateJitter;
-    variation.segmentJitter = o.segmentJitter;
-    auto token = lipreading::speakToken(consonant, vowel, r, variation, festivals);
+    auto token = lipreading::speakToken(consonant, vowel, r, tokenVariation(o), festivals);
     if (!token) return token.error();
     Stimulus s;
     s.consonant = c, s.vowel = v, s.repetition = r;
