@@ -2,6 +2,7 @@
 // several values, all FAPs together and 1,000 random frames; validation and synchronization
 // validation report nothing; and a frame rendered from the compute output is the same image as
 // one rendered from the CPU reference.
+#include <array>
 #include <cstring>
 
 #include "labbra/gpu/check.h"
@@ -103,5 +104,39 @@ TEST(GpuDeform, BatchedFramesEqualSingleFrames) {
         EXPECT_EQ(single->rgba, batch.value()[i].rgba) << "frame " << i;
     }
     EXPECT_NE(batch.value()[0].rgba, batch.value()[10].rgba);
+    for (const auto& m : renderer->validationMessages()) ADD_FAILURE() << "validation: " << m;
+}
+
+TEST(GpuDeform, ViewsOfOneDeformationEqualEachViewAlone) {
+    // A front and a profile share each frame's deformation; a third view of another size cannot
+    // share the target and is drawn in turn. Each image must equal the view rendered alone.
+    auto renderer = riggedRenderer();
+    ASSERT_TRUE(renderer);
+    std::vector<labbra::FapFrame> frames(7);
+    for (size_t i = 0; i < frames.size(); ++i) {
+        frames[i][3] = 90.f * float(i);
+        frames[i][6] = frames[i][7] = 40.f * float(i);
+        frames[i][49] = 1200.f * float(i);
+    }
+    std::array<labbra::RenderOptions, 3> views;
+    views[0].width = views[0].height = 96;
+    views[1] = views[0];
+    views[1].view = labbra::View::Profile;
+    views[2].width = views[2].height = 64;
+    views[2].view = labbra::View::ThreeQuarter;
+    auto all = renderer->renderFrameViews(frames, views);
+    ASSERT_TRUE(all.ok()) << all.error().message;
+    ASSERT_EQ(all->size(), frames.size() * views.size());
+    for (size_t v = 0; v < views.size(); ++v) {
+        auto alone = renderer->renderFrames(frames, views[v]);
+        ASSERT_TRUE(alone.ok()) << alone.error().message;
+        for (size_t f = 0; f < frames.size(); ++f) {
+            const labbra::Image& image = all.value()[f * views.size() + v];
+            EXPECT_EQ(image.width, views[v].width);
+            EXPECT_EQ(image.rgba, alone.value()[f].rgba) << "frame " << f << ", view " << v;
+        }
+    }
+    EXPECT_NE(all.value()[0].rgba, all.value()[1].rgba) << "the front and the profile differ";
+    EXPECT_FALSE(renderer->renderFrameViews(frames, {}).ok()) << "no view";
     for (const auto& m : renderer->validationMessages()) ADD_FAILURE() << "validation: " << m;
 }

@@ -318,7 +318,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     m.details.assign(n, Vec4{-100.f, 0.f, 9.f, 0.f});
     m.surface.assign(n, kSurfaceDefault);
     // The scan's closed surfaces are drawn one-sided (half the triangles of the head face away
-    // from any camera); the mouth socket, gums, tongue and eyes stay two-sided.
+    // from any camera), and so are the mouth socket, gums and tongue, whose fronts face the
+    // cavity; the eyes stay two-sided.
     for (size_t v = 0; v < n; ++v) {
         const std::string& part = partNames[vertexPart[v]];
         if (part == "face" || part == "head_neck" || part == "eye_socket_l" || part == "eye_socket_r")

@@ -129,12 +129,12 @@ Status MeshBuffers::upload(const VulkanContext& context, const FaceMesh& mesh) {
     auto groupOf = [&](size_t t) {
         const uint32_t v = mesh.indices[t];
         const float m = mesh.surface.empty() ? kMaterialOpaque : mesh.surface[v].x;
-        if (m == kMaterialOpaqueOneSided || m == kMaterialSkin)
+        if (m == kMaterialOpaqueOneSided || m == kMaterialSkin || m == kMaterialMouthInside)
             return plainSkin(v) && plainSkin(mesh.indices[t + 1]) && plainSkin(mesh.indices[t + 2]) ? 0 : 1;
         if (m == kMaterialEye) return 3;
         if (m == kMaterialHairShell) return 4;
         if (m == kMaterialEyelash) return 5;
-        return 2;  // kMaterialOpaque, kMaterialMouthInside
+        return 2;  // kMaterialOpaque
     };
     auto* out = static_cast<uint32_t*>(indices.mapped);
     size_t written = 0;
@@ -871,28 +871,51 @@ void RasterPass::recordBlits(VkCommandBuffer cmd) const {
     }
 }
 
+bool RasterPass::sharesTarget(const RenderOptions& options, const RenderOptions& other) const {
+    if (options.width != other.width || options.height != other.height || options.samples != other.samples ||
+        options.supersample != other.supersample)
+        return false;
+    // (pixelMm measures on the target, which the two share if they got this far.)
+    if ((pixelMm(options) < kSkinTextureCoarsestMm) != (pixelMm(other) < kSkinTextureCoarsestMm)) return false;
+    if ((options.shadowStrength > 0.f) != (other.shadowStrength > 0.f)) return false;
+    return options.shadowStrength <= 0.f ||
+           (options.shadowStrength == other.shadowStrength && options.keyLightDirection == other.keyLightDirection);
+}
+
 Result<std::vector<Image>> RasterPass::drawFrames(VulkanContext& context, MeshBuffers& mesh,
-                                                  const RenderOptions& options, uint32_t count, RenderSummary* summary,
-                                                  const RecordBefore& recordBefore) {
+                                                  std::span<const RenderOptions> views, uint32_t frameCount,
+                                                  RenderSummary* summary, const RecordBefore& recordBefore) {
+    if (views.empty()) return makeError("raster pass: no view to draw");
+    const RenderOptions& options = views.front();
     if (auto st = prepare(context, options); !st) return st.error();
-    if (count == 0 || count > readbackSlots_)
-        return makeError("raster pass: a batch of " + std::to_string(count) + " frames exceeds " +
-                         std::to_string(readbackSlots_));
+    for (const RenderOptions& view : views.subspan(1))
+        if (!sharesTarget(options, view))
+            return makeError(
+                "raster pass: the views of one batch must share the target (size, samples, "
+                "supersampling, shadows)");
+    const auto viewCount = static_cast<uint32_t>(views.size());
+    const uint32_t count = frameCount * viewCount;
+    if (frameCount == 0 || count > readbackSlots_)
+        return makeError("raster pass: a batch of " + std::to_string(frameCount) + " frames of " +
+                         std::to_string(viewCount) + " views exceeds " + std::to_string(readbackSlots_) + " images");
     const auto start = std::chrono::steady_clock::now();
     if (auto st = context.beginCommands(); !st) return st.error();
     VkCommandBuffer cmd = context.commandBuffer;
-    const RasterPushConstants push = pushConstants(options);
+    std::vector<RasterPushConstants> pushes;
+    for (const RenderOptions& view : views) pushes.push_back(pushConstants(view));
     // The device is idle here (every batch waits for its fence): the uniforms can be rewritten.
+    // (The views share the light: sharesTarget.)
     const ShadowUniforms shadow = shadowUniforms(mesh, options);
     mesh.updateCasters(toVec3(glm::normalize(toGlm(options.keyLightDirection))));
     std::memcpy(shadowUniforms_.mapped, &shadow, sizeof(shadow));
-    for (uint32_t slot = 0; slot < count; ++slot) {
-        recordBefore(cmd, slot);
+    for (uint32_t frame = 0; frame < frameCount; ++frame) {
+        recordBefore(cmd, frame);
         // Without shadows the map is not drawn, except once: face.frag's set still names it, in
-        // the layout the pass leaves it in.
+        // the layout the pass leaves it in. With them, once a frame serves every view.
         if (shadows_ || !shadowMapInitialised_) recordShadow(cmd, mesh, shadow, shadows_);
         shadowMapInitialised_ = true;
-        recordDraw(cmd, mesh, options, push, slot);
+        for (uint32_t view = 0; view < viewCount; ++view)
+            recordDraw(cmd, mesh, views[view], pushes[view], frame * viewCount + view);
     }
     bufferBarrier(cmd, readback_.buffer, VK_ACCESS_TRANSFER_WRITE_BIT, VK_ACCESS_HOST_READ_BIT,
                   VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT);

@@ -86,12 +86,20 @@ public:
     // Where the face stands: the camera of every view is framed on it.
     void setFraming(const FaceFraming& framing) { framing_ = framing; }
 
-    // Records `count` frames into one submission: for each, `recordBefore(cmd, slot)` (the compute
-    // pass, or nothing), the draw and the copy into readback slot `slot`; submits, waits and
-    // returns the images, box-filtered when supersampled.
-    using RecordBefore = std::function<void(VkCommandBuffer cmd, uint32_t slot)>;
-    Result<std::vector<Image>> drawFrames(VulkanContext& context, MeshBuffers& mesh, const RenderOptions& options,
-                                          uint32_t count, RenderSummary* summary, const RecordBefore& recordBefore);
+    // Records `frameCount` frames into one submission: for each, `recordBefore(cmd, frame)` (the
+    // compute pass, or nothing), then for each of `views` the draw and the copy into readback slot
+    // frame * views.size() + view; submits, waits and returns the images in that order (each
+    // frame's views together), filtered when supersampled. The views share the target, prepared
+    // for the first: every other must share it (sharesTarget), and frameCount * views.size()
+    // must fit the batch.
+    using RecordBefore = std::function<void(VkCommandBuffer cmd, uint32_t frame)>;
+    Result<std::vector<Image>> drawFrames(VulkanContext& context, MeshBuffers& mesh,
+                                          std::span<const RenderOptions> views, uint32_t frameCount,
+                                          RenderSummary* summary, const RecordBefore& recordBefore);
+    // Whether `other` draws into the target and with the pipelines prepared for `options`: the same
+    // size, sample count and supersampling, the same choice of the skin's fine texture, and the
+    // same shadows (the light's matrix is one per submission).
+    bool sharesTarget(const RenderOptions& options, const RenderOptions& other) const;
 
 private:
     // The target for frames of outputWidth x outputHeight pixels, and how they are filtered.

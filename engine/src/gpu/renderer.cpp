@@ -102,7 +102,8 @@ Result<Image> Renderer::render(std::span<const Vec3> positions, std::span<const 
     if (positions.size() != m.mesh.vertexCount || normals.size() != m.mesh.vertexCount)
         return makeError("render: expected " + std::to_string(m.mesh.vertexCount) + " positions and normals");
     m.mesh.writeVertices(positions, normals);
-    auto images = m.raster.drawFrames(m.context, m.mesh, options, 1, summary, [](VkCommandBuffer, uint32_t) {});
+    auto images = m.raster.drawFrames(m.context, m.mesh, std::span<const RenderOptions>(&options, 1), 1, summary,
+                                      [](VkCommandBuffer, uint32_t) {});
     if (!images) return images.error();
     return std::move(images.value().front());
 }
@@ -126,26 +127,61 @@ Result<Image> Renderer::renderFrame(const FapFrame& frame, const RenderOptions& 
 
 Result<std::vector<Image>> Renderer::renderFrames(std::span<const FapFrame> frames, const RenderOptions& options,
                                                   RenderSummary* summary) {
+    return renderFrameViews(frames, std::span<const RenderOptions>(&options, 1), summary);
+}
+
+Result<std::vector<Image>> Renderer::renderFrameViews(std::span<const FapFrame> frames,
+                                                      std::span<const RenderOptions> views, RenderSummary* summary) {
     Impl& m = *impl_;
     std::string why;
-    if (!options.isValid(&why)) return makeError("RenderOptions: " + why);
+    if (views.empty()) return makeError("renderFrameViews: no view");
+    for (const RenderOptions& view : views)
+        if (!view.isValid(&why)) return makeError("RenderOptions: " + why);
     if (m.deform.rigVertexCount() == 0) return makeError("renderFrames: no rig set (Renderer::setRig)");
-    std::vector<Image> out;
-    out.reserve(frames.size());
+    // The views drawn together: the first and every one that shares its target (the rest go in
+    // turn below).
+    if (auto st = m.raster.prepare(m.context, views.front()); !st) return st.error();
+    std::vector<RenderOptions> together;
+    std::vector<size_t> togetherIndex, apart;
+    for (size_t v = 0; v < views.size(); ++v)
+        if (v == 0 || m.raster.sharesTarget(views.front(), views[v])) {
+            together.push_back(views[v]);
+            togetherIndex.push_back(v);
+        } else {
+            apart.push_back(v);
+        }
+    // A batch holds whole frames of every view; a target too large for two images at once draws
+    // its views one at a time.
+    while (together.size() > 1 && m.raster.batchCapacity() < together.size()) {
+        apart.insert(apart.begin(), togetherIndex.back());
+        together.pop_back();
+        togetherIndex.pop_back();
+    }
+    std::sort(apart.begin(), apart.end());
+    std::vector<Image> out(frames.size() * views.size());
+    const auto viewCount = static_cast<uint32_t>(together.size());
     for (size_t first = 0; first < frames.size();) {
         // The target decides how many frames a batch may hold.
-        if (auto st = m.raster.prepare(m.context, options); !st) return st.error();
-        const auto count = static_cast<uint32_t>(std::min<size_t>(frames.size() - first, m.raster.batchCapacity()));
+        if (auto st = m.raster.prepare(m.context, together.front()); !st) return st.error();
+        const auto count =
+            static_cast<uint32_t>(std::min<size_t>(frames.size() - first, m.raster.batchCapacity() / viewCount));
         for (uint32_t slot = 0; slot < count; ++slot) m.deform.writeFrameData(slot, frames[first + slot]);
         const VkBuffer vertices = m.mesh.vertices.buffer;
         auto images =
-            m.raster.drawFrames(m.context, m.mesh, options, count, summary, [&](VkCommandBuffer cmd, uint32_t slot) {
+            m.raster.drawFrames(m.context, m.mesh, together, count, summary, [&](VkCommandBuffer cmd, uint32_t slot) {
                 m.deform.recordFrame(cmd, slot, vertices, VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT,
                                      VK_PIPELINE_STAGE_VERTEX_INPUT_BIT);
             });
         if (!images) return images.error();
-        for (Image& image : images.value()) out.push_back(std::move(image));
+        for (uint32_t f = 0; f < count; ++f)
+            for (uint32_t v = 0; v < viewCount; ++v)
+                out[(first + f) * views.size() + togetherIndex[v]] = std::move(images.value()[f * viewCount + v]);
         first += count;
+    }
+    for (size_t v : apart) {
+        auto images = renderFrameViews(frames, views.subspan(v, 1), summary);
+        if (!images) return images.error();
+        for (size_t f = 0; f < frames.size(); ++f) out[f * views.size() + v] = std::move(images.value()[f]);
     }
     return out;
 }

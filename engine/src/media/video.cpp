@@ -3,6 +3,7 @@
 #include "labbra/media/video.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -207,28 +208,25 @@ Result<AnimationRenderSummary> renderAnimation(const AnimationRenderOptions& opt
         }
         std::vector<Image> images;
         if (options.layout == Layout::SideBySide) {
-            RenderOptions front = options.render, profile = options.render;
-            front.view = View::Front;
-            profile.view = View::Profile;
-            auto a = renderer.renderFrames(frames, front);
-            if (!a) {
-                renderStatus = a.error();
-                break;
-            }
-            auto b = renderer.renderFrames(frames, profile);
-            if (!b) {
-                renderStatus = b.error();
+            // Both views of a frame from one deformation.
+            std::array<RenderOptions, 2> views{options.render, options.render};
+            views[0].view = View::Front;
+            views[1].view = View::Profile;
+            auto both = renderer.renderFrameViews(frames, views);
+            if (!both) {
+                renderStatus = both.error();
                 break;
             }
             for (int i = 0; i < count; ++i) {
+                const Image& front = both.value()[size_t(i) * 2];
+                const Image& profile = both.value()[size_t(i) * 2 + 1];
                 Image out;
                 out.width = outW;
                 out.height = tileH;
                 out.rgba.resize(size_t(outW) * tileH * 4);
                 for (int y = 0; y < tileH; ++y) {
-                    std::memcpy(&out.rgba[size_t(y) * outW * 4], &a.value()[i].rgba[size_t(y) * tileW * 4],
-                                size_t(tileW) * 4);
-                    std::memcpy(&out.rgba[(size_t(y) * outW + tileW) * 4], &b.value()[i].rgba[size_t(y) * tileW * 4],
+                    std::memcpy(&out.rgba[size_t(y) * outW * 4], &front.rgba[size_t(y) * tileW * 4], size_t(tileW) * 4);
+                    std::memcpy(&out.rgba[(size_t(y) * outW + tileW) * 4], &profile.rgba[size_t(y) * tileW * 4],
                                 size_t(tileW) * 4);
                 }
                 images.push_back(std::move(out));

@@ -44,18 +44,22 @@ struct FaceMesh {
 
 inline constexpr float kMaterialOpaque = 0.f, kMaterialEyelash = 1.f, kMaterialHairShell = 2.f, kMaterialEye = 3.f;
 // Shaded as kMaterialOpaque, but only ever seen from the front: a closed surface (the skin of a
-// scan, teeth), whose back faces the raster pass culls. kMaterialOpaque stays two-sided, since a
-// mesh's inner lips and cavity may be seen from behind; hair shells are culled too, eyelash
-// strips and eyes are not.
+// scan, teeth), whose back faces the raster pass culls. kMaterialOpaque stays two-sided, since
+// the inner lips and cavity of a mesh that does not say otherwise may be seen from behind; hair
+// shells and the mouth's inside are culled too, eyelash strips and eyes are not.
 inline constexpr float kMaterialOpaqueOneSided = 4.f;
 // Skin: drawn as kMaterialOpaqueOneSided, with the skin's fine texture on top (face.frag
 // skinTexture: mottling, pores, the specular broken up by them), laid in the rest pose's
 // coordinates so it stays on the skin as it moves. Across a triangle from skin to another
 // opaque material the texture fades out with the interpolated material value.
 inline constexpr float kMaterialSkin = 5.f;
-// The mouth's inside (its walls, gums, tongue): drawn as kMaterialOpaque (two-sided), but it takes
-// no cast shadow. How deep it lies already darkens it (the head's paint), and in the lips' shadow
-// as well the far cheek's inside went black, a hole in a three-quarter view.
+// The mouth's inside (its walls, gums, tongue): shaded as kMaterialOpaque, but it takes no cast
+// shadow. How deep it lies already darkens it (the head's paint), and in the lips' shadow as well
+// the far cheek's inside went black, a hole in a three-quarter view. One-sided, like
+// kMaterialOpaqueOneSided: its surfaces face into the cavity, where the camera sees them from.
+// (On the scanned head the back faces culled or drawn give the same bits at /a/, /u/, /f/, /p/,
+// a smile and the jaw wide open, front, three-quarter and profile; their ten thousand triangles'
+// setup cost a tenth of a frame on lavapipe.)
 inline constexpr float kMaterialMouthInside = 6.f;
 // The solid surfaces (skin, lips, mouth, teeth): not strands, shells or eyes.
 inline constexpr bool isOpaqueMaterial(float m) {

@@ -102,6 +102,12 @@ public:
     // submitted together, which saves a submit-and-wait per frame. Images in frame order.
     Result<std::vector<Image>> renderFrames(std::span<const FapFrame> frames, const RenderOptions& options,
                                             RenderSummary* summary = nullptr);
+    // Many frames, each seen from several views (side by side, a front and a profile for a
+    // reader): the deformation runs once a frame for all of the views that share a size,
+    // anti-aliasing and shadows; any other view is drawn in turn with a deformation of its own.
+    // Images frame by frame, each frame's views in the order given: image f * views.size() + v.
+    Result<std::vector<Image>> renderFrameViews(std::span<const FapFrame> frames, std::span<const RenderOptions> views,
+                                                RenderSummary* summary = nullptr);
     // Runs only the compute pass; the result stays on the GPU (a host that draws the face itself
     // binds the vertex buffer). Waits for completion.
     Status runDeformation(const FapFrame& frame);
