@@ -402,7 +402,7 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
             }
     report.stimuli = int(stimuli.size());
 
-    // ---- 2. Render and read: config after config (one render target size at a time) ----
+    // ---- 2. Render and read: pass after pass (one render target size at a time) ----
     std::vector<Reading> readings(stimuli.size());
     const size_t vowelCount = o.vowels.size();
     Image sheet;
@@ -411,42 +411,61 @@ Result<LipreadingReport> evaluateLipreading(const LipreadingOptions& o, FaceRend
     sheet.rgba.assign(size_t(sheet.width) * size_t(sheet.height) * 4, 255);
     const int configsNeeded = int(std::count(needed.begin(), needed.end(), true));
     int done = 0;
-    for (int config = 0; config < kConfigCount; ++config) {
-        if (!needed[size_t(config)]) continue;
+    // One config's frames of one stimulus: where the mouth is, what it shows, and the sheet.
+    auto read = [&](Config config, size_t i, const std::vector<Image>& images) -> Status {
+        const Stimulus& s = stimuli[i];
+        report.framesRendered += int(images.size());
+        const ReaderView view = config == kProfile ? ReaderView::Profile : ReaderView::Front;
+        auto reference = locateMouth(images.front(), view, configSearch(Config(config)));
+        if (!reference)
+            return makeError(reference.error().message + " (/" + report.consonants[size_t(s.consonant)] + "/ in /" +
+                             o.vowels[size_t(s.vowel)] + "/, repetition " + std::to_string(s.repetition) + ")");
+        Reading& reading = readings[i];
+        reading.references[size_t(config)] = *reference;
+        for (size_t f = 1; f < images.size(); ++f)
+            reading.frames[size_t(config)].push_back(readMouth(images[f], *reference));
+        // The sheet: the frame the reader picks, for the first repetition of every item.
+        if (s.repetition == 0 && (config == kFront || config == kProfile)) {
+            // The profile shows the instant the front view's key frame shows.
+            const size_t key = reading.frames[kFront].empty() ? profileKeyFrame(reading.frames[kProfile])
+                                                              : frontKeyFrame(reading.frames[kFront]);
+            const Image& image = images[key + 1];
+            const MouthReference& m = *reference;
+            const int dx = kSheetLeft + (int(s.vowel) * 2 + (config == kProfile)) * (kCellW + kGap);
+            const int dy = kSheetTop + s.consonant * (kCellH + kGap);
+            if (config == kFront)
+                blitCrop(image, m.centreX - 0.9f * m.scalePx, float(m.y0) - 0.1f * m.scalePx,
+                         m.centreX + 0.9f * m.scalePx, float(m.y0) + 1.1f * m.scalePx, sheet, dx, dy, kCellW, kCellH);
+            else
+                blitCrop(image, m.centreX - 1.0f * m.scalePx, float(m.y0) + 0.15f * m.scalePx,
+                         m.centreX + 0.2f * m.scalePx, float(m.y0) + 0.95f * m.scalePx, sheet, dx, dy, kCellW, kCellH);
+        }
+        return {};
+    };
+    // The configs drawn together, from one deformation a frame (Renderer::renderFrameViews): the
+    // front and the profile share a size, and so a target; the small views each have their own
+    // (the mouth's zoom picks other pipelines), drawn pass after pass so that no target is made
+    // twice. Within a pass the front comes first: the profile's sheet cell shows the front's key
+    // frame.
+    const std::array<std::vector<Config>, 3> passes = {{{kFront, kProfile}, {kFrontSmall}, {kMouthSmall}}};
+    for (const std::vector<Config>& pass : passes) {
+        std::vector<Config> configs;
+        for (Config config : pass)
+            if (needed[size_t(config)]) configs.push_back(config);
+        if (configs.empty()) continue;
         for (size_t i = 0; i < stimuli.size(); ++i) {
             const Stimulus& s = stimuli[i];
-            const RenderOptions ro = configOptions(Config(config), o, s.lighting);
-            auto images = setup->renderer->renderFrames(s.frames, ro);
+            std::vector<RenderOptions> views;
+            for (Config config : configs) views.push_back(configOptions(config, o, s.lighting));
+            auto images = setup->renderer->renderFrameViews(s.frames, views);
             if (!images) return images.error();
-            report.framesRendered += int(images->size());
-            const ReaderView view = config == kProfile ? ReaderView::Profile : ReaderView::Front;
-            auto reference = locateMouth(images->front(), view, configSearch(Config(config)));
-            if (!reference)
-                return makeError(reference.error().message + " (/" + report.consonants[size_t(s.consonant)] + "/ in /" +
-                                 o.vowels[size_t(s.vowel)] + "/, repetition " + std::to_string(s.repetition) + ")");
-            Reading& reading = readings[i];
-            reading.references[size_t(config)] = *reference;
-            for (size_t f = 1; f < images->size(); ++f)
-                reading.frames[size_t(config)].push_back(readMouth((*images)[f], *reference));
-            // The sheet: the frame the reader picks, for the first repetition of every item.
-            if (s.repetition == 0 && (config == kFront || config == kProfile)) {
-                // The profile shows the instant the front view's key frame shows.
-                const size_t key = reading.frames[kFront].empty() ? profileKeyFrame(reading.frames[kProfile])
-                                                                  : frontKeyFrame(reading.frames[kFront]);
-                const Image& image = (*images)[key + 1];
-                const MouthReference& m = *reference;
-                const int dx = kSheetLeft + (int(s.vowel) * 2 + (config == kProfile)) * (kCellW + kGap);
-                const int dy = kSheetTop + s.consonant * (kCellH + kGap);
-                if (config == kFront)
-                    blitCrop(image, m.centreX - 0.9f * m.scalePx, float(m.y0) - 0.1f * m.scalePx,
-                             m.centreX + 0.9f * m.scalePx, float(m.y0) + 1.1f * m.scalePx, sheet, dx, dy, kCellW,
-                             kCellH);
-                else
-                    blitCrop(image, m.centreX - 1.0f * m.scalePx, float(m.y0) + 0.15f * m.scalePx,
-                             m.centreX + 0.2f * m.scalePx, float(m.y0) + 0.95f * m.scalePx, sheet, dx, dy, kCellW,
-                             kCellH);
+            for (size_t c = 0; c < configs.size(); ++c) {
+                std::vector<Image> ofConfig;
+                for (size_t f = 0; f < s.frames.size(); ++f)
+                    ofConfig.push_back(std::move(images.value()[f * configs.size() + c]));
+                if (auto st = read(configs[c], i, ofConfig); !st) return st.error();
+                if (o.onProgress) o.onProgress(++done, int(stimuli.size()) * configsNeeded);
             }
-            if (o.onProgress) o.onProgress(++done, int(stimuli.size()) * configsNeeded);
         }
     }
     if (const auto messages = setup->renderer->validationMessages(); messages.size() > messagesBefore)
