@@ -187,15 +187,26 @@ void addMeshOption(CLI::App& app, std::vector<std::string>& meshes) {
 
 struct FaceFlag {
     std::vector<std::string> paths, meshes;
+    std::optional<uint64_t> identitySeed;
+    std::string identityCoefficients;
     void add(CLI::App& app) {
         // Exactly two values: what follows them is the command's own (say's text).
         app.add_option("--face", paths, "FACE.glb DESCRIPTION.json: your own glTF head (docs/interop.md)")
             ->expected(2)
             ->allow_extra_args(false);
         addMeshOption(app, meshes);
+        auto* seed =
+            app.add_option("--identity", identitySeed,
+                           "SEED: another of the default head's speakers, drawn from the seed (docs/default_head.md)");
+        app.add_option("--identity-coeffs", identityCoefficients,
+                       "FILE.json: a speaker's identity coefficients ({\"identity_coefficients\": [...]})")
+            ->excludes(seed);
     }
     labbra::FaceSource source(const std::string& zonesPath) const {
-        return {zonesPath, paths.size() == 2 ? paths[0] : "", paths.size() == 2 ? paths[1] : "", meshes};
+        labbra::FaceSource s{zonesPath, paths.size() == 2 ? paths[0] : "", paths.size() == 2 ? paths[1] : "", meshes};
+        s.identitySeed = identitySeed;
+        s.identityCoefficientsPath = identityCoefficients;
+        return s;
     }
 };
 
@@ -557,7 +568,8 @@ Command addEvaluate(CLI::App& app) {
                       "Festival's Duration_Stretch: 1 its running-speech timing (the pixel reader's), 1.5-2 a word "
                       "said on its own");
     human->add_option("--title", humanOptions->title, "the page's title");
-    human->add_option("--identity", humanOptions->identity, "the speaker's name in the key");
+    human->add_option("--speaker", humanOptions->identity,
+                      "the speaker's name in the key (default: the identity's seed or file, else \"default\")");
     human->add_option("--seed", humanOptions->seed, "seed of the tokens, the noise and the clip numbers");
     human->add_option("--size", *humanSize, "pixels of the (square) video")->check(CLI::Range(64, 2048));
     auto humanFace = std::make_shared<FaceFlag>();
@@ -598,6 +610,11 @@ Command addEvaluate(CLI::App& app) {
                     }
                     humanOptions->render.width = humanOptions->render.height = *humanSize;
                     humanOptions->face = humanFace->source("");
+                    // The key names the speaker: the identity chosen, unless named otherwise.
+                    if (humanOptions->identity == "default" && humanFace->identitySeed)
+                        humanOptions->identity = "identity-" + std::to_string(*humanFace->identitySeed);
+                    if (humanOptions->identity == "default" && !humanFace->identityCoefficients.empty())
+                        humanOptions->identity = std::filesystem::path(humanFace->identityCoefficients).stem().string();
                     const auto start = std::chrono::steady_clock::now();
                     humanOptions->onProgress = [start](int done, int total) {
                         const double elapsed =

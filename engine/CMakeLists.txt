@@ -46,7 +46,7 @@ file(WRITE ${embedded_header}.in
   "#include \"web_index_html.inc\"\n#include \"web_player_js.inc\"\n#include \"web_human_test_html.inc\"\n}\n")
 configure_file(${embedded_header}.in ${embedded_header} COPYONLY)
 
-# The vendored scanned head (docs/ict_head.md) and the rig template's positions: binary files
+# The vendored scanned head (docs/default_head.md) and the rig template's positions: binary files
 # assembled in with .incbin.
 file(GLOB_RECURSE LABBRA_BINARY_DATA CONFIGURE_DEPENDS RELATIVE ${CMAKE_SOURCE_DIR}/engine/data
   ${CMAKE_SOURCE_DIR}/engine/data/ict_head/* ${CMAKE_SOURCE_DIR}/engine/data/default_head/*.bin)

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "labbra/face/deform.h"
+#include "labbra/face/scanned_head.h"
 #include "test_support.h"
 
 using labbra::Vec3;
@@ -50,8 +51,7 @@ bool weightedRegion(const labbra::Face& face, const labbra::FapRig& rig, uint32_
 
 float angleBetween(Vec3 a, Vec3 b) { return std::acos(std::clamp(dot(normalize(a), normalize(b)), -1.f, 1.f)); }
 
-void checkFap(int number, float value) {
-    const auto& head = defaultHead();
+void checkFap(int number, float value, const labbra::test::DefaultHead& head = defaultHead()) {
     const labbra::Face& face = head.face;
     const labbra::FapInfo& info = labbra::fapInfo(number);
     const labbra::FapRig& rig = *face.zones.faps[number - 1];
@@ -171,6 +171,23 @@ TEST(Deform, EveryFapMovesItsFeaturePointByValueTimesFapu) {
         const auto& info = labbra::fapInfo(n);
         checkFap(n, testValue(info));
         if (info.bidirectional) checkFap(n, -testValue(info));
+    }
+}
+
+TEST(Deform, EveryFapMovesItsFeaturePointByValueTimesFapuOnAnotherSpeaker) {
+    // The rig follows the identity (scanned_head.h): its own feature points and FAPU.
+    labbra::ScannedHeadOptions options;
+    options.identity = labbra::randomIdentity(3);
+    const auto head = labbra::test::riggedOrAbort(labbra::makeScannedHead(options));
+    ASSERT_NE(head.face.fapu.mnsMm, defaultHead().face.fapu.mnsMm);
+    for (int n = 3; n <= 68; ++n) {
+        // Not yet the pupils (29, 30): they dilate by the scan's PupilDilate shape in mm, made for
+        // the default head's IRISD, and this speaker's IRISD (lid to lid) is another; they open
+        // 0.6 mm where 0.8 mm is due (docs/default_head.md, "Speakers").
+        if (n == 29 || n == 30) continue;
+        const auto& info = labbra::fapInfo(n);
+        checkFap(n, testValue(info), head);
+        if (info.bidirectional) checkFap(n, -testValue(info), head);
     }
 }
 

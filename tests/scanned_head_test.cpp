@@ -1,5 +1,5 @@
 // The vendored ICT head: its files against the converter's checksums, the packed-file decoders,
-// and the automatic rigging measured against the kit's own shapes (docs/ict_head.md).
+// and the automatic rigging measured against the kit's own shapes (docs/default_head.md).
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -50,7 +50,12 @@ TEST(VendoredHead, EveryFileMatchesTheChecksumTheConverterRecorded) {
         if (rel == "manifest.json" || rel == "LICENSE") continue;
         EXPECT_TRUE(listed.count(rel)) << rel << " is not in the manifest";
     }
-    EXPECT_LT(bytes, size_t(6) << 20);  // the vendored head stays compact
+    // Every identity mode is listed too.
+    for (const auto& mode : manifest["identity_modes"])
+        EXPECT_TRUE(listed.count(mode["file"].get<std::string>())) << mode["file"];
+    EXPECT_EQ(manifest["identity_modes"].size(), 100u);
+    // The vendored head stays compact: the real-head and identities issues' budget is 12 MB.
+    EXPECT_LT(bytes, size_t(10) << 20);
     auto licence = labbra::readFile(kData + "/LICENSE");
     ASSERT_TRUE(licence.ok());
     EXPECT_NE(licence->find("Copyright (c) 2020 USC Institute for Creative Technologies"), std::string::npos);

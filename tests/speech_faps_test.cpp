@@ -54,25 +54,20 @@ TEST(SpeechOnTheFace, LabiodentalsBringTheLowerLipToTheUpperTeeth) {
     ASSERT_TRUE(face) << face.error().message;
     auto rig = labbra::buildRig(*face);
     ASSERT_TRUE(rig) << rig.error().message;
-    auto s = festival().say("La fava e il vino.");
-    ASSERT_TRUE(s);
-    auto tr = labbra::coarticulate(s->alignment, table(), model());
-    ASSERT_TRUE(tr);
-    auto frames = labbra::speechFrames(*face, *rig, *tr, nullptr, 25.0, tr->durationS());
-    ASSERT_TRUE(frames) << frames.error().message;
-    const auto& fpv = face->description.featurePointVertex;
-    const auto idx = [&](int g, int i) {
-        return size_t(fpv[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]);
-    };
-    const size_t innerLower = idx(2, 3), upperTeeth = idx(9, 10);
+    auto spoken = labbra::test::speakOnFace("La fava e il vino.", *face, *rig);
+    ASSERT_TRUE(spoken) << spoken.error().message;
+    const auto& tr = spoken->trajectory;
+    const auto& frames = spoken->frames;
+    const size_t innerLower = labbra::test::featurePointVertex(*face, 2, 3),
+                 upperTeeth = labbra::test::featurePointVertex(*face, 9, 10);
     int labiodentals = 0;
-    for (const auto& g : tr->gestures()) {
+    for (const auto& g : tr.gestures()) {
         if (g.phone->lipPlace != LipPlace::Labiodental) continue;
         ++labiodentals;
         double nearest = 1e9;
         for (int n = int(std::floor(g.startS * 25)); n <= int(std::ceil(g.endS * 25)); ++n) {
             std::vector<Vec3> positions, normals;
-            labbra::deform(*rig, frames->faps[size_t(n)], positions, normals);
+            labbra::deform(*rig, frames.faps[size_t(n)], positions, normals);
             const Vec3 lip = positions[innerLower], teeth = positions[upperTeeth];
             nearest = std::min(nearest, double(length(lip - teeth)));
         }

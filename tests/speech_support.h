@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "labbra/bridge/speech_faps.h"
+#include "labbra/face/deform.h"
 #include "labbra/speech/articulation.h"
 #include "labbra/speech/coarticulation.h"
 #include "labbra/speech/festival.h"
@@ -47,6 +49,28 @@ inline const labbra::LipModel& model() {
         return r.value();
     }();
     return m;
+}
+
+// Festival's timing of `text`, coarticulated with the Italian table and lip model: the phone
+// gestures and the FAP frames they make on `face` at `fps`.
+struct SpokenFrames {
+    labbra::ArticulatoryTrajectory trajectory;
+    labbra::SpeechFrames frames;
+};
+inline labbra::Result<SpokenFrames> speakOnFace(const std::string& text, const labbra::Face& face,
+                                                const labbra::DeformRig& rig, double fps = 25.0) {
+    auto said = festival().say(text);
+    if (!said) return said.error();
+    auto tr = labbra::coarticulate(said->alignment, table(), model());
+    if (!tr) return tr.error();
+    auto frames = labbra::speechFrames(face, rig, *tr, nullptr, fps, tr->durationS());
+    if (!frames) return frames.error();
+    return SpokenFrames{std::move(tr.value()), std::move(frames.value())};
+}
+
+// The vertex of feature point g.i.
+inline size_t featurePointVertex(const labbra::Face& face, int g, int i) {
+    return size_t(face.description.featurePointVertex[labbra::FeaturePointId{uint8_t(g), uint8_t(i)}.denseIndex()]);
 }
 
 inline std::vector<std::string> phonesOf(const Alignment& a) {

@@ -1,7 +1,7 @@
 // labbra_ict_convert: turns the ICT-FaceKit Light model (its FaceXModel/ folder of OBJ files and
 // vertex_indices.json) into the compact files the engine vendors in engine/data/ict_head/
-// (docs/ict_head.md): the neutral mesh and every expression shape, in mm, quantised, with a
-// manifest that records the parts, the landmarks and a SHA-256 per file.
+// (docs/default_head.md): the neutral mesh, every expression shape and the identity modes, in mm,
+// quantised, with a manifest that records the parts, the landmarks and a SHA-256 per file.
 //
 //   tar xJf FaceXModel.tar.xz && labbra_ict_convert FaceXModel engine/data/ict_head
 //
@@ -192,7 +192,7 @@ int main(int argc, char** argv) {
                 quantise(neutral->positions[v][c] * kCmToMm, "neutral vertex " + std::to_string(v));
     // One UV per vertex, from the first polygon corner that names it: the seams of the kit's
     // layout run along the face/scalp border and inside the mouth, where the procedural albedo
-    // is smooth (docs/ict_head.md).
+    // is smooth (docs/default_head.md).
     std::vector<bool> hasUv(kKitVertices, false);
     size_t culled = 0;
     for (const auto& polygon : neutral->polygons) {
@@ -263,6 +263,39 @@ int main(int argc, char** argv) {
                         {"max_displacement_mm", std::round(maxMm * 100) / 100}};
     }
 
+    // The identity modes (identity000.obj ... identity099.obj: the neutral mesh plus one PCA
+    // mode each, already scaled to a standard deviation): every vertex moves, so each mode is a
+    // dense shape, its difference from the neutral mesh quantised directly (not the difference
+    // of two quantised meshes, whose rounding noise would not compress), then deflated.
+    nlohmann::json identities = nlohmann::json::array();
+    for (int mode = 0;; ++mode) {
+        char name[32];
+        std::snprintf(name, sizeof name, "identity%03d", mode);
+        if (!fs::exists(kit / (std::string(name) + ".obj"), ec)) break;
+        auto shape = readObj(kit / (std::string(name) + ".obj"), false);
+        if (!shape) return fail(shape.error());
+        labbra::DenseShape dense;
+        dense.stepMm = kStepMm;
+        dense.deltas.resize(kKitVertices);
+        double maxMm = 0, sumSquares = 0;
+        for (int v = 0; v < kKitVertices; ++v) {
+            double length2 = 0;
+            for (int c = 0; c < 3; ++c) {
+                const double mm = (shape->positions[v][c] - neutral->positions[v][c]) * kCmToMm;
+                dense.deltas[v][c] = quantise(mm, std::string(name) + " vertex " + std::to_string(v));
+                length2 += mm * mm;
+            }
+            maxMm = std::max(maxMm, std::sqrt(length2));
+            sumSquares += length2;
+        }
+        const std::string file = "identities/" + std::string(name) + ".bin";
+        fs::create_directories(out / "identities", ec);
+        if (auto st = writeOutput(out, file, labbra::encodeDenseShape(dense), written); !st) return fail(st.error());
+        identities.push_back({{"file", file},
+                              {"max_displacement_mm", std::round(maxMm * 100) / 100},
+                              {"rms_displacement_mm", std::round(std::sqrt(sumSquares / kKitVertices) * 100) / 100}});
+    }
+
     auto indicesText = labbra::readFile((kit / "vertex_indices.json").string());
     if (!indicesText) return fail(indicesText.error());
     nlohmann::json landmarks;
@@ -292,11 +325,13 @@ int main(int argc, char** argv) {
         {"parts", parts},
         {"landmarks_multipie68", landmarks},
         {"shapes", shapes},
+        {"identity_modes", identities},
         {"files", files},
     };
     if (auto st = labbra::writeFileAtomically((out / "manifest.json").string(), manifest.dump(1) + "\n"); !st)
         return fail(st.error());
-    std::printf("labbra_ict_convert: %zu files, %zu polygons kept, %zu culled, %zu shapes -> %s\n", written.size(),
-                packed.polygonSizes.size(), culled, shapeNames.size(), out.string().c_str());
+    std::printf("labbra_ict_convert: %zu files, %zu polygons kept, %zu culled, %zu shapes, %zu identity modes -> %s\n",
+                written.size(), packed.polygonSizes.size(), culled, shapeNames.size(), identities.size(),
+                out.string().c_str());
     return 0;
 }

@@ -87,8 +87,12 @@ Result<Face> loadRigTemplate() {
 
 Result<Face> makeDefaultHead() { return makeScannedHead(); }
 
-Result<Face> loadDefaultHead(const std::string& zonesPath) {
-    auto face = makeDefaultHead();
+Result<Face> loadDefaultHead(const std::string& zonesPath) { return loadDefaultHead(zonesPath, {}); }
+
+Result<Face> loadDefaultHead(const std::string& zonesPath, const std::vector<float>& identity) {
+    ScannedHeadOptions options;
+    options.identity = identity;
+    auto face = makeScannedHead(options);
     if (!face || zonesPath.empty()) return face;
     auto text = readFile(zonesPath);
     if (!text) return text.error();

@@ -1,17 +1,29 @@
-// Little-endian layouts (docs/ict_head.md):
+// Little-endian layouts (docs/default_head.md):
 //   mesh:  "LBPMESH1" u32 vertices u32 polygons f32 positionStepMm f32 uvStep
 //          i16[3 * vertices] u16[2 * vertices] u8[polygons] u16[sum of sizes]
 //   shape: "LBPSHAP1" u32 baseVertices u32 moved f32 stepMm u16[moved] i16[3 * moved]
+//   dense shape: "LBPDENS1" u32 vertices f32 stepMm u32 deflatedBytes, then a zlib stream of
+//          3 planes (x, y, z) of u16 differences along the vertex order (modulo 2^16), each plane
+//          its low bytes then its high bytes
 #include "face/packed_mesh.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <memory>
+
+#include <stb/stb_image.h>
+
+// Debian's libstb builds stb_image_write's deflate, but its header declares it only in the
+// implementation part.
+extern "C" unsigned char* stbi_zlib_compress(unsigned char* data, int dataLength, int* outLength, int quality);
 
 namespace labbra {
 namespace {
 
 constexpr std::string_view kMeshMagic = "LBPMESH1";
 constexpr std::string_view kShapeMagic = "LBPSHAP1";
+constexpr std::string_view kDenseMagic = "LBPDENS1";
 constexpr uint32_t kMaxVertices = 65535;  // indices are uint16
 
 template <class T>
@@ -158,6 +170,71 @@ std::vector<Vec3> shapeDisplacementsMm(const PackedShape& shape) {
         out[shape.vertices[i]] = Vec3{d[0] * shape.stepMm, d[1] * shape.stepMm, d[2] * shape.stepMm};
     }
     return out;
+}
+
+}  // namespace labbra
+
+namespace labbra {
+
+std::string encodeDenseShape(const DenseShape& shape) {
+    const size_t n = shape.deltas.size();
+    std::string planes(n * 6, '\0');
+    for (int c = 0; c < 3; ++c) {
+        uint16_t previous = 0;
+        for (size_t v = 0; v < n; ++v) {
+            const auto value = static_cast<uint16_t>(shape.deltas[v][c]);
+            const auto difference = static_cast<uint16_t>(value - previous);
+            previous = value;
+            planes[size_t(c) * n * 2 + v] = static_cast<char>(difference & 0xff);
+            planes[size_t(c) * n * 2 + n + v] = static_cast<char>(difference >> 8);
+        }
+    }
+    int deflatedBytes = 0;
+    unsigned char* deflated =
+        stbi_zlib_compress(reinterpret_cast<unsigned char*>(planes.data()), int(planes.size()), &deflatedBytes, 64);
+    std::string out(kDenseMagic);
+    put<uint32_t>(out, static_cast<uint32_t>(n));
+    put<float>(out, shape.stepMm);
+    put<uint32_t>(out, static_cast<uint32_t>(deflatedBytes));
+    out.append(reinterpret_cast<const char*>(deflated), size_t(deflatedBytes));
+    std::free(deflated);
+    return out;
+}
+
+Result<DenseShape> decodeDenseShape(std::string_view bytes, std::string_view sourceName, size_t baseVertexCount) {
+    ByteReader in(bytes, sourceName);
+    if (!in.skipMagic(kDenseMagic)) return in.fail("not a dense shape (expected the magic LBPDENS1)");
+    uint32_t vertexCount = 0, deflatedBytes = 0;
+    DenseShape shape;
+    if (!in.read(vertexCount) || !in.read(shape.stepMm) || !in.read(deflatedBytes)) return in.fail("truncated header");
+    if (vertexCount != baseVertexCount)
+        return in.fail("made for a mesh of " + std::to_string(vertexCount) + " vertices, this one has " +
+                       std::to_string(baseVertexCount));
+    if (!validStep(shape.stepMm)) return in.fail("quantisation step not in (0, 1]");
+    if (in.remaining() != deflatedBytes)
+        return in.fail("expected " + std::to_string(deflatedBytes) + " deflated bytes, found " +
+                       std::to_string(in.remaining()));
+    const size_t n = vertexCount;
+    // Inflated into a buffer of exactly the planes' size: a stream that holds more or less is
+    // refused, and no count in the file decides how much is allocated beyond it.
+    std::string planes(n * 6 + 1, '\0');
+    const int inflated = stbi_zlib_decode_buffer(planes.data(), int(planes.size()),
+                                                 bytes.data() + (bytes.size() - deflatedBytes), int(deflatedBytes));
+    if (inflated != int(n * 6))
+        return in.fail(inflated < 0 ? std::string("the deflated stream is corrupt")
+                                    : "the deflated stream holds " + std::to_string(inflated) + " bytes, expected " +
+                                          std::to_string(n * 6));
+    shape.deltas.resize(n);
+    for (int c = 0; c < 3; ++c) {
+        uint16_t value = 0;
+        for (size_t v = 0; v < n; ++v) {
+            const auto low = static_cast<uint8_t>(planes[size_t(c) * n * 2 + v]);
+            const auto high = static_cast<uint8_t>(planes[size_t(c) * n * 2 + n + v]);
+            value = static_cast<uint16_t>(value + (low | (high << 8)));
+            shape.deltas[v][c] = static_cast<int16_t>(value);
+        }
+    }
+    return shape;
 }
 
 }  // namespace labbra

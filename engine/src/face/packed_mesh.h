@@ -1,4 +1,4 @@
-// The compact binary files of a vendored scanned head (docs/ict_head.md): one neutral mesh with
+// The compact binary files of a vendored scanned head (docs/default_head.md): one neutral mesh with
 // quantised positions in mm, UVs and polygons, and sparse quantised shape deltas (expressions,
 // later identity modes) over the same vertex order. One definition of the format, shared by the
 // converter (tools/ict_convert) and the engine. Both decoders are fuzzed: a user may regenerate
@@ -36,7 +36,17 @@ struct PackedShape {
     std::vector<std::array<int16_t, 3>> deltas;  // per listed vertex, in steps
 };
 
+// A displacement of every vertex (an identity mode), compressed: in steps, each coordinate's
+// plane taken as differences along the vertex order (neighbouring vertices move alike), its low
+// bytes then its high bytes, deflated. 40 kB a mode of the ICT head instead of 160 kB.
+struct DenseShape {
+    float stepMm = 0.01f;
+    std::vector<std::array<int16_t, 3>> deltas;  // per vertex, in steps
+};
+
 std::string encodePackedMesh(const PackedMesh& mesh);
+std::string encodeDenseShape(const DenseShape& shape);
+Result<DenseShape> decodeDenseShape(std::string_view bytes, std::string_view sourceName, size_t baseVertexCount);
 std::string encodePackedShape(const PackedShape& shape);
 // `sourceName` names the file in errors; every count and index is checked against the bytes.
 Result<PackedMesh> decodePackedMesh(std::string_view bytes, std::string_view sourceName);

@@ -22,6 +22,7 @@
 #include "util/glm_bridge.h"
 #include "util/json_reader.h"
 #include "util/options.h"
+#include "util/random.h"
 #include "util/sha256.h"
 
 namespace labbra {
@@ -772,7 +773,44 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
 
 }  // namespace
 
-bool ScannedHeadOptions::isValid(std::string*) const { return true; }
+bool ScannedHeadOptions::isValid(std::string* why) const {
+    for (size_t i = 0; i < identity.size(); ++i)
+        if (!std::isfinite(identity[i]) || std::fabs(identity[i]) > kIdentityCoefficientLimit)
+            return invalid(why, "identity coefficient " + std::to_string(i) + ": " + std::to_string(identity[i]) +
+                                    " is outside [-" + std::to_string(int(kIdentityCoefficientLimit)) + ", " +
+                                    std::to_string(int(kIdentityCoefficientLimit)) +
+                                    "] (each is a z-score of the scanned population)");
+    return true;
+}
+
+std::vector<float> randomIdentity(uint64_t seed, size_t modes) {
+    // The seed hashed first (splitmix64's finaliser): Random steps its state by a constant, so
+    // seeds that differ by a multiple of it would give the same draws shifted by one.
+    uint64_t z = seed + 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    Random random{z ^ (z >> 31)};
+    std::vector<float> c(modes);
+    for (float& v : c) v = std::clamp(float(random.normal()), -kRandomIdentityClamp, kRandomIdentityClamp);
+    return c;
+}
+
+Result<std::vector<float>> parseIdentityCoefficients(std::string_view text, std::string_view sourceName) {
+    auto parsed = json::parseText(text, sourceName);
+    if (!parsed) return parsed.error();
+    try {
+        const json::Json& list = json::member(*parsed, "identity_coefficients", "");
+        if (!list.is_array() || list.empty())
+            throw json::FieldError{"identity_coefficients: expected an array of numbers"};
+        std::vector<float> c;
+        for (size_t i = 0; i < list.size(); ++i)
+            c.push_back(float(json::numberIn(list[i], json::join("identity_coefficients", i),
+                                             -kIdentityCoefficientLimit, kIdentityCoefficientLimit)));
+        return c;
+    } catch (const json::FieldError& e) {
+        return makeError(std::string(sourceName) + ": " + e.message);
+    }
+}
 
 std::string ScannedHeadSummary::briefReport() const {
     return "ICT head: " + std::to_string(vertexCount) + " vertices of the kit (" + std::to_string(culledVertices) +
@@ -791,6 +829,33 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     input.name = "ict_head";
     input.mesh.positions.resize(n);
     for (size_t v = 0; v < n; ++v) input.mesh.positions[v] = head->mesh.positionMm(v);
+    ScannedHeadSummary local;
+    ScannedHeadSummary& s = summary ? *summary : local;
+    // The speaker: the neutral face plus each identity mode times its coefficient, before the
+    // rig is derived, so the feature points, FAPU, pivots and zones follow the face.
+    s.identityModes = 0;
+    if (!options.identity.empty()) {
+        const auto& modes = head->manifest["identity_modes"];
+        if (!modes.is_array()) return makeError(files.name("manifest.json") + ": identity_modes: missing");
+        std::vector<double> moved(n * 3, 0.0);
+        for (size_t m = 0; m < std::min(options.identity.size(), modes.size()); ++m) {
+            if (options.identity[m] == 0.f) continue;
+            if (!modes[m].is_object() || !modes[m].contains("file") || !modes[m]["file"].is_string())
+                return makeError(files.name("manifest.json") + ": identity_modes[" + std::to_string(m) +
+                                 "]: file missing");
+            const std::string file = modes[m]["file"].get<std::string>();
+            auto bytes = files.readChecked(head->manifest, file);
+            if (!bytes) return bytes.error();
+            auto mode = decodeDenseShape(*bytes, files.name(file), n);
+            if (!mode) return mode.error();
+            const double scale = double(options.identity[m]) * mode->stepMm;
+            for (size_t v = 0; v < n; ++v)
+                for (int c = 0; c < 3; ++c) moved[v * 3 + size_t(c)] += scale * mode->deltas[v][c];
+            ++s.identityModes;
+        }
+        for (size_t v = 0; v < n; ++v)
+            input.mesh.positions[v] += Vec3{float(moved[v * 3]), float(moved[v * 3 + 1]), float(moved[v * 3 + 2])};
+    }
     input.mesh.indices = triangulate(head->mesh, input.mesh.positions);
     input.partNames = head->partNames;
     input.vertexPart = head->vertexPart;
@@ -801,8 +866,6 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
         if (!d) return d.error();
         input.shapes[shape] = std::move(d.value());
     }
-    ScannedHeadSummary local;
-    ScannedHeadSummary& s = summary ? *summary : local;
     auto face = autoRig(std::move(input), {}, &s.rig);
     if (!face) return face.error();
     face->name = "ict_head";

@@ -1,11 +1,19 @@
 #include "labbra/interop/face_source.h"
 
 #include "labbra/face/head.h"
+#include "labbra/face/scanned_head.h"
 #include "labbra/interop/gltf.h"
+#include "labbra/util/files.h"
 
 namespace labbra {
 
 Result<Face> loadFace(const FaceSource& source) {
+    if (source.identitySeed && !source.identityCoefficientsPath.empty())
+        return makeError("an identity is a seed or a coefficients file, not both");
+    if (!source.gltfPath.empty() && source.hasIdentity())
+        return makeError(source.gltfPath +
+                         ": an identity chooses one of the default head's speakers; a glTF head is "
+                         "its own");
     if (!source.gltfPath.empty()) {
         GltfFaceOptions o;
         o.gltfPath = source.gltfPath;
@@ -14,7 +22,16 @@ Result<Face> loadFace(const FaceSource& source) {
         o.meshes = source.meshes;
         return loadGltfFace(o);
     }
-    return loadDefaultHead(source.zonesPath);
+    std::vector<float> identity;
+    if (source.identitySeed) identity = randomIdentity(*source.identitySeed);
+    if (!source.identityCoefficientsPath.empty()) {
+        auto text = readFile(source.identityCoefficientsPath);
+        if (!text) return text.error();
+        auto coefficients = parseIdentityCoefficients(*text, source.identityCoefficientsPath);
+        if (!coefficients) return coefficients.error();
+        identity = std::move(coefficients.value());
+    }
+    return loadDefaultHead(source.zonesPath, identity);
 }
 
 Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "labbra/face/face.h"
 #include "labbra/util/result.h"
@@ -70,5 +71,7 @@ Result<Face> makeDefaultHead();
 // The default head with the zones of `zonesPath` (parsed against its region map, in its
 // millimetres) instead of its own when the path is not empty. Errors name the file.
 Result<Face> loadDefaultHead(const std::string& zonesPath);
+// The same for another of the kit's speakers (ScannedHeadOptions::identity; empty: the default).
+Result<Face> loadDefaultHead(const std::string& zonesPath, const std::vector<float>& identity);
 
 }  // namespace labbra

@@ -1,7 +1,9 @@
-// Which face an operation uses: the default head (optionally with another zones file) or a glTF
-// face with its description (labbra/interop/gltf.h).
+// Which face an operation uses: the default head (optionally another of its speakers, or with
+// another zones file) or a glTF face with its description (labbra/interop/gltf.h).
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,11 @@ struct FaceSource {
     std::string gltfPath;             // empty: the default head
     std::string descriptionPath;      // with gltfPath: feature points and regions (gltf.h)
     std::vector<std::string> meshes;  // with gltfPath: the meshes by name (GltfFaceOptions::meshes)
+    // Another of the default head's speakers (scanned_head.h): drawn from a seed, or the
+    // coefficients of a JSON file ({"identity_coefficients": [...]}). Not with gltfPath.
+    std::optional<uint64_t> identitySeed;
+    std::string identityCoefficientsPath;
+    bool hasIdentity() const { return identitySeed.has_value() || !identityCoefficientsPath.empty(); }
 };
 Result<Face> loadFace(const FaceSource& source);
 
