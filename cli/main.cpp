@@ -236,7 +236,8 @@ Command addPose(CLI::App& app) {
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     cmd->add_option("--phone", options->phone,
                     "an Italian phone's lip target (e.g. a1, p, f, u1), as speech poses it; --fap adds on top");
-    cmd->add_option("--zones", options->zonesPath, "zones.json replacing the default head's");
+    auto zones = std::make_shared<std::string>();
+    cmd->add_option("--zones", *zones, "zones.json replacing the default head's");
     flags->add(*cmd, false, true);
     face->add(*cmd);
     addValidate(*cmd, options->validation);
@@ -245,11 +246,7 @@ Command addPose(CLI::App& app) {
                 auto scene = flags->apply();
                 if (!scene) return failure(scene.error().message);
                 options->render = scene->render;
-                if (options->zonesPath.empty()) options->zonesPath = scene->zonesPath;
-                const labbra::FaceSource source = face->source(options->zonesPath);
-                options->gltfFacePath = source.gltfPath;
-                options->faceDescriptionPath = source.descriptionPath;
-                options->faceMeshes = source.meshes;
+                options->face = face->source(zones->empty() ? scene->zonesPath : *zones);
                 for (const std::string& f : *faps)
                     if (auto st = labbra::parseFapAssignment(f, options->faps); !st) return failure(st.error().message);
                 auto summary = labbra::renderPose(*options);

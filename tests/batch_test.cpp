@@ -120,9 +120,20 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
         "{\"id\": \"model\", \"text\": \"Ciao\", \"model\": \"lstm\"}\n"
         "{\"id\": \"said\", \"text\": \"Ciao\", \"wav\": \"s.wav\", \"voice\": \"lp\"}\n"
         "{\"id\": \"head\", \"text\": \"Ciao\", \"face\": [\"h.glb\", \"/abs/h.face.json\"]}\n"
-        "{\"id\": \"badface\", \"text\": \"Ciao\", \"face\": \"h.glb\"}\n";
+        "{\"id\": \"badface\", \"text\": \"Ciao\", \"face\": \"h.glb\"}\n"
+        "{\"id\": \"sp7\", \"text\": \"Ciao\", \"identity\": 7}\n"
+        "{\"id\": \"spf\", \"text\": \"Ciao\", \"identity_coeffs\": \"ids/anna.json\"}\n"
+        "{\"id\": \"sp2\", \"text\": \"Ciao\", \"identity\": 7, \"identity_coeffs\": \"a.json\"}\n"
+        "{\"id\": \"sp3\", \"text\": \"Ciao\", \"identity\": -2}\n"
+        "{\"id\": \"sp4\", \"text\": \"Ciao\", \"identity\": 1, \"face\": [\"h.glb\", \"h.face.json\"]}\n";
     const labbra::Manifest m = labbra::parseManifest(text, "m.jsonl", "/data");
-    ASSERT_EQ(m.items.size(), 4u);
+    ASSERT_EQ(m.items.size(), 6u);
+    // Another of the default head's speakers, by seed or by file (resolved like every path).
+    EXPECT_EQ(m.items[4].identitySeed, std::optional<uint64_t>(7));
+    EXPECT_NE(m.items[4].canonicalJson().find("\"identity\":7"), std::string::npos) << m.items[4].canonicalJson();
+    EXPECT_EQ(m.items[4].faceSource().identitySeed, std::optional<uint64_t>(7));
+    EXPECT_EQ(m.items[5].identityCoefficientsPath, "/data/ids/anna.json");
+    EXPECT_EQ(m.items[5].faceSource().identityCoefficientsPath, "/data/ids/anna.json");
     EXPECT_EQ(m.items[3].gltfFacePath, "/data/h.glb");
     EXPECT_EQ(m.items[3].faceDescriptionPath, "/abs/h.face.json");
     EXPECT_NE(m.items[3].canonicalJson().find("\"face\":[\"/data/h.glb\",\"/abs/h.face.json\"]"), std::string::npos)
@@ -140,13 +151,22 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
     EXPECT_EQ(m.items[1].alignmentPath, "/abs/a.TextGrid");  // absolute kept
     EXPECT_EQ(m.items[1].width, 320);
     EXPECT_EQ(m.items[1].view, "both");
-    const std::map<int, std::string> expected = {{2, "not valid JSON"},   {3, "JSON object"},
-                                                 {4, "id 'x y'"},         {5, "voice 'zz'"},
-                                                 {6, "one input"},        {7, "'wav' needs"},
-                                                 {8, "'size'"},           {9, "'fps'"},
-                                                 {10, "'seed'"},          {11, "already used on line 1"},
-                                                 {13, "'text' is empty"}, {14, "model 'lstm'"},
-                                                 {17, "'face' must be"}};
+    const std::map<int, std::string> expected = {{2, "not valid JSON"},
+                                                 {3, "JSON object"},
+                                                 {4, "id 'x y'"},
+                                                 {5, "voice 'zz'"},
+                                                 {6, "one input"},
+                                                 {7, "'wav' needs"},
+                                                 {8, "'size'"},
+                                                 {9, "'fps'"},
+                                                 {10, "'seed'"},
+                                                 {11, "already used on line 1"},
+                                                 {13, "'text' is empty"},
+                                                 {14, "model 'lstm'"},
+                                                 {17, "'face' must be"},
+                                                 {20, "give one"},
+                                                 {21, "'identity' must be"},
+                                                 {22, "a 'face' is its own"}};
     ASSERT_EQ(m.problems.size(), expected.size());
     for (const auto& p : m.problems) {
         ASSERT_TRUE(expected.count(p.line)) << p.message;
@@ -155,8 +175,9 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
     }
 }
 
-// Items with their own glTF head beside items on the default head, in one worker: each gets its
-// face (the same glTF head twice is loaded once), and a missing head fails only its item, named.
+// Items with their own glTF head beside items on the default head and another of its speakers,
+// in one worker: each gets its face (the same glTF head twice is loaded once), and a missing head
+// fails only its item, named.
 TEST(Batch, ItemsWithTheirOwnGltfHead) {
     const fs::path dir = workDir() / "faces";
     fs::create_directories(dir);
@@ -166,10 +187,11 @@ TEST(Batch, ItemsWithTheirOwnGltfHead) {
           "{\"id\": \"default\", \"text\": \"Ciao\", \"size\": \"64x64\"}\n"
           "{\"id\": \"own2\", \"text\": \"Ciao\", \"size\": \"64x64\", \"face\": [\"head.glb\", \"head.face.json\"]}\n"
           "{\"id\": \"missing\", \"text\": \"Ciao\", \"size\": \"64x64\", \"face\": [\"nowhere.glb\", "
-          "\"head.face.json\"]}\n");
+          "\"head.face.json\"]}\n"
+          "{\"id\": \"speaker\", \"text\": \"Ciao\", \"size\": \"64x64\", \"identity\": 5}\n");
     const auto r = runCli(dir, "batch m.jsonl -o out --jobs 1");
     EXPECT_NE(r.code, 0);  // one item failed
-    for (const char* id : {"own1", "default", "own2"})
+    for (const char* id : {"own1", "default", "own2", "speaker"})
         EXPECT_TRUE(fs::exists(dir / "out" / id / (std::string(id) + ".mp4"))) << id << "\n" << r.err;
     EXPECT_FALSE(fs::exists(dir / "out" / "missing"));
     const std::string failures = slurp(dir / "out" / "failures.jsonl");
@@ -184,6 +206,9 @@ TEST(Batch, ItemsWithTheirOwnGltfHead) {
         return fap.substr(fap.find('\n', fap.find('\n') + 1));
     };
     EXPECT_EQ(frames("own1"), frames("own2"));
+    // Another speaker says it with the same lips in mm, in its own FAP units.
+    EXPECT_NE(frames("speaker"), frames("default"));
+    EXPECT_EQ(nlohmann::json::parse(slurp(dir / "out" / "speaker" / "speaker.json"))["item"]["identity"], 5);
 }
 
 TEST(Manifest, ShardsPartitionTheItems) {

@@ -83,6 +83,20 @@ TEST(Cli, PoseRejectsBadInput) {
     EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
 }
 
+TEST(Cli, PoseOfAnotherSpeaker) {
+    // --identity reaches the face: another speaker, the same one again, and refusals by name.
+    ASSERT_EQ(run("pose --size 96x96 -o mean.png").code, 0);
+    ASSERT_EQ(run("pose --size 96x96 --identity 4 -o four.png").code, 0);
+    ASSERT_EQ(run("pose --size 96x96 --identity 4 -o again.png").code, 0);
+    EXPECT_NE(slurp(workDir() / "mean.png"), slurp(workDir() / "four.png"));
+    EXPECT_EQ(slurp(workDir() / "four.png"), slurp(workDir() / "again.png"));
+    std::ofstream(workDir() / "speaker.json") << R"({"identity_coefficients": [1.5, -0.5, 9]})";
+    expectFailure("pose --identity-coeffs speaker.json", "speaker.json: identity_coefficients[2]");
+    expectFailure("pose --identity 3 --identity-coeffs speaker.json", "excludes");
+    expectFailure("pose --identity 3 --face head.glb head.face.json", "head.glb: an identity");
+    expectFailure("pose --identity-coeffs nowhere.json", "nowhere.json");
+}
+
 TEST(Cli, FapsJsonListsAll68) {
     const CliRun r = run("faps --json");
     ASSERT_EQ(r.code, 0) << r.err;

@@ -61,8 +61,8 @@ ItemFiles itemFiles(const BatchItem& item) {
 // and the engine's version. A change to any of them makes the item incomplete.
 Result<std::string> itemFingerprint(const BatchItem& item, nlohmann::ordered_json* inputs) {
     std::string all = item.canonicalJson() + "\n" + std::string(labbraVersion()) + "\n";
-    for (const std::string* path :
-         {&item.fapPath, &item.wavPath, &item.alignmentPath, &item.gltfFacePath, &item.faceDescriptionPath}) {
+    for (const std::string* path : {&item.fapPath, &item.wavPath, &item.alignmentPath, &item.gltfFacePath,
+                                    &item.faceDescriptionPath, &item.identityCoefficientsPath}) {
         if (path->empty()) continue;
         auto bytes = readFile(*path);
         if (!bytes) return makeError(*path + ": cannot read the item's input");
@@ -98,25 +98,30 @@ struct Worker {
     std::map<std::string, std::unique_ptr<Festival>> festivals;
     FaceRenderer faceRenderer;
     std::unique_ptr<HighLevelFaps> highLevel;
-    // The glTF head the face renderer holds (both empty: the default head).
-    std::string gltfFacePath, faceDescriptionPath;
+    // The face the face renderer holds (BatchItem::faceSource, as the item's JSON names it; empty:
+    // none yet).
+    std::string faceKey;
 };
+
+// What tells one item's face from another's: its glTF files or its speaker.
+std::string faceKeyOf(const BatchItem& item) {
+    return item.gltfFacePath + "\n" + item.faceDescriptionPath + "\n" +
+           (item.identitySeed ? std::to_string(*item.identitySeed) : std::string("-")) + "\n" +
+           item.identityCoefficientsPath;
+}
 
 // The item's face on the worker: kept while items share it, made again when an item asks for
 // another (its visemes and expressions with it).
 Status useItemFace(const BatchItem& item, Worker& worker, const BatchOptions& o) {
-    if (worker.faceRenderer.renderer && worker.gltfFacePath == item.gltfFacePath &&
-        worker.faceDescriptionPath == item.faceDescriptionPath)
-        return {};
+    const std::string key = faceKeyOf(item);
+    if (worker.faceRenderer.renderer && worker.faceKey == key) return {};
     worker.faceRenderer = FaceRenderer{};
     worker.highLevel.reset();
-    auto made = makeFaceRenderer(FaceSource{"", item.gltfFacePath, item.faceDescriptionPath}, o.validation);
-    worker.gltfFacePath.clear();
-    worker.faceDescriptionPath.clear();
+    worker.faceKey.clear();
+    auto made = makeFaceRenderer(item.faceSource(), o.validation);
     if (!made) return made.error();
     worker.faceRenderer = std::move(made.value());
-    worker.gltfFacePath = item.gltfFacePath;
-    worker.faceDescriptionPath = item.faceDescriptionPath;
+    worker.faceKey = key;
     return {};
 }
 

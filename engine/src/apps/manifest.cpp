@@ -18,8 +18,9 @@ namespace fs = std::filesystem;
 namespace {
 
 const std::set<std::string>& knownKeys() {
-    static const std::set<std::string> kKeys = {"id",   "text", "voice", "fap",   "wav",  "alignment",
-                                                "view", "size", "fps",   "model", "seed", "face"};
+    static const std::set<std::string> kKeys = {"id",       "text",           "voice", "fap",   "wav",  "alignment",
+                                                "view",     "size",           "fps",   "model", "seed", "face",
+                                                "identity", "identity_coeffs"};
     return kKeys;
 }
 
@@ -45,7 +46,8 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
     for (const auto& [key, value] : j.items())
         if (!knownKeys().count(key))
             throw LineError{"unknown key '" + key +
-                            "' (known: id, text, voice, fap, wav, alignment, view, size, fps, model, seed, face)"};
+                            "' (known: id, text, voice, fap, wav, alignment, view, size, fps, model, seed, face, "
+                            "identity, identity_coeffs)"};
     auto string = [&](const char* key) -> std::string {
         if (!j.contains(key)) return {};
         if (!j[key].is_string()) throw LineError{std::string("'") + key + "' must be a string"};
@@ -127,6 +129,17 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
         item.gltfFacePath = resolved(base, f[0].get<std::string>());
         item.faceDescriptionPath = resolved(base, f[1].get<std::string>());
     }
+    if (j.contains("identity")) {
+        const auto& s = j["identity"];
+        if (!(s.is_number_unsigned() || (s.is_number_integer() && s.get<int64_t>() >= 0)))
+            throw LineError{"'identity' must be a whole number 0 or more (the seed of a speaker)"};
+        item.identitySeed = s.get<uint64_t>();
+    }
+    if (j.contains("identity_coeffs")) item.identityCoefficientsPath = resolved(base, string("identity_coeffs"));
+    if (item.identitySeed && !item.identityCoefficientsPath.empty())
+        throw LineError{"'identity' and 'identity_coeffs' both name the speaker: give one"};
+    if ((item.identitySeed || !item.identityCoefficientsPath.empty()) && !item.gltfFacePath.empty())
+        throw LineError{"an identity chooses one of the default head's speakers; a 'face' is its own"};
     if (j.contains("seed")) {
         const auto& s = j["seed"];
         if (!(s.is_number_unsigned() || (s.is_number_integer() && s.get<int64_t>() >= 0)) ||
@@ -155,7 +168,16 @@ std::string BatchItem::canonicalJson() const {
     j["model"] = model;
     j["seed"] = seed;
     if (!gltfFacePath.empty()) j["face"] = {gltfFacePath, faceDescriptionPath};
+    if (identitySeed) j["identity"] = *identitySeed;
+    if (!identityCoefficientsPath.empty()) j["identity_coeffs"] = identityCoefficientsPath;
     return j.dump();
+}
+
+FaceSource BatchItem::faceSource() const {
+    FaceSource source{"", gltfFacePath, faceDescriptionPath, {}};
+    source.identitySeed = identitySeed;
+    source.identityCoefficientsPath = identityCoefficientsPath;
+    return source;
 }
 
 Manifest parseManifest(std::string_view text, std::string_view sourceName, const std::string& base) {

@@ -23,9 +23,7 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
     std::string why;
     if (!options.isValid(&why)) return makeError(why);
     removeStaleTemporaries(options.outputPath);
-    auto setup = makeFaceRenderer(
-        FaceSource{options.zonesPath, options.gltfFacePath, options.faceDescriptionPath, options.faceMeshes},
-        options.validation);
+    auto setup = makeFaceRenderer(options.face, options.validation);
     if (!setup) return setup.error();
     auto& face = setup->face;
     auto& renderer = setup->renderer;

@@ -7,10 +7,12 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "labbra/interop/face_source.h"
 #include "labbra/util/result.h"
 
 namespace labbra {
@@ -38,6 +40,12 @@ struct BatchItem {
     // Optional: a glTF head and its description ("face": ["head.glb", "head.face.json"]), instead
     // of the default head.
     std::string gltfFacePath, faceDescriptionPath;
+    // Optional: another of the default head's speakers ("identity": SEED, or "identity_coeffs":
+    // "speaker.json"; docs/default_head.md, "Speakers"). Not with "face".
+    std::optional<uint64_t> identitySeed;
+    std::string identityCoefficientsPath;
+    // The face the item asks for, as every command names one.
+    FaceSource faceSource() const;
     std::string canonicalJson() const;  // the item as the metadata records it (sorted keys, resolved paths)
 };
 

@@ -19,12 +19,10 @@ struct PoseOptions {
     // labiodental contact); `faps` are added on top.
     std::string phone;
     RenderOptions render;
-    std::string outputPath;               // PNG, written atomically
-    std::string zonesPath;                // optional zones.json replacing the default head's
-    std::string gltfFacePath;             // optional: a glTF face instead of the default head...
-    std::string faceDescriptionPath;      // ...with its description
-    std::vector<std::string> faceMeshes;  // ...and its meshes by name (GltfFaceOptions::meshes)
-    bool validation = false;              // Vulkan validation + synchronization validation
+    std::string outputPath;  // PNG, written atomically
+    // The face: the default head (another zones.json, another of its speakers) or a glTF head.
+    FaceSource face;
+    bool validation = false;  // Vulkan validation + synchronization validation
     bool isValid(std::string* why) const;
 };
 
