@@ -14,6 +14,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "labbra/apps/align.h"
@@ -26,6 +27,7 @@
 #include "labbra/apps/speak.h"
 #include "labbra/face/head.h"
 #include "labbra/face/scanned_head.h"
+#include "labbra/fitting/expressions.h"
 #include "labbra/fitting/fitting.h"
 #include "labbra/gpu/check.h"
 #include "labbra/media/scene.h"
@@ -582,89 +584,139 @@ Command addEvaluate(CLI::App& app) {
     auto pixelReport = std::make_shared<std::string>();
     results->add_option("--pixel-report", *pixelReport,
                         "a pixel reader's report.json (evaluate lipreading), scored beside the people's");
-    return {cmd, [=]() -> std::variant<int, Failure> {
-                if (human->parsed()) {
-                    if (!humanConsonants->empty()) humanOptions->consonants = splitList(*humanConsonants);
-                    if (!humanVowels->empty()) humanOptions->vowels = splitList(*humanVowels);
-                    if (!humanConditions->empty()) {
-                        humanOptions->presentations.clear();
-                        for (const std::string& c : splitList(*humanConditions)) {
-                            auto p = labbra::presentationNamed(c);
-                            if (!p)
-                                return failure("--conditions: '" + c +
-                                               "' is not video, audio, audiovisual, audio-noise or audiovisual-noise");
-                            humanOptions->presentations.push_back(*p);
-                        }
-                    }
-                    if (!humanSnr->empty()) {
-                        humanOptions->snrDb.clear();
-                        for (const std::string& v : splitList(*humanSnr)) {
-                            char* end = nullptr;
-                            const double db = std::strtod(v.c_str(), &end);
-                            if (v.empty() || *end != 0) return failure("--snr: '" + v + "' is not a number of dB");
-                            humanOptions->snrDb.push_back(db);
-                        }
-                    }
-                    humanOptions->render.width = humanOptions->render.height = *humanSize;
-                    humanOptions->face = humanFace->source("");
-                    // The key names the speaker: the identity chosen, unless named otherwise.
-                    if (humanOptions->identity == "default" && humanFace->identitySeed)
-                        humanOptions->identity = "identity-" + std::to_string(*humanFace->identitySeed);
-                    if (humanOptions->identity == "default" && !humanFace->identityCoefficients.empty())
-                        humanOptions->identity = std::filesystem::path(humanFace->identityCoefficients).stem().string();
-                    const auto start = std::chrono::steady_clock::now();
-                    humanOptions->onProgress = [start](int done, int total) {
-                        const double elapsed =
-                            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-                        showProgress(done, total, elapsed, "steps (tokens spoken, then rendered)");
-                    };
-                    auto summary = labbra::writeHumanTest(*humanOptions, *humanDir);
-                    if (!summary) return failure(summary.error().message);
-                    std::printf("%s\n", summary->briefReport().c_str());
+    auto* expr = cmd->add_subcommand(
+        "expressions", "fit FAPs to the scanned expressions: how far the MPEG-4 rig is from a real face, in mm");
+    auto exprOptions = std::make_shared<labbra::fit::ExpressionFitOptions>();
+    auto exprOutputs = std::make_shared<labbra::fit::ExpressionOutputs>();
+    auto exprShapes = std::make_shared<std::string>(), writeLipRegion = std::make_shared<std::string>();
+    expr->add_option("-o,--output", exprOutputs->directory, "figures (scan, FAP fit, error) and report.json");
+    expr->add_option("--report", exprOutputs->reportPath, "the JSON report (default: DIR/report.json)");
+    expr->add_option("--shapes", *exprShapes, "jawOpen,mouthSmile_L,jawOpen+mouthClose,... (default: the 24 scored)");
+    expr->add_option("--lip-region", exprOptions->lipRegionPath,
+                     "the lip region's vertex set (default: the committed)");
+    expr->add_option("--face-weight", exprOptions->faceWeight, "the fit's weight on the face outside the lips")
+        ->check(CLI::Range(0.0, 1.0));
+    expr->add_option("--iterations", exprOptions->maxIterations, "Levenberg-Marquardt iterations at most")
+        ->check(CLI::Range(1, 1000));
+    exprOptions->threads = int(std::max(1u, std::thread::hardware_concurrency()));
+    expr->add_option("--threads", exprOptions->threads, "threads (default: every core)")->check(CLI::Range(1, 256));
+    expr->add_option("--figure-size", exprOutputs->figureSize, "pixels of each figure panel")
+        ->check(CLI::Range(64, 2048));
+    expr->add_option("--write-lip-region", *writeLipRegion,
+                     "derive the lip region from its rule and write it (fitting/data/ict_lip_region.json), then stop");
+    auto exprFace = std::make_shared<FaceFlag>();
+    exprFace->add(*expr);
+    addValidate(*expr, exprOutputs->validation);
+    return {
+        cmd, [=]() -> std::variant<int, Failure> {
+            if (expr->parsed()) {
+                if (!writeLipRegion->empty()) {
+                    auto region = labbra::fit::deriveLipRegion();
+                    if (!region) return failure(region.error().message);
+                    if (auto st = labbra::writeFileAtomically(*writeLipRegion, labbra::fit::writeLipRegion(*region));
+                        !st)
+                        return failure(st.error().message);
+                    std::printf("lip region: %zu vertices\nwrote %s\n", region->size(), writeLipRegion->c_str());
                     return 0;
                 }
-                if (results->parsed()) {
-                    labbra::HumanResultsOptions scoring;
-                    scoring.inputs = *resultFiles;
-                    scoring.pixelReportPath = *pixelReport;
-                    auto report = labbra::scoreHumanResults(scoring);
-                    if (!report) return failure(report.error().message);
-                    auto written = labbra::writeHumanResults(*report, *resultOutputs);
-                    if (!written) return failure(written.error().message);
-                    std::printf("%s", report->briefReport().c_str());
-                    for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
-                    return 0;
-                }
-                if (al->parsed()) {
-                    if (!alignConditions->empty()) alignOptions->conditions = splitList(*alignConditions);
-                    alignOptions->onProgress = [](const std::string& condition, int done, int total) {
-                        std::fprintf(stderr, "\r%s: %d/%d   ", condition.c_str(), done + 1, total);
-                    };
-                    auto report = labbra::evaluateAlignment(*alignOptions);
-                    std::fprintf(stderr, "\n");
-                    if (!report) return failure(report.error().message);
-                    std::printf("%s", report->briefReport().c_str());
-                    if (!alignOptions->reportPath.empty()) std::printf("wrote %s\n", alignOptions->reportPath.c_str());
-                    return 0;
-                }
-                if (!consonants->empty()) options->consonants = splitList(*consonants);
-                if (!vowels->empty()) options->vowels = splitList(*vowels);
-                if (!conditions->empty()) options->conditions = splitList(*conditions);
-                options->face = lipFace->source("");
-                const auto start = std::chrono::steady_clock::now();
-                options->onProgress = [start](int done, int total) {
-                    const double elapsed =
-                        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-                    showProgress(done, total, elapsed, "items rendered and read");
-                };
-                auto report = labbra::evaluateLipreading(*options);
+                const labbra::FaceSource source = exprFace->source("");
+                if (!source.gltfPath.empty())
+                    return failure("evaluate expressions: --face " + source.gltfPath +
+                                   ": the match is against the default head's scanned shapes; a glTF head has "
+                                   "none here");
+                auto identity = labbra::identityOf(source);
+                if (!identity) return failure(identity.error().message);
+                exprOptions->identity = std::move(identity.value());
+                if (!exprShapes->empty()) exprOptions->shapes = splitList(*exprShapes);
+                auto report = labbra::fit::evaluateExpressions(*exprOptions);
                 if (!report) return failure(report.error().message);
-                auto written = labbra::writeLipreadingReport(*report, *outputs);
+                auto written = labbra::fit::writeExpressionReport(*report, *exprOptions, *exprOutputs);
                 if (!written) return failure(written.error().message);
                 std::printf("%s", report->briefReport().c_str());
                 for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
                 return 0;
-            }};
+            }
+            if (human->parsed()) {
+                if (!humanConsonants->empty()) humanOptions->consonants = splitList(*humanConsonants);
+                if (!humanVowels->empty()) humanOptions->vowels = splitList(*humanVowels);
+                if (!humanConditions->empty()) {
+                    humanOptions->presentations.clear();
+                    for (const std::string& c : splitList(*humanConditions)) {
+                        auto p = labbra::presentationNamed(c);
+                        if (!p)
+                            return failure("--conditions: '" + c +
+                                           "' is not video, audio, audiovisual, audio-noise or audiovisual-noise");
+                        humanOptions->presentations.push_back(*p);
+                    }
+                }
+                if (!humanSnr->empty()) {
+                    humanOptions->snrDb.clear();
+                    for (const std::string& v : splitList(*humanSnr)) {
+                        char* end = nullptr;
+                        const double db = std::strtod(v.c_str(), &end);
+                        if (v.empty() || *end != 0) return failure("--snr: '" + v + "' is not a number of dB");
+                        humanOptions->snrDb.push_back(db);
+                    }
+                }
+                humanOptions->render.width = humanOptions->render.height = *humanSize;
+                humanOptions->face = humanFace->source("");
+                // The key names the speaker: the identity chosen, unless named otherwise.
+                if (humanOptions->identity == "default" && humanFace->identitySeed)
+                    humanOptions->identity = "identity-" + std::to_string(*humanFace->identitySeed);
+                if (humanOptions->identity == "default" && !humanFace->identityCoefficients.empty())
+                    humanOptions->identity = std::filesystem::path(humanFace->identityCoefficients).stem().string();
+                const auto start = std::chrono::steady_clock::now();
+                humanOptions->onProgress = [start](int done, int total) {
+                    const double elapsed =
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                    showProgress(done, total, elapsed, "steps (tokens spoken, then rendered)");
+                };
+                auto summary = labbra::writeHumanTest(*humanOptions, *humanDir);
+                if (!summary) return failure(summary.error().message);
+                std::printf("%s\n", summary->briefReport().c_str());
+                return 0;
+            }
+            if (results->parsed()) {
+                labbra::HumanResultsOptions scoring;
+                scoring.inputs = *resultFiles;
+                scoring.pixelReportPath = *pixelReport;
+                auto report = labbra::scoreHumanResults(scoring);
+                if (!report) return failure(report.error().message);
+                auto written = labbra::writeHumanResults(*report, *resultOutputs);
+                if (!written) return failure(written.error().message);
+                std::printf("%s", report->briefReport().c_str());
+                for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
+                return 0;
+            }
+            if (al->parsed()) {
+                if (!alignConditions->empty()) alignOptions->conditions = splitList(*alignConditions);
+                alignOptions->onProgress = [](const std::string& condition, int done, int total) {
+                    std::fprintf(stderr, "\r%s: %d/%d   ", condition.c_str(), done + 1, total);
+                };
+                auto report = labbra::evaluateAlignment(*alignOptions);
+                std::fprintf(stderr, "\n");
+                if (!report) return failure(report.error().message);
+                std::printf("%s", report->briefReport().c_str());
+                if (!alignOptions->reportPath.empty()) std::printf("wrote %s\n", alignOptions->reportPath.c_str());
+                return 0;
+            }
+            if (!consonants->empty()) options->consonants = splitList(*consonants);
+            if (!vowels->empty()) options->vowels = splitList(*vowels);
+            if (!conditions->empty()) options->conditions = splitList(*conditions);
+            options->face = lipFace->source("");
+            const auto start = std::chrono::steady_clock::now();
+            options->onProgress = [start](int done, int total) {
+                const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                showProgress(done, total, elapsed, "items rendered and read");
+            };
+            auto report = labbra::evaluateLipreading(*options);
+            if (!report) return failure(report.error().message);
+            auto written = labbra::writeLipreadingReport(*report, *outputs);
+            if (!written) return failure(written.error().message);
+            std::printf("%s", report->briefReport().c_str());
+            for (const std::string& path : *written) std::printf("wrote %s\n", path.c_str());
+            return 0;
+        }};
 }
 
 Command addGenerateHead(CLI::App& app) {

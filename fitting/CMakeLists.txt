@@ -7,11 +7,26 @@ add_library(labbra_fitting
   src/synthetic.cpp
   src/rbf_fit.cpp
   src/outputs.cpp
-  src/corpus_fit.cpp)
+  src/corpus_fit.cpp
+  src/expressions.cpp
+  ${CMAKE_BINARY_DIR}/generated/fitting/ict_lip_region_json.inc)
 add_library(labbra::fitting ALIAS labbra_fitting)
+# The expression match's committed lip region (fitting/data), embedded at build time.
+set(lip_region_inc ${CMAKE_BINARY_DIR}/generated/fitting/ict_lip_region_json.inc)
+add_custom_command(
+  OUTPUT ${lip_region_inc}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/data/ict_lip_region.json -DOUTPUT=${lip_region_inc}
+          -DNAME=ict_lip_region_json -P ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/data/ict_lip_region.json ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
+  COMMENT "embed: fitting/data/ict_lip_region.json")
+file(WRITE ${CMAKE_BINARY_DIR}/generated/fitting/fitting_embedded.h.in
+  "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n#include \"ict_lip_region_json.inc\"\n}\n")
+configure_file(${CMAKE_BINARY_DIR}/generated/fitting/fitting_embedded.h.in
+  ${CMAKE_BINARY_DIR}/generated/fitting/fitting_embedded.h COPYONLY)
 target_include_directories(labbra_fitting
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-  PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)  # the engine's private text helpers (util/text_tokens.h)
+  PRIVATE ${CMAKE_SOURCE_DIR}/engine/src  # the engine's private helpers (util/text_tokens.h, media/image_draw.h)
+          ${CMAKE_BINARY_DIR}/generated/fitting)
 # Ceres stays out of the public header; the static library's consumers link it (labbraConfig.cmake
 # finds it when the component is asked for). The JSON library is header-only and private.
 target_link_libraries(labbra_fitting PUBLIC labbra::labbra
@@ -23,5 +38,5 @@ include(GNUInstallDirs)
 install(TARGETS labbra_fitting EXPORT labbraFittingTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES include/labbra/fitting/fitting.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra/fitting)
+install(FILES include/labbra/fitting/fitting.h include/labbra/fitting/expressions.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/labbra/fitting)
 install(EXPORT labbraFittingTargets NAMESPACE labbra:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/labbra)

@@ -46,6 +46,8 @@ labbra_test(scanned_head_test)
 target_include_directories(scanned_head_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
 labbra_test(identity_test)
 target_include_directories(identity_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)  # the dense-shape format
+labbra_test(expressions_test)
+target_link_libraries(expressions_test PRIVATE labbra::fitting)
 target_link_libraries(lip_model_test PRIVATE labbra::fitting)
 target_link_libraries(face_data_test PRIVATE labbra::fitting)
 target_include_directories(face_data_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)  # the fuzz corpus replay

@@ -2,7 +2,7 @@
 # The subsystems of engine/ (and the fitter) depend on each other in one direction only. Each may
 # include its own files and those of the subsystems below it (docs/architecture.md):
 #   util: nothing; mpeg4: util; face: mpeg4; gpu: face; media: gpu; speech: mpeg4;
-#   bridge: face, speech; interop: bridge, media; apps: everything; fitting: speech.
+#   bridge: face, speech; interop: bridge, media; apps: everything; fitting: speech, media.
 # "Below" is transitive: face may include util because mpeg4 may. Every source and public header
 # must sit in a subsystem folder. Fails listing each include that goes the wrong way.
 #
@@ -11,7 +11,7 @@ set -euo pipefail
 root="$1"
 declare -A direct=(
   [util]="" [mpeg4]="util" [face]="mpeg4" [gpu]="face" [media]="gpu" [speech]="mpeg4"
-  [bridge]="face speech" [interop]="bridge media" [apps]="interop" [fitting]="speech"
+  [bridge]="face speech" [interop]="bridge media" [apps]="interop" [fitting]="speech media"
 )
 subsystems="util mpeg4 face gpu media speech bridge interop apps fitting"
 # apps may use every engine subsystem, not only what interop reaches (e.g. a future one beside it).

@@ -3,11 +3,12 @@
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
 // 11 Praat TextGrid (and the writer: what it reads, written and read again, is the same),
-// 12 .fap stream, 13 WAV, 14 and 24-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
+// 12 .fap stream, 13 WAV, 14 and 25-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
 // 17 a packed head mesh, 18 a packed shape (engine/src/face/packed_mesh.h), 19 a perception
 // test's key, 20 a listener's answers, 21 a pixel reader's report (labbra/apps/human_test.h),
 // 22 a dense shape (an identity mode, packed_mesh.h) over 16 vertices, 23 a speaker's identity
-// coefficients (labbra/face/scanned_head.h).
+// coefficients (labbra/face/scanned_head.h), 24 a lip region's vertex set over 64 vertices
+// (labbra/fitting/expressions.h).
 #pragma once
 
 #include <cstddef>
@@ -20,6 +21,7 @@
 #include "labbra/apps/human_test.h"
 #include "labbra/face/face.h"
 #include "labbra/face/scanned_head.h"
+#include "labbra/fitting/expressions.h"
 #include "labbra/fitting/fitting.h"
 #include "labbra/interop/gltf.h"
 #include "labbra/media/scene.h"
@@ -117,6 +119,11 @@ inline void parseAny(const uint8_t* data, size_t size) {
             break;
         }
         case 23: (void)parseIdentityCoefficients(text, "fuzz"); break;
+        case 24: {
+            auto region = fit::parseLipRegion(text, "fuzz", 64);
+            if (region && (region->empty() || region->back() >= 64)) __builtin_trap();
+            break;
+        }
         default: {
             auto t = toFestivalText(text, "fuzz");
             if (t) (void)splitUtterances(t->latin1, 40);

@@ -880,6 +880,13 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     s.triangleCount = face->mesh.triangleCount();
     s.culledVertices = 0;
     for (size_t v = 0; v < n; ++v) s.culledVertices += !head->partDrawn[head->vertexPart[v]];
+    s.parts.clear();
+    for (size_t p = 0, v = 0; p < head->partNames.size(); ++p) {
+        ScannedHeadPart part{head->partNames[p], v, 0, head->partDrawn[p]};
+        while (v < n && head->vertexPart[v] == p) ++v, ++part.vertexCount;
+        s.parts.push_back(part);
+    }
+    s.landmarks68 = head->landmarks;
     return face;
 }
 

@@ -22,16 +22,19 @@ Result<Face> loadFace(const FaceSource& source) {
         o.meshes = source.meshes;
         return loadGltfFace(o);
     }
-    std::vector<float> identity;
-    if (source.identitySeed) identity = randomIdentity(*source.identitySeed);
-    if (!source.identityCoefficientsPath.empty()) {
-        auto text = readFile(source.identityCoefficientsPath);
-        if (!text) return text.error();
-        auto coefficients = parseIdentityCoefficients(*text, source.identityCoefficientsPath);
-        if (!coefficients) return coefficients.error();
-        identity = std::move(coefficients.value());
-    }
-    return loadDefaultHead(source.zonesPath, identity);
+    auto identity = identityOf(source);
+    if (!identity) return identity.error();
+    return loadDefaultHead(source.zonesPath, *identity);
+}
+
+Result<std::vector<float>> identityOf(const FaceSource& source) {
+    if (source.identitySeed && !source.identityCoefficientsPath.empty())
+        return makeError("an identity is a seed or a coefficients file, not both");
+    if (source.identitySeed) return randomIdentity(*source.identitySeed);
+    if (source.identityCoefficientsPath.empty()) return std::vector<float>{};
+    auto text = readFile(source.identityCoefficientsPath);
+    if (!text) return text.error();
+    return parseIdentityCoefficients(*text, source.identityCoefficientsPath);
 }
 
 Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation) {

@@ -40,12 +40,21 @@ std::vector<float> randomIdentity(uint64_t seed, size_t modes = 100);
 // the source and the entry.
 Result<std::vector<float>> parseIdentityCoefficients(std::string_view text, std::string_view sourceName);
 
+// A part of the kit's mesh: a run of vertices in its order (face, head_neck, mouth_socket, ...).
+struct ScannedHeadPart {
+    std::string name;
+    size_t firstVertex = 0, vertexCount = 0;
+    bool drawn = true;
+};
+
 struct ScannedHeadSummary {
     size_t vertexCount = 0;
     size_t triangleCount = 0;
-    size_t culledVertices = 0;  // vertices of the parts not drawn (kept: the kit's order)
-    size_t hairVertices = 0;    // the hair shells, appended after the kit's vertices
-    size_t identityModes = 0;   // the identity modes applied (nonzero coefficients among the vendored)
+    size_t culledVertices = 0;           // vertices of the parts not drawn (kept: the kit's order)
+    size_t hairVertices = 0;             // the hair shells, appended after the kit's vertices
+    size_t identityModes = 0;            // the identity modes applied (nonzero coefficients among the vendored)
+    std::vector<ScannedHeadPart> parts;  // in vertex order
+    std::vector<int32_t> landmarks68;    // the Multi-PIE landmarks as vertex indices
     AutoRigSummary rig;
     std::string briefReport() const;
 };

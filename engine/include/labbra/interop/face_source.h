@@ -25,6 +25,8 @@ struct FaceSource {
     bool hasIdentity() const { return identitySeed.has_value() || !identityCoefficientsPath.empty(); }
 };
 Result<Face> loadFace(const FaceSource& source);
+// The default head's identity coefficients the source names (empty: the mean face).
+Result<std::vector<float>> identityOf(const FaceSource& source);
 
 // loadFace, then makeFaceRenderer (labbra/gpu/face_renderer.h).
 Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation);
