@@ -592,6 +592,7 @@ Command addEvaluate(CLI::App& app) {
     expr->add_option("-o,--output", exprOutputs->directory, "figures (scan, FAP fit, error) and report.json");
     expr->add_option("--report", exprOutputs->reportPath, "the JSON report (default: DIR/report.json)");
     expr->add_option("--shapes", *exprShapes, "jawOpen,mouthSmile_L,jawOpen+mouthClose,... (default: the 24 scored)");
+    expr->add_option("--zones", exprOptions->zonesPath, "a zones.json (the head's mm) to score instead of the rig's");
     expr->add_option("--lip-region", exprOptions->lipRegionPath,
                      "the lip region's vertex set (default: the committed)");
     expr->add_option("--face-weight", exprOptions->faceWeight, "the fit's weight on the face outside the lips")

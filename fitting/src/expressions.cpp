@@ -11,6 +11,7 @@
 #include <functional>
 #include <iterator>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <queue>
 #include <sstream>
@@ -184,6 +185,14 @@ Result<FittingSetup> makeSetup(const ExpressionFitOptions& options) {
     auto face = makeScannedHead(headOptions, &s.head);
     if (!face) return face.error();
     s.face = std::move(face.value());
+    if (!options.zonesPath.empty()) {
+        auto text = readFile(options.zonesPath);
+        if (!text) return text.error();
+        auto zones = parseZoneSet(*text, options.zonesPath, s.face.description);
+        if (!zones) return zones.error();
+        s.face.zones = std::move(zones.value());
+        if (auto st = validateFace(s.face); !st) return st.error();
+    }
     auto rig = buildRig(s.face);
     if (!rig) return rig.error();
     s.rig = std::move(rig.value());
@@ -254,30 +263,74 @@ Result<ExpressionFitResult> fitShape(const FittingSetup& s, const std::string& s
         weights.push_back(inLips[v] ? 1.0 : std::sqrt(double(options.faceWeight)));
         target.push_back(s.face.mesh.positions[v] + result.scanDisplacementMm[v]);
     }
-    auto* residuals = new ShapeResiduals(s.rig, s.faceRegion, weights, target, result.bounds, options.threads);
-    const std::vector<double> scales = residuals->scales();
-    std::vector<double> p(result.bounds.size(), 0.0);
-    ceres::Problem problem;
-    problem.AddResidualBlock(residuals, nullptr, p.data());  // the problem owns it
-    for (size_t j = 0; j < result.bounds.size(); ++j) {
-        problem.SetParameterLowerBound(p.data(), int(j), result.bounds[j].lower / scales[j]);
-        problem.SetParameterUpperBound(p.data(), int(j), result.bounds[j].upper / scales[j]);
+    const auto residuals =
+        std::make_unique<ShapeResiduals>(s.rig, s.faceRegion, weights, target, result.bounds, options.threads);
+    const std::vector<double>& scales = residuals->scales();
+    // Bounded Levenberg-Marquardt from a start; the better of two starts is kept: every FAP at
+    // 0, and the shape's main mover alone at its best (the small, local lip and brow FAPs can
+    // otherwise settle first and hold the jaw or the lids half way).
+    auto solveFrom = [&](std::vector<double> p, ceres::Solver::Summary& summary) {
+        ceres::Problem::Options po;
+        po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+        ceres::Problem problem(po);
+        problem.AddResidualBlock(residuals.get(), nullptr, p.data());
+        for (size_t j = 0; j < result.bounds.size(); ++j) {
+            problem.SetParameterLowerBound(p.data(), int(j), result.bounds[j].lower / scales[j]);
+            problem.SetParameterUpperBound(p.data(), int(j), result.bounds[j].upper / scales[j]);
+        }
+        ceres::Solver::Options so;
+        so.minimizer_type = ceres::TRUST_REGION;
+        so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+        so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+        so.max_num_iterations = options.maxIterations;
+        so.function_tolerance = 1e-7;
+        so.parameter_tolerance = 1e-7;
+        so.logging_type = ceres::SILENT;
+        so.minimizer_progress_to_stdout = false;
+        so.num_threads = 1;
+        ceres::Solve(so, &problem, &summary);
+        return p;
+    };
+    std::vector<std::vector<double>> starts{std::vector<double>(result.bounds.size(), 0.0)};
+    {
+        // The shape's main mover alone (the jaw for the mouth, the upper lids for the eyes), at
+        // the best of 16 fractions of its bound, as a second start.
+        std::vector<size_t> movers;
+        for (size_t j = 0; j < result.bounds.size(); ++j)
+            if (result.bounds[j].fap == 3 || result.bounds[j].fap == 19 || result.bounds[j].fap == 20)
+                movers.push_back(j);
+        std::vector<double> r(weights.size() * 3);
+        std::vector<Vec3> buffer(n);
+        double best = INFINITY;
+        int bestK = 0;
+        for (int k = 0; k <= 16 && !movers.empty(); ++k) {
+            std::vector<double> p(result.bounds.size(), 0.0);
+            for (size_t j : movers) p[j] = double(result.bounds[j].upper) / scales[j] * k / 16.0;
+            residuals->residualsAt(p.data(), r.data(), buffer);
+            double cost = 0.0;
+            for (double x : r) cost += x * x;
+            if (cost < best) best = cost, bestK = k;
+        }
+        if (bestK > 0) {
+            std::vector<double> p(result.bounds.size(), 0.0);
+            for (size_t j : movers) p[j] = double(result.bounds[j].upper) / scales[j] * bestK / 16.0;
+            starts.push_back(p);
+        }
     }
-    ceres::Solver::Options so;
-    so.minimizer_type = ceres::TRUST_REGION;
-    so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    so.max_num_iterations = options.maxIterations;
-    so.function_tolerance = 1e-7;
-    so.parameter_tolerance = 1e-7;
-    so.logging_type = ceres::SILENT;
-    so.minimizer_progress_to_stdout = false;
-    so.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    if (!summary.IsSolutionUsable()) return makeError("shape " + shape + ": the fit failed: " + summary.message);
-    result.iterations = int(summary.iterations.size()) - 1;
-    result.termination = ceres::TerminationTypeToString(summary.termination_type);
+    std::vector<double> p;
+    double bestCost = INFINITY;
+    for (const auto& start : starts) {
+        ceres::Solver::Summary summary;
+        auto solved = solveFrom(start, summary);
+        if (!summary.IsSolutionUsable()) return makeError("shape " + shape + ": the fit failed: " + summary.message);
+        result.iterations += int(summary.iterations.size()) - 1;
+        if (summary.final_cost < bestCost) {
+            bestCost = summary.final_cost;
+            p = std::move(solved);
+            result.termination = ceres::TerminationTypeToString(summary.termination_type);
+        }
+    }
+    result.starts = int(starts.size());
 
     FapFrame frame;
     for (size_t j = 0; j < result.bounds.size(); ++j) {
@@ -498,6 +551,7 @@ std::string ExpressionReport::json() const {
         s["held_out"] = r.heldOut;
         if (hasTarget(r.shape)) s["target_met"] = r.lipRmsMm <= kLipRmsTargetMm;
         s["iterations"] = r.iterations;
+        s["starts"] = r.starts;
         s["termination"] = r.termination;
         jshapes[r.shape] = s;
     }

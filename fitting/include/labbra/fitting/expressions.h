@@ -32,6 +32,9 @@ struct ExpressionFitOptions {
     // does, and the rig is derived on it. Empty: the mean face.
     std::vector<float> identity;
     std::string dataDirectory;  // the vendored head's folder; empty: the embedded one
+    // A zones file (zones.json format, in the head's mm) to score instead of the rig's own zones:
+    // how a speech scientist tries a change to them against the scans. Empty: the rig's.
+    std::string zonesPath;
     // The lip region's vertex set (lip_region.json format); empty: the committed one.
     std::string lipRegionPath;
     // The fit's weight on a face vertex outside the lip region, against 1 inside it.
@@ -50,8 +53,9 @@ struct ExpressionFitResult {
     float faceRmsMm = 0.f, faceMaxMm = 0.f;  // over the face region
     float scanLipRmsMm = 0.f;                // how far the scan itself moves the lip region
     float scanFaceRmsMm = 0.f;
-    int iterations = 0;
-    std::string termination;  // Ceres's word for why it stopped
+    int iterations = 0;       // over every start
+    int starts = 1;           // the fit's starting points; the best end is kept
+    std::string termination;  // Ceres's word for why the kept one stopped
     // Over every vertex of the head (0 outside the face region): the scan's displacement and the
     // fit's remaining distance from it, for figures.
     std::vector<Vec3> scanDisplacementMm;
