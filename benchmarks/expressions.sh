@@ -36,12 +36,13 @@ lines = [f"# FAPs against the scanned expressions ({len(speakers) - 1} of the ki
          "## The default head", "",
          "mm; * held out (zones and weights may be tuned only on the _L shapes, jawOpen and mouthFunnel). "
          "Target: lip RMS <= 1 mm where a target is set.", "",
-         "| shape | lip RMS | lip max | face RMS | face max | the scan's own lip RMS | target |",
+         "| shape | lip RMS | lip max | face RMS | face max | the scan's own lip RMS / face RMS | target |",
          "|---|---|---|---|---|---|---|"]
 for shape, r in first["shapes"].items():
     target = "-" if "target_met" not in r else ("met" if r["target_met"] else "not met")
     lines.append(f"| {shape}{' *' if r['held_out'] else ''} | {r['lip_rms_mm']:.2f} | {r['lip_max_mm']:.2f} | "
-                 f"{r['face_rms_mm']:.2f} | {r['face_max_mm']:.2f} | {r['scan_lip_rms_mm']:.2f} | {target} |")
+                 f"{r['face_rms_mm']:.2f} | {r['face_max_mm']:.2f} | {r['scan_lip_rms_mm']:.2f} / "
+                 f"{r['scan_face_rms_mm']:.2f} | {target} |")
 if len(speakers) > 1:
     lines += ["", "## Per speaker: lip RMS / face RMS (mm)", "",
               "| shape | " + " | ".join(name(s) for s in speakers) + " | spread (max - min) |",

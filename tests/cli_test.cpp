@@ -97,6 +97,14 @@ TEST(Cli, PoseOfAnotherSpeaker) {
     expectFailure("pose --identity-coeffs nowhere.json", "nowhere.json");
 }
 
+TEST(Cli, EvaluateExpressionsRefusesByName) {
+    expectFailure("evaluate expressions --shapes mouthClose", "jawOpen+mouthClose");
+    expectFailure("evaluate expressions --shapes jawOpen,mouthSmirk", "'mouthSmirk'");
+    expectFailure("evaluate expressions --face head.glb head.face.json", "a glTF head has none");
+    expectFailure("evaluate expressions --shapes jawOpen --lip-region nowhere.json", "nowhere.json");
+    expectFailure("evaluate expressions --face-weight 2", "--face-weight");
+}
+
 TEST(Cli, FapsJsonListsAll68) {
     const CliRun r = run("faps --json");
     ASSERT_EQ(r.code, 0) << r.err;
@@ -179,7 +187,7 @@ TEST(Cli, EverySubcommandAnswersHelp) {
     const CliRun top = run("--help");
     ASSERT_EQ(top.code, 0) << top.err;
     for (const char* command : {"say", "render", "pose", "export", "faps", "fit", "batch", "evaluate",
-                                "evaluate lipreading", "check", "check gpu", "generate-head"}) {
+                                "evaluate lipreading", "evaluate expressions", "check", "check gpu", "generate-head"}) {
         EXPECT_NE(top.out.find(std::string(command).substr(0, std::string(command).find(' '))), std::string::npos);
         for (const char* flag : {"--help", "-h"}) {
             const CliRun r = run(std::string(command) + " " + flag);
