@@ -286,19 +286,49 @@ TEST(GltfExport, TheMorphAnimationValidatesAndReproducesTheEnginesVertices) {
     ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, o.output)) << err;
     ASSERT_EQ(m.meshes.size(), 1u);
     const tinygltf::Primitive& prim = m.meshes[0].primitives[0];
+    // An accessor's floats as glTF defines them: its view, or zeros; then its sparse values.
     auto floats = [&](int accessor) {
         const tinygltf::Accessor& a = m.accessors[size_t(accessor)];
-        const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
         const size_t components = a.type == TINYGLTF_TYPE_VEC3 ? 3 : 1;
-        std::vector<float> out(a.count * components);
-        std::memcpy(out.data(), m.buffers[size_t(v.buffer)].data.data() + v.byteOffset + a.byteOffset,
-                    out.size() * sizeof(float));
+        std::vector<float> out(a.count * components, 0.f);
+        auto bytesOf = [&](int view, size_t offset) {
+            const tinygltf::BufferView& v = m.bufferViews[size_t(view)];
+            return m.buffers[size_t(v.buffer)].data.data() + v.byteOffset + offset;
+        };
+        if (a.bufferView >= 0) std::memcpy(out.data(), bytesOf(a.bufferView, a.byteOffset), out.size() * sizeof(float));
+        if (a.sparse.isSparse) {
+            const unsigned char* index = bytesOf(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset));
+            const unsigned char* value = bytesOf(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset));
+            const bool shorts = a.sparse.indices.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+            uint32_t previous = 0;
+            for (int k = 0; k < a.sparse.count; ++k) {
+                uint32_t i = 0;
+                if (shorts) {
+                    uint16_t s16;
+                    std::memcpy(&s16, index + 2 * size_t(k), 2);
+                    i = s16;
+                } else {
+                    std::memcpy(&i, index + 4 * size_t(k), 4);
+                }
+                EXPECT_TRUE(k == 0 || i > previous) << "sparse indices must ascend";
+                EXPECT_LT(i, a.count);
+                previous = i;
+                std::memcpy(&out[i * components], value + size_t(k) * components * sizeof(float),
+                            components * sizeof(float));
+            }
+        }
         return out;
     };
     EXPECT_FALSE(m.accessors[size_t(prim.attributes.at("POSITION"))].minValues.empty());
     const std::vector<float> base = floats(prim.attributes.at("POSITION"));
     std::vector<std::vector<float>> targets;
-    for (const auto& t : prim.targets) targets.push_back(floats(t.at("POSITION")));
+    size_t sparseTargets = 0;
+    for (const auto& t : prim.targets) {
+        targets.push_back(floats(t.at("POSITION")));
+        sparseTargets += m.accessors[size_t(t.at("POSITION"))].sparse.isSparse;
+    }
+    // Only the vertices a target moves are stored (docs/interop.md): the lips', not the head's.
+    EXPECT_GT(sparseTargets, targets.size() / 2);
     ASSERT_EQ(m.animations.size(), 1u);
     const auto& sampler = m.animations[0].samplers[0];
     const std::vector<float> times = floats(sampler.input), weights = floats(sampler.output);

@@ -92,6 +92,52 @@ int addVec3Accessor(tinygltf::Model& m, const std::vector<Vec3>& values, float s
     return static_cast<int>(m.accessors.size() - 1);
 }
 
+// A morph target's displacements (glTF 2.0 section 3.6.2.3, sparse accessors): only the vertices
+// it moves are stored, by index, over an implicit zero; a zone leaves every other vertex exactly
+// where it was (equation 1, W_j = 0 outside it), so nothing is rounded away. A target that moves
+// most of the mesh stays dense, and one that moves nothing has neither (all zeros).
+int addSparseVec3Accessor(tinygltf::Model& m, const std::vector<Vec3>& values, bool bounds) {
+    std::vector<uint32_t> moved;
+    for (size_t i = 0; i < values.size(); ++i)
+        if (values[i].x != 0.f || values[i].y != 0.f || values[i].z != 0.f) moved.push_back(uint32_t(i));
+    const bool shortIndices = values.size() <= 65536;
+    const size_t indexBytes = shortIndices ? 2 : 4;
+    if (moved.size() * (12 + indexBytes) >= values.size() * 12) return addVec3Accessor(m, values, 1.f, bounds);
+    tinygltf::Accessor a;
+    a.bufferView = -1;  // zeros, overridden by the sparse values
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.count = values.size();
+    a.type = TINYGLTF_TYPE_VEC3;
+    glm::vec3 lo(0.f), hi(0.f);  // the implicit zeros count
+    if (!moved.empty()) {
+        std::vector<float> flat;
+        flat.reserve(moved.size() * 3);
+        for (uint32_t i : moved) {
+            const glm::vec3 v = toGlm(values[i]);
+            flat.insert(flat.end(), {v.x, v.y, v.z});
+            lo = glm::min(lo, v);
+            hi = glm::max(hi, v);
+        }
+        std::vector<uint16_t> short16(moved.begin(), moved.end());
+        a.sparse.isSparse = true;
+        a.sparse.count = int(moved.size());
+        // Sparse views carry no buffer target (the spec leaves it undefined for them).
+        a.sparse.indices.bufferView = shortIndices ? addView(m, short16.data(), short16.size() * 2, 0)
+                                                   : addView(m, moved.data(), moved.size() * 4, 0);
+        a.sparse.indices.byteOffset = 0;
+        a.sparse.indices.componentType =
+            shortIndices ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+        a.sparse.values.bufferView = addView(m, flat.data(), flat.size() * sizeof(float), 0);
+        a.sparse.values.byteOffset = 0;
+    }
+    if (bounds) {
+        a.minValues = {lo.x, lo.y, lo.z};
+        a.maxValues = {hi.x, hi.y, hi.z};
+    }
+    m.accessors.push_back(a);
+    return static_cast<int>(m.accessors.size() - 1);
+}
+
 }  // namespace
 
 Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& o) {
@@ -282,8 +328,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     std::vector<tinygltf::Value> names;
     for (const Target& t : targets) {
         std::map<std::string, int> attributes;
-        attributes["POSITION"] = addVec3Accessor(m, t.position, 1.f, true);
-        attributes["NORMAL"] = addVec3Accessor(m, t.normal, 1.f, false);
+        attributes["POSITION"] = addSparseVec3Accessor(m, t.position, true);
+        attributes["NORMAL"] = addSparseVec3Accessor(m, t.normal, false);
         prim.targets.push_back(attributes);
         names.emplace_back(t.name);
         summary.targetNames.push_back(t.name);
