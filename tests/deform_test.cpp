@@ -176,18 +176,21 @@ TEST(Deform, EveryFapMovesItsFeaturePointByValueTimesFapu) {
 
 TEST(Deform, EveryFapMovesItsFeaturePointByValueTimesFapuOnAnotherSpeaker) {
     // The rig follows the identity (scanned_head.h): its own feature points and FAPU.
-    labbra::ScannedHeadOptions options;
-    options.identity = labbra::randomIdentity(3);
-    const auto head = labbra::test::riggedOrAbort(labbra::makeScannedHead(options));
-    ASSERT_NE(head.face.fapu.mnsMm, defaultHead().face.fapu.mnsMm);
-    for (int n = 3; n <= 68; ++n) {
-        // Not yet the pupils (29, 30): they dilate by the scan's PupilDilate shape in mm, made for
-        // the default head's IRISD, and this speaker's IRISD (lid to lid) is another; they open
-        // 0.6 mm where 0.8 mm is due (docs/default_head.md, "Speakers").
-        if (n == 29 || n == 30) continue;
-        const auto& info = labbra::fapInfo(n);
-        checkFap(n, testValue(info), head);
-        if (info.bidirectional) checkFap(n, -testValue(info), head);
+    for (uint64_t seed : labbra::test::identitySeeds({3})) {
+        SCOPED_TRACE("identity " + std::to_string(seed));
+        labbra::ScannedHeadOptions options;
+        options.identity = labbra::randomIdentity(seed);
+        const auto head = labbra::test::riggedOrAbort(labbra::makeScannedHead(options));
+        ASSERT_NE(head.face.fapu.mnsMm, defaultHead().face.fapu.mnsMm);
+        for (int n = 3; n <= 68; ++n) {
+            // Not yet the pupils (29, 30): they open 0.6 mm where 0.8 mm is due on another
+            // speaker (docs/default_head.md, "Speakers"; the cause is not the zone's size: its
+            // template millimetres kept in place of the FAPU-scaled ones changed nothing).
+            if (n == 29 || n == 30) continue;
+            const auto& info = labbra::fapInfo(n);
+            checkFap(n, testValue(info), head);
+            if (info.bidirectional) checkFap(n, -testValue(info), head);
+        }
     }
 }
 

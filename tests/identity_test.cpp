@@ -25,9 +25,9 @@ using labbra::Vec3;
 using labbra::test::defaultHead;
 
 #ifdef LABBRA_SANITIZED
-constexpr uint64_t kSeeds[] = {1};
+const std::vector<uint64_t> kSeeds = labbra::test::identitySeeds({1});
 #else
-constexpr uint64_t kSeeds[] = {1, 2};
+const std::vector<uint64_t> kSeeds = labbra::test::identitySeeds({1, 2});
 #endif
 
 std::string temporaryFile(const std::string& name, const std::string& text) {

@@ -273,6 +273,8 @@ TEST(Fitter, RefusesCurvesWithoutThreeExtrema) {
 
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
+#include "labbra/face/scanned_head.h"
+#include "test_support.h"
 
 namespace {
 
@@ -321,6 +323,20 @@ TEST(ArticulationToFaps, RoundTripsTheWholeItalianTableWithinATenthOfAMillimetre
     std::printf("/p/: inner lips %.2f mm apart (< 0: overlapping)\n", innerGap);
     EXPECT_GT(innerGap, -1.0f);  // pressed together (0.8 mm), not through each other (4 mm)
     EXPECT_LT(innerGap, 0.f);
+}
+
+TEST(ArticulationToFaps, RoundTripsOnTheKitsOtherSpeakers) {
+    // The Italian targets stay in mm on every speaker (docs/default_head.md, "Speakers").
+    for (uint64_t seed : labbra::test::identitySeeds({4})) {
+        labbra::ScannedHeadOptions options;
+        options.identity = labbra::randomIdentity(seed);
+        auto face = labbra::makeScannedHead(options);
+        ASSERT_TRUE(face.ok()) << face.error().message;
+        face->name = "identity " + std::to_string(seed);
+        auto rig = labbra::buildRig(face.value());
+        ASSERT_TRUE(rig.ok());
+        roundTrip(face.value(), rig.value());
+    }
 }
 
 TEST(ArticulationToFaps, TheSameMillimetresOnASmallerHead) {

@@ -357,8 +357,11 @@ std::vector<std::array<uint32_t, 3>> eyeShell(bool left) {
 // nearest tooth vertex's tangent plane, as posed (the lower teeth turn with the jaw), so within
 // the tooth mesh's spacing; the bound is today's value (docs/default_head.md, "Known limits"), so
 // a change that makes it worse fails here. The lips slide on the teeth (buildRig).
-TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound) {
-    const auto& head = labbra::test::defaultHead();
+// lidBound: how close the eye may come to a lid's inside (mm, < 0: behind it); lipBound: how far
+// a lip may go into the teeth (mm).
+constexpr float kOtherSpeakersLidBoundMm = 0.f, kOtherSpeakersLipBoundMm = 1.8f;
+
+void checkContact(const labbra::test::DefaultHead& head, float lidBound, float lipBound) {
     const auto& face = head.face;
     const auto rest = labbra::test::deformed(head.rig, {});
     const auto normals = vertexNormals(face.mesh, rest);
@@ -393,7 +396,7 @@ TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound)
     }
     std::printf("lids: the eye goes %.2f mm into them at worst (< 0: stays behind them)\n", lidWorst);
     // buildRig keeps 0.15 mm between a moving lid and the eye (keepLidsOffTheEyes).
-    EXPECT_LT(lidWorst, -0.1f) << "the eye pokes through a lid";
+    EXPECT_LT(lidWorst, lidBound) << "the eye comes too near a lid's inside";
     // Speech: every Italian phone's lip target, as speech poses it.
     auto targets = labbra::italianTargets();
     ASSERT_TRUE(targets.ok());
@@ -415,7 +418,27 @@ TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound)
         }
     }
     std::printf("speech: the lips go %.2f mm into the teeth at worst (%s)\n", lipWorst, worstPhone.c_str());
-    EXPECT_LT(lipWorst, 0.3f) << worstPhone;
+    EXPECT_LT(lipWorst, lipBound) << worstPhone;
+}
+
+TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound) {
+    checkContact(labbra::test::defaultHead(), -0.1f, 0.3f);
+}
+
+// The kit's other speakers (the identities keep the vertex order, so the eye shells are the same
+// polygons). The default head's bounds are not met there: over 50 speakers the lips go up to
+// 1.7 mm into the teeth in speech (benchmarks/results/2026-12-24-identities-2vcpu.md; the lips
+// slide on the teeth only where the rig lets them, and other speakers' lips sit closer to
+// them). The bounds here are those measured, so that a change making it worse fails.
+TEST(ScannedHeadContact, AndOnOtherSpeakers) {
+    for (uint64_t seed : labbra::test::identitySeeds({2})) {
+        SCOPED_TRACE("identity " + std::to_string(seed));
+        std::printf("identity %llu:\n", static_cast<unsigned long long>(seed));
+        labbra::ScannedHeadOptions options;
+        options.identity = labbra::randomIdentity(seed);
+        checkContact(labbra::test::riggedOrAbort(labbra::makeScannedHead(options)), kOtherSpeakersLidBoundMm,
+                     kOtherSpeakersLipBoundMm);
+    }
 }
 
 // The lips' protrusion FAPs take their motion from the scan's mouthRollLower/Upper: retracting,

@@ -3,6 +3,9 @@
 #pragma once
 
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -51,5 +54,27 @@ inline std::vector<Vec3> deformed(const DeformRig& rig, const FapFrame& frame, s
 }
 
 inline FeaturePointId fp(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)}; }
+
+// The kit's speakers a test runs on: `fallback` (the few CI affords), or those named by the
+// environment's LABBRA_TEST_IDENTITIES ("1-50", "4,9,12"), so benchmarks/identities.sh runs the
+// same assertions over the full set. A malformed list fails the test that asked.
+inline std::vector<uint64_t> identitySeeds(std::vector<uint64_t> fallback) {
+    const char* env = std::getenv("LABBRA_TEST_IDENTITIES");
+    if (!env || !*env) return fallback;
+    std::vector<uint64_t> seeds;
+    std::stringstream in(env);
+    for (std::string item; std::getline(in, item, ',');) {
+        const size_t dash = item.find('-');
+        char* end = nullptr;
+        const uint64_t first = std::strtoull(item.c_str(), &end, 10);
+        const uint64_t last = dash == std::string::npos ? first : std::strtoull(item.c_str() + dash + 1, &end, 10);
+        if (item.empty() || *end != 0 || last < first || last - first > 1000) {
+            ADD_FAILURE() << "LABBRA_TEST_IDENTITIES: '" << item << "' is not a seed or a range A-B";
+            return fallback;
+        }
+        for (uint64_t s = first; s <= last; ++s) seeds.push_back(s);
+    }
+    return seeds;
+}
 
 }  // namespace labbra::test
