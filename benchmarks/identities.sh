@@ -26,7 +26,7 @@ head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=Tr
 cpu = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].strip(": \t")
 rows = [("rig_gpu_closures", n, "the rig builds; GPU deformation bit-exact (40 random frames, validation on); at 25 fps every /p b m/ brings the inner lips together and every /f v/ the lower lip within 3 mm of the upper incisors"),
         ("every_fap", n, "every FAP 3-68 but the pupils' at +-its test value moves its feature point by value x FAPU within 2 %"),
-        ("contact", n, "the eye never reaches a lid's inside and the lips go at most 1.8 mm into the teeth over every Italian target (the default head's bounds, -0.1 and 0.3 mm, are not met on other speakers)"),
+        ("contact", n, "the eye comes at most 0.25 mm through a lid and the lips at most 2.5 mm into the teeth over every Italian target: the worst measured (the default head's bounds, -0.1 and 0.3 mm, are not met on other speakers)"),
         ("round_trip", m, "articulation -> FAPs -> articulation over the Italian table within 0.2 mm")]
 lines = [f"# The identity tests over {n} of the kit's speakers", "",
          f"`bash benchmarks/identities.sh` at {head}, {cpu}: the CI tests' own assertions "
@@ -68,6 +68,16 @@ if misses:
               "| FAP | speakers |", "|---|---|"]
     for fap, who in sorted(misses.items(), key=lambda kv: -len(kv[1])):
         lines.append(f"| {fap} | {len(who)} |")
+# Per test: which assertion failed (file:line), how often, and on how many speakers.
+for name, _, _ in rows:
+    log = open(f"{work}/{name}.log").read()
+    where = {}
+    for m in re.finditer(r"(\w+\.cpp:\d+): Failure\n(.*?)identity (\d+)", log, re.S):
+        where.setdefault(m.group(1), set()).add(int(m.group(3)))
+    if where:
+        lines += ["", f"### {name}: failed assertions", "", "| assertion | speakers |", "|---|---|"]
+        for w, who in sorted(where.items(), key=lambda kv: -len(kv[1])):
+            lines.append(f"| {w} | {len(who)}: {', '.join(str(i) for i in sorted(who))} |")
 # The first failures of each test, for the record.
 for name, _, _ in rows:
     log = open(f"{work}/{name}.log").read()
