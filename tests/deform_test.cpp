@@ -183,9 +183,8 @@ TEST(Deform, EveryFapMovesItsFeaturePointByValueTimesFapuOnAnotherSpeaker) {
         const auto head = labbra::test::riggedOrAbort(labbra::makeScannedHead(options));
         ASSERT_NE(head.face.fapu.mnsMm, defaultHead().face.fapu.mnsMm);
         for (int n = 3; n <= 68; ++n) {
-            // Not yet the pupils (29, 30): they open 0.6 mm where 0.8 mm is due on another
-            // speaker (docs/default_head.md, "Speakers"; the cause is not the zone's size: its
-            // template millimetres kept in place of the FAPU-scaled ones changed nothing).
+            // Not yet the pupils (29, 30): single vertices of the ring open 0.6 mm where 0.8 mm
+            // is due on another speaker (docs/default_head.md, "Speakers").
             if (n == 29 || n == 30) continue;
             const auto& info = labbra::fapInfo(n);
             checkFap(n, testValue(info), head);
