@@ -862,6 +862,53 @@ TEST(GltfFaces, TheCliPosesAnImportedFaceLikeTheOriginal) {
     sb << b.rdbuf();
     EXPECT_GT(sa.str().size(), 1000u);
     EXPECT_EQ(sa.str(), sb.str());
+    // The lips' protrusion moves by the motion measured on the scan (mouthRollLower/Upper): the
+    // description carries it, so the imported face rolls its lips the same.
+    ASSERT_EQ(std::system((cli + "pose --face cli_head.glb cli_head.face.json --fap push_b_lip=-300 --fap "
+                                 "push_t_lip=200 --size 96x96 -o c.png > r.txt 2>&1")
+                              .c_str()),
+              0);
+    ASSERT_EQ(std::system(
+                  (cli + "pose --fap push_b_lip=-300 --fap push_t_lip=200 --size 96x96 -o d.png > s.txt 2>&1").c_str()),
+              0);
+    std::ifstream c(dir / "c.png", std::ios::binary), d(dir / "d.png", std::ios::binary);
+    std::stringstream sc, sd;
+    sc << c.rdbuf();
+    sd << d.rdbuf();
+    EXPECT_EQ(sc.str(), sd.str());
+}
+
+TEST(GltfFaces, MeasuredMotionsInADescriptionParseOrNameTheirMistake) {
+    auto ok = labbra::parseMeasuredMotions(
+        R"({"measured_motions": [{"fap": 17, "shape": "mouthRollUpper", "vertices": [0, 2], "mm_per_mm": [1, 0, 0, 0, -1, 0.5]}]})",
+        "d.json", 3);
+    ASSERT_TRUE(ok) << ok.error().message;
+    ASSERT_EQ(ok->size(), 1u);
+    EXPECT_EQ((*ok)[0].fapNumber, 17);
+    EXPECT_EQ((*ok)[0].perMm.size(), 3u);
+    EXPECT_EQ((*ok)[0].perMm[2].z, 0.5f);
+    EXPECT_EQ((*ok)[0].perMm[1].x, 0.f);
+    auto none = labbra::parseMeasuredMotions(R"({"format": "labbra-face-description"})", "d.json", 3);
+    ASSERT_TRUE(none);
+    EXPECT_TRUE(none->empty());
+    const std::pair<const char*, const char*> bad[] = {
+        {R"({"measured_motions": {}})", "d.json: measured_motions: expected an array"},
+        {R"({"measured_motions": [{"fap": 2, "shape": "x", "vertices": [], "mm_per_mm": []}]})", "[0].fap"},
+        {R"({"measured_motions": [{"fap": 16, "vertices": [], "mm_per_mm": []}]})", "[0].shape"},
+        {R"({"measured_motions": [{"fap": 16, "shape": "x", "vertices": [1], "mm_per_mm": [0, 0]}]})", "[0].mm_per_mm"},
+        {R"({"measured_motions": [{"fap": 16, "shape": "x", "vertices": [2, 1], "mm_per_mm": [0, 0, 0, 0, 0, 0]}]})",
+         "[0].vertices[1]"},
+        {R"({"measured_motions": [{"fap": 16, "shape": "x", "vertices": [3], "mm_per_mm": [0, 0, 0]}]})",
+         "[0].vertices[0]"},
+        {R"({"measured_motions": [{"fap": 16, "shape": "x", "vertices": [0], "mm_per_mm": [0, "a", 0]}]})",
+         "[0].mm_per_mm[1]"},
+        {R"({"measured_motions": [{"fap": 16, "shape": "x", "vertices": [], "mm_per_mm": [], "w": 1}]})", "[0].w"},
+    };
+    for (const auto& [text, expected] : bad) {
+        auto r = labbra::parseMeasuredMotions(text, "d.json", 3);
+        ASSERT_FALSE(r) << text;
+        EXPECT_NE(r.error().message.find(expected), std::string::npos) << r.error().message;
+    }
 }
 
 std::string readText(const fs::path& path) {

@@ -3,12 +3,13 @@
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
 // 11 Praat TextGrid (and the writer: what it reads, written and read again, is the same),
-// 12 .fap stream, 13 WAV, 14 and 25-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
+// 12 .fap stream, 13 WAV, 14 and 26-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
 // 17 a packed head mesh, 18 a packed shape (engine/src/face/packed_mesh.h), 19 a perception
 // test's key, 20 a listener's answers, 21 a pixel reader's report (labbra/apps/human_test.h),
 // 22 a dense shape (an identity mode, packed_mesh.h) over 16 vertices, 23 a speaker's identity
 // coefficients (labbra/face/scanned_head.h), 24 a lip region's vertex set over 64 vertices
-// (labbra/fitting/expressions.h).
+// (labbra/fitting/expressions.h), 25 a face description's measured motions over 16 vertices
+// (labbra/interop/gltf.h).
 #pragma once
 
 #include <cstddef>
@@ -119,6 +120,13 @@ inline void parseAny(const uint8_t* data, size_t size) {
             break;
         }
         case 23: (void)parseIdentityCoefficients(text, "fuzz"); break;
+        case 25: {
+            auto motions = parseMeasuredMotions(text, "fuzz", 16);
+            if (motions)
+                for (const auto& m : *motions)
+                    if (m.perMm.size() != 16) __builtin_trap();
+            break;
+        }
         case 24: {
             auto region = fit::parseLipRegion(text, "fuzz", 64);
             if (region && (region->empty() || region->back() >= 64)) __builtin_trap();

@@ -85,7 +85,7 @@ Result<FaceDescription> parseFaceDescription(std::string_view text, std::string_
     try {
         json::onlyKeys(root, "",
                        {"format", "version", "vertex_count", "regions", "vertex_regions_rle", "feature_points",
-                        "pivots", "generator", "zones"});
+                        "pivots", "generator", "zones", "measured_motions"});
         if (json::string(json::member(root, "format", ""), "format") != "labbra-face-description")
             throw FieldError{"format: expected \"labbra-face-description\""};
         json::integer(json::member(root, "version", ""), "version", 1, 1);

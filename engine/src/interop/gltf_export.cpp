@@ -415,6 +415,26 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         // The description carries the face's zones too, so importing it back gives the same rig.
         auto description = nlohmann::json::parse(writeFaceDescription(face.description));
         description["zones"] = nlohmann::json::parse(writeZoneSet(face.zones, face.name));
+        // And its measured motions (parseMeasuredMotions), only where they move a vertex.
+        if (!face.measuredMotions.empty()) {
+            nlohmann::json motions = nlohmann::json::array();
+            for (const MeasuredFapMotion& motion : face.measuredMotions) {
+                nlohmann::json jm;
+                jm["fap"] = motion.fapNumber;
+                jm["shape"] = motion.shape;
+                std::vector<uint32_t> vertices;
+                std::vector<float> values;
+                for (size_t v = 0; v < motion.perMm.size(); ++v)
+                    if (motion.perMm[v].x != 0.f || motion.perMm[v].y != 0.f || motion.perMm[v].z != 0.f) {
+                        vertices.push_back(uint32_t(v));
+                        values.insert(values.end(), {motion.perMm[v].x, motion.perMm[v].y, motion.perMm[v].z});
+                    }
+                jm["vertices"] = vertices;
+                jm["mm_per_mm"] = values;
+                motions.push_back(std::move(jm));
+            }
+            description["measured_motions"] = std::move(motions);
+        }
         if (auto st = writeFileAtomically(o.descriptionOutput, description.dump(1) + "\n"); !st) return st.error();
     }
     summary.morphTargets = static_cast<int>(targets.size());

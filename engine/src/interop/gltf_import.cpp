@@ -650,10 +650,65 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
         auto zones = parseZoneSet(zonesText, zonesName, face.description);
         if (!zones) return zones.error();
         face.zones = std::move(zones.value());
+        auto measured = parseMeasuredMotions(*description, o.descriptionPath, n);
+        if (!measured) return measured.error();
+        face.measuredMotions = std::move(measured.value());
     }
     if (summary) summary->derived = derived;
     if (auto st = validateFace(face); !st) return makeError(path + ": " + st.error().message);
     return face;
+}
+
+Result<std::vector<MeasuredFapMotion>> parseMeasuredMotions(std::string_view descriptionJson,
+                                                            std::string_view sourceName, size_t vertexCount) {
+    const std::string source(sourceName);
+    const auto root = nlohmann::json::parse(descriptionJson, nullptr, false);
+    if (root.is_discarded() || !root.is_object()) return makeError(source + ": not a JSON object");
+    std::vector<MeasuredFapMotion> out;
+    if (!root.contains("measured_motions")) return out;
+    const auto& list = root["measured_motions"];
+    if (!list.is_array()) return makeError(source + ": measured_motions: expected an array");
+    for (size_t k = 0; k < list.size(); ++k) {
+        const std::string at = source + ": measured_motions[" + std::to_string(k) + "]";
+        const auto& m = list[k];
+        if (!m.is_object()) return makeError(at + ": expected an object");
+        for (auto it = m.begin(); it != m.end(); ++it)
+            if (it.key() != "fap" && it.key() != "shape" && it.key() != "vertices" && it.key() != "mm_per_mm")
+                return makeError(at + "." + it.key() + ": not expected (fap, shape, vertices, mm_per_mm)");
+        MeasuredFapMotion motion;
+        if (!m.contains("fap") || !m["fap"].is_number_integer() || m["fap"].get<int64_t>() < kFirstLowLevelFap ||
+            m["fap"].get<int64_t>() > kFapCount)
+            return makeError(at + ".fap: expected a low-level FAP number (3-68)");
+        motion.fapNumber = int(m["fap"].get<int64_t>());
+        if (!m.contains("shape") || !m["shape"].is_string()) return makeError(at + ".shape: expected a name");
+        motion.shape = m["shape"].get<std::string>();
+        if (!m.contains("vertices") || !m["vertices"].is_array())
+            return makeError(at + ".vertices: expected an array of vertex indices");
+        const auto& vertices = m["vertices"];
+        if (!m.contains("mm_per_mm") || !m["mm_per_mm"].is_array() || m["mm_per_mm"].size() != 3 * vertices.size())
+            return makeError(at + ".mm_per_mm: expected 3 numbers per vertex (" + std::to_string(3 * vertices.size()) +
+                             ")");
+        const auto& values = m["mm_per_mm"];
+        motion.perMm.assign(vertexCount, Vec3{0.f});
+        int64_t previous = -1;
+        for (size_t i = 0; i < vertices.size(); ++i) {
+            const auto& v = vertices[i];
+            if (!v.is_number_integer() || v.get<int64_t>() <= previous || v.get<int64_t>() >= int64_t(vertexCount))
+                return makeError(at + ".vertices[" + std::to_string(i) +
+                                 "]: expected an ascending vertex index below " + std::to_string(vertexCount));
+            previous = v.get<int64_t>();
+            Vec3 d;
+            for (size_t c = 0; c < 3; ++c) {
+                const auto& x = values[3 * i + c];
+                if (!x.is_number() || !std::isfinite(x.get<double>()) || std::fabs(x.get<double>()) > 1e4)
+                    return makeError(at + ".mm_per_mm[" + std::to_string(3 * i + c) + "]: expected a finite number");
+                d[c] = x.get<float>();
+            }
+            motion.perMm[size_t(previous)] = d;
+        }
+        out.push_back(std::move(motion));
+    }
+    return out;
 }
 
 }  // namespace labbra

@@ -133,6 +133,14 @@ struct RigReport {
 };
 Result<RigReport> describeRig(const Face& face, const GltfFaceSummary& summary);
 
+// A face's measured FAP motions (face.h, MeasuredFapMotion) as the description carries them:
+// labbra's own export writes them, so a face exported and loaded again keeps the lips' measured
+// roll. {"measured_motions": [{"fap": 16, "shape": "mouthRollLower", "vertices": [ascending
+// indices], "mm_per_mm": [x, y, z per vertex]}]}; vertices not listed
+// have none. Absent: none. Errors name the file and the entry (fuzzed).
+Result<std::vector<MeasuredFapMotion>> parseMeasuredMotions(std::string_view descriptionJson,
+                                                            std::string_view sourceName, size_t vertexCount);
+
 // The mesh part of loadGltfFace from the bytes of a .glb (fuzzed).
 Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000);
 
