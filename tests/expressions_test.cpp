@@ -77,6 +77,7 @@ TEST(Expressions, LipRegionFilesParseOrNameTheirMistake) {
     };
     for (const Bad& bad :
          {Bad{"[1, 2]", "r.json: not a JSON object"}, Bad{R"({"format": "x", "vertices": [1]})", "r.json: format"},
+          Bad{R"({"format": [0, 3], "vertices": [1]})", "r.json: format"},  // found by the fuzzer
           Bad{R"({"format": "labbra-vertex-set"})", "r.json: vertices"},
           Bad{R"({"format": "labbra-vertex-set", "vertices": [1, 10]})", "r.json: vertices[1]"},
           Bad{R"({"format": "labbra-vertex-set", "vertices": [3, 2]})", "vertices[1]: not ascending"},

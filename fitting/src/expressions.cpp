@@ -454,7 +454,9 @@ Result<std::vector<uint32_t>> parseLipRegion(std::string_view text, std::string_
     const std::string source(sourceName);
     nlohmann::json root = nlohmann::json::parse(text, nullptr, false);
     if (root.is_discarded() || !root.is_object()) return makeError(source + ": not a JSON object");
-    if (root.value("format", "") != "labbra-vertex-set")
+    // (value() would throw on a format that is not a string: checked by type first.)
+    if (!root.contains("format") || !root["format"].is_string() ||
+        root["format"].get<std::string>() != "labbra-vertex-set")
         return makeError(source + ": format: expected \"labbra-vertex-set\"");
     if (!root.contains("vertices") || !root["vertices"].is_array() || root["vertices"].empty())
         return makeError(source + ": vertices: expected an array of vertex indices");
