@@ -46,7 +46,9 @@ std::vector<std::string> splitShape(const std::string& shape) {
     return parts;
 }
 
-bool startsWith(const std::string& s, std::string_view prefix) { return s.rfind(prefix, 0) == 0; }
+// Which FAP set a shape is fitted with, and how its figure is framed.
+bool isMouthShape(const std::string& shape) { return shape.starts_with("mouth") || shape.starts_with("jaw"); }
+bool isEyeShape(const std::string& shape) { return shape.starts_with("brow") || shape.starts_with("eye"); }
 
 // The FAPs a shape may use and their bounds, as distances in mm (or none): what a face can do,
 // wider than any scan, so the bound rarely decides. Unidirectional FAPs start at 0.
@@ -64,8 +66,7 @@ constexpr FapRange kNoseFaps[] = {{61, 64, 10.f}};
 
 std::vector<ExpressionFapBound> boundsFor(const std::string& shape, const Fapu& fapu) {
     std::vector<FapRange> ranges;
-    const bool mouth = startsWith(shape, "mouth") || startsWith(shape, "jaw");
-    const bool eyes = startsWith(shape, "brow") || startsWith(shape, "eye");
+    const bool mouth = isMouthShape(shape), eyes = isEyeShape(shape);
     if (mouth || !eyes) ranges.insert(ranges.end(), std::begin(kMouthFaps), std::end(kMouthFaps));
     if (eyes || !mouth) ranges.insert(ranges.end(), std::begin(kEyeFaps), std::end(kEyeFaps));
     if (!mouth && !eyes) ranges.insert(ranges.end(), std::begin(kNoseFaps), std::end(kNoseFaps));
@@ -628,8 +629,7 @@ Result<std::vector<std::string>> writeExpressionReport(const ExpressionReport& r
             RenderOptions view;
             view.width = view.height = size;
             view.zoom = 1.7f;
-            const bool eyes = startsWith(r.shape, "brow") || startsWith(r.shape, "eye");
-            view.lookAtMm = eyes ? Vec3{0.f, 30.f, 60.f} : Vec3{0.f, -50.f, 60.f};
+            view.lookAtMm = isEyeShape(r.shape) ? Vec3{0.f, 30.f, 60.f} : Vec3{0.f, -50.f, 60.f};
             std::vector<Vec3> scanned = face.mesh.positions, normals;
             for (size_t v = 0; v < std::min(scanned.size(), r.scanDisplacementMm.size()); ++v)
                 scanned[v] += r.scanDisplacementMm[v];
