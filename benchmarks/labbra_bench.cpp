@@ -315,7 +315,7 @@ std::vector<float> denseDeltas(const labbra::DeformRig& rig) {
     for (uint32_t v = 0; v < rig.vertexCount; ++v)
         for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
             const auto& t = rig.translations[k];
-            const size_t s = t.fapIndex - 2;
+            const size_t s = t.slot - 2;
             float* p = &d[(s * rig.vertexCount + v) * 3];
             p[0] += t.dx;
             p[1] += t.dy;
@@ -351,7 +351,7 @@ double sparseCompulsoryBytes(const labbra::DeformRig& rig) {
 
 double denseCompulsoryBytes(const labbra::DeformRig& rig, const std::vector<labbra::FapFrame>& frames) {
     std::array<bool, labbra::kFapCount> hasShape{};
-    for (const auto& t : rig.translations) hasShape[t.fapIndex] = true;
+    for (const auto& t : rig.translations) hasShape[t.slot] = true;
     double shapes = 0;
     for (const auto& frame : frames)
         for (size_t s = 2; s < 68; ++s) shapes += (frame.values[s] != 0.f && hasShape[s]) ? 1.0 : 0.0;

@@ -323,6 +323,12 @@ Command addSay(CLI::App& app) {
     cmd->add_option("--seed", options->liveliness.seed, "seed of the blinks and head motion");
     auto face = std::make_shared<FaceFlag>();
     face->add(*cmd);
+    auto drive = std::make_shared<std::string>("faps");
+    cmd->add_option("--drive", *drive,
+                    "what moves the lips: faps (the engine's rig) or arkit (the head's own blendshapes)")
+        ->check(oneOf({"faps", "arkit"}, "must be faps or arkit"));
+    cmd->add_option("--weights", options->weightsPath,
+                    "with --drive arkit: also write the per-frame blendshape weights (.json or .csv)");
     addValidate(*cmd, options->validation);
     addOutput(*cmd, options->output, "OUT.mp4, or a directory for PNG frames");
     cmd->add_option("--fap", options->fapPath, "also write the MPEG-4 FAP stream");
@@ -335,6 +341,7 @@ Command addSay(CLI::App& app) {
                 options->render = scene->render;
                 options->layout = scene->layout;
                 options->face = face->source(scene->zonesPath);
+                options->drive = labbra::parseFaceDrive(*drive).value_or(labbra::FaceDrive::Faps);
                 if (text->count() && options->text.empty()) return failure("text: the text is empty (nothing to say)");
                 if (align->size() == 2) options->alignAudioPath = (*align)[0], options->alignPath = (*align)[1];
                 options->coarticulation.model =

@@ -102,6 +102,7 @@ add_library(labbra
   src/speech/lip_model.cpp
   src/speech/noise.cpp
   src/bridge/articulation_faps.cpp
+  src/bridge/blendshape_drive.cpp
   src/bridge/high_level_faps.cpp
   src/bridge/speech_faps.cpp
   src/interop/face_source.cpp

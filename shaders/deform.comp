@@ -10,7 +10,7 @@ layout(local_size_x = 64) in;
 
 // The rig is read through uniform texel buffers (gpu/deform_pass.h: lavapipe gathers them; it
 // would read a storage buffer lane by lane). The influences are the structs of gpu_shared.h, a
-// texel each: TranslationInfluence as (fapIndex, dx, dy, dz bits), RotationInfluence as
+// texel each: TranslationInfluence as (slot, dx, dy, dz bits), RotationInfluence as
 // (channel, weight bits).
 layout(binding = 0) uniform samplerBuffer rest;
 layout(binding = 1) uniform usamplerBuffer translationOffsets;
@@ -30,8 +30,8 @@ void main() {
     precise float pz = texelFetch(rest, int(v * 3u + 2u)).x;
     uint tEnd = texelFetch(translationOffsets, int(v + 1u)).x;
     for (uint k = texelFetch(translationOffsets, int(v)).x; k < tEnd; ++k) {
-        uvec4 t = texelFetch(translations, int(k));  // fapIndex, dx, dy, dz
-        precise float value = frame.fapValues[t.x >> 2u][t.x & 3u];
+        uvec4 t = texelFetch(translations, int(k));  // slot, dx, dy, dz
+        precise float value = frame.values[t.x >> 2u][t.x & 3u];
         if (value == 0.0) continue;  // as the CPU reference
         precise float mx = value * uintBitsToFloat(t.y);
         precise float my = value * uintBitsToFloat(t.z);

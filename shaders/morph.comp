@@ -21,7 +21,7 @@ void main() {
     precise float py = texelFetch(rest, int(v * 3u + 1u)).x;
     precise float pz = texelFetch(rest, int(v * 3u + 2u)).x;
     for (uint s = 0u; s < 66u; ++s) {
-        precise float value = frame.fapValues[(s + 2u) >> 2u][(s + 2u) & 3u];
+        precise float value = frame.values[(s + 2u) >> 2u][(s + 2u) & 3u];
         uint base = (s * push.vertexCount + v) * 3u;
         px = px + value * deltas[base];
         py = py + value * deltas[base + 1u];

@@ -34,13 +34,17 @@ bool SayOptions::isValidSpeech(std::string* why) const {
     if (!(fps >= 1 && fps <= 240)) return invalid(why, "fps must be in [1, 240]");
     if (!aligned && !festival.isValid(why)) return false;
     if (!recordingPath.empty() && !aligner.isValid(why)) return false;
-    return coarticulation.isValid(why) && liveliness.isValid(why);
+    return coarticulation.isValid(why) && liveliness.isValid(why) && blendshapes.isValid(why);
 }
 
 bool SayOptions::isValid(std::string* why) const {
     if (!isValidSpeech(why)) return false;
     if (output.empty()) return invalid(why, "an output is required (-o out.mp4, or -o frames_dir/)");
     if (!(slow >= 0.1 && slow <= 1.0)) return invalid(why, "slow must be in [0.1, 1] (a fraction of the normal speed)");
+    if (!weightsPath.empty() && drive != FaceDrive::Arkit)
+        return invalid(why, "--weights " + weightsPath + " needs --drive arkit (the FAP drive moves no blendshapes)");
+    if (!weightsPath.empty() && !weightsPath.ends_with(".json") && !weightsPath.ends_with(".csv"))
+        return invalid(why, "--weights " + weightsPath + ": expected a .json or .csv file");
     return render.isValid(why);
 }
 
@@ -149,7 +153,13 @@ Status speechOnFace(const SayOptions& o, const Face& face, const DeformRig& rig,
     LivelinessOptions lively = o.liveliness;
     if (o.still) lively.blinks = lively.headMotion = false;
     sp.liveliness = Liveliness::make(sp.audio.durationS(), lively);
-    auto frames = speechFrames(face, rig, sp.trajectory, &sp.liveliness, o.fps, sp.audio.durationS());
+    if (o.drive == FaceDrive::Arkit) {
+        auto drive = BlendshapeDrive::make(face, o.blendshapes);
+        if (!drive) return drive.error();
+        sp.drive = std::move(drive.value());
+    }
+    auto frames = speechFrames(face, rig, sp.trajectory, &sp.liveliness, o.fps, sp.audio.durationS(),
+                               sp.drive ? &*sp.drive : nullptr);
     if (!frames) return frames.error();
     sp.frames = std::move(frames.value());
     return {};
@@ -217,12 +227,13 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
     if (!o.isValid(&why)) return makeError(why);
     const auto start = std::chrono::steady_clock::now();
     // What an interrupted run into the same place left behind goes first.
-    for (const std::string* output : {&o.output, &o.fapPath, &o.tracksPath, &o.wavPath, &o.textGridPath})
+    for (const std::string* output :
+         {&o.output, &o.fapPath, &o.tracksPath, &o.wavPath, &o.textGridPath, &o.weightsPath})
         removeStaleTemporaries(*output);
     SaySummary summary;
     summary.fps = o.fps;
     FaceRenderer own;
-    auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, o.face, o.validation);
+    auto chosen = givenOrOwnFaceRenderer(faceRenderer, own, o.face, o.validation, o.drive == FaceDrive::Arkit);
     if (!chosen) return chosen.error();
     FaceRenderer* const setup = *chosen;
     auto speech = prepareSpeech(o, setup->face, setup->rig, festival);
@@ -281,7 +292,7 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
         const double index = t * o.fps;
         if (o.slow == 1.0 && std::fabs(index - std::round(index)) < 1e-6 && size_t(std::lround(index)) < fr.faps.size())
             return fr.faps[size_t(std::lround(index))];
-        auto f = speechFapsAt(face, rig, tr, &liveliness, t);
+        auto f = speechFapsAt(face, rig, tr, &liveliness, t, speech->drive ? &*speech->drive : nullptr);
         if (!f) {
             if (!frameFailed) frameError = f.error();
             frameFailed = true;
@@ -306,6 +317,12 @@ Result<SaySummary> say(const SayOptions& o, Festival* festival, FaceRenderer* fa
     if (!o.tracksPath.empty()) {
         if (auto st = writeFileAtomically(o.tracksPath, tracksCsv(*trajectory, *frames)); !st) return st.error();
         summary.written.push_back(o.tracksPath);
+    }
+    if (!o.weightsPath.empty()) {
+        const std::string text = o.weightsPath.ends_with(".csv") ? morphWeightsCsv(face, frames->faps, o.fps)
+                                                                 : morphWeightsJson(face, frames->faps, o.fps);
+        if (auto st = writeFileAtomically(o.weightsPath, text); !st) return st.error();
+        summary.written.push_back(o.weightsPath);
     }
     if (!o.textGridPath.empty()) {
         if (auto st = writeFileAtomically(o.textGridPath, writeTextGrid(alignment, speech->phoneConfidence)); !st)

@@ -39,38 +39,43 @@ Liveliness Liveliness::make(double durationS, const LivelinessOptions& o) {
     return l;
 }
 
+double Liveliness::blinkClosure(double t) const {
+    if (!options_.blinks) return 0.0;
+    auto it = std::upper_bound(blinks_.begin(), blinks_.end(), t);
+    if (it == blinks_.begin()) return 0.0;
+    const double s = t - *(it - 1);
+    // 0 open .. 1 closed, smooth in and out.
+    if (s < kBlinkCloseS) return 0.5 - 0.5 * std::cos(M_PI * s / kBlinkCloseS);
+    if (s < kBlinkCloseS + kBlinkHoldS) return 1.0;
+    if (s < kBlinkCloseS + kBlinkHoldS + kBlinkOpenS)
+        return 0.5 + 0.5 * std::cos(M_PI * (s - kBlinkCloseS - kBlinkHoldS) / kBlinkOpenS);
+    return 0.0;
+}
+
+void Liveliness::applyHead(double t, FapFrame& f) const {
+    if (!options_.headMotion) return;
+    // Slow, small and aperiodic: three incommensurate sinusoids per axis; amplitudes in AU
+    // (1e-5 rad): pitch ~1.1 deg, yaw ~1.4 deg, roll ~0.5 deg at most.
+    static constexpr double freq[3] = {0.13, 0.29, 0.47};
+    static constexpr double amp[3][3] = {{700, 400, 250}, {900, 500, 300}, {300, 200, 100}};
+    for (int axis = 0; axis < 3; ++axis) {
+        double v = 0;
+        for (int k = 0; k < 3; ++k)
+            v += amp[axis][k] * std::sin(2.0 * M_PI * freq[k] * t + phases_[size_t(3 * axis + k)]);
+        f[48 + axis] += static_cast<float>(v);
+    }
+}
+
 void Liveliness::apply(double t, FapFrame& f) const {
-    if (options_.blinks) {
-        auto it = std::upper_bound(blinks_.begin(), blinks_.end(), t);
-        if (it != blinks_.begin()) {
-            const double s = t - *(it - 1);
-            double closed = 0.0;  // 0 open .. 1 closed, smooth in and out
-            if (s < kBlinkCloseS)
-                closed = 0.5 - 0.5 * std::cos(M_PI * s / kBlinkCloseS);
-            else if (s < kBlinkCloseS + kBlinkHoldS)
-                closed = 1.0;
-            else if (s < kBlinkCloseS + kBlinkHoldS + kBlinkOpenS)
-                closed = 0.5 + 0.5 * std::cos(M_PI * (s - kBlinkCloseS - kBlinkHoldS) / kBlinkOpenS);
-            // close_t_*_eyelid: 1024 IRISD brings the upper lid down over the iris; the lower lid
-            // rises a little (close_b_*_eyelid).
-            f[19] += static_cast<float>(1024.0 * closed);
-            f[20] += static_cast<float>(1024.0 * closed);
-            f[21] += static_cast<float>(120.0 * closed);
-            f[22] += static_cast<float>(120.0 * closed);
-        }
+    if (const double closed = blinkClosure(t); closed > 0.0) {
+        // close_t_*_eyelid: 1024 IRISD brings the upper lid down over the iris; the lower lid
+        // rises a little (close_b_*_eyelid).
+        f[19] += static_cast<float>(1024.0 * closed);
+        f[20] += static_cast<float>(1024.0 * closed);
+        f[21] += static_cast<float>(120.0 * closed);
+        f[22] += static_cast<float>(120.0 * closed);
     }
-    if (options_.headMotion) {
-        // Slow, small and aperiodic: three incommensurate sinusoids per axis; amplitudes in AU
-        // (1e-5 rad): pitch ~1.1 deg, yaw ~1.4 deg, roll ~0.5 deg at most.
-        static constexpr double freq[3] = {0.13, 0.29, 0.47};
-        static constexpr double amp[3][3] = {{700, 400, 250}, {900, 500, 300}, {300, 200, 100}};
-        for (int axis = 0; axis < 3; ++axis) {
-            double v = 0;
-            for (int k = 0; k < 3; ++k)
-                v += amp[axis][k] * std::sin(2.0 * M_PI * freq[k] * t + phases_[size_t(3 * axis + k)]);
-            f[48 + axis] += static_cast<float>(v);
-        }
-    }
+    applyHead(t, f);
 }
 
 namespace {
@@ -127,7 +132,18 @@ void addTongueFaps(const Face& face, const DeformRig& rig, const TongueState& to
 }  // namespace
 
 Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
-                              const Liveliness* liveliness, double timeS) {
+                              const Liveliness* liveliness, double timeS, const BlendshapeDrive* drive) {
+    if (drive) {
+        FapFrame f;
+        drive->applyLips(trajectory.evaluate(timeS), f);
+        // The tongue rides on the jaw that jawOpen moves: its FAPs are solved with the weights set.
+        addTongueFaps(face, rig, tongueAt(trajectory, timeS), f);
+        if (liveliness) {
+            drive->applyBlink(float(liveliness->blinkClosure(timeS)), f);
+            liveliness->applyHead(timeS, f);
+        }
+        return f;
+    }
     auto faps = lipFaps(face, rig, trajectory.evaluate(timeS));
     if (!faps) return faps.error();
     addTongueFaps(face, rig, tongueAt(trajectory, timeS), faps.value());
@@ -136,7 +152,8 @@ Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const Arti
 }
 
 Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
-                                  const Liveliness* liveliness, double fps, double durationS) {
+                                  const Liveliness* liveliness, double fps, double durationS,
+                                  const BlendshapeDrive* drive) {
     if (!(fps > 0 && fps <= 1000)) return makeError("fps must be in (0, 1000]");
     SpeechFrames out;
     out.fps = fps;
@@ -144,7 +161,7 @@ Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const 
     out.faps.reserve(size_t(std::max(0, count)));
     for (int i = 0; i < count; ++i) {
         const double t = double(i) / fps;
-        auto faps = speechFapsAt(face, rig, trajectory, liveliness, t);
+        auto faps = speechFapsAt(face, rig, trajectory, liveliness, t, drive);
         if (!faps) return makeError("frame " + std::to_string(i) + ": " + faps.error().message);
         out.faps.push_back(faps.value());
         out.articulation.push_back(trajectory.evaluate(t));

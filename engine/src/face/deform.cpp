@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <numeric>
 #include <queue>
 #include <thread>
 #include <tuple>
@@ -627,9 +628,55 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
     return rig;
 }
 
+Status addMorphTargets(DeformRig& rig, const Face& face) {
+    if (face.morphTargets.size() > gpu::kMorphTargetSlots)
+        return makeError(face.name + ": " + std::to_string(face.morphTargets.size()) + " morph targets, at most " +
+                         std::to_string(gpu::kMorphTargetSlots) + " can be driven");
+    const uint32_t n = rig.vertexCount;
+    // Per vertex, the targets that move it, in target order.
+    std::vector<uint32_t> count(n, 0);
+    for (const MorphTarget& t : face.morphTargets) {
+        if (t.deltasMm.size() != t.vertices.size())
+            return makeError(face.name + ": morph target '" + t.name +
+                             "' has a displacement count unlike its vertices'");
+        for (size_t k = 0; k < t.vertices.size(); ++k) {
+            const uint32_t v = t.vertices[k];
+            if (v >= n || (k > 0 && v <= t.vertices[k - 1]))
+                return makeError(face.name + ": morph target '" + t.name + "' moves vertex " + std::to_string(v) +
+                                 " out of range or out of order (the mesh has " + std::to_string(n) + ")");
+            ++count[v];
+        }
+    }
+    std::vector<gpu::TranslationInfluence> merged;
+    std::vector<uint32_t> offsets(n + 1, 0);
+    merged.reserve(rig.translations.size() + std::accumulate(count.begin(), count.end(), size_t(0)));
+    std::vector<uint32_t> cursor(face.morphTargets.size(), 0);  // next entry of each target
+    for (uint32_t v = 0; v < n; ++v) {
+        offsets[v] = uint32_t(merged.size());
+        merged.insert(merged.end(), rig.translations.begin() + rig.translationOffsets[v],
+                      rig.translations.begin() + rig.translationOffsets[v + 1]);
+        for (size_t t = 0; t < face.morphTargets.size(); ++t) {
+            const MorphTarget& target = face.morphTargets[t];
+            uint32_t& k = cursor[t];
+            if (k >= target.vertices.size() || target.vertices[k] != v) continue;
+            const Vec3 d = target.deltasMm[k++];
+            if (d.x != 0.f || d.y != 0.f || d.z != 0.f) merged.push_back({gpu::kFapSlots + uint32_t(t), d.x, d.y, d.z});
+        }
+    }
+    offsets[n] = uint32_t(merged.size());
+    rig.translations = std::move(merged);
+    rig.translationOffsets = std::move(offsets);
+    return {};
+}
+
 gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
     gpu::FrameData data{};
-    for (int i = 0; i < kFapCount; ++i) data.fapValues[i / 4][i % 4] = frame.values[static_cast<size_t>(i)];
+    static_assert(gpu::kMorphTargetSlots == kMaxMorphTargets);
+    for (int i = 0; i < kFapCount; ++i) data.values[i / 4][i % 4] = frame.values[static_cast<size_t>(i)];
+    for (uint32_t t = 0; t < gpu::kMorphTargetSlots; ++t) {
+        const uint32_t slot = gpu::kFapSlots + t;
+        data.values[slot / 4][slot % 4] = frame.morphWeights[t];
+    }
     data.channelCount = static_cast<uint32_t>(rig.channels.size());
     for (size_t c = 0; c < rig.channels.size(); ++c) {
         const RotationChannelDef& def = rig.channels[c];
@@ -679,16 +726,16 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
 // The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
 void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
                      uint32_t end) {
-    // The FAP values as one flat array (FrameData packs them four to a vec4 for std140).
-    float fapValues[gpu::kFapSlots];
-    static_assert(sizeof(fapValues) == sizeof(frame.fapValues));
-    std::memcpy(fapValues, frame.fapValues, sizeof(fapValues));
+    // The FAP values and morph weights as one flat array (FrameData packs them four to a vec4 for std140).
+    float values[gpu::kValueSlots];
+    static_assert(sizeof(values) == sizeof(frame.values));
+    std::memcpy(values, frame.values, sizeof(values));
     for (uint32_t v = begin; v < end; ++v) {
         float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
         // Equations (1) and (2): sum of value x (precomputed displacement per unit).
         for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
             const gpu::TranslationInfluence& t = rig.translations[k];
-            const float value = fapValues[t.fapIndex];
+            const float value = values[t.slot];
             if (value == 0.f) continue;  // most FAPs rest in most frames (the shader skips too)
             px = px + value * t.dx;
             py = py + value * t.dy;

@@ -455,6 +455,27 @@ Status validateFace(const Face& face) {
                 return makeError(face.name + ": the measured motion of FAP " + std::to_string(m.fapNumber) +
                                  " is not finite");
     }
+    if (face.morphTargets.size() > size_t(kMaxMorphTargets))
+        return makeError(face.name + ": " + std::to_string(face.morphTargets.size()) + " morph targets, at most " +
+                         std::to_string(kMaxMorphTargets) + " can be driven");
+    std::set<std::string_view> targetNames;
+    for (const MorphTarget& t : face.morphTargets) {
+        const std::string what = face.name + ": morph target '" + t.name + "'";
+        if (t.name.empty()) return makeError(face.name + ": a morph target has no name");
+        if (!targetNames.insert(t.name).second) return makeError(what + " appears twice");
+        if (t.deltasMm.size() != t.vertices.size())
+            return makeError(what + " has " + std::to_string(t.deltasMm.size()) + " displacements for " +
+                             std::to_string(t.vertices.size()) + " vertices");
+        for (size_t k = 0; k < t.vertices.size(); ++k) {
+            if (t.vertices[k] >= n || (k > 0 && t.vertices[k] <= t.vertices[k - 1]))
+                return makeError(what + ": vertex " + std::to_string(t.vertices[k]) + " (entry " + std::to_string(k) +
+                                 ") is out of range or out of order (the mesh has " + std::to_string(n) + ")");
+            const Vec3 d = t.deltasMm[k];
+            if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z))
+                return makeError(what + ": the displacement of vertex " + std::to_string(t.vertices[k]) +
+                                 " is not finite");
+        }
+    }
     return {};
 }
 

@@ -876,6 +876,20 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
     capTheBust(face.value(), head->partNames, head->vertexPart);
     // The hair shells' vertices are not the scan's: no shape moves them.
     for (MeasuredFapMotion& motion : face->measuredMotions) motion.perMm.resize(face->mesh.vertexCount(), Vec3{0.f});
+    // Every expression shape, as the head's own morph targets by the kit's names (a head driven
+    // through its ARKit blendshapes: blendshape_drive.h).
+    for (auto it = head->manifest["shapes"].begin(); it != head->manifest["shapes"].end(); ++it) {
+        auto d = loadShape(files, head->manifest, it.key(), n);
+        if (!d) return d.error();
+        MorphTarget target{it.key(), {}, {}};
+        for (size_t v = 0; v < n; ++v) {
+            const Vec3 delta = (*d)[v];
+            if (delta.x == 0.f && delta.y == 0.f && delta.z == 0.f) continue;
+            target.vertices.push_back(uint32_t(v));
+            target.deltasMm.push_back(delta);
+        }
+        face->morphTargets.push_back(std::move(target));
+    }
     s.vertexCount = n;
     s.triangleCount = face->mesh.triangleCount();
     s.culledVertices = 0;

@@ -37,16 +37,16 @@ Result<std::vector<float>> identityOf(const FaceSource& source) {
     return parseIdentityCoefficients(*text, source.identityCoefficientsPath);
 }
 
-Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation) {
+Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation, bool morphTargets) {
     auto face = loadFace(source);
     if (!face) return face.error();
-    return makeFaceRenderer(std::move(face.value()), validation);
+    return makeFaceRenderer(std::move(face.value()), validation, morphTargets);
 }
 
 Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source,
-                                             bool validation) {
+                                             bool validation, bool morphTargets) {
     return givenOrOwnFaceRenderer(
-        given, own, [&] { return loadFace(source); }, validation);
+        given, own, [&] { return loadFace(source); }, validation, morphTargets);
 }
 
 }  // namespace labbra

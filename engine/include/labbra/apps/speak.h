@@ -4,10 +4,12 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "labbra/apps/pose.h"
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/bridge/speech_faps.h"
 #include "labbra/gpu/render.h"
 #include "labbra/interop/face_source.h"
@@ -36,6 +38,11 @@ struct SayOptions {
     LivelinessOptions liveliness;
     bool still = false;  // no blinks, no head motion
     FaceSource face;     // default: the default head; or a glTF head and its description
+    // What moves the lips and lids: the FAP rig, or the head's own ARKit blendshapes (a game
+    // avatar animated as its engine would animate it; blendshape_drive.h).
+    FaceDrive drive = FaceDrive::Faps;
+    BlendshapeDriveOptions blendshapes;
+    std::string weightsPath;  // with drive Arkit: the per-frame weights, .json or .csv
 
     double fps = 25.0;
     RenderOptions render;            // size, view, lighting
@@ -65,12 +72,14 @@ struct Speech {
     int unsurePhones = 0;
     ArticulatoryTrajectory trajectory;
     Liveliness liveliness;
+    std::optional<BlendshapeDrive> drive;  // options.drive Arkit: the head's blendshape solve
     SpeechFrames frames;
     std::vector<std::string> warnings;
     int utterances = 0;
 };
 // Steps 1-3 of say(), for callers that want the animation without the video (glTF export, a
 // game driving its own renderer). With `festival` null a Festival process is started for the call.
+// With options.drive Arkit, `rig` must carry the face's morph targets (addMorphTargets).
 Result<Speech> prepareSpeech(const SayOptions& options, const Face& face, const DeformRig& rig,
                              Festival* festival = nullptr);
 

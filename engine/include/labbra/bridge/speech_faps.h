@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/face/deform.h"
 #include "labbra/face/face.h"
 #include "labbra/mpeg4/mpeg4.h"
@@ -31,6 +32,10 @@ public:
     static Liveliness make(double durationS, const LivelinessOptions& options);
     // Adds the eyelid (19-22) and head (48-50) FAPs at time t.
     void apply(double timeS, FapFrame& frame) const;
+    // The parts of apply: how closed the eyes are at time t (0 open .. 1 closed; 0 without
+    // blinks), and the head's FAPs alone (a head that blinks through its own blendshapes).
+    double blinkClosure(double timeS) const;
+    void applyHead(double timeS, FapFrame& frame) const;
     const std::vector<double>& blinkTimes() const { return blinks_; }
 
 private:
@@ -46,11 +51,15 @@ struct SpeechFrames {
     std::vector<FapFrame> faps;  // frame i at i / fps
     std::vector<ArticulatoryState> articulation;
 };
-// The FAPs of one instant, as speechFrames computes each frame (a pure function of time).
+// The FAPs of one instant, as speechFrames computes each frame (a pure function of time). With a
+// blendshape drive (`drive`, and a rig with the face's morph targets: addMorphTargets), the lips
+// and the blinks are the head's own ARKit blendshapes (FapFrame::morphWeights) and the FAPs
+// carry the tongue and the head's motion; without one, the lips are FAPs.
 Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
-                              const Liveliness* liveliness, double timeS);
+                              const Liveliness* liveliness, double timeS, const BlendshapeDrive* drive = nullptr);
 Result<SpeechFrames> speechFrames(const Face& face, const DeformRig& rig, const ArticulatoryTrajectory& trajectory,
-                                  const Liveliness* liveliness, double fps, double durationS);
+                                  const Liveliness* liveliness, double fps, double durationS,
+                                  const BlendshapeDrive* drive = nullptr);
 
 // The tracks CSV (time_s, frame, phone, then the seven parameters in mm).
 std::string tracksCsv(const ArticulatoryTrajectory& trajectory, const SpeechFrames& frames);

@@ -60,6 +60,14 @@ struct RigSummary {
 // Compiles a validated face into a rig: equation (1) weights, equation (2) bulges, rotations.
 Result<DeformRig> buildRig(const Face& face, RigSummary* summary = nullptr);
 
+// Adds the face's own morph targets (Face::morphTargets) to a rig built from it: target t becomes
+// translation influences reading slot kFapSlots + t (gpu_shared.h), its displacement at weight 1,
+// after each vertex's FAP influences; FapFrame::morphWeights drives them. The FAP deformation is
+// unchanged, so FAPs and blendshapes can move the same head (the head's rotation then turns both:
+// morph targets first, then the joints, as a game engine skins). The rotations are kept. A head
+// driven only by FAPs leaves them out: each influence costs per frame, used or not.
+Status addMorphTargets(DeformRig& rig, const Face& face);
+
 // Per-frame data for a FAP frame: values and rotation matrices (trigonometry happens here,
 // once per frame on the CPU, so the per-vertex work is exact on every device).
 gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame);

@@ -140,6 +140,16 @@ struct MeasuredFapMotion {
     std::vector<Vec3> perMm;  // one per vertex of the mesh
 };
 
+// One of the head's own blendshapes as its file names it (the default head's 53 expression
+// shapes, a game avatar's ARKit or viseme targets): the displacement at weight 1, in mm, of the
+// vertices it moves. A head driven through them (labbra/bridge/blendshape_drive.h) reaches a
+// lip shape by weighting its own targets, as a game engine plays them, instead of through FAPs.
+struct MorphTarget {
+    std::string name;
+    std::vector<uint32_t> vertices;  // ascending, each once
+    std::vector<Vec3> deltasMm;      // one per entry of `vertices`
+};
+
 struct Face {
     std::string name;
     FaceMesh mesh;
@@ -147,6 +157,7 @@ struct Face {
     ZoneSet zones;
     Fapu fapu;
     std::vector<MeasuredFapMotion> measuredMotions;  // at most one per FAP
+    std::vector<MorphTarget> morphTargets;           // at most kMaxMorphTargets; names unique
 
     Vec3 featurePoint(FeaturePointId id) const;  // neutral position; asserts presence
     bool hasFeaturePoint(FeaturePointId id) const;

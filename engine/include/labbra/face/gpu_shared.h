@@ -23,17 +23,22 @@ struct mat4 {
 #define LABBRA_CONST const
 #endif
 
-// Per-frame FAP values are padded to a multiple of 4 floats.
+// The per-frame values a translation influence reads: FAP n in slot n - 1 (68 FAPs padded to a
+// multiple of 4), then the weights of the face's own morph targets (Face::morphTargets, a head
+// driven through its ARKit blendshapes): target t in slot kFapSlots + t.
 LABBRA_CONST uint kFapSlots = 72u;
+LABBRA_CONST uint kMorphTargetSlots = 96u;
+LABBRA_CONST uint kValueSlots = kFapSlots + kMorphTargetSlots;
 // Rotation channels: one per rotating FAP (jaw, eyelids, eyeballs, head).
 LABBRA_CONST uint kMaxRotationChannels = 16u;
 
 // One translational influence of equation (1) or (2) on a vertex: the displacement of the vertex
 // per FAP unit, already multiplied by the falloff W_j, the region weight W_ki, the FAPU and the
-// direction (or, for a bulge, by K_i * W1_j * W2_j * FAPU along the rest normal).
+// direction (or, for a bulge, by K_i * W1_j * W2_j * FAPU along the rest normal). A morph
+// target's influence is its displacement at weight 1.
 struct TranslationInfluence {
-    uint fapIndex;     // FAP number - 1
-    float dx, dy, dz;  // mm per FAP unit
+    uint slot;         // the value it scales: FAP number - 1, or kFapSlots + morph target
+    float dx, dy, dz;  // mm per FAP unit (per unit of weight)
 };
 
 // One rotational influence: the vertex moves by weight * ((R - I)(p - pivot) + t).
@@ -53,10 +58,10 @@ struct RotationChannel {
 
 // Everything that changes per frame: a uniform buffer (std140), since lavapipe reads a storage
 // buffer lane by lane and a uniform buffer with one gather (benchmarks/results, 2026-12-21). The
-// FAP values are packed four to a vec4, as std140 would pad a float array to 16 bytes an element:
-// FAP n is fapValues[(n - 1) / 4][(n - 1) % 4].
+// values are packed four to a vec4, as std140 would pad a float array to 16 bytes an element:
+// slot s is values[s / 4][s % 4].
 struct FrameData {
-    vec4 fapValues[kFapSlots / 4u];  // FAP values in FAP units
+    vec4 values[kValueSlots / 4u];  // FAP values in FAP units, then morph target weights
     RotationChannel channels[kMaxRotationChannels];
     uint channelCount;
     uint pad0, pad1, pad2;
@@ -92,7 +97,7 @@ static_assert(sizeof(ShadowUniforms) == 80);
 static_assert(sizeof(TranslationInfluence) == 16);
 static_assert(sizeof(RotationInfluence) == 8);
 static_assert(sizeof(RotationChannel) == 64);
-static_assert(sizeof(FrameData) == kFapSlots * 4 + kMaxRotationChannels * 64 + 16);
+static_assert(sizeof(FrameData) == kValueSlots * 4 + kMaxRotationChannels * 64 + 16);
 static_assert(offsetof(RasterPushConstants, eyePosition) == 64);
 static_assert(offsetof(RasterPushConstants, keyLight) == 80);
 static_assert(offsetof(RasterPushConstants, fillLight) == 96);

@@ -29,8 +29,8 @@ Result<Face> loadFace(const FaceSource& source);
 Result<std::vector<float>> identityOf(const FaceSource& source);
 
 // loadFace, then makeFaceRenderer (labbra/gpu/face_renderer.h).
-Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation);
+Result<FaceRenderer> makeFaceRenderer(const FaceSource& source, bool validation, bool morphTargets = false);
 Result<FaceRenderer*> givenOrOwnFaceRenderer(FaceRenderer* given, FaceRenderer& own, const FaceSource& source,
-                                             bool validation);
+                                             bool validation, bool morphTargets = false);
 
 }  // namespace labbra

@@ -89,8 +89,16 @@ struct Fapu {
 
 // One frame of FAP values in FAP units, indexed by FAP number. FAPs 1 and 2 (viseme,
 // expression) are carried by the interop layer, not here: their slots stay 0.
+// The most morph targets a face's deformer drives (Face::morphTargets; gpu_shared.h gives each
+// a value slot after the FAPs').
+inline constexpr int kMaxMorphTargets = 96;
+
+// One frame of a face's animation: the 68 FAP values, and for a head driven through its own
+// blendshapes (labbra/bridge/blendshape_drive.h) the weights of its morph targets, in
+// Face::morphTargets order (0 on a head driven by FAPs alone). A .fap stream carries the FAPs only.
 struct FapFrame {
     std::array<float, kFapCount> values{};
+    std::array<float, kMaxMorphTargets> morphWeights{};
     float& operator[](int number) { return values[static_cast<size_t>(number - 1)]; }
     float operator[](int number) const { return values[static_cast<size_t>(number - 1)]; }
 };

@@ -1,0 +1,121 @@
+// A head driven through its own blendshapes: game avatars animate speech with ARKit's 52
+// expression shapes, not with MPEG-4 deformation. The lip model's millimetres of each instant
+// (UL, LL, LW, UP, LP; LH follows, as measureArticulation defines them) are matched by weighting
+// the head's ARKit-named morph targets (Face::morphTargets), a bounded least-squares solve per
+// instant; the weights drive the same deformer as the FAPs (deform.h: addMorphTargets), so the
+// CPU reference and the GPU agree bit for bit, and a game engine that plays the weights on the
+// asset shows the same face.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "labbra/face/face.h"
+#include "labbra/mpeg4/mpeg4.h"
+#include "labbra/speech/articulation.h"
+#include "labbra/util/result.h"
+
+namespace labbra {
+
+// What moves the face's lips: its FAP rig (the engine's deformation, the default), or its own
+// ARKit blendshapes.
+enum class FaceDrive : uint8_t { Faps, Arkit };
+std::string_view toString(FaceDrive drive);
+std::optional<FaceDrive> parseFaceDrive(std::string_view text);
+
+// ARKit's names for its 52 blendshapes (ARFaceAnchor.BlendShapeLocation), e.g. "jawOpen",
+// "eyeBlinkLeft".
+std::span<const std::string_view> arkitShapeNames();
+
+// Which ARKit shape a morph target is, whatever the file's convention: "eyeBlinkLeft",
+// "eyeBlink_L", "EyeBlink_l", "blendShape1.eyeBlinkLeft" and "ARKit_eyeBlinkLeft" are one shape.
+// `control` is the ARKit name without its side ("eyeBlink", "jawOpen", "browInnerUp": a kit that
+// splits ARKit's browInnerUp into _L and _R gives both halves the one control); `side` is the
+// name's: -1 right, 0 none, +1 left (the face's own left, +x). Nullopt: not an ARKit shape.
+struct ArkitTargetName {
+    std::string control;
+    int side = 0;
+};
+std::optional<ArkitTargetName> parseArkitTargetName(std::string_view targetName);
+
+struct BlendshapeDriveOptions {
+    // The weights' ridge: mm^2 of residual that a unit weight costs (times each control's own
+    // factor, kept low for the shapes speech uses most). Larger: fewer, smaller weights.
+    float regularisationMm2 = 0.4f;
+    // A cost linear in each weight (mm^2 per unit, times the control's factor): a sparse solve,
+    // few shapes each doing much, where the ridge alone mixes every shape a little (a funnel, a
+    // pucker and a smile cancelling one another look like none of them).
+    float sparsityMm2 = 1.0f;
+    // Projected coordinate-descent sweeps at most (the measurement is linear in the weights, so
+    // the solve is one bounded quadratic problem); it stops earlier once no weight moves 1e-7.
+    int maxSweeps = 2000;
+    bool isValid(std::string* why) const;
+};
+
+// One control of the solve: an ARKit shape, and the head's targets it moves together (a left
+// and a right half are weighted alike: speech is symmetric).
+struct BlendshapeControl {
+    std::string name;                      // ARKit control, e.g. "mouthSmile"
+    std::vector<uint32_t> targets;         // indices into Face::morphTargets
+    std::vector<std::string> targetNames;  // as the file names them
+    std::vector<int> geometricSides;       // per target: -1 right, 0 both, +1 left, from where it moves the face
+};
+
+struct BlendshapeDriveSummary {
+    std::vector<BlendshapeControl> lipControls;  // the controls the lip solve weights
+    std::vector<std::string> blinkTargets;       // eyeBlink's
+    std::vector<std::string> ignoredTargets;     // not ARKit, or not driven
+    std::vector<std::string> warnings;           // e.g. a name's side the geometry contradicts
+    std::string briefReport() const;
+};
+
+// The articulatory measurement of the lips that a set of weights gives, predicted from the
+// targets' displacements at the feature points (exact for the positions; the solve's model).
+class BlendshapeDrive {
+public:
+    // Needs the feature points measureArticulation reads (8.1-8.4, 2.2, 2.3) and a jawOpen
+    // target; errors name the face and what is missing.
+    static Result<BlendshapeDrive> make(const Face& face, const BlendshapeDriveOptions& options = {},
+                                        BlendshapeDriveSummary* summary = nullptr);
+
+    // Sets frame.morphWeights of the lip controls' targets to the weights that put this head's
+    // lips at `target` (the others are left as they are). A pure function of `target`: the
+    // problem is strictly convex and solved from the same start, so weights follow the target
+    // continuously in time. With the lips closed (LH <= 0) the inner lips are held in contact;
+    // for /f v/ (labiodentalWeight) the lower lip is brought under the upper incisors.
+    void applyLips(const ArticulatoryState& target, FapFrame& frame) const;
+    // Sets the eyeBlink targets' weights to `closed` (0 open .. 1 closed).
+    void applyBlink(float closed, FapFrame& frame) const;
+    // The lip measurement the solve predicts for these weights (Face::morphTargets order).
+    ArticulatoryState predict(std::span<const float> morphWeights) const;
+    // Each lip control's weight in `frame` (the first of its targets'), in lipControls order.
+    std::vector<float> controlWeights(const FapFrame& frame) const;
+    const std::vector<BlendshapeControl>& lipControls() const { return controls_; }
+
+private:
+    BlendshapeDriveOptions options_;
+    std::vector<BlendshapeControl> controls_;
+    std::vector<float> controlPenalty_;   // the ridge factor of each control
+    int jawOpen_ = -1, mouthClose_ = -1;  // control indices (mouthClose never above jawOpen)
+    std::vector<uint32_t> blinkTargets_;
+    // Rest positions of the measured points and each control's displacement there:
+    // 8.1, 8.2, 8.3, 8.4, 2.2, 2.3, and the upper incisal edge 9.10 and the chin 2.1 (when the
+    // head has them).
+    static constexpr int kPoints = 8;
+    std::array<Vec3, kPoints> rest_{};
+    std::vector<std::array<Vec3, kPoints>> perControl_;
+    bool hasIncisor_ = false;
+    float mnsMm_ = 0.f;
+};
+
+// The per-frame weights of a head's morph targets, for an engine that animates itself: JSON
+// ({"fps", "targets": [names], "frames": [[w, ...], ...]}) or CSV (time_s, frame, one column per
+// target). Only the targets some frame moves are written.
+std::string morphWeightsJson(const Face& face, std::span<const FapFrame> frames, double fps);
+std::string morphWeightsCsv(const Face& face, std::span<const FapFrame> frames, double fps);
+
+}  // namespace labbra
