@@ -443,8 +443,11 @@ Command addCheck(CLI::App& app) {
     gpu->add_option("--frames", options->randomFrames, "random FAP frames after the single-FAP ones");
     gpu->add_option("--seed", options->seed, "seed of the random frames");
     gpu->add_option("--device", options->preferredDevice, "substring of the device name, e.g. llvmpipe");
+    auto noMorph = std::make_shared<bool>(false);
+    gpu->add_flag("--no-blendshapes", *noMorph, "check the FAP rig alone, not the head's own blendshapes with it");
     addValidate(*gpu, options->validation);
     return {cmd, [=]() -> std::variant<int, Failure> {
+                options->morphTargets = !*noMorph;
                 auto summary = labbra::checkGpuDeformation(*options);
                 if (!summary) return failure(summary.error().message);
                 std::printf("%s\n", summary->briefReport().c_str());

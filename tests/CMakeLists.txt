@@ -41,6 +41,7 @@ labbra_test(aligner_test)
 # It checks the private resampler too.
 target_include_directories(aligner_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)
 labbra_test(speech_faps_test)
+labbra_test(blendshape_drive_test)
 labbra_test(scanned_head_test)
 # It checks the private packed-file format and the checksums with the engine's own code.
 target_include_directories(scanned_head_test PRIVATE ${CMAKE_SOURCE_DIR}/engine/src)

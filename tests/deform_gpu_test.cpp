@@ -41,6 +41,26 @@ TEST(GpuDeform, BitExactWithTheCpuReference) {
     for (const auto& m : summary->validationMessages) ADD_FAILURE() << "validation: " << m;
 }
 
+// The head driven through its own blendshapes (--drive arkit): the morph targets are
+// translation influences of the same shader, so each target alone, all together, and random
+// weights with random FAPs (the head turning what the targets moved) stay bit-exact.
+TEST(GpuDeform, BlendshapesBitExactWithTheCpuReference) {
+    const auto& head = defaultHead();
+    ASSERT_EQ(head.face.morphTargets.size(), 57u);  // the kit's expression shapes
+    labbra::DeformRig rig = head.rig;
+    ASSERT_TRUE(labbra::addMorphTargets(rig, head.face).ok());
+    EXPECT_GT(rig.translations.size(), head.rig.translations.size() + 300000u);
+    labbra::GpuCheckOptions options;
+    options.randomFrames = 200;
+    options.validation = true;
+    auto summary = labbra::checkGpuDeformation(head.face, rig, options);
+    ASSERT_TRUE(summary.ok()) << summary.error().message;
+    EXPECT_EQ(summary->frames, labbra::gpuCheckFrames(options, 57).size());
+    EXPECT_EQ(summary->frames, labbra::gpuCheckFrames(options).size() + 57u * 2u + 1u);
+    EXPECT_EQ(summary->mismatchingFloats, 0u) << summary->verdict() << "\n" << summary->firstMismatch;
+    for (const auto& m : summary->validationMessages) ADD_FAILURE() << "validation: " << m;
+}
+
 TEST(GpuDeform, RenderedFromTheComputeBufferEqualsTheCpuPath) {
     const auto& head = defaultHead();
     auto renderer = riggedRenderer();

@@ -138,6 +138,10 @@ FeaturePointId fpId(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)
 
 // The share of the lower lip's drop the jaw's opening carries.
 constexpr double kJawCarriesLowerLip = 0.85;
+// How hard /f v/ hold the lower lip at the incisors (per mm, at full labiodental weight): firmer
+// made the weights swap between shape mixes from one frame to the next for a few tenths of a
+// millimetre of contact (BlendshapeDrive tests: the weights' steps per mm of target).
+constexpr double kContactWeight = 1.5;
 
 }  // namespace
 
@@ -324,8 +328,9 @@ void BlendshapeDrive::applyLips(const ArticulatoryState& target, FapFrame& frame
         // The lower lip's inner edge under the upper incisal edge's labial face, 0.05 MNS below it
         // (as withLabiodentalContact places it on the FAP rig).
         const Vec3 lip = rest_[kInnerLower], edge = rest_[kIncisor];
-        row(4.0 * labiodental, double(edge.z) - lip.z, [](const auto& d) { return double(d[kInnerLower].z); });
-        row(4.0 * labiodental, double(edge.y) - 0.05 * mnsMm_ - lip.y,
+        row(kContactWeight * labiodental, double(edge.z) - lip.z,
+            [](const auto& d) { return double(d[kInnerLower].z); });
+        row(kContactWeight * labiodental, double(edge.y) - 0.05 * mnsMm_ - lip.y,
             [](const auto& d) { return double(d[kInnerLower].y); });
     }
     // The normal equations of the weighted rows plus the ridge: H w = g.

@@ -1,5 +1,6 @@
 #include "labbra/gpu/check.h"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 #include <random>
@@ -42,7 +43,10 @@ std::string describeFrame(const FapFrame& frame) {
             if (shown++ < 12) out << (shown > 1 ? " " : "") << fapInfo(n).name << "=" << frame[n];
         }
     if (shown > 12) out << " ... (" << shown << " FAPs)";
-    if (shown == 0) out << "neutral";
+    int weights = 0;
+    for (float w : frame.morphWeights) weights += w != 0.f;
+    if (weights > 0) out << (shown ? ", " : "") << weights << " morph weights";
+    if (shown == 0 && weights == 0) out << "neutral";
     return out.str();
 }
 
@@ -67,10 +71,12 @@ Result<GpuCheckSummary> checkGpuDeformation(const GpuCheckOptions& options) {
     if (!face) return face.error();
     auto rig = buildRig(face.value());
     if (!rig) return rig.error();
+    if (options.morphTargets)
+        if (auto st = addMorphTargets(rig.value(), face.value()); !st) return st.error();
     return checkGpuDeformation(face.value(), rig.value(), options);
 }
 
-std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options) {
+std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options, size_t morphTargets) {
     std::vector<FapFrame> frames;
     for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) {
         const FapInfo& f = fapInfo(n);
@@ -88,6 +94,18 @@ std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options) {
     FapFrame all;
     for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) all[n] = 0.3f * typicalMagnitude(fapInfo(n));
     frames.push_back(all);
+    morphTargets = std::min(morphTargets, size_t(kMaxMorphTargets));
+    for (size_t t = 0; t < morphTargets; ++t)
+        for (float weight : {0.37f, 1.f}) {
+            FapFrame frame;
+            frame.morphWeights[t] = weight;
+            frames.push_back(frame);
+        }
+    if (morphTargets > 0) {
+        FapFrame blended = all;  // every target, and every FAP turning and moving what they moved
+        for (size_t t = 0; t < morphTargets; ++t) blended.morphWeights[t] = 0.3f;
+        frames.push_back(blended);
+    }
     std::mt19937 rng(options.seed);
     std::uniform_real_distribution<float> unit(-1.f, 1.f);
     std::bernoulli_distribution active(0.4);
@@ -100,6 +118,8 @@ std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options) {
             if (!f.bidirectional) v = std::fabs(v);
             frame[n] = v;
         }
+        for (size_t t = 0; t < morphTargets; ++t)
+            if (active(rng)) frame.morphWeights[t] = 0.5f * (unit(rng) + 1.f);
         frames.push_back(frame);
     }
     return frames;
@@ -118,7 +138,9 @@ Result<GpuCheckSummary> checkGpuDeformation(const Face& face, const DeformRig& r
     GpuCheckSummary summary;
     summary.deviceName = renderer.value()->deviceName();
     std::vector<Vec3> cpuP, cpuN, gpuP, gpuN;
-    for (const FapFrame& frame : gpuCheckFrames(options)) {
+    const bool drivesTargets = std::any_of(rig.translations.begin(), rig.translations.end(),
+                                           [](const gpu::TranslationInfluence& t) { return t.slot >= gpu::kFapSlots; });
+    for (const FapFrame& frame : gpuCheckFrames(options, drivesTargets ? face.morphTargets.size() : 0)) {
         deform(rig, frame, cpuP, cpuN);
         if (auto st = renderer.value()->deformOnGpu(frame, gpuP, gpuN); !st) return st.error();
         ++summary.frames;

@@ -45,11 +45,11 @@ std::optional<ArkitTargetName> parseArkitTargetName(std::string_view targetName)
 struct BlendshapeDriveOptions {
     // The weights' ridge: mm^2 of residual that a unit weight costs (times each control's own
     // factor, kept low for the shapes speech uses most). Larger: fewer, smaller weights.
-    float regularisationMm2 = 0.4f;
+    float regularisationMm2 = 3.f;
     // A cost linear in each weight (mm^2 per unit, times the control's factor): a sparse solve,
     // few shapes each doing much, where the ridge alone mixes every shape a little (a funnel, a
     // pucker and a smile cancelling one another look like none of them).
-    float sparsityMm2 = 1.0f;
+    float sparsityMm2 = 0.5f;
     // Projected coordinate-descent sweeps at most (the measurement is linear in the weights, so
     // the solve is one bounded quadratic problem); it stops earlier once no weight moves 1e-7.
     int maxSweeps = 2000;

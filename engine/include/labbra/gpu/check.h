@@ -16,6 +16,9 @@ struct GpuCheckOptions {
     uint32_t seed = 1;            // the random frames are a pure function of the seed
     bool validation = false;      // Vulkan validation + synchronization validation
     std::string preferredDevice;  // substring of the device name, e.g. "llvmpipe"
+    // The default head's check also drives its own blendshapes (the rig with its morph targets,
+    // deform.h addMorphTargets), as `--drive arkit` does.
+    bool morphTargets = true;
     bool isValid(std::string* why) const;
 };
 
@@ -34,9 +37,11 @@ struct GpuCheckSummary {
 };
 
 // The frames checked: every FAP 3-68 alone at several values (both signs where bidirectional),
-// all FAPs together, then `randomFrames` random frames.
-std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options);
+// all FAPs together, then with `morphTargets` > 0 each of that many morph targets alone and all
+// together, then `randomFrames` random frames (FAPs, and weights when there are targets).
+std::vector<FapFrame> gpuCheckFrames(const GpuCheckOptions& options, size_t morphTargets = 0);
 
+// The frames drive the rig's morph targets when it carries them (addMorphTargets).
 Result<GpuCheckSummary> checkGpuDeformation(const Face& face, const DeformRig& rig, const GpuCheckOptions& options);
 // The same on the default head.
 Result<GpuCheckSummary> checkGpuDeformation(const GpuCheckOptions& options);

@@ -1,0 +1,277 @@
+// A head driven through its own ARKit blendshapes (bridge/blendshape_drive.h): the names of every
+// convention, the lip measurement following the lip model over a sentence on the default head
+// (whose 53 expression shapes are ARKit-named), closures and /f v/ contact, weights that move
+// smoothly and respect ARKit's conventions, the weights files, and the errors.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "labbra/bridge/articulation_faps.h"
+#include "labbra/bridge/blendshape_drive.h"
+#include "labbra/bridge/speech_faps.h"
+#include "labbra/face/deform.h"
+#include "labbra/speech/coarticulation.h"
+#include "speech_support.h"
+#include "test_support.h"
+
+using labbra::Articulator;
+using labbra::ArticulatoryState;
+using labbra::Vec3;
+
+namespace {
+
+TEST(ArkitNames, EveryConventionNamesOneShape) {
+    struct Case {
+        const char* name;
+        const char* control;
+        int side;
+    };
+    for (const Case& c :
+         {Case{"eyeBlinkLeft", "eyeBlink", 1}, Case{"eyeBlink_L", "eyeBlink", 1}, Case{"EyeBlink_l", "eyeBlink", 1},
+          Case{"blendShape1.eyeBlinkRight", "eyeBlink", -1}, Case{"ARKit_jawOpen", "jawOpen", 0},
+          Case{"jawOpen", "jawOpen", 0}, Case{"mouthLeft", "mouthLeft", 0}, Case{"jawRight", "jawRight", 0},
+          Case{"browInnerUp", "browInnerUp", 0}, Case{"browInnerUp_R", "browInnerUp", -1},
+          Case{"cheekPuff_L", "cheekPuff", 1}, Case{"mouth_smile_left", "mouthSmile", 1},
+          Case{"MouthSmile_R", "mouthSmile", -1}, Case{"tongueOut", "tongueOut", 0}}) {
+        const auto parsed = labbra::parseArkitTargetName(c.name);
+        ASSERT_TRUE(parsed) << c.name;
+        EXPECT_EQ(parsed->control, c.control) << c.name;
+        EXPECT_EQ(parsed->side, c.side) << c.name;
+    }
+    for (const char* other : {"viseme_PP", "cheekRaiser_L", "PupilDilate_L", "", "_L", "Key 1", "mouth"})
+        EXPECT_FALSE(labbra::parseArkitTargetName(other)) << other;
+    EXPECT_EQ(labbra::arkitShapeNames().size(), 52u);
+    for (std::string_view n : labbra::arkitShapeNames()) EXPECT_TRUE(labbra::parseArkitTargetName(n)) << n;
+}
+
+// The default head with its rig carrying its morph targets, and its drive.
+struct DrivenHead {
+    const labbra::Face& face = labbra::test::defaultHead().face;
+    labbra::DeformRig rig;
+    labbra::BlendshapeDrive drive;
+    labbra::BlendshapeDriveSummary summary;
+};
+const DrivenHead& drivenHead() {
+    static const DrivenHead head = [] {
+        DrivenHead h;
+        h.rig = labbra::test::defaultHead().rig;
+        EXPECT_TRUE(labbra::addMorphTargets(h.rig, h.face).ok());
+        auto drive = labbra::BlendshapeDrive::make(h.face, {}, &h.summary);
+        EXPECT_TRUE(drive.ok()) << (drive.ok() ? "" : drive.error().message);
+        if (drive.ok()) h.drive = std::move(drive.value());
+        return h;
+    }();
+    return head;
+}
+
+TEST(BlendshapeDrive, FindsTheDefaultHeadsArkitShapesAndPairsTheirHalvesByGeometry) {
+    const DrivenHead& h = drivenHead();
+    std::vector<std::string> controls;
+    for (const auto& c : h.summary.lipControls) controls.push_back(c.name);
+    for (const char* expected : {"jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthSmile", "mouthStretch",
+                                 "mouthLowerDown", "mouthUpperUp", "mouthRollLower", "mouthRollUpper", "mouthPress"})
+        EXPECT_NE(std::find(controls.begin(), controls.end(), expected), controls.end()) << expected;
+    for (const auto& c : h.summary.lipControls) {
+        if (c.targets.size() != 2) continue;
+        // The kit's _L moves the face's left (+x), its _R the right: the names agree with the geometry.
+        for (size_t k = 0; k < 2; ++k) {
+            const int named = labbra::parseArkitTargetName(c.targetNames[k])->side;
+            EXPECT_EQ(c.geometricSides[k], named) << c.targetNames[k];
+        }
+    }
+    EXPECT_TRUE(h.summary.warnings.empty());
+    EXPECT_EQ(h.summary.blinkTargets.size(), 2u);
+}
+
+// One sentence with /p b m/ and /f v/, spoken by Festival and coarticulated; the frames with the
+// drive at 50 fps, the measurement through the real deformer (the CPU reference, all vertices).
+struct DrivenSentence {
+    labbra::ArticulatoryTrajectory trajectory;
+    labbra::SpeechFrames frames;
+    std::vector<ArticulatoryState> measured;
+    std::vector<std::vector<Vec3>> positions;
+};
+const DrivenSentence& drivenSentence() {
+    static const DrivenSentence sentence = [] {
+        const DrivenHead& h = drivenHead();
+        DrivenSentence s;
+        auto said = labbra::test::festival().say("Il papà beve un caffè forte, e poi mangia la frutta.");
+        EXPECT_TRUE(said.ok());
+        auto tr = labbra::coarticulate(said->alignment, labbra::test::table(), labbra::test::model());
+        EXPECT_TRUE(tr.ok());
+        s.trajectory = std::move(tr.value());
+        auto frames =
+            labbra::speechFrames(h.face, h.rig, s.trajectory, nullptr, 50.0, s.trajectory.durationS(), &h.drive);
+        EXPECT_TRUE(frames.ok()) << (frames.ok() ? "" : frames.error().message);
+        s.frames = std::move(frames.value());
+        for (const labbra::FapFrame& f : s.frames.faps) {
+            std::vector<Vec3> p, n;
+            labbra::deform(h.rig, f, p, n, {.threads = 2});
+            s.measured.push_back(labbra::measureArticulation(h.face, p));
+            s.positions.push_back(std::move(p));
+        }
+        return s;
+    }();
+    return sentence;
+}
+
+bool labiodentalAt(const DrivenSentence& s, size_t i) {
+    return labbra::labiodentalWeight(s.frames.articulation[i]) > 0.f;
+}
+
+TEST(BlendshapeDrive, TheLipsFollowTheLipModelWithinAMillimetre) {
+    const DrivenSentence& s = drivenSentence();
+    ASSERT_GT(s.frames.faps.size(), 100u);
+    // /f v/ place the lower lip by its contact with the teeth, not by the marker data (as the FAP
+    // drive does); the lower lip's two measures are scored on the other frames.
+    for (Articulator a :
+         {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL}) {
+        const bool lower = a == Articulator::LL || a == Articulator::LP || a == Articulator::LH;
+        double sum = 0, worst = 0;
+        size_t n = 0;
+        for (size_t i = 0; i < s.measured.size(); ++i) {
+            if (lower && labiodentalAt(s, i)) continue;
+            const double e = s.measured[i][a] - s.frames.articulation[i][a];
+            sum += e * e;
+            worst = std::max(worst, std::fabs(e));
+            ++n;
+        }
+        const double rms = std::sqrt(sum / double(n));
+        EXPECT_LT(rms, 1.0) << labbra::toString(a) << " rms " << rms << " worst " << worst;
+    }
+}
+
+TEST(BlendshapeDrive, BilabialsCloseAndLabiodentalsTouchTheTeeth) {
+    const DrivenHead& h = drivenHead();
+    const DrivenSentence& s = drivenSentence();
+    const size_t innerUpper = labbra::test::featurePointVertex(h.face, 2, 2),
+                 innerLower = labbra::test::featurePointVertex(h.face, 2, 3),
+                 incisor = labbra::test::featurePointVertex(h.face, 9, 10);
+    const float restGap = h.face.mesh.positions[innerUpper].y - h.face.mesh.positions[innerLower].y;
+    int bilabials = 0, labiodentals = 0;
+    for (const auto& g : s.trajectory.gestures()) {
+        const auto first = size_t(std::max(0.0, std::floor(g.startS * 50))),
+                   last = std::min(s.positions.size() - 1, size_t(std::ceil(g.endS * 50)));
+        if (g.phone->lipPlace == labbra::LipPlace::Bilabial) {
+            ++bilabials;
+            double gap = 1e9;
+            for (size_t i = first; i <= last; ++i)
+                gap = std::min(gap, double(s.positions[i][innerUpper].y - s.positions[i][innerLower].y));
+            // The inner lips meet as at rest (within 0.3 mm) and do not pass through each other.
+            EXPECT_LT(gap, restGap + 0.3) << g.label << " at " << g.startS;
+            EXPECT_GT(gap, restGap - 1.0) << g.label << " at " << g.startS;
+        }
+        if (g.phone->lipPlace == labbra::LipPlace::Labiodental) {
+            ++labiodentals;
+            double nearest = 1e9;
+            for (size_t i = first; i <= last; ++i)
+                nearest = std::min(nearest, double(length(s.positions[i][innerLower] - s.positions[i][incisor])));
+            EXPECT_LT(nearest, 3.0) << g.label << " at " << g.startS;
+        }
+    }
+    EXPECT_EQ(bilabials, 5);     // p, p (papà), b (beve), p (poi), m (mangia)
+    EXPECT_EQ(labiodentals, 4);  // v (beve), f (caffè), f (forte), f (frutta)
+}
+
+TEST(BlendshapeDrive, WeightsAreBoundedSmoothAndFollowArkitsConventions) {
+    const DrivenHead& h = drivenHead();
+    const DrivenSentence& s = drivenSentence();
+    const auto& controls = h.drive.lipControls();
+    const auto index = [&](const char* name) {
+        for (size_t c = 0; c < controls.size(); ++c)
+            if (controls[c].name == name) return c;
+        ADD_FAILURE() << name;
+        return size_t(0);
+    };
+    const size_t jaw = index("jawOpen"), close = index("mouthClose");
+    // No weight jumps: the solve is continuous in the target (strictly convex, the same start),
+    // so from one frame to the next a weight moves no more than the target's millimetres move it.
+    std::vector<float> previous;
+    double worstRatio = 0;
+    for (size_t i = 0; i < s.frames.faps.size(); ++i) {
+        const labbra::FapFrame& f = s.frames.faps[i];
+        const std::vector<float> w = h.drive.controlWeights(f);
+        for (float x : w) {
+            EXPECT_GE(x, 0.f);
+            EXPECT_LE(x, 1.f);
+        }
+        EXPECT_LE(w[close], w[jaw] + 1e-6f);  // mouthClose closes what jawOpen opened
+        // Both halves of a symmetric control weigh the same.
+        for (size_t c = 0; c < controls.size(); ++c)
+            for (uint32_t t : controls[c].targets) EXPECT_EQ(f.morphWeights[t], w[c]);
+        if (!previous.empty()) {
+            double targetStep = 0, weightStep = 0;
+            for (Articulator a : {Articulator::UL, Articulator::LL, Articulator::LW, Articulator::UP, Articulator::LP})
+                targetStep = std::max(targetStep,
+                                      double(std::fabs(s.frames.articulation[i][a] - s.frames.articulation[i - 1][a])));
+            for (size_t c = 0; c < w.size(); ++c)
+                weightStep = std::max(weightStep, double(std::fabs(w[c] - previous[c])));
+            const double ratio = weightStep / (targetStep + 0.05);
+            worstRatio = std::max(worstRatio, ratio);
+        }
+        previous = w;
+    }
+    EXPECT_LT(worstRatio, 0.3);  // per mm
+    // A pure function of time: an instant recomputed alone is the same frame, bit for bit.
+    const double t = 37.0 / 50.0;
+    auto again = labbra::speechFapsAt(h.face, h.rig, s.trajectory, nullptr, t, &h.drive);
+    ASSERT_TRUE(again.ok());
+    EXPECT_EQ(again->morphWeights, s.frames.faps[37].morphWeights);
+    EXPECT_EQ(again->values, s.frames.faps[37].values);
+}
+
+TEST(BlendshapeDrive, BlinksThroughTheEyeBlinkTargetsAndTheHeadStillTurnsByFaps) {
+    const DrivenHead& h = drivenHead();
+    const DrivenSentence& s = drivenSentence();
+    labbra::LivelinessOptions lo;
+    const auto lively = labbra::Liveliness::make(10.0, lo);
+    const double t = lively.blinkTimes()[0] + 0.1;  // the lids held closed
+    auto f =
+        labbra::speechFapsAt(h.face, h.rig, s.trajectory, &lively, std::min(t, s.trajectory.durationS()), &h.drive);
+    ASSERT_TRUE(f.ok());
+    for (const std::string& name : h.summary.blinkTargets) {
+        size_t k = 0;
+        while (h.face.morphTargets[k].name != name) ++k;
+        EXPECT_EQ(f->morphWeights[k], 1.f) << name;
+    }
+    for (int n : {19, 20, 21, 22}) EXPECT_EQ((*f)[n], 0.f);  // not the FAP lids as well
+    EXPECT_NE((*f)[48], 0.f);                                // the head moves by its FAPs
+}
+
+TEST(BlendshapeDrive, WeightsFilesNameTheTargetsAndHoldEveryFrame) {
+    const DrivenHead& h = drivenHead();
+    const DrivenSentence& s = drivenSentence();
+    const auto json = nlohmann::json::parse(labbra::morphWeightsJson(h.face, s.frames.faps, 50.0));
+    EXPECT_EQ(json["fps"].get<double>(), 50.0);
+    ASSERT_EQ(json["frames"].size(), s.frames.faps.size());
+    const auto& targets = json["targets"];
+    EXPECT_NE(std::find(targets.begin(), targets.end(), "jawOpen"), targets.end());
+    EXPECT_EQ(std::find(targets.begin(), targets.end(), "browDown_L"), targets.end());  // never moved
+    for (const auto& frame : json["frames"]) ASSERT_EQ(frame.size(), targets.size());
+    const std::string csv = labbra::morphWeightsCsv(h.face, s.frames.faps, 50.0);
+    EXPECT_EQ(csv.rfind("time_s,frame,", 0), 0u);
+    EXPECT_EQ(size_t(std::count(csv.begin(), csv.end(), '\n')), s.frames.faps.size() + 1);
+}
+
+TEST(BlendshapeDrive, AHeadWithoutArkitShapesIsRefusedByName) {
+    labbra::Face face = labbra::test::proceduralHead().face;
+    face.name = "mannequin";
+    auto none = labbra::BlendshapeDrive::make(face);
+    ASSERT_FALSE(none.ok());
+    EXPECT_NE(none.error().message.find("mannequin: no jawOpen morph target"), std::string::npos)
+        << none.error().message;
+    face.morphTargets.push_back({"Key 1", {0}, {Vec3{1.f, 0.f, 0.f}}});
+    auto other = labbra::BlendshapeDrive::make(face);
+    ASSERT_FALSE(other.ok());
+    EXPECT_NE(other.error().message.find("(Key 1)"), std::string::npos) << other.error().message;
+    labbra::BlendshapeDriveOptions bad;
+    bad.regularisationMm2 = 0.f;
+    EXPECT_FALSE(labbra::BlendshapeDrive::make(drivenHead().face, bad).ok());
+}
+
+}  // namespace
