@@ -75,6 +75,10 @@ if(LABBRA_BUILD_CLI)
   add_dependencies(say_test labbra_cli)
   labbra_test(batch_test)
   add_dependencies(batch_test labbra_cli)
+  # A game avatar the test builds (avatar_support.h), loaded, driven and said through the CLI.
+  labbra_test(avatar_test)
+  add_dependencies(avatar_test labbra_cli)
+  target_link_libraries(avatar_test PRIVATE TinyGLTF::TinyGLTF)
   if(NOT LABBRA_SANITIZE)
     # The web player in headless Chromium against the engine's renders. It runs the CLI and a
     # browser, no test code worth sanitizing.

@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "face/spatial.h"
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/face/auto_rig.h"
 #include "labbra/face/head.h"
 #include "labbra/interop/gltf.h"
@@ -38,57 +39,126 @@ namespace {
 
 // Reads accessor `index` as floats (components per element), honouring byte strides and the
 // normalised integer encodings glTF allows for colours.
+// One element of a buffer as a float: integers as KHR_mesh_quantization allows them, normalised
+// to [0, 1] or [-1, 1] when the accessor says so (glTF 2.0, 3.11), else their value.
+bool readComponent(const unsigned char* p, int componentType, bool normalized, float& x) {
+    switch (componentType) {
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: std::memcpy(&x, p, 4); return true;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: x = normalized ? float(*p) / 255.f : float(*p); return true;
+        case TINYGLTF_COMPONENT_TYPE_BYTE: {
+            const auto b = static_cast<int8_t>(*p);
+            x = normalized ? std::max(float(b) / 127.f, -1.f) : float(b);
+            return true;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+            uint16_t u;
+            std::memcpy(&u, p, 2);
+            x = normalized ? float(u) / 65535.f : float(u);
+            return true;
+        }
+        case TINYGLTF_COMPONENT_TYPE_SHORT: {
+            int16_t u;
+            std::memcpy(&u, p, 2);
+            x = normalized ? std::max(float(u) / 32767.f, -1.f) : float(u);
+            return true;
+        }
+        default: return false;
+    }
+}
+
+// The bytes of `count` elements of `elementBytes` each, `stride` apart, from a buffer view at
+// `offset` into it; null (with the error) when they run past the view or its buffer.
+const unsigned char* viewBytes(const tinygltf::Model& m, int view, size_t offset, size_t count, size_t stride,
+                               size_t elementBytes, const std::string& what, std::string& error) {
+    if (view < 0 || size_t(view) >= m.bufferViews.size()) {
+        error = what + ": no such buffer view";
+        return nullptr;
+    }
+    const tinygltf::BufferView& v = m.bufferViews[size_t(view)];
+    if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) {
+        error = what + ": buffer view without a buffer";
+        return nullptr;
+    }
+    const auto& data = m.buffers[size_t(v.buffer)].data;
+    if (count == 0) return data.data();
+    const size_t begin = v.byteOffset + offset, last = (count - 1) * stride + elementBytes;
+    if (begin > data.size() || last > data.size() - begin || offset > v.byteLength || last > v.byteLength - offset) {
+        error = what + ": accessor runs past its buffer";
+        return nullptr;
+    }
+    return data.data() + begin;
+}
+
 Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int components, const std::string& what) {
     if (index < 0 || size_t(index) >= m.accessors.size()) return makeError(what + ": no such accessor");
     const tinygltf::Accessor& a = m.accessors[size_t(index)];
     const int have = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
     if (have != components && !(components == 4 && have == 3))
         return makeError(what + ": expected " + std::to_string(components) + " components");
-    if (a.bufferView < 0 || size_t(a.bufferView) >= m.bufferViews.size())
-        return makeError(what + ": accessor without a buffer view");
-    const tinygltf::BufferView& v = m.bufferViews[size_t(a.bufferView)];
-    if (v.buffer < 0 || size_t(v.buffer) >= m.buffers.size()) return makeError(what + ": buffer view without a buffer");
-    const auto& data = m.buffers[size_t(v.buffer)].data;
     const int componentBytes = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
     if (componentBytes <= 0) return makeError(what + ": unknown component type");
-    const size_t stride = v.byteStride ? v.byteStride : size_t(componentBytes * have);
-    const size_t begin = v.byteOffset + a.byteOffset;
-    if (a.count > 0 && (begin + (a.count - 1) * stride + size_t(componentBytes * have) > data.size() ||
-                        begin + (a.count - 1) * stride + size_t(componentBytes * have) > v.byteOffset + v.byteLength))
-        return makeError(what + ": accessor runs past its buffer");
+    const size_t elementBytes = size_t(componentBytes * have);
     std::vector<float> out(a.count * size_t(components), 1.f);
-    for (size_t i = 0; i < a.count; ++i)
+    std::string error;
+    // Element `element` from the bytes at `p`.
+    auto readElement = [&](const unsigned char* p, size_t element) -> Status {
         for (int c = 0; c < have; ++c) {
-            const unsigned char* p = data.data() + begin + i * stride + size_t(c * componentBytes);
             float x = 0;
-            // Integers as KHR_mesh_quantization allows them: normalised to [0, 1] or [-1, 1] when
-            // the accessor says so (glTF 2.0, 3.11), else their value.
-            switch (a.componentType) {
-                case TINYGLTF_COMPONENT_TYPE_FLOAT: std::memcpy(&x, p, 4); break;
-                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: x = a.normalized ? float(*p) / 255.f : float(*p); break;
-                case TINYGLTF_COMPONENT_TYPE_BYTE: {
-                    const auto b = static_cast<int8_t>(*p);
-                    x = a.normalized ? std::max(float(b) / 127.f, -1.f) : float(b);
-                    break;
-                }
-                case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-                    uint16_t u;
-                    std::memcpy(&u, p, 2);
-                    x = a.normalized ? float(u) / 65535.f : float(u);
-                    break;
-                }
-                case TINYGLTF_COMPONENT_TYPE_SHORT: {
-                    int16_t u;
-                    std::memcpy(&u, p, 2);
-                    x = a.normalized ? std::max(float(u) / 32767.f, -1.f) : float(u);
-                    break;
-                }
-                default: return makeError(what + ": unsupported component type " + std::to_string(a.componentType));
-            }
+            if (!readComponent(p + size_t(c * componentBytes), a.componentType, a.normalized, x))
+                return makeError(what + ": unsupported component type " + std::to_string(a.componentType));
             if (!std::isfinite(x))
-                return makeError(what + ": element " + std::to_string(i) + " is not a finite number");
-            out[i * size_t(components) + size_t(c)] = x;
+                return makeError(what + ": element " + std::to_string(element) + " is not a finite number");
+            out[element * size_t(components) + size_t(c)] = x;
         }
+        return {};
+    };
+    // The elements: from the accessor's view; without one (a sparse accessor), zeros (3.6.2.3).
+    if (a.bufferView >= 0) {
+        const tinygltf::BufferView* v =
+            size_t(a.bufferView) < m.bufferViews.size() ? &m.bufferViews[size_t(a.bufferView)] : nullptr;
+        const size_t stride = v && v->byteStride ? v->byteStride : elementBytes;
+        const unsigned char* base =
+            viewBytes(m, a.bufferView, a.byteOffset, a.count, stride, elementBytes, what, error);
+        if (!base) return makeError(error);
+        for (size_t i = 0; i < a.count; ++i)
+            if (auto st = readElement(base + i * stride, i); !st) return st.error();
+    } else if (a.sparse.isSparse) {
+        for (size_t i = 0; i < a.count; ++i)
+            for (int c = 0; c < have; ++c) out[i * size_t(components) + size_t(c)] = 0.f;
+    } else {
+        return makeError(what + ": accessor without a buffer view");
+    }
+    if (a.sparse.isSparse) {
+        const auto count = size_t(std::max(0, a.sparse.count));
+        if (count > a.count) return makeError(what + ": more sparse values than elements");
+        const int indexBytes = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.sparse.indices.componentType));
+        if (indexBytes != 1 && indexBytes != 2 && indexBytes != 4)
+            return makeError(what + ": sparse indices of an unknown type");
+        const unsigned char* indices =
+            viewBytes(m, a.sparse.indices.bufferView, size_t(std::max(0, a.sparse.indices.byteOffset)), count,
+                      size_t(indexBytes), size_t(indexBytes), what + ": sparse indices", error);
+        if (!indices) return makeError(error);
+        const unsigned char* values =
+            viewBytes(m, a.sparse.values.bufferView, size_t(std::max(0, a.sparse.values.byteOffset)), count,
+                      elementBytes, elementBytes, what + ": sparse values", error);
+        if (!values) return makeError(error);
+        size_t previous = 0;
+        for (size_t k = 0; k < count; ++k) {
+            uint32_t i = 0;
+            if (indexBytes == 1) i = indices[k];
+            if (indexBytes == 2) {
+                uint16_t u;
+                std::memcpy(&u, indices + 2 * k, 2);
+                i = u;
+            }
+            if (indexBytes == 4) std::memcpy(&i, indices + 4 * k, 4);
+            if (i >= a.count || (k > 0 && i <= previous))
+                return makeError(what + ": sparse index " + std::to_string(i) + " (entry " + std::to_string(k) +
+                                 ") is out of range or not ascending");
+            previous = i;
+            if (auto st = readElement(values + k * elementBytes, i); !st) return st.error();
+        }
+    }
     return out;
 }
 
@@ -333,9 +403,12 @@ Result<std::vector<glm::dmat4>> skinBindPose(const tinygltf::Model& m, const tin
 
 // One primitive of a chosen node, where the scene puts it: positions in mm, its triangles, its
 // colours. `path` names the file, the node and the primitive in errors.
+// `targets`, when given, receives the primitive's morph targets (glTF 2.0, 3.7.2.2): each
+// target's POSITION displacements carried into the face's frame in mm as the vertices are (the
+// linear part of their transform), one per vertex; a target without POSITION moves nothing.
 Result<FaceMesh> readPrimitive(const tinygltf::Model& m, const tinygltf::Node* node, const tinygltf::Primitive& prim,
                                const glm::dmat4& W, bool uniformScaleOnly, double mmPerUnit, const std::string& path,
-                               size_t maxVertices) {
+                               size_t maxVertices, std::vector<std::vector<Vec3>>* targets = nullptr) {
     if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
         return makeError(path + ": the mesh is not made of triangles");
     auto pos = prim.attributes.find("POSITION");
@@ -366,6 +439,27 @@ Result<FaceMesh> readPrimitive(const tinygltf::Model& m, const tinygltf::Node* n
         if (!(std::fabs(p.x) < 1e6 && std::fabs(p.y) < 1e6 && std::fabs(p.z) < 1e6))
             return makeError(path + ": vertex " + std::to_string(i) + " is more than a kilometre away");
         mesh.positions[i] = toVec3(glm::vec3(p));
+    }
+    if (targets) {
+        targets->clear();
+        for (size_t k = 0; k < prim.targets.size(); ++k) {
+            targets->emplace_back(n, Vec3{0.f});
+            auto position = prim.targets[k].find("POSITION");
+            if (position == prim.targets[k].end()) continue;
+            const std::string what = path + ": morph target " + std::to_string(k) + " POSITION";
+            auto deltas = readFloats(m, position->second, 3, what);
+            if (!deltas) return deltas.error();
+            if (deltas->size() != 3 * n) return makeError(what + " has a different count than POSITION");
+            for (size_t i = 0; i < n; ++i) {
+                const glm::dvec3 local((*deltas)[3 * i], (*deltas)[3 * i + 1], (*deltas)[3 * i + 2]);
+                const glm::dvec3 d = uniformScaleOnly
+                                         ? local * mmPerUnit
+                                         : glm::dmat3(perVertex.empty() ? W : perVertex[i]) * local * 1000.0;
+                if (!(std::fabs(d.x) < 1e6 && std::fabs(d.y) < 1e6 && std::fabs(d.z) < 1e6))
+                    return makeError(what + ": vertex " + std::to_string(i) + " moves more than a kilometre");
+                (*targets)[k][i] = toVec3(glm::vec3(d));
+            }
+        }
     }
     auto indices = readIndices(m, prim.indices, n, path);
     if (!indices) return indices.error();
@@ -447,9 +541,43 @@ std::string nodeLabel(const tinygltf::Model& m, int i) {
     return name.empty() ? "node " + std::to_string(i) : "'" + name + "' (node " + std::to_string(i) + ")";
 }
 
+// The names of a mesh's morph targets: its extras.targetNames (the convention Blender, three.js
+// and Ready Player Me follow), else "target K".
+std::vector<std::string> targetNamesOf(const tinygltf::Mesh& mesh, size_t count) {
+    std::vector<std::string> names;
+    const tinygltf::Value& listed = mesh.extras.Get("targetNames");
+    for (size_t k = 0; k < count; ++k) {
+        std::string name;
+        if (listed.IsArray() && k < listed.ArrayLen() && listed.Get(int(k)).IsString())
+            name = listed.Get(int(k)).Get<std::string>();
+        names.push_back(name.empty() ? "target " + std::to_string(k) : name);
+    }
+    return names;
+}
+
+// Adds one primitive's targets, its vertices starting at `offset` of the face, to the face's
+// targets merged by name (teeth and head each with their own jawOpen move as one).
+void mergeTargets(std::vector<MorphTarget>& merged, const std::vector<std::string>& names,
+                  const std::vector<std::vector<Vec3>>& targets, uint32_t offset) {
+    for (size_t k = 0; k < targets.size() && k < names.size(); ++k) {
+        auto it = std::find_if(merged.begin(), merged.end(), [&](const MorphTarget& t) { return t.name == names[k]; });
+        if (it == merged.end()) {
+            merged.push_back({names[k], {}, {}});
+            it = merged.end() - 1;
+        }
+        for (size_t i = 0; i < targets[k].size(); ++i) {
+            const Vec3 d = targets[k][i];
+            if (d.x == 0.f && d.y == 0.f && d.z == 0.f) continue;
+            it->vertices.push_back(offset + uint32_t(i));
+            it->deltasMm.push_back(d);
+        }
+    }
+}
+
 Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices,
                                const std::vector<std::string>& meshNames = {},
-                               std::vector<std::string>* chosen = nullptr) {
+                               std::vector<std::string>* chosen = nullptr,
+                               std::vector<MorphTarget>* morphTargets = nullptr) {
     // The face: the meshes asked for by node (or mesh) name; else the one mesh of the file; else
     // those whose names say they are parts of a head; else the first.
     std::vector<int> withMesh;
@@ -522,10 +650,15 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
         const auto& primitives = m.meshes[size_t(node->mesh)].primitives;
         for (size_t k = 0; k < primitives.size(); ++k) {
             const std::string part = primitives.size() > 1 ? where + ", primitive " + std::to_string(k) : where;
+            std::vector<std::vector<Vec3>> targets;
             auto piece = readPrimitive(m, node, primitives[k], W, uniformScaleOnly, mmPerUnit, part,
-                                       maxVertices - std::min(maxVertices, mesh.positions.size()));
+                                       maxVertices - std::min(maxVertices, mesh.positions.size()),
+                                       morphTargets ? &targets : nullptr);
             if (!piece) return piece.error();
             const uint32_t offset = uint32_t(mesh.positions.size());
+            if (morphTargets)
+                mergeTargets(*morphTargets, targetNamesOf(m.meshes[size_t(node->mesh)], targets.size()), targets,
+                             offset);
             if (mesh.positions.empty()) {
                 mesh = std::move(piece.value());
                 continue;
@@ -606,8 +739,25 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     if (!loaded)
         return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
     std::vector<std::string> chosen;
-    auto mesh = parseGltfMesh(m, path, o.maxVertices, o.meshes, &chosen);
+    std::vector<MorphTarget> targets;
+    auto mesh = parseGltfMesh(m, path, o.maxVertices, o.meshes, &chosen, &targets);
     if (!mesh) return mesh.error();
+    if (!targets.empty()) {
+        // The ARKit-named first: they are what `--drive arkit` weights, if there are too many.
+        std::stable_partition(targets.begin(), targets.end(),
+                              [](const MorphTarget& t) { return parseArkitTargetName(t.name).has_value(); });
+        const size_t arkit = size_t(std::count_if(targets.begin(), targets.end(), [](const MorphTarget& t) {
+            return parseArkitTargetName(t.name).has_value();
+        }));
+        std::string line = "morph targets: " + std::to_string(targets.size()) + ", " + std::to_string(arkit) +
+                           " of them ARKit-named (--drive arkit weights those)";
+        if (targets.size() > size_t(kMaxMorphTargets)) {
+            line += "; past the first " + std::to_string(kMaxMorphTargets) + ", left out:";
+            for (size_t k = size_t(kMaxMorphTargets); k < targets.size(); ++k) line += " " + targets[k].name;
+            targets.resize(size_t(kMaxMorphTargets));
+        }
+        chosen.push_back(line);
+    }
     Face face;
     face.name = std::filesystem::path(path).stem().string();
     face.mesh = std::move(mesh.value());
@@ -654,6 +804,7 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
         if (!measured) return measured.error();
         face.measuredMotions = std::move(measured.value());
     }
+    face.morphTargets = std::move(targets);
     if (summary) summary->derived = derived;
     if (auto st = validateFace(face); !st) return makeError(path + ": " + st.error().message);
     return face;
