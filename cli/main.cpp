@@ -401,6 +401,11 @@ Command addExport(CLI::App& app) {
     cmd->add_option("--voice", options->speech.festival.voice, "pc or lp")
         ->check(oneOf({"pc", "lp"}, "must be pc (male) or lp (female)"));
     cmd->add_flag("--still", options->speech.still, "no blinks, no head motion");
+    auto drive = std::make_shared<std::string>("faps");
+    cmd->add_option("--drive", *drive,
+                    "with --say, what moves the lips: faps (the engine's rig) or arkit (the head's own blendshapes, "
+                    "exported as its morph targets with their weights)")
+        ->check(oneOf({"faps", "arkit"}, "must be faps or arkit"));
     cmd->add_option("--fps", options->fps, "frames per second")
         ->check(within(1, 240, "expects a frame rate in [1, 240]"));
     cmd->add_option("--audio", options->audioPath, "a WAV for the web player of an animation file");
@@ -413,6 +418,7 @@ Command addExport(CLI::App& app) {
                 if (!scene) return failure(scene.error().message);
                 options->render = scene->render;
                 options->face = face->source(scene->zonesPath);
+                options->speech.drive = labbra::parseFaceDrive(*drive).value_or(labbra::FaceDrive::Faps);
                 if (!fapPath->empty()) options->animationPath = *fapPath;
                 if (say->count() && options->sayText.empty())
                     return failure("text: the text is empty (nothing to say)");

@@ -106,6 +106,7 @@ add_library(labbra
   src/bridge/high_level_faps.cpp
   src/bridge/speech_faps.cpp
   src/interop/face_source.cpp
+  src/interop/asset_animation.cpp
   src/interop/gltf_export.cpp
   src/interop/gltf_import.cpp
   src/interop/rig_report.cpp

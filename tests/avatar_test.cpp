@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "avatar_support.h"
 #include "cli_support.h"
 #include "labbra/bridge/articulation_faps.h"
@@ -181,6 +183,76 @@ TEST(AvatarDrive, TheCommandLineSaysItWithTheAvatarsOwnWeights) {
     run = labbra::test::runCli(dir, "say 'Ciao.' --drive arkit --weights w3.txt -o x.mp4" + face);
     EXPECT_NE(run.code, 0);
     EXPECT_NE(run.err.find("expected a .json or .csv"), std::string::npos) << run.err;
+}
+
+// The JSON chunk of a .glb.
+nlohmann::json glbJson(const std::string& bytes) {
+    uint32_t length = 0;
+    std::memcpy(&length, bytes.data() + 12, 4);
+    return nlohmann::json::parse(bytes.substr(20, length));
+}
+
+TEST(AvatarDrive, TheAssetComesBackAsItWasWithItsOwnBlendshapesAnimated) {
+    const LoadedAvatar& a = avatar();
+    const fs::path dir = labbra::test::testDir("avatar_export", true);
+    const std::string face = " --face '" + a.files.glb + "' '" + a.files.description + "'";
+    auto run = labbra::test::runCli(dir, "export --say 'Il papà beve.' --still --drive arkit --gltf spoken.glb" + face);
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.out.find("weights on Wolf3D_Head"), std::string::npos) << run.out;
+    EXPECT_NE(run.out.find("weights on Wolf3D_Teeth"), std::string::npos) << run.out;
+    // The Khronos validator: no errors (its one warning is the asset's own: a skinned mesh under
+    // the armature, as Ready Player Me ships it).
+    const fs::path modules = LABBRA_NODE_MODULES;
+    ASSERT_TRUE(fs::exists(modules / "gltf-validator" / "package.json")) << "run .ci/setup";
+    const std::string validate = "NODE_PATH='" + modules.string() + "' node '" + std::string(LABBRA_SOURCE_DIR) +
+                                 "/tests/gltf/validate.js' '" + (dir / "spoken.glb").string() + "' > '" +
+                                 (dir / "validator.txt").string() + "' 2>&1";
+    EXPECT_EQ(std::system(validate.c_str()), 0) << labbra::test::slurp(dir / "validator.txt");
+    // The asset as it came: every node, mesh, skin and material, its accessors and views, and
+    // its binary data, unchanged; an animation added after them.
+    const std::string sourceBytes = labbra::test::slurp(a.files.glb), outBytes = labbra::test::slurp(dir / "spoken.glb");
+    const auto source = glbJson(sourceBytes), out = glbJson(outBytes);
+    for (const char* key : {"nodes", "meshes", "skins", "scenes"}) EXPECT_EQ(out[key], source[key]) << key;
+    for (const char* key : {"accessors", "bufferViews"}) {
+        ASSERT_GE(out[key].size(), source[key].size());
+        for (size_t i = 0; i < source[key].size(); ++i) EXPECT_EQ(out[key][i], source[key][i]) << key << " " << i;
+    }
+    uint32_t jsonLength = 0, outJsonLength = 0;
+    std::memcpy(&jsonLength, sourceBytes.data() + 12, 4);
+    std::memcpy(&outJsonLength, outBytes.data() + 12, 4);
+    const std::string sourceBin = sourceBytes.substr(20 + jsonLength + 8), outBin = outBytes.substr(20 + outJsonLength + 8);
+    EXPECT_EQ(outBin.substr(0, sourceBin.size()), sourceBin);
+    ASSERT_EQ(out["animations"].size(), 1u);
+    const auto& animation = out["animations"][0];
+    ASSERT_EQ(animation["channels"].size(), 2u);  // the head and the teeth
+    // jawOpen weighs the same on the head and on the teeth, frame by frame.
+    tinygltf::Model m;
+    tinygltf::TinyGLTF io;
+    std::string err, warn;
+    ASSERT_TRUE(io.LoadBinaryFromFile(&m, &err, &warn, (dir / "spoken.glb").string())) << err;
+    std::vector<std::vector<float>> jaw;
+    for (const auto& channel : m.animations[0].channels) {
+        const tinygltf::Mesh& mesh = m.meshes[size_t(m.nodes[size_t(channel.target_node)].mesh)];
+        const auto& names = mesh.extras.Get("targetNames");
+        size_t k = 0;
+        while (k < names.ArrayLen() && names.Get(int(k)).Get<std::string>() != "jawOpen") ++k;
+        ASSERT_LT(k, names.ArrayLen());
+        const auto& sampler = m.animations[0].samplers[size_t(channel.sampler)];
+        const tinygltf::Accessor& output = m.accessors[size_t(sampler.output)];
+        const tinygltf::BufferView& view = m.bufferViews[size_t(output.bufferView)];
+        const float* w = reinterpret_cast<const float*>(m.buffers[0].data.data() + view.byteOffset + output.byteOffset);
+        const size_t count = names.ArrayLen(), frames = output.count / count;
+        std::vector<float> series;
+        for (size_t f = 0; f < frames; ++f) series.push_back(w[f * count + k]);
+        jaw.push_back(series);
+    }
+    ASSERT_EQ(jaw.size(), 2u);
+    EXPECT_EQ(jaw[0], jaw[1]);
+    EXPECT_GT(*std::max_element(jaw[0].begin(), jaw[0].end()), 0.1f);  // the mouth opens
+    // Only speech through the head's blendshapes has an asset's animation to add.
+    run = labbra::test::runCli(dir, "export --drive arkit --gltf x.glb" + face);
+    EXPECT_NE(run.code, 0);
+    EXPECT_NE(run.err.find("goes with --say"), std::string::npos) << run.err;
 }
 
 }  // namespace

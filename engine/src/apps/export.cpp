@@ -17,6 +17,8 @@ bool ExportOptions::isValid(std::string* why) const {
     if (!audioPath.empty() && animationPath.empty())
         return invalid(why, "--audio goes with --fap or an animation (--say makes its own)");
     if (!(fps == 0 || (fps >= 1 && fps <= 240))) return invalid(why, "fps must be in [1, 240]");
+    if (speech.drive == FaceDrive::Arkit && sayText.empty())
+        return invalid(why, "--drive arkit drives speech: it goes with --say TEXT");
     return webDirectory.empty() || render.isValid(why);
 }
 
@@ -62,6 +64,10 @@ Result<ExportSummary> exportFace(const ExportOptions& o) {
     if (!face) return face.error();
     auto rig = buildRig(*face);
     if (!rig) return rig.error();
+    // Speech through the head's own blendshapes: the rig carries them, and the export keeps them
+    // as its morph targets, by their own names, with the weights the solve gave.
+    if (!o.sayText.empty() && o.speech.drive == FaceDrive::Arkit)
+        if (auto st = addMorphTargets(*rig, *face); !st) return st.error();
     auto made = exportFrames(o, *face, *rig);
     if (!made) return made.error();
     ExportSummary summary;
@@ -90,7 +96,20 @@ Result<ExportSummary> exportFace(const ExportOptions& o) {
         summary.web = std::move(player.value());
         summary.written.push_back(o.webDirectory + "/");
     }
-    if (!o.gltfPath.empty()) {
+    if (!o.gltfPath.empty() && !o.face.gltfPath.empty() && o.speech.drive == FaceDrive::Arkit) {
+        AssetAnimationOptions asset;
+        asset.sourcePath = o.face.gltfPath;
+        asset.output = o.gltfPath;
+        asset.fps = made->fps;
+        asset.frames = made->frames;
+        auto exported = exportAssetAnimation(*face, asset);
+        if (!exported) return exported.error();
+        summary.asset = std::move(exported.value());
+        summary.written.push_back(o.gltfPath);
+        const std::string wavPath = std::filesystem::path(o.gltfPath).replace_extension(".wav").string();
+        if (auto st = writeFileAtomically(wavPath, wavBytes(made->speech->audio)); !st) return st.error();
+        summary.written.push_back(wavPath);
+    } else if (!o.gltfPath.empty()) {
         GltfExportOptions gltf;
         gltf.output = o.gltfPath;
         gltf.descriptionOutput = o.descriptionPath;
@@ -120,6 +139,14 @@ std::string ExportSummary::briefReport() const {
                       written.front().c_str(), web->written.size(), web->durationS, web->gltf.morphTargets,
                       written.front().c_str());
         out += line;
+    }
+    if (asset) {
+        std::snprintf(line, sizeof line,
+                      "wrote %s: the asset with its own blendshapes animated, %d frames at %g fps, %.1f MB\n",
+                      written[web ? 1 : 0].c_str(), asset->frames, fps, double(asset->bytes) / 1e6);
+        out += line;
+        for (const std::string& n : asset->animatedNodes) out += "  weights on " + n + "\n";
+        for (size_t i = web ? 2 : 1; i < written.size(); ++i) out += "wrote " + written[i] + "\n";
     }
     if (gltf) {
         std::snprintf(line, sizeof line,

@@ -33,9 +33,22 @@ namespace {
 // deforms) and the node scales them by 0.001.
 constexpr double kMetresPerMm = 0.001;
 
+// What a target's weight follows: FAP n (its number), or the face's own morph target t
+// (kOwnTarget + t, FapFrame::morphWeights; a head driven through its blendshapes).
+constexpr int kOwnTarget = 1000;
+float channelValue(const FapFrame& f, int channel) {
+    return channel >= kOwnTarget ? f.morphWeights[size_t(channel - kOwnTarget)] : f[channel];
+}
+void setChannel(FapFrame& f, int channel, float value) {
+    if (channel >= kOwnTarget)
+        f.morphWeights[size_t(channel - kOwnTarget)] = value;
+    else
+        f[channel] = value;
+}
+
 struct Target {
     std::string name;
-    int fap = 0;
+    int fap = 0;    // the channel (channelValue)
     int order = 1;  // 1: weight v / U; 2: (v / U)^2; 4: (v / U)^3; 3: cross term, (v / U)(v2 / U2)
     float reference = 1.f;
     int fap2 = 0;
@@ -155,14 +168,24 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     std::vector<Target> targets;
     // Each used FAP's reference value and its displacement there, kept for the cross terms below.
     std::map<int, std::pair<float, Deformed>> single;
-    for (int fap = kFirstLowLevelFap; fap <= kFapCount; ++fap) {
+    // The channels the frames move: the FAPs, then the face's own morph targets (their weights:
+    // a head driven through its blendshapes keeps them, by their own names).
+    std::vector<int> channels;
+    for (int fap = kFirstLowLevelFap; fap <= kFapCount; ++fap) channels.push_back(fap);
+    for (size_t t = 0; t < std::min(face.morphTargets.size(), size_t(kMaxMorphTargets)); ++t)
+        channels.push_back(kOwnTarget + int(t));
+    auto channelName = [&](int channel) {
+        return channel >= kOwnTarget ? face.morphTargets[size_t(channel - kOwnTarget)].name
+                                     : std::string(fapInfo(channel).name);
+    };
+    for (int fap : channels) {
         float reference = 0.f;
-        for (const FapFrame& f : o.frames) reference = std::max(reference, std::fabs(f[fap]));
+        for (const FapFrame& f : o.frames) reference = std::max(reference, std::fabs(channelValue(f, fap)));
         if (reference == 0.f) continue;
-        const bool twoSided = fapInfo(fap).bidirectional;
+        const bool twoSided = fap < kOwnTarget && fapInfo(fap).bidirectional;
         auto displacement = [&](float value) {
             FapFrame f;
-            f[fap] = value;
+            setChannel(f, fap, value);
             Deformed d = deformed(rig, f);
             for (size_t i = 0; i < n; ++i) {
                 d.positions[i] -= rest.positions[i];
@@ -177,7 +200,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         double curvature = 0;
         for (size_t i = 0; i < n; ++i)
             curvature = std::max(curvature, double(glm::length(toGlm(half.positions[i] - 0.5f * full.positions[i]))));
-        Target first{std::string(fapInfo(fap).name), fap, 1, reference, 0, 1.f, {}, {}};
+        Target first{channelName(fap), fap, 1, reference, 0, 1.f, {}, {}};
         if (curvature < 1e-4) {
             first.position = full.positions;
             first.normal = full.normals;
@@ -201,8 +224,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
                 const int r1 = (c + 1) % 3, r2 = (c + 2) % 3, c1 = (r + 1) % 3, c2 = (r + 2) % 3;
                 inv[r][c] = (m[r1][c1] * m[r2][c2] - m[r1][c2] * m[r2][c1]) / det;
             }
-        Target second{std::string(fapInfo(fap).name) + "^2", fap, 2, reference, 0, 1.f, {}, {}};
-        Target cubic{std::string(fapInfo(fap).name) + "^3", fap, 4, reference, 0, 1.f, {}, {}};
+        Target second{channelName(fap) + "^2", fap, 2, reference, 0, 1.f, {}, {}};
+        Target cubic{channelName(fap) + "^3", fap, 4, reference, 0, 1.f, {}, {}};
         for (Target* t : {&first, &second, &cubic}) {
             t->position.resize(n);
             t->normal.resize(n);
@@ -241,10 +264,10 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
                 const auto& [ur, dr] = single.at(r);
                 const auto& [uk, dk] = single.at(k);
                 FapFrame both;
-                both[r] = ur;
-                both[k] = uk;
+                setChannel(both, r, ur);
+                setChannel(both, k, uk);
                 const Deformed db = deformed(rig, both);
-                Target t{std::string(fapInfo(r).name) + "*" + std::string(fapInfo(k).name), r, 3, ur, k, uk, {}, {}};
+                Target t{channelName(r) + "*" + channelName(k), r, 3, ur, k, uk, {}, {}};
                 t.position.resize(n);
                 t.normal.resize(n);
                 double largest = 0;
@@ -263,12 +286,12 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     auto weightsOf = [&](const FapFrame& f) {
         std::vector<float> w(targets.size());
         for (size_t k = 0; k < targets.size(); ++k) {
-            const double x = f[targets[k].fap] / targets[k].reference;
+            const double x = channelValue(f, targets[k].fap) / targets[k].reference;
             const int order = targets[k].order;
             w[k] = static_cast<float>(order == 1   ? x
                                       : order == 2 ? x * x
                                       : order == 4 ? x * x * x
-                                                   : x * (f[targets[k].fap2] / targets[k].reference2));
+                                                   : x * (channelValue(f, targets[k].fap2) / targets[k].reference2));
         }
         return w;
     };

@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "face/spatial.h"
+#include "interop/gltf_target_names.h"
 #include "labbra/bridge/blendshape_drive.h"
 #include "labbra/face/auto_rig.h"
 #include "labbra/face/head.h"
@@ -541,20 +542,6 @@ std::string nodeLabel(const tinygltf::Model& m, int i) {
     return name.empty() ? "node " + std::to_string(i) : "'" + name + "' (node " + std::to_string(i) + ")";
 }
 
-// The names of a mesh's morph targets: its extras.targetNames (the convention Blender, three.js
-// and Ready Player Me follow), else "target K".
-std::vector<std::string> targetNamesOf(const tinygltf::Mesh& mesh, size_t count) {
-    std::vector<std::string> names;
-    const tinygltf::Value& listed = mesh.extras.Get("targetNames");
-    for (size_t k = 0; k < count; ++k) {
-        std::string name;
-        if (listed.IsArray() && k < listed.ArrayLen() && listed.Get(int(k)).IsString())
-            name = listed.Get(int(k)).Get<std::string>();
-        names.push_back(name.empty() ? "target " + std::to_string(k) : name);
-    }
-    return names;
-}
-
 // Adds one primitive's targets, its vertices starting at `offset` of the face, to the face's
 // targets merged by name (teeth and head each with their own jawOpen move as one).
 void mergeTargets(std::vector<MorphTarget>& merged, const std::vector<std::string>& names,
@@ -657,7 +644,7 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
             if (!piece) return piece.error();
             const uint32_t offset = uint32_t(mesh.positions.size());
             if (morphTargets)
-                mergeTargets(*morphTargets, targetNamesOf(m.meshes[size_t(node->mesh)], targets.size()), targets,
+                mergeTargets(*morphTargets, gltfTargetNames(m.meshes[size_t(node->mesh)], targets.size()), targets,
                              offset);
             if (mesh.positions.empty()) {
                 mesh = std::move(piece.value());

@@ -15,7 +15,10 @@
 namespace labbra {
 
 struct ExportOptions {
-    std::string gltfPath;         // .glb to write (and, with sayText, the voice beside it as .wav)
+    // .glb to write (and, with sayText, the voice beside it as .wav). A glTF face said through its
+    // own blendshapes (speech.drive Arkit) is written as its own asset plus the animation
+    // (exportAssetAnimation); any other face as labbra's mesh and morph targets (exportGltf).
+    std::string gltfPath;
     std::string descriptionPath;  // optional: the face description beside the .glb
     std::string webDirectory;     // a web player folder to write
     // What the face does: at most one of these; none is the neutral face.
@@ -31,6 +34,8 @@ struct ExportOptions {
 
 struct ExportSummary {
     std::optional<GltfExportSummary> gltf;
+    // A glTF head driven through its own blendshapes (--drive arkit): its asset, animated.
+    std::optional<AssetAnimationSummary> asset;
     std::optional<WebPlayerSummary> web;
     double fps = 0;
     std::vector<std::string> warnings;  // characters replaced in the text

@@ -46,6 +46,28 @@ struct GltfExportSummary {
 
 Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, const GltfExportOptions& options);
 
+// ---- a game avatar's own asset, animated ----
+
+// A head loaded from a glTF asset (loadGltfFace) and driven through its own blendshapes: the
+// asset as it came (its nodes, skins, body, materials and textures byte for byte) plus one
+// animation with a `weights` channel on every node whose mesh has targets the frames move (head,
+// teeth, beard... matched by name), so it plays in three.js, Blender or a game engine as its
+// artist made it. Written as .glb, atomically.
+struct AssetAnimationOptions {
+    std::string sourcePath;  // the asset the face was loaded from (.glb or .gltf)
+    std::string output;      // .glb
+    double fps = 25.0;
+    std::vector<FapFrame> frames;  // their morph weights (Face::morphTargets order); frame i at i / fps
+    std::string name = "labbra speech";
+    bool isValid(std::string* why) const;
+};
+struct AssetAnimationSummary {
+    std::vector<std::string> animatedNodes;  // with the number of targets each channel weights
+    int frames = 0;
+    size_t bytes = 0;
+};
+Result<AssetAnimationSummary> exportAssetAnimation(const Face& face, const AssetAnimationOptions& options);
+
 // ---- a web player ----
 
 // A self-contained static folder that plays the animation in any browser with WebGL, from any

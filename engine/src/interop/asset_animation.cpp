@@ -1,0 +1,194 @@
+// A game avatar's own asset with an animation of its own blendshapes added (gltf.h).
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
+
+#include "interop/gltf_target_names.h"
+#include "labbra/util/files.h"
+#include "labbra/interop/gltf.h"
+#include "util/options.h"
+
+namespace labbra {
+
+namespace fs = std::filesystem;
+
+bool AssetAnimationOptions::isValid(std::string* why) const {
+    if (sourcePath.empty()) return invalid(why, "the asset the face came from is required");
+    if (output.empty()) return invalid(why, "an output .glb is required");
+    if (!output.ends_with(".glb"))
+        return invalid(why, output + ": the animated asset is written as binary glTF (.glb)");
+    if (fs::absolute(output) == fs::absolute(sourcePath))
+        return invalid(why, output + ": would overwrite the asset itself");
+    if (!(fps > 0 && fps <= 1000)) return invalid(why, "fps must be in (0, 1000]");
+    if (frames.empty()) return invalid(why, "no frames to animate");
+    return true;
+}
+
+namespace {
+
+// Images stay as the file has them: not decoded, so not re-encoded either.
+bool keepImage(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int, void*) {
+    return true;
+}
+
+// Every buffer into buffer 0 (a .glb carries one binary chunk), each 4-byte aligned.
+void mergeBuffers(tinygltf::Model& m) {
+    if (m.buffers.empty()) m.buffers.resize(1);
+    std::vector<size_t> base(m.buffers.size(), 0);
+    auto& data = m.buffers[0].data;
+    for (size_t b = 1; b < m.buffers.size(); ++b) {
+        while (data.size() % 4) data.push_back(0);
+        base[b] = data.size();
+        data.insert(data.end(), m.buffers[b].data.begin(), m.buffers[b].data.end());
+    }
+    for (tinygltf::BufferView& v : m.bufferViews) {
+        if (v.buffer < 0 || size_t(v.buffer) >= base.size()) continue;
+        v.byteOffset += base[size_t(v.buffer)];
+        v.buffer = 0;
+    }
+    m.buffers.resize(1);
+    m.buffers[0].uri.clear();
+}
+
+int addView(tinygltf::Model& m, const std::vector<float>& values) {
+    auto& data = m.buffers[0].data;
+    while (data.size() % 4) data.push_back(0);
+    tinygltf::BufferView v;
+    v.buffer = 0;
+    v.byteOffset = data.size();
+    v.byteLength = values.size() * sizeof(float);
+    const auto* bytes = reinterpret_cast<const unsigned char*>(values.data());
+    data.insert(data.end(), bytes, bytes + v.byteLength);
+    m.bufferViews.push_back(v);
+    return int(m.bufferViews.size()) - 1;
+}
+
+int addScalars(tinygltf::Model& m, const std::vector<float>& values, bool bounds) {
+    tinygltf::Accessor a;
+    a.bufferView = addView(m, values);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.type = TINYGLTF_TYPE_SCALAR;
+    a.count = values.size();
+    if (bounds) {
+        a.minValues = {*std::min_element(values.begin(), values.end())};
+        a.maxValues = {*std::max_element(values.begin(), values.end())};
+    }
+    m.accessors.push_back(a);
+    return int(m.accessors.size()) - 1;
+}
+
+}  // namespace
+
+Result<AssetAnimationSummary> exportAssetAnimation(const Face& face, const AssetAnimationOptions& o) {
+    std::string why;
+    if (!o.isValid(&why)) return makeError(why);
+    const fs::path out(o.output);
+    std::error_code ec;
+    const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    if (!fs::is_directory(dir, ec)) return makeError(o.output + ": directory " + dir.string() + " does not exist");
+    tinygltf::Model m;
+    tinygltf::TinyGLTF io;
+    io.SetImageLoader(keepImage, nullptr);
+    std::string err, warn;
+    const bool loaded = o.sourcePath.ends_with(".glb") ? io.LoadBinaryFromFile(&m, &err, &warn, o.sourcePath)
+                                                       : io.LoadASCIIFromFile(&m, &err, &warn, o.sourcePath);
+    if (!loaded)
+        return makeError(o.sourcePath + ": not a readable glTF file" +
+                         (err.empty() ? std::string() : " (" + err + ")"));
+    for (const tinygltf::Image& image : m.images)
+        if (!image.uri.empty() && image.uri.rfind("data:", 0) != 0)
+            return makeError(o.sourcePath + ": image '" + image.uri +
+                             "' is a file of its own; a .glb carries its images inside (pack the asset first, e.g. "
+                             "with gltfpack or Blender)");
+    // tinygltf gives views the target their accessors' use implies; the asset's own views keep
+    // what the file said.
+    {
+        auto bytes = readFile(o.sourcePath);
+        if (!bytes) return bytes.error();
+        std::string_view json = *bytes;
+        if (json.size() >= 20 && json.substr(0, 4) == "glTF") {
+            uint32_t length = 0;
+            std::memcpy(&length, json.data() + 12, 4);
+            json = json.substr(20, std::min<size_t>(length, json.size() - 20));
+        }
+        const auto parsed = nlohmann::json::parse(json, nullptr, false);
+        if (parsed.is_object() && parsed.contains("bufferViews") && parsed["bufferViews"].is_array())
+            for (size_t v = 0; v < m.bufferViews.size() && v < parsed["bufferViews"].size(); ++v)
+                if (!parsed["bufferViews"][v].is_object() || !parsed["bufferViews"][v].contains("target"))
+                    m.bufferViews[v].target = 0;
+    }
+    mergeBuffers(m);
+
+    AssetAnimationSummary summary;
+    summary.frames = int(o.frames.size());
+    std::vector<float> times(o.frames.size());
+    for (size_t f = 0; f < o.frames.size(); ++f) times[f] = float(double(f) / o.fps);
+    tinygltf::Animation animation;
+    animation.name = o.name;
+    int timeAccessor = -1;
+    for (size_t i = 0; i < m.nodes.size(); ++i) {
+        const int meshIndex = m.nodes[i].mesh;
+        if (meshIndex < 0 || size_t(meshIndex) >= m.meshes.size()) continue;
+        const tinygltf::Mesh& mesh = m.meshes[size_t(meshIndex)];
+        if (mesh.primitives.empty() || mesh.primitives[0].targets.empty()) continue;
+        const size_t count = mesh.primitives[0].targets.size();
+        const std::vector<std::string> names = gltfTargetNames(mesh, count);
+        // Each of the mesh's targets: the face's target of its name, or its own default weight.
+        std::vector<int> source(count, -1);
+        int driven = 0;
+        for (size_t k = 0; k < count; ++k)
+            for (size_t t = 0; t < face.morphTargets.size() && t < size_t(kMaxMorphTargets); ++t)
+                if (face.morphTargets[t].name == names[k]) {
+                    bool moves = false;
+                    for (const FapFrame& f : o.frames) moves = moves || f.morphWeights[t] != 0.f;
+                    if (moves) {
+                        source[k] = int(t);
+                        ++driven;
+                    }
+                    break;
+                }
+        if (driven == 0) continue;
+        std::vector<float> weights;
+        weights.reserve(count * o.frames.size());
+        for (const FapFrame& f : o.frames)
+            for (size_t k = 0; k < count; ++k)
+                weights.push_back(source[k] >= 0            ? f.morphWeights[size_t(source[k])]
+                                  : k < mesh.weights.size() ? float(mesh.weights[k])
+                                                            : 0.f);
+        if (timeAccessor < 0) timeAccessor = addScalars(m, times, true);
+        tinygltf::AnimationSampler sampler;
+        sampler.input = timeAccessor;
+        sampler.output = addScalars(m, weights, false);
+        sampler.interpolation = "LINEAR";
+        animation.samplers.push_back(sampler);
+        tinygltf::AnimationChannel channel;
+        channel.sampler = int(animation.samplers.size()) - 1;
+        channel.target_node = int(i);
+        channel.target_path = "weights";
+        animation.channels.push_back(channel);
+        const std::string label = m.nodes[i].name.empty() ? "node " + std::to_string(i) : m.nodes[i].name;
+        summary.animatedNodes.push_back(label + " (" + std::to_string(driven) + " of " + std::to_string(count) +
+                                        " targets)");
+    }
+    if (animation.channels.empty())
+        return makeError(o.sourcePath + ": no mesh has a morph target the animation moves (by name)");
+    m.animations.push_back(animation);
+
+    const fs::path tmp = dir / ("." + out.filename().string() + ".tmp.glb");
+    if (!io.WriteGltfSceneToFile(&m, tmp.string(), false, true, false, true)) {
+        fs::remove(tmp, ec);
+        return makeError(o.output + ": cannot write the glTF file");
+    }
+    fs::rename(tmp, out, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        return makeError(o.output + ": cannot move the finished file into place");
+    }
+    summary.bytes = size_t(fs::file_size(out, ec));
+    return summary;
+}
+
+}  // namespace labbra
