@@ -103,6 +103,29 @@ TEST(AvatarImport, MorphTargetsMergeByNameAcrossMeshesWhereTheHeadStands) {
     EXPECT_NEAR(chin.y, source.featurePoint(labbra::FeaturePointId{2, 1}).y + 1600.f, 0.01f);
 }
 
+// A sparse morph target (glTF 2.0, 3.6.2.3): zeros, then the listed vertices; a broken one is
+// refused by name (the fuzz corpus holds the file).
+TEST(AvatarImport, SparseMorphTargetsReadAndBrokenOnesAreNamed) {
+    const std::string file = labbra::test::slurp(fs::path(LABBRA_SOURCE_DIR) / "tests/fuzz/corpus/glb_sparse_target");
+    const std::string glb = file.substr(1);  // the fuzz corpus's first byte picks the parser
+    std::vector<labbra::MorphTarget> targets;
+    auto mesh = labbra::parseGlbFaceMesh(glb, "tiny.glb", 1000, &targets);
+    ASSERT_TRUE(mesh.ok()) << mesh.error().message;
+    ASSERT_EQ(targets.size(), 1u);
+    EXPECT_EQ(targets[0].name, "jawOpen");
+    ASSERT_EQ(targets[0].vertices, std::vector<uint32_t>{2});
+    EXPECT_EQ(targets[0].deltasMm[0].y, 500.f);  // metres to millimetres
+    EXPECT_EQ(targets[0].deltasMm[0].z, 250.f);
+    std::string broken = glb;
+    const size_t at = broken.find("\"count\": 1");
+    ASSERT_NE(at, std::string::npos);
+    broken[at + 9] = '4';  // more sparse values than the accessor has elements
+    auto refused = labbra::parseGlbFaceMesh(broken, "tiny.glb", 1000, &targets);
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.error().message.find("tiny.glb: morph target 0 POSITION"), std::string::npos)
+        << refused.error().message;
+}
+
 TEST(AvatarDrive, TheAvatarSpeaksThroughItsOwnBlendshapes) {
     const LoadedAvatar& a = avatar();
     labbra::BlendshapeDriveSummary summary;
@@ -210,7 +233,8 @@ TEST(AvatarDrive, TheAssetComesBackAsItWasWithItsOwnBlendshapesAnimated) {
     EXPECT_EQ(std::system(validate.c_str()), 0) << labbra::test::slurp(dir / "validator.txt");
     // The asset as it came: every node, mesh, skin and material, its accessors and views, and
     // its binary data, unchanged; an animation added after them.
-    const std::string sourceBytes = labbra::test::slurp(a.files.glb), outBytes = labbra::test::slurp(dir / "spoken.glb");
+    const std::string sourceBytes = labbra::test::slurp(a.files.glb),
+                      outBytes = labbra::test::slurp(dir / "spoken.glb");
     const auto source = glbJson(sourceBytes), out = glbJson(outBytes);
     for (const char* key : {"nodes", "meshes", "skins", "scenes"}) EXPECT_EQ(out[key], source[key]) << key;
     for (const char* key : {"accessors", "bufferViews"}) {
@@ -220,7 +244,8 @@ TEST(AvatarDrive, TheAssetComesBackAsItWasWithItsOwnBlendshapesAnimated) {
     uint32_t jsonLength = 0, outJsonLength = 0;
     std::memcpy(&jsonLength, sourceBytes.data() + 12, 4);
     std::memcpy(&outJsonLength, outBytes.data() + 12, 4);
-    const std::string sourceBin = sourceBytes.substr(20 + jsonLength + 8), outBin = outBytes.substr(20 + outJsonLength + 8);
+    const std::string sourceBin = sourceBytes.substr(20 + jsonLength + 8),
+                      outBin = outBytes.substr(20 + outJsonLength + 8);
     EXPECT_EQ(outBin.substr(0, sourceBin.size()), sourceBin);
     ASSERT_EQ(out["animations"].size(), 1u);
     const auto& animation = out["animations"][0];

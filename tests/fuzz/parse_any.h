@@ -89,7 +89,11 @@ inline void parseAny(const uint8_t* data, size_t size) {
         }
         case 12: (void)parseFapStream(text, "fuzz"); break;
         case 13: (void)parseWav(text, "fuzz"); break;
-        case 15: (void)parseGlbFaceMesh(text, "fuzz", 100000); break;
+        case 15: {
+            std::vector<MorphTarget> targets;  // the morph targets (sparse accessors) too
+            (void)parseGlbFaceMesh(text, "fuzz", 100000, &targets);
+            break;
+        }
         case 16: {
             const Manifest m = parseManifest(text, "fuzz", "/base");
             for (const BatchItem& item : m.items) (void)item.canonicalJson();

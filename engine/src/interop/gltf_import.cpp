@@ -694,7 +694,8 @@ Status checkRequiredExtensions(std::string_view bytes, const std::string& path) 
 
 }  // namespace
 
-Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices) {
+Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices,
+                                  std::vector<MorphTarget>* morphTargets) {
     tinygltf::Model m;
     tinygltf::TinyGLTF loader;
     std::string err, warn;
@@ -703,7 +704,7 @@ Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourc
     if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
                                      static_cast<unsigned int>(bytes.size()), ""))
         return makeError(source + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
-    return parseGltfMesh(m, source, maxVertices);
+    return parseGltfMesh(m, source, maxVertices, {}, nullptr, morphTargets);
 }
 
 Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {

@@ -163,7 +163,9 @@ Result<RigReport> describeRig(const Face& face, const GltfFaceSummary& summary);
 Result<std::vector<MeasuredFapMotion>> parseMeasuredMotions(std::string_view descriptionJson,
                                                             std::string_view sourceName, size_t vertexCount);
 
-// The mesh part of loadGltfFace from the bytes of a .glb (fuzzed).
-Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000);
+// The mesh part of loadGltfFace from the bytes of a .glb, and its morph targets merged by name
+// when `morphTargets` is given (fuzzed).
+Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourceName, size_t maxVertices = 4'000'000,
+                                  std::vector<MorphTarget>* morphTargets = nullptr);
 
 }  // namespace labbra
