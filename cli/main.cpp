@@ -272,11 +272,17 @@ Command addRender(CLI::App& app) {
     cmd->add_option("--audio", options->video.audioPath, "a WAV muxed into the MP4");
     auto face = std::make_shared<FaceFlag>();
     face->add(*cmd);
+    auto drive = std::make_shared<std::string>("faps");
+    cmd->add_option("--drive", *drive,
+                    "faps (as the animation says) or arkit (its lips and lids retargeted onto the head's own "
+                    "blendshapes)")
+        ->check(oneOf({"faps", "arkit"}, "must be faps or arkit"));
     addValidate(*cmd, options->video.validation);
     addOutput(*cmd, options->video.output, "OUT.mp4, or a directory for PNG frames");
     return {cmd, [=]() -> std::variant<int, Failure> {
                 auto scene = flags->apply();
                 if (!scene) return failure(scene.error().message);
+                options->drive = labbra::parseFaceDrive(*drive).value_or(labbra::FaceDrive::Faps);
                 options->video.render = scene->render;
                 options->video.layout = scene->layout;
                 options->video.zonesPath = scene->zonesPath;

@@ -258,6 +258,38 @@ TEST(BlendshapeDrive, WeightsFilesNameTheTargetsAndHoldEveryFrame) {
     EXPECT_EQ(size_t(std::count(csv.begin(), csv.end(), '\n')), s.frames.faps.size() + 1);
 }
 
+// A FAP animation played through the head's own blendshapes: the lips the FAPs make on the head,
+// reached by its ARKit shapes; the lids' closure as eyeBlink; the head's turn kept as FAPs.
+TEST(BlendshapeDrive, AFapFrameRetargetsOntoTheHeadsOwnShapes) {
+    const DrivenHead& h = drivenHead();
+    for (const char* phone : {"a1", "u1", "p", "i"}) {
+        const labbra::PhoneTarget* t = labbra::findTarget(labbra::test::table(), phone);
+        ASSERT_TRUE(t) << phone;
+        auto faps = labbra::articulationToFaps(h.face, labbra::test::defaultHead().rig, t->target);
+        ASSERT_TRUE(faps.ok()) << faps.error().message;
+        (*faps)[19] = (*faps)[20] = 512.f;  // the lids half closed
+        (*faps)[49] = 3000.f;               // the head turned
+        const auto byFaps = labbra::measureArticulation(h.face, labbra::test::deformed(h.rig, *faps));
+        const labbra::FapFrame own = h.drive.retarget(h.face, h.rig, *faps);
+        for (int n : {3, 4, 5, 16, 17, 19, 20, 51, 52}) EXPECT_EQ(own[n], 0.f) << n;
+        EXPECT_EQ(own[49], 3000.f);
+        labbra::FapFrame lipsOnly = own;
+        lipsOnly[49] = 0.f;
+        labbra::FapFrame fapLipsOnly = *faps;
+        fapLipsOnly[49] = 0.f;
+        const auto want = labbra::measureArticulation(h.face, labbra::test::deformed(h.rig, fapLipsOnly));
+        const auto got = labbra::measureArticulation(h.face, labbra::test::deformed(h.rig, lipsOnly));
+        for (Articulator a : {Articulator::UL, Articulator::LL, Articulator::LW, Articulator::UP, Articulator::LP})
+            EXPECT_NEAR(got[a], want[a], 1.0) << phone << " " << labbra::toString(a);
+        (void)byFaps;
+        for (const std::string& name : h.summary.blinkTargets) {
+            size_t k = 0;
+            while (h.face.morphTargets[k].name != name) ++k;
+            EXPECT_EQ(own.morphWeights[k], 0.5f);
+        }
+    }
+}
+
 TEST(BlendshapeDrive, AHeadWithoutArkitShapesIsRefusedByName) {
     labbra::Face face = labbra::test::proceduralHead().face;
     face.name = "mannequin";

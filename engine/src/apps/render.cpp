@@ -1,5 +1,7 @@
 #include "labbra/apps/render.h"
 
+#include <optional>
+
 #include "labbra/bridge/high_level_faps.h"
 #include "util/options.h"
 
@@ -20,8 +22,15 @@ Result<AnimationRenderSummary> renderAnimationFile(const RenderFileOptions& o) {
     AnimationRenderOptions video = o.video;
     FaceSource source = o.face;
     if (source.zonesPath.empty()) source.zonesPath = video.zonesPath;
-    auto faceRenderer = makeFaceRenderer(source, video.validation);
+    const bool ownShapes = o.drive == FaceDrive::Arkit;
+    auto faceRenderer = makeFaceRenderer(source, video.validation, ownShapes);
     if (!faceRenderer) return faceRenderer.error();
+    std::optional<BlendshapeDrive> drive;
+    if (ownShapes) {
+        auto made = BlendshapeDrive::make(faceRenderer->face);
+        if (!made) return made.error();
+        drive = std::move(made.value());
+    }
     if (o.demoSeconds > 0) {
         video.animation = demoAnimation(o.demoSeconds);
     } else {
@@ -32,6 +41,10 @@ Result<AnimationRenderSummary> renderAnimationFile(const RenderFileOptions& o) {
     }
     if (o.fps > 0) video.animation.fps = o.fps;
     video.faceRenderer = &faceRenderer.value();
+    if (drive) {
+        const FaceRenderer& r = faceRenderer.value();
+        video.frames = [&](double t) { return drive->retarget(r.face, r.rig, video.animation.evaluate(t)); };
+    }
     return renderAnimation(video);
 }
 

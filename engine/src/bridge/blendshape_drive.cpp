@@ -125,7 +125,7 @@ struct LipControlDef {
 constexpr LipControlDef kLipControls[] = {
     {"jawOpen", 0.3f},        {"mouthClose", 1.f},      {"mouthFunnel", 0.6f},    {"mouthPucker", 0.6f},
     {"mouthSmile", 1.f},      {"mouthStretch", 0.8f},   {"mouthLowerDown", 0.5f}, {"mouthUpperUp", 0.5f},
-    {"mouthRollLower", 1.5f}, {"mouthRollUpper", 1.5f}, {"mouthPress", 1.5f},     {"mouthShrugLower", 2.f},
+    {"mouthRollLower", 1.5f}, {"mouthRollUpper", 1.5f}, {"mouthPress", 0.8f},     {"mouthShrugLower", 2.f},
     {"mouthShrugUpper", 2.f}, {"mouthFrown", 3.f},      {"mouthDimple", 3.f},
 };
 
@@ -368,6 +368,26 @@ void BlendshapeDrive::applyLips(const ArticulatoryState& target, FapFrame& frame
 
 void BlendshapeDrive::applyBlink(float closed, FapFrame& frame) const {
     for (uint32_t t : blinkTargets_) frame.morphWeights[t] = std::clamp(closed, 0.f, 1.f);
+}
+
+FapFrame BlendshapeDrive::retarget(const Face& face, const DeformRig& rig, const FapFrame& faps) const {
+    FapFrame fapsAlone = faps;
+    fapsAlone.morphWeights = {};
+    // The lips as these FAPs put them on this face: only the measured points are deformed.
+    std::vector<Vec3> positions(rig.vertexCount, Vec3{0.f});
+    const gpu::FrameData data = makeFrameData(rig, fapsAlone);
+    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}})
+        if (face.hasFeaturePoint(fpId(g, i))) {
+            const auto v = uint32_t(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
+            if (v < rig.vertexCount) deformPositions(rig, data, positions, v, v + 1);
+        }
+    const ArticulatoryState lips = measureArticulation(face, positions);
+    FapFrame out = fapsAlone;
+    for (int n = 3; n <= 22; ++n) out[n] = 0.f;
+    for (int n = 51; n <= 60; ++n) out[n] = 0.f;
+    applyLips(lips, out);
+    applyBlink(0.5f * (faps[19] + faps[20]) / 1024.f, out);
+    return out;
 }
 
 std::vector<float> BlendshapeDrive::controlWeights(const FapFrame& frame) const {

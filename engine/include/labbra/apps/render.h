@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/interop/face_source.h"
 #include "labbra/media/video.h"
 #include "labbra/util/result.h"
@@ -17,6 +18,9 @@ struct RenderFileOptions {
     // Output, audio, view and layout; its animation and faceRenderer are filled in here.
     AnimationRenderOptions video;
     FaceSource face;  // its zones default to video.zonesPath
+    // FAPs: as the animation says. Arkit: each frame's lips and lids retargeted onto the head's
+    // own blendshapes (BlendshapeDrive::retarget), the other FAPs kept.
+    FaceDrive drive = FaceDrive::Faps;
     bool isValid(std::string* why) const;
 };
 

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "labbra/face/deform.h"
 #include "labbra/face/face.h"
 #include "labbra/mpeg4/mpeg4.h"
 #include "labbra/speech/articulation.h"
@@ -90,6 +91,12 @@ public:
     void applyLips(const ArticulatoryState& target, FapFrame& frame) const;
     // Sets the eyeBlink targets' weights to `closed` (0 open .. 1 closed).
     void applyBlink(float closed, FapFrame& frame) const;
+    // A FAP animation's frame played through the head's own blendshapes: the lips the FAPs make
+    // on this face (measured through `rig`, the face's rig, with the FAPs alone) solved as
+    // weights, the upper lids' closure (FAPs 19 and 20, 1024 IRISD closed) as eyeBlink; the lip,
+    // jaw and lid FAPs (3-22, 51-60), which the blendshapes replace, set to 0; every other FAP
+    // (eyeballs, brows, cheeks, tongue, head, nose, ears) kept.
+    FapFrame retarget(const Face& face, const DeformRig& rig, const FapFrame& faps) const;
     // The lip measurement the solve predicts for these weights (Face::morphTargets order).
     ArticulatoryState predict(std::span<const float> morphWeights) const;
     // Each lip control's weight in `frame` (the first of its targets'), in lipControls order.
