@@ -125,7 +125,8 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
         "{\"id\": \"spf\", \"text\": \"Ciao\", \"identity_coeffs\": \"ids/anna.json\"}\n"
         "{\"id\": \"sp2\", \"text\": \"Ciao\", \"identity\": 7, \"identity_coeffs\": \"a.json\"}\n"
         "{\"id\": \"sp3\", \"text\": \"Ciao\", \"identity\": -2}\n"
-        "{\"id\": \"sp4\", \"text\": \"Ciao\", \"identity\": 1, \"face\": [\"h.glb\", \"h.face.json\"]}\n";
+        "{\"id\": \"sp4\", \"text\": \"Ciao\", \"identity\": 1, \"face\": [\"h.glb\", \"h.face.json\"]}\n"
+        "{\"id\": \"dr\", \"text\": \"Ciao\", \"drive\": \"visemes\"}\n";
     const labbra::Manifest m = labbra::parseManifest(text, "m.jsonl", "/data");
     ASSERT_EQ(m.items.size(), 6u);
     // Another of the default head's speakers, by seed or by file (resolved like every path).
@@ -166,7 +167,8 @@ TEST(Manifest, ReportsEachBadLineByNumberAndKeepsTheRest) {
                                                  {17, "'face' must be"},
                                                  {20, "give one"},
                                                  {21, "'identity' must be"},
-                                                 {22, "a 'face' is its own"}};
+                                                 {22, "a 'face' is its own"},
+                                                 {23, "drive 'visemes' must be faps or arkit"}};
     ASSERT_EQ(m.problems.size(), expected.size());
     for (const auto& p : m.problems) {
         ASSERT_TRUE(expected.count(p.line)) << p.message;
@@ -209,6 +211,30 @@ TEST(Batch, ItemsWithTheirOwnGltfHead) {
     // Another speaker says it with the same lips in mm, in its own FAP units.
     EXPECT_NE(frames("speaker"), frames("default"));
     EXPECT_EQ(nlohmann::json::parse(slurp(dir / "out" / "speaker" / "speaker.json"))["item"]["identity"], 5);
+}
+
+// Items driven through the head's own blendshapes beside items driven by FAPs, on one worker: the
+// weights come out by the head's own names, listed and checksummed with the item's files; the
+// FAP item after them is the same as in a batch of its own.
+TEST(Batch, ItemsDrivenThroughTheHeadsOwnBlendshapes) {
+    const fs::path dir = workDir() / "drive";
+    fs::create_directories(dir);
+    write(dir / "m.jsonl",
+          "{\"id\": \"own\", \"text\": \"Ciao mamma\", \"size\": \"64x64\", \"drive\": \"arkit\"}\n"
+          "{\"id\": \"faps\", \"text\": \"Ciao mamma\", \"size\": \"64x64\"}\n");
+    write(dir / "alone.jsonl", "{\"id\": \"faps\", \"text\": \"Ciao mamma\", \"size\": \"64x64\"}\n");
+    auto r = runCli(dir, "batch m.jsonl -o out --jobs 1");
+    ASSERT_EQ(r.code, 0) << r.err;
+    r = runCli(dir, "batch alone.jsonl -o alone --jobs 1");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto weights = nlohmann::json::parse(slurp(dir / "out" / "own" / "own.weights.json"));
+    EXPECT_NE(std::find(weights["targets"].begin(), weights["targets"].end(), "jawOpen"), weights["targets"].end());
+    const auto meta = nlohmann::json::parse(slurp(dir / "out" / "own" / "own.json"));
+    EXPECT_TRUE(meta["files"].contains("own.weights.json"));
+    EXPECT_EQ(meta["item"]["drive"], "arkit");
+    EXPECT_FALSE(fs::exists(dir / "out" / "faps" / "faps.weights.json"));
+    EXPECT_EQ(slurp(dir / "out" / "faps" / "faps.mp4"), slurp(dir / "alone" / "faps" / "faps.mp4"));
+    EXPECT_NE(slurp(dir / "out" / "index.jsonl").find("\"weights.json\":\"own/own.weights.json\""), std::string::npos);
 }
 
 TEST(Manifest, ShardsPartitionTheItems) {

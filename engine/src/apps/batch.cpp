@@ -3,6 +3,7 @@
 // corpus index rebuilt under a file lock, and the Slurm job-array script.
 #include "labbra/apps/batch.h"
 #include "labbra/bridge/articulation_faps.h"
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/bridge/high_level_faps.h"
 #include "labbra/util/version.h"
 
@@ -14,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <fcntl.h>
@@ -50,11 +52,11 @@ namespace {
 
 // The files of an item, in the order they are listed in its metadata.
 struct ItemFiles {
-    std::string mp4, wav, fap, tracks, textGrid, metadata;
+    std::string mp4, wav, fap, tracks, textGrid, metadata, weights;
 };
 ItemFiles itemFiles(const BatchItem& item) {
-    return {item.id + ".mp4",        item.id + ".wav",      item.id + ".fap",
-            item.id + ".tracks.csv", item.id + ".TextGrid", item.id + ".json"};
+    return {item.id + ".mp4",      item.id + ".wav",  item.id + ".fap",         item.id + ".tracks.csv",
+            item.id + ".TextGrid", item.id + ".json", item.id + ".weights.json"};
 }
 
 // What the outputs depend on: the item as written (resolved), the contents of its input files
@@ -159,6 +161,11 @@ Result<ItemResult> speakItem(const BatchItem& item, const fs::path& dir, Worker&
     so.validation = o.validation;
     so.ffmpegPath = o.ffmpegPath;
     so.encoderThreads = o.encoderThreads;
+    const bool ownShapes = item.drive == "arkit";
+    if (ownShapes) {
+        so.drive = FaceDrive::Arkit;
+        so.weightsPath = (dir / files.weights).string();
+    }
     Festival* festival = nullptr;
     if (!item.text.empty()) {
         auto& f = worker.festivals[item.voice];
@@ -176,6 +183,7 @@ Result<ItemResult> speakItem(const BatchItem& item, const fs::path& dir, Worker&
     result.frames = summary->frames;
     for (const PhoneSegment& p : summary->alignment.phones) result.phones.push_back(p.phone);
     result.written = {files.mp4, files.wav, files.fap, files.tracks, files.textGrid};
+    if (ownShapes) result.written.push_back(files.weights);
     return result;
 }
 
@@ -197,6 +205,19 @@ Result<ItemResult> playItem(const BatchItem& item, const fs::path& dir, Worker& 
     if (!animation) return makeError(item.fapPath + ": " + animation.error().message);
     AnimationRenderOptions ro;
     ro.animation = std::move(animation.value());
+    std::optional<BlendshapeDrive> drive;
+    std::vector<FapFrame> retargeted;
+    if (item.drive == "arkit") {
+        // The stream's lips and lids through the head's own blendshapes (render --drive arkit).
+        if (auto st = ensureMorphTargets(worker.faceRenderer); !st) return st.error();
+        auto made = BlendshapeDrive::make(worker.faceRenderer.face);
+        if (!made) return made.error();
+        drive = std::move(made.value());
+        const FaceRenderer& r = worker.faceRenderer;
+        ro.frames = [&](double t) { return drive->retarget(r.face, r.rig, ro.animation.evaluate(t)); };
+        for (int f = 0; f < ro.animation.frameCount(); ++f)
+            retargeted.push_back(drive->retarget(r.face, r.rig, ro.animation.evaluate(f / ro.animation.fps)));
+    }
     ro.output = (dir / files.mp4).string();
     ro.render = render;
     ro.layout = layout;
@@ -218,6 +239,11 @@ Result<ItemResult> playItem(const BatchItem& item, const fs::path& dir, Worker& 
     auto rendered = renderAnimation(ro);
     if (!rendered) return rendered.error();
     result.frames = rendered->frames;
+    if (drive) {
+        const std::string weights = morphWeightsJson(worker.faceRenderer.face, retargeted, ro.animation.fps);
+        if (auto st = writeFileAtomically((dir / files.weights).string(), weights); !st) return st.error();
+        result.written.push_back(files.weights);
+    }
     if (item.wavPath.empty()) result.audioS = result.frames / stream->fps;
     if (auto st = writeFileAtomically((dir / files.fap).string(), writeFapStream(*stream)); !st) return st.error();
     return result;

@@ -18,9 +18,9 @@ namespace fs = std::filesystem;
 namespace {
 
 const std::set<std::string>& knownKeys() {
-    static const std::set<std::string> kKeys = {"id",       "text",           "voice", "fap",   "wav",  "alignment",
-                                                "view",     "size",           "fps",   "model", "seed", "face",
-                                                "identity", "identity_coeffs"};
+    static const std::set<std::string> kKeys = {"id",   "text", "voice", "fap",  "wav",  "alignment", "view",
+                                                "size", "fps",  "model", "seed", "face", "identity",  "identity_coeffs",
+                                                "drive"};
     return kKeys;
 }
 
@@ -47,7 +47,7 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
         if (!knownKeys().count(key))
             throw LineError{"unknown key '" + key +
                             "' (known: id, text, voice, fap, wav, alignment, view, size, fps, model, seed, face, "
-                            "identity, identity_coeffs)"};
+                            "identity, identity_coeffs, drive)"};
     auto string = [&](const char* key) -> std::string {
         if (!j.contains(key)) return {};
         if (!j[key].is_string()) throw LineError{std::string("'") + key + "' must be a string"};
@@ -140,6 +140,11 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
         throw LineError{"'identity' and 'identity_coeffs' both name the speaker: give one"};
     if ((item.identitySeed || !item.identityCoefficientsPath.empty()) && !item.gltfFacePath.empty())
         throw LineError{"an identity chooses one of the default head's speakers; a 'face' is its own"};
+    if (j.contains("drive")) {
+        item.drive = string("drive");
+        if (item.drive != "faps" && item.drive != "arkit")
+            throw LineError{"drive '" + item.drive + "' must be faps or arkit"};
+    }
     if (j.contains("seed")) {
         const auto& s = j["seed"];
         if (!(s.is_number_unsigned() || (s.is_number_integer() && s.get<int64_t>() >= 0)) ||
@@ -170,6 +175,7 @@ std::string BatchItem::canonicalJson() const {
     if (!gltfFacePath.empty()) j["face"] = {gltfFacePath, faceDescriptionPath};
     if (identitySeed) j["identity"] = *identitySeed;
     if (!identityCoefficientsPath.empty()) j["identity_coeffs"] = identityCoefficientsPath;
+    if (drive != "faps") j["drive"] = drive;  // items written before it keep their fingerprint
     return j.dump();
 }
 

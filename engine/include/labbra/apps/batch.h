@@ -44,6 +44,9 @@ struct BatchItem {
     // "speaker.json"; docs/default_head.md, "Speakers"). Not with "face".
     std::optional<uint64_t> identitySeed;
     std::string identityCoefficientsPath;
+    // Optional: "drive": "arkit" moves the lips through the head's own blendshapes (say --drive
+    // arkit; a .fap item retargeted as render --drive arkit) and writes ID.weights.json beside.
+    std::string drive = "faps";
     // The face the item asks for, as every command names one.
     FaceSource faceSource() const;
     std::string canonicalJson() const;  // the item as the metadata records it (sorted keys, resolved paths)
