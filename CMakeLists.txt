@@ -23,6 +23,8 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 pkg_check_modules(ESPEAK REQUIRED IMPORTED_TARGET espeak-ng)
 find_package(Threads REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
+# EXT_meshopt_compression (gltfpack's files), decoded on import (engine/src/interop/gltf_meshopt.cpp).
+find_package(meshoptimizer CONFIG REQUIRED)
 
 # Warnings are errors on our targets (not globally: we are also a dependency).
 set(LABBRA_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wno-missing-field-initializers -Werror)

@@ -108,6 +108,7 @@ add_library(labbra
   src/interop/face_source.cpp
   src/interop/asset_animation.cpp
   src/interop/gltf_export.cpp
+  src/interop/gltf_meshopt.cpp
   src/interop/gltf_import.cpp
   src/interop/rig_report.cpp
   src/interop/web_export.cpp
@@ -131,10 +132,10 @@ target_include_directories(labbra
   PRIVATE ${CMAKE_BINARY_DIR}/generated src)
 # The header-only libraries (GLM, JSON) stay out of the installed interface: no public header
 # includes them (labbra/util/vec.h is the API's vector type). The static
-# library's link dependencies (Vulkan, Debian's libstb, libtinygltf and libespeak-ng, threads)
+# library's link dependencies (Vulkan, Debian's libstb, libtinygltf, libmeshoptimizer and libespeak-ng, threads)
 # are found again by labbraConfig.cmake.
 target_link_libraries(labbra
-  PRIVATE $<BUILD_INTERFACE:glm::glm> Vulkan::Vulkan PkgConfig::STB PkgConfig::ESPEAK Threads::Threads TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  PRIVATE $<BUILD_INTERFACE:glm::glm> Vulkan::Vulkan PkgConfig::STB PkgConfig::ESPEAK Threads::Threads TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(labbra PRIVATE ${LABBRA_WARNINGS} ${LABBRA_EXACT_FLAGS} ${LABBRA_SANITIZER_FLAGS})
 target_compile_definitions(labbra PRIVATE LABBRA_VERSION="${PROJECT_VERSION}" LABBRA_THREE_DIR="${LABBRA_NODE_MODULES}/three")
 target_link_options(labbra PUBLIC ${LABBRA_SANITIZER_FLAGS})

@@ -78,7 +78,7 @@ if(LABBRA_BUILD_CLI)
   # A game avatar the test builds (avatar_support.h), loaded, driven and said through the CLI.
   labbra_test(avatar_test)
   add_dependencies(avatar_test labbra_cli)
-  target_link_libraries(avatar_test PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  target_link_libraries(avatar_test PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json meshoptimizer::meshoptimizer)
   target_compile_definitions(avatar_test PRIVATE LABBRA_NODE_MODULES="${LABBRA_NODE_MODULES}")
   if(NOT LABBRA_SANITIZE)
     # The web player in headless Chromium against the engine's renders. It runs the CLI and a

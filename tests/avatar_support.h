@@ -10,12 +10,16 @@
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <numeric>
 #include <random>
 #include <string>
 #include <vector>
 
+#include <meshoptimizer.h>
 #include <tiny_gltf.h>
+#include <nlohmann/json.hpp>
 
 #include "labbra/face/scanned_head.h"
 #include "labbra/mpeg4/mpeg4.h"
@@ -257,6 +261,99 @@ inline TestAvatar writeTestAvatar(const std::filesystem::path& dir, const std::s
         ADD_FAILURE() << "could not write " << out.description;
     }
     return out;
+}
+
+// The avatar as gltfpack compresses it (EXT_meshopt_compression): every buffer view encoded in
+// the binary chunk, index views as TRIANGLES and the rest as ATTRIBUTES of their accessors'
+// element size, over a fallback buffer that holds nothing. Writes `compressedGlb`.
+inline void writeMeshoptCompressed(const std::string& glb, const std::string& compressedGlb) {
+    std::ifstream in(glb, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    uint32_t jsonLength = 0, binLength = 0;
+    std::memcpy(&jsonLength, bytes.data() + 12, 4);
+    std::memcpy(&binLength, bytes.data() + 20 + jsonLength, 4);
+    nlohmann::json root = nlohmann::json::parse(bytes.substr(20, jsonLength));
+    const std::string bin = bytes.substr(20 + jsonLength + 8, binLength);
+    // Each view's element size and whether it holds triangle indices, from what refers to it.
+    std::vector<size_t> stride(root["bufferViews"].size(), 0);
+    std::vector<bool> triangles(root["bufferViews"].size(), false);
+    auto elementBytes = [](const nlohmann::json& a) {
+        const int components = tinygltf::GetNumComponentsInType(a["type"] == "SCALAR" ? TINYGLTF_TYPE_SCALAR
+                                                                : a["type"] == "VEC3" ? TINYGLTF_TYPE_VEC3
+                                                                : a["type"] == "VEC4" ? TINYGLTF_TYPE_VEC4
+                                                                                      : TINYGLTF_TYPE_MAT4);
+        return size_t(components * tinygltf::GetComponentSizeInBytes(a["componentType"].get<uint32_t>()));
+    };
+    for (const auto& a : root["accessors"]) {
+        if (a.contains("bufferView")) stride[a["bufferView"].get<size_t>()] = elementBytes(a);
+        if (a.contains("sparse")) {
+            stride[a["sparse"]["indices"]["bufferView"].get<size_t>()] =
+                size_t(tinygltf::GetComponentSizeInBytes(a["sparse"]["indices"]["componentType"].get<uint32_t>()));
+            stride[a["sparse"]["values"]["bufferView"].get<size_t>()] = elementBytes(a);
+        }
+    }
+    for (const auto& mesh : root["meshes"])
+        for (const auto& prim : mesh["primitives"])
+            triangles[root["accessors"][prim["indices"].get<size_t>()]["bufferView"].get<size_t>()] = true;
+    std::string compressed;
+    for (size_t v = 0; v < root["bufferViews"].size(); ++v) {
+        auto& view = root["bufferViews"][v];
+        const size_t offset = view.value("byteOffset", size_t(0)), length = view["byteLength"].get<size_t>();
+        const size_t elementSize = stride[v], count = length / elementSize;
+        std::vector<unsigned char> encoded;
+        std::string mode = "ATTRIBUTES";
+        if (!triangles[v] && elementSize % 4 != 0) {
+            // Not encodable as attributes (16-bit sparse indices): kept as they are, in the chunk.
+            while (compressed.size() % 4) compressed.push_back('\0');
+            view["buffer"] = 0;
+            view["byteOffset"] = compressed.size();
+            compressed.append(bin.data() + offset, length);
+            continue;
+        }
+        if (triangles[v]) {
+            mode = "TRIANGLES";
+            std::vector<unsigned int> indices(count);
+            for (size_t k = 0; k < count; ++k) {
+                uint32_t x = 0;
+                std::memcpy(&x, bin.data() + offset + k * elementSize, elementSize);
+                indices[k] = x;
+            }
+            encoded.resize(meshopt_encodeIndexBufferBound(count, count));
+            encoded.resize(meshopt_encodeIndexBuffer(encoded.data(), encoded.size(), indices.data(), count));
+        } else {
+            encoded.resize(meshopt_encodeVertexBufferBound(count, elementSize));
+            encoded.resize(
+                meshopt_encodeVertexBuffer(encoded.data(), encoded.size(), bin.data() + offset, count, elementSize));
+        }
+        while (compressed.size() % 4) compressed.push_back('\0');
+        nlohmann::json ext = {{"buffer", 0},
+                              {"byteOffset", compressed.size()},
+                              {"byteLength", encoded.size()},
+                              {"byteStride", elementSize},
+                              {"count", count},
+                              {"mode", mode}};
+        compressed.append(reinterpret_cast<const char*>(encoded.data()), encoded.size());
+        view["buffer"] = 1;
+        view["extensions"] = {{"EXT_meshopt_compression", ext}};
+    }
+    while (compressed.size() % 4) compressed.push_back('\0');
+    root["buffers"] = nlohmann::json::array(
+        {{{"byteLength", compressed.size()}},
+         {{"byteLength", bin.size()}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}});
+    root["extensionsUsed"] = {"EXT_meshopt_compression"};
+    root["extensionsRequired"] = {"EXT_meshopt_compression"};
+    std::string json = root.dump();
+    while (json.size() % 4) json.push_back(' ');
+    std::string out = "glTF";
+    auto put32 = [&](uint32_t x) { out.append(reinterpret_cast<const char*>(&x), 4); };
+    put32(2);
+    put32(uint32_t(12 + 8 + json.size() + 8 + compressed.size()));
+    put32(uint32_t(json.size()));
+    out += "JSON" + json;
+    put32(uint32_t(compressed.size()));
+    out.append("BIN\0", 4);
+    out += compressed;
+    std::ofstream(compressedGlb, std::ios::binary) << out;
 }
 
 }  // namespace labbra::test

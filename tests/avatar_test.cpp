@@ -7,7 +7,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -103,6 +105,52 @@ TEST(AvatarImport, MorphTargetsMergeByNameAcrossMeshesWhereTheHeadStands) {
     EXPECT_NEAR(chin.y, source.featurePoint(labbra::FeaturePointId{2, 1}).y + 1600.f, 0.01f);
 }
 
+// The avatar as gltfpack compresses it: the same face, vertex for vertex and target for target;
+// its export comes back decoded and valid.
+TEST(AvatarImport, AMeshoptCompressedAvatarLoadsAsThePlainOne) {
+    const LoadedAvatar& a = avatar();
+    const fs::path dir = labbra::test::testDir("avatar_meshopt", true);
+    const std::string compressed = (dir / "avatar.glb").string();
+    labbra::test::writeMeshoptCompressed(a.files.glb, compressed);
+    EXPECT_LT(fs::file_size(compressed), fs::file_size(a.files.glb) * 3 / 4);
+    labbra::GltfFaceOptions o;
+    o.gltfPath = compressed;
+    o.descriptionPath = a.files.description;
+    auto face = labbra::loadGltfFace(o);
+    ASSERT_TRUE(face.ok()) << face.error().message;
+    EXPECT_EQ(face->mesh.positions, a.face.mesh.positions);
+    // The index codec keeps each triangle and its winding, not its first corner.
+    auto canonical = [](std::vector<uint32_t> t) {
+        for (size_t k = 0; k + 2 < t.size(); k += 3)
+            while (t[k] > t[k + 1] || t[k] > t[k + 2])
+                std::rotate(t.begin() + long(k), t.begin() + long(k) + 1, t.begin() + long(k) + 3);
+        return t;
+    };
+    EXPECT_EQ(canonical(face->mesh.indices), canonical(a.face.mesh.indices));
+    ASSERT_EQ(face->morphTargets.size(), a.face.morphTargets.size());
+    for (size_t t = 0; t < a.face.morphTargets.size(); ++t) {
+        EXPECT_EQ(face->morphTargets[t].name, a.face.morphTargets[t].name);
+        EXPECT_EQ(face->morphTargets[t].vertices, a.face.morphTargets[t].vertices);
+        EXPECT_EQ(face->morphTargets[t].deltasMm, a.face.morphTargets[t].deltasMm);
+    }
+    const std::string faceArgs = " --face '" + compressed + "' '" + a.files.description + "'";
+    auto run = labbra::test::runCli(dir, "export --say 'Ciao.' --still --drive arkit --gltf spoken.glb" + faceArgs);
+    ASSERT_EQ(run.code, 0) << run.err;
+    const std::string spoken = labbra::test::slurp(dir / "spoken.glb");
+    EXPECT_EQ(spoken.find("EXT_meshopt_compression"), std::string::npos);  // decoded
+    // Corrupt compressed data is refused naming the view.
+    std::string broken = labbra::test::slurp(compressed);
+    uint32_t jsonLength = 0;
+    std::memcpy(&jsonLength, broken.data() + 12, 4);
+    for (size_t k = 20 + jsonLength + 8; k < broken.size(); ++k) broken[k] = char(0xA5);
+    std::ofstream(dir / "broken.glb", std::ios::binary) << broken;
+    o.gltfPath = (dir / "broken.glb").string();
+    auto refused = labbra::loadGltfFace(o);
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.error().message.find("broken.glb: buffer view 0 (EXT_meshopt_compression)"), std::string::npos)
+        << refused.error().message;
+}
+
 // A sparse morph target (glTF 2.0, 3.6.2.3): zeros, then the listed vertices; a broken one is
 // refused by name (the fuzz corpus holds the file).
 TEST(AvatarImport, SparseMorphTargetsReadAndBrokenOnesAreNamed) {
@@ -116,6 +164,15 @@ TEST(AvatarImport, SparseMorphTargetsReadAndBrokenOnesAreNamed) {
     ASSERT_EQ(targets[0].vertices, std::vector<uint32_t>{2});
     EXPECT_EQ(targets[0].deltasMm[0].y, 500.f);  // metres to millimetres
     EXPECT_EQ(targets[0].deltasMm[0].z, 250.f);
+    // The same file through gltfpack's compression (the corpus holds it too): the same target.
+    const std::string packed =
+        labbra::test::slurp(fs::path(LABBRA_SOURCE_DIR) / "tests/fuzz/corpus/glb_meshopt").substr(1);
+    std::vector<labbra::MorphTarget> unpacked;
+    auto decoded = labbra::parseGlbFaceMesh(packed, "tiny_meshopt.glb", 1000, &unpacked);
+    ASSERT_TRUE(decoded.ok()) << decoded.error().message;
+    EXPECT_EQ(decoded->positions, mesh->positions);
+    ASSERT_EQ(unpacked.size(), 1u);
+    EXPECT_EQ(unpacked[0].deltasMm, targets[0].deltasMm);
     std::string broken = glb;
     const size_t at = broken.find("\"count\": 1");
     ASSERT_NE(at, std::string::npos);

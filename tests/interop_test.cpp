@@ -787,14 +787,16 @@ TEST(GltfFaces, QuantisedPositionsLoadAndCompressedFilesAreNamed) {
     }
     EXPECT_LT(worst, half / 32767.0 + 1e-3) << "mm: no more than half a quantisation step, and float rounding";
 
-    m.extensionsUsed = {"KHR_mesh_quantization", "EXT_meshopt_compression"};
-    m.extensionsRequired = {"KHR_mesh_quantization", "EXT_meshopt_compression"};
+    // gltfpack's compression is decoded (avatar_test: a compressed avatar); Draco is not, and is
+    // refused by name before the buffers are read.
+    m.extensionsUsed = {"KHR_mesh_quantization", "KHR_draco_mesh_compression"};
+    m.extensionsRequired = {"KHR_mesh_quantization", "KHR_draco_mesh_compression"};
     const fs::path compressed = dir / "compressed.glb";
     ASSERT_TRUE(io.WriteGltfSceneToFile(&m, compressed.string(), true, true, false, true));
     in.gltfPath = compressed.string();
     auto refused = labbra::loadGltfFace(in);
     ASSERT_FALSE(refused);
-    EXPECT_NE(refused.error().message.find("compressed.glb: the file requires EXT_meshopt_compression"),
+    EXPECT_NE(refused.error().message.find("compressed.glb: the file requires KHR_draco_mesh_compression"),
               std::string::npos)
         << refused.error().message;
 }

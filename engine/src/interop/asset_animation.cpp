@@ -3,12 +3,13 @@
 #include <cstring>
 #include <filesystem>
 
-#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
+#include <nlohmann/json.hpp>
 
+#include "interop/gltf_meshopt.h"
 #include "interop/gltf_target_names.h"
-#include "labbra/util/files.h"
 #include "labbra/interop/gltf.h"
+#include "labbra/util/files.h"
 #include "util/options.h"
 
 namespace labbra {
@@ -93,8 +94,19 @@ Result<AssetAnimationSummary> exportAssetAnimation(const Face& face, const Asset
     tinygltf::TinyGLTF io;
     io.SetImageLoader(keepImage, nullptr);
     std::string err, warn;
-    const bool loaded = o.sourcePath.ends_with(".glb") ? io.LoadBinaryFromFile(&m, &err, &warn, o.sourcePath)
-                                                       : io.LoadASCIIFromFile(&m, &err, &warn, o.sourcePath);
+    auto sourceBytes = readFile(o.sourcePath);
+    if (!sourceBytes) return sourceBytes.error();
+    bool loaded = false;
+    if (o.sourcePath.ends_with(".glb")) {
+        // A gltfpack file comes back decoded: the same asset, without the compression.
+        auto decoded = decodeMeshoptGlb(*sourceBytes, o.sourcePath);
+        if (!decoded) return decoded.error();
+        *sourceBytes = std::move(decoded.value());
+        loaded = io.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(sourceBytes->data()),
+                                         static_cast<unsigned int>(sourceBytes->size()), "");
+    } else {
+        loaded = io.LoadASCIIFromFile(&m, &err, &warn, o.sourcePath);
+    }
     if (!loaded)
         return makeError(o.sourcePath + ": not a readable glTF file" +
                          (err.empty() ? std::string() : " (" + err + ")"));
@@ -106,9 +118,7 @@ Result<AssetAnimationSummary> exportAssetAnimation(const Face& face, const Asset
     // tinygltf gives views the target their accessors' use implies; the asset's own views keep
     // what the file said.
     {
-        auto bytes = readFile(o.sourcePath);
-        if (!bytes) return bytes.error();
-        std::string_view json = *bytes;
+        std::string_view json = *sourceBytes;
         if (json.size() >= 20 && json.substr(0, 4) == "glTF") {
             uint32_t length = 0;
             std::memcpy(&length, json.data() + 12, 4);

@@ -17,6 +17,7 @@
 #include <optional>
 
 #include "face/spatial.h"
+#include "interop/gltf_meshopt.h"
 #include "interop/gltf_target_names.h"
 #include "labbra/bridge/blendshape_drive.h"
 #include "labbra/face/auto_rig.h"
@@ -678,16 +679,20 @@ Status checkRequiredExtensions(std::string_view bytes, const std::string& path) 
         if (bytes.substr(16, 4) != "JSON" || length > bytes.size() - 20) return {};  // tinygltf says what is wrong
         json = bytes.substr(20, length);
     }
+    const bool glb = json.size() != bytes.size();
     const auto root = nlohmann::json::parse(json.begin(), json.end(), nullptr, false);
     if (!root.is_object() || !root.contains("extensionsRequired") || !root["extensionsRequired"].is_array()) return {};
     for (const auto& e : root["extensionsRequired"]) {
         if (!e.is_string()) continue;
         const std::string name = e.get<std::string>();
-        if (name == "EXT_meshopt_compression" || name == "KHR_meshopt_compression" ||
-            name == "KHR_draco_mesh_compression" || name == "EXT_mesh_gpu_instancing")
+        // gltfpack's compression is decoded (gltf_meshopt.h) in a .glb, whose binary chunk holds it.
+        if ((name == "EXT_meshopt_compression" || name == "KHR_meshopt_compression") && !glb)
             return makeError(path + ": the file requires " + name +
-                             ", which labbra does not decode yet; write the file without it (e.g. gltfpack without "
-                             "-c/-cc, or gltf-transform copy after decompressing)");
+                             ", which labbra decodes in a .glb only; pack it as one (gltfpack -o FILE.glb)");
+        if (name == "KHR_draco_mesh_compression" || name == "EXT_mesh_gpu_instancing")
+            return makeError(path + ": the file requires " + name +
+                             ", which labbra does not decode yet; write the file without it (e.g. gltfpack, "
+                             "or gltf-transform copy after decompressing)");
     }
     return {};
 }
@@ -701,8 +706,10 @@ Result<FaceMesh> parseGlbFaceMesh(std::string_view bytes, std::string_view sourc
     std::string err, warn;
     const std::string source(sourceName);
     if (auto st = checkRequiredExtensions(bytes, source); !st) return st.error();
-    if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                     static_cast<unsigned int>(bytes.size()), ""))
+    auto decoded = decodeMeshoptGlb(bytes, source);
+    if (!decoded) return decoded.error();
+    if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(decoded->data()),
+                                     static_cast<unsigned int>(decoded->size()), ""))
         return makeError(source + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
     return parseGltfMesh(m, source, maxVertices, {}, nullptr, morphTargets);
 }
@@ -717,13 +724,22 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     tinygltf::TinyGLTF loader;
     std::string err, warn;
     const bool binary = path.ends_with(".glb");
+    bool loaded = false;
     {
         auto bytes = readFile(path);
         if (!bytes) return bytes.error();
         if (auto st = checkRequiredExtensions(*bytes, path); !st) return st.error();
+        if (binary && usesMeshopt(*bytes)) {
+            auto decoded = decodeMeshoptGlb(*bytes, path);
+            if (!decoded) return decoded.error();
+            loaded =
+                loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(decoded->data()),
+                                            static_cast<unsigned int>(decoded->size()), "");
+        } else {
+            loaded = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path)
+                            : loader.LoadASCIIFromFile(&m, &err, &warn, path);
+        }
     }
-    const bool loaded =
-        binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
     if (!loaded)
         return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
     std::vector<std::string> chosen;
