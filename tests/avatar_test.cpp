@@ -10,9 +10,11 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include <stb/stb_image.h>
 #include <nlohmann/json.hpp>
 
 #include "avatar_support.h"
@@ -263,6 +265,82 @@ TEST(AvatarDrive, TheCommandLineSaysItWithTheAvatarsOwnWeights) {
     run = labbra::test::runCli(dir, "say 'Ciao.' --drive arkit --weights w3.txt -o x.mp4" + face);
     EXPECT_NE(run.code, 0);
     EXPECT_NE(run.err.find("expected a .json or .csv"), std::string::npos) << run.err;
+}
+
+// How much of the mouth a frame shows open: the pixels of the image's lower middle that are
+// darker than the rest frame's by more than 60 of 255 (the mouth's inside, the shadow between
+// the lips).
+size_t darkenedPixels(const fs::path& frame, const fs::path& rest) {
+    int w = 0, h = 0, c = 0, w0 = 0, h0 = 0;
+    unsigned char* a = stbi_load(frame.string().c_str(), &w, &h, &c, 4);
+    unsigned char* b = stbi_load(rest.string().c_str(), &w0, &h0, &c, 4);
+    size_t dark = 0;
+    if (a && b && w == w0 && h == h0)
+        for (int y = h / 2; y < h * 9 / 10; ++y)
+            for (int x = w / 3; x < w * 2 / 3; ++x) {
+                const unsigned char* p = a + 4 * (size_t(y) * size_t(w) + size_t(x));
+                const unsigned char* q = b + 4 * (size_t(y) * size_t(w) + size_t(x));
+                const int lp = p[0] + p[1] + p[2], lq = q[0] + q[1] + q[2];
+                dark += lq - lp > 3 * 60;
+            }
+    stbi_image_free(a);
+    stbi_image_free(b);
+    return dark;
+}
+
+// Every command a game developer runs on the avatar: its rig reported, a pose, and speech through
+// the FAP rig and through its own blendshapes. Measured in the renders: the mouth opens at the
+// stressed /a/ of "papà" and is closed at its /p/, for both drives.
+TEST(AvatarDrive, EveryCommandRunsOnTheAvatarAndTheMouthOpensAndClosesInTheRenders) {
+    const LoadedAvatar& a = avatar();
+    const fs::path dir = labbra::test::testDir("avatar_commands", true);
+    const std::string face = " --face '" + a.files.glb + "' '" + a.files.description + "'";
+    auto run = labbra::test::runCli(dir, "rig '" + a.files.glb + "' '" + a.files.description + "' --report rig.json");
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.out.find("morph targets: 59"), std::string::npos) << run.out;
+    // Rigged from what the asset has: the teeth mesh split by its own jawOpen, the jaw's hinge
+    // fitted to the lower teeth's motion, the lips split where jawOpen carries them. Without them
+    // the FAP rig's jaw opened the lips by 6.7 mm at 500 MNS and smeared the lower lip.
+    EXPECT_NE(run.out.find("teeth, 2204 vertices carried by jawOpen as the lower teeth"), std::string::npos) << run.out;
+    EXPECT_NE(run.out.find("jaw hinge fitted to the lower teeth in jawOpen"), std::string::npos) << run.out;
+    const size_t opens = run.out.find("open_jaw 500 opens the lips by ");
+    ASSERT_NE(opens, std::string::npos) << run.out;
+    EXPECT_GT(std::stod(run.out.substr(opens + 31)), 10.0) << run.out;
+    run = labbra::test::runCli(dir, "pose --fap open_jaw=400 --size 128x128 -o pose.png" + face);
+    ASSERT_EQ(run.code, 0) << run.err;
+    for (const char* drive : {"faps", "arkit"}) {
+        const std::string out = std::string("frames_") + drive;
+        run = labbra::test::runCli(dir, "say 'Papà.' --still --size 320x320 --drive " + std::string(drive) +
+                                            " --tracks " + out + ".csv -o " + out + face);
+        ASSERT_EQ(run.code, 0) << run.err;
+        // The frames of the widest /a1/ and of the /p/ closure, from the tracks.
+        std::istringstream tracks(labbra::test::slurp(dir / (out + ".csv")));
+        int widest = -1, closed = -1;
+        double widestLh = -1e9, closedLh = 1e9;
+        for (std::string line; std::getline(tracks, line);) {
+            if (line.empty() || line[0] == '#' || line.starts_with("time_s")) continue;
+            std::istringstream fields(line);
+            std::string t, frame, phone, lh;
+            std::getline(fields, t, ',');
+            std::getline(fields, frame, ',');
+            std::getline(fields, phone, ',');
+            std::getline(fields, lh, ',');
+            const double v = std::stod(lh);
+            if (phone == "a1" && v > widestLh) widestLh = v, widest = std::stoi(frame);
+            if (phone == "p" && v < closedLh) closedLh = v, closed = std::stoi(frame);
+        }
+        ASSERT_GE(widest, 0) << drive;
+        ASSERT_GE(closed, 0) << drive;
+        char name[32];
+        auto framePath = [&](int i) {
+            std::snprintf(name, sizeof name, "frame_%05d.png", i);
+            return dir / out / name;
+        };
+        const fs::path rest = framePath(0);
+        const size_t open = darkenedPixels(framePath(widest), rest), shut = darkenedPixels(framePath(closed), rest);
+        EXPECT_GT(open, 150u) << drive << ": the mouth at /a1/ (frame " << widest << ")";
+        EXPECT_LT(shut, open / 10) << drive << ": the mouth at /p/ (frame " << closed << ")";
+    }
 }
 
 // The JSON chunk of a .glb.

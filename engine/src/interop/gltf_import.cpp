@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <map>
 
 #include <tiny_gltf.h>
 #include <cstdio>
@@ -205,8 +206,103 @@ Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, s
 // Feature points only: {"format", "version", "feature_points": {"G.I": index | [x, y, z]},
 // "parts": {"region": [vertex, ...]}}. The rest comes from the automatic rigging every head goes
 // through (labbra/face/auto_rig.h).
+// The vertices of one chosen mesh in the merged face, and its node's and mesh's names.
+struct MeshRange {
+    std::string name;
+    size_t first = 0, count = 0;
+};
+
+// What a game avatar's meshes are, by their names, for the rigger (auto_rig.h parts): a teeth
+// mesh's vertices are the lower teeth where jawOpen carries them and the upper teeth elsewhere; an
+// eye mesh is an eyeball, left or right by where it stands (+x is the face's left). `notes` says
+// what was taken. Empty when no mesh is named so.
+struct InferredParts {
+    std::vector<std::string> names;
+    std::vector<uint16_t> vertexPart;
+    std::vector<std::string> notes;
+};
+InferredParts partsFromMeshNames(const std::vector<MeshRange>& ranges, const FaceMesh& mesh,
+                                 const std::vector<MorphTarget>& targets) {
+    InferredParts out;
+    const size_t n = mesh.vertexCount();
+    std::vector<float> jaw(n, 0.f);
+    for (const MorphTarget& t : targets)
+        if (auto a = parseArkitTargetName(t.name); a && a->control == "jawOpen")
+            for (size_t k = 0; k < t.vertices.size(); ++k)
+                if (t.vertices[k] < n) jaw[t.vertices[k]] = length(t.deltasMm[k]);
+    double midline = 0;
+    for (const Vec3& p : mesh.positions) midline += p.x;
+    midline /= double(std::max<size_t>(1, n));
+    auto lower = [](std::string s) {
+        for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+        return s;
+    };
+    out.names = {"skin"};
+    out.vertexPart.assign(n, 0);
+    auto part = [&](const std::string& name) {
+        auto it = std::find(out.names.begin(), out.names.end(), name);
+        if (it != out.names.end()) return uint16_t(it - out.names.begin());
+        out.names.push_back(name);
+        return uint16_t(out.names.size() - 1);
+    };
+    for (const MeshRange& r : ranges) {
+        const std::string name = lower(r.name);
+        const bool teeth = name.find("teeth") != std::string::npos || name.find("tooth") != std::string::npos;
+        const bool eye = name.find("eye") != std::string::npos && name.find("lash") == std::string::npos &&
+                         name.find("brow") == std::string::npos && name.find("lid") == std::string::npos;
+        if (!teeth && !eye) continue;
+        if (teeth) {
+            float most = 0.f;
+            for (size_t v = r.first; v < r.first + r.count; ++v) most = std::max(most, jaw[v]);
+            size_t carried = 0;
+            for (size_t v = r.first; v < r.first + r.count; ++v) {
+                const bool lowerTeeth = most > 0.f && jaw[v] > 0.3f * most;
+                carried += lowerTeeth;
+                out.vertexPart[v] = part(lowerTeeth ? "lower_teeth" : "upper_teeth");
+            }
+            out.notes.push_back("mesh '" + r.name + "': teeth, " + std::to_string(carried) +
+                                " vertices carried by jawOpen as the lower teeth, " +
+                                std::to_string(r.count - carried) + " the upper");
+        } else {
+            double x = 0;
+            for (size_t v = r.first; v < r.first + r.count; ++v) x += mesh.positions[v].x;
+            const bool left = x / double(std::max<size_t>(1, r.count)) > midline;
+            for (size_t v = r.first; v < r.first + r.count; ++v)
+                out.vertexPart[v] = part(left ? "eyeball_l" : "eyeball_r");
+            out.notes.push_back("mesh '" + r.name + "': the " + (left ? "left" : "right") + " eyeball");
+        }
+    }
+    if (out.names.size() == 1) return {};
+    return out;
+}
+
+// The head's own ARKit shapes that the rigger reads (auto_rig.h: jawOpen splits what the jaw
+// carries and gives its rigid motion, eyeBlink the lids, mouthRoll the lips' protrusion), as
+// dense displacements under the rigger's names, whatever the file's naming convention.
+std::map<std::string, std::vector<Vec3>, std::less<>> riggingShapes(const std::vector<MorphTarget>& targets,
+                                                                    size_t vertexCount) {
+    std::map<std::string, std::vector<Vec3>, std::less<>> shapes;
+    for (const MorphTarget& t : targets) {
+        const auto arkit = parseArkitTargetName(t.name);
+        if (!arkit) continue;
+        std::string name;
+        if (arkit->control == "jawOpen" || arkit->control == "mouthRollLower" || arkit->control == "mouthRollUpper")
+            name = arkit->control;
+        else if (arkit->control == "eyeBlink" && arkit->side != 0)
+            name = arkit->side > 0 ? "eyeBlink_L" : "eyeBlink_R";
+        if (name.empty() || shapes.count(name)) continue;
+        std::vector<Vec3> dense(vertexCount, Vec3{0.f});
+        for (size_t k = 0; k < t.vertices.size(); ++k)
+            if (t.vertices[k] < vertexCount) dense[t.vertices[k]] = t.deltasMm[k];
+        shapes.emplace(name, std::move(dense));
+    }
+    return shapes;
+}
+
 Result<Face> rigFromFeaturePoints(FaceMesh mesh, std::string_view text, const std::string& source,
-                                  const std::string& zonesPath, std::vector<std::string>& derived) {
+                                  const std::string& zonesPath, std::vector<std::string>& derived,
+                                  const std::vector<MorphTarget>& targets = {},
+                                  const std::vector<MeshRange>& ranges = {}) {
     auto parsed = nlohmann::json::parse(text, nullptr, false);
     if (parsed.is_discarded() || !parsed.is_object()) return makeError(source + ": not a JSON object");
     if (!parsed.contains("feature_points") || !parsed["feature_points"].is_object())
@@ -267,10 +363,20 @@ Result<Face> rigFromFeaturePoints(FaceMesh mesh, std::string_view text, const st
             }
         }
         derived.push_back(std::to_string(labelled) + " vertices labelled by the description's parts");
+    } else if (InferredParts inferred = partsFromMeshNames(ranges, mesh, targets); !inferred.names.empty()) {
+        input.partNames = std::move(inferred.names);
+        input.vertexPart = std::move(inferred.vertexPart);
+        for (const std::string& note : inferred.notes) derived.push_back(note);
     }
     if (snapped > 0)
         derived.push_back(std::to_string(snapped) + " feature points snapped from positions to their nearest vertices");
     input.name = std::filesystem::path(source).stem().string();
+    input.shapes = riggingShapes(targets, mesh.vertexCount());
+    if (!input.shapes.empty()) {
+        std::string names;
+        for (const auto& [name, shape] : input.shapes) names += (names.empty() ? "" : ", ") + name;
+        derived.push_back("rigged from the head's own shapes too: " + names);
+    }
     input.mesh = std::move(mesh);
     AutoRigOptions options;
     if (!zonesPath.empty()) {
@@ -565,7 +671,8 @@ void mergeTargets(std::vector<MorphTarget>& merged, const std::vector<std::strin
 Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path, size_t maxVertices,
                                const std::vector<std::string>& meshNames = {},
                                std::vector<std::string>* chosen = nullptr,
-                               std::vector<MorphTarget>* morphTargets = nullptr) {
+                               std::vector<MorphTarget>* morphTargets = nullptr,
+                               std::vector<MeshRange>* ranges = nullptr) {
     // The face: the meshes asked for by node (or mesh) name; else the one mesh of the file; else
     // those whose names say they are parts of a head; else the first.
     std::vector<int> withMesh;
@@ -617,6 +724,11 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
     FaceMesh mesh;
     for (int nodeIndex : nodes) {
         const tinygltf::Node* node = &m.nodes[size_t(nodeIndex)];
+        if (ranges) {
+            const std::string meshName =
+                size_t(node->mesh) < m.meshes.size() ? m.meshes[size_t(node->mesh)].name : std::string();
+            ranges->push_back({node->name + " " + meshName, mesh.positions.size(), 0});
+        }
         const std::string where = nodes.size() > 1 || !meshNames.empty() || withMesh.size() > 1
                                       ? path + ": mesh " + nodeLabel(m, nodeIndex)
                                       : path;
@@ -662,6 +774,7 @@ Result<FaceMesh> parseGltfMesh(const tinygltf::Model& m, const std::string& path
             if (surfaces) mesh.surface.insert(mesh.surface.end(), piece->surface.begin(), piece->surface.end());
             for (uint32_t v : piece->indices) mesh.indices.push_back(v + offset);
         }
+        if (ranges) ranges->back().count = mesh.positions.size() - ranges->back().first;
     }
     return mesh;
 }
@@ -744,7 +857,8 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
         return makeError(path + ": not a readable glTF file" + (err.empty() ? std::string() : " (" + err + ")"));
     std::vector<std::string> chosen;
     std::vector<MorphTarget> targets;
-    auto mesh = parseGltfMesh(m, path, o.maxVertices, o.meshes, &chosen, &targets);
+    std::vector<MeshRange> ranges;
+    auto mesh = parseGltfMesh(m, path, o.maxVertices, o.meshes, &chosen, &targets, &ranges);
     if (!mesh) return mesh.error();
     if (!targets.empty()) {
         // The ARKit-named first: they are what `--drive arkit` weights, if there are too many.
@@ -771,7 +885,8 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     std::vector<std::string> derived = chosen;
     const auto probe = nlohmann::json::parse(*description, nullptr, false);
     if (probe.is_object() && !probe.contains("regions") && !probe.contains("vertex_regions_rle")) {
-        auto rigged = rigFromFeaturePoints(std::move(face.mesh), *description, o.descriptionPath, o.zonesPath, derived);
+        auto rigged = rigFromFeaturePoints(std::move(face.mesh), *description, o.descriptionPath, o.zonesPath, derived,
+                                           targets, ranges);
         if (!rigged)
             return makeError(rigged.error().message + " (the face from " + path + ": " + chosen.front() + ", " +
                              std::to_string(n) + " vertices)");
