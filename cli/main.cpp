@@ -778,6 +778,10 @@ Command addRig(CLI::App& app) {
     addMeshOption(*cmd, *meshes);
     cmd->add_option("--zones", *zones, "zones.json (default: the default head's)");
     cmd->add_option("--report", *report, "also write the report as JSON");
+    auto sheet = std::make_shared<std::string>();
+    auto sheetFaps = std::make_shared<std::vector<std::string>>();
+    cmd->add_option("--sheet", *sheet, "also draw the rig (PNG): regions, feature points and pivots, FAP zones");
+    cmd->add_option("--sheet-fap", *sheetFaps, "a FAP whose zone the sheet draws, by name or number (repeatable)");
     return {cmd, [=]() -> std::variant<int, Failure> {
                 labbra::GltfFaceOptions o;
                 o.gltfPath = (*paths)[0];
@@ -794,6 +798,21 @@ Command addRig(CLI::App& app) {
                     if (auto st = labbra::writeFileAtomically(*report, described->json()); !st)
                         return failure(st.error().message);
                     std::printf("wrote %s\n", report->c_str());
+                }
+                if (!sheet->empty()) {
+                    labbra::RigSheetOptions so;
+                    if (!sheetFaps->empty()) so.faps.clear();
+                    for (const std::string& f : *sheetFaps) {
+                        labbra::FapFrame probe;
+                        if (auto st = labbra::parseFapAssignment(f + "=1", probe); !st)
+                            return failure("--sheet-fap " + f + ": " + st.error().message);
+                        for (int n = 1; n <= labbra::kFapCount; ++n)
+                            if (probe[n] != 0.f) so.faps.push_back(n);
+                    }
+                    auto image = labbra::drawRigSheet(*face, so);
+                    if (!image) return failure(image.error().message);
+                    if (auto st = labbra::writePng(*image, *sheet); !st) return failure(st.error().message);
+                    std::printf("wrote %s\n", sheet->c_str());
                 }
                 return 0;
             }};

@@ -111,6 +111,7 @@ add_library(labbra
   src/interop/gltf_meshopt.cpp
   src/interop/gltf_import.cpp
   src/interop/rig_report.cpp
+  src/interop/rig_sheet.cpp
   src/interop/web_export.cpp
   src/apps/align.cpp
   src/apps/batch.cpp

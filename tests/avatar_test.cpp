@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -306,6 +307,30 @@ TEST(AvatarDrive, EveryCommandRunsOnTheAvatarAndTheMouthOpensAndClosesInTheRende
     const size_t opens = run.out.find("open_jaw 500 opens the lips by ");
     ASSERT_NE(opens, std::string::npos) << run.out;
     EXPECT_GT(std::stod(run.out.substr(opens + 31)), 10.0) << run.out;
+    // The rig drawn: regions, points and pivots, and the zones of the FAPs asked for.
+    run = labbra::test::runCli(dir, "rig '" + a.files.glb + "' '" + a.files.description +
+                                        "' --sheet sheet.png --sheet-fap open_jaw --sheet-fap 19");
+    ASSERT_EQ(run.code, 0) << run.err;
+    {
+        int w = 0, h = 0, c = 0;
+        unsigned char* png = stbi_load((dir / "sheet.png").string().c_str(), &w, &h, &c, 4);
+        ASSERT_TRUE(png);
+        EXPECT_EQ(w, 4 * 384);  // regions, points, two FAPs
+        // The regions panel shows many regions, in distinct colours.
+        std::set<uint32_t> seen;
+        for (int y = 40; y < 384; ++y)
+            for (int x = 0; x < 384; ++x) {
+                const unsigned char* p = png + 4 * (size_t(y) * size_t(w) + size_t(x));
+                seen.insert(uint32_t(p[0] / 32) << 6 | uint32_t(p[1] / 32) << 3 | uint32_t(p[2] / 32));
+            }
+        stbi_image_free(png);
+        EXPECT_GT(seen.size(), 20u);
+    }
+    run = labbra::test::runCli(
+        dir, "rig '" + a.files.glb + "' '" + a.files.description + "' --sheet bad.png --sheet-fap open_mouth");
+    EXPECT_NE(run.code, 0);
+    EXPECT_NE(run.err.find("--sheet-fap open_mouth"), std::string::npos) << run.err;
+    EXPECT_FALSE(fs::exists(dir / "bad.png"));
     run = labbra::test::runCli(dir, "pose --fap open_jaw=400 --size 128x128 -o pose.png" + face);
     ASSERT_EQ(run.code, 0) << run.err;
     for (const char* drive : {"faps", "arkit"}) {

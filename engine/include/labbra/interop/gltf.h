@@ -155,6 +155,18 @@ struct RigReport {
 };
 Result<RigReport> describeRig(const Face& face, const GltfFaceSummary& summary);
 
+// The rig as pictures (`labbra rig --sheet`): a row per view (front, profile) and the panels
+// side by side: the regions in colour; the face with its feature points (green dots) and pivots
+// (red crosses); then, per FAP asked for, how far each vertex moves at a typical value of it (a
+// heat map over grey: its zone, region weights and falloff at once). Titled panels, a legend.
+struct RigSheetOptions {
+    int panelSize = 384;                     // pixels, square
+    std::vector<int> faps = {3, 5, 19, 53};  // open_jaw, raise_b_midlip, close_t_l_eyelid, stretch_l_cornerlip
+    bool validation = false;
+    bool isValid(std::string* why) const;
+};
+Result<Image> drawRigSheet(const Face& face, const RigSheetOptions& options = {});
+
 // A face's measured FAP motions (face.h, MeasuredFapMotion) as the description carries them:
 // labbra's own export writes them, so a face exported and loaded again keeps the lips' measured
 // roll. {"measured_motions": [{"fap": 16, "shape": "mouthRollLower", "vertices": [ascending
