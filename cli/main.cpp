@@ -193,7 +193,9 @@ struct FaceFlag {
     std::string identityCoefficients;
     void add(CLI::App& app) {
         // Exactly two values: what follows them is the command's own (say's text).
-        app.add_option("--face", paths, "FACE.glb DESCRIPTION.json: your own glTF head (docs/interop.md)")
+        app.add_option("--face", paths,
+                       "FACE.glb DESCRIPTION.json: your own glTF head (docs/interop.md); DESCRIPTION.json may be "
+                       "'auto': its feature points placed from its own ARKit shapes")
             ->expected(2)
             ->allow_extra_args(false);
         addMeshOption(app, meshes);
@@ -205,7 +207,8 @@ struct FaceFlag {
             ->excludes(seed);
     }
     labbra::FaceSource source(const std::string& zonesPath) const {
-        labbra::FaceSource s{zonesPath, paths.size() == 2 ? paths[0] : "", paths.size() == 2 ? paths[1] : "", meshes};
+        labbra::FaceSource s{zonesPath, paths.size() == 2 ? paths[0] : "",
+                             paths.size() == 2 && paths[1] != "auto" ? paths[1] : "", meshes};
         s.identitySeed = identitySeed;
         s.identityCoefficientsPath = identityCoefficients;
         return s;
@@ -774,7 +777,9 @@ Command addRig(CLI::App& app) {
     auto paths = std::make_shared<std::vector<std::string>>();
     auto meshes = std::make_shared<std::vector<std::string>>();
     auto zones = std::make_shared<std::string>(), report = std::make_shared<std::string>();
-    cmd->add_option("files", *paths, "HEAD.glb DESCRIPTION.json")->expected(2)->required();
+    cmd->add_option("files", *paths, "HEAD.glb DESCRIPTION.json (or 'auto': placed from its own ARKit shapes)")
+        ->expected(2)
+        ->required();
     addMeshOption(*cmd, *meshes);
     cmd->add_option("--zones", *zones, "zones.json (default: the default head's)");
     cmd->add_option("--report", *report, "also write the report as JSON");
@@ -785,7 +790,7 @@ Command addRig(CLI::App& app) {
     return {cmd, [=]() -> std::variant<int, Failure> {
                 labbra::GltfFaceOptions o;
                 o.gltfPath = (*paths)[0];
-                o.descriptionPath = (*paths)[1];
+                o.descriptionPath = (*paths)[1] == "auto" ? "" : (*paths)[1];
                 o.zonesPath = *zones;
                 o.meshes = *meshes;
                 labbra::GltfFaceSummary summary;

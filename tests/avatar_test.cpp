@@ -26,6 +26,7 @@
 #include "labbra/face/deform.h"
 #include "labbra/interop/gltf.h"
 #include "speech_support.h"
+#include "test_support.h"
 
 using labbra::Articulator;
 using labbra::Vec3;
@@ -154,6 +155,54 @@ TEST(AvatarImport, AMeshoptCompressedAvatarLoadsAsThePlainOne) {
         << refused.error().message;
 }
 
+// No description at all: the avatar's own ARKit shapes place its feature points, within 3.5 mm of
+// the kit's own, and it speaks through its shapes as well as with the description.
+TEST(AvatarImport, WithoutADescriptionItsShapesPlaceTheFeaturePoints) {
+    const LoadedAvatar& a = avatar();
+    labbra::GltfFaceOptions o;
+    o.gltfPath = a.files.glb;
+    labbra::GltfFaceSummary summary;
+    auto face = labbra::loadGltfFace(o, &summary);
+    ASSERT_TRUE(face.ok()) << face.error().message;
+    for (auto [g, i] : {std::pair{2, 1}, {2, 2}, {2, 3}, {3, 5}, {3, 6}, {8, 1}, {8, 2}, {8, 3}, {8, 4}, {9, 3}}) {
+        const labbra::FeaturePointId id{uint8_t(g), uint8_t(i)};
+        const Vec3 want = a.files.source.featurePoint(id) + a.files.offsetMm;
+        EXPECT_LT(length(face->featurePoint(id) - want), 3.5f) << id.toString();
+    }
+    auto rig = labbra::buildRig(*face);
+    ASSERT_TRUE(rig.ok());
+    ASSERT_TRUE(labbra::addMorphTargets(*rig, *face).ok());
+    auto drive = labbra::BlendshapeDrive::make(*face);
+    ASSERT_TRUE(drive.ok()) << drive.error().message;
+    auto said = labbra::test::festival().say("Il papà beve un caffè.");
+    ASSERT_TRUE(said.ok());
+    auto tr = labbra::coarticulate(said->alignment, labbra::test::table(), labbra::test::model());
+    ASSERT_TRUE(tr.ok());
+    auto frames = labbra::speechFrames(*face, *rig, *tr, nullptr, 25.0, tr->durationS(), &*drive);
+    ASSERT_TRUE(frames.ok());
+    double sum = 0, count = 0;
+    for (size_t i = 0; i < frames->faps.size(); ++i) {
+        if (labbra::labiodentalWeight(frames->articulation[i]) > 0.f) continue;
+        const auto m = labbra::measureArticulation(*face, labbra::test::deformed(*rig, frames->faps[i]));
+        const double e = m[Articulator::LH] - frames->articulation[i][Articulator::LH];
+        sum += e * e;
+        ++count;
+    }
+    EXPECT_LT(std::sqrt(sum / count), 1.0);
+    // A head without the shapes that would place them: refused, naming what is missing.
+    labbra::GltfExportOptions plain;
+    const fs::path dir = labbra::test::testDir("avatar_auto", true);
+    plain.output = (dir / "plain.glb").string();
+    ASSERT_TRUE(labbra::exportGltf(labbra::test::defaultHead().face, labbra::test::defaultHead().rig, plain).ok());
+    o.gltfPath = plain.output;
+    auto refused = labbra::loadGltfFace(o);
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.error().message.find("plain.glb: no description given, and the head lacks the ARKit shapes"),
+              std::string::npos)
+        << refused.error().message;
+    EXPECT_NE(refused.error().message.find("jawOpen"), std::string::npos) << refused.error().message;
+}
+
 // A sparse morph target (glTF 2.0, 3.6.2.3): zeros, then the listed vertices; a broken one is
 // refused by name (the fuzz corpus holds the file).
 TEST(AvatarImport, SparseMorphTargetsReadAndBrokenOnesAreNamed) {
@@ -254,6 +303,11 @@ TEST(AvatarDrive, TheCommandLineSaysItWithTheAvatarsOwnWeights) {
     auto run = labbra::test::runCli(
         dir, "say 'Ciao mamma.' --still --size 96x96 --drive arkit --weights w.csv -o frames" + face);
     ASSERT_EQ(run.code, 0) << run.err;
+    // One command, no description: `auto` places the feature points from the avatar's own shapes.
+    const auto noLabels = labbra::test::runCli(
+        dir, "say 'Ciao.' --still --size 64x64 --drive arkit -o auto --face '" + a.files.glb + "' auto");
+    ASSERT_EQ(noLabels.code, 0) << noLabels.err;
+    EXPECT_TRUE(fs::exists(dir / "auto" / "frame_00000.png"));
     EXPECT_TRUE(fs::exists(dir / "frames" / "frame_00000.png"));
     const std::string csv = labbra::test::slurp(dir / "w.csv");
     EXPECT_EQ(csv.rfind("time_s,frame,jawOpen,", 0), 0u) << csv.substr(0, 200);

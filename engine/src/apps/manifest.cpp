@@ -127,7 +127,8 @@ BatchItem parseItem(const nlohmann::json& j, const std::string& base) {
             f[0].get<std::string>().empty() || f[1].get<std::string>().empty())
             throw LineError{"'face' must be [\"HEAD.glb\", \"HEAD.face.json\"] (a glTF head and its description)"};
         item.gltfFacePath = resolved(base, f[0].get<std::string>());
-        item.faceDescriptionPath = resolved(base, f[1].get<std::string>());
+        // "auto": the head's feature points placed from its own ARKit shapes (gltf.h).
+        if (f[1].get<std::string>() != "auto") item.faceDescriptionPath = resolved(base, f[1].get<std::string>());
     }
     if (j.contains("identity")) {
         const auto& s = j["identity"];
@@ -172,7 +173,7 @@ std::string BatchItem::canonicalJson() const {
     j["fps"] = fps;
     j["model"] = model;
     j["seed"] = seed;
-    if (!gltfFacePath.empty()) j["face"] = {gltfFacePath, faceDescriptionPath};
+    if (!gltfFacePath.empty()) j["face"] = {gltfFacePath, faceDescriptionPath.empty() ? "auto" : faceDescriptionPath};
     if (identitySeed) j["identity"] = *identitySeed;
     if (!identityCoefficientsPath.empty()) j["identity_coeffs"] = identityCoefficientsPath;
     if (drive != "faps") j["drive"] = drive;  // items written before it keep their fingerprint

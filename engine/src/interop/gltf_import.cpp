@@ -32,8 +32,6 @@ namespace labbra {
 
 bool GltfFaceOptions::isValid(std::string* why) const {
     if (gltfPath.empty()) return invalid(why, "a glTF file is required");
-    if (descriptionPath.empty())
-        return invalid(why, gltfPath + ": a face description (feature points, regions) is required");
     if (maxVertices < 3) return invalid(why, "maxVertices must be at least 3");
     return true;
 }
@@ -274,6 +272,117 @@ InferredParts partsFromMeshNames(const std::vector<MeshRange>& ranges, const Fac
     }
     if (out.names.size() == 1) return {};
     return out;
+}
+
+// A head loaded without a description: the feature points its own ARKit shapes and its geometry
+// place, as a feature-points-only description (vertex indices) for rigFromFeaturePoints. The
+// face's midline is halfway between the two blinks; on it, the upper and lower lips are where
+// mouthUpperUp and mouthLowerDown move most, the inner lips where jawOpen's share of the motion
+// jumps from the skull's (under a quarter) to the jaw's (over 0.6), the chin the lowest and most
+// forward point jawOpen carries fully, the nose tip the most forward point between mouth and eyes;
+// the mouth corners are where mouthSmile moves most, the pupils the centres of the blinks. On the
+// kit's head each lands within 3.2 mm of the rigger's own point (2.1 exactly). The rest of the 84
+// come from the template through the warp on these ten.
+Result<std::string> featurePointsFromShapes(const FaceMesh& mesh, const std::vector<MorphTarget>& targets,
+                                            const std::string& path, std::vector<std::string>& derived) {
+    const size_t n = mesh.vertexCount();
+    const auto& p = mesh.positions;
+    // Per ARKit control and side, the displacement length of every vertex (both halves summed).
+    std::map<std::string, std::vector<float>> moved;
+    auto field = [&](const std::string& control, int side) -> std::vector<float>& {
+        auto& f = moved[control + (side > 0 ? "+" : side < 0 ? "-" : "")];
+        if (f.empty()) f.assign(n, 0.f);
+        return f;
+    };
+    for (const MorphTarget& t : targets) {
+        const auto a = parseArkitTargetName(t.name);
+        if (!a) continue;
+        auto& both = field(a->control, 0);
+        auto& one = field(a->control, a->side);
+        for (size_t k = 0; k < t.vertices.size(); ++k)
+            if (t.vertices[k] < n) {
+                const float d = length(t.deltasMm[k]);
+                both[t.vertices[k]] += d;
+                if (a->side != 0) one[t.vertices[k]] += d;
+            }
+    }
+    std::string missing;
+    for (const char* need :
+         {"jawOpen", "eyeBlink+", "eyeBlink-", "mouthSmile+", "mouthSmile-", "mouthUpperUp", "mouthLowerDown"})
+        if (!moved.count(need)) missing += std::string(missing.empty() ? "" : ", ") + need;
+    if (!missing.empty())
+        return makeError(path +
+                         ": no description given, and the head lacks the ARKit shapes that place its feature "
+                         "points (" +
+                         missing + "; + is the left, - the right): give a description (docs/interop.md)");
+    auto centroid = [&](const std::vector<float>& w) {
+        double sum = 0;
+        glm::dvec3 c(0.0);
+        for (size_t v = 0; v < n; ++v) sum += w[v], c += double(w[v]) * glm::dvec3(toGlm(p[v]));
+        return sum > 0 ? c / sum : c;
+    };
+    const glm::dvec3 eyeL = centroid(moved["eyeBlink+"]), eyeR = centroid(moved["eyeBlink-"]);
+    const double mid = 0.5 * (eyeL.x + eyeR.x), band = 1.5;  // mm either side of the midline
+    auto best = [&](auto&& score) {
+        int64_t at = -1;
+        double top = -1e300;
+        for (size_t v = 0; v < n; ++v)
+            if (const double s = score(v); s > top) top = s, at = int64_t(v);
+        return top > -1e299 ? at : -1;
+    };
+    auto onMidline = [&](size_t v) { return std::fabs(p[v].x - mid) < band; };
+    const auto& jaw = moved["jawOpen"];
+    const float jawMost = *std::max_element(jaw.begin(), jaw.end());
+    const int64_t upper = best([&](size_t v) { return onMidline(v) ? double(moved["mouthUpperUp"][v]) : -1e300; });
+    const int64_t lower = best([&](size_t v) { return onMidline(v) ? double(moved["mouthLowerDown"][v]) : -1e300; });
+    const int64_t left = best([&](size_t v) { return double(moved["mouthSmile+"][v]); });
+    const int64_t right = best([&](size_t v) { return double(moved["mouthSmile-"][v]); });
+    if (upper < 0 || lower < 0 || p[size_t(upper)].y <= p[size_t(lower)].y)
+        return makeError(path +
+                         ": no description given, and mouthUpperUp and mouthLowerDown do not place the lips "
+                         "on the face's midline: give a description");
+    const Vec3 pu = p[size_t(upper)], pl = p[size_t(lower)];
+    const float jawAtLip = jaw[size_t(lower)];
+    const int64_t chin = best([&](size_t v) {
+        return onMidline(v) && jaw[v] > 0.8f * jawMost && p[v].z > pl.z - 30.f ? double(p[v].z - p[v].y) : -1e300;
+    });
+    const int64_t innerLower = best([&](size_t v) {
+        return onMidline(v) && p[v].y < pu.y && p[v].y > pl.y && p[v].z > pl.z - 12.f && jaw[v] > 0.6f * jawAtLip
+                   ? double(p[v].y)
+                   : -1e300;
+    });
+    if (chin < 0 || innerLower < 0)
+        return makeError(path +
+                         ": no description given, and jawOpen does not show the chin and the lower lip: give "
+                         "a description");
+    const Vec3 pil = p[size_t(innerLower)];
+    const int64_t innerUpper = best([&](size_t v) {
+        return onMidline(v) && p[v].y >= pil.y - 0.5f && jaw[v] < 0.25f * jawAtLip ? -double(length(p[v] - pil))
+                                                                                   : -1e300;
+    });
+    const int64_t nose =
+        best([&](size_t v) { return onMidline(v) && p[v].y > pu.y && p[v].y < eyeL.y ? double(p[v].z) : -1e300; });
+    const NearestVertex nearest(p);
+    const auto pupilL = int64_t(nearest(glm::vec3(eyeL))), pupilR = int64_t(nearest(glm::vec3(eyeR)));
+    if (innerUpper < 0 || nose < 0)
+        return makeError(path +
+                         ": no description given, and the shapes do not place the inner lips and the nose: "
+                         "give a description");
+    nlohmann::json points;
+    for (auto [name, v] : {std::pair{"2.1", chin},
+                           {"8.1", upper},
+                           {"8.2", lower},
+                           {"8.3", left},
+                           {"8.4", right},
+                           {"2.2", innerUpper},
+                           {"2.3", innerLower},
+                           {"3.5", pupilL},
+                           {"3.6", pupilR},
+                           {"9.3", nose}})
+        points[name] = v;
+    derived.push_back(
+        "feature points from the head's own shapes (no description given): 2.1, 2.2, 2.3, 3.5, 3.6, 8.1-8.4, 9.3");
+    return nlohmann::json{{"format", "labbra-face-description"}, {"version", 1}, {"feature_points", points}}.dump();
 }
 
 // The head's own ARKit shapes that the rigger reads (auto_rig.h: jawOpen splits what the jaw
@@ -880,12 +989,15 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
     face.name = std::filesystem::path(path).stem().string();
     face.mesh = std::move(mesh.value());
     const size_t n = face.mesh.vertexCount();
-    auto description = readFile(o.descriptionPath);
-    if (!description) return description.error();
     std::vector<std::string> derived = chosen;
+    // Without a description, the head's own ARKit shapes place its feature points.
+    auto description = o.descriptionPath.empty() ? featurePointsFromShapes(face.mesh, targets, path, derived)
+                                                 : readFile(o.descriptionPath);
+    if (!description) return description.error();
+    const std::string descriptionName = o.descriptionPath.empty() ? path + " (its shapes)" : o.descriptionPath;
     const auto probe = nlohmann::json::parse(*description, nullptr, false);
     if (probe.is_object() && !probe.contains("regions") && !probe.contains("vertex_regions_rle")) {
-        auto rigged = rigFromFeaturePoints(std::move(face.mesh), *description, o.descriptionPath, o.zonesPath, derived,
+        auto rigged = rigFromFeaturePoints(std::move(face.mesh), *description, descriptionName, o.zonesPath, derived,
                                            targets, ranges);
         if (!rigged)
             return makeError(rigged.error().message + " (the face from " + path + ": " + chosen.front() + ", " +
@@ -893,13 +1005,13 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
         rigged->name = face.name;
         face = std::move(rigged.value());
     } else {
-        auto parsed = parseFaceDescription(*description, o.descriptionPath, n);
+        auto parsed = parseFaceDescription(*description, descriptionName, n);
         if (!parsed)
             return makeError(parsed.error().message + " (the face from " + path + ": " + chosen.front() + ", " +
                              std::to_string(n) + " vertices)");
         face.description = std::move(parsed.value());
         auto fapu = measureFapu(face.mesh, face.description);
-        if (!fapu) return makeError(o.descriptionPath + ": " + fapu.error().message);
+        if (!fapu) return makeError(descriptionName + ": " + fapu.error().message);
         face.fapu = fapu.value();
         // Zones: the given file; else those the description carries (labbra's own export
         // writes them); else the template's.
@@ -912,14 +1024,14 @@ Result<Face> loadGltfFace(const GltfFaceOptions& o, GltfFaceSummary* summary) {
             zonesName = o.zonesPath;
         } else if (probe.is_object() && probe.contains("zones")) {
             zonesText = probe["zones"].dump();
-            zonesName = o.descriptionPath + ": zones";
+            zonesName = descriptionName + ": zones";
         } else {
             zonesText = std::string(proceduralZonesJson());
         }
         auto zones = parseZoneSet(zonesText, zonesName, face.description);
         if (!zones) return zones.error();
         face.zones = std::move(zones.value());
-        auto measured = parseMeasuredMotions(*description, o.descriptionPath, n);
+        auto measured = parseMeasuredMotions(*description, descriptionName, n);
         if (!measured) return measured.error();
         face.measuredMotions = std::move(measured.value());
     }

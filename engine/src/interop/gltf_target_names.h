@@ -12,7 +12,10 @@ namespace labbra {
 // "target K".
 inline std::vector<std::string> gltfTargetNames(const tinygltf::Mesh& mesh, size_t count) {
     std::vector<std::string> names;
-    const tinygltf::Value& listed = mesh.extras.Get("targetNames");
+    // tinygltf's Value::Get(key) asserts an object (a mesh without extras has a null one).
+    static const tinygltf::Value none;
+    const tinygltf::Value& listed =
+        mesh.extras.IsObject() && mesh.extras.Has("targetNames") ? mesh.extras.Get("targetNames") : none;
     for (size_t k = 0; k < count; ++k) {
         std::string name;
         if (listed.IsArray() && k < listed.ArrayLen() && listed.Get(int(k)).IsString())

@@ -111,7 +111,9 @@ struct GltfFaceOptions {
     std::string descriptionPath;  // the face description (the format of regions.json): feature
                                   // points as vertex indices, the region of each vertex, pivots;
                                   // or feature points only (indices or [x, y, z] in mm): the rest
-                                  // is derived (see loadGltfFace)
+                                  // is derived (see loadGltfFace). Empty: the feature points are
+                                  // placed from the head's own ARKit shapes (jawOpen, eyeBlink*,
+                                  // mouthSmile*, mouthUpperUp*, mouthLowerDown*), else an error.
     std::string zonesPath;        // optional zones.json; default: the default head's zones
     size_t maxVertices = 4'000'000;
     bool isValid(std::string* why) const;
