@@ -151,8 +151,9 @@ inline TestAvatar writeTestAvatar(const std::filesystem::path& dir, const std::s
     armature.translation = {0.0, 1.6, 0.0};
     armature.scale = {0.01, 0.01, 0.01};
     armature.children = {1, 2, 3};
+    // The head joint where the neck meets the skull (the default head's head pivot), in cm.
     joint.name = "Head";
-    joint.translation = {0.0, 150.0, 0.0};
+    joint.translation = {0.0, -3.82, 1.59};
     headNode.name = "Wolf3D_Head";
     headNode.mesh = 0;
     headNode.skin = 0;
@@ -229,7 +230,7 @@ inline TestAvatar writeTestAvatar(const std::filesystem::path& dir, const std::s
     }
     // The head's skin: one joint; its inverse bind matrix undoes the joint's own placement, so the
     // bind pose puts the head where the armature does.
-    const float inverseBind[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -150, 0, 1};
+    const float inverseBind[16] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 3.82f, -1.59f, 1};
     tinygltf::Skin skin;
     skin.joints = {1};
     skin.inverseBindMatrices = addAccessor(m, addView(m, inverseBind, sizeof inverseBind),

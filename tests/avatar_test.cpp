@@ -435,8 +435,8 @@ TEST(AvatarDrive, TheAssetComesBackAsItWasWithItsOwnBlendshapesAnimated) {
     const std::string face = " --face '" + a.files.glb + "' '" + a.files.description + "'";
     auto run = labbra::test::runCli(dir, "export --say 'Il papà beve.' --still --drive arkit --gltf spoken.glb" + face);
     ASSERT_EQ(run.code, 0) << run.err;
-    EXPECT_NE(run.out.find("weights on Wolf3D_Head"), std::string::npos) << run.out;
-    EXPECT_NE(run.out.find("weights on Wolf3D_Teeth"), std::string::npos) << run.out;
+    EXPECT_NE(run.out.find("animates Wolf3D_Head (weights of"), std::string::npos) << run.out;
+    EXPECT_NE(run.out.find("animates Wolf3D_Teeth (weights of"), std::string::npos) << run.out;
     // The Khronos validator: no errors (its one warning is the asset's own: a skinned mesh under
     // the armature, as Ready Player Me ships it).
     const fs::path modules = LABBRA_NODE_MODULES;
@@ -488,6 +488,29 @@ TEST(AvatarDrive, TheAssetComesBackAsItWasWithItsOwnBlendshapesAnimated) {
     ASSERT_EQ(jaw.size(), 2u);
     EXPECT_EQ(jaw[0], jaw[1]);
     EXPECT_GT(*std::max_element(jaw[0].begin(), jaw[0].end()), 0.1f);  // the mouth opens
+    // The head's motion (not --still) turns the avatar's Head joint, by the FAPs' small angles.
+    run = labbra::test::runCli(dir, "export --say 'Il papà beve.' --drive arkit --gltf moving.glb" + face);
+    ASSERT_EQ(run.code, 0) << run.err;
+    EXPECT_NE(run.out.find("animates Head (the head's motion: rotation)"), std::string::npos) << run.out;
+    {
+        tinygltf::Model moving;
+        ASSERT_TRUE(io.LoadBinaryFromFile(&moving, &err, &warn, (dir / "moving.glb").string())) << err;
+        const tinygltf::AnimationChannel* turn = nullptr;
+        for (const auto& c : moving.animations[0].channels)
+            if (c.target_path == "rotation") turn = &c;
+        ASSERT_TRUE(turn);
+        EXPECT_EQ(moving.nodes[size_t(turn->target_node)].name, "Head");
+        const auto& output = moving.accessors[size_t(moving.animations[0].samplers[size_t(turn->sampler)].output)];
+        const auto& view = moving.bufferViews[size_t(output.bufferView)];
+        const float* q = reinterpret_cast<const float*>(moving.buffers[0].data.data() + view.byteOffset);
+        double largest = 0;
+        for (size_t f = 0; f < output.count; ++f) {
+            const double w = std::min(1.0, std::fabs(double(q[4 * f + 3])));
+            largest = std::max(largest, 2.0 * std::acos(w) * 180.0 / M_PI);
+        }
+        EXPECT_GT(largest, 0.2);  // degrees: liveliness turns the head by one or two
+        EXPECT_LT(largest, 4.0);
+    }
     // Only speech through the head's blendshapes has an asset's animation to add.
     run = labbra::test::runCli(dir, "export --drive arkit --gltf x.glb" + face);
     EXPECT_NE(run.code, 0);

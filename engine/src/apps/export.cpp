@@ -145,7 +145,7 @@ std::string ExportSummary::briefReport() const {
                       "wrote %s: the asset with its own blendshapes animated, %d frames at %g fps, %.1f MB\n",
                       written[web ? 1 : 0].c_str(), asset->frames, fps, double(asset->bytes) / 1e6);
         out += line;
-        for (const std::string& n : asset->animatedNodes) out += "  weights on " + n + "\n";
+        for (const std::string& n : asset->animatedNodes) out += "  animates " + n + "\n";
         for (size_t i = web ? 2 : 1; i < written.size(); ++i) out += "wrote " + written[i] + "\n";
     }
     if (gltf) {

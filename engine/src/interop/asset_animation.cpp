@@ -1,9 +1,13 @@
 // A game avatar's own asset with an animation of its own blendshapes added (gltf.h).
 #include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <filesystem>
 
 #include <tiny_gltf.h>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat4x4.hpp>
 #include <nlohmann/json.hpp>
 
 #include "interop/gltf_meshopt.h"
@@ -65,6 +69,64 @@ int addView(tinygltf::Model& m, const std::vector<float>& values) {
     data.insert(data.end(), bytes, bytes + v.byteLength);
     m.bufferViews.push_back(v);
     return int(m.bufferViews.size()) - 1;
+}
+
+// The node that turns the head: a skin's joint named "Head" (any case), else one whose name has
+// "head" in it, else "Neck"; -1 when none.
+int headJoint(const tinygltf::Model& m) {
+    std::vector<bool> joint(m.nodes.size(), false);
+    for (const tinygltf::Skin& skin : m.skins)
+        for (int j : skin.joints)
+            if (j >= 0 && size_t(j) < joint.size()) joint[size_t(j)] = true;
+    auto lower = [](std::string s) {
+        for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+        return s;
+    };
+    for (const char* want : {"=head", "head", "=neck"})
+        for (size_t i = 0; i < m.nodes.size(); ++i) {
+            if (!joint[i] || m.nodes[i].mesh >= 0) continue;
+            const std::string name = lower(m.nodes[i].name);
+            const bool exact = want[0] == '=';
+            const std::string key = exact ? want + 1 : want;
+            if (exact ? name == key : name.find(key) != std::string::npos) return int(i);
+        }
+    return -1;
+}
+
+// A node's own rotation (glTF 2.0, 3.5.3: a matrix's, or its rotation), and its parents' together.
+glm::dquat localRotation(const tinygltf::Node& n) {
+    if (n.matrix.size() == 16) {
+        glm::dmat4 m(1.0);
+        for (int c = 0; c < 4; ++c)
+            for (int r = 0; r < 4; ++r) m[c][r] = n.matrix[size_t(c * 4 + r)];
+        glm::dmat3 r3(m);
+        for (int c = 0; c < 3; ++c) r3[c] = glm::normalize(r3[c]);
+        return glm::quat_cast(r3);
+    }
+    if (n.rotation.size() == 4) return glm::dquat(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]);
+    return glm::dquat(1.0, 0.0, 0.0, 0.0);
+}
+
+glm::dquat parentsRotation(const tinygltf::Model& m, int node) {
+    std::vector<int> parent(m.nodes.size(), -1);
+    for (size_t i = 0; i < m.nodes.size(); ++i)
+        for (int c : m.nodes[i].children)
+            if (c >= 0 && size_t(c) < parent.size()) parent[size_t(c)] = int(i);
+    glm::dquat q(1.0, 0.0, 0.0, 0.0);
+    size_t guard = 0;
+    for (int p = parent[size_t(node)]; p >= 0 && guard++ < m.nodes.size(); p = parent[size_t(p)])
+        q = localRotation(m.nodes[size_t(p)]) * q;
+    return q;
+}
+
+int addVec4s(tinygltf::Model& m, const std::vector<float>& values) {
+    tinygltf::Accessor a;
+    a.bufferView = addView(m, values);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.type = TINYGLTF_TYPE_VEC4;
+    a.count = values.size() / 4;
+    m.accessors.push_back(a);
+    return int(m.accessors.size()) - 1;
 }
 
 int addScalars(tinygltf::Model& m, const std::vector<float>& values, bool bounds) {
@@ -180,8 +242,37 @@ Result<AssetAnimationSummary> exportAssetAnimation(const Face& face, const Asset
         channel.target_path = "weights";
         animation.channels.push_back(channel);
         const std::string label = m.nodes[i].name.empty() ? "node " + std::to_string(i) : m.nodes[i].name;
-        summary.animatedNodes.push_back(label + " (" + std::to_string(driven) + " of " + std::to_string(count) +
-                                        " targets)");
+        summary.animatedNodes.push_back(label + " (weights of " + std::to_string(driven) + " of " +
+                                        std::to_string(count) + " targets)");
+    }
+    // The head's motion (FAPs 48-50, pitch about x, yaw about y, roll about z, in that order as
+    // the deformer turns them) on the avatar's head joint: the same turn Q in the scene, so the
+    // joint's local rotation becomes P^-1 Q P L (P its parents', L its own at rest).
+    bool turns = false;
+    for (const FapFrame& f : o.frames) turns = turns || f[48] != 0.f || f[49] != 0.f || f[50] != 0.f;
+    if (const int joint = headJoint(m); turns && joint >= 0 && m.nodes[size_t(joint)].matrix.empty()) {
+        const glm::dquat parents = parentsRotation(m, joint), rest = localRotation(m.nodes[size_t(joint)]);
+        std::vector<float> rotations;
+        for (const FapFrame& f : o.frames) {
+            const double unit = 1e-5;  // AU
+            const glm::dquat q = glm::angleAxis(f[50] * unit, glm::dvec3(0, 0, 1)) *
+                                 glm::angleAxis(f[49] * unit, glm::dvec3(0, 1, 0)) *
+                                 glm::angleAxis(f[48] * unit, glm::dvec3(1, 0, 0));
+            const glm::dquat local = glm::normalize(glm::inverse(parents) * q * parents * rest);
+            rotations.insert(rotations.end(), {float(local.x), float(local.y), float(local.z), float(local.w)});
+        }
+        if (timeAccessor < 0) timeAccessor = addScalars(m, times, true);
+        tinygltf::AnimationSampler sampler;
+        sampler.input = timeAccessor;
+        sampler.output = addVec4s(m, rotations);
+        sampler.interpolation = "LINEAR";
+        animation.samplers.push_back(sampler);
+        tinygltf::AnimationChannel channel;
+        channel.sampler = int(animation.samplers.size()) - 1;
+        channel.target_node = joint;
+        channel.target_path = "rotation";
+        animation.channels.push_back(channel);
+        summary.animatedNodes.push_back(m.nodes[size_t(joint)].name + " (the head's motion: rotation)");
     }
     if (animation.channels.empty())
         return makeError(o.sourcePath + ": no mesh has a morph target the animation moves (by name)");
