@@ -10,6 +10,7 @@
 #include <glm/mat4x4.hpp>
 #include <nlohmann/json.hpp>
 
+#include "interop/glb_writer.h"
 #include "interop/gltf_meshopt.h"
 #include "interop/gltf_target_names.h"
 #include "labbra/interop/gltf.h"
@@ -278,16 +279,7 @@ Result<AssetAnimationSummary> exportAssetAnimation(const Face& face, const Asset
         return makeError(o.sourcePath + ": no mesh has a morph target the animation moves (by name)");
     m.animations.push_back(animation);
 
-    const fs::path tmp = dir / ("." + out.filename().string() + ".tmp.glb");
-    if (!io.WriteGltfSceneToFile(&m, tmp.string(), false, true, false, true)) {
-        fs::remove(tmp, ec);
-        return makeError(o.output + ": cannot write the glTF file");
-    }
-    fs::rename(tmp, out, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        return makeError(o.output + ": cannot move the finished file into place");
-    }
+    if (auto st = writeGlbAtomically(m, o.output, false); !st) return st.error();
     summary.bytes = size_t(fs::file_size(out, ec));
     return summary;
 }

@@ -11,6 +11,7 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "interop/glb_writer.h"
 #include "labbra/interop/gltf.h"
 #include "labbra/util/files.h"
 #include "util/glm_bridge.h"
@@ -423,17 +424,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     }
 
     // ---- written atomically ----
-    const fs::path tmp = dir / ("." + out.filename().string() + ".tmp.glb");
-    tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToFile(&m, tmp.string(), true, true, false, true)) {
-        fs::remove(tmp, ec);
-        return makeError(o.output + ": cannot write the glTF file");
-    }
-    fs::rename(tmp, out, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        return makeError(o.output + ": cannot move the finished file into place");
-    }
+    if (auto st = writeGlbAtomically(m, o.output, true); !st) return st.error();
     if (!o.descriptionOutput.empty()) {
         // The description carries the face's zones too, so importing it back gives the same rig.
         auto description = nlohmann::json::parse(writeFaceDescription(face.description));
