@@ -225,6 +225,33 @@ TEST(AvatarImport, SparseMorphTargetsReadAndBrokenOnesAreNamed) {
     EXPECT_EQ(decoded->positions, mesh->positions);
     ASSERT_EQ(unpacked.size(), 1u);
     EXPECT_EQ(unpacked[0].deltasMm, targets[0].deltasMm);
+    // The file's JSON changed, the binary chunk kept: a hostile count, a name twice.
+    auto withJson = [&](const std::string& bytes, const std::string& from, const std::string& to) {
+        uint32_t length = 0;
+        std::memcpy(&length, bytes.data() + 12, 4);
+        std::string json = bytes.substr(20, length);
+        const size_t at = json.rfind(from);
+        EXPECT_NE(at, std::string::npos) << from;
+        if (at != std::string::npos) json.replace(at, from.size(), to);
+        while (json.size() % 4) json.push_back(' ');
+        const std::string rest = bytes.substr(20 + length);
+        std::string out = bytes.substr(0, 8);
+        const uint32_t total = uint32_t(20 + json.size() + rest.size()), jsonLength = uint32_t(json.size());
+        out.append(reinterpret_cast<const char*>(&total), 4);
+        out.append(reinterpret_cast<const char*>(&jsonLength), 4);
+        return out + "JSON" + json + rest;
+    };
+    auto huge = labbra::parseGlbFaceMesh(withJson(glb, "\"count\": 3", "\"count\": 4611686018427387905"), "huge.glb",
+                                         1000, &targets);
+    ASSERT_FALSE(huge.ok());
+    EXPECT_NE(huge.error().message.find("is more than labbra reads"), std::string::npos) << huge.error().message;
+    std::vector<labbra::MorphTarget> twice;
+    const std::string twoTargets = withJson(
+        withJson(glb, "\"targets\": [{\"POSITION\": 2}]", "\"targets\": [{\"POSITION\": 2}, {\"POSITION\": 2}]"),
+        "[\"jawOpen\"]", "[\"jawOpen\", \"jawOpen\"]");
+    ASSERT_TRUE(labbra::parseGlbFaceMesh(twoTargets, "twice.glb", 1000, &twice).ok());
+    ASSERT_EQ(twice.size(), 2u);
+    EXPECT_EQ(twice[1].name, "jawOpen (2)");
     std::string broken = glb;
     const size_t at = broken.find("\"count\": 1");
     ASSERT_NE(at, std::string::npos);

@@ -33,11 +33,12 @@ TEST(ArkitNames, EveryConventionNamesOneShape) {
     };
     for (const Case& c :
          {Case{"eyeBlinkLeft", "eyeBlink", 1}, Case{"eyeBlink_L", "eyeBlink", 1}, Case{"EyeBlink_l", "eyeBlink", 1},
-          Case{"blendShape1.eyeBlinkRight", "eyeBlink", -1}, Case{"ARKit_jawOpen", "jawOpen", 0},
-          Case{"jawOpen", "jawOpen", 0}, Case{"mouthLeft", "mouthLeft", 0}, Case{"jawRight", "jawRight", 0},
-          Case{"browInnerUp", "browInnerUp", 0}, Case{"browInnerUp_R", "browInnerUp", -1},
-          Case{"cheekPuff_L", "cheekPuff", 1}, Case{"mouth_smile_left", "mouthSmile", 1},
-          Case{"MouthSmile_R", "mouthSmile", -1}, Case{"tongueOut", "tongueOut", 0}}) {
+          Case{"eyeBlink.L", "eyeBlink", 1}, Case{"blendShape1.eyeBlinkRight", "eyeBlink", -1},
+          Case{"ARKit_jawOpen", "jawOpen", 0}, Case{"jawOpen", "jawOpen", 0}, Case{"mouthLeft", "mouthLeft", 0},
+          Case{"jawRight", "jawRight", 0}, Case{"browInnerUp", "browInnerUp", 0},
+          Case{"browInnerUp_R", "browInnerUp", -1}, Case{"cheekPuff_L", "cheekPuff", 1},
+          Case{"mouth_smile_left", "mouthSmile", 1}, Case{"MouthSmile_R", "mouthSmile", -1},
+          Case{"tongueOut", "tongueOut", 0}}) {
         const auto parsed = labbra::parseArkitTargetName(c.name);
         ASSERT_TRUE(parsed) << c.name;
         EXPECT_EQ(parsed->control, c.control) << c.name;

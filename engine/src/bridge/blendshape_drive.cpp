@@ -72,6 +72,7 @@ std::span<const std::string_view> arkitShapeNames() { return kArkitNames; }
 
 std::optional<ArkitTargetName> parseArkitTargetName(std::string_view name) {
     // "blendShape1.jawOpen" (Maya, Blender's shape-key paths): the part after the last dot.
+    // ("eyeBlink.L" keeps its dot: a side, Blender's way.)
     if (const size_t dot = name.rfind('.'); dot != std::string_view::npos && dot + 2 < name.size())
         name = name.substr(dot + 1);
     for (std::string_view prefix : {"ARKit_", "arkit_", "ARKit", "BS_", "bs_"})
@@ -81,7 +82,8 @@ std::optional<ArkitTargetName> parseArkitTargetName(std::string_view name) {
         }
     if (const ArkitTargetName* whole = findFolded(folded(name))) return *whole;
     // A side as a suffix: "_L", "_r", ".L", "-R" (the kit's and Blender's conventions).
-    if (name.size() > 2 && (name[name.size() - 2] == '_' || name[name.size() - 2] == '-')) {
+    if (name.size() > 2 &&
+        (name[name.size() - 2] == '_' || name[name.size() - 2] == '-' || name[name.size() - 2] == '.')) {
         const char c = char(std::tolower(static_cast<unsigned char>(name.back())));
         if (c == 'l' || c == 'r') {
             const int side = c == 'l' ? 1 : -1;

@@ -40,6 +40,10 @@ namespace {
 
 // Reads accessor `index` as floats (components per element), honouring byte strides and the
 // normalised integer encodings glTF allows for colours.
+// The most elements an accessor may have (a file's count is untrusted: past this, the sizes
+// computed from it could wrap around).
+constexpr size_t kMaxAccessorElements = size_t(1) << 26;
+
 // One element of a buffer as a float: integers as KHR_mesh_quantization allows them, normalised
 // to [0, 1] or [-1, 1] when the accessor says so (glTF 2.0, 3.11), else their value.
 bool readComponent(const unsigned char* p, int componentType, bool normalized, float& x) {
@@ -82,6 +86,10 @@ const unsigned char* viewBytes(const tinygltf::Model& m, int view, size_t offset
     }
     const auto& data = m.buffers[size_t(v.buffer)].data;
     if (count == 0) return data.data();
+    if (count > kMaxAccessorElements || stride > 4096 || elementBytes > 4096) {
+        error = what + ": more data than labbra reads";
+        return nullptr;
+    }
     const size_t begin = v.byteOffset + offset, last = (count - 1) * stride + elementBytes;
     if (begin > data.size() || last > data.size() - begin || offset > v.byteLength || last > v.byteLength - offset) {
         error = what + ": accessor runs past its buffer";
@@ -90,11 +98,17 @@ const unsigned char* viewBytes(const tinygltf::Model& m, int view, size_t offset
     return data.data() + begin;
 }
 
-Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int components, const std::string& what) {
+// `threeForFour`: a VEC3 is read where four components are asked for, the fourth 1 (COLOR_0 may
+// be RGB); never for joints or weights, where a made-up fourth would be a joint's weight.
+Result<std::vector<float>> readFloats(const tinygltf::Model& m, int index, int components, const std::string& what,
+                                      bool threeForFour = false) {
     if (index < 0 || size_t(index) >= m.accessors.size()) return makeError(what + ": no such accessor");
     const tinygltf::Accessor& a = m.accessors[size_t(index)];
+    if (a.count > kMaxAccessorElements)
+        return makeError(what + ": " + std::to_string(a.count) + " elements is more than labbra reads (" +
+                         std::to_string(kMaxAccessorElements) + ")");
     const int have = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
-    if (have != components && !(components == 4 && have == 3))
+    if (have != components && !(threeForFour && components == 4 && have == 3))
         return makeError(what + ": expected " + std::to_string(components) + " components");
     const int componentBytes = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
     if (componentBytes <= 0) return makeError(what + ": unknown component type");
@@ -174,6 +188,8 @@ Result<std::vector<uint32_t>> readIndices(const tinygltf::Model& m, int index, s
     const auto& data = m.buffers[size_t(v.buffer)].data;
     const int bytes = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
     if (bytes != 1 && bytes != 2 && bytes != 4) return makeError(what + ": indices must be unsigned integers");
+    if (a.count > kMaxAccessorElements || v.byteStride > 4096)
+        return makeError(what + ": " + std::to_string(a.count) + " indices is more than labbra reads");
     const size_t stride = v.byteStride ? v.byteStride : size_t(bytes);
     const size_t begin = v.byteOffset + a.byteOffset;
     if (a.count > 0 && begin + (a.count - 1) * stride + size_t(bytes) > data.size())
@@ -659,6 +675,9 @@ Result<FaceMesh> readPrimitive(const tinygltf::Model& m, const tinygltf::Node* n
     }
     if (targets) {
         targets->clear();
+        if (prim.targets.size() > 4 * size_t(kMaxMorphTargets))
+            return makeError(path + ": " + std::to_string(prim.targets.size()) +
+                             " morph targets, more than labbra reads (" + std::to_string(4 * kMaxMorphTargets) + ")");
         for (size_t k = 0; k < prim.targets.size(); ++k) {
             targets->emplace_back(n, Vec3{0.f});
             auto position = prim.targets[k].find("POSITION");
@@ -718,7 +737,7 @@ Result<FaceMesh> readPrimitive(const tinygltf::Model& m, const tinygltf::Node* n
         std::vector<Vec4> out(n, fallback);
         auto at = prim.attributes.find(name);
         if (at == prim.attributes.end()) return out;
-        auto f = readFloats(m, at->second, 4, path + ": " + name);
+        auto f = readFloats(m, at->second, 4, path + ": " + name, std::string_view(name) == "COLOR_0");
         if (!f) return f.error();
         if (f->size() != 4 * n) return makeError(path + ": " + name + " has a different count than POSITION");
         for (size_t i = 0; i < n; ++i) out[i] = Vec4((*f)[4 * i], (*f)[4 * i + 1], (*f)[4 * i + 2], (*f)[4 * i + 3]);
@@ -760,8 +779,16 @@ std::string nodeLabel(const tinygltf::Model& m, int i) {
 
 // Adds one primitive's targets, its vertices starting at `offset` of the face, to the face's
 // targets merged by name (teeth and head each with their own jawOpen move as one).
-void mergeTargets(std::vector<MorphTarget>& merged, const std::vector<std::string>& names,
+void mergeTargets(std::vector<MorphTarget>& merged, const std::vector<std::string>& listed,
                   const std::vector<std::vector<Vec3>>& targets, uint32_t offset) {
+    // A name twice in one mesh's list: the second is a target of its own ("NAME (2)"), not merged.
+    std::vector<std::string> names;
+    for (size_t k = 0; k < listed.size(); ++k) {
+        std::string name = listed[k];
+        for (int copy = 2; std::find(names.begin(), names.end(), name) != names.end(); ++copy)
+            name = listed[k] + " (" + std::to_string(copy) + ")";
+        names.push_back(name);
+    }
     for (size_t k = 0; k < targets.size() && k < names.size(); ++k) {
         auto it = std::find_if(merged.begin(), merged.end(), [&](const MorphTarget& t) { return t.name == names[k]; });
         if (it == merged.end()) {

@@ -89,6 +89,10 @@ Result<std::string> decodeMeshoptGlb(std::string_view bytes, const std::string& 
         return makeError(path + ": EXT_meshopt_compression without buffers or buffer views");
     auto& buffers = root["buffers"];
     auto& views = root["bufferViews"];
+    if (buffers.empty() || !buffers[0].is_object())
+        return makeError(path + ": EXT_meshopt_compression: buffer 0 (the binary chunk) is not an object");
+    bool decodedAny = false;
+    constexpr size_t kMostDecodedBytes = size_t(1) << 30;  // in all: the .glb's 32-bit lengths hold it
     // The binary chunk is buffer 0 (the one without a uri); the decoded views go after it.
     std::string out = glb->bin;
     for (size_t v = 0; v < views.size(); ++v) {
@@ -118,6 +122,8 @@ Result<std::string> decodeMeshoptGlb(std::string_view bytes, const std::string& 
         if (count > (size_t(1) << 28) || stride > 256 || count * stride > (size_t(1) << 30))
             return makeError(what + ": " + std::to_string(count) + " elements of " + std::to_string(stride) +
                              " bytes is more than labbra decodes");
+        if (count * stride > kMostDecodedBytes - std::min(kMostDecodedBytes, out.size()))
+            return makeError(what + ": the decoded views come to more than labbra reads (1 GiB)");
         std::vector<unsigned char> decoded(count * stride);
         const auto* src = reinterpret_cast<const unsigned char*>(glb->bin.data() + offset);
         int rc = -1;
@@ -135,6 +141,8 @@ Result<std::string> decodeMeshoptGlb(std::string_view bytes, const std::string& 
         if (rc != 0)
             return makeError(what + ": the compressed data does not decode (meshoptimizer error " + std::to_string(rc) +
                              ")");
+        if (filter != "NONE" && (mode != "ATTRIBUTES" || stride % 4 != 0))
+            return makeError(what + ": a filter needs mode ATTRIBUTES and a byteStride that is a multiple of 4");
         if (filter == "OCTAHEDRAL") {
             if (stride != 4 && stride != 8) return makeError(what + ": OCTAHEDRAL needs a byteStride of 4 or 8");
             meshopt_decodeFilterOct(decoded.data(), count, stride);
@@ -154,7 +162,10 @@ Result<std::string> decodeMeshoptGlb(std::string_view bytes, const std::string& 
         out.append(reinterpret_cast<const char*>(decoded.data()), decoded.size());
         view["extensions"].erase(key);
         if (view["extensions"].empty()) view.erase("extensions");
+        decodedAny = true;
     }
+    // Nothing compressed after all: the file as it came.
+    if (!decodedAny) return std::string(bytes);
     // The fallback buffers (no data of their own) are no longer referred to: dropped, and the
     // views' buffer indices moved down past them.
     std::vector<int64_t> newIndex(buffers.size(), -1);
