@@ -215,7 +215,27 @@ public:
 private:
     glm::vec3 pos(int32_t v) const { return toGlm(in_.mesh.positions[size_t(v)]); }
     bool known(const char* p) const { return fpv_[fp(p).denseIndex()] >= 0; }
-    glm::vec3 at(const char* p) const { return pos(fpv_[fp(p).denseIndex()]); }
+    // A feature point's position; one not placed yet (a head that gave few, as one rigged from its
+    // own shapes does) is where the warp puts the template's, as it will be placed in the end.
+    glm::vec3 at(const char* p) const {
+        const FeaturePointId id = fp(p);
+        const int32_t v = fpv_[id.denseIndex()];
+        if (v >= 0) return pos(v);
+        if (fromTemplate_ && tmpl_.hasFeaturePoint(id))
+            return glm::vec3((*fromTemplate_)(glm::dvec3(toGlm(tmpl_.featurePoint(id)))));
+        return glm::vec3(0.f);
+    }
+    // The height of an eye's corners (3.7 and 3.11 on the left, 3.12 and 3.8 on the right); where
+    // the head did not give them (feature points placed from its shapes: the warp places the
+    // corners later), its pupil's; else no limit.
+    float eyeCornerY(bool left) const {
+        const char* outer = left ? "3.7" : "3.12";
+        const char* inner = left ? "3.11" : "3.8";
+        if (known(outer) && known(inner)) return 0.5f * (at(outer).y + at(inner).y);
+        const char* pupil = left ? "3.5" : "3.6";
+        if (known(pupil)) return at(pupil).y;
+        return -1e30f;
+    }
     void set(const char* p, int32_t vertex, std::string how) {
         const int k = fp(p).denseIndex();
         if (fpv_[k] >= 0 || vertex < 0) return;
@@ -599,8 +619,7 @@ void Rigger::refineByShapes() {
         if (it == in_.shapes.end() || it->second.size() != n) continue;
         const bool left = kind == Kind::LashesL;
         const char* lower = left ? "lower_eyelid_l" : "lower_eyelid_r";
-        const glm::vec3 outer = at(left ? "3.7" : "3.12"), inner = at(left ? "3.11" : "3.8");
-        const float cornerY = 0.5f * (outer.y + inner.y);
+        const float cornerY = eyeCornerY(left);
         size_t marked = 0;
         for (size_t v = 0; v < n; ++v) {
             const float down = -it->second[v].y;
@@ -626,7 +645,7 @@ void Rigger::refineByShapes() {
         if ((kinds_[v] == Kind::LashesL || kinds_[v] == Kind::LashesR) &&
             named(v).find("eyelid") == std::string::npos) {
             const bool left = kinds_[v] == Kind::LashesL;
-            const bool above = pos(int32_t(v)).y > at(left ? "3.7" : "3.12").y;
+            const bool above = pos(int32_t(v)).y > eyeCornerY(left);
             d_.vertexRegion[v] = region(above ? (left ? "upper_eyelid_l" : "upper_eyelid_r")
                                               : (left ? "lower_eyelid_l" : "lower_eyelid_r"));
         }
