@@ -2,6 +2,7 @@
 //, geminates and anticipated rounding.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <string>
 #include <vector>
@@ -117,6 +118,33 @@ TEST(Coarticulation, GeminatesAreOneGestureAndRoundingAnticipates) {
         for (Articulator x : labbra::kArticulators) EXPECT_EQ(tr->evaluate(q)[x], tr->evaluate(q)[x]);
     EXPECT_EQ(tr->phoneAt(0.35), "a1");
     EXPECT_EQ(tr->phoneAt(10.0), "#");
+}
+
+TEST(Coarticulation, SibilantsAndPalatalsRaiseTheJawOverTheirMiddle) {
+    const Alignment a = consecutivePhones(
+        {{"#", 0.3}, {"a1", 0.12}, {"J", 0.08}, {"J", 0.08}, {"a", 0.1}, {"t", 0.07}, {"a", 0.1}, {"#", 0.3}});
+    auto tr = labbra::coarticulate(a, table(), model());
+    ASSERT_TRUE(tr) << tr.error().message;
+    // The geminate /ɲɲ/ from 0.42 to 0.58 s: fully held over its middle half.
+    for (double t : {0.46, 0.5, 0.54}) {
+        const labbra::JawTarget jaw = labbra::jawAt(tr.value(), t);
+        EXPECT_EQ(jaw.raise, 1.f) << t;
+        EXPECT_EQ(jaw.incisorDropMm, 2.5f);
+    }
+    // Free in the middle of the stressed vowel before it and of the /t/ after it.
+    EXPECT_LT(labbra::jawAt(tr.value(), 0.36).raise, 0.05f);
+    EXPECT_LT(labbra::jawAt(tr.value(), 0.715).raise, 1e-6f);
+    // Smooth: no step of more than 0.15 over 5 ms, and a pure function of time.
+    for (double t = 0.3; t < 0.8; t += 0.005) {
+        EXPECT_LT(std::fabs(labbra::jawAt(tr.value(), t + 0.005).raise - labbra::jawAt(tr.value(), t).raise), 0.15f)
+            << t;
+        EXPECT_EQ(labbra::jawAt(tr.value(), t).raise, labbra::jawAt(tr.value(), t).raise);
+    }
+    EXPECT_EQ(labbra::jawTargetOf("s").raise, 1.f);
+    EXPECT_EQ(labbra::jawTargetOf("SS").raise, 1.f);  // a row name, not Festival's S
+    EXPECT_EQ(labbra::jawTargetOf("t").raise, 0.f);
+    EXPECT_EQ(labbra::jawTargetOf("j").raise, 0.f);  // the glide /j/ is left to its lips
+    EXPECT_EQ(labbra::jawTargetOf("a1").raise, 0.f);
 }
 
 }  // namespace

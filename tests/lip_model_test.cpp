@@ -9,6 +9,7 @@
 #include "labbra/bridge/articulation_faps.h"
 #include "labbra/fitting/fitting.h"
 #include "labbra/speech/articulation.h"
+#include "labbra/speech/coarticulation.h"
 
 using labbra::Articulator;
 using labbra::Vec3;
@@ -323,6 +324,45 @@ TEST(ArticulationToFaps, RoundTripsTheWholeItalianTableWithinATenthOfAMillimetre
     std::printf("/p/: inner lips %.2f mm apart (< 0: overlapping)\n", innerGap);
     EXPECT_GT(innerGap, -1.0f);  // pressed together (0.8 mm), not through each other (4 mm)
     EXPECT_LT(innerGap, 0.f);
+}
+
+TEST(ArticulationToFaps, SibilantsAndPalatalsHoldTheJawAtTheClosestSpeakingSpace) {
+    auto face = labbra::makeDefaultHead();
+    ASSERT_TRUE(face.ok()) << face.error().message;
+    auto rig = labbra::buildRig(face.value());
+    ASSERT_TRUE(rig.ok());
+    const size_t incisor = size_t(face->description.featurePointVertex[labbra::FeaturePointId{9, 11}.denseIndex()]);
+    const float restY = face->mesh.positions[incisor].y;
+    int held = 0;
+    for (const auto& t : targets()) {
+        SCOPED_TRACE(t.phone);
+        const labbra::JawTarget jaw = labbra::jawTargetOf(t.phone);
+        auto free = labbra::articulationToFaps(face.value(), rig.value(), t.target);
+        auto withJaw = labbra::articulationToFaps(face.value(), rig.value(), t.target, {}, jaw);
+        ASSERT_TRUE(free.ok() && withJaw.ok());
+        if (jaw.raise == 0.f) {  // the others: the same FAPs, bit for bit
+            EXPECT_EQ(free->values, withJaw->values);
+            continue;
+        }
+        ++held;
+        std::vector<Vec3> p, n;
+        labbra::deform(rig.value(), withJaw.value(), p, n);
+        // The lips still reach their targets ...
+        const labbra::ArticulatoryState measured = labbra::measureArticulation(face.value(), p);
+        for (Articulator a :
+             {Articulator::LH, Articulator::LW, Articulator::UP, Articulator::LP, Articulator::UL, Articulator::LL})
+            EXPECT_NEAR(measured[a], t.target[a], 0.2) << labbra::toString(a);
+        // ... with the lower incisors no lower than 2.5 mm (Burnett 1999): the lower lip's own
+        // FAPs take what the jaw no longer carries.
+        EXPECT_LE(restY - p[incisor].y, 2.5f + 0.05f);
+        EXPECT_LE(withJaw.value()[52], free.value()[52]);
+    }
+    EXPECT_EQ(held, 9);  // s z ts dz, SS tS dZ (ʒ too), LL JJ
+    // The palatal's jaw was carried 3.9 mm down by its lower lip.
+    auto palatal = labbra::articulationToFaps(face.value(), rig.value(), labbra::findTarget(targets(), "JJ")->target);
+    std::vector<Vec3> p, n;
+    labbra::deform(rig.value(), palatal.value(), p, n);
+    EXPECT_GT(restY - p[incisor].y, 3.5f);
 }
 
 TEST(ArticulationToFaps, RoundTripsOnTheKitsOtherSpeakers) {

@@ -108,7 +108,7 @@ ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> po
 }
 
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
-                                    const ArticulationFapOptions& options) {
+                                    const ArticulationFapOptions& options, const JawTarget& jaw) {
     for (auto [g, i] :
          {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}, {2, 6}, {2, 7}, {2, 8}, {2, 9}})
         if (!face.hasFeaturePoint(fpId(g, i)))
@@ -127,6 +127,13 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     const double rounding = std::clamp(0.5 * double(target[Articulator::UP] + target[Articulator::LP]) / 1.3, 0.0, 1.0);
     const double upperSides = 1.0 - 0.55 * rounding;
     InnerOpening innerOpen;
+    // The consonant's own jaw (JawTarget): only where the jaw opens, on a face with the lower
+    // incisors' feature point.
+    const bool jawCarries = target[Articulator::LL] >= 0.f;
+    const FeaturePointId incisorId = fpId(9, 11);
+    const bool jawHeld = jawCarries && jaw.raise > 0.f && face.hasFeaturePoint(incisorId);
+    const uint32_t incisor =
+        jawHeld ? static_cast<uint32_t>(face.description.featurePointVertex[incisorId.denseIndex()]) : 0u;
     // Only the feature-point vertices are evaluated: deformPositions works on vertex ranges.
     auto state = [&](const std::array<double, kControls>& u) {
         const gpu::FrameData data = makeFrameData(rig, framesOf(u, compression, innerOpen, upperSides));
@@ -141,9 +148,7 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     // rests and the lower-lip FAPs raise the lip. JAW is therefore an output here (measured at
     // 2.1): the table's JAW column is not a chin displacement that a real mandible reaches together
     // with its LL (docs/lip_model.md).
-    const bool jawCarries = target[Articulator::LL] >= 0.f;
-    const std::array<int, 5> active =
-        jawCarries ? std::array<int, 5>{0, 1, 3, 4, 5} : std::array<int, 5>{2, 1, 3, 4, 5};
+    std::array<int, 5> active = jawCarries ? std::array<int, 5>{0, 1, 3, 4, 5} : std::array<int, 5>{2, 1, 3, 4, 5};
     constexpr Articulator kEquations[5] = {Articulator::LL, Articulator::UL, Articulator::LW, Articulator::UP,
                                            Articulator::LP};
     std::array<double, kControls> u{};
@@ -152,25 +157,8 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     // inferioris): the incisal edges show clear of its inner edge instead of grazing it. The lower
     // lip's own FAPs take that share of LL, fixed; the jaw is solved for the rest.
     if (jawCarries) u[2] = -double(lowerLipDropMm(target[Articulator::LL])) / face.fapu.mnsMm;
-    // In compression the inner lips end in contact: the outer contour is solved for the target,
-    // then the inner one opened by what it was dragged past contact, and the outer solved again.
-    for (int round = 0; round < (compression ? 4 : 1); ++round) {
-        if (round > 0) {
-            auto gap = [&](uint32_t upper, uint32_t lower) {  // < 0: overlap
-                return double(positions[upper].y - positions[lower].y);
-            };
-            // Contact is the lips pressed 0.8 mm into each other at the three inner points: soft
-            // tissue meets along the whole line, with no sliver of the cavity between the points
-            // (0.3 mm left a few dark pixels at a closure).
-            constexpr double kContactMm = -0.8;
-            const double mid = gap(fp.innerUpper, fp.innerLower) - kContactMm,
-                         side = 0.5 * (gap(fp.innerUpperL, fp.innerLowerL) + gap(fp.innerUpperR, fp.innerLowerR)) -
-                                kContactMm;
-            if (std::fabs(mid) < 0.05 && std::fabs(side) < 0.05) break;
-            // Half from each lip; never closing the inner contour past where it rests.
-            innerOpen.mid = std::max(0.0, innerOpen.mid - 0.5 * mid / face.fapu.mnsMm);
-            innerOpen.side = std::max(0.0, innerOpen.side - 0.5 * side / face.fapu.mnsMm);
-        }
+    // Newton steps on the controls in `active` (the others stay as they are).
+    auto newton = [&]() -> Status {
         for (int it = 0; it < options.iterations; ++it) {
             const ArticulatoryState s = state(u);
             std::array<double, kControls> residual{};
@@ -204,7 +192,60 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
                 u[static_cast<size_t>(active[static_cast<size_t>(c)])] += residual[static_cast<size_t>(c)];
             u[0] = std::max(0.0, u[0]);
         }
+        return Status{};
+    };
+    // In compression the inner lips end in contact: the outer contour is solved for the target,
+    // then the inner one opened by what it was dragged past contact, and the outer solved again.
+    for (int round = 0; round < (compression ? 4 : 1); ++round) {
+        if (round > 0) {
+            auto gap = [&](uint32_t upper, uint32_t lower) {  // < 0: overlap
+                return double(positions[upper].y - positions[lower].y);
+            };
+            // Contact is the lips pressed 0.8 mm into each other at the three inner points: soft
+            // tissue meets along the whole line, with no sliver of the cavity between the points
+            // (0.3 mm left a few dark pixels at a closure).
+            constexpr double kContactMm = -0.8;
+            const double mid = gap(fp.innerUpper, fp.innerLower) - kContactMm,
+                         side = 0.5 * (gap(fp.innerUpperL, fp.innerLowerL) + gap(fp.innerUpperR, fp.innerLowerR)) -
+                                kContactMm;
+            if (std::fabs(mid) < 0.05 && std::fabs(side) < 0.05) break;
+            // Half from each lip; never closing the inner contour past where it rests.
+            innerOpen.mid = std::max(0.0, innerOpen.mid - 0.5 * mid / face.fapu.mnsMm);
+            innerOpen.side = std::max(0.0, innerOpen.side - 0.5 * side / face.fapu.mnsMm);
+        }
+        if (auto st = newton(); !st) return st.error();
         if (compression) (void)state(u);  // the positions of the solution, for the inner gap
+    }
+    if (jawHeld) {
+        // How far the jaw takes the lower incisors down for FAP 3 = `open` (the rest of the
+        // frame as solved).
+        auto incisorDrop = [&](double open) {
+            auto v = u;
+            v[0] = open;
+            const gpu::FrameData data = makeFrameData(rig, framesOf(v, compression, innerOpen, upperSides));
+            deformPositions(rig, data, positions, incisor, incisor + 1);
+            return double(face.mesh.positions[incisor].y - positions[incisor].y);
+        };
+        const double carried = incisorDrop(u[0]);
+        const double allowed = (1.0 - jaw.raise) * carried + jaw.raise * std::min(carried, double(jaw.incisorDropMm));
+        if (carried > allowed + 0.01 && u[0] > 0.0) {
+            // The jaw stops at the allowed drop (secant steps on FAP 3), and the lower lip's own
+            // FAPs, kept so far at their fixed share, are solved for LL in its place.
+            double lo = 0.0, dropLo = incisorDrop(0.0), hi = u[0], dropHi = carried, open = hi;
+            for (int it = 0; it < 8; ++it) {
+                open = std::max(0.0, lo + (allowed - dropLo) * (hi - lo) / std::max(1e-9, dropHi - dropLo));
+                const double drop = incisorDrop(open);
+                if (std::fabs(drop - allowed) <= 0.005) break;
+                if (drop > allowed) {
+                    hi = open, dropHi = drop;
+                } else {
+                    lo = open, dropLo = drop;
+                }
+            }
+            u[0] = open;
+            active = {2, 1, 3, 4, 5};
+            if (auto st = newton(); !st) return st.error();
+        }
     }
     return framesOf(u, compression, innerOpen, upperSides);
 }

@@ -308,9 +308,10 @@ void Liveliness::apply(double t, FapFrame& f) const {
 }
 
 namespace {
-// The lip and jaw FAPs of one instant: the articulation on this face, with the labiodental contact.
-Result<FapFrame> lipFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& s) {
-    auto lips = articulationToFaps(face, rig, s);
+// The lip and jaw FAPs of one instant: the articulation on this face, with the consonant's own
+// jaw and the labiodental contact.
+Result<FapFrame> lipFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& s, const JawTarget& jaw) {
+    auto lips = articulationToFaps(face, rig, s, {}, jaw);
     if (!lips) return lips;
     return withLabiodentalContact(face, rig, *lips, labiodentalWeight(s));
 }
@@ -381,7 +382,7 @@ Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const Arti
         }
         return f;
     }
-    auto faps = lipFaps(face, rig, trajectory.evaluate(timeS));
+    auto faps = lipFaps(face, rig, trajectory.evaluate(timeS), jawAt(trajectory, timeS));
     if (!faps) return faps.error();
     addTongueFaps(face, rig, tongueAt(trajectory, timeS), faps.value());
     if (liveliness) liveliness->apply(timeS, faps.value());

@@ -231,6 +231,49 @@ TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
             static_cast<float>(body / weightSum)};
 }
 
+namespace {
+// The closest speaking space (Burnett 1999): every sibilant brings the lower incisors to 2.5 mm
+// below the intercuspal position.
+constexpr float kClosestSpeakingSpaceMm = 2.5f;
+JawTarget jawTargetOf(TonguePlace place) {
+    switch (place) {
+        case TonguePlace::Sibilant:
+        case TonguePlace::Postalveolar:
+        case TonguePlace::Palatal: return {1.f, kClosestSpeakingSpaceMm};
+        default: return {};
+    }
+}
+}  // namespace
+
+JawTarget jawTargetOf(std::string_view targetRow) {
+    for (const PhoneInfo& p : italianPhones())
+        if (p.target == targetRow && p.phoneClass == PhoneClass::Consonant) return jawTargetOf(p.tongue);
+    return {};
+}
+
+JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double t) {
+    const auto& gestures = trajectory.gestures();
+    constexpr double kReachS = 0.6;  // beyond it a phone's raise is below e^-30
+    auto it = std::lower_bound(gestures.begin(), gestures.end(), t - kReachS,
+                               [](const Gesture& g, double v) { return g.endS < v; });
+    JawTarget out;
+    for (; it != gestures.end() && it->startS <= t + kReachS; ++it) {
+        if (!it->phone || it->phone->phoneClass != PhoneClass::Consonant) continue;
+        const JawTarget target = jawTargetOf(it->phone->tongue);
+        if (target.raise <= 0.f) continue;
+        const double duration = it->endS - it->startS;
+        const double middle = 0.5 * (it->startS + it->endS);
+        const double outside = std::max(0.0, std::fabs(t - middle) - 0.25 * duration);
+        // Narrower than the tongue's reach: nothing else competes for the jaw's split, so a
+        // wider tail would hold the jaw up through the middle of the vowels around.
+        const double width = std::max(0.02, 0.25 * duration);
+        const float raise = static_cast<float>(std::exp(-(outside * outside) / (width * width)));
+        // Neighbouring holders (/ssa/, /ʃʃ/...) share one target: the stronger one speaks.
+        if (raise > out.raise) out = {raise, target.incisorDropMm};
+    }
+    return out;
+}
+
 std::string_view ArticulatoryTrajectory::phoneAt(double t) const {
     if (phones_.empty()) return "#";
     auto it =

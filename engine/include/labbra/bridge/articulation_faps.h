@@ -31,8 +31,11 @@ struct ArticulationFapOptions {
 // LH < 0 the lips compress, they do not overlap: the outer contour reaches the target, the inner
 // contour stops at contact (the inner points 2.2 / 2.3 and 2.6-2.9 pressed 0.8 mm together,
 // where they passed 4 mm through each other).
+// `jaw`: the consonant's own jaw target (JawTarget; coarticulation.h, jawAt). Where the jaw would
+// carry the lower incisors (9.11) further down than it allows, the jaw stops there and the
+// lower lip's own FAPs open the rest of LL. A face without 9.11 ignores it.
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
-                                    const ArticulationFapOptions& options = {});
+                                    const ArticulationFapOptions& options = {}, const JawTarget& jaw = {});
 
 // How labiodental an articulation is (0..1): the lower lip drawn back (LP <= -1 mm) with the lips
 // nearly closed (LL < 2 mm). Only /f v/ (and the allophone [ɱ]) produce it.
