@@ -361,6 +361,31 @@ TEST(BlendshapeDrive, AFapFrameRetargetsOntoTheHeadsOwnShapes) {
     }
 }
 
+TEST(BlendshapeDrive, TheSibilantsAndPalatalsJawHoldsThroughTheHeadsOwnShapes) {
+    const DrivenHead& h = drivenHead();
+    const size_t incisor = labbra::test::featurePointVertex(h.face, 9, 11);
+    const float restY = h.face.mesh.positions[incisor].y;
+    for (const char* phone : {"JJ", "LL"}) {
+        SCOPED_TRACE(phone);
+        const labbra::PhoneTarget* t = labbra::findTarget(labbra::test::table(), phone);
+        ASSERT_TRUE(t);
+        labbra::FapFrame free, held;
+        h.drive.applyLips(t->target, free);
+        h.drive.applyLips(t->target, held, labbra::jawTargetOf(*t));
+        const auto freePositions = labbra::test::deformed(h.rig, free),
+                   heldPositions = labbra::test::deformed(h.rig, held);
+        const float freeDrop = restY - freePositions[incisor].y, heldDrop = restY - heldPositions[incisor].y;
+        std::printf("%s through the shapes: lower incisors %.2f mm down, %.2f with the jaw held\n", phone, freeDrop,
+                    heldDrop);
+        EXPECT_GT(freeDrop, 3.0f);
+        EXPECT_LT(heldDrop, 2.5f + 0.2f);  // a least-squares trade, not a hard bound (2.53 measured)
+        // The lips keep their opening: mouthLowerDown takes what the jaw no longer carries.
+        const auto measured = labbra::measureArticulation(h.face, heldPositions);
+        for (Articulator a : {Articulator::UL, Articulator::LL, Articulator::LW})
+            EXPECT_NEAR(measured[a], t->target[a], 1.0) << labbra::toString(a);
+    }
+}
+
 // A FAP stream's gaze and brows go through the head's eyeLook* and brow* targets: the brows'
 // points land across and up where the FAP rig would put them, and the brow FAPs are left at 0;
 // the eyeballs keep turning by their FAPs while the lids follow through eyeLook*, in the

@@ -140,11 +140,12 @@ TEST(Coarticulation, SibilantsAndPalatalsRaiseTheJawOverTheirMiddle) {
             << t;
         EXPECT_EQ(labbra::jawAt(tr.value(), t).raise, labbra::jawAt(tr.value(), t).raise);
     }
-    EXPECT_EQ(labbra::jawTargetOf("s").raise, 1.f);
-    EXPECT_EQ(labbra::jawTargetOf("SS").raise, 1.f);  // a row name, not Festival's S
-    EXPECT_EQ(labbra::jawTargetOf("t").raise, 0.f);
-    EXPECT_EQ(labbra::jawTargetOf("j").raise, 0.f);  // the glide /j/ is left to its lips
-    EXPECT_EQ(labbra::jawTargetOf("a1").raise, 0.f);
+    // The Italian table's rows (engine/data/italian/targets.csv, incisors_mm).
+    auto row = [](const char* name) { return labbra::jawTargetOf(*labbra::findTarget(table(), name)); };
+    for (const char* held : {"s", "z", "ts", "dz", "SS", "tS", "dZ", "LL", "JJ"})
+        EXPECT_EQ(row(held).raise, 1.f) << held;
+    for (const char* free : {"t", "d", "n", "l", "r", "k", "p", "f", "j", "a1"})
+        EXPECT_EQ(row(free).raise, 0.f) << free;
 }
 
 }  // namespace

@@ -9,7 +9,6 @@
 #include "labbra/bridge/articulation_faps.h"
 #include "labbra/fitting/fitting.h"
 #include "labbra/speech/articulation.h"
-#include "labbra/speech/coarticulation.h"
 
 using labbra::Articulator;
 using labbra::Vec3;
@@ -71,6 +70,7 @@ TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
 
 TEST(Targets, ParserErrorsNameTheLine) {
     const std::string header = "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,provenance\n";
+    const std::string withJaw = "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,incisors_mm,provenance\n";
     auto err = [](const std::string& text) {
         auto r = labbra::parsePhoneTargets(text, "t.csv");
         EXPECT_FALSE(r.ok());
@@ -81,6 +81,23 @@ TEST(Targets, ParserErrorsNameTheLine) {
     EXPECT_NE(err(header + "p,p,stop,0,2,1,1,1,1,1,1,0.5,src\n").find("kind"), std::string::npos);
     EXPECT_NE(err(header + "p,p,consonant,0,2,1,1\n").find("13 fields"), std::string::npos);
     EXPECT_NE(err("nope\n").find("t.csv:1: expected the header"), std::string::npos);
+    // The jaw's column: empty, or millimetres for a consonant; a table without it holds none.
+    EXPECT_NE(err(withJaw + "p,p,consonant,0,2,1,1,1,1,1,1,0.5\n").find("expected 14 fields, found 12"),
+              std::string::npos);
+    EXPECT_NE(err(withJaw + "s,s,consonant,0,2,1,1,1,1,1,1,0.5,-1,src\n").find("t.csv:2: incisors_mm must be"),
+              std::string::npos);
+    EXPECT_NE(err(withJaw + "s,s,consonant,0,2,1,1,1,1,1,1,0.5,x,src\n").find("incisors_mm: 'x'"), std::string::npos);
+    EXPECT_NE(err(withJaw + "a,a,vowel,0,2,1,1,1,1,1,1,0.5,2,src\n").find("consonants only"), std::string::npos);
+    auto held = labbra::parsePhoneTargets(
+        withJaw + "s,s,consonant,0,2,1,1,1,1,1,1,0.5,2.5,src, more\n" + "t,t,consonant,0,2,1,1,1,1,1,1,0.5,,src\n",
+        "t.csv");
+    ASSERT_TRUE(held.ok()) << held.error().message;
+    EXPECT_EQ(held->at(0).incisorsMm, 2.5f);
+    EXPECT_EQ(held->at(0).provenance, "src, more");
+    EXPECT_FALSE(held->at(1).incisorsMm.has_value());
+    auto old = labbra::parsePhoneTargets(header + "s,s,consonant,0,2,1,1,1,1,1,1,0.5,src\n", "t.csv");
+    ASSERT_TRUE(old.ok()) << old.error().message;
+    EXPECT_FALSE(old->at(0).incisorsMm.has_value());
 }
 
 TEST(Corpus, SyntheticItemsAreThePapersWithTheConsonantAt20To45Percent) {
@@ -336,7 +353,7 @@ TEST(ArticulationToFaps, SibilantsAndPalatalsHoldTheJawAtTheClosestSpeakingSpace
     int held = 0;
     for (const auto& t : targets()) {
         SCOPED_TRACE(t.phone);
-        const labbra::JawTarget jaw = labbra::jawTargetOf(t.phone);
+        const labbra::JawTarget jaw = labbra::jawTargetOf(t);
         auto free = labbra::articulationToFaps(face.value(), rig.value(), t.target);
         auto withJaw = labbra::articulationToFaps(face.value(), rig.value(), t.target, {}, jaw);
         ASSERT_TRUE(free.ok() && withJaw.ok());

@@ -4,7 +4,6 @@
 #include "labbra/face/deform.h"
 #include "labbra/interop/face_source.h"
 #include "labbra/speech/articulation.h"
-#include "labbra/speech/coarticulation.h"
 #include "labbra/util/files.h"
 #include "util/options.h"
 
@@ -39,7 +38,7 @@ Result<PoseSummary> renderPose(const PoseOptions& options) {
             return makeError("--phone " + options.phone +
                              ": not an Italian phone of the target table (one of: " + names + ")");
         }
-        auto lips = articulationToFaps(face, setup->rig, target->target, {}, jawTargetOf(target->phone));
+        auto lips = articulationToFaps(face, setup->rig, target->target, {}, jawTargetOf(*target));
         if (!lips) return lips.error();
         auto withContact = withLabiodentalContact(face, setup->rig, *lips, labiodentalWeight(target->target));
         if (!withContact) return withContact.error();

@@ -164,9 +164,9 @@ constexpr LipControlDef kVisemeControls[] = {
 };
 
 // The measured points, in BlendshapeDrive's order.
-constexpr std::array<std::pair<int, int>, 8> kPointIds = {std::pair{8, 1}, {8, 2}, {8, 3},  {8, 4},
-                                                          {2, 2},          {2, 3}, {9, 10}, {2, 1}};
-enum PointIndex { kUpper, kLower, kLeft, kRight, kInnerUpper, kInnerLower, kIncisor, kChin };
+constexpr std::array<std::pair<int, int>, 9> kPointIds = {std::pair{8, 1}, {8, 2},  {8, 3}, {8, 4}, {2, 2},
+                                                          {2, 3},          {9, 10}, {2, 1}, {9, 11}};
+enum PointIndex { kUpper, kLower, kLeft, kRight, kInnerUpper, kInnerLower, kIncisor, kChin, kLowerIncisor };
 
 FeaturePointId fpId(int g, int i) { return FeaturePointId{uint8_t(g), uint8_t(i)}; }
 
@@ -205,7 +205,7 @@ Result<BlendshapeDrive> BlendshapeDrive::make(const Face& face, const Blendshape
     BlendshapeDriveSummary s;
     for (int p = 0; p < kPoints; ++p) {
         const auto [g, i] = kPointIds[size_t(p)];
-        const bool needed = p != kIncisor && p != kChin;
+        const bool needed = p != kIncisor && p != kChin && p != kLowerIncisor;
         if (!face.hasFeaturePoint(fpId(g, i))) {
             if (needed)
                 return makeError(face.name + ": driving the lips through blendshapes needs feature point " +
@@ -215,6 +215,7 @@ Result<BlendshapeDrive> BlendshapeDrive::make(const Face& face, const Blendshape
         d.rest_[size_t(p)] = face.featurePoint(fpId(g, i));
     }
     d.hasIncisor_ = face.hasFeaturePoint(fpId(9, 10));
+    d.hasLowerIncisor_ = face.hasFeaturePoint(fpId(9, 11));
     d.mnsMm_ = face.fapu.unitSize(FapUnit::MNS) * 1024.f;
     const float midlineX = 0.5f * (d.rest_[kLeft].x + d.rest_[kRight].x);
     const float halfWidth = 0.5f * std::fabs(d.rest_[kLeft].x - d.rest_[kRight].x);
@@ -393,7 +394,7 @@ ArticulatoryState BlendshapeDrive::predict(std::span<const float> weights) const
     return s;
 }
 
-void BlendshapeDrive::applyLips(const ArticulatoryState& target, FapFrame& frame) const {
+void BlendshapeDrive::applyLips(const ArticulatoryState& target, FapFrame& frame, const JawTarget& jaw) const {
     const size_t nc = controls_.size();
     // Residuals, each linear in the control weights w: r = a . w - b, weighted by sqrt(weight).
     struct Row {
@@ -421,7 +422,20 @@ void BlendshapeDrive::applyLips(const ArticulatoryState& target, FapFrame& frame
     // it most of the way down, mouthLowerDown the rest. Without this the solve opens /a/ with the
     // lips alone over closed teeth (mouthLowerDown is the cheaper way to the same millimetres).
     // (A viseme carries its own jaw: no such row.)
-    const double carried = kJawCarriesLowerLip * std::max(0.0f, target[Articulator::LL]) * lipWeight;
+    double carried = kJawCarriesLowerLip * std::max(0.0f, target[Articulator::LL]) * lipWeight;
+    if (jawOpen_ >= 0 && jaw.raise > 0.f && hasLowerIncisor_) {
+        // The consonant's own jaw: jawOpen moves the lower incisors in proportion to the lower
+        // lip, so the lip it carries is cut to what the allowed incisor drop gives; the LL row
+        // leaves the rest to mouthLowerDown.
+        const double lipPerWeight = -double(perControl_[size_t(jawOpen_)][kLower].y),
+                     incisorPerWeight = -double(perControl_[size_t(jawOpen_)][kLowerIncisor].y);
+        if (lipPerWeight > 1e-6 && incisorPerWeight > 1e-6) {
+            const double drop = carried / lipPerWeight * incisorPerWeight;
+            const double allowed =
+                (1.0 - double(jaw.raise)) * drop + double(jaw.raise) * std::min(drop, double(jaw.incisorDropMm));
+            if (drop > 1e-9) carried *= allowed / drop;
+        }
+    }
     if (jawOpen_ >= 0) {
         Row r;
         r.a.assign(nc, 0.0);

@@ -7,7 +7,6 @@
 
 #include "embedded_data.h"
 #include "labbra/bridge/articulation_faps.h"
-#include "labbra/speech/coarticulation.h"
 #include "labbra/util/files.h"
 #include "util/json_reader.h"
 
@@ -69,7 +68,7 @@ Result<HighLevelFaps> parseHighLevelFaps(std::string_view text, std::string_view
                 const std::string phone = json::string(v["phone"], json::join(p, "phone"));
                 const PhoneTarget* t = findTarget(targets, phone);
                 if (!t) throw json::FieldError{json::join(p, "phone") + ": '" + phone + "' is not in the target table"};
-                auto lips = articulationToFaps(face, rig, t->target, {}, jawTargetOf(t->phone));
+                auto lips = articulationToFaps(face, rig, t->target, {}, jawTargetOf(*t));
                 if (!lips) throw json::FieldError{json::join(p, "phone") + ": " + lips.error().message};
                 auto contact = withLabiodentalContact(face, rig, *lips, labiodentalWeight(t->target));
                 if (!contact) throw json::FieldError{json::join(p, "phone") + ": " + contact.error().message};

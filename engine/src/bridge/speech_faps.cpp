@@ -365,7 +365,7 @@ Result<FapFrame> speechFapsAt(const Face& face, const DeformRig& rig, const Arti
                               const Liveliness* liveliness, double timeS, const BlendshapeDrive* drive) {
     if (drive) {
         FapFrame f;
-        drive->applyLips(trajectory.evaluate(timeS), f);
+        drive->applyLips(trajectory.evaluate(timeS), f, jawAt(trajectory, timeS));
         // The tongue rides on the jaw that jawOpen moves: its FAPs are solved with the weights set.
         addTongueFaps(face, rig, tongueAt(trajectory, timeS), f);
         if (liveliness) {

@@ -40,8 +40,12 @@ std::vector<std::string_view> splitFields(std::string_view line, size_t maxField
 Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::string_view source) {
     std::vector<PhoneTarget> out;
     bool header = false;
+    // The current header, with the jaw's targets, and the one before them (a table without any).
     static constexpr std::string_view kHeader =
+        "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,incisors_mm,provenance";
+    static constexpr std::string_view kHeaderWithoutJaw =
         "phone,ipa,kind,stressed,LH,UL,LL,LW,UP,LP,JAW,apex_fraction,provenance";
+    size_t fields = 14;
     text::LineReader lines(csv);
     std::string_view line;
     while (lines.next(line)) {
@@ -49,12 +53,17 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
         if (line.empty() || line.front() == '#') continue;
         auto where = [&] { return std::string(source) + ":" + std::to_string(lineNo) + ": "; };
         if (!header) {
-            if (line != kHeader) return makeError(where() + "expected the header '" + std::string(kHeader) + "'");
+            if (line == kHeaderWithoutJaw)
+                fields = 13;
+            else if (line != kHeader)
+                return makeError(where() + "expected the header '" + std::string(kHeader) + "'");
             header = true;
             continue;
         }
-        const auto f = splitFields(line, 13);
-        if (f.size() != 13) return makeError(where() + "expected 13 fields, found " + std::to_string(f.size()));
+        const auto f = splitFields(line, fields);
+        if (f.size() != fields)
+            return makeError(where() + "expected " + std::to_string(fields) + " fields, found " +
+                             std::to_string(f.size()));
         PhoneTarget t;
         t.phone = std::string(f[0]);
         t.ipa = std::string(f[1]);
@@ -88,7 +97,15 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
             return makeError(where() + "apex_fraction must be in [0, 1]");
         if (std::fabs(t.target[Articulator::LH] - t.target[Articulator::UL] - t.target[Articulator::LL]) > 0.01f)
             return makeError(where() + "LH must equal UL + LL");
-        t.provenance = std::string(f[12]);
+        if (fields == 14 && !f[12].empty()) {
+            float incisors = 0.f;
+            if (auto st = number(f[12], "incisors_mm", incisors); !st) return st.error();
+            if (!(incisors >= 0.f && incisors <= 30.f))
+                return makeError(where() + "incisors_mm must be in [0, 30] (or empty)");
+            if (t.kind != PhoneKind::Consonant) return makeError(where() + "incisors_mm is for consonants only");
+            t.incisorsMm = incisors;
+        }
+        t.provenance = std::string(f[fields - 1]);
         for (const auto& other : out)
             if (other.phone == t.phone) return makeError(where() + "phone '" + t.phone + "' appears twice");
         out.push_back(std::move(t));
@@ -100,6 +117,11 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
 
 Result<std::vector<PhoneTarget>> italianTargets() {
     return parsePhoneTargets(embedded::italian_targets_csv(), "engine/data/italian/targets.csv");
+}
+
+JawTarget jawTargetOf(const PhoneTarget& row) {
+    if (!row.incisorsMm) return {};
+    return {1.f, *row.incisorsMm};
 }
 
 const PhoneTarget* findTarget(const std::vector<PhoneTarget>& table, std::string_view phone) {

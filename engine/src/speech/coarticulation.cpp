@@ -231,26 +231,6 @@ TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
             static_cast<float>(body / weightSum)};
 }
 
-namespace {
-// The closest speaking space (Burnett 1999): every sibilant brings the lower incisors to 2.5 mm
-// below the intercuspal position.
-constexpr float kClosestSpeakingSpaceMm = 2.5f;
-JawTarget jawTargetOf(TonguePlace place) {
-    switch (place) {
-        case TonguePlace::Sibilant:
-        case TonguePlace::Postalveolar:
-        case TonguePlace::Palatal: return {1.f, kClosestSpeakingSpaceMm};
-        default: return {};
-    }
-}
-}  // namespace
-
-JawTarget jawTargetOf(std::string_view targetRow) {
-    for (const PhoneInfo& p : italianPhones())
-        if (p.target == targetRow && p.phoneClass == PhoneClass::Consonant) return jawTargetOf(p.tongue);
-    return {};
-}
-
 JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double t) {
     const auto& gestures = trajectory.gestures();
     constexpr double kReachS = 0.6;  // beyond it a phone's raise is below e^-30
@@ -258,8 +238,7 @@ JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double t) {
                                [](const Gesture& g, double v) { return g.endS < v; });
     JawTarget out;
     for (; it != gestures.end() && it->startS <= t + kReachS; ++it) {
-        if (!it->phone || it->phone->phoneClass != PhoneClass::Consonant) continue;
-        const JawTarget target = jawTargetOf(it->phone->tongue);
+        const JawTarget& target = it->jaw;
         if (target.raise <= 0.f) continue;
         const double duration = it->endS - it->startS;
         const double middle = 0.5 * (it->startS + it->endS);
@@ -358,6 +337,7 @@ Status placeTargets(std::vector<Gesture>& gs, std::vector<std::array<double, 6>>
             return makeError("coarticulation: the target table has no row '" + std::string(p.target) + "' for phone '" +
                              g.label + "'");
         g.target = t->target;
+        if (p.phoneClass == PhoneClass::Consonant) g.jaw = jawTargetOf(*t);
         for (Articulator a : kArticulators) g.specified[slot(a)] = true;
         double fraction = t->apexFraction, width = 0.06;
         if (p.phoneClass == PhoneClass::Vowel) {

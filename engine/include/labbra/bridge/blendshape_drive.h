@@ -99,8 +99,10 @@ public:
     // lips at `target` (the others are left as they are). A pure function of `target`: the
     // problem is strictly convex and solved from the same start, so weights follow the target
     // continuously in time. With the lips closed (LH <= 0) the inner lips are held in contact;
-    // for /f v/ (labiodentalWeight) the lower lip is brought under the upper incisors.
-    void applyLips(const ArticulatoryState& target, FapFrame& frame) const;
+    // for /f v/ (labiodentalWeight) the lower lip is brought under the upper incisors. `jaw`:
+    // the consonant's own jaw (JawTarget, as articulationToFaps takes it): jawOpen carries the
+    // lower lip only as far as the lower incisors (9.11) may drop, mouthLowerDown the rest.
+    void applyLips(const ArticulatoryState& target, FapFrame& frame, const JawTarget& jaw = {}) const;
     // Sets the eyeBlink targets' weights to `closed` (0 open .. 1 closed).
     void applyBlink(float closed, FapFrame& frame) const;
     // The gaze and the brows of `faps` through the head's eyeLook* and brow* targets (sides from
@@ -149,10 +151,10 @@ private:
     // Rest positions of the measured points and each control's displacement there:
     // 8.1, 8.2, 8.3, 8.4, 2.2, 2.3, and the upper incisal edge 9.10 and the chin 2.1 (when the
     // head has them).
-    static constexpr int kPoints = 8;
+    static constexpr int kPoints = 9;
     std::array<Vec3, kPoints> rest_{};
     std::vector<std::array<Vec3, kPoints>> perControl_;
-    bool hasIncisor_ = false;
+    bool hasIncisor_ = false, hasLowerIncisor_ = false;
     float mnsMm_ = 0.f;
 };
 

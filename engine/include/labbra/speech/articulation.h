@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -46,8 +47,14 @@ struct PhoneTarget {
     bool stressed = false;
     ArticulatoryState target;
     float apexFraction = 0.5f;  // time of the LH apex as a fraction of the phone
-    std::string provenance;     // where the numbers come from, or how they were derived
+    // The jaw's own target (JawTarget): the lower incisors' greatest drop below rest at this
+    // consonant; none where the jaw simply carries the lower lip.
+    std::optional<float> incisorsMm;
+    std::string provenance;  // where the numbers come from, or how they were derived
 };
+
+// The jaw's target of a row held fully (raise 1), or none (raise 0) where the row sets none.
+JawTarget jawTargetOf(const PhoneTarget& row);
 
 // Parses a target table (the format of engine/data/italian/targets.csv). Errors name the line.
 Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::string_view sourceName);

@@ -50,6 +50,7 @@ struct Gesture {
     double holdS = 0;                                 // half-length of a held target (closure, contact); 0 when none
     ArticulatoryState target;                         // mm; LH = UL + LL
     std::array<bool, kArticulatorCount> specified{};  // which parameters the gesture constrains
+    JawTarget jaw;                                    // its row's jaw target held fully, or none
 };
 
 class ArticulatoryTrajectory {
@@ -102,19 +103,17 @@ struct TongueState {
 };
 TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double timeS);
 
-// The jaw's consonantal target of an utterance (articulation.h, JawTarget). The sibilants and
+// The jaw's consonantal target of an utterance (articulation.h, JawTarget), from the rows of the
+// target table that set one (`incisors_mm`). In the Italian table the sibilants and
 // postalveolars (s z ts dz ʃ tʃ dʒ) hold the lower incisors at the closest speaking space, 2.5 mm
 // below occlusion (Burnett 1999, the mean over 30 adults; every sibilant takes it), where the
 // incisors meet the tongue's air stream (Lee, Beckman & Jackson 1994: the jaw is highest for [s]
-// and [ʃ]). The palatals ɲ ʎ hold it as high (Tabain 2009: the laminal palatal has the highest
-// jaw of all places). Burnett's 1.4 mm forward is left out: the default head's lower incisors
-// rest 0.6 mm behind the upper ones, and would pass them. `raise` is flat over the middle
-// half of such a phone and falls off as a Gaussian as wide as a quarter of the phone (at least
-// 20 ms); elsewhere it is 0. A pure function of time.
+// and [ʃ]), and the palatals ɲ ʎ hold it as high (Tabain 2009: the laminal palatal has the
+// highest jaw of all places). Burnett's 1.4 mm forward is left out: the default head's lower
+// incisors rest 0.6 mm behind the upper ones, and would pass them. `raise` is flat over the
+// middle half of such a consonant and falls off as a Gaussian as wide as a quarter of it (at
+// least 20 ms); elsewhere it is 0. A pure function of time.
 JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double timeS);
-// The same target at full raise for a row of the target table (an Italian phone held: `pose
-// --phone`, the high-level visemes); raise 0 for a row whose phones have none.
-JawTarget jawTargetOf(std::string_view targetRow);
 
 // The default lip model: `labbra fit` on the default synthetic corpus, embedded
 // (engine/data/italian/lip_model.json).
