@@ -374,7 +374,7 @@ TEST(ArticulationToFaps, SibilantsAndPalatalsHoldTheJawAtTheClosestSpeakingSpace
         EXPECT_LE(restY - p[incisor].y, 2.5f + 0.05f);
         EXPECT_LE(withJaw.value()[52], free.value()[52]);
     }
-    EXPECT_EQ(held, 9);  // s z ts dz, SS tS dZ (ʒ too), LL JJ
+    EXPECT_EQ(held, 9);  // the rows s z ts dz, SS tS dZ, LL JJ
     // The palatal's jaw was carried 3.9 mm down by its lower lip.
     auto palatal = labbra::articulationToFaps(face.value(), rig.value(), labbra::findTarget(targets(), "JJ")->target);
     std::vector<Vec3> p, n;

@@ -227,22 +227,28 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
             return double(face.mesh.positions[incisor].y - positions[incisor].y);
         };
         const double carried = incisorDrop(u[0]);
-        const double allowed = (1.0 - jaw.raise) * carried + jaw.raise * std::min(carried, double(jaw.incisorDropMm));
+        const double raise = std::clamp(double(jaw.raise), 0.0, 1.0);
+        const double allowed =
+            (1.0 - raise) * carried + raise * std::min(carried, std::max(0.0, double(jaw.incisorDropMm)));
         if (carried > allowed + 0.01 && u[0] > 0.0) {
-            // The jaw stops at the allowed drop (secant steps on FAP 3), and the lower lip's own
-            // FAPs, kept so far at their fixed share, are solved for LL in its place.
-            double lo = 0.0, dropLo = incisorDrop(0.0), hi = u[0], dropHi = carried, open = hi;
-            for (int it = 0; it < 8; ++it) {
+            // The jaw stops at the allowed drop (regula falsi on FAP 3, the bracket's low end
+            // if it has not converged: never further down), and the lower lip's own FAPs, kept
+            // so far at their fixed share, are solved for LL in its place. Those FAPs do not
+            // move 9.11, which rides on the jaw alone.
+            double lo = 0.0, dropLo = incisorDrop(0.0), hi = u[0], dropHi = carried, open = lo;
+            bool converged = false;
+            for (int it = 0; it < 12 && !converged; ++it) {
                 open = std::max(0.0, lo + (allowed - dropLo) * (hi - lo) / std::max(1e-9, dropHi - dropLo));
                 const double drop = incisorDrop(open);
-                if (std::fabs(drop - allowed) <= 0.005) break;
+                converged = std::fabs(drop - allowed) <= 0.005;
+                if (converged) break;
                 if (drop > allowed) {
                     hi = open, dropHi = drop;
                 } else {
                     lo = open, dropLo = drop;
                 }
             }
-            u[0] = open;
+            u[0] = converged ? open : lo;
             active = {2, 1, 3, 4, 5};
             if (auto st = newton(); !st) return st.error();
         }

@@ -56,7 +56,8 @@ Result<std::vector<PhoneTarget>> parsePhoneTargets(std::string_view csv, std::st
             if (line == kHeaderWithoutJaw)
                 fields = 13;
             else if (line != kHeader)
-                return makeError(where() + "expected the header '" + std::string(kHeader) + "'");
+                return makeError(where() + "expected the header '" + std::string(kHeader) +
+                                 "' (or, without the jaw, '" + std::string(kHeaderWithoutJaw) + "')");
             header = true;
             continue;
         }

@@ -233,10 +233,12 @@ TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
 
 JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double t) {
     const auto& gestures = trajectory.gestures();
-    constexpr double kReachS = 0.6;  // beyond it a phone's raise is below e^-30
+    // A raise ends 5 widths past its phone's middle half (e^-25), at most 0.5 s past its end:
+    // every gesture that can reach t is scanned.
+    constexpr double kMaxWidthS = 0.1, kReachS = 5 * kMaxWidthS + 0.1;
     auto it = std::lower_bound(gestures.begin(), gestures.end(), t - kReachS,
                                [](const Gesture& g, double v) { return g.endS < v; });
-    JawTarget out;
+    double raiseMax = 0, raiseSum = 0, dropSum = 0;
     for (; it != gestures.end() && it->startS <= t + kReachS; ++it) {
         const JawTarget& target = it->jaw;
         if (target.raise <= 0.f) continue;
@@ -245,12 +247,17 @@ JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double t) {
         const double outside = std::max(0.0, std::fabs(t - middle) - 0.25 * duration);
         // Narrower than the tongue's reach: nothing else competes for the jaw's split, so a
         // wider tail would hold the jaw up through the middle of the vowels around.
-        const double width = std::max(0.02, 0.25 * duration);
-        const float raise = static_cast<float>(std::exp(-(outside * outside) / (width * width)));
-        // Neighbouring holders (/ssa/, /ʃʃ/...) share one target: the stronger one speaks.
-        if (raise > out.raise) out = {raise, target.incisorDropMm};
+        const double width = std::clamp(0.25 * duration, 0.02, kMaxWidthS);
+        if (outside >= 5 * width) continue;
+        const double raise = std::exp(-(outside * outside) / (width * width)) * double(target.raise);
+        // Neighbouring holders (/ssa/, /ʃʃ/...): the strongest raise, their drops weighted by
+        // their raises, so that a handover between different drops is continuous.
+        raiseMax = std::max(raiseMax, raise);
+        raiseSum += raise;
+        dropSum += raise * double(target.incisorDropMm);
     }
-    return out;
+    if (raiseSum <= 0) return {};
+    return {static_cast<float>(raiseMax), static_cast<float>(dropSum / raiseSum)};
 }
 
 std::string_view ArticulatoryTrajectory::phoneAt(double t) const {

@@ -149,8 +149,8 @@ private:
     };
     std::vector<EyeLook> eyeLook_;
     // Rest positions of the measured points and each control's displacement there:
-    // 8.1, 8.2, 8.3, 8.4, 2.2, 2.3, and the upper incisal edge 9.10 and the chin 2.1 (when the
-    // head has them).
+    // 8.1, 8.2, 8.3, 8.4, 2.2, 2.3, and the upper incisal edge 9.10, the chin 2.1 and the lower
+    // incisors 9.11 (when the head has them).
     static constexpr int kPoints = 9;
     std::array<Vec3, kPoints> rest_{};
     std::vector<std::array<Vec3, kPoints>> perControl_;

@@ -30,8 +30,8 @@ struct ArticulatoryState {
 
 // The jaw's own consonantal target, where a phone has one. The lips' data fix the jaw only
 // through the lower lip it carries; some consonants also hold the lower incisors where the
-// tongue's task needs them (coarticulation.h, jawAt). `raise` is how fully the jaw keeps to it
-// (0: the jaw carries the lower lip as the lips' data say; 1: the lower incisors drop at most
+// tongue's task needs them (coarticulation.h, jawAt). `raise` (0..1) is how fully the jaw keeps
+// to it (0: the jaw carries the lower lip as the lips' data say; 1: the lower incisors drop at most
 // `incisorDropMm` below rest, the lower lip's own depressor taking the rest of its opening).
 struct JawTarget {
     float raise = 0.f;

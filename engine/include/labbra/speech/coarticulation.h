@@ -111,8 +111,9 @@ TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double timeS);
 // and [ʃ]), and the palatals ɲ ʎ hold it as high (Tabain 2009: the laminal palatal has the
 // highest jaw of all places). Burnett's 1.4 mm forward is left out: the default head's lower
 // incisors rest 0.6 mm behind the upper ones, and would pass them. `raise` is flat over the
-// middle half of such a consonant and falls off as a Gaussian as wide as a quarter of it (at
-// least 20 ms); elsewhere it is 0. A pure function of time.
+// middle half of such a consonant and falls off as a Gaussian as wide as a quarter of it (20 to
+// 100 ms), to 0 at five widths; elsewhere it is 0. Neighbouring holders give the strongest
+// raise and their drops weighted by their raises. A pure function of time.
 JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double timeS);
 
 // The default lip model: `labbra fit` on the default synthetic corpus, embedded
