@@ -64,8 +64,19 @@ TEST(Targets, TheItalianTableHasEveryPhoneAndTheFactsOfThePaper) {
     for (auto [s, u] : {std::pair{"a1", "a"}, {"e1", "e"}, {"i1", "i"}, {"o1", "o"}, {"u1", "u"}})
         EXPECT_GT(lh(s), lh(u)) << s;
     // Derived phonemes say how they were derived.
-    for (const char* p : {"ts", "dz", "dZ", "LL", "JJ", "j", "ng", "nf"})
+    for (const char* p : {"ts", "dz", "dZ", "LL", "JJ", "j", "ng", "nf", "d", "n", "r"})
         EXPECT_EQ(labbra::findTarget(targets(), p)->provenance.rfind("derived", 0), 0u) << p;
+    // What Greta's table lumped, articulated apart (docs/lip_model.md): /d n/ close where /t/ does
+    // and /r/ opens as /l/ does; the jaw's targets only where a row cites one.
+    for (const char* p : {"d", "n"})
+        for (Articulator a : labbra::kArticulators) EXPECT_EQ(val(p, a), val("t", a)) << p;
+    for (Articulator a : labbra::kArticulators) EXPECT_EQ(val("r", a), val("l", a));
+    EXPECT_NE(lh("d"), lh("s"));
+    EXPECT_NE(lh("n"), lh("k"));
+    for (const auto& t : targets())
+        if (t.incisorsMm) {
+            EXPECT_NE(t.provenance.find("jaw: "), std::string::npos) << t.phone;
+        }
 }
 
 TEST(Targets, ParserErrorsNameTheLine) {
@@ -375,6 +386,24 @@ TEST(ArticulationToFaps, SibilantsAndPalatalsHoldTheJawAtTheClosestSpeakingSpace
         EXPECT_LE(withJaw.value()[52], free.value()[52]);
     }
     EXPECT_EQ(held, 9);  // the rows s z ts dz, SS tS dZ, LL JJ
+    // The jaw's order (Keating 1983; Lee, Beckman & Jackson 1994; Mooshammer et al. 2003): highest
+    // for the sibilants, lower for the dental stops and /n/, lower still for the velars and /l/.
+    auto drop = [&](const char* phone) {
+        const labbra::PhoneTarget* t = labbra::findTarget(targets(), phone);
+        auto faps = labbra::articulationToFaps(face.value(), rig.value(), t->target, {}, labbra::jawTargetOf(*t));
+        std::vector<Vec3> p, n;
+        labbra::deform(rig.value(), faps.value(), p, n);
+        return restY - p[incisor].y;
+    };
+    const float sibilant = drop("s"), dentalT = drop("t"), dentalD = drop("d"), dentalN = drop("n"), velar = drop("k"),
+                lateral = drop("l");
+    std::printf("lower incisors down: /s/ %.2f, /t d n/ %.2f %.2f %.2f, /k/ %.2f, /l/ %.2f mm\n", sibilant, dentalT,
+                dentalD, dentalN, velar, lateral);
+    EXPECT_LT(sibilant, dentalT);
+    EXPECT_EQ(dentalT, dentalD);
+    EXPECT_EQ(dentalT, dentalN);
+    EXPECT_LT(dentalT, velar);
+    EXPECT_LT(velar, lateral);
     // The palatal's jaw was carried 3.9 mm down by its lower lip.
     auto palatal = labbra::articulationToFaps(face.value(), rig.value(), labbra::findTarget(targets(), "JJ")->target);
     std::vector<Vec3> p, n;
