@@ -333,10 +333,11 @@ TEST(BlendshapeDrive, WeightsFilesNameTheTargetsAndHoldEveryFrame) {
 // reached by its ARKit shapes; the lids' closure as eyeBlink; the head's turn kept as FAPs.
 TEST(BlendshapeDrive, AFapFrameRetargetsOntoTheHeadsOwnShapes) {
     const DrivenHead& h = drivenHead();
-    for (const char* phone : {"a1", "u1", "p", "i"}) {
+    for (const char* phone : {"a1", "u1", "p", "i", "JJ"}) {
         const labbra::PhoneTarget* t = labbra::findTarget(labbra::test::table(), phone);
         ASSERT_TRUE(t) << phone;
-        auto faps = labbra::articulationToFaps(h.face, labbra::test::defaultHead().rig, t->target);
+        auto faps =
+            labbra::articulationToFaps(h.face, labbra::test::defaultHead().rig, t->target, {}, labbra::jawTargetOf(*t));
         ASSERT_TRUE(faps.ok()) << faps.error().message;
         (*faps)[19] = (*faps)[20] = 512.f;  // the lids half closed
         (*faps)[49] = 3000.f;               // the head turned
@@ -353,6 +354,14 @@ TEST(BlendshapeDrive, AFapFrameRetargetsOntoTheHeadsOwnShapes) {
         for (Articulator a : {Articulator::UL, Articulator::LL, Articulator::LW, Articulator::UP, Articulator::LP})
             EXPECT_NEAR(got[a], want[a], 1.0) << phone << " " << labbra::toString(a);
         (void)byFaps;
+        // The jaw as the FAPs hold it: through the shapes the lower incisors drop no further than
+        // the FAPs took them (/ɲ/'s closest speaking space), within the solve's trade.
+        const size_t incisor = labbra::test::featurePointVertex(h.face, 9, 11);
+        const float restY = h.face.mesh.positions[incisor].y;
+        const float fapDrop = restY - labbra::test::deformed(h.rig, fapLipsOnly)[incisor].y,
+                    shapeDrop = restY - labbra::test::deformed(h.rig, lipsOnly)[incisor].y;
+        EXPECT_LT(shapeDrop, fapDrop + 0.2f) << phone;
+        std::printf("%s: incisors %.2f mm down by the FAPs, %.2f through the shapes\n", phone, fapDrop, shapeDrop);
         for (const std::string& name : h.summary.blinkTargets) {
             size_t k = 0;
             while (h.face.morphTargets[k].name != name) ++k;

@@ -608,16 +608,24 @@ FapFrame BlendshapeDrive::retarget(const Face& face, const DeformRig& rig, const
     // The lips as these FAPs put them on this face: only the measured points are deformed.
     std::vector<Vec3> positions(rig.vertexCount, Vec3{0.f});
     const gpu::FrameData data = makeFrameData(rig, fapsAlone);
-    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}})
+    for (auto [g, i] : {std::pair{8, 1}, {8, 2}, {8, 3}, {8, 4}, {2, 1}, {2, 2}, {2, 3}, {9, 11}})
         if (face.hasFeaturePoint(fpId(g, i))) {
             const auto v = uint32_t(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
             if (v < rig.vertexCount) deformPositions(rig, data, positions, v, v + 1);
         }
     const ArticulatoryState lips = measureArticulation(face, positions);
+    // The jaw as the FAPs hold it: the shapes' jawOpen carries the lower lip no further than the
+    // FAPs' jaw took the lower incisors (a sibilant's closest speaking space, JawTarget), the
+    // lower lip's own shapes the rest.
+    JawTarget jaw;
+    if (hasLowerIncisor_) {
+        const auto v = uint32_t(face.description.featurePointVertex[fpId(9, 11).denseIndex()]);
+        if (v < rig.vertexCount) jaw = {1.f, std::max(0.f, rest_[kLowerIncisor].y - positions[v].y)};
+    }
     FapFrame out = fapsAlone;
     for (int n = 3; n <= 22; ++n) out[n] = 0.f;
     for (int n = 51; n <= 60; ++n) out[n] = 0.f;
-    applyLips(lips, out);
+    applyLips(lips, out, jaw);
     applyBlink(0.5f * (faps[19] + faps[20]) / 1024.f, out);
     applyEyesAndBrows(rig, fapsAlone, out);
     return out;
