@@ -237,7 +237,7 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
             // move 9.11, which rides on the jaw alone.
             double lo = 0.0, dropLo = incisorDrop(0.0), hi = u[0], dropHi = carried, open = lo;
             bool converged = false;
-            for (int it = 0; it < 12 && !converged; ++it) {
+            for (int it = 0; it < 12; ++it) {
                 open = std::max(0.0, lo + (allowed - dropLo) * (hi - lo) / std::max(1e-9, dropHi - dropLo));
                 const double drop = incisorDrop(open);
                 converged = std::fabs(drop - allowed) <= 0.005;

@@ -202,6 +202,12 @@ std::optional<TongueTarget> tongueTarget(TonguePlace place) {
     return std::nullopt;
 }
 
+// How far t lies outside the middle half of a gesture's phone (0 inside it): the tongue's and the
+// jaw's holds are flat there and fall off as Gaussians of this distance.
+double outsideMiddleHalf(const Gesture& g, double t) {
+    return std::max(0.0, std::fabs(t - 0.5 * (g.startS + g.endS)) - 0.25 * (g.endS - g.startS));
+}
+
 }  // namespace
 
 TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
@@ -216,10 +222,8 @@ TongueState tongueAt(const ArticulatoryTrajectory& trajectory, double t) {
         const auto target = tongueTarget(it->phone->tongue);
         if (!target) continue;
         // Flat over the middle half of the phone, then a Gaussian as wide as half the phone.
-        const double duration = it->endS - it->startS;
-        const double middle = 0.5 * (it->startS + it->endS);
-        const double outside = std::max(0.0, std::fabs(t - middle) - 0.25 * duration);
-        const double width = std::max(0.03, 0.5 * duration);
+        const double outside = outsideMiddleHalf(*it, t);
+        const double width = std::max(0.03, 0.5 * (it->endS - it->startS));
         const double w = target->dominance * std::exp(-(outside * outside) / (width * width));
         weightSum += w;
         tip += w * target->state.tipRaise;
@@ -242,12 +246,10 @@ JawTarget jawAt(const ArticulatoryTrajectory& trajectory, double t) {
     for (; it != gestures.end() && it->startS <= t + kReachS; ++it) {
         const JawTarget& target = it->jaw;
         if (target.raise <= 0.f) continue;
-        const double duration = it->endS - it->startS;
-        const double middle = 0.5 * (it->startS + it->endS);
-        const double outside = std::max(0.0, std::fabs(t - middle) - 0.25 * duration);
+        const double outside = outsideMiddleHalf(*it, t);
         // Narrower than the tongue's reach: nothing else competes for the jaw's split, so a
         // wider tail would hold the jaw up through the middle of the vowels around.
-        const double width = std::clamp(0.25 * duration, 0.02, kMaxWidthS);
+        const double width = std::clamp(0.25 * (it->endS - it->startS), 0.02, kMaxWidthS);
         if (outside >= 5 * width) continue;
         const double raise = std::exp(-(outside * outside) / (width * width)) * double(target.raise);
         // Neighbouring holders (/ssa/, /ʃʃ/...): the strongest raise, their drops weighted by
