@@ -359,7 +359,9 @@ std::vector<std::array<uint32_t, 3>> eyeShell(bool left) {
 // a change that makes it worse fails here. The lips slide on the teeth (buildRig).
 // lidBound: how close the eye may come to a lid's inside (mm, < 0: behind it); lipBound: how far
 // a lip may go into the teeth (mm).
-constexpr float kOtherSpeakersLidBoundMm = 0.25f, kOtherSpeakersLipBoundMm = 2.5f;
+// (2.6 mm since the upper incisal point 9.10 sits on the midline: identity 24's /f/ places its
+// lower lip 0.3 mm deeper there.)
+constexpr float kOtherSpeakersLidBoundMm = 0.25f, kOtherSpeakersLipBoundMm = 2.6f;
 
 void checkContact(const labbra::test::DefaultHead& head, float lidBound, float lipBound) {
     const auto& face = head.face;

@@ -293,6 +293,7 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
         return std::array<double, 2>{double(positions[lip].z - positions[teeth].z),
                                      double(positions[lip].y - (positions[teeth].y - belowMm))};
     };
+    constexpr double kMaxPush = 400.0, kMaxRaise = 200.0;  // FAP units (MNS / 1024)
     double push = 0, raise = 0;
     for (int it = 0; it < 6; ++it) {
         const auto r = place(push, raise);
@@ -303,8 +304,12 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
         const double det = j00 * j11 - j01 * j10;
         if (std::fabs(det) < 1e-12)
             return makeError(face.name + ": FAPs 16 and 5 cannot bring the lower lip to the teeth");
-        push -= (j11 * r[0] - j01 * r[1]) / det;
-        raise -= (-j10 * r[0] + j00 * r[1]) / det;
+        // Within a lip's reach: past it the slide on the teeth (buildRig) can leave the lip short
+        // of the edge whatever the FAPs do, and Newton ran away (identity 24: FAP 16 -2945,
+        // FAP 5 +1620, the lower lip rolled out of sight). A speaker that converges inside the
+        // box (the other 49 of identities 1-50 add at most 331 and 158) is not touched by it.
+        push = std::clamp(push - (j11 * r[0] - j01 * r[1]) / det, -kMaxPush, kMaxPush);
+        raise = std::clamp(raise - (-j10 * r[0] + j00 * r[1]) / det, -kMaxRaise, kMaxRaise);
     }
     FapFrame out = faps;
     out[16] += static_cast<float>(weight * push);

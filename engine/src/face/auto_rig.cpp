@@ -362,18 +362,30 @@ void Rigger::placeByGeometry() {
             set(name, best(iris, [](glm::vec3 p) { return p.z; }), "geometry: frontmost vertex of the iris");
         }
     }
-    // Teeth: the central incisors are the frontmost teeth; their crowns' top and bottom.
+    // Teeth: the central incisors are the frontmost teeth; their crowns' top and bottom on the
+    // midline, where MPEG-4 places 9.8-9.11 (ISO/IEC 14496-2, figure C.1): the extreme point,
+    // traded at half a millimetre a millimetre against the distance from the arch's own
+    // midline (the mean x of its vertices: a speaker's teeth need not sit under the face's
+    // midline). An incisal edge is nearly level across its 8-9 mm, so the lowest vertex alone
+    // fell anywhere on it, 2-3 mm off the midline on either tooth (speaker by speaker).
     for (auto [teeth, top, bottom] : {std::tuple{Kind::UpperTeeth, "9.8", "9.10"}, {Kind::LowerTeeth, "9.11", "9.9"}}) {
         const Kind kind = teeth;  // a plain variable: lambdas may not capture structured bindings (clang)
         const int32_t front = best(kind, [](glm::vec3 p) { return p.z; });
         if (front < 0) continue;
         const float zFront = pos(front).z;
+        double sumX = 0.0;
+        size_t count = 0;
+        for (size_t v = 0; v < kinds_.size(); ++v)
+            if (kinds_[v] == kind) sumX += double(pos(int32_t(v)).x), ++count;
+        const float midX = float(sumX / double(count));
         auto incisor = [&](float sign) {
-            return best(kind,
-                        [&](glm::vec3 p) { return std::fabs(p.x) < 3.f && p.z > zFront - 4.f ? sign * p.y : -1e30f; });
+            return best(kind, [&](glm::vec3 p) {
+                const float off = std::fabs(p.x - midX);
+                return off < 3.f && p.z > zFront - 4.f ? sign * p.y - 0.5f * off : -1e30f;
+            });
         };
-        set(top, incisor(1.f), "geometry: highest point of the central incisors' crowns");
-        set(bottom, incisor(-1.f), "geometry: lowest point of the central incisors' crowns");
+        set(top, incisor(1.f), "geometry: highest point of the central incisors' crowns, at the midline");
+        set(bottom, incisor(-1.f), "geometry: lowest point of the central incisors' crowns, at the midline");
     }
     if (!(known("2.1") && known("8.2") && known("3.7") && known("3.12") && known("8.3") && known("9.15") &&
           known("9.3") && known("3.1") && known("3.3")))
