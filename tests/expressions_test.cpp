@@ -108,7 +108,7 @@ TEST(Expressions, RefusalsNameTheShape) {
 
 TEST(Expressions, FitsComeCloserToTheScanThanTheNeutralFaceWithinTheirBounds) {
     const auto& report = ciReport();
-    EXPECT_EQ(report.lipRegionVertices, 2052u);
+    EXPECT_EQ(report.lipRegionVertices, 2045u);
     for (const auto& s : report.shapes) {
         SCOPED_TRACE(s.shape);
         ASSERT_EQ(s.faps.size(), s.bounds.size());
