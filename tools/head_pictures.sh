@@ -16,10 +16,18 @@ declare -A poses=(
   [p]="--phone p"
   [f]="--phone f"
   [u]="--phone u1"
-  # AU12 + AU6 + AU10 + AU26: the lip corners pulled up (more than out), the cheeks raised, the
-  # upper lip lifted off the teeth and the jaw a little open: a smile that shows the teeth.
-  [smile]="--fap stretch_l_cornerlip=150 --fap stretch_r_cornerlip=150 --fap raise_l_cornerlip=420 --fap raise_r_cornerlip=420 --fap lift_l_cheek=150 --fap lift_r_cheek=150 --fap lower_t_midlip=-120 --fap lower_t_lip_lm=-100 --fap lower_t_lip_rm=-100 --fap open_jaw=120"
+  [smile]=""  # below: the FAPs that come closest to the kit's scanned smile
 )
+# The smile: the bounded FAP values whose deformation comes closest to the kit's own scanned
+# smile, mouthSmile_L + mouthSmile_R (`labbra evaluate expressions`, docs/expressions.md), read
+# from its report. (A smile built by hand from FACS action units curled the upper lip out and
+# drew the lower one into a ribbon in profile.)
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+"$labbra" evaluate expressions --shapes mouthSmile_L+mouthSmile_R --report "$work/smile.json" >/dev/null
+poses[smile]="$(sed -n '/"faps": {/,/}/p' "$work/smile.json" |
+  sed -n 's/^ *"\([a-z0-9_]*\)": \(-\{0,1\}[0-9.e+-]*\),\{0,1\}$/--fap \1=\2/p' | tr '\n' ' ')"
+[ -n "${poses[smile]}" ] || { echo "head_pictures.sh: no FAPs in the smile's fit ($work/smile.json)" >&2; exit 1; }
 for pose in neutral a p f u smile; do
   for view in front three-quarter profile; do
     # shellcheck disable=SC2086
