@@ -1,6 +1,7 @@
 // The batch benchmark: items per hour for a manifest of 20 short Italian sentences with 1 and 2
 // workers (side by side in one run, fresh output folders), and the cost of one item against its
-// length (about 1 s, 10 s and 60 s of speech). Default head, 512x512, supersample 2, 25 fps, MP4.
+// length (about 1 s, 10 s and 60 s of speech). Default head, 512x512, the default anti-aliasing
+// (1.5 x 1.5 supersampling, RenderOptions), 25 fps, MP4.
 // usage: labbra_batch_bench [--out FILE.md] [--work DIR]
 #include <chrono>
 #include <cstdio>
@@ -62,7 +63,8 @@ int main(int argc, char** argv) {
     std::ofstream(work / "twenty.jsonl") << manifest;
 
     std::ostringstream md;
-    md << "# Batch benchmark\n\n## 20 short sentences (default head, 512x512, supersample 2, 25 fps, MP4 + WAV + FAP + "
+    md << "# Batch benchmark\n\n## 20 short sentences (default head, 512x512, default anti-aliasing, 25 fps, MP4 + WAV "
+          "+ FAP + "
           "tracks + TextGrid)\n\n"
        << "| workers | items | speech | wall | items per hour | speech per wall second | peak RSS "
           "|\n|---|---|---|---|---|---|---|\n";

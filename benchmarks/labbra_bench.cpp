@@ -41,8 +41,10 @@
 #include "labbra/face/head.h"
 #include "labbra/gpu/render.h"
 #include "labbra/mpeg4/animation.h"
+#include "labbra/mpeg4/fap_stream.h"
 #include "labbra/speech/speech.h"
 #include "labbra/util/files.h"
+#include "readme_demo_fap.inc"
 
 namespace {
 
@@ -289,23 +291,25 @@ std::vector<uint64_t> levelVertexCounts(const labbra::FaceMesh& mesh) {
     return counts;
 }
 
-// Dense morph targets on the CPU: positions only, like the GPU baseline (shaders/morph.comp).
+// Dense morph targets on the CPU, like the GPU baseline (shaders/morph.comp): the shapes of the
+// FAPs that are not 0 (shape-major, so each is one sequential stream), then the rig's rotations
+// (as an engine's bones turn a blended mesh: labbra::rotatePositions), positions only.
 void denseMorph(const labbra::DeformRig& rig, const std::vector<float>& deltas, const labbra::FapFrame& frame,
-                float* out, uint32_t begin, uint32_t end) {
+                const labbra::gpu::FrameData& frameData, std::span<Vec3> out, uint32_t begin, uint32_t end) {
     const size_t n = rig.vertexCount;
-    for (uint32_t v = begin; v < end; ++v) {
-        float px = rig.restPositions[v * 3], py = rig.restPositions[v * 3 + 1], pz = rig.restPositions[v * 3 + 2];
-        for (int s = 0; s < 66; ++s) {
-            const float value = frame.values[static_cast<size_t>(s + 2)];
-            const float* d = &deltas[(size_t(s) * n + v) * 3];
-            px += value * d[0];
-            py += value * d[1];
-            pz += value * d[2];
+    for (uint32_t v = begin; v < end; ++v)
+        out[v] = {rig.restPositions[v * 3], rig.restPositions[v * 3 + 1], rig.restPositions[v * 3 + 2]};
+    for (int s = 0; s < 66; ++s) {
+        const float value = frame.values[static_cast<size_t>(s + 2)];
+        if (value == 0.f) continue;  // a shape at rest moves nothing
+        const float* d = &deltas[size_t(s) * n * 3];
+        for (uint32_t v = begin; v < end; ++v) {
+            out[v].x = out[v].x + value * d[v * 3];
+            out[v].y = out[v].y + value * d[v * 3 + 1];
+            out[v].z = out[v].z + value * d[v * 3 + 2];
         }
-        out[v * 3] = px;
-        out[v * 3 + 1] = py;
-        out[v * 3 + 2] = pz;
     }
+    labbra::rotatePositions(rig, frameData, out, begin, end);
 }
 
 // Each FAP's blend shape: the displacement per FAP unit that the sparse rig gives (translations
@@ -423,20 +427,23 @@ struct EndToEnd {
 using labbra::bench::runCommand;
 using labbra::bench::RunResult;
 
-// The end-to-end runs: `labbra render --demo` at 512x512 without and with 2x2 supersampling,
-// and the README demo sentence through `labbra say` (Festival), each a process of its own run
-// before anything else, so that its peak RSS is its own.
+// The end-to-end runs: `labbra render --demo` at 512x512 without anti-aliasing, with the default
+// (1.5 x 1.5 supersampling) and with 2x2, and the README demo sentence through `labbra say`
+// (Festival), each a process of its own run before anything else, so that its peak RSS is its own.
 std::vector<EndToEnd> runEndToEnd(const BenchOptions& o) {
     std::vector<EndToEnd> out;
     const double seconds = o.quick ? 4.0 : 10.0;
     const std::string stem = "/tmp/labbra_bench_" + std::to_string(getpid());
     const std::string mp4 = stem + ".mp4", wav = stem + ".wav";
-    for (int ss : {1, 2}) {
+    for (const char* ss : {"1", "", "2"}) {  // "": the default anti-aliasing
         EndToEnd e;
-        e.what = "labbra render --demo " + fmt("%g", seconds) + " --size 512x512 --supersample " + std::to_string(ss) +
-                 " (MP4, 25 fps)";
-        const RunResult r = runCommand({o.cli, "render", "--demo", fmt("%g", seconds), "--size", "512x512",
-                                        "--supersample", std::to_string(ss), "-o", mp4});
+        const std::string supersample = *ss ? std::string(" --supersample ") + ss : std::string();
+        e.what = "labbra render --demo " + fmt("%g", seconds) + " --size 512x512" +
+                 (*ss ? supersample : std::string(" (default anti-aliasing)")) + " (MP4, 25 fps)";
+        std::vector<std::string> args{o.cli, "render", "--demo", fmt("%g", seconds), "--size", "512x512"};
+        if (*ss) args.insert(args.end(), {"--supersample", ss});
+        args.insert(args.end(), {"-o", mp4});
+        const RunResult r = runCommand(args);
         e.ok = r.status == 0;
         e.failure = e.ok ? "" : o.cli + " exit " + std::to_string(r.status);
         e.wallS = r.wallS;
@@ -785,7 +792,7 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
     if (wantDense && denseSkip.empty()) deltas = denseDeltas(rig);
 
     std::vector<Vec3> p, n;
-    std::vector<float> denseOut(size_t(rig.vertexCount) * 3);
+    std::vector<Vec3> denseOut(rig.vertexCount);
     for (Kernel k : kKernels) {
         if (!selected(k)) continue;
         Case c;
@@ -800,11 +807,12 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
         std::function<labbra::Status(const labbra::FapFrame&, size_t)> check;  // adds frame f to c.check
         if (isDense(k) && !denseSkip.empty()) c.skipped = denseSkip;
         if (isVulkan(k) && !upload()) c.skipped = vulkanSkip;
-        auto checkDenseCpu = [&](size_t f) {
-            parallelFor(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) {
-                denseMorph(rig, deltas, checkFrames[f], denseOut.data(), b, e);
-            });
+        auto runDenseCpu = [&](const labbra::FapFrame& frame) {
+            const labbra::gpu::FrameData data = labbra::makeFrameData(rig, frame);  // as deform() does, timed
+            parallelFor(threads, rig.vertexCount,
+                        [&](uint32_t b, uint32_t e) { denseMorph(rig, deltas, frame, data, denseOut, b, e); });
         };
+        auto checkDenseCpu = [&](size_t f) { runDenseCpu(checkFrames[f]); };
         if (c.skipped.empty()) switch (k) {
                 case Kernel::SparseCpu1:
                 case Kernel::SparseCpuN: {
@@ -834,17 +842,10 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
                     };
                     break;
                 case Kernel::DenseCpuN:
-                    sample = [&](const labbra::FapFrame& frame) {
-                        return wallSample([&] {
-                            parallelFor(threads, rig.vertexCount, [&](uint32_t b, uint32_t e) {
-                                denseMorph(rig, deltas, frame, denseOut.data(), b, e);
-                            });
-                        });
-                    };
+                    sample = [&](const labbra::FapFrame& frame) { return wallSample([&] { runDenseCpu(frame); }); };
                     check = [&](const labbra::FapFrame&, size_t f) -> labbra::Status {
                         checkDenseCpu(f);
-                        c.check.add(denseOut, std::span<const float>(&refP[f].data()->x, refP[f].size() * 3),
-                                    kDenseToleranceMm);
+                        c.check.add(denseOut, refP[f], kDenseToleranceMm);
                         return {};
                     };
                     break;
@@ -874,7 +875,7 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
                         if (auto st = labbra::gpu::morphTargetsOnGpu(*gpu, frame, p); !st) return st;
                         c.check.add(p, refP[f], kDenseToleranceMm);
                         checkDenseCpu(f);
-                        c.vsDenseCpu.add(std::span<const float>(&p.data()->x, p.size() * 3), denseOut, 0.0);
+                        c.vsDenseCpu.add(p, denseOut, 0.0);
                         return {};
                     };
                     break;
@@ -1011,21 +1012,28 @@ int main(int argc, char** argv) {
         }
     }
 
-    // The frames: a demo animation (labbra/mpeg4/animation.h) with jaw and lip cycles, blinks,
-    // brows, glances and a nod and turn of the head, so every vertex moves in every frame.
-    const labbra::FapAnimation animation = labbra::demoAnimation(8.0);
+    // The frames: the README demo sentence as `labbra say` speaks it (benchmarks/data/
+    // readme_demo.fap, embedded): the lips, jaw and tongue, the blinks and gaze, and the head's
+    // motion, which moves every vertex in every frame. Evenly spaced over the utterance.
+    auto stream = labbra::parseFapStream(readme_demo_fap(), "benchmarks/data/readme_demo.fap");
+    if (!stream || stream->frames.empty()) {
+        std::fprintf(stderr, "labbra_bench: %s\n",
+                     stream ? "benchmarks/data/readme_demo.fap: no frames" : stream.error().message.c_str());
+        return 1;
+    }
     std::vector<labbra::FapFrame> frames;
     std::ostringstream times;
+    const size_t streamFrames = stream->frames.size();
     for (int i = 0; i < o.frames; ++i) {
-        const double t = 0.88 + 0.61 * i;  // the first inside a blink
-        frames.push_back(animation.evaluate(t));
-        times << (i ? ", " : "") << fmt("%.2f", t);
+        const size_t k = std::min(streamFrames - 1, (2 * size_t(i) + 1) * streamFrames / (2 * size_t(o.frames)));
+        frames.push_back(stream->frames[k].values);
+        times << (i ? ", " : "") << fmt("%.2f", double(k) / stream->fps);
     }
-    report.frames.push_back(std::to_string(o.frames) +
-                            " frames of labbra's demo animation (jaw and lips, blinks, "
-                            "brows, glances, head pitch and yaw: every vertex moves) at t = " +
-                            times.str() + " s, cycled through the runs; the first " + std::to_string(o.checkFrames) +
-                            " are the check frames");
+    report.frames.push_back(
+        std::to_string(o.frames) + " frames of the README demo sentence as `labbra say` speaks it " +
+        "(benchmarks/data/readme_demo.fap: lips, jaw, tongue, blinks, gaze and head motion; " +
+        "the head moves every vertex) at t = " + times.str() + " s, cycled through the runs; the first " +
+        std::to_string(o.checkFrames) + " are the check frames");
 
     // The mesh sizes: the default head subdivided.
     const std::vector<uint64_t> counts = levelVertexCounts(face0->mesh);

@@ -1,7 +1,8 @@
 # ---- shaders: compiled with glslang at build time, embedded as uint32_t arrays ----
 set(LABBRA_SHADERS face.vert face.frag shadow.vert deform.comp face_normals.comp normals.comp morph.comp)
 set(LABBRA_SHADER_HEADERS "")
-file(GLOB LABBRA_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/include/labbra/face/gpu_shared.h)
+file(GLOB LABBRA_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/include/labbra/face/gpu_shared.h
+  ${CMAKE_SOURCE_DIR}/shaders/*.glsl)
 foreach(shader ${LABBRA_SHADERS})
   string(REPLACE "." "_" symbol "${shader}")
   set(header ${CMAKE_BINARY_DIR}/generated/${symbol}_spv.h)

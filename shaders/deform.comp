@@ -22,6 +22,8 @@ layout(binding = 6, r32f) uniform writeonly imageBuffer outVertices;  // positio
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
 
+#include "rotations.glsl"
+
 void main() {
     uint v = gl_GlobalInvocationID.x + push.firstVertex;
     if (v >= push.vertexCount) return;
@@ -40,35 +42,8 @@ void main() {
         py = py + my;
         pz = pz + mz;
     }
-    uint rEnd = texelFetch(rotationOffsets, int(v + 1u)).x;
-    for (uint k = texelFetch(rotationOffsets, int(v)).x; k < rEnd; ++k) {
-        uvec2 r = texelFetch(rotations, int(k)).xy;  // channel, weight
-        RotationChannel c = frame.channels[r.x];
-        precise float weight = uintBitsToFloat(r.y);
-        if (c.pivot.w == 0.0) continue;  // idle channel, as the CPU reference
-        precise float qx = px - c.pivot.x;
-        precise float qy = py - c.pivot.y;
-        precise float qz = pz - c.pivot.z;
-        precise float ax = c.row0.x * qx;
-        precise float bx = c.row0.y * qy;
-        precise float cx = c.row0.z * qz;
-        precise float dx = ((ax + bx) + cx) + c.row0.w;
-        precise float ay = c.row1.x * qx;
-        precise float by = c.row1.y * qy;
-        precise float cy = c.row1.z * qz;
-        precise float dy = ((ay + by) + cy) + c.row1.w;
-        precise float az = c.row2.x * qx;
-        precise float bz = c.row2.y * qy;
-        precise float cz = c.row2.z * qz;
-        precise float dz = ((az + bz) + cz) + c.row2.w;
-        precise float wx = weight * dx;
-        precise float wy = weight * dy;
-        precise float wz = weight * dz;
-        px = px + wx;
-        py = py + wy;
-        pz = pz + wz;
-    }
-    imageStore(outVertices, int(v * 6u), vec4(px));
-    imageStore(outVertices, int(v * 6u + 1u), vec4(py));
-    imageStore(outVertices, int(v * 6u + 2u), vec4(pz));
+    vec3 moved = rotated(v, vec3(px, py, pz));
+    imageStore(outVertices, int(v * 6u), vec4(moved.x));
+    imageStore(outVertices, int(v * 6u + 1u), vec4(moved.y));
+    imageStore(outVertices, int(v * 6u + 2u), vec4(moved.z));
 }

@@ -1,18 +1,24 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Baseline for the benchmarks: dense morph targets as game engines and three.js do them, every
-// FAP a full-mesh blend shape: p = rest + sum_f value_f * delta_f. Positions only.
+// FAP a full-mesh blend shape, p = rest + sum_f value_f * delta_f over the FAPs whose value is
+// not 0, then the rig's rotations (jaw, lids, eyes, head), as an engine's bones would turn the
+// blended mesh. Positions only.
 #include "labbra/face/gpu_shared.h"
 
 layout(local_size_x = 64) in;
 
 layout(binding = 0) uniform samplerBuffer rest;  // as deform.comp reads it
+layout(binding = 3) uniform usamplerBuffer rotationOffsets;
+layout(binding = 4) uniform usamplerBuffer rotations;
 // A storage buffer: at 1M vertices the deltas pass maxTexelBufferElements.
 layout(std430, binding = 13) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
 layout(std140, binding = 5) uniform Frame { FrameData frame; };
 layout(binding = 6, r32f) uniform writeonly imageBuffer outVertices;
 
 layout(push_constant) uniform Push { uint vertexCount; uint firstVertex; } push;
+
+#include "rotations.glsl"
 
 void main() {
     uint v = gl_GlobalInvocationID.x + push.firstVertex;
@@ -22,12 +28,14 @@ void main() {
     precise float pz = texelFetch(rest, int(v * 3u + 2u)).x;
     for (uint s = 0u; s < 66u; ++s) {
         precise float value = frame.values[(s + 2u) >> 2u][(s + 2u) & 3u];
+        if (value == 0.0) continue;  // a shape at rest moves nothing
         uint base = (s * push.vertexCount + v) * 3u;
         px = px + value * deltas[base];
         py = py + value * deltas[base + 1u];
         pz = pz + value * deltas[base + 2u];
     }
-    imageStore(outVertices, int(v * 6u), vec4(px));
-    imageStore(outVertices, int(v * 6u + 1u), vec4(py));
-    imageStore(outVertices, int(v * 6u + 2u), vec4(pz));
+    vec3 moved = rotated(v, vec3(px, py, pz));
+    imageStore(outVertices, int(v * 6u), vec4(moved.x));
+    imageStore(outVertices, int(v * 6u + 1u), vec4(moved.y));
+    imageStore(outVertices, int(v * 6u + 2u), vec4(moved.z));
 }

@@ -723,6 +723,29 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
     return data;
 }
 
+namespace {
+
+// Weighted rotations about their pivots, plus the glide: p += w ((R - I)(p - c) + t), in channel
+// order (shaders/rotations.glsl mirrors it operation for operation).
+Vec3 rotated(const DeformRig& rig, const gpu::FrameData& frame, uint32_t v, Vec3 p) {
+    float px = p.x, py = p.y, pz = p.z;
+    for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
+        const gpu::RotationInfluence& r = rig.rotations[k];
+        const gpu::RotationChannel& c = frame.channels[r.channel];
+        if (c.pivot.w == 0.f) continue;  // idle channel: R - I = 0
+        const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
+        const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz + c.row0.w;
+        const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz + c.row1.w;
+        const float dz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz + c.row2.w;
+        px = px + r.weight * dx;
+        py = py + r.weight * dy;
+        pz = pz + r.weight * dz;
+    }
+    return {px, py, pz};
+}
+
+}  // namespace
+
 // The per-vertex arithmetic below is mirrored operation for operation in shaders/deform.comp.
 void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
                      uint32_t end) {
@@ -741,21 +764,13 @@ void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::spa
             py = py + value * t.dy;
             pz = pz + value * t.dz;
         }
-        // Weighted rotations about their pivots, plus the glide: p += w ((R - I)(p - c) + t).
-        for (uint32_t k = rig.rotationOffsets[v]; k < rig.rotationOffsets[v + 1]; ++k) {
-            const gpu::RotationInfluence& r = rig.rotations[k];
-            const gpu::RotationChannel& c = frame.channels[r.channel];
-            if (c.pivot.w == 0.f) continue;  // idle channel: R - I = 0
-            const float qx = px - c.pivot.x, qy = py - c.pivot.y, qz = pz - c.pivot.z;
-            const float dx = c.row0.x * qx + c.row0.y * qy + c.row0.z * qz + c.row0.w;
-            const float dy = c.row1.x * qx + c.row1.y * qy + c.row1.z * qz + c.row1.w;
-            const float dz = c.row2.x * qx + c.row2.y * qy + c.row2.z * qz + c.row2.w;
-            px = px + r.weight * dx;
-            py = py + r.weight * dy;
-            pz = pz + r.weight * dz;
-        }
-        positions[v] = {px, py, pz};
+        positions[v] = rotated(rig, frame, v, {px, py, pz});
     }
+}
+
+void rotatePositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
+                     uint32_t end) {
+    for (uint32_t v = begin; v < end; ++v) positions[v] = rotated(rig, frame, v, positions[v]);
 }
 
 void computeFaceNormals(const DeformRig& rig, std::span<const Vec3> positions, std::span<Vec3> faceNormals,

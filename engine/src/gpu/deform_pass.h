@@ -94,6 +94,8 @@ public:
     VkPipelineLayout pipelineLayout() const { return pipelineLayout_; }
     const Buffer& restPositions() const { return rest_; }
     const Buffer& frameData() const { return frameData_; }
+    const Buffer& rotationOffsets() const { return rotationOffsets_; }
+    const Buffer& rotations() const { return rotations_; }
 
 private:
     VkDevice device_ = VK_NULL_HANDLE;

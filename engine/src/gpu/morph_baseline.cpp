@@ -49,10 +49,10 @@ Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas) {
     }
     MorphBaseline& b = *m.morph;
     if (auto st = b.deltas.upload(m.context, deltas); !st) return st;
-    const ComputeSetEntry entries[] = {{kRestBinding, &m.deform.restPositions()},
-                                       {kMorphDeltasBinding, &b.deltas},
-                                       {kFrameBinding, &m.deform.frameData()},
-                                       {kVertexBinding, &m.mesh.vertices}};
+    const ComputeSetEntry entries[] = {
+        {kRestBinding, &m.deform.restPositions()},  {kRotationOffsetsBinding, &m.deform.rotationOffsets()},
+        {kRotationsBinding, &m.deform.rotations()}, {kMorphDeltasBinding, &b.deltas},
+        {kFrameBinding, &m.deform.frameData()},     {kVertexBinding, &m.mesh.vertices}};
     writeComputeSet(m.context.device, b.set, entries);
     return {};
 }

@@ -1,5 +1,6 @@
 // The dense morph-target baseline that benchmarks/labbra_bench.cpp measures the sparse rig
-// against: 66 full-mesh blend shapes (FAPs 3..68) that every vertex reads, positions only. Only
+// against: 66 full-mesh blend shapes (FAPs 3..68) that every vertex reads where the FAP is not
+// 0, then the rig's rotations (as bones would turn them), positions only. Only
 // the benchmark has a use for it, so it stays out of the public Renderer (labbra/gpu/render.h);
 // it runs on the renderer's device, rig and vertex buffer.
 #pragma once
@@ -17,8 +18,8 @@ namespace labbra::gpu {
 // `deltas` holds the 66 shapes, each vertexCount x 3 floats in mm per FAP unit. Needs the rig
 // (its rest positions); Renderer::setMesh and Renderer::setRig drop the targets.
 Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas);
-// Writes rest + sum of value x shape into the vertex buffer's positions and waits; the result is
-// visible to vertex input, as after Renderer::runDeformation.
+// Writes rest + sum of value x shape, turned by the rig's rotations, into the vertex buffer's
+// positions and waits; the result is visible to vertex input, as after Renderer::runDeformation.
 Status runMorphTargets(Renderer& renderer, const FapFrame& frame);
 // What runMorphTargets submits, recorded into `cmd` (begun, on the renderer's queue) for the
 // caller to submit: the GPU timer (gpu/timing.h) brackets it with timestamps.

@@ -78,6 +78,11 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame);
 // inputs; safe to call from several threads on disjoint ranges.
 void deformPositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
                      uint32_t end);
+// The rotations alone (jaw, lids, eyes, head), applied in place to vertices [begin, end) that are
+// already translated: what deformPositions does after its translations, the same bits. A dense
+// morph-target path (benchmarks/labbra_bench.cpp) blends its own shapes and then calls this.
+void rotatePositions(const DeformRig& rig, const gpu::FrameData& frame, std::span<Vec3> positions, uint32_t begin,
+                     uint32_t end);
 void computeFaceNormals(const DeformRig& rig, std::span<const Vec3> positions, std::span<Vec3> faceNormals,
                         uint32_t begin, uint32_t end);
 void gatherVertexNormals(const DeformRig& rig, std::span<const Vec3> faceNormals, std::span<Vec3> normals,
