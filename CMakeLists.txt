@@ -47,6 +47,7 @@ endif()
 # the glTF validator for the tests), installed by .ci/setup.
 set(LABBRA_NODE_MODULES "${CMAKE_SOURCE_DIR}/build/tools/node_modules" CACHE PATH "node_modules of engine/web/package.json")
 
+include(${CMAKE_SOURCE_DIR}/cmake/EmbedText.cmake)
 add_subdirectory(engine)
 add_subdirectory(fitting)
 if(LABBRA_BUILD_CLI)

@@ -19,12 +19,7 @@ add_custom_command(
 # The frames it deforms: the README demo sentence's FAP stream (`labbra say ... --fap`, with its
 # head motion, blinks and gaze), embedded so that the binary runs where Festival is not.
 set(readme_demo_fap ${CMAKE_CURRENT_BINARY_DIR}/readme_demo_fap.inc)
-add_custom_command(
-  OUTPUT ${readme_demo_fap}
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/data/readme_demo.fap -DOUTPUT=${readme_demo_fap}
-          -DNAME=readme_demo_fap -P ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/data/readme_demo.fap ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
-  COMMENT "embed: benchmarks/data/readme_demo.fap")
+labbra_embed_text(INPUT ${CMAKE_CURRENT_SOURCE_DIR}/data/readme_demo.fap OUTPUT ${readme_demo_fap} NAME readme_demo_fap)
 labbra_benchmark(labbra_bench labbra_bench.cpp gpu_triad.cpp ${triad_header} ${readme_demo_fap})
 target_link_libraries(labbra_bench PRIVATE labbra::labbra Threads::Threads Vulkan::Vulkan nlohmann_json::nlohmann_json)
 # The dense CPU baseline rounds every multiply and add as the reference does (no fused

@@ -40,7 +40,6 @@
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
 #include "labbra/gpu/render.h"
-#include "labbra/mpeg4/animation.h"
 #include "labbra/mpeg4/fap_stream.h"
 #include "labbra/speech/speech.h"
 #include "labbra/util/files.h"

@@ -30,12 +30,7 @@ foreach(pair "default_head_zones_json=engine/data/default_head/zones.json"
   list(GET parts 0 symbol)
   list(GET parts 1 input)
   set(out ${CMAKE_BINARY_DIR}/generated/${symbol}.inc)
-  add_custom_command(
-    OUTPUT ${out}
-    COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_SOURCE_DIR}/${input} -DOUTPUT=${out} -DNAME=${symbol}
-            -P ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
-    DEPENDS ${CMAKE_SOURCE_DIR}/${input} ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
-    COMMENT "embed: ${input}")
+  labbra_embed_text(INPUT ${CMAKE_SOURCE_DIR}/${input} OUTPUT ${out} NAME ${symbol})
   list(APPEND LABBRA_EMBEDDED ${out})
 endforeach()
 set(embedded_header ${CMAKE_BINARY_DIR}/generated/embedded_data.h)

@@ -13,12 +13,8 @@ add_library(labbra_fitting
 add_library(labbra::fitting ALIAS labbra_fitting)
 # The expression match's committed lip region (fitting/data), embedded at build time.
 set(lip_region_inc ${CMAKE_BINARY_DIR}/generated/fitting/ict_lip_region_json.inc)
-add_custom_command(
-  OUTPUT ${lip_region_inc}
-  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/data/ict_lip_region.json -DOUTPUT=${lip_region_inc}
-          -DNAME=ict_lip_region_json -P ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/data/ict_lip_region.json ${CMAKE_SOURCE_DIR}/cmake/EmbedFile.cmake
-  COMMENT "embed: fitting/data/ict_lip_region.json")
+labbra_embed_text(INPUT ${CMAKE_CURRENT_SOURCE_DIR}/data/ict_lip_region.json OUTPUT ${lip_region_inc}
+                  NAME ict_lip_region_json)
 file(WRITE ${CMAKE_BINARY_DIR}/generated/fitting/fitting_embedded.h.in
   "#pragma once\n#include <string_view>\nnamespace labbra::embedded {\n#include \"ict_lip_region_json.inc\"\n}\n")
 configure_file(${CMAKE_BINARY_DIR}/generated/fitting/fitting_embedded.h.in
