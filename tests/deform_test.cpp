@@ -139,7 +139,14 @@ void checkFap(int number, float value, const labbra::test::DefaultHead& head = d
     size_t outside = 0, unweighted = 0;
     for (uint32_t v = 0; v < rest.size(); ++v) {
         const bool in = insideAnyZone(face, rig, v);
-        const bool w = weightedRegion(face, rig, v);
+        // A rotation measured on the head (the jaw, from jawOpen) gives each vertex the scan's
+        // share of it in place of W_ki: a vertex the scan moves counts as weighted.
+        bool measuredShare = false;
+        if (rig.motion == labbra::FapMotion::Rotate)
+            for (const auto& m : face.measuredMotions)
+                if (m.fapNumber == number && (m.perMm[v].x != 0.f || m.perMm[v].y != 0.f || m.perMm[v].z != 0.f))
+                    measuredShare = true;
+        const bool w = weightedRegion(face, rig, v) || measuredShare;
         if (in && w) continue;
         if (!in) ++outside;
         if (!w) ++unweighted;

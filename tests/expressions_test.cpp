@@ -130,7 +130,9 @@ TEST(Expressions, FitsComeCloserToTheScanThanTheNeutralFaceWithinTheirBounds) {
 #ifndef LABBRA_SANITIZED
     const auto* jaw = find(report, "jawOpen");
     ASSERT_NE(jaw, nullptr);
-    EXPECT_LT(jaw->lipRmsMm, 7.3f);
+    // The jaw's weights measured from jawOpen (shareOfMeasuredRotation): 2.09 mm, from 7.08 with
+    // the template's zone.
+    EXPECT_LT(jaw->lipRmsMm, 2.3f);
     const auto* blink = find(report, "eyeBlink_R");
     ASSERT_NE(blink, nullptr);
     EXPECT_TRUE(blink->heldOut);

@@ -11,6 +11,8 @@
 #include "labbra/apps/human_test.h"
 #include "labbra/apps/lipreading.h"
 #include "labbra/apps/pose.h"
+#include "labbra/bridge/articulation_faps.h"
+#include "labbra/speech/articulation.h"
 
 namespace fs = std::filesystem;
 
@@ -62,8 +64,17 @@ TEST(LipReader, SeesTheMouthOpenCloseAndTheTeeth) {
     EXPECT_LT(ref->scalePx, 160.f);
     EXPECT_NEAR(ref->centreX, 256.f, 12.f);
 
-    FapFrame open;
-    open[3] = 600;  // open_jaw: a wide /a/
+    // A wide /a/ (stressed), as speech poses it: the jaw alone (jawOpen, which the rig's jaw
+    // follows) leaves the upper lip on the teeth, and the tongue between the lips is as red as
+    // they are to this colour reader.
+    auto targets = labbra::italianTargets();
+    ASSERT_TRUE(targets) << targets.error().message;
+    const labbra::PhoneTarget* a = labbra::findTarget(*targets, "a1");
+    ASSERT_NE(a, nullptr);
+    auto lips =
+        labbra::articulationToFaps(faceRenderer().face, faceRenderer().rig, a->target, {}, labbra::jawTargetOf(*a));
+    ASSERT_TRUE(lips) << lips.error().message;
+    const FapFrame open = *lips;
     FapFrame pressed;
     pressed[4] = 150, pressed[5] = -150;  // lower_t_midlip down, raise_b_midlip up: lips pressed together
     const auto atRest = labbra::readMouth(neutral, *ref);

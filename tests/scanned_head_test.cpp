@@ -444,15 +444,42 @@ TEST(ScannedHeadContact, AndOnOtherSpeakers) {
     }
 }
 
+// The jaw carries the skin as far as jawOpen shows (shareOfMeasuredRotation): the chin and the
+// lower lip nearly all the way, the mouth's corners a part of it, the upper lip and the nose not.
+TEST(ScannedHeadRig, TheJawCarriesTheSkinAsJawOpenShows) {
+    const auto& head = labbra::test::defaultHead();
+    const auto& face = head.face;
+    const auto vertex = [&](int g, int i) {
+        return size_t(face.description.featurePointVertex[labbra::test::fp(g, i).denseIndex()]);
+    };
+    const float mns = face.fapu.unitSize(labbra::FapUnit::MNS);
+    labbra::FapFrame open;
+    open[3] = 12.f / mns;  // the chin 12 mm down
+    const auto p = labbra::test::deformed(head.rig, open);
+    const auto& rest = face.mesh.positions;
+    const auto down = [&](size_t v) { return rest[v].y - p[v].y; };
+    EXPECT_NEAR(down(vertex(2, 1)), 12.f, 0.25f);  // the chin: value x MNS (MPEG-4)
+    // The lower lip's midpoint, inner and outer, follows the jaw nearly whole.
+    EXPECT_GT(down(vertex(2, 3)), 0.75f * down(vertex(2, 1)));
+    EXPECT_GT(down(vertex(8, 2)), 0.75f * down(vertex(2, 1)));
+    // The corners part of the way; the upper lip's midpoint and the nose tip stay.
+    for (int corner : {3, 4}) {
+        EXPECT_GT(down(vertex(8, corner)), 0.1f * down(vertex(2, 1))) << corner;
+        EXPECT_LT(down(vertex(8, corner)), 0.7f * down(vertex(2, 1))) << corner;
+    }
+    EXPECT_LT(std::fabs(down(vertex(8, 1))), 0.12f * down(vertex(2, 1)));
+    EXPECT_LT(std::fabs(down(vertex(9, 3))), 0.1f);
+}
+
 // The lips' protrusion FAPs take their motion from the scan's mouthRollLower/Upper: retracting,
 // a lip rolls in (its outer border moves toward the mouth's line), while its feature point still
 // moves along the FAP's direction only (checked for every FAP in deform_test).
 TEST(ScannedHeadRig, TheLipsRollInAsTheyRetractAsTheScanShows) {
     const auto& head = labbra::test::defaultHead();
     const auto& face = head.face;
-    ASSERT_EQ(face.measuredMotions.size(), 2u);
+    ASSERT_EQ(face.measuredMotions.size(), 3u);
     for (const auto& m : face.measuredMotions) {
-        EXPECT_TRUE(m.fapNumber == 16 || m.fapNumber == 17) << m.fapNumber;
+        EXPECT_TRUE(m.fapNumber == 16 || m.fapNumber == 17 || m.fapNumber == 3) << m.fapNumber;
         EXPECT_EQ(m.perMm.size(), face.mesh.vertexCount()) << m.shape;
     }
     const auto vertex = [&](int g, int i) {

@@ -978,7 +978,12 @@ void Rigger::measureFapMotions(Face& face) {
     };
     // The scan's quantisation is 0.01 mm: smaller motions are noise, not a measured falloff.
     constexpr float kNoiseMm = 0.02f, kLeastMotionMm = 1.f;
-    for (const Source& source : {Source{16, "mouthRollLower", -1.f}, Source{17, "mouthRollUpper", -1.f}}) {
+    // And the jaw's: jawOpen shows how much of the mandible's turn each vertex of the skin
+    // follows (the chin and the lower lip nearly all of it, the cheeks and the neck less), which
+    // the rig takes as the rotation's weights there (deform.cpp, shareOfMeasuredRotation) instead
+    // of the template's zone, an ellipsoid's falloff.
+    for (const Source& source :
+         {Source{16, "mouthRollLower", -1.f}, Source{17, "mouthRollUpper", -1.f}, Source{3, "jawOpen", 1.f}}) {
         auto it = in_.shapes.find(source.shape);
         if (it == in_.shapes.end() || it->second.size() != face.mesh.vertexCount()) continue;
         if (!face.implementsFap(source.fapNumber)) continue;

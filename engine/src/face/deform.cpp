@@ -233,6 +233,50 @@ std::vector<float> shareOfMeasuredMotion(const Face& face) {
     return share;
 }
 
+// Below this share of a measured rotation a vertex is left still: the scan's noise, not motion.
+constexpr float kLeastMeasuredShare = 0.02f;
+
+// For a rotating FAP with a measured motion (the jaw, from jawOpen): per vertex, the share of
+// the rotation it follows, or -1 where the shape says nothing (too near the axis). The skin does
+// not turn rigidly with the mandible: a vertex's share is the part of its measured motion along
+// the rotation's own (the velocity x (p - pivot) about the axis), relative to the same measure
+// on the rigid parts the rotation carries whole (the lower teeth, which the hinge is fitted to),
+// in [0, 1]. -1 everywhere when the rigid parts show no motion.
+std::vector<float> shareOfMeasuredRotation(const Face& face, const FapRig& fr, const RotationChannelDef& def,
+                                           const MeasuredFapMotion& m) {
+    constexpr float kLeastLeverMm = 8.f;  // nearer the axis a motion's direction is noise
+    const size_t n = face.mesh.vertexCount();
+    const auto& d = face.description;
+    glm::vec3 axis(0.f);
+    axis[def.axis] = 1.f;
+    std::vector<float> along(n, -1.f);
+    std::vector<char> evidence(n, 0);
+    for (size_t v = 0; v < n; ++v) {
+        const glm::vec3 velocity = glm::cross(axis, toGlm(face.mesh.positions[v]) - toGlm(def.pivot));
+        const float lever2 = glm::dot(velocity, velocity);
+        if (lever2 < kLeastLeverMm * kLeastLeverMm) continue;
+        along[v] = glm::dot(toGlm(m.perMm[v]), velocity) / lever2;
+        evidence[v] = 1;
+    }
+    double rigidSum = 0.0;
+    size_t rigidCount = 0;
+    for (const Zone& zone : fr.zones)
+        for (const std::string& name : zone.rigidRegions) {
+            const int region = d.findRegion(name);
+            for (size_t v = 0; v < n; ++v)
+                if (evidence[v] && int(d.vertexRegion[v]) == region) {
+                    rigidSum += along[v];
+                    ++rigidCount;
+                }
+        }
+    std::vector<float> share(n, -1.f);
+    if (rigidCount == 0 || rigidSum <= 0.0) return share;
+    const float whole = float(rigidSum / double(rigidCount));
+    for (size_t v = 0; v < n; ++v)
+        if (evidence[v]) share[v] = std::clamp(along[v] / whole, 0.f, 1.f);
+    return share;
+}
+
 // The eye's outer surface, seen from its centre: every triangle of the eyeball region (a scan's
 // sclera includes the cornea). The inner iris sphere may be among them; along a ray from the
 // centre the outermost hit is the surface.
@@ -517,6 +561,14 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         const MeasuredFapMotion* measured = nullptr;
         for (const MeasuredFapMotion& m : face.measuredMotions)
             if (m.fapNumber == f && fr->motion == FapMotion::Translate) measured = &m;
+        // A rotation's measured motion (the jaw's, from jawOpen) gives each vertex of the skin
+        // the share of the rotation it follows, in place of the zone's W_j * W_ki.
+        std::vector<float> measuredRotationShare;
+        const int upperLip = d.findRegion("upper_lip");
+        if (fr->motion == FapMotion::Rotate)
+            for (const MeasuredFapMotion& m : face.measuredMotions)
+                if (m.fapNumber == f)
+                    measuredRotationShare = shareOfMeasuredRotation(face, *fr, rig.channels.back(), m);
         std::vector<char> measuredDone;
         glm::vec3 measuredAcross(0.f);
         if (measured) {
@@ -543,6 +595,19 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                 // (a scanned head's gums join the upper and lower teeth in one surface).
                 float w = isRigid ? regionWeightOf(zone, d, d.vertexRegion[v])
                                   : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core) * regionW[v];
+                if (!isRigid && !measuredRotationShare.empty() && measuredRotationShare[v] >= 0.f &&
+                    (regionW[v] > 0.f || int(d.vertexRegion[v]) == upperLip)) {
+                    // The measured share replaces W_j * W_ki over the zone's regions and the upper
+                    // lip, whose corners follow the jaw a part of the way (a third at the corner):
+                    // not over what the zone leaves out (the upper teeth, the palate). Within the
+                    // zone (W_j = 0 outside it, as for every FAP), faded out over its outer fifth
+                    // as a measured translation is.
+                    const float edge =
+                        std::clamp((1.f - normalisedDistance(p, centre, toGlm(zone.radiiMm))) / 0.2f, 0.f, 1.f);
+                    w = measuredRotationShare[v] >= kLeastMeasuredShare
+                            ? measuredRotationShare[v] * edge * edge * (3.f - 2.f * edge)
+                            : 0.f;
+                }
                 if (zone.leverX) w *= std::fabs(p.x - centre.x);
                 if (w == 0.f) continue;
                 if (measured && !isRigid) {
@@ -577,6 +642,15 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                     trans[v][fapIndex] += dir * (unit * w);
                 }
             }
+        }
+        // The feature point's own share of the rotation, for the solve (RotationChannelDef). A
+        // point that follows less than half of it is not carried by this rotation: left at 1.
+        if (channel >= 0 && rig.channels[size_t(channel)].solveFromFeaturePoint) {
+            const int32_t fv = d.featurePointVertex[size_t(info.featurePoint.denseIndex())];
+            if (fv >= 0)
+                for (const auto& influence : rots[size_t(fv)])
+                    if (influence.channel == uint32_t(channel) && influence.weight >= 0.5f)
+                        rig.channels[size_t(channel)].featurePointShare = std::min(influence.weight, 1.f);
         }
         // Equation (2): bulges and furrows along the outward rest normal.
         for (const Bulge& bulge : fr->bulges) {
@@ -682,7 +756,10 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
         const RotationChannelDef& def = rig.channels[c];
         const float value = frame[def.fapNumber];
         double angle = 0.0, glideY = 0.0;
-        if (def.solveFromFeaturePoint) {
+        if (value == 0.f) {
+            // At rest, exactly: the solve below gives an angle of a rounding error (1e-16 rad),
+            // which would move a vertex that lies on the pivot's plane by a bit.
+        } else if (def.solveFromFeaturePoint) {
             // Rotation about +x: a point at (dy, dz) from the pivot, i.e. rho (sin b, cos b),
             // goes to rho sin(b - angle) in y. Choose the angle that moves y by value x unit; past
             // maxAngleRad (or past the circle's reach) the rest is a vertical glide.
@@ -692,9 +769,13 @@ gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
             const double rho = std::sqrt(sy * sy + sz * sz);
             const double beta = std::atan2(sy, sz);
             const double wanted = dy + double(value) * def.signedUnitMm;
-            angle = beta - std::asin(std::clamp(wanted / rho, -1.0, 1.0));
+            // The point follows `share` of the rotation and of the glide: the rigid motion it
+            // needs for `wanted` is 1 / share of its own (share 1: wanted itself).
+            const double share = double(def.featurePointShare);
+            const double target = sy + (wanted - sy) / share;
+            angle = beta - std::asin(std::clamp(target / rho, -1.0, 1.0));
             angle = std::clamp(angle, -double(def.maxAngleRad), double(def.maxAngleRad));
-            glideY = wanted - rho * std::sin(beta - angle);
+            glideY = target - rho * std::sin(beta - angle);
             if (std::fabs(glideY) < 1e-9) glideY = 0.0;
         } else {
             angle = double(value) * double(kAngleUnitRad);

@@ -29,6 +29,10 @@ struct RotationChannelDef {
     // (a lid's push off the cornea): the solve starts from where it puts the point.
     Vec3 featurePointShiftPerUnit{0.f};
     float signedUnitMm = 0.f;  // vertical mm per FAP unit (+ up)
+    // How much of the rotation the feature point follows (its rotation weight; < 1 where a
+    // measured motion gives the skin there a share of the jaw's, MeasuredFapMotion): the solve
+    // turns the rest by 1 / share, so that the point still moves by value * FAPU.
+    float featurePointShare = 1.f;
     // Beyond this angle the motion continues as a vertical translation of the whole rotating part
     // (the jaw: pure hinge rotation first, then the condyles glide; Posselt).
     float maxAngleRad = 0.45f;

@@ -160,7 +160,10 @@ struct ZoneSet {
 // of the face follows is the face model's. Where a head brings the shape, its measured field is
 // equation (1)'s W_j * W_ki * direction for the FAP's translation: the falloff and the direction
 // per vertex come from the scan (a lower lip retracting rolls in under the upper incisors, as the
-// scan's mouthRollLower shows) instead of from an ellipsoid and the table's one direction.
+// scan's mouthRollLower shows) instead of from an ellipsoid and the table's one direction. For a
+// rotating FAP (the jaw, from jawOpen) the field gives each vertex the share of the rotation it
+// follows: its motion along the rotation's own, relative to the rigid parts' (the lower teeth),
+// in place of W_j * W_ki (deform.cpp, shareOfMeasuredRotation).
 struct MeasuredFapMotion {
     int fapNumber = 0;
     std::string shape;        // the shape it was measured from, e.g. "mouthRollLower"
