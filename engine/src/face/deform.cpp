@@ -236,6 +236,13 @@ std::vector<float> shareOfMeasuredMotion(const Face& face) {
 // Below this share of a measured rotation a vertex is left still: the scan's noise, not motion.
 constexpr float kLeastMeasuredShare = 0.02f;
 
+// A measured motion within its zone (W_j = 0 outside it, as for every FAP) fades out over the
+// zone's outer fifth: 1 inside, smoothly 0 at the border (nd: normalisedDistance to the centre).
+float measuredFadeAtZoneEdge(float nd) {
+    const float edge = std::clamp((1.f - nd) / 0.2f, 0.f, 1.f);
+    return edge * edge * (3.f - 2.f * edge);
+}
+
 // For a rotating FAP with a measured motion (the jaw, from jawOpen): per vertex, the share of
 // the rotation it follows, or -1 where the shape says nothing (too near the axis). The skin does
 // not turn rigidly with the mandible: a vertex's share is the part of its measured motion along
@@ -525,7 +532,8 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         return out;
     };
 
-    std::vector<float> measuredShare;  // shareOfMeasuredMotion, when a FAP has a measured motion
+    std::vector<float> measuredShare;                // shareOfMeasuredMotion, when a FAP has a measured motion
+    const int upperLip = d.findRegion("upper_lip");  // where a measured jaw share reaches past the zone's regions
     for (int f = kFirstLowLevelFap; f <= kFapCount; ++f) {
         const auto& fr = face.zones.faps[f - 1];
         if (!fr) continue;
@@ -564,7 +572,6 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         // A rotation's measured motion (the jaw's, from jawOpen) gives each vertex of the skin
         // the share of the rotation it follows, in place of the zone's W_j * W_ki.
         std::vector<float> measuredRotationShare;
-        const int upperLip = d.findRegion("upper_lip");
         if (fr->motion == FapMotion::Rotate)
             for (const MeasuredFapMotion& m : face.measuredMotions)
                 if (m.fapNumber == f)
@@ -602,10 +609,9 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                     // not over what the zone leaves out (the upper teeth, the palate). Within the
                     // zone (W_j = 0 outside it, as for every FAP), faded out over its outer fifth
                     // as a measured translation is.
-                    const float edge =
-                        std::clamp((1.f - normalisedDistance(p, centre, toGlm(zone.radiiMm))) / 0.2f, 0.f, 1.f);
                     w = measuredRotationShare[v] >= kLeastMeasuredShare
-                            ? measuredRotationShare[v] * edge * edge * (3.f - 2.f * edge)
+                            ? measuredRotationShare[v] *
+                                  measuredFadeAtZoneEdge(normalisedDistance(p, centre, toGlm(zone.radiiMm)))
                             : 0.f;
                 }
                 if (zone.leverX) w *= std::fabs(p.x - centre.x);
@@ -615,8 +621,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                     // faded out over the zone's outer fifth, and the zones' own motion for the
                     // lips' tissue at the teeth (shareOfMeasuredMotion).
                     const float nd = normalisedDistance(p, centre, toGlm(zone.radiiMm));
-                    const float edge = std::clamp((1.f - nd) / 0.2f, 0.f, 1.f);
-                    const float fade = edge * edge * (3.f - 2.f * edge);
+                    const float fade = measuredFadeAtZoneEdge(nd);
                     const glm::vec3 perMm = toGlm(measured->perMm[v]) - measuredAcross * falloff(nd, zone.core);
                     if (!measuredDone[v] && regionW[v] > 0.f) {
                         measuredDone[v] = 1;
