@@ -15,28 +15,39 @@ struct FpVertices {
     uint32_t upper, lower, left, right, chin, innerUpper, innerLower;
     // The inner contour's side points (2.6 / 2.8 on the left, 2.7 / 2.9 on the right).
     uint32_t innerUpperL, innerUpperR, innerLowerL, innerLowerR;
+    // The lower incisors' (9.11), where the face has teeth (kNoVertex otherwise): the lower lip's
+    // protrusion is its own, beyond what the jaw carries.
+    uint32_t lowerIncisor;
 };
+constexpr uint32_t kNoVertex = ~0u;
 
 FpVertices fpVertices(const Face& face) {
     auto v = [&](int g, int i) {
         return static_cast<uint32_t>(face.description.featurePointVertex[fpId(g, i).denseIndex()]);
     };
-    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3), v(2, 6), v(2, 7), v(2, 8), v(2, 9)};
+    const uint32_t incisor = face.hasFeaturePoint(fpId(9, 11)) ? v(9, 11) : kNoVertex;
+    return {v(8, 1), v(8, 2), v(8, 3), v(8, 4), v(2, 1), v(2, 2), v(2, 3), v(2, 6), v(2, 7), v(2, 8), v(2, 9), incisor};
 }
 
-ArticulatoryState measure(const Face& face, const FpVertices& fp, Vec3 upper, Vec3 lower, Vec3 left, Vec3 right,
-                          Vec3 chin, Vec3 innerUpper, Vec3 innerLower) {
+ArticulatoryState measure(const Face& face, const FpVertices& fp, std::span<const Vec3> positions) {
     const auto& rest = face.mesh.positions;
+    const auto moved = [&](uint32_t v) { return positions[v] - rest[v]; };
     ArticulatoryState s;
-    s[Articulator::UL] = upper.y - rest[fp.upper].y;
-    s[Articulator::LL] = rest[fp.lower].y - lower.y;
+    s[Articulator::UL] = moved(fp.upper).y;
+    s[Articulator::LL] = -moved(fp.lower).y;
     s[Articulator::LH] = s[Articulator::UL] + s[Articulator::LL];
-    s[Articulator::LW] = (left.x - right.x) - (rest[fp.left].x - rest[fp.right].x);
+    s[Articulator::LW] = moved(fp.left).x - moved(fp.right).x;
     // Protrusion of the lip body: the mean forward motion of its outer and inner midpoints (a marker
     // on the vermilion sits between the two; the border alone would let the lip fold over it).
-    s[Articulator::UP] = 0.5f * ((upper.z - rest[fp.upper].z) + (innerUpper.z - rest[fp.innerUpper].z));
-    s[Articulator::LP] = 0.5f * ((lower.z - rest[fp.lower].z) + (innerLower.z - rest[fp.innerLower].z));
-    s[Articulator::JAW] = rest[fp.chin].y - chin.y;
+    s[Articulator::UP] = 0.5f * (moved(fp.upper).z + moved(fp.innerUpper).z);
+    // The lower lip's is its own: beyond the lower incisors' forward motion, which the jaw gives
+    // it (turning about the condyles, the jaw takes the lower lip 2.5 mm back for a 6.6 mm drop on
+    // the scanned head). The lip data's LP is the lip's (Greta's table has -0.1 mm at /a/ with a
+    // 12 mm drop): measured against the face's rest, the solve pushed the lip 4 mm forward off
+    // the teeth at every open vowel, a shelf in profile.
+    const float carried = fp.lowerIncisor == kNoVertex ? 0.f : moved(fp.lowerIncisor).z;
+    s[Articulator::LP] = 0.5f * (moved(fp.lower).z + moved(fp.innerLower).z) - carried;
+    s[Articulator::JAW] = -moved(fp.chin).y;
     return s;
 }
 
@@ -103,8 +114,7 @@ bool solve(std::array<std::array<double, kControls>, kControls> a, std::array<do
 
 ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions) {
     const FpVertices fp = fpVertices(face);
-    return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
-                   positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
+    return measure(face, fp, positions);
 }
 
 Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, const ArticulatoryState& target,
@@ -138,10 +148,9 @@ Result<FapFrame> articulationToFaps(const Face& face, const DeformRig& rig, cons
     auto state = [&](const std::array<double, kControls>& u) {
         const gpu::FrameData data = makeFrameData(rig, framesOf(u, compression, innerOpen, upperSides));
         for (uint32_t v : {fp.upper, fp.lower, fp.left, fp.right, fp.chin, fp.innerUpper, fp.innerLower, fp.innerUpperL,
-                           fp.innerUpperR, fp.innerLowerL, fp.innerLowerR})
-            deformPositions(rig, data, positions, v, v + 1);
-        return measure(face, fp, positions[fp.upper], positions[fp.lower], positions[fp.left], positions[fp.right],
-                       positions[fp.chin], positions[fp.innerUpper], positions[fp.innerLower]);
+                           fp.innerUpperR, fp.innerLowerL, fp.innerLowerR, fp.lowerIncisor})
+            if (v != kNoVertex) deformPositions(rig, data, positions, v, v + 1);
+        return measure(face, fp, positions);
     };
     // The jaw carries the lower lip: when the lips open (LL >= 0) the jaw is solved from LL and
     // the lower-lip FAPs stay at rest; for compression (LL < 0: the lower lip presses up) the jaw

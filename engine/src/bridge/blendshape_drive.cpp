@@ -389,7 +389,9 @@ ArticulatoryState BlendshapeDrive::predict(std::span<const float> weights) const
     s[Articulator::LH] = s[Articulator::UL] + s[Articulator::LL];
     s[Articulator::LW] = (p[kLeft].x - p[kRight].x) - (rest_[kLeft].x - rest_[kRight].x);
     s[Articulator::UP] = 0.5f * ((p[kUpper].z - rest_[kUpper].z) + (p[kInnerUpper].z - rest_[kInnerUpper].z));
-    s[Articulator::LP] = 0.5f * ((p[kLower].z - rest_[kLower].z) + (p[kInnerLower].z - rest_[kInnerLower].z));
+    // The lower lip's own protrusion, beyond the lower incisors' (measureArticulation).
+    const float carried = hasLowerIncisor_ ? p[kLowerIncisor].z - rest_[kLowerIncisor].z : 0.f;
+    s[Articulator::LP] = 0.5f * ((p[kLower].z - rest_[kLower].z) + (p[kInnerLower].z - rest_[kInnerLower].z)) - carried;
     s[Articulator::JAW] = rest_[kChin].y - p[kChin].y;
     return s;
 }
@@ -416,8 +418,10 @@ void BlendshapeDrive::applyLips(const ArticulatoryState& target, FapFrame& frame
     row(lipWeight, target[Articulator::LL], [](const auto& d) { return -double(d[kLower].y); });
     row(1.0, target[Articulator::LW], [](const auto& d) { return double(d[kLeft].x) - double(d[kRight].x); });
     row(1.0, target[Articulator::UP], [](const auto& d) { return 0.5 * (double(d[kUpper].z) + d[kInnerUpper].z); });
-    row(lipWeight, target[Articulator::LP],
-        [](const auto& d) { return 0.5 * (double(d[kLower].z) + d[kInnerLower].z); });
+    const double incisorShare = hasLowerIncisor_ ? 1.0 : 0.0;  // LP is the lip's own (measureArticulation)
+    row(lipWeight, target[Articulator::LP], [&](const auto& d) {
+        return 0.5 * (double(d[kLower].z) + d[kInnerLower].z) - incisorShare * d[kLowerIncisor].z;
+    });
     // The jaw carries the lower lip, as on the FAP rig (articulationToFaps): jawOpen alone brings
     // it most of the way down, mouthLowerDown the rest. Without this the solve opens /a/ with the
     // lips alone over closed teeth (mouthLowerDown is the cheaper way to the same millimetres).

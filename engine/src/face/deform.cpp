@@ -532,8 +532,11 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
         return out;
     };
 
-    std::vector<float> measuredShare;                // shareOfMeasuredMotion, when a FAP has a measured motion
-    const int upperLip = d.findRegion("upper_lip");  // where a measured jaw share reaches past the zone's regions
+    std::vector<float> measuredShare;  // shareOfMeasuredMotion, when a FAP has a measured motion
+    // Where a measured jaw share reaches past the zone's regions: the upper lip's corners, and the
+    // neck under the jaw, which the scan's jawOpen stretches (left out, it kept still where the
+    // jaw's skin turned: a fold along the jaw line in profile).
+    const int upperLip = d.findRegion("upper_lip"), neck = d.findRegion("neck");
     for (int f = kFirstLowLevelFap; f <= kFapCount; ++f) {
         const auto& fr = face.zones.faps[f - 1];
         if (!fr) continue;
@@ -603,7 +606,7 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
                 float w = isRigid ? regionWeightOf(zone, d, d.vertexRegion[v])
                                   : falloff(normalisedDistance(p, centre, toGlm(zone.radiiMm)), zone.core) * regionW[v];
                 if (!isRigid && !measuredRotationShare.empty() && measuredRotationShare[v] >= 0.f &&
-                    (regionW[v] > 0.f || int(d.vertexRegion[v]) == upperLip)) {
+                    (regionW[v] > 0.f || int(d.vertexRegion[v]) == upperLip || int(d.vertexRegion[v]) == neck)) {
                     // The measured share replaces W_j * W_ki over the zone's regions and the upper
                     // lip, whose corners follow the jaw a part of the way (a third at the corner):
                     // not over what the zone leaves out (the upper teeth, the palate). Within the

@@ -14,7 +14,9 @@ namespace labbra {
 // Measures the articulation of a deformed face from its feature points, relative to its neutral
 // face: UL = rise of 8.1 (outer upper lip midpoint), LL = drop of 8.2, LH = UL + LL, LW = change of
 // the 8.3-8.4 distance (outer corners), UP / LP = mean forward motion of the outer and inner lip
-// midpoints (8.1 and 2.2 / 8.2 and 2.3: where a vermilion marker sits), JAW = drop of 2.1.
+// midpoints (8.1 and 2.2 / 8.2 and 2.3: where a vermilion marker sits; LP less the lower incisors'
+// (9.11) forward motion, where the face has them: the lip's own protrusion, not what the jaw's turn
+// takes it back), JAW = drop of 2.1.
 ArticulatoryState measureArticulation(const Face& face, std::span<const Vec3> positions);
 
 struct ArticulationFapOptions {
