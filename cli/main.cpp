@@ -241,6 +241,16 @@ Command addPose(CLI::App& app) {
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     cmd->add_option("--phone", options->phone,
                     "an Italian phone's lip target (e.g. a1, p, f, u1), as speech poses it; --fap adds on top");
+    auto expression = std::make_shared<std::string>();
+    cmd->add_option("--expression", *expression,
+                    "NAME[=INTENSITY]: one of the six expressions (joy, sadness, anger, fear, disgust, surprise) "
+                    "at 0..63 (default 63), as FAP 2 poses it; on the default head through its scanned shapes");
+    auto shapes = std::make_shared<std::vector<std::string>>();
+    cmd->add_option("--shape", *shapes,
+                    "NAME=WEIGHT: one of the head's own shapes (e.g. mouthSmile_L=0.8, the default head's scanned "
+                    "expressions or an avatar's ARKit targets), weight 0..1 (repeatable)")
+        ->expected(1)
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     auto zones = std::make_shared<std::string>();
     cmd->add_option("--zones", *zones, "zones.json replacing the default head's");
     flags->add(*cmd, false, true);
@@ -248,6 +258,30 @@ Command addPose(CLI::App& app) {
     addValidate(*cmd, options->validation);
     addOutput(*cmd, options->outputPath, "the PNG to write");
     return {cmd, [=]() -> std::variant<int, Failure> {
+                if (!expression->empty()) {
+                    const size_t eq = expression->find('=');
+                    options->expression = expression->substr(0, eq);
+                    if (eq != std::string::npos) {
+                        const std::string value = expression->substr(eq + 1);
+                        char* end = nullptr;
+                        const long intensity = std::strtol(value.c_str(), &end, 10);
+                        if (value.empty() || *end != '\0' || intensity < 0 || intensity > 63)
+                            return failure("--expression " + *expression +
+                                           ": the intensity must be a whole number in 0..63");
+                        options->expressionIntensity = int(intensity);
+                    }
+                }
+                options->ownShapes.clear();
+                for (const std::string& s : *shapes) {
+                    const size_t eq = s.find('=');
+                    char* end = nullptr;
+                    const std::string value = eq == std::string::npos ? "" : s.substr(eq + 1);
+                    const float weight = std::strtof(value.c_str(), &end);
+                    if (eq == std::string::npos || eq == 0 || value.empty() || *end != '\0' ||
+                        !(weight >= 0.f && weight <= 1.f))
+                        return failure("--shape " + s + ": expected NAME=WEIGHT with a weight in [0, 1]");
+                    options->ownShapes.emplace_back(s.substr(0, eq), weight);
+                }
                 auto scene = flags->apply();
                 if (!scene) return failure(scene.error().message);
                 options->render = scene->render;

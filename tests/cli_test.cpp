@@ -97,6 +97,26 @@ TEST(Cli, PoseOfAnotherSpeaker) {
     expectFailure("pose --identity-coeffs nowhere.json", "nowhere.json");
 }
 
+TEST(Cli, PoseShowsAnExpressionThroughTheHeadsOwnShapes) {
+    // FAP 2's joy on the scanned head is its own smile: the same picture as the shapes by hand,
+    // and not the neutral face; validation on (the rig gains the morph targets).
+    ASSERT_EQ(run("pose --size 96x96 -o plain.png").code, 0);
+    const CliRun joy = run("pose --size 96x96 --expression joy --validate -o joy.png");
+    ASSERT_EQ(joy.code, 0) << joy.err;
+    const CliRun byHand =
+        run("pose --size 96x96 --shape mouthSmile_L=1 --shape mouthSmile_R=1 --shape cheekSquint_L=0.6 "
+            "--shape cheekSquint_R=0.6 --shape eyeSquint_L=0.4 --shape eyeSquint_R=0.4 --shape mouthUpperUp_L=0.5 "
+            "--shape mouthUpperUp_R=0.5 --shape mouthLowerDown_L=0.3 --shape mouthLowerDown_R=0.3 --shape jawOpen=0.1 "
+            "-o byhand.png");
+    ASSERT_EQ(byHand.code, 0) << byHand.err;
+    EXPECT_NE(slurp(workDir() / "plain.png"), slurp(workDir() / "joy.png"));
+    EXPECT_EQ(slurp(workDir() / "joy.png"), slurp(workDir() / "byhand.png"));
+    expectFailure("pose --expression happy", "--expression happy: not one of the face's expressions (joy,");
+    expectFailure("pose --expression joy=64", "whole number in 0..63");
+    expectFailure("pose --shape mouthSmile_L=2", "weight in [0, 1]");
+    expectFailure("pose --shape grin=1", "--shape grin: ict_head has no such shape");
+}
+
 TEST(Cli, EvaluateExpressionsRefusesByName) {
     expectFailure("evaluate expressions --shapes mouthClose", "jawOpen+mouthClose");
     expectFailure("evaluate expressions --shapes jawOpen,mouthSmirk", "'mouthSmirk'");

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "labbra/bridge/articulation_faps.h"
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/bridge/high_level_faps.h"
 #include "labbra/face/deform.h"
 #include "labbra/face/head.h"
@@ -188,6 +189,58 @@ TEST(HighLevel, TheFileIsCheckedFieldByField) {
         << fap.error().message;
 }
 
+TEST(HighLevel, ExpressionsShowThroughTheFacesOwnShapesWhereItHasThemAll) {
+    // The scanned default head has every shape of the six expressions: joy is its own smile.
+    const auto& h = highLevel();
+    const auto smile = labbra::findMorphTarget(setup().face, "mouthSmileLeft");
+    const auto squint = labbra::findMorphTarget(setup().face, "cheekSquint_R");
+    ASSERT_TRUE(smile && squint);
+    EXPECT_EQ(setup().face.morphTargets[*smile].name, "mouthSmile_L");
+    EXPECT_FLOAT_EQ(h.expressions[1].morphWeights[*smile], 1.f);
+    EXPECT_FLOAT_EQ(h.expressions[1].morphWeights[*squint], 0.6f);
+    for (int n = 3; n <= 68; ++n) EXPECT_EQ(h.expressions[1][n], 0.f) << n;
+    for (int e = 1; e <= 6; ++e)
+        EXPECT_TRUE(std::any_of(h.expressions[size_t(e)].morphWeights.begin(),
+                                h.expressions[size_t(e)].morphWeights.end(), [](float w) { return w > 0.f; }))
+            << h.expressionNames[size_t(e)];
+    // At intensity 32 of 63, each weight scales.
+    labbra::FapStreamFrame half;
+    half.mask.set(1);
+    half.expression = {1, 32, 0, 0, 0, 0};
+    EXPECT_NEAR(h.resolve(half).morphWeights[*smile], 32.0 / 63.0, 1e-6);
+    // A face without them shows the FAPs (MPEG-4's own realisation: the cheeks lift).
+    labbra::Face bare = setup().face;
+    bare.morphTargets.clear();
+    auto fallback = labbra::defaultHighLevelFaps(bare, setup().rig);
+    ASSERT_TRUE(fallback) << fallback.error().message;
+    EXPECT_EQ(fallback->expressions[1][41], 250.f);
+    EXPECT_TRUE(std::all_of(fallback->expressions[1].morphWeights.begin(), fallback->expressions[1].morphWeights.end(),
+                            [](float w) { return w == 0.f; }));
+    // A .fap stream's FAP 2 plays the shapes as tracks of the animation.
+    auto stream = labbra::parseFapStream(
+        "2.1 joy 25 2\n" + mask({2}) + "\n0 1 63 0 0 0 0\n" + mask({2}) + "\n1 1 0 0 0 0 0\n", "joy.fap");
+    ASSERT_TRUE(stream) << stream.error().message;
+    auto animation = labbra::fapStreamAnimation(*stream, h);
+    ASSERT_TRUE(animation) << animation.error().message;
+    EXPECT_TRUE(animation->drivesOwnShapes());
+    EXPECT_FLOAT_EQ(animation->evaluate(0.0).morphWeights[*smile], 1.f);
+    EXPECT_FLOAT_EQ(animation->evaluate(0.02).morphWeights[*smile], 0.5f);
+    // A weight outside 0..1 is named.
+    auto targets = labbra::italianTargets();
+    ASSERT_TRUE(targets);
+    std::ifstream file(std::string(LABBRA_SOURCE_DIR) + "/engine/data/default_head/high_level.json");
+    std::stringstream read;
+    read << file.rdbuf();
+    std::string text = read.str();
+    const std::string at = "\"mouthSmileLeft\": 1";
+    ASSERT_NE(text.find(at), std::string::npos);
+    text.replace(text.find(at), at.size(), "\"mouthSmileLeft\": 1.5");
+    auto bad = labbra::parseHighLevelFaps(text, "h.json", setup().face, setup().rig, *targets);
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().message.find("h.json: expressions.1.shapes.mouthSmileLeft"), std::string::npos)
+        << bad.error().message;
+}
+
 TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
     const fs::path dir = fs::path(LABBRA_BINARY_DIR) / "test-output" / "interop";
     fs::remove_all(dir);
@@ -212,6 +265,13 @@ TEST(FapPlayback, TheCliPlaysAFapStreamAtItsFrameRate) {
     std::stringstream said;
     said << out.rdbuf();
     EXPECT_NE(said.str().find("3 frames at 10 fps"), std::string::npos) << said.str();
+    // FAP 2's joy plays through the scanned head's own shapes (the rig gains them), validated.
+    std::ofstream(dir / "joy.fap") << "2.1 joy 25 2\n" + mask({2}) + "\n0 1 63 0 0 0 0\n" + mask({2}) +
+                                          "\n1 1 20 0 0 0 0\n";
+    const std::string joy = "cd '" + dir.string() + "' && '" + LABBRA_CLI +
+                            "' render joy.fap --size 64x64 --supersample 1 --validate -o joy/ > joy.txt 2>&1";
+    EXPECT_EQ(std::system(joy.c_str()), 0);
+    EXPECT_TRUE(fs::exists(dir / "joy" / "frame_00001.png"));
     // A broken stream: the error names the file and line, nothing is written.
     std::ofstream(dir / "bad.fap") << "2.1 x 25 1\n" + mask({3}) + "\n0 abc\n";
     const std::string bad = "cd '" + dir.string() + "' && '" + LABBRA_CLI + "' render bad.fap -o bad/ > bad.txt 2>&1";

@@ -16,18 +16,11 @@ declare -A poses=(
   [p]="--phone p"
   [f]="--phone f"
   [u]="--phone u1"
-  [smile]=""  # below: the FAPs that come closest to the kit's scanned smile
+  [smile]="--expression joy"
 )
-# The smile: the bounded FAP values whose deformation comes closest to the kit's own scanned
-# smile, mouthSmile_L + mouthSmile_R (`labbra evaluate expressions`, docs/expressions.md), read
-# from its report. (A smile built by hand from FACS action units curled the upper lip out and
-# drew the lower one into a ribbon in profile.)
-work="$(mktemp -d)"
-trap 'rm -rf "$work"' EXIT
-"$labbra" evaluate expressions --shapes mouthSmile_L+mouthSmile_R --report "$work/smile.json" >/dev/null
-poses[smile]="$(sed -n '/"faps": {/,/}/p' "$work/smile.json" |
-  sed -n 's/^ *"\([a-z0-9_]*\)": \(-\{0,1\}[0-9.e+-]*\),\{0,1\}$/--fap \1=\2/p' | tr '\n' ' ')"
-[ -n "${poses[smile]}" ] || { echo "head_pictures.sh: no FAPs in the smile's fit ($work/smile.json)" >&2; exit 1; }
+# The smile: FAP 2's joy (engine/data/default_head/high_level.json), which the scanned head shows
+# through its own shapes (mouthSmile, cheekSquint, eyeSquint, a little mouthUpperUp). The FAPs'
+# closest match to the scanned smile (docs/expressions.md) had hard creases at the corners.
 for pose in neutral a p f u smile; do
   for view in front three-quarter profile; do
     # shellcheck disable=SC2086

@@ -1,5 +1,6 @@
 #include "labbra/apps/export.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -66,10 +67,17 @@ Result<ExportSummary> exportFace(const ExportOptions& o) {
     if (!rig) return rig.error();
     // Speech through the head's own blendshapes: the rig carries them, and the export keeps them
     // as its morph targets, by their own names, with the weights the solve gave.
-    if (!o.sayText.empty() && drivesOwnShapes(o.speech.drive))
+    const bool ownShapes = !o.sayText.empty() && drivesOwnShapes(o.speech.drive);
+    if (ownShapes)
         if (auto st = addMorphTargets(*rig, *face); !st) return st.error();
     auto made = exportFrames(o, *face, *rig);
     if (!made) return made.error();
+    // An animation whose expressions (a .fap stream's FAP 2) show through the head's own shapes.
+    const bool framesMoveShapes = std::any_of(made->frames.begin(), made->frames.end(), [](const FapFrame& f) {
+        return std::any_of(f.morphWeights.begin(), f.morphWeights.end(), [](float w) { return w != 0.f; });
+    });
+    if (framesMoveShapes && !ownShapes)
+        if (auto st = addMorphTargets(*rig, *face); !st) return st.error();
     ExportSummary summary;
     summary.fps = made->fps;
     if (made->speech) summary.warnings = made->speech->warnings;

@@ -39,6 +39,9 @@ Result<AnimationRenderSummary> renderAnimationFile(const RenderFileOptions& o) {
         // A .fap stream's visemes and expressions resolve on the face it plays on.
         auto animation = loadAnimationFile(o.animationPath, faceRenderer->face, faceRenderer->rig);
         if (!animation) return animation.error();
+        // An expression the stream's FAP 2 shows through the head's own shapes needs them in the rig.
+        if (animation->drivesOwnShapes())
+            if (auto st = ensureMorphTargets(faceRenderer.value()); !st) return st.error();
         video.animation = std::move(animation.value());
     }
     if (o.fps > 0) video.animation.fps = o.fps;

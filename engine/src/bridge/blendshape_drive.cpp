@@ -129,6 +129,25 @@ std::optional<ArkitTargetName> parseArkitTargetName(std::string_view name) {
     return std::nullopt;
 }
 
+std::optional<size_t> findMorphTarget(const Face& face, std::string_view name) {
+    const auto wanted = parseArkitTargetName(name);
+    const size_t count = std::min(face.morphTargets.size(), size_t(kMaxMorphTargets));
+    for (size_t t = 0; t < count; ++t)
+        if (face.morphTargets[t].name == name) return t;
+    if (!wanted) return std::nullopt;
+    for (size_t t = 0; t < count; ++t) {
+        const auto own = parseArkitTargetName(face.morphTargets[t].name);
+        if (own && own->control == wanted->control && own->side == wanted->side) return t;
+    }
+    // A half ("browInnerUpLeft") of what the face has whole (ARKit's browInnerUp, cheekPuff).
+    if (wanted->side != 0)
+        for (size_t t = 0; t < count; ++t) {
+            const auto own = parseArkitTargetName(face.morphTargets[t].name);
+            if (own && own->control == wanted->control && own->side == 0) return t;
+        }
+    return std::nullopt;
+}
+
 bool BlendshapeDriveOptions::isValid(std::string* why) const {
     if (!(regularisationMm2 > 0.f && regularisationMm2 <= 100.f))
         return invalid(why, "the blendshape solve's regularisation must be in (0, 100] mm^2");

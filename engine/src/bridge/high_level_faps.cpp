@@ -7,6 +7,7 @@
 
 #include "embedded_data.h"
 #include "labbra/bridge/articulation_faps.h"
+#include "labbra/bridge/blendshape_drive.h"
 #include "labbra/util/files.h"
 #include "util/json_reader.h"
 
@@ -24,6 +25,24 @@ FapFrame parseFaps(const json::Json& faps, const std::string& path) {
         if (info->number < kFirstLowLevelFap) throw json::FieldError{p + ": a shape is made of low-level FAPs (3-68)"};
         f[info->number] = static_cast<float>(json::numberIn(it.value(), p, -kMaxFapMagnitude, kMaxFapMagnitude));
     }
+    return f;
+}
+
+// An expression's shapes ({"mouthSmileLeft": 1, ...}: weights 0..1 at full intensity) as morph
+// weights of this face; nullopt when the face lacks one of them (it then takes the FAPs).
+std::optional<FapFrame> parseOwnShapes(const json::Json& shapes, const std::string& path, const Face& face) {
+    if (!shapes.is_object() || shapes.empty())
+        throw json::FieldError{path + ": expected an object of shape names and weights"};
+    FapFrame f;
+    bool all = true;
+    for (auto it = shapes.begin(); it != shapes.end(); ++it) {
+        const float weight = static_cast<float>(json::numberIn(it.value(), json::join(path, it.key()), 0.0, 1.0));
+        if (const auto t = findMorphTarget(face, it.key()))
+            f.morphWeights[*t] = weight;
+        else
+            all = false;
+    }
+    if (!all) return std::nullopt;
     return f;
 }
 
@@ -82,9 +101,15 @@ Result<HighLevelFaps> parseHighLevelFaps(std::string_view text, std::string_view
             out.visemes[size_t(n)] = shape;
         });
         entries("expressions", kExpressionCount, [&](int n, const json::Json& v, const std::string& p) {
-            json::onlyKeys(v, p, {"name", "faps", "comment"});
+            json::onlyKeys(v, p, {"name", "faps", "shapes", "comment"});
             out.expressionNames[size_t(n)] = json::string(json::member(v, "name", p), json::join(p, "name"));
-            out.expressions[size_t(n)] = parseFaps(json::member(v, "faps", p), json::join(p, "faps"));
+            // A face that has every one of the expression's shapes shows it through them (its
+            // scan or its artist's sculpt; MPEG-4 leaves FAP 2's realisation to the face model);
+            // any other face through the low-level FAPs.
+            const FapFrame faps = parseFaps(json::member(v, "faps", p), json::join(p, "faps"));
+            std::optional<FapFrame> own;
+            if (v.contains("shapes")) own = parseOwnShapes(v["shapes"], json::join(p, "shapes"), face);
+            out.expressions[size_t(n)] = own ? *own : faps;
         });
     } catch (const json::FieldError& e) {
         return makeError(std::string(source) + ": " + e.message);

@@ -32,8 +32,17 @@ float FapTrack::evaluate(double t) const {
 
 FapFrame FapAnimation::evaluate(double t) const {
     FapFrame frame;
-    for (const FapTrack& track : tracks) frame[track.fapNumber] = track.evaluate(t);
+    for (const FapTrack& track : tracks) {
+        if (track.morphTarget >= 0)
+            frame.morphWeights[size_t(track.morphTarget)] = track.evaluate(t);
+        else
+            frame[track.fapNumber] = track.evaluate(t);
+    }
     return frame;
+}
+
+bool FapAnimation::drivesOwnShapes() const {
+    return std::any_of(tracks.begin(), tracks.end(), [](const FapTrack& t) { return t.morphTarget >= 0; });
 }
 
 int FapAnimation::frameCount() const { return static_cast<int>(std::ceil(durationS * fps - 1e-9)); }
@@ -42,11 +51,16 @@ Status FapAnimation::validate() const {
     if (!(fps > 0.0 && fps <= 1000.0)) return makeError("animation: fps must be in (0, 1000]");
     if (!(durationS > 0.0 && durationS <= 24 * 3600.0)) return makeError("animation: duration must be in (0, 24 h]");
     for (const FapTrack& t : tracks) {
-        if (t.fapNumber < kFirstLowLevelFap || t.fapNumber > kFapCount)
+        if (t.morphTarget >= int(kMaxMorphTargets))
+            return makeError("animation: track for morph target " + std::to_string(t.morphTarget) + " (expected 0.." +
+                             std::to_string(kMaxMorphTargets - 1) + ")");
+        if (t.morphTarget < 0 && (t.fapNumber < kFirstLowLevelFap || t.fapNumber > kFapCount))
             return makeError("animation: track for FAP " + std::to_string(t.fapNumber) + " (expected 3..68)");
         for (size_t i = 1; i < t.keys.size(); ++i)
             if (!(t.keys[i].timeS > t.keys[i - 1].timeS))
-                return makeError("animation: track " + std::string(fapInfo(t.fapNumber).name) +
+                return makeError("animation: track " +
+                                 (t.morphTarget >= 0 ? "of morph target " + std::to_string(t.morphTarget)
+                                                     : std::string(fapInfo(t.fapNumber).name)) +
                                  ": key times must increase (key " + std::to_string(i) + ")");
     }
     return {};

@@ -13,6 +13,8 @@ FapFrame HighLevelFaps::resolve(const FapStreamFrame& f) const {
     auto add = [&](const FapFrame& shape, double weight) {
         if (weight == 0.0) return;
         for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) out[n] += static_cast<float>(weight * shape[n]);
+        for (size_t t = 0; t < out.morphWeights.size(); ++t)
+            out.morphWeights[t] += static_cast<float>(weight * shape.morphWeights[t]);
     };
     if (f.mask.test(0)) {
         // viseme1 x blend/63 + viseme2 x (1 - blend/63) (ISO/IEC 14496-2, FAP 1).
@@ -38,6 +40,7 @@ Result<FapAnimation> fapStreamAnimation(const FapStream& stream, const HighLevel
     a.fps = stream.fps;
     const int first = stream.frames.front().number;
     std::array<bool, kFapCount> used{};
+    std::array<bool, kMaxMorphTargets> usedShape{};  // the face's own shapes an expression shows
     std::vector<FapFrame> resolved;
     resolved.reserve(stream.frames.size());
     FapFrame held;  // a FAP missing from a frame's mask keeps its last value
@@ -58,6 +61,7 @@ Result<FapAnimation> fapStreamAnimation(const FapStream& stream, const HighLevel
         }
         const FapFrame out = highLevel.resolve(withHeld);
         for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) used[size_t(n - 1)] = used[size_t(n - 1)] || out[n] != 0.f;
+        for (size_t t = 0; t < out.morphWeights.size(); ++t) usedShape[t] = usedShape[t] || out.morphWeights[t] != 0.f;
         resolved.push_back(out);
     }
     for (int n = kFirstLowLevelFap; n <= kFapCount; ++n) {
@@ -67,6 +71,15 @@ Result<FapAnimation> fapStreamAnimation(const FapStream& stream, const HighLevel
         t.interpolation = Interpolation::Linear;
         for (size_t i = 0; i < resolved.size(); ++i)
             t.keys.push_back({double(stream.frames[i].number - first) / stream.fps, resolved[i][n]});
+        a.tracks.push_back(std::move(t));
+    }
+    for (size_t shape = 0; shape < usedShape.size(); ++shape) {
+        if (!usedShape[shape]) continue;
+        FapTrack t;
+        t.morphTarget = int(shape);
+        t.interpolation = Interpolation::Linear;
+        for (size_t i = 0; i < resolved.size(); ++i)
+            t.keys.push_back({double(stream.frames[i].number - first) / stream.fps, resolved[i].morphWeights[shape]});
         a.tracks.push_back(std::move(t));
     }
     a.durationS = double(stream.frames.back().number - first + 1) / stream.fps;

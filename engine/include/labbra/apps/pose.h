@@ -18,6 +18,13 @@ struct PoseOptions {
     // whose lip target is posed, converted to FAPs on this face as speech does (with the
     // labiodental contact); `faps` are added on top.
     std::string phone;
+    // Optional: one of the face's six expressions (FAP 2, its high-level shapes: joy, sadness,
+    // anger, fear, disgust, surprise) at an intensity of 0..63, as a .fap stream's FAP 2 poses it.
+    std::string expression;
+    int expressionIntensity = 63;
+    // The face's own morph targets by name (the default head's 53 scanned expression shapes, an
+    // avatar's ARKit shapes), weight 0..1, added on top.
+    std::vector<std::pair<std::string, float>> ownShapes;
     RenderOptions render;
     std::string outputPath;  // PNG, written atomically
     // The face: the default head (another zones.json, another of its speakers) or a glTF head.

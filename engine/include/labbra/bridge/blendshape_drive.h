@@ -50,6 +50,11 @@ struct ArkitTargetName {
     int side = 0;
 };
 std::optional<ArkitTargetName> parseArkitTargetName(std::string_view targetName);
+// The face's own morph target (Face::morphTargets, within kMaxMorphTargets) that `name` names:
+// the same name, or the same ARKit shape and side ("mouthSmileLeft" is the kit's "mouthSmile_L"
+// and an avatar's "BS_mouthSmileLeft"; a half, "browInnerUpLeft", is ARKit's whole browInnerUp on a
+// face that has it whole). Nullopt: the face has none.
+std::optional<size_t> findMorphTarget(const Face& face, std::string_view name);
 
 struct BlendshapeDriveOptions {
     // The weights' ridge: mm^2 of residual that a unit weight costs (times each control's own

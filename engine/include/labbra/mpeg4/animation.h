@@ -19,7 +19,11 @@ struct FapKey {
 };
 
 struct FapTrack {
-    int fapNumber = 0;         // 3..68
+    int fapNumber = 0;  // 3..68
+    // Or, when >= 0, the weight of the face's own morph target with this index
+    // (FapFrame::morphWeights): an expression a .fap stream's FAP 2 shows through the head's own
+    // shapes (labbra/bridge/high_level_faps.h). fapNumber is then 0.
+    int morphTarget = -1;
     std::vector<FapKey> keys;  // strictly increasing times
     Interpolation interpolation = Interpolation::Smooth;
     float evaluate(double timeS) const;  // holds the first/last key outside the keyed range
@@ -31,7 +35,8 @@ struct FapAnimation {
     std::vector<FapTrack> tracks;
 
     FapFrame evaluate(double timeS) const;
-    int frameCount() const;  // frames at fps covering [0, durationS)
+    bool drivesOwnShapes() const;  // a track moves one of the face's own morph targets
+    int frameCount() const;        // frames at fps covering [0, durationS)
     double frameTime(int frame) const { return double(frame) / fps; }
     Status validate() const;
 };
