@@ -366,6 +366,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const glm::vec3 trichion = fpAt("11.1"), noseTip = fpAt("9.3");
     const float lipFrontZ = fpAt("8.3").z - 14.f;
     const float mouthFrontZ = fpAt("9.10").z;  // the upper incisal edge
+    const float mouthMidX = fpAt("9.10").x;
     const float browZ = lm(24).z - 25.f;
     const float earTopY = 0.5f * (fpAt("10.1").y + fpAt("10.2").y);
     const float napeY = 0.5f * (fpAt("10.5").y + fpAt("10.6").y) - 22.f;  // below the lobes
@@ -494,7 +495,10 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
                 }
             }
         } else if (part == "mouth_socket") {
-            c = pal.mouth;
+            // The cheeks' insides (buccal mucosa) beside the back teeth are pink as the gums are;
+            // the throat behind the opening is dark. (All of it at the throat's colour read as a
+            // black hole at the far corner in a three-quarter view.)
+            c = glm::mix(pal.mouth, pal.gum * 0.6f, smoothstep(13.f, 24.f, std::fabs(p.x - mouthMidX)));
             spec = 0.3f;
         } else if (part == "upper_teeth" || part == "lower_teeth") {
             // Enamel is thin and translucent at the biting edge (a greyer rim), and the dentine
@@ -565,9 +569,16 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             const bool tongue = part == "gums_tongue" && region == "tongue";
             // The lower row lies under the upper lip's and the upper teeth's shade: a little darker.
             const float row = part == "lower_teeth" ? 0.85f : 1.f;
-            c *= lit      ? row * (1.f - 0.8f * smoothstep(2.f, 18.f, depth))
-                 : tongue ? 1.f - 0.85f * smoothstep(0.f, 16.f, depth)
-                          : 1.f - 0.9f * smoothstep(0.f, 22.f, depth);
+            // The cheeks' insides beside the back teeth, which a three-quarter view looks into,
+            // keep a little more light than the throat behind the opening (at 10 % they read as
+            // a black hole at the far corner).
+            const float wall = 0.9f - 0.2f * smoothstep(14.f, 26.f, std::fabs(p.x - mouthMidX));
+            const float shade = lit      ? row * (1.f - 0.8f * smoothstep(2.f, 18.f, depth))
+                                : tongue ? 1.f - 0.85f * smoothstep(0.f, 16.f, depth)
+                                         : 1.f - wall * smoothstep(0.f, 22.f, depth);
+            // What light reaches in comes off the red walls and tongue: the shade is warm (deep
+            // teeth darkened in grey read as grey-blue enamel).
+            c *= shade * glm::mix(glm::vec3(1.f, 0.78f, 0.7f), glm::vec3(1.f), shade);
         }
         m.colors[v] = toVec4(glm::vec4(c, spec));
     }
