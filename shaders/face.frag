@@ -236,7 +236,7 @@ float keyLightReaches(vec3 position, vec3 normal, vec3 toLight) {
     float centre = textureLod(shadowDepth, at, 0.0).r;
     float blockers = centre < clip.z ? 1.0 : 0.0, blockerDepth = centre < clip.z ? centre : 0.0;
     for (int i = 0; i < 4; ++i) {
-        float d = textureLod(shadowDepth, at + kDisc[2 * i] * (36.0 * texel), 0.0).r;
+        float d = textureLod(shadowDepth, at + kDisc[2 * i] * (20.0 * texel), 0.0).r;
         if (d < clip.z) {
             blockers += 1.0;
             blockerDepth += d;
@@ -248,7 +248,7 @@ float keyLightReaches(vec3 position, vec3 normal, vec3 toLight) {
         // across), a texel and a half to twenty (as far as the search reached: the jaw shades
         // the neck from 10 cm away, and a penumbra of ten texels drew it as a hard band).
         float distanceMm = (clip.z - blockerDepth / blockers) * depthMm;
-        float radius = clamp(0.1 * distanceMm / texelMm, 1.5, 36.0) * texel;
+        float radius = clamp(0.1 * distanceMm / texelMm, 1.5, 20.0) * texel;
         float turn = 6.2831853 * hash2(floor(gl_FragCoord.xy));
         mat2 rotate = mat2(cos(turn), sin(turn), -sin(turn), cos(turn));
         lit = 0.0;
