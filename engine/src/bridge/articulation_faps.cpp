@@ -277,7 +277,7 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
         if (!face.hasFeaturePoint(fpId(g, i)))
             return makeError(face.name + ": the labiodental contact needs feature point " + std::to_string(g) + "." +
                              std::to_string(i));
-    for (int n : {5, 16})
+    for (int n : {4, 5, 8, 9, 10, 11, 16})
         if (!face.implementsFap(n))
             return makeError(face.name + ": the labiodental contact needs FAP " + std::to_string(n));
     const auto vertex = [&](int g, int i) {
@@ -323,9 +323,16 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
     FapFrame out = faps;
     out[16] += static_cast<float>(weight * push);
     out[5] += static_cast<float>(weight * raise);
-    // Not done: lifting the inner upper lip clear of the edge (3 mm) showed the incisors better
-    // in the pictures, but the frozen pixel reader then took 2 of 30 /f v/ for other groups
-    // (labiodental group 100 -> 93 %, docs/lipreading.md).
+    // The upper incisors show resting on the lip: the inner upper lip lifts 0.055 MNS (1.2 mm on
+    // an adult) at its midpoint, three quarters of that at its sides, and the lower lip's sides
+    // rise 0.02 MNS over the lower teeth there. (At 3 mm, in session 10, the frozen pixel reader
+    // took 2 of 30 /f v/ for other groups; docs/lipreading.md has this one's numbers.)
+    const float lift = weight * 0.055f * 1024.f, sides = weight * 0.02f * 1024.f;
+    out[4] -= lift;  // lower_t_midlip: + down
+    out[8] -= 0.75f * lift;
+    out[9] -= 0.75f * lift;
+    out[10] += sides;  // raise_b_lip_lm / _rm: + up
+    out[11] += sides;
     return out;
 }
 

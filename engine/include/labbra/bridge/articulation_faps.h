@@ -46,7 +46,9 @@ float labiodentalWeight(const ArticulatoryState& s);
 // The labiodental contact: the marker data describe the lower lip's vermilion (LP), but in /f v/
 // the lower lip is drawn back and up under the upper incisors. Adds to `faps`, scaled by `weight`:
 // the lower-lip protrusion and raise (FAPs 16 and 5) that bring the inner lower lip midpoint
-// (2.3) under the upper incisal edge (9.10), 0.05 MNS below it.
+// (2.3) under the upper incisal edge (9.10), 0.05 MNS below it; the inner upper lip lifted 0.055
+// MNS (FAPs 4, 8, 9) so that the incisors show resting on the lip, and the lower lip's sides
+// raised 0.02 MNS (FAPs 10, 11) over the lower teeth.
 Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, const FapFrame& faps, float weight);
 
 }  // namespace labbra
