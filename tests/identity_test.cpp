@@ -128,12 +128,19 @@ TEST(Identity, OtherSpeakersGetTheirOwnRigAndSpeakWithClosures) {
         EXPECT_EQ(gpu->mismatchingFloats, 0u) << gpu->verdict();
         for (const auto& m : gpu->validationMessages) ADD_FAILURE() << "validation: " << m;
         // Speech at 25 fps: every /p b m/ brings the inner lips into contact, every /f v/ the
-        // lower lip to the upper incisors.
+        // lower lip's inner midpoint (2.3) within 3 mm of the upper teeth's surface.
         auto spoken = labbra::test::speakOnFace("Papà, mamma e babbo vanno a Firenze.", *face, *rig);
         ASSERT_TRUE(spoken) << spoken.error().message;
         const auto& tr = spoken->trajectory;
         const auto& frames = spoken->frames;
         const auto idx = [&](int g, int i) { return labbra::test::featurePointVertex(*face, g, i); };
+        // The upper teeth's vertices: the lower lip's contact is with their surface (a speaker's
+        // lip midpoint may meet the incisors millimetres beside the incisal point 9.10).
+        std::vector<uint32_t> upperTeeth;
+        const int upperTeethRegion = face->description.findRegion("upper_teeth");
+        for (uint32_t v = 0; v < face->mesh.vertexCount(); ++v)
+            if (int(face->description.vertexRegion[v]) == upperTeethRegion) upperTeeth.push_back(v);
+        ASSERT_FALSE(upperTeeth.empty());
         int bilabials = 0, labiodentals = 0;
         for (const auto& g : tr.gestures()) {
             const bool bilabial = g.phone->lipPlace == labbra::LipPlace::Bilabial;
@@ -143,8 +150,11 @@ TEST(Identity, OtherSpeakersGetTheirOwnRigAndSpeakWithClosures) {
             for (int n = int(std::floor(g.startS * 25)); n <= int(std::ceil(g.endS * 25)); ++n) {
                 std::vector<Vec3> p, nrm;
                 labbra::deform(*rig, frames.faps[size_t(n)], p, nrm);
-                nearest = std::min(nearest, bilabial ? double(p[idx(2, 2)].y - p[idx(2, 3)].y)
-                                                     : double(length(p[idx(2, 3)] - p[idx(9, 10)])));
+                if (bilabial) {
+                    nearest = std::min(nearest, double(p[idx(2, 2)].y - p[idx(2, 3)].y));
+                } else {
+                    for (uint32_t t : upperTeeth) nearest = std::min(nearest, double(length(p[idx(2, 3)] - p[t])));
+                }
             }
             if (bilabial)
                 EXPECT_LE(nearest, 0.0) << g.label << " at " << g.startS << ": the inner lips do not meet";

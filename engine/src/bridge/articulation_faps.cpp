@@ -304,21 +304,39 @@ Result<FapFrame> withLabiodentalContact(const Face& face, const DeformRig& rig, 
     };
     constexpr double kMaxPush = 400.0, kMaxRaise = 200.0;  // FAP units (MNS / 1024)
     double push = 0, raise = 0;
-    for (int it = 0; it < 6; ++it) {
+    // Levenberg-Marquardt on the two FAPs: Newton where the lip can reach the edge, and the
+    // nearest reachable placement where it cannot. On a speaker whose incisors meet edge to edge
+    // (identity 24: the upper edge 2.7 mm behind the lip, the lower incisors right under it), the
+    // slide on the teeth (buildRig) leaves the inner lip only the lower incisors' labial face to
+    // move along: both FAPs move it along that one line, the system is singular, and plain Newton
+    // ran to the box's corner with the lip 7.5 mm below the edge.
+    double cost = 0;
+    for (int it = 0; it < 12; ++it) {
         const auto r = place(push, raise);
+        cost = r[0] * r[0] + r[1] * r[1];
         if (std::fabs(r[0]) < 0.05 && std::fabs(r[1]) < 0.05) break;
         const auto a = place(push + 20.0, raise), b = place(push, raise + 20.0);
         const double j00 = (a[0] - r[0]) / 20.0, j10 = (a[1] - r[1]) / 20.0, j01 = (b[0] - r[0]) / 20.0,
                      j11 = (b[1] - r[1]) / 20.0;
-        const double det = j00 * j11 - j01 * j10;
-        if (std::fabs(det) < 1e-12)
-            return makeError(face.name + ": FAPs 16 and 5 cannot bring the lower lip to the teeth");
-        // Within a lip's reach: past it the slide on the teeth (buildRig) can leave the lip short
-        // of the edge whatever the FAPs do, and Newton ran away (identity 24: FAP 16 -2945,
-        // FAP 5 +1620, the lower lip rolled out of sight). A speaker that converges inside the
-        // box (the other 49 of identities 1-50 add at most 331 and 158) is not touched by it.
-        push = std::clamp(push - (j11 * r[0] - j01 * r[1]) / det, -kMaxPush, kMaxPush);
-        raise = std::clamp(raise - (-j10 * r[0] + j00 * r[1]) / det, -kMaxRaise, kMaxRaise);
+        // (J^T J + lambda diag(J^T J)) step = -J^T r
+        const double h00 = j00 * j00 + j10 * j10, h11 = j01 * j01 + j11 * j11, h01 = j00 * j01 + j10 * j11;
+        const double g0 = j00 * r[0] + j10 * r[1], g1 = j01 * r[0] + j11 * r[1];
+        bool improved = false;
+        for (double lambda : {1e-4, 1e-2, 1.0, 100.0}) {
+            const double a00 = h00 * (1 + lambda) + 1e-12, a11 = h11 * (1 + lambda) + 1e-12;
+            const double det = a00 * a11 - h01 * h01;
+            if (!(det > 0.0)) continue;
+            // Within a lip's reach (FAP units): the other 49 of identities 1-50 need at most 331
+            // and 158.
+            const double p = std::clamp(push - (a11 * g0 - h01 * g1) / det, -kMaxPush, kMaxPush);
+            const double q = std::clamp(raise - (a00 * g1 - h01 * g0) / det, -kMaxRaise, kMaxRaise);
+            const auto rn = place(p, q);
+            if (rn[0] * rn[0] + rn[1] * rn[1] < cost) {
+                push = p, raise = q, improved = true;
+                break;
+            }
+        }
+        if (!improved) break;  // the nearest placement the lip can reach
     }
     FapFrame out = faps;
     out[16] += static_cast<float>(weight * push);

@@ -544,7 +544,10 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         }
         // Ambient occlusion: how close other surfaces come along the normal (2 to 18 mm).
         const bool eye = part.rfind("sclera", 0) == 0 || part.rfind("iris", 0) == 0;  // the lids shade the white
-        if (drawn[v] && (skin || eye || part == "mouth_socket")) {
+        // (The gums too: between the teeth, their papillae lie in the teeth's shade; lit fully
+        // they read as pink spikes along the gum line.)
+        const bool gums = part == "gums_tongue" && region != "tongue";
+        if (drawn[v] && (skin || eye || gums || part == "mouth_socket")) {
             const glm::vec3 nn = normals[v];
             float occlusion = 0.f, weight = 0.5f;
             for (float h : {2.f, 5.f, 10.f, 18.f}) {
@@ -556,7 +559,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             // (The mouth's walls lie in a cavity, where every probe is near a surface: the depth
             // below darkens them instead, and this only a little, or the far cheek's inside read
             // as a black hole in a three-quarter view.)
-            c *= std::clamp(1.f - occlusion * 1.1f, part == "mouth_socket" ? 0.6f : 0.35f, 1.f);
+            c *= std::clamp(1.f - occlusion * 1.1f, part == "mouth_socket" ? 0.6f : gums ? 0.45f : 0.35f, 1.f);
         }
         // Inside the mouth less light arrives the deeper one looks (the lips and cheeks shade
         // it): the opening reads dark, as in a photograph.
