@@ -3,13 +3,14 @@
 // rest is the input. 0 zones.json, 1 regions.json, 2 FAP assignment, 3 animation, 4 scene,
 // 5 phone targets, 6 VCV recording, 7 lip model, 8 Festival .segs, 9 MBROLA .pho, 10 HTK .lab,
 // 11 Praat TextGrid (and the writer: what it reads, written and read again, is the same),
-// 12 .fap stream, 13 WAV, 14 and 26-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
+// 12 .fap stream, 13 WAV, 14 and 27-31 text for Festival, 15 a .glb face mesh, 16 a batch manifest,
 // 17 a packed head mesh, 18 a packed shape (engine/src/face/packed_mesh.h), 19 a perception
 // test's key, 20 a listener's answers, 21 a pixel reader's report (labbra/apps/human_test.h),
 // 22 a dense shape (an identity mode, packed_mesh.h) over 16 vertices, 23 a speaker's identity
 // coefficients (labbra/face/scanned_head.h), 24 a lip region's vertex set over 64 vertices
 // (labbra/fitting/expressions.h), 25 a face description's measured motions over 16 vertices
-// (labbra/interop/gltf.h).
+// (labbra/interop/gltf.h), 26 a face's high-level FAP shapes (visemes and expressions,
+// labbra/bridge/high_level_faps.h) on the procedural head.
 #pragma once
 
 #include <cstddef>
@@ -20,7 +21,10 @@
 #include "face/packed_mesh.h"
 #include "labbra/apps/batch.h"
 #include "labbra/apps/human_test.h"
+#include "labbra/bridge/high_level_faps.h"
+#include "labbra/face/deform.h"
 #include "labbra/face/face.h"
+#include "labbra/face/head.h"
 #include "labbra/face/scanned_head.h"
 #include "labbra/fitting/expressions.h"
 #include "labbra/fitting/fitting.h"
@@ -45,6 +49,30 @@ inline const FaceDescription& smallDescription() {
         return out;
     }();
     return d;
+}
+
+// A small rigged face for the parsers that convert on a face (the procedural head: quick to
+// build, no shapes of its own, so an expression's shapes fall back to its FAPs).
+struct RiggedFace {
+    Face face;
+    DeformRig rig;
+    std::vector<PhoneTarget> targets;
+};
+inline const RiggedFace& riggedFace() {
+    static const RiggedFace r = [] {
+        RiggedFace out;
+        auto face = makeProceduralHead();
+        if (!face) __builtin_trap();
+        out.face = std::move(face.value());
+        auto rig = buildRig(out.face);
+        if (!rig) __builtin_trap();
+        out.rig = std::move(rig.value());
+        auto targets = italianTargets();
+        if (!targets) __builtin_trap();
+        out.targets = std::move(targets.value());
+        return out;
+    }();
+    return r;
 }
 
 inline void parseAny(const uint8_t* data, size_t size) {
@@ -129,6 +157,11 @@ inline void parseAny(const uint8_t* data, size_t size) {
             if (motions)
                 for (const auto& m : *motions)
                     if (m.perMm.size() != 16) __builtin_trap();
+            break;
+        }
+        case 26: {
+            const RiggedFace& r = riggedFace();
+            (void)parseHighLevelFaps(text, "fuzz", r.face, r.rig, r.targets);
             break;
         }
         case 24: {
