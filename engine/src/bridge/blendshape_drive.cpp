@@ -135,17 +135,16 @@ std::optional<size_t> findMorphTarget(const Face& face, std::string_view name) {
     for (size_t t = 0; t < count; ++t)
         if (face.morphTargets[t].name == name) return t;
     if (!wanted) return std::nullopt;
+    // The same shape and side; else, for a half ("browInnerUpLeft"), what the face has whole
+    // (ARKit's browInnerUp, cheekPuff).
+    std::optional<size_t> whole;
     for (size_t t = 0; t < count; ++t) {
         const auto own = parseArkitTargetName(face.morphTargets[t].name);
-        if (own && own->control == wanted->control && own->side == wanted->side) return t;
+        if (!own || own->control != wanted->control) continue;
+        if (own->side == wanted->side) return t;
+        if (own->side == 0 && !whole) whole = t;
     }
-    // A half ("browInnerUpLeft") of what the face has whole (ARKit's browInnerUp, cheekPuff).
-    if (wanted->side != 0)
-        for (size_t t = 0; t < count; ++t) {
-            const auto own = parseArkitTargetName(face.morphTargets[t].name);
-            if (own && own->control == wanted->control && own->side == 0) return t;
-        }
-    return std::nullopt;
+    return whole;
 }
 
 bool BlendshapeDriveOptions::isValid(std::string* why) const {
