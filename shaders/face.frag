@@ -61,7 +61,7 @@ float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453)
 // Eyelash strips (face.h kMaterialEyelash): separate strands along the lid, each tapering from
 // root to tip and of its own length; the rest of the strip is not drawn (alpha-tested).
 bool eyelashCovers(vec2 pattern, float lengthScale) {
-    const float kStrands = 30.0;
+    const float kStrands = 44.0;
     float cell = floor(pattern.x * kStrands);
     float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;  // strands lean a little
     float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
@@ -70,7 +70,10 @@ bool eyelashCovers(vec2 pattern, float lengthScale) {
     float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
     float length = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
     // The lower lashes (half as long) are finer, too.
-    float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / length);
+    float width = 0.14 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / length);
+    // Along the upper lid the roots stand close: a dark line along the lid margin, as the lash
+    // line reads in a photograph (without it the white met bare skin, a doll's eye).
+    if (lengthScale >= 0.75 && pattern.y < 0.06 * (0.3 + 0.7 * ends)) return true;
     if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.75 : 0.33)) return false;  // the lower row sparser
     return pattern.y < length && across < width;
 }
@@ -111,6 +114,38 @@ vec3 corneaNormal(vec3 n, vec2 across) {
     float r2 = dot(across, across);
     if (r2 > 5.9 * 5.9 || !gl_FrontFacing) return n;
     return normalize(vec3(across, sqrt(kRadius * kRadius - r2)));
+}
+
+// The iris lies flat at the back of the anterior chamber, behind the clear cornea: seen at an
+// angle it slides behind the cornea and foreshortens, and in profile it shows as a narrow disc
+// behind a clear bulge, not as a brown cap over the front of the eye. The view ray is refracted
+// at the cornea (a sphere of 7.8 mm radius, refractive index 1.376) and followed down to the iris
+// plane, which lies the cornea's height over the limbus below the surface (2.7 mm at the axis, as
+// in an adult eye's anterior chamber); the iris is drawn where the ray meets it. The pattern's
+// coordinates are mm across the optical axis (face.h); their screen-space gradients give the
+// eye's own frame as it turns, and the normal of the eyeball (12 mm radius) gives the axis.
+vec2 irisSeenThroughCornea(vec2 across, vec3 n, vec3 v) {
+    const float kCorneaRadius = 7.8, kLimbus = 5.9, kEyeRadius = 12.0;
+    float r2 = dot(across, across);
+    if (r2 >= kLimbus * kLimbus || !gl_FrontFacing) return across;
+    vec3 dpdx = dFdx(inWorld), dpdy = dFdy(inWorld);
+    vec3 r1 = cross(dpdy, n), r2v = cross(n, dpdx);
+    float det = dot(dpdx, r1);
+    if (abs(det) < 1e-14) return across;
+    vec3 gu = (dFdx(across.x) * r1 + dFdy(across.x) * r2v) / det;
+    vec3 gv = (dFdx(across.y) * r1 + dFdy(across.y) * r2v) / det;
+    if (dot(gu, gu) < 1e-6 || dot(gv, gv) < 1e-6) return across;
+    vec3 eu = normalize(gu), ev = normalize(gv);
+    vec3 axis = normalize(n * kEyeRadius - eu * across.x - ev * across.y);
+    eu = normalize(eu - axis * dot(eu, axis));
+    ev = normalize(ev - axis * dot(ev, axis));
+    float height = sqrt(kCorneaRadius * kCorneaRadius - r2);
+    float depth = height - sqrt(kCorneaRadius * kCorneaRadius - kLimbus * kLimbus);
+    vec3 cornea = normalize(axis * height + eu * across.x + ev * across.y);
+    vec3 t = refract(-v, cornea, 1.0 / 1.376);
+    // How far the ray runs to the iris plane (a grazing ray, at most 12 mm: across the chamber).
+    float run = depth / max(-dot(t, axis), depth / 12.0 + 1e-3);
+    return across + run * vec2(dot(t, eu), dot(t, ev));
 }
 
 // Hair shines along its strands, not like a surface (Kajiya and Kay 1989): a band where the
@@ -302,10 +337,13 @@ void main() {
     } else if (kVariant == kEye) {
         // The eye: pupil 3.4 mm, iris 11.7 mm across with radial fibres and a darker limbal
         // ring, then the white.
+        // (Where the ray passes the iris's edge, it meets the chamber's dark angle.)
         float r = length(inSurface.yz);
-        float fibres = 0.85 + 0.3 * hash1(floor(atan(inSurface.z, inSurface.y) * 40.0));
-        vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
-        iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
+        vec2 seen = irisSeenThroughCornea(inSurface.yz, n, v);
+        float rs = length(seen);
+        float fibres = 0.85 + 0.3 * hash1(floor(atan(seen.y, seen.x) * 40.0));
+        vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, rs));
+        iris = mix(kPupil, iris, smoothstep(1.55, 1.85, rs));
         albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
         // The inside of the eye, seen only through the pupil's opening (a scan's iris may be a
         // shell with a hole): dark from every angle, or the far wall shows as a second disc.

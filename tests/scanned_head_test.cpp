@@ -157,6 +157,40 @@ TEST(ScannedHeadRig, TheJawAndEyeballFitsAgreeWithTheKitsOwnNumbers) {
     EXPECT_GT(face->featurePoint(labbra::test::fp(4, 3)).y, face->featurePoint(labbra::test::fp(2, 2)).y);
 }
 
+// The upper lashes leave the lid rising and curl up along their length (curlUpperLashes): the
+// kit's hung 5.6 mm down over the outer third, dark stripes across the white in profile.
+TEST(ScannedHeadLook, TheUpperLashesRiseFromTheLidAndCurlUp) {
+    const labbra::Face& face = labbra::test::defaultHead().face;
+    const auto& m = face.mesh;
+    // Per eye and per tenth along the lid: the mean root, middle and tip of the upper strips.
+    struct Sums {
+        Vec3 root{0.f}, middle{0.f}, tip{0.f};
+        float roots = 0.f, middles = 0.f, tips = 0.f;
+    };
+    std::map<std::pair<bool, int>, Sums> bins;
+    for (size_t v = 0; v < m.vertexCount(); ++v) {
+        const labbra::Vec4 s = m.surface[v];
+        if (s.x != labbra::kMaterialEyelash || s.w < 0.75f) continue;  // the lower row is shorter
+        Sums& b = bins[{m.positions[v].x > 0.f, std::min(int(s.y * 10.f), 9)}];
+        auto add = [&](Vec3& sum, float& count) { sum += m.positions[v], count += 1.f; };
+        if (s.z < 0.15f) add(b.root, b.roots);
+        if (std::fabs(s.z - 0.5f) < 0.15f) add(b.middle, b.middles);
+        if (s.z > 0.85f) add(b.tip, b.tips);
+    }
+    ASSERT_EQ(bins.size(), 20u);
+    for (const auto& [key, b] : bins) {
+        SCOPED_TRACE((key.first ? "left, " : "right, ") + std::to_string(key.second) + "/10 along the lid");
+        ASSERT_GT(b.roots * b.middles * b.tips, 0.f);
+        const Vec3 root = b.root / b.roots, middle = b.middle / b.middles, tip = b.tip / b.tips;
+        const float length = distance(root, tip);
+        EXPECT_GT(length, 5.f);
+        // Rising by at least 17 degrees root to tip, and curling up, concave towards the brow:
+        // leaving the lid low and turning up, the middle lies under the chord.
+        EXPECT_GT(tip.y - root.y, 0.3f * length);
+        EXPECT_LT(middle.y - 0.5f * (root.y + tip.y), -0.3f);
+    }
+}
+
 // FAPs 43-47 move the tongue alone: the tongue is separated from the gums it shares a part with.
 TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
     const auto& head = labbra::test::defaultHead();

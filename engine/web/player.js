@@ -74,13 +74,14 @@ const vec3 kPupil = vec3(0.0024, 0.0018, 0.0018);
 float hash1(float x) { return fract(sin(x * 127.1) * 43758.5453); }
 float hash2(vec2 p) { return fract(sin(dot(p, vec2(127.1, 311.7))) * 43758.5453); }
 bool eyelashCovers(vec2 pattern, float lengthScale) {
-  const float kStrands = 30.0;
+  const float kStrands = 44.0;
   float cell = floor(pattern.x * kStrands);
   float curve = (hash1(cell) - 0.5) * 0.5 * pattern.y;
   float across = abs(fract(pattern.x * kStrands + curve) - 0.5);
   float ends = smoothstep(0.0, 0.25, pattern.x) * smoothstep(1.0, 0.75, pattern.x);
   float len = (0.35 + 0.35 * hash1(cell + 17.0)) * lengthScale * (0.4 + 0.6 * ends);
-  float width = 0.18 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / len);
+  float width = 0.14 * (0.4 + 0.6 * lengthScale) * (1.0 - 0.85 * pattern.y / len);
+  if (lengthScale >= 0.75 && pattern.y < 0.06 * (0.3 + 0.7 * ends)) return true;  // the lash line
   if (hash1(cell + 41.0) < (lengthScale < 0.75 ? 0.75 : 0.33)) return false;  // the lower row sparser
   return pattern.y < len && across < width;
 }
@@ -101,6 +102,27 @@ vec3 corneaNormal(vec3 n, vec2 across) {  // face.frag: the cornea's bulge, for 
   float r2 = dot(across, across);
   if (r2 > 5.9 * 5.9 || !gl_FrontFacing) return n;
   return normalize(vec3(across, sqrt(7.8 * 7.8 - r2)));
+}
+
+vec2 irisSeenThroughCornea(vec2 across, vec3 n, vec3 v) {  // face.frag: refracted to the iris plane
+  float r2 = dot(across, across);
+  if (r2 >= 5.9 * 5.9 || !gl_FrontFacing) return across;
+  vec3 dpdx = dFdx(vWorld), dpdy = dFdy(vWorld);
+  vec3 r1 = cross(dpdy, n), r2v = cross(n, dpdx);
+  float det = dot(dpdx, r1);
+  if (abs(det) < 1e-14) return across;
+  vec3 gu = (dFdx(across.x) * r1 + dFdy(across.x) * r2v) / det;
+  vec3 gv = (dFdx(across.y) * r1 + dFdy(across.y) * r2v) / det;
+  if (dot(gu, gu) < 1e-6 || dot(gv, gv) < 1e-6) return across;
+  vec3 eu = normalize(gu), ev = normalize(gv);
+  vec3 axis = normalize(n * 12.0 - eu * across.x - ev * across.y);
+  eu = normalize(eu - axis * dot(eu, axis));
+  ev = normalize(ev - axis * dot(ev, axis));
+  float height = sqrt(7.8 * 7.8 - r2);
+  float depth = height - sqrt(7.8 * 7.8 - 5.9 * 5.9);
+  vec3 t = refract(-v, normalize(axis * height + eu * across.x + ev * across.y), 1.0 / 1.376);
+  float run = depth / max(-dot(t, axis), depth / 12.0 + 1e-3);
+  return across + run * vec2(dot(t, eu), dot(t, ev));
 }
 
 float hairSheen(vec3 n, vec3 h, float height) {  // face.frag: along the strands, combed back
@@ -210,9 +232,11 @@ void main() {
     spec = 0.0;
   } else if (material == 3) {
     float r = length(vSurface.yz);
-    float fibres = 0.85 + 0.3 * hash1(floor(atan(vSurface.z, vSurface.y) * 40.0));
-    vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, r));
-    iris = mix(kPupil, iris, smoothstep(1.55, 1.85, r));
+    vec2 seen = irisSeenThroughCornea(vSurface.yz, n, v);
+    float rs = length(seen);
+    float fibres = 0.85 + 0.3 * hash1(floor(atan(seen.y, seen.x) * 40.0));
+    vec3 iris = mix(kIris * fibres, kIrisDark, smoothstep(4.4, 5.8, rs));
+    iris = mix(kPupil, iris, smoothstep(1.55, 1.85, rs));
     albedo = mix(iris, albedo, smoothstep(5.75, 5.95, r));
     shininess = 700.0;
     if (!gl_FrontFacing) {  // the inside of the eye, seen through the pupil (face.frag)

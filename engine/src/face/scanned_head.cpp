@@ -4,6 +4,7 @@
 #include "labbra/face/scanned_head.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -11,6 +12,7 @@
 
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
@@ -611,6 +613,82 @@ size_t dropIrisSpheres(Face& face, const std::vector<std::string>& partNames, co
     return dropped;
 }
 
+// The kit's upper lashes stand straight out of the lid, and over the outer third they hang:
+// 5.6 mm down for 9 mm of lash at the outer corner, so that in profile and three-quarter views
+// they lay dark stripes across the white of the eye. Real upper lashes leave the lid margin a
+// little upwards and curl up along their length (by some 30 to 40 degrees), the outer ones
+// splaying sideways. Each upper strip is bent here, in place: per position along the lid, its
+// root and its tip's direction from the strip itself; the direction raised to at least
+// kLeastRiseDeg over the horizontal, then the lash bent upwards along a circular arc that turns
+// kCurlDeg over its length. The vertices keep their order and count (the kit's mesh), only move.
+template <typename StripOf, typename IsUpper>
+void curlUpperLashes(Face& face, StripOf stripOf, IsUpper isUpper) {
+    constexpr int kBins = 24;
+    constexpr float kLeastRiseDeg = 12.f, kCurlDeg = 35.f;
+    FaceMesh& m = face.mesh;
+    struct Bin {
+        glm::vec3 root{0.f}, tip{0.f};
+        float roots = 0.f, tips = 0.f;
+    };
+    std::map<uint32_t, std::array<Bin, kBins>> bins;
+    auto binOf = [&](float along) { return std::clamp(int(along * float(kBins)), 0, kBins - 1); };
+    for (uint32_t v = 0; v < uint32_t(m.vertexCount()); ++v) {
+        const uint32_t strip = stripOf(v);
+        if (strip == ~0u || !isUpper(strip)) continue;
+        const Vec4 s = m.surface[v];
+        Bin& b = bins[strip][size_t(binOf(s.y))];
+        if (s.z < 0.15f) b.root += toGlm(m.positions[v]), b.roots += 1.f;
+        if (s.z > 0.85f) b.tip += toGlm(m.positions[v]), b.tips += 1.f;
+    }
+    // A bin without both ends takes its nearest neighbour's.
+    for (auto& [strip, row] : bins)
+        for (int k = 0; k < kBins; ++k) {
+            if (row[size_t(k)].roots > 0.f && row[size_t(k)].tips > 0.f) continue;
+            for (int d = 1; d < kBins; ++d) {
+                const int a = k - d, c = k + d;
+                const Bin* near = a >= 0 && row[size_t(a)].roots > 0.f && row[size_t(a)].tips > 0.f ? &row[size_t(a)]
+                                  : c < kBins && row[size_t(c)].roots > 0.f && row[size_t(c)].tips > 0.f
+                                      ? &row[size_t(c)]
+                                      : nullptr;
+                if (near) {
+                    row[size_t(k)] = *near;
+                    break;
+                }
+            }
+        }
+    const glm::vec3 up(0.f, 1.f, 0.f);
+    const float leastRise = std::sin(glm::radians(kLeastRiseDeg));
+    for (uint32_t v = 0; v < uint32_t(m.vertexCount()); ++v) {
+        const uint32_t strip = stripOf(v);
+        if (strip == ~0u || !isUpper(strip)) continue;
+        const Bin& b = bins.at(strip)[size_t(binOf(m.surface[v].y))];
+        if (b.roots <= 0.f || b.tips <= 0.f) continue;
+        const glm::vec3 root = b.root / b.roots, tip = b.tip / b.tips;
+        const float length = glm::length(tip - root);
+        if (length < 0.5f) continue;
+        const glm::vec3 along = (tip - root) / length;
+        // The lash's new direction: in the plane of its own and the vertical, risen to at least
+        // the least rise (a lash already rising keeps its direction).
+        glm::vec3 level = along - up * glm::dot(along, up);
+        if (glm::length(level) < 1e-3f) continue;
+        level = glm::normalize(level);
+        const float rise = std::max(glm::dot(along, up), leastRise);
+        const glm::vec3 start = level * std::sqrt(1.f - rise * rise) + up * rise;
+        const glm::vec3 bend = glm::normalize(up - start * glm::dot(up, start));  // towards the brow
+        const glm::vec3 o = toGlm(m.positions[v]) - root;
+        const float u = glm::dot(o, along);  // how far along the lash
+        // Along the lid and across the strip; the kit's own bend in the lash's vertical plane (its
+        // first fifth runs forward and down at the outer corner) is straightened out.
+        const glm::vec3 ownBend = glm::normalize(up - along * glm::dot(up, along));
+        glm::vec3 aside = o - along * u;
+        aside -= ownBend * glm::dot(aside, ownBend);
+        const float curvature = glm::radians(kCurlDeg) / length;
+        const float turned = curvature * u;
+        m.positions[v] = toVec3(root + aside + start * (std::sin(turned) / curvature) +
+                                bend * ((1.f - std::cos(turned)) / curvature));
+    }
+}
+
 // Each eyelash strip of the kit is a grid in its own rectangle of the UV layout; the strands are
 // drawn in the strip's own coordinates (along the lid, root to tip), the root being the end
 // nearer the eyeball.
@@ -680,6 +758,9 @@ void setEyelashPatterns(Face& face, const PackedMesh& packed, const std::vector<
         // Lower lashes (strips whose root is below the eye's corners) are shorter.
         m.surface[v] = Vec4{kMaterialEyelash, q.x, q.y, s.lower ? 0.5f : 1.f};
     }
+    curlUpperLashes(
+        face, [&](uint32_t v) { return isLash(v) ? find(v) : ~0u; },
+        [&](uint32_t root) { return !strips.at(root).lower; });
 }
 
 // The scan ends in an open cut across the chest and shoulders; seen from below or from the side
