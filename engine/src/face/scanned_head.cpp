@@ -12,6 +12,7 @@
 
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
 #include <glm/trigonometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
@@ -617,76 +618,156 @@ size_t dropIrisSpheres(Face& face, const std::vector<std::string>& partNames, co
 // 5.6 mm down for 9 mm of lash at the outer corner, so that in profile and three-quarter views
 // they lay dark stripes across the white of the eye. Real upper lashes leave the lid margin a
 // little upwards and curl up along their length (by some 30 to 40 degrees), the outer ones
-// splaying sideways. Each upper strip is bent here, in place: per position along the lid, its
-// root and its tip's direction from the strip itself; the direction raised to at least
-// kLeastRiseDeg over the horizontal, then the lash bent upwards along a circular arc that turns
-// kCurlDeg over its length. The vertices keep their order and count (the kit's mesh), only move.
-template <typename StripOf, typename IsUpper>
-void curlUpperLashes(Face& face, StripOf stripOf, IsUpper isUpper) {
-    constexpr int kBins = 24;
-    constexpr float kLeastRiseDeg = 12.f, kCurlDeg = 35.f;
-    FaceMesh& m = face.mesh;
-    struct Bin {
-        glm::vec3 root{0.f}, tip{0.f};
-        float roots = 0.f, tips = 0.f;
-    };
-    std::map<uint32_t, std::array<Bin, kBins>> bins;
-    auto binOf = [&](float along) { return std::clamp(int(along * float(kBins)), 0, kBins - 1); };
-    for (uint32_t v = 0; v < uint32_t(m.vertexCount()); ++v) {
-        const uint32_t strip = stripOf(v);
-        if (strip == ~0u || !isUpper(strip)) continue;
-        const Vec4 s = m.surface[v];
-        Bin& b = bins[strip][size_t(binOf(s.y))];
-        if (s.z < 0.15f) b.root += toGlm(m.positions[v]), b.roots += 1.f;
-        if (s.z > 0.85f) b.tip += toGlm(m.positions[v]), b.tips += 1.f;
+// splaying sideways. Each upper strip (setEyelashPatterns: eyelash material, full length) is
+// bent here, in place: per position along the lid, its root and its tip's direction from the
+// strip itself; the direction raised to at least kLeastRiseDeg over the horizontal, then the lash
+// bent upwards along a circular arc that turns kCurlDeg over its length. The vertices keep their
+// order and count (the kit's mesh), only move. The head's own shapes that move the lashes (a
+// blink, a squint) carry the curled lash as they carried the kit's: rigidly with the lid, in the
+// frame of its root, its direction and the lid's tangent there.
+class LashCurl {
+public:
+    static constexpr int kBins = 24;
+    static constexpr float kLeastRiseDeg = 12.f, kCurlDeg = 35.f;
+
+    explicit LashCurl(const FaceMesh& m) : m_(m) {}
+
+    // The strip (0: right eye, 1: left) and bin of an upper-lash vertex, or -1.
+    int binOf(uint32_t v) const {
+        const Vec4 s = m_.surface[v];
+        if (s.x != kMaterialEyelash || s.w < 0.75f) return -1;  // the lower row is half as long
+        const int side = m_.positions[v].x > 0.f ? 1 : 0;
+        return side * kBins + std::clamp(int(s.y * float(kBins)), 0, kBins - 1);
     }
-    // A bin without both ends takes its nearest neighbour's.
-    for (auto& [strip, row] : bins)
-        for (int k = 0; k < kBins; ++k) {
-            if (row[size_t(k)].roots > 0.f && row[size_t(k)].tips > 0.f) continue;
-            for (int d = 1; d < kBins; ++d) {
-                const int a = k - d, c = k + d;
-                const Bin* near = a >= 0 && row[size_t(a)].roots > 0.f && row[size_t(a)].tips > 0.f ? &row[size_t(a)]
-                                  : c < kBins && row[size_t(c)].roots > 0.f && row[size_t(c)].tips > 0.f
-                                      ? &row[size_t(c)]
-                                      : nullptr;
-                if (near) {
-                    row[size_t(k)] = *near;
-                    break;
-                }
-            }
+
+    struct Frame {
+        glm::vec3 root{0.f}, along{0.f}, tangent{0.f};
+        float length = 0.f;
+        bool valid = false;
+    };
+    // Per bin: the lash's root, unit direction and length, and the lid's tangent, for these
+    // positions of the mesh's vertices.
+    std::vector<Frame> frames(const std::vector<Vec3>& positions) const {
+        std::vector<glm::vec4> roots(2 * kBins, glm::vec4(0.f)), tips(2 * kBins, glm::vec4(0.f));
+        for (uint32_t v = 0; v < uint32_t(positions.size()); ++v) {
+            const int b = binOf(v);
+            if (b < 0) continue;
+            const float across = m_.surface[v].z;  // 0 at the root, 1 at the tip
+            if (across < 0.15f) roots[size_t(b)] += glm::vec4(toGlm(positions[v]), 1.f);
+            if (across > 0.85f) tips[size_t(b)] += glm::vec4(toGlm(positions[v]), 1.f);
         }
-    const glm::vec3 up(0.f, 1.f, 0.f);
-    const float leastRise = std::sin(glm::radians(kLeastRiseDeg));
-    for (uint32_t v = 0; v < uint32_t(m.vertexCount()); ++v) {
-        const uint32_t strip = stripOf(v);
-        if (strip == ~0u || !isUpper(strip)) continue;
-        const Bin& b = bins.at(strip)[size_t(binOf(m.surface[v].y))];
-        if (b.roots <= 0.f || b.tips <= 0.f) continue;
-        const glm::vec3 root = b.root / b.roots, tip = b.tip / b.tips;
-        const float length = glm::length(tip - root);
-        if (length < 0.5f) continue;
-        const glm::vec3 along = (tip - root) / length;
+        std::vector<Frame> out(2 * kBins);
+        for (int b = 0; b < 2 * kBins; ++b) {
+            // A bin without both ends takes its nearest neighbour's on the same lid.
+            int from = -1;
+            for (int d = 0; d < kBins && from < 0; ++d)
+                for (int c : {b - d, b + d})
+                    if (from < 0 && c >= 0 && c < 2 * kBins && c / kBins == b / kBins && roots[size_t(c)].w > 0.f &&
+                        tips[size_t(c)].w > 0.f)
+                        from = c;
+            if (from < 0) continue;
+            Frame& f = out[size_t(b)];
+            f.root = glm::vec3(roots[size_t(from)]) / roots[size_t(from)].w;
+            const glm::vec3 tip = glm::vec3(tips[size_t(from)]) / tips[size_t(from)].w;
+            f.length = glm::length(tip - f.root);
+            if (f.length < 0.5f) continue;
+            f.along = (tip - f.root) / f.length;
+            f.valid = true;
+        }
+        for (int b = 0; b < 2 * kBins; ++b) {
+            if (!out[size_t(b)].valid) continue;
+            const int lo = b % kBins > 0 && out[size_t(b - 1)].valid ? b - 1 : b;
+            const int hi = b % kBins < kBins - 1 && out[size_t(b + 1)].valid ? b + 1 : b;
+            glm::vec3 t = out[size_t(hi)].root - out[size_t(lo)].root;
+            t -= out[size_t(b)].along * glm::dot(t, out[size_t(b)].along);
+            if (hi == lo || glm::length(t) < 1e-4f) {
+                out[size_t(b)].valid = false;
+                continue;
+            }
+            out[size_t(b)].tangent = glm::normalize(t);
+        }
+        return out;
+    }
+
+    // The curled position of upper-lash vertex v (bin b, frame f of the rest positions).
+    glm::vec3 curled(uint32_t v, const Frame& f) const {
+        const glm::vec3 up(0.f, 1.f, 0.f);
+        const glm::vec3 p = toGlm(m_.positions[v]);
         // The lash's new direction: in the plane of its own and the vertical, risen to at least
         // the least rise (a lash already rising keeps its direction).
-        glm::vec3 level = along - up * glm::dot(along, up);
-        if (glm::length(level) < 1e-3f) continue;
+        glm::vec3 level = f.along - up * glm::dot(f.along, up);
+        if (glm::length(level) < 1e-3f) return p;
         level = glm::normalize(level);
-        const float rise = std::max(glm::dot(along, up), leastRise);
+        const float rise = std::max(glm::dot(f.along, up), std::sin(glm::radians(kLeastRiseDeg)));
         const glm::vec3 start = level * std::sqrt(1.f - rise * rise) + up * rise;
         const glm::vec3 bend = glm::normalize(up - start * glm::dot(up, start));  // towards the brow
-        const glm::vec3 o = toGlm(m.positions[v]) - root;
-        const float u = glm::dot(o, along);  // how far along the lash
+        const glm::vec3 o = p - f.root;
+        const float u = glm::dot(o, f.along);  // how far along the lash
         // Along the lid and across the strip; the kit's own bend in the lash's vertical plane (its
         // first fifth runs forward and down at the outer corner) is straightened out.
-        const glm::vec3 ownBend = glm::normalize(up - along * glm::dot(up, along));
-        glm::vec3 aside = o - along * u;
+        const glm::vec3 ownBend = glm::normalize(up - f.along * glm::dot(up, f.along));
+        glm::vec3 aside = o - f.along * u;
         aside -= ownBend * glm::dot(aside, ownBend);
-        const float curvature = glm::radians(kCurlDeg) / length;
+        const float curvature = glm::radians(kCurlDeg) / f.length;
         const float turned = curvature * u;
-        m.positions[v] = toVec3(root + aside + start * (std::sin(turned) / curvature) +
-                                bend * ((1.f - std::cos(turned)) / curvature));
+        return f.root + aside + start * (std::sin(turned) / curvature) + bend * ((1.f - std::cos(turned)) / curvature);
     }
+
+    // The rotation that takes frame a's (direction, tangent) onto frame b's.
+    static glm::mat3 carry(const Frame& a, const Frame& b) {
+        const glm::mat3 fa(a.along, a.tangent, glm::cross(a.along, a.tangent));
+        const glm::mat3 fb(b.along, b.tangent, glm::cross(b.along, b.tangent));
+        return fb * glm::transpose(fa);
+    }
+
+private:
+    const FaceMesh& m_;
+};
+
+void curlUpperLashes(Face& face) {
+    FaceMesh& m = face.mesh;
+    const LashCurl curl(m);
+    const std::vector<LashCurl::Frame> rest = curl.frames(m.positions);
+    const uint32_t n = uint32_t(m.vertexCount());
+    std::vector<glm::vec3> curled(n);
+    std::vector<char> moves(n, 0);
+    for (uint32_t v = 0; v < n; ++v) {
+        const int b = curl.binOf(v);
+        if (b < 0 || !rest[size_t(b)].valid) continue;
+        curled[v] = curl.curled(v, rest[size_t(b)]);
+        moves[v] = 1;
+    }
+    // The shapes: each lash bin it moves is carried rigidly from its rest frame to its frame in
+    // the shape, the curled lash with it.
+    for (MorphTarget& target : face.morphTargets) {
+        std::vector<Vec3> shaped = m.positions;
+        for (size_t k = 0; k < target.vertices.size(); ++k) shaped[target.vertices[k]] += target.deltasMm[k];
+        const std::vector<LashCurl::Frame> moved = curl.frames(shaped);
+        std::vector<Vec3> delta(n, Vec3{0.f});
+        std::vector<char> binMoved(2 * LashCurl::kBins, 0);
+        for (size_t k = 0; k < target.vertices.size(); ++k) {
+            delta[target.vertices[k]] = target.deltasMm[k];
+            if (const int b = curl.binOf(target.vertices[k]); b >= 0) binMoved[size_t(b)] = 1;
+        }
+        for (uint32_t v = 0; v < n; ++v) {
+            if (!moves[v]) continue;
+            const int b = curl.binOf(v);
+            if (!binMoved[size_t(b)]) continue;
+            const LashCurl::Frame &a = rest[size_t(b)], &c = moved[size_t(b)];
+            if (!c.valid) continue;
+            const glm::vec3 there = c.root + LashCurl::carry(a, c) * (curled[v] - a.root);
+            delta[v] = toVec3(there - curled[v]);
+        }
+        target.vertices.clear();
+        target.deltasMm.clear();
+        for (uint32_t v = 0; v < n; ++v)
+            if (delta[v].x != 0.f || delta[v].y != 0.f || delta[v].z != 0.f) {
+                target.vertices.push_back(v);
+                target.deltasMm.push_back(delta[v]);
+            }
+    }
+    for (uint32_t v = 0; v < n; ++v)
+        if (moves[v]) m.positions[v] = toVec3(curled[v]);
 }
 
 // Each eyelash strip of the kit is a grid in its own rectangle of the UV layout; the strands are
@@ -758,9 +839,6 @@ void setEyelashPatterns(Face& face, const PackedMesh& packed, const std::vector<
         // Lower lashes (strips whose root is below the eye's corners) are shorter.
         m.surface[v] = Vec4{kMaterialEyelash, q.x, q.y, s.lower ? 0.5f : 1.f};
     }
-    curlUpperLashes(
-        face, [&](uint32_t v) { return isLash(v) ? find(v) : ~0u; },
-        [&](uint32_t root) { return !strips.at(root).lower; });
 }
 
 // The scan ends in an open cut across the chest and shoulders; seen from below or from the side
@@ -985,6 +1063,7 @@ Result<Face> makeScannedHead(const ScannedHeadOptions& options, ScannedHeadSumma
         }
         face->morphTargets.push_back(std::move(target));
     }
+    curlUpperLashes(face.value());
     s.vertexCount = n;
     s.triangleCount = face->mesh.triangleCount();
     s.culledVertices = 0;
