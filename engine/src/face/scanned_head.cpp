@@ -567,8 +567,8 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
         // Inside the mouth less light arrives the deeper one looks (the lips and cheeks shade
         // it): the opening reads dark, as in a photograph.
         // The teeth catch more of the light that comes in than the cavity's walls: they stay
-        // readable (the lower row was a grey-green, unlit blur). The tongue stays in the shade:
-        // the opening must read dark (lip reading; docs/lipreading.md).
+        // readable (the lower row was a grey-green, unlit blur). The opening still reads dark
+        // (lip reading; docs/lipreading.md).
         if (part == "mouth_socket" || part == "gums_tongue" || part == "upper_teeth" || part == "lower_teeth") {
             const float depth = mouthFrontZ - p.z;
             const bool lit = part == "upper_teeth" || part == "lower_teeth";
@@ -579,12 +579,21 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             // keep a little more light than the throat behind the opening (at 10 % they read as
             // a black hole at the far corner).
             const float wall = 0.9f - 0.2f * smoothstep(14.f, 26.f, std::fabs(p.x - mouthMidX));
-            const float shade = lit      ? row * (1.f - 0.8f * smoothstep(2.f, 18.f, depth))
-                                : tongue ? 1.f - 0.85f * smoothstep(0.f, 16.f, depth)
+            // A tooth's inner (lingual, palatal) faces turn away from the opening the light comes
+            // in by; lit as the outer ones, the far side's seen across the mouth in a
+            // three-quarter view read as a grey wall behind the lower incisors.
+            const float facing = lit ? 0.4f + 0.6f * smoothstep(-0.4f, 0.5f, normals[v].z) : 1.f;
+            // The tongue's front, behind the lower incisors, catches the light that comes in: a
+            // muted red under the upper teeth, darker towards the throat.
+            const float shade = lit      ? row * facing * (1.f - 0.8f * smoothstep(2.f, 18.f, depth))
+                                : tongue ? 0.7f - 0.6f * smoothstep(6.f, 30.f, depth)
                                          : 1.f - wall * smoothstep(0.f, 22.f, depth);
             // What light reaches in comes off the red walls and tongue: the shade is warm (deep
             // teeth darkened in grey read as grey-blue enamel).
             c *= shade * glm::mix(glm::vec3(1.f, 0.78f, 0.7f), glm::vec3(1.f), shade);
+            // The key light's highlight is shaded as much: on the far side's teeth a full one over
+            // the darkened enamel read as grey, ridged stone behind the lower incisors.
+            spec *= shade;
         }
         m.colors[v] = toVec4(glm::vec4(c, spec));
     }
