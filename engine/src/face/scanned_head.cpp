@@ -580,17 +580,20 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             // a black hole at the far corner).
             const float wall = 0.9f - 0.2f * smoothstep(14.f, 26.f, std::fabs(p.x - mouthMidX));
             // A tooth's inner (lingual, palatal) faces turn away from the opening the light comes
-            // in by; lit as the outer ones, the far side's seen across the mouth in a
-            // three-quarter view read as a grey wall behind the lower incisors.
-            const float facing = lit ? 0.4f + 0.6f * smoothstep(-0.4f, 0.5f, normals[v].z) : 1.f;
+            // in by: a little darker (lit as the outer ones, the far side's seen across the mouth
+            // in a three-quarter view read as a grey wall behind the lower incisors).
+            const float facing = lit ? 0.7f + 0.3f * smoothstep(-0.4f, 0.5f, normals[v].z) : 1.f;
             // The tongue's front, behind the lower incisors, catches the light that comes in: a
             // muted red under the upper teeth, darker towards the throat.
             const float shade = lit      ? row * facing * (1.f - 0.8f * smoothstep(2.f, 18.f, depth))
-                                : tongue ? 0.7f - 0.6f * smoothstep(6.f, 30.f, depth)
+                                : tongue ? 0.6f - 0.52f * smoothstep(6.f, 30.f, depth)
                                          : 1.f - wall * smoothstep(0.f, 22.f, depth);
             // What light reaches in comes off the red walls and tongue: the shade is warm (deep
             // teeth darkened in grey read as grey-blue enamel).
-            c *= shade * glm::mix(glm::vec3(1.f, 0.78f, 0.7f), glm::vec3(1.f), shade);
+            // (The teeth keep their ivory in the shade, a little warmer: tinted as the walls, the
+            // far side's read as a grey-brown lump behind the lower incisors.)
+            const glm::vec3 warm = lit ? glm::vec3(1.f, 0.92f, 0.84f) : glm::vec3(1.f, 0.78f, 0.7f);
+            c *= shade * glm::mix(warm, glm::vec3(1.f), shade);
             // The key light's highlight is shaded as much: on the far side's teeth a full one over
             // the darkened enamel read as grey, ridged stone behind the lower incisors.
             spec *= shade;
