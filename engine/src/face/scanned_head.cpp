@@ -455,9 +455,13 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             const float a = std::fabs(std::atan2(p.x, p.z - 20.f));
             float y = trichion.y + 2.f * std::cos(a * 2.f) - 2.f - 7.f * smoothstep(0.2f, 0.75f, a);
             y += 1.2f * std::sin(a * 11.f + 0.7f) + 0.6f * std::sin(a * 27.f + 2.1f);  // not a ruled line
-            y = y + (earTopY - 14.f - y) * smoothstep(0.8f, 1.3f, a);                  // sideburn
-            y = y + (earTopY + 3.f - y) * smoothstep(1.25f, 1.6f, a);                  // above the ear
-            y = y + (napeY - y) * smoothstep(1.7f, 2.6f, a);                           // behind the ear to the nape
+            // The sideburn comes down just in front of the ear, to about its middle, and the
+            // hair then hugs the ear's top (the ear's front is at an azimuth of about 1.6 on the
+            // kit's head): ending 2 cm further forward and higher, it left a wedge at the temple
+            // and a bald band in front of and above the ear.
+            y = y + (earTopY - 22.f - y) * smoothstep(0.85f, 1.3f, a);  // sideburn
+            y = y + (earTopY + 3.f - y) * smoothstep(1.52f, 1.68f, a);  // above the ear
+            y = y + (napeY - y) * smoothstep(1.7f, 2.6f, a);            // behind the ear to the nape
             m.details[v].x = p.y - y;
             // Brows along landmarks 17-21 and 22-26: thick at the head, thin at the tail.
             // The brow's own coordinates go to surface.yz (mm along it from the inner end, mm
@@ -919,8 +923,11 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
     for (size_t v = 0; v < n; ++v) {
         const std::string& part = partNames[vertexPart[v]];
         const std::string& region = face.description.regionNames[face.description.vertexRegion[v]];
-        if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && region != "ear_l" &&
-            region != "ear_r") {
+        // Not on the ears, but on the skin in front of them that the ear regions take in (the
+        // sideburn's; the ear's front is at an azimuth of about 1.6, the hairline's measure).
+        const glm::vec3 p = toGlm(m.positions[v]);
+        const bool ear = (region == "ear_l" || region == "ear_r") && std::fabs(std::atan2(p.x, p.z - 20.f)) > 1.58f;
+        if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && !ear) {
             onScalp[v] = true;
             centre += toGlm(m.positions[v]);
             ++count;
