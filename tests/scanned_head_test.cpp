@@ -191,6 +191,37 @@ TEST(ScannedHeadLook, TheUpperLashesRiseFromTheLidAndCurlUp) {
     }
 }
 
+// Each eye's inner corner shows its caruncle (paint): a pink, moist mound between the white and
+// the lids' skin, redder and glossier than the upper lid's skin 3.5 to 5 mm from the corner.
+TEST(ScannedHeadLook, TheInnerCornersShowTheCaruncle) {
+    const labbra::Face& face = labbra::test::defaultHead().face;
+    const auto& m = face.mesh;
+    for (auto [inner, inward] : {std::pair{labbra::test::fp(3, 11), 1.5f}, {labbra::test::fp(3, 8), -1.5f}}) {
+        SCOPED_TRACE(inner.toString());
+        const Vec3 canthus = face.featurePoint(inner);
+        const Vec3 centre = canthus + Vec3{inward, 0.f, -0.5f};
+        float caruncleRedness = 0.f, lidRedness = 0.f, caruncleGloss = 0.f, lidGloss = 0.f;
+        int caruncles = 0, lids = 0;
+        for (size_t v = 0; v < m.vertexCount(); ++v) {
+            if (m.surface[v].x != labbra::kMaterialSkin) continue;
+            const labbra::Vec4 c = m.colors[v];
+            const Vec3 p = m.positions[v];
+            if (distance(p, centre) < 1.f && canthus.z - p.z > 0.4f) {
+                caruncleRedness += c.x / c.y, caruncleGloss += c.w, ++caruncles;
+            } else if (const float d = distance(p, canthus); d > 3.5f && d < 5.f && p.y > canthus.y + 3.f) {
+                lidRedness += c.x / c.y, lidGloss += c.w, ++lids;
+            }
+        }
+        ASSERT_GT(caruncles, 0);
+        ASSERT_GT(lids, 0);
+        std::printf("%s: red/green %.2f (the lid above %.2f), gloss %.2f (%.2f)\n", inner.toString().c_str(),
+                    caruncleRedness / float(caruncles), lidRedness / float(lids), caruncleGloss / float(caruncles),
+                    lidGloss / float(lids));
+        EXPECT_GT(caruncleRedness / float(caruncles), lidRedness / float(lids) + 0.2f);
+        EXPECT_GT(caruncleGloss / float(caruncles), lidGloss / float(lids) + 0.15f);
+    }
+}
+
 // FAPs 43-47 move the tongue alone: the tongue is separated from the gums it shares a part with.
 TEST(ScannedHeadRig, TheTongueMovesAloneAndTheJawCarriesWhatJawOpenCarries) {
     const auto& head = labbra::test::defaultHead();

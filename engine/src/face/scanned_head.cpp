@@ -309,6 +309,7 @@ struct Palette {
     glm::vec3 pupil = srgb(8, 6, 6);
     glm::vec3 lash = srgb(30, 22, 18);
     glm::vec3 socket = srgb(200, 124, 116);
+    glm::vec3 caruncle = srgb(196, 104, 104);
 };
 
 // Colours (linear albedo, alpha = specular weight) and the per-fragment details of FaceMesh
@@ -374,6 +375,11 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
     const float earTopY = 0.5f * (fpAt("10.1").y + fpAt("10.2").y);
     const float napeY = 0.5f * (fpAt("10.5").y + fpAt("10.6").y) - 22.f;  // below the lobes
     const glm::vec3 noseBase = fpAt("9.15"), chin = fpAt("2.1");
+    // The caruncles: the small, moist, pink mounds in the eyes' inner corners, just lateral of
+    // the inner canthi and set back from the lid margins. (ISO/IEC 14496-2 names the eyes'
+    // corners by the face's left and right: the inner ones are 3.11, the left eye's right corner,
+    // and 3.8, the right eye's left corner.)
+    const glm::vec3 canthusL = fpAt("3.11"), canthusR = fpAt("3.8");
     const glm::vec3 earLobe = 0.5f * (fpAt("10.7") + fpAt("10.8") * glm::vec3(-1.f, 1.f, 1.f));  // as on the left
     const float earFrontAx = std::fabs(earLobe.x) - 2.f;
     const float browY = 0.5f * (lm(19).y + lm(24).y);
@@ -448,6 +454,20 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
                 if (d < 12.f) m.surface[v].w = insidePolygon(glm::vec2(p), outerLip) ? d : -d;
             }
             if (part == "eye_socket_l" || part == "eye_socket_r") c = pal.socket;
+            // The caruncle: without it the white met the lids' skin in the inner corner, a doll's
+            // eye. Within 2.5 mm of a point 1.5 mm into the eye from the canthus, only where the
+            // skin lies behind the lid margins (the mound sits deeper than the lids).
+            for (const glm::vec3& canthus : {canthusL, canthusR}) {
+                const float inward = canthus.x > 0.f ? 1.5f : -1.5f;
+                const glm::vec3 centre = canthus + glm::vec3(inward, 0.f, -0.5f);
+                const float near = 1.f - smoothstep(1.2f, 2.5f, glm::length(p - centre));
+                const float deep = smoothstep(-0.1f, 0.4f, canthus.z - p.z);
+                const float caruncle = near * deep;
+                if (caruncle > 0.f) {
+                    c = glm::mix(c, pal.caruncle, caruncle);
+                    spec = glm::mix(spec, 0.6f, caruncle);
+                }
+            }
             // Hairline: a short crop above the trichion, receding at the temples, down to the
             // nape behind the ears (as the procedural head's).
             // Heights along the azimuth round the head: the trichion in front, a receding
