@@ -171,6 +171,11 @@ std::vector<uint32_t> triangulate(const PackedMesh& mesh, const std::vector<Vec3
     return out;
 }
 
+// Where the ear's front is, as the hairline measures azimuth round the head (atan2(x, z - 20 mm)
+// on the kit's head): the kit's ear regions take in the skin in front of it, which the sideburn
+// covers.
+constexpr float kEarFrontAzimuth = 1.58f;
+
 glm::vec3 srgb(int r, int g, int b) {
     auto lin = [](int c) {
         const float s = float(c) / 255.f;
@@ -483,6 +488,11 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             y = y + (earTopY + 3.f - y) * smoothstep(1.52f, 1.68f, a);  // above the ear
             y = y + (napeY - y) * smoothstep(1.7f, 2.6f, a);            // behind the ear to the nape
             m.details[v].x = p.y - y;
+            // The ear regions' vertices behind the ear's front carry no hair shell
+            // (addHairShells): no painted scalp either, or it showed as a flat brown patch
+            // without strands above the ear.
+            if ((region == "ear_l" || region == "ear_r") && a > kEarFrontAzimuth)
+                m.details[v].x = std::min(m.details[v].x, -5.f);
             // Brows along landmarks 17-21 and 22-26: thick at the head, thin at the tail.
             // The brow's own coordinates go to surface.yz (mm along it from the inner end, mm
             // above it), for face.frag to draw its hairs in: slanted strands, not a stipple.
@@ -946,7 +956,8 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
         // Not on the ears, but on the skin in front of them that the ear regions take in (the
         // sideburn's; the ear's front is at an azimuth of about 1.6, the hairline's measure).
         const glm::vec3 p = toGlm(m.positions[v]);
-        const bool ear = (region == "ear_l" || region == "ear_r") && std::fabs(std::atan2(p.x, p.z - 20.f)) > 1.58f;
+        const bool ear =
+            (region == "ear_l" || region == "ear_r") && std::fabs(std::atan2(p.x, p.z - 20.f)) > kEarFrontAzimuth;
         if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && !ear) {
             onScalp[v] = true;
             centre += toGlm(m.positions[v]);
