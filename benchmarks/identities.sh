@@ -25,8 +25,8 @@ work, out, n, m = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
 cpu = open("/proc/cpuinfo").read().split("model name")[1].split("\n")[0].strip(": \t")
 rows = [("rig_gpu_closures", n, "the rig builds; GPU deformation bit-exact (40 random frames, validation on); at 25 fps every /p b m/ brings the inner lips together and every /f v/ the lower lip's inner midpoint (2.3) within 3 mm of the upper teeth's surface"),
-        ("every_fap", n, "every FAP 3-68 but the pupils' at +-its test value moves its feature point by value x FAPU within 2 %"),
-        ("contact", n, "the eye comes at most 0.25 mm through a lid and the lips at most 2.5 mm into the teeth over every Italian target: the worst measured (the default head's bounds, -0.1 and 0.3 mm, are not met on other speakers)"),
+        ("every_fap", n, "every FAP 3-68 but the pupils' at +-its test value moves its feature point by value x FAPU within 2 % (a lip's point that the teeth hold falls short only into them)"),
+        ("contact", n, "the eye comes at most 0.25 mm through a lid and the lips at most 1.6 mm into the teeth over every Italian target: the worst measured (the default head's bounds, -0.1 and 0.3 mm, are not met on other speakers)"),
         ("round_trip", m, "articulation -> FAPs -> articulation over the Italian table within 0.2 mm")]
 lines = [f"# The identity tests over {n} of the kit's speakers", "",
          f"`bash benchmarks/identities.sh` at {head}, {cpu}: the CI tests' own assertions "

@@ -290,18 +290,39 @@ std::vector<uint64_t> levelVertexCounts(const labbra::FaceMesh& mesh) {
     return counts;
 }
 
-// Dense morph targets on the CPU, like the GPU baseline (shaders/morph.comp): the shapes of the
-// FAPs that are not 0 (shape-major, so each is one sequential stream), then the rig's rotations
-// (as an engine's bones turn a blended mesh: labbra::rotatePositions), positions only.
-void denseMorph(const labbra::DeformRig& rig, const std::vector<float>& deltas, const labbra::FapFrame& frame,
+// The value slots of the dense baseline's shapes (gpu_shared.h): one per FAP 3..68, or one per
+// half where the rig's motion for the FAP depends on its sign (a lip sliding on the teeth), as an
+// engine would add a corrective shape for each side.
+std::vector<uint32_t> denseShapeSlots(const labbra::DeformRig& rig) {
+    std::array<bool, labbra::kFapCount> split{};
+    for (const auto& t : rig.translations)
+        if (const int f = labbra::fapIndexOfSlot(t.slot); f >= 0 && t.slot != uint32_t(f)) split[size_t(f)] = true;
+    std::vector<uint32_t> slots;
+    for (uint32_t f = 2; f < uint32_t(labbra::kFapCount); ++f) {
+        if (split[f]) {
+            slots.push_back(labbra::gpu::kPositiveHalfSlots + f);
+            slots.push_back(labbra::gpu::kNegativeHalfSlots + f);
+        } else {
+            slots.push_back(f);
+        }
+    }
+    return slots;
+}
+
+float slotValue(const labbra::gpu::FrameData& data, uint32_t slot) { return data.values[slot / 4][slot % 4]; }
+
+// Dense morph targets on the CPU, like the GPU baseline (shaders/morph.comp): the shapes whose
+// value is not 0 (shape-major, so each is one sequential stream), then the rig's rotations (as an
+// engine's bones turn a blended mesh: labbra::rotatePositions), positions only.
+void denseMorph(const labbra::DeformRig& rig, const labbra::gpu::DenseShapes& shapes,
                 const labbra::gpu::FrameData& frameData, std::span<Vec3> out, uint32_t begin, uint32_t end) {
     const size_t n = rig.vertexCount;
     for (uint32_t v = begin; v < end; ++v)
         out[v] = {rig.restPositions[v * 3], rig.restPositions[v * 3 + 1], rig.restPositions[v * 3 + 2]};
-    for (int s = 0; s < 66; ++s) {
-        const float value = frame.values[static_cast<size_t>(s + 2)];
+    for (size_t s = 0; s < shapes.slots.size(); ++s) {
+        const float value = slotValue(frameData, shapes.slots[s]);
         if (value == 0.f) continue;  // a shape at rest moves nothing
-        const float* d = &deltas[size_t(s) * n * 3];
+        const float* d = &shapes.deltas[s * n * 3];
         for (uint32_t v = begin; v < end; ++v) {
             out[v].x = out[v].x + value * d[v * 3];
             out[v].y = out[v].y + value * d[v * 3 + 1];
@@ -311,20 +332,29 @@ void denseMorph(const labbra::DeformRig& rig, const std::vector<float>& deltas, 
     labbra::rotatePositions(rig, frameData, out, begin, end);
 }
 
-// Each FAP's blend shape: the displacement per FAP unit that the sparse rig gives (translations
-// only: a morph target cannot rotate, which is one reason engines bake rotations into bones).
-std::vector<float> denseDeltas(const labbra::DeformRig& rig) {
-    std::vector<float> d(size_t(66) * rig.vertexCount * 3, 0.f);
+// Each shape's displacement per unit of its value that the sparse rig gives (translations only: a
+// morph target cannot rotate, which is one reason engines bake rotations into bones). An influence
+// on a FAP's whole value belongs to both halves' shapes.
+labbra::gpu::DenseShapes denseShapes(const labbra::DeformRig& rig) {
+    labbra::gpu::DenseShapes shapes{denseShapeSlots(rig), {}};
+    shapes.deltas.assign(shapes.slots.size() * rig.vertexCount * 3, 0.f);
+    std::array<std::vector<size_t>, labbra::kFapCount> shapesOfFap;
+    for (size_t s = 0; s < shapes.slots.size(); ++s)
+        shapesOfFap[size_t(labbra::fapIndexOfSlot(shapes.slots[s]))].push_back(s);
     for (uint32_t v = 0; v < rig.vertexCount; ++v)
         for (uint32_t k = rig.translationOffsets[v]; k < rig.translationOffsets[v + 1]; ++k) {
             const auto& t = rig.translations[k];
-            const size_t s = t.slot - 2;
-            float* p = &d[(s * rig.vertexCount + v) * 3];
-            p[0] += t.dx;
-            p[1] += t.dy;
-            p[2] += t.dz;
+            const int f = labbra::fapIndexOfSlot(t.slot);
+            if (f < 0) continue;  // a face's own morph target: the benchmark's rigs have none
+            for (size_t s : shapesOfFap[size_t(f)]) {
+                if (t.slot != uint32_t(f) && shapes.slots[s] != t.slot) continue;
+                float* p = &shapes.deltas[(s * rig.vertexCount + v) * 3];
+                p[0] += t.dx;
+                p[1] += t.dy;
+                p[2] += t.dz;
+            }
         }
-    return d;
+    return shapes;
 }
 
 template <class Fn>
@@ -342,7 +372,7 @@ void parallelFor(int threads, uint32_t n, Fn fn) {
 // cannot avoid touching, each byte once. Sparse: the rig arrays the three passes read (rest
 // positions, both CSR offset arrays and their influences, the triangles, the vertex-to-triangle
 // adjacency) and the positions and normals written; the face normals are an intermediate and not
-// counted. Dense: the rest positions, the blend shapes whose FAP is non-zero in the frame and that
+// counted. Dense: the rest positions, the blend shapes whose value is non-zero in the frame and that
 // move something (a rotation FAP has an all-zero shape), and the positions written.
 double sparseCompulsoryBytes(const labbra::DeformRig& rig) {
     const double nv = rig.vertexCount;
@@ -353,11 +383,20 @@ double sparseCompulsoryBytes(const labbra::DeformRig& rig) {
 }
 
 double denseCompulsoryBytes(const labbra::DeformRig& rig, const std::vector<labbra::FapFrame>& frames) {
-    std::array<bool, labbra::kFapCount> hasShape{};
-    for (const auto& t : rig.translations) hasShape[t.slot] = true;
+    const std::vector<uint32_t> slots = denseShapeSlots(rig);
+    std::vector<bool> hasShape(labbra::gpu::kValueSlots, false);
+    for (const auto& t : rig.translations)
+        if (const int f = labbra::fapIndexOfSlot(t.slot); f >= 0) {
+            hasShape[t.slot] = true;
+            if (t.slot == uint32_t(f))  // a whole-value influence moves both halves' shapes
+                hasShape[labbra::gpu::kPositiveHalfSlots + uint32_t(f)] =
+                    hasShape[labbra::gpu::kNegativeHalfSlots + uint32_t(f)] = true;
+        }
     double shapes = 0;
-    for (const auto& frame : frames)
-        for (size_t s = 2; s < 68; ++s) shapes += (frame.values[s] != 0.f && hasShape[s]) ? 1.0 : 0.0;
+    for (const auto& frame : frames) {
+        const labbra::gpu::FrameData data = labbra::makeFrameData(rig, frame);
+        for (uint32_t slot : slots) shapes += (slotValue(data, slot) != 0.f && hasShape[slot]) ? 1.0 : 0.0;
+    }
     shapes /= double(frames.size());
     return double(rig.vertexCount) * (12 + 12 * shapes + 12);
 }
@@ -755,7 +794,7 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
         labbra::deform(rig, checkFrames[f], refP[f], refN[f], {.threads = 1});
     const double sparseBytes = sparseCompulsoryBytes(rig);
     const double denseBytes = denseCompulsoryBytes(rig, frames);
-    const double deltaBytes = 66.0 * 12.0 * rig.vertexCount;
+    const double deltaBytes = double(denseShapeSlots(rig).size()) * 12.0 * rig.vertexCount;
 
     // Whether the Vulkan cases can run on this mesh, and why not.
     std::string vulkanSkip;
@@ -785,10 +824,10 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
     const bool wantDense = selected(Kernel::DenseCpuN) || selected(Kernel::DenseVulkan);
     std::string denseSkip;
     if (wantDense && available && deltaBytes * (selected(Kernel::DenseVulkan) && gpu ? 2.5 : 1.5) > double(available))
-        denseSkip = "its 66 blend shapes need " + mib(deltaBytes) + " (and as much again for the Vulkan copy), " +
-                    mib(double(available)) + " of memory available";
-    std::vector<float> deltas;
-    if (wantDense && denseSkip.empty()) deltas = denseDeltas(rig);
+        denseSkip = "its " + std::to_string(denseShapeSlots(rig).size()) + " blend shapes need " + mib(deltaBytes) +
+                    " (and as much again for the Vulkan copy), " + mib(double(available)) + " of memory available";
+    labbra::gpu::DenseShapes deltas;
+    if (wantDense && denseSkip.empty()) deltas = denseShapes(rig);
 
     std::vector<Vec3> p, n;
     std::vector<Vec3> denseOut(rig.vertexCount);
@@ -809,7 +848,7 @@ void measureMesh(const BenchOptions& o, Report& report, labbra::Renderer* gpu, l
         auto runDenseCpu = [&](const labbra::FapFrame& frame) {
             const labbra::gpu::FrameData data = labbra::makeFrameData(rig, frame);  // as deform() does, timed
             parallelFor(threads, rig.vertexCount,
-                        [&](uint32_t b, uint32_t e) { denseMorph(rig, deltas, frame, data, denseOut, b, e); });
+                        [&](uint32_t b, uint32_t e) { denseMorph(rig, deltas, data, denseOut, b, e); });
         };
         auto checkDenseCpu = [&](size_t f) { runDenseCpu(checkFrames[f]); };
         if (c.skipped.empty()) switch (k) {

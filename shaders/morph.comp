@@ -1,9 +1,10 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Baseline for the benchmarks: dense morph targets as game engines and three.js do them, every
-// FAP a full-mesh blend shape, p = rest + sum_f value_f * delta_f over the FAPs whose value is
-// not 0, then the rig's rotations (jaw, lids, eyes, head), as an engine's bones would turn the
-// blended mesh. Positions only.
+// FAP a full-mesh blend shape (two, one per half, where its motion depends on its sign:
+// gpu_shared.h), p = rest + sum_s value_s * delta_s over the shapes whose value is not 0, then the
+// rig's rotations (jaw, lids, eyes, head), as an engine's bones would turn the blended mesh.
+// Positions only.
 #include "labbra/face/gpu_shared.h"
 
 layout(local_size_x = 64) in;
@@ -12,7 +13,10 @@ layout(binding = 0) uniform samplerBuffer rest;  // as deform.comp reads it
 layout(binding = 3) uniform usamplerBuffer rotationOffsets;
 layout(binding = 4) uniform usamplerBuffer rotations;
 // A storage buffer: at 1M vertices the deltas pass maxTexelBufferElements.
-layout(std430, binding = 13) readonly buffer Deltas { float deltas[]; };  // [shape][vertex * 3], shape = FAP - 3
+layout(std430, binding = 13) readonly buffer Deltas {
+    DenseShapeTable table;
+    float deltas[];  // [shape][vertex * 3]
+};
 layout(std140, binding = 5) uniform Frame { FrameData frame; };
 layout(binding = 6, r32f) uniform writeonly imageBuffer outVertices;
 
@@ -26,8 +30,9 @@ void main() {
     precise float px = texelFetch(rest, int(v * 3u)).x;
     precise float py = texelFetch(rest, int(v * 3u + 1u)).x;
     precise float pz = texelFetch(rest, int(v * 3u + 2u)).x;
-    for (uint s = 0u; s < 66u; ++s) {
-        precise float value = frame.values[(s + 2u) >> 2u][(s + 2u) & 3u];
+    for (uint s = 0u; s < table.shapeCount; ++s) {
+        uint slot = table.shapeSlots[s];
+        precise float value = frame.values[slot >> 2u][slot & 3u];
         if (value == 0.0) continue;  // a shape at rest moves nothing
         uint base = (s * push.vertexCount + v) * 3u;
         px = px + value * deltas[base];

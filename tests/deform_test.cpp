@@ -49,6 +49,43 @@ bool weightedRegion(const labbra::Face& face, const labbra::FapRig& rig, uint32_
     return false;
 }
 
+// Where a lip's feature point lies within reach of the teeth (5 mm of a row at rest: the rig's
+// slideLipsOnTeeth), the half of a FAP's range that moves it into a row slides on it: the point
+// falls short of value x FAPU because the teeth hold it. What it misses must point into a row
+// within reach (toward its nearest vertex), and it still makes a quarter of the way unless it rests
+// within 2 mm of a row, where the slide takes all of the motion into it. Returns false where no
+// row reaches the point.
+bool heldByTheTeeth(const labbra::Face& face, uint32_t fv, Vec3 delta, Vec3 wanted) {
+    const auto& d = face.description;
+    const std::string& lip = d.regionNames[d.vertexRegion[fv]];
+    if (lip != "upper_lip" && lip != "lower_lip") return false;
+    const Vec3 p = face.mesh.positions[fv];
+    const Vec3 missed = wanted - delta;
+    bool reached = false, intoTheRow = false, atTheRow = false;
+    // The upper lip meets its own row, the lower lip either.
+    for (const char* row : {"upper_teeth", "lower_teeth"}) {
+        if (lip == "upper_lip" && std::string(row) == "lower_teeth") continue;
+        float nearest = 1e9f;
+        Vec3 tooth{0.f};
+        for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v)
+            if (d.regionNames[d.vertexRegion[v]] == row && length(face.mesh.positions[v] - p) < nearest) {
+                nearest = length(face.mesh.positions[v] - p);
+                tooth = face.mesh.positions[v];
+            }
+        if (nearest >= 5.f) continue;
+        reached = true;
+        if (dot(missed, normalize(tooth - p)) > 0.5f * length(missed)) intoTheRow = true;
+        if (nearest < 2.f) atTheRow = true;  // the slide takes all the motion into the row
+    }
+    if (!reached) return false;
+    EXPECT_TRUE(intoTheRow) << "the shortfall points into no row of teeth within reach";
+    // A quarter of the way, unless it rests against the row already (edge-to-edge incisors).
+    if (!atTheRow) {
+        EXPECT_GT(dot(delta, wanted), 0.25f * dot(wanted, wanted)) << "the teeth hold it back too far";
+    }
+    return true;
+}
+
 float angleBetween(Vec3 a, Vec3 b) { return std::acos(std::clamp(dot(normalize(a), normalize(b)), -1.f, 1.f)); }
 
 void checkFap(int number, float value, const labbra::test::DefaultHead& head = defaultHead()) {
@@ -132,8 +169,12 @@ void checkFap(int number, float value, const labbra::test::DefaultHead& head = d
         const Vec3 dir = labbra::directionVector(info.direction);
         const float expected = value * unit;
         const float along = dot(delta, dir);
-        EXPECT_NEAR(along, expected, std::fabs(expected) * 0.02f + 1e-3f);
-        EXPECT_LE(length(delta - dir * along), std::fabs(expected) * 0.05f + 1e-3f);
+        const bool exact = std::fabs(along - expected) <= std::fabs(expected) * 0.02f + 1e-3f &&
+                           length(delta - dir * along) <= std::fabs(expected) * 0.05f + 1e-3f;
+        if (!exact && !heldByTheTeeth(face, fv, delta, dir * expected)) {
+            EXPECT_NEAR(along, expected, std::fabs(expected) * 0.02f + 1e-3f);
+            EXPECT_LE(length(delta - dir * along), std::fabs(expected) * 0.05f + 1e-3f);
+        }
     }
     // Equation (1): W_j = 0 outside the zone, W_ki = 0 in unweighted regions: not a bit moves.
     size_t outside = 0, unweighted = 0;

@@ -424,7 +424,7 @@ std::vector<std::array<uint32_t, 3>> eyeShell(bool left) {
 // a change that makes it worse fails here. The lips slide on the teeth (buildRig).
 // lidBound: how close the eye may come to a lid's inside (mm, < 0: behind it); lipBound: how far
 // a lip may go into the teeth (mm).
-constexpr float kOtherSpeakersLidBoundMm = 0.25f, kOtherSpeakersLipBoundMm = 2.5f;
+constexpr float kOtherSpeakersLidBoundMm = 0.25f, kOtherSpeakersLipBoundMm = 1.6f;
 
 void checkContact(const labbra::test::DefaultHead& head, float lidBound, float lipBound) {
     const auto& face = head.face;
@@ -492,9 +492,9 @@ TEST(ScannedHeadContact, LidsClearTheCorneaAndTheLipsStayWithinTheMeasuredBound)
 
 // The kit's other speakers (the identities keep the vertex order, so the eye shells are the same
 // polygons). The default head's bounds are not met there: over 50 speakers the lips go up to
-// 2.2 mm into the teeth in speech (median 0.7), and on 28 of them the eye comes within 0.1 mm of
-// a lid's inside, through it by 0.22 mm at worst
-// (benchmarks/results/2026-12-24-identities-session21-2vcpu.md).
+// 1.57 mm into the teeth in speech (median 0.34; 2.03 and 0.73 before the lips' halves slid
+// apart), and on 28 of them the eye comes within 0.1 mm of a lid's inside, through it by 0.22 mm
+// at worst (benchmarks/results/2026-12-25-identities-session25-2vcpu.md).
 // The lips slide on the teeth only where the rig lets them, and other speakers' lips and lids sit
 // closer to the teeth and eyes. The bounds here are the worst measured over those 50, so that a
 // change making any of them worse fails.

@@ -750,8 +750,33 @@ void Rigger::placeTongue() {
             return std::fabs(p.y - (body.y - 4.f)) < 4.f && std::fabs(p.z - body.z) < 12.f ? sign * p.x : -1e30f;
         });
     };
-    set("6.3", border(1.f), "geometry: leftmost point of the tongue body at the height of 6.2");
-    set("6.4", border(-1.f), "geometry: rightmost point of the tongue body at the height of 6.2");
+    int32_t left = border(1.f), right = border(-1.f);
+    // A side whose border falls near the midline (a speaker's tongue side there taken for gum,
+    // by its distance to the lower teeth) takes the mirror of the other side's: FAP 47 rolls the
+    // tongue by its border's distance from the midline.
+    std::string leftHow = "geometry: leftmost point of the tongue body at the height of 6.2",
+                rightHow = "geometry: rightmost point of the tongue body at the height of 6.2";
+    if (left >= 0 && right >= 0) {
+        const glm::vec3 l = pos(left), r = pos(right);
+        const float reachL = l.x - body.x, reachR = body.x - r.x;
+        auto mirrored = [&](glm::vec3 q) {
+            const glm::vec3 m(2.f * body.x - q.x, q.y, q.z);
+            return onTongue([&](glm::vec3 p) { return -glm::length(p - m); });
+        };
+        if (reachL < 0.5f * reachR) {
+            left = mirrored(r);
+            leftHow =
+                "geometry: the tongue vertex nearest the mirror of 6.4 (the leftmost at 6.2's height lay near the "
+                "midline)";
+        } else if (reachR < 0.5f * reachL) {
+            right = mirrored(l);
+            rightHow =
+                "geometry: the tongue vertex nearest the mirror of 6.3 (the rightmost at 6.2's height lay near the "
+                "midline)";
+        }
+    }
+    set("6.3", left, leftHow);
+    set("6.4", right, rightHow);
 }
 
 // The upper lid closes along the path eyeBlink gives it: the rotation that best carries its

@@ -11,6 +11,7 @@
 #include <cstring>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <queue>
 #include <thread>
 #include <tuple>
@@ -155,10 +156,13 @@ void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<
 }
 
 // Contact, not penetration: the lips slide on the teeth instead of passing through them. A lip
-// vertex near a tooth at rest (the scan's inner lips lie on the incisors) loses the part of a
-// translation along the nearest tooth vertex's outward normal: all of it within 2 mm of the
-// tooth, none beyond 5 mm, smoothly between. The motion stays linear in the FAP value (equation 1
-// with a direction per vertex), so the rig, and the CPU and GPU paths, are unchanged in kind.
+// vertex near a row of teeth at rest (the scan's inner lips lie on the incisors) loses the part of
+// a translation along the row's nearest vertex's outward normal: all of it within 2 mm of the
+// tooth, none beyond 5 mm, smoothly between. Only the half of the FAP's range that moves the
+// vertex into the row slides; the other half moves it away and keeps its motion, so a lip
+// protrudes, and a corner stretches, by value x FAPU on every speaker. The motion stays linear
+// in each half of the FAP's value (equation 1 with a direction per vertex and sign: the halves'
+// slots, gpu_shared.h), so the CPU and GPU paths are unchanged in kind.
 // - The lower lip, every FAP: it is pushed back against the lower incisors (/f v/) and raised
 //   against them (compression at /p b m/).
 // - The upper lip, only its protrusion (FAP 17, push_t_lip, and 16): retraction (/ʎ ɲ/, spread
@@ -167,39 +171,101 @@ void computeRestNormals(const FaceMesh& mesh, const DeformRig& rig, std::vector<
 //   plane within millimetres, and sliding on it took the lining behind the lip into the teeth.
 void slideLipsOnTeeth(const Face& face, const std::vector<float>& restNormals,
                       std::vector<std::map<uint32_t, glm::vec3>>& trans) {
-    constexpr float kFullMm = 2.f, kNoneMm = 5.f;
+    constexpr float kFullMm = 2.f, kNoneMm = 5.f, kBetweenRowsMm = 1.f;
     constexpr uint32_t kPushBottomLip = 16 - 1, kPushTopLip = 17 - 1;  // FAP indices
     const auto& d = face.description;
     const int upperTeeth = d.findRegion("upper_teeth"), lowerTeeth = d.findRegion("lower_teeth");
     const int upperLip = d.findRegion("upper_lip"), lowerLip = d.findRegion("lower_lip");
+    // The nearest vertex of one row of teeth, and its outward rest normal.
+    struct Row {
+        std::vector<Vec3> positions;
+        std::vector<uint32_t> vertices;
+        std::optional<NearestVertex> nearest;
+    };
+    auto rowOf = [&](int region) {
+        Row row;
+        for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v)
+            if (region >= 0 && int(d.vertexRegion[v]) == region) {
+                row.positions.push_back(face.mesh.positions[v]);
+                row.vertices.push_back(v);
+            }
+        return row;
+    };
+    Row upperRow = rowOf(upperTeeth), lowerRow = rowOf(lowerTeeth);
+    // Built in place: the search keeps a reference to its points.
+    for (Row* row : {&upperRow, &lowerRow})
+        if (!row->positions.empty()) row->nearest.emplace(row->positions);
     for (const bool lower : {true, false}) {
         const int lip = lower ? lowerLip : upperLip;
-        if (lip < 0 || (upperTeeth < 0 && lowerTeeth < 0)) continue;
+        if (lip < 0) continue;
         // The lower lip meets either row (at /f v/ the upper incisors), the upper lip its own.
-        std::vector<Vec3> teeth;
-        std::vector<uint32_t> toothVertex;
-        for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
-            const int region = int(d.vertexRegion[v]);
-            if (region == upperTeeth || (lower && region == lowerTeeth)) {
-                teeth.push_back(face.mesh.positions[v]);
-                toothVertex.push_back(v);
-            }
-        }
-        if (teeth.empty()) continue;
-        const NearestVertex nearest(teeth);
+        std::vector<const Row*> rows{&upperRow};
+        if (lower) rows.push_back(&lowerRow);
         for (uint32_t v = 0; v < face.mesh.vertexCount(); ++v) {
             if (trans[v].empty() || int(d.vertexRegion[v]) != lip) continue;
             const glm::vec3 p = toGlm(face.mesh.positions[v]);
-            const uint32_t k = nearest(p);
-            const float clearance = glm::length(toGlm(teeth[k]) - p);
-            if (clearance >= kNoneMm) continue;
-            const float t = std::clamp((clearance - kFullMm) / (kNoneMm - kFullMm), 0.f, 1.f);
-            const float share = 1.f - t * t * (3.f - 2.f * t);  // 1 within kFullMm, 0 from kNoneMm
-            const uint32_t w = toothVertex[k];
-            const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
-            for (auto& [fapIndex, motion] : trans[v])
-                if (lower || fapIndex == kPushTopLip || fapIndex == kPushBottomLip)
-                    motion -= normal * (share * glm::dot(motion, normal));
+            struct Contact {
+                float clearance;
+                float share;
+                glm::vec3 normal;
+                // The vertex lies on the side the tooth's normal faces. Behind that tangent plane
+                // (a lining tucked round an incisal edge, where the normals turn within a
+                // millimetre) which way is away is not known: both halves slide there.
+                bool facing;
+                const Row* row;
+            };
+            std::vector<Contact> contacts;
+            for (const Row* row : rows) {
+                if (!row->nearest) continue;
+                const uint32_t k = (*row->nearest)(p);
+                const float clearance = glm::length(toGlm(row->positions[k]) - p);
+                if (clearance >= kNoneMm) continue;
+                const float t = std::clamp((clearance - kFullMm) / (kNoneMm - kFullMm), 0.f, 1.f);
+                const uint32_t w = row->vertices[k];
+                // share: 1 within kFullMm, 0 from kNoneMm
+                const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
+                contacts.push_back({clearance, 1.f - t * t * (3.f - 2.f * t), normal,
+                                    glm::dot(p - toGlm(row->positions[k]), normal) > 0.f, row});
+            }
+            if (contacts.empty()) continue;
+            std::sort(contacts.begin(), contacts.end(),
+                      [](const Contact& a, const Contact& b) { return a.clearance < b.clearance; });
+            // The lower lip slides on the upper incisors only where they are its nearest row (a
+            // lining tucked at their edge): elsewhere it has to reach them at /f v/, where the
+            // labiodental contact places it (bridge/articulation_faps.h).
+            if (lower && contacts.front().row != &upperRow)
+                std::erase_if(contacts, [&](const Contact& c) { return c.row == &upperRow; });
+            // A farther row holds the vertex too only where it lies between both rows' edges,
+            // about as near to each (within kBetweenRowsMm): an inner lip resting on the upper
+            // incisors still goes back under their edge at /f v/, over the lower ones.
+            if (contacts.size() > 1 && contacts.back().clearance >= contacts.front().clearance + kBetweenRowsMm)
+                contacts.pop_back();
+            // Only the half of a FAP's range that moves the vertex into a row slides on it; the
+            // other half moves it away from that row freely (a protruding lip leaves the incisors
+            // whole). A FAP whose halves differ reads them from their own slots (gpu_shared.h).
+            std::map<uint32_t, glm::vec3> split;
+            for (auto& [fapIndex, motion] : trans[v]) {
+                if (fapIndex >= gpu::kFapSlots || !(lower || fapIndex == kPushTopLip || fapIndex == kPushBottomLip))
+                    continue;
+                // Per unit of value: the positive half moves the vertex by +positive, the
+                // negative half by -negative.
+                // A half slides on each row within reach that it moves the vertex into (on the
+                // tooth's rest tangent plane, nearest row first), and keeps its motion where it
+                // moves away from every one.
+                auto slid = [&](const glm::vec3& sense) {
+                    glm::vec3 m = motion;
+                    for (const Contact& c : contacts)
+                        if (!c.facing || glm::dot(m * sense, c.normal) < 0.f)
+                            m -= c.normal * (c.share * glm::dot(m, c.normal));
+                    return m;
+                };
+                const glm::vec3 positive = slid(glm::vec3(1.f)), negative = slid(glm::vec3(-1.f));
+                if (positive == motion && negative == motion) continue;
+                split[gpu::kPositiveHalfSlots + fapIndex] = positive;
+                split[gpu::kNegativeHalfSlots + fapIndex] = negative;
+                motion = glm::vec3(0.f);
+            }
+            for (const auto& [slot, motion] : split) trans[v][slot] = motion;
         }
     }
 }
@@ -754,7 +820,13 @@ Status addMorphTargets(DeformRig& rig, const Face& face) {
 gpu::FrameData makeFrameData(const DeformRig& rig, const FapFrame& frame) {
     gpu::FrameData data{};
     static_assert(gpu::kMorphTargetSlots == kMaxMorphTargets);
-    for (int i = 0; i < kFapCount; ++i) data.values[i / 4][i % 4] = frame.values[static_cast<size_t>(i)];
+    for (uint32_t i = 0; i < uint32_t(kFapCount); ++i) {
+        const float value = frame.values[i];
+        data.values[i / 4][i % 4] = value;
+        const uint32_t positive = gpu::kPositiveHalfSlots + i, negative = gpu::kNegativeHalfSlots + i;
+        data.values[positive / 4][positive % 4] = value > 0.f ? value : 0.f;
+        data.values[negative / 4][negative % 4] = value < 0.f ? value : 0.f;
+    }
     for (uint32_t t = 0; t < gpu::kMorphTargetSlots; ++t) {
         const uint32_t slot = gpu::kFapSlots + t;
         data.values[slot / 4][slot % 4] = frame.morphWeights[t];

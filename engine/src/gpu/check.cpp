@@ -139,7 +139,7 @@ Result<GpuCheckSummary> checkGpuDeformation(const Face& face, const DeformRig& r
     summary.deviceName = renderer.value()->deviceName();
     std::vector<Vec3> cpuP, cpuN, gpuP, gpuN;
     const bool drivesTargets = std::any_of(rig.translations.begin(), rig.translations.end(),
-                                           [](const gpu::TranslationInfluence& t) { return t.slot >= gpu::kFapSlots; });
+                                           [](const gpu::TranslationInfluence& t) { return fapIndexOfSlot(t.slot) < 0; });
     for (const FapFrame& frame : gpuCheckFrames(options, drivesTargets ? face.morphTargets.size() : 0)) {
         deform(rig, frame, cpuP, cpuN);
         if (auto st = renderer.value()->deformOnGpu(frame, gpuP, gpuN); !st) return st.error();

@@ -1,17 +1,12 @@
 #include "gpu/morph_baseline.h"
 
+#include <cstring>
 #include <string>
 
 #include "gpu/renderer_impl.h"
 #include "morph_comp_spv.h"
 
 namespace labbra::gpu {
-
-namespace {
-
-constexpr size_t kShapes = 66;  // FAPs 3..68, shaders/morph.comp
-
-}  // namespace
 
 // The morph pipeline (on the deformation's layout), its descriptor set and the targets.
 struct MorphBaseline {
@@ -29,12 +24,26 @@ struct MorphBaseline {
 
 void MorphBaselineDeleter::operator()(MorphBaseline* baseline) const { delete baseline; }
 
-Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas) {
+Status setMorphTargets(Renderer& renderer, const DenseShapes& shapes) {
     Renderer::Impl& m = RendererAccess::impl(renderer);
     const uint32_t vertexCount = m.deform.rigVertexCount();
     if (vertexCount == 0) return makeError("setMorphTargets: set the rig first (rest positions)");
-    if (deltas.size() != kShapes * vertexCount * 3)
-        return makeError("setMorphTargets: expected 66 shapes of " + std::to_string(vertexCount) + " x 3 floats");
+    if (shapes.slots.size() > kMaxDenseShapes)
+        return makeError("setMorphTargets: " + std::to_string(shapes.slots.size()) + " shapes, at most " +
+                         std::to_string(kMaxDenseShapes));
+    for (uint32_t slot : shapes.slots)
+        if (slot >= kValueSlots) return makeError("setMorphTargets: slot " + std::to_string(slot) + " out of range");
+    if (shapes.deltas.size() != shapes.slots.size() * vertexCount * 3)
+        return makeError("setMorphTargets: expected " + std::to_string(shapes.slots.size()) + " shapes of " +
+                         std::to_string(vertexCount) + " x 3 floats");
+    // The buffer as morph.comp reads it: the table, then the displacements.
+    DenseShapeTable table{};
+    table.shapeCount = uint32_t(shapes.slots.size());
+    std::copy(shapes.slots.begin(), shapes.slots.end(), table.shapeSlots);
+    static_assert(sizeof(DenseShapeTable) % sizeof(float) == 0);
+    std::vector<float> contents(sizeof(DenseShapeTable) / sizeof(float) + shapes.deltas.size());
+    std::memcpy(contents.data(), &table, sizeof(table));
+    std::copy(shapes.deltas.begin(), shapes.deltas.end(), contents.begin() + sizeof(DenseShapeTable) / sizeof(float));
     vkDeviceWaitIdle(m.context.device);
     if (!m.morph) {
         // Built on first use: nothing but the benchmark pays for compiling the pipeline.
@@ -48,7 +57,7 @@ Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas) {
         m.morph = std::move(made);
     }
     MorphBaseline& b = *m.morph;
-    if (auto st = b.deltas.upload(m.context, deltas); !st) return st;
+    if (auto st = b.deltas.upload(m.context, contents); !st) return st;
     const ComputeSetEntry entries[] = {
         {kRestBinding, &m.deform.restPositions()},  {kRotationOffsetsBinding, &m.deform.rotationOffsets()},
         {kRotationsBinding, &m.deform.rotations()}, {kMorphDeltasBinding, &b.deltas},

@@ -1,8 +1,8 @@
 // The dense morph-target baseline that benchmarks/labbra_bench.cpp measures the sparse rig
-// against: 66 full-mesh blend shapes (FAPs 3..68) that every vertex reads where the FAP is not
-// 0, then the rig's rotations (as bones would turn them), positions only. Only
-// the benchmark has a use for it, so it stays out of the public Renderer (labbra/gpu/render.h);
-// it runs on the renderer's device, rig and vertex buffer.
+// against: full-mesh blend shapes (one per FAP 3..68, or one per half of a FAP whose motion
+// depends on its sign) that every vertex reads where their value is not 0, then the rig's rotations (as bones would
+// turn them), positions only. Only the benchmark has a use for it, so it stays out of the public Renderer
+// (labbra/gpu/render.h); it runs on the renderer's device, rig and vertex buffer.
 #pragma once
 
 #include <vector>
@@ -15,9 +15,15 @@
 
 namespace labbra::gpu {
 
-// `deltas` holds the 66 shapes, each vertexCount x 3 floats in mm per FAP unit. Needs the rig
-// (its rest positions); Renderer::setMesh and Renderer::setRig drop the targets.
-Status setMorphTargets(Renderer& renderer, const std::vector<float>& deltas);
+// The shapes: the value slot each one scales (gpu_shared.h), and their displacements, each
+// vertexCount x 3 floats in mm per unit of its value.
+struct DenseShapes {
+    std::vector<uint32_t> slots;
+    std::vector<float> deltas;
+};
+
+// Needs the rig (its rest positions); Renderer::setMesh and Renderer::setRig drop the targets.
+Status setMorphTargets(Renderer& renderer, const DenseShapes& shapes);
 // Writes rest + sum of value x shape, turned by the rig's rotations, into the vertex buffer's
 // positions and waits; the result is visible to vertex input, as after Renderer::runDeformation.
 Status runMorphTargets(Renderer& renderer, const FapFrame& frame);

@@ -50,8 +50,12 @@ void setChannel(FapFrame& f, int channel, float value) {
 
 struct Target {
     std::string name;
-    int fap = 0;    // the channel (channelValue)
-    int order = 1;  // 1: weight v / U; 2: (v / U)^2; 4: (v / U)^3; 3: cross term, (v / U)(v2 / U2)
+    int fap = 0;  // the channel (channelValue)
+    // 1: weight v / U; 2: (v / U)^2; 4: (v / U)^3; 3: cross term, (v / U)(v2 / U2); 5 and 6: the
+    // positive and negative halves, max(v / U, 0) and -min(v / U, 0), of a FAP whose motion
+    // depends on its sign (a lip sliding on the teeth: gpu_shared.h); 7: a cross term with one
+    // such half, (v / U) max(v2 / U2, 0), U2 < 0 for the negative half.
+    int order = 1;
     float reference = 1.f;
     int fap2 = 0;
     float reference2 = 1.f;
@@ -290,6 +294,8 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     std::vector<Target> targets;
     // Each used FAP's reference value and its displacement there, kept for the cross terms below.
     std::map<int, std::pair<float, Deformed>> single;
+    // And for a FAP with a target per half, its displacement at -reference.
+    std::map<int, Deformed> singleNegative;
     // The channels the frames move: the FAPs, then the face's own morph targets (their weights:
     // a head driven through its blendshapes keeps them, by their own names).
     std::vector<int> channels;
@@ -317,6 +323,21 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         };
         const Deformed& full =
             single.emplace(fap, std::make_pair(reference, displacement(reference))).first->second.second;
+        // A FAP the rig moves differently by sign: one target a half, each linear in its half.
+        const bool signed_ =
+            fap < kOwnTarget &&
+            std::any_of(rig.translations.begin(), rig.translations.end(), [&](const gpu::TranslationInfluence& t) {
+                return t.slot == gpu::kNegativeHalfSlots + uint32_t(fap - 1);
+            });
+        if (signed_ && twoSided) {
+            Target positive{channelName(fap) + "+", fap, 5, reference, 0, 1.f, full.positions, full.normals};
+            const Deformed& negative = singleNegative.emplace(fap, displacement(-reference)).first->second;
+            Target negativeTarget{channelName(fap) + "-", fap, 6, reference, 0, 1.f, negative.positions,
+                                  negative.normals};
+            targets.push_back(std::move(positive));
+            targets.push_back(std::move(negativeTarget));
+            continue;
+        }
         const Deformed half = displacement(0.5f * reference);
         // Linear when the half-way sample lies on the straight line through the rest shape.
         double curvature = 0;
@@ -374,22 +395,29 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
     constexpr double kCrossMm = 0.1;
     constexpr size_t kMaxCrossTargets = 48;
     {
-        std::vector<int> nonlinear, all;
+        std::vector<int> nonlinear;
+        std::vector<std::pair<int, int>> all;  // a FAP, and its half (+1, -1) or 0 for all of it
         for (const Target& t : targets) {
             if (t.order == 2) nonlinear.push_back(t.fap);  // one entry per nonlinear FAP
-            if (t.order == 1) all.push_back(t.fap);
+            if (t.order == 1) all.emplace_back(t.fap, 0);
+            if (t.order == 5) all.emplace_back(t.fap, 1);
+            if (t.order == 6) all.emplace_back(t.fap, -1);
         }
         std::vector<std::pair<double, Target>> cross;
         for (int r : nonlinear)
-            for (int k : all) {
+            for (const auto& [k, sense] : all) {
                 if (k == r || (std::find(nonlinear.begin(), nonlinear.end(), k) != nonlinear.end() && k < r)) continue;
                 const auto& [ur, dr] = single.at(r);
-                const auto& [uk, dk] = single.at(k);
+                const auto& [reference, dPositive] = single.at(k);
+                // The half's own sample: its weight is max(v / U2, 0), U2 = -U for the negative one.
+                const float uk = sense < 0 ? -reference : reference;
+                const Deformed& dk = sense < 0 ? singleNegative.at(k) : dPositive;
                 FapFrame both;
                 setChannel(both, r, ur);
                 setChannel(both, k, uk);
                 const Deformed db = deformed(rig, both);
-                Target t{channelName(r) + "*" + channelName(k), r, 3, ur, k, uk, {}, {}};
+                const std::string half = sense > 0 ? "+" : sense < 0 ? "-" : "";
+                Target t{channelName(r) + "*" + channelName(k) + half, r, sense == 0 ? 3 : 7, ur, k, uk, {}, {}};
                 t.position.resize(n);
                 t.normal.resize(n);
                 double largest = 0;
@@ -410,10 +438,14 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         for (size_t k = 0; k < targets.size(); ++k) {
             const double x = channelValue(f, targets[k].fap) / targets[k].reference;
             const int order = targets[k].order;
-            w[k] = static_cast<float>(order == 1   ? x
-                                      : order == 2 ? x * x
-                                      : order == 4 ? x * x * x
-                                                   : x * (channelValue(f, targets[k].fap2) / targets[k].reference2));
+            w[k] = static_cast<float>(
+                order == 1   ? x
+                : order == 2 ? x * x
+                : order == 4 ? x * x * x
+                : order == 5 ? std::max(x, 0.0)
+                : order == 6 ? std::max(-x, 0.0)
+                : order == 7 ? x * std::max(double(channelValue(f, targets[k].fap2)) / targets[k].reference2, 0.0)
+                             : x * (channelValue(f, targets[k].fap2) / targets[k].reference2));
         }
         return w;
     };

@@ -61,6 +61,17 @@ struct RigSummary {
     size_t bulgeVertices = 0;
 };
 
+// The FAP index (FAP number - 1) that a translation influence's slot follows, whole or one of its
+// halves (gpu_shared.h); -1 for the slot of a face's own morph target.
+inline int fapIndexOfSlot(uint32_t slot) {
+    if (slot < kFapCount) return int(slot);
+    if (slot >= gpu::kPositiveHalfSlots && slot < gpu::kPositiveHalfSlots + kFapCount)
+        return int(slot - gpu::kPositiveHalfSlots);
+    if (slot >= gpu::kNegativeHalfSlots && slot < gpu::kNegativeHalfSlots + kFapCount)
+        return int(slot - gpu::kNegativeHalfSlots);
+    return -1;
+}
+
 // Compiles a validated face into a rig: equation (1) weights, equation (2) bulges, rotations.
 Result<DeformRig> buildRig(const Face& face, RigSummary* summary = nullptr);
 

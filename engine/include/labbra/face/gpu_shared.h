@@ -28,7 +28,20 @@ struct mat4 {
 // driven through its ARKit blendshapes): target t in slot kFapSlots + t.
 LABBRA_CONST uint kFapSlots = 72u;
 LABBRA_CONST uint kMorphTargetSlots = 96u;
-LABBRA_CONST uint kValueSlots = kFapSlots + kMorphTargetSlots;
+// Then the two halves of each FAP's value, for a motion that depends on its sign (a lip slides
+// on the teeth when it moves into them, and moves freely away from them: deform.cpp,
+// slideLipsOnTeeth): max(value, 0) in slot kPositiveHalfSlots + n - 1, min(value, 0) in slot
+// kNegativeHalfSlots + n - 1. The sum stays linear per half, so the per-vertex work is the same.
+LABBRA_CONST uint kPositiveHalfSlots = kFapSlots + kMorphTargetSlots;
+LABBRA_CONST uint kNegativeHalfSlots = kPositiveHalfSlots + kFapSlots;
+LABBRA_CONST uint kValueSlots = kNegativeHalfSlots + kFapSlots;
+// The dense morph-target baseline (shaders/morph.comp, benchmarks only): a full-mesh blend shape
+// per FAP, two (one per half) for a FAP whose motion depends on its sign, each reading one slot.
+LABBRA_CONST uint kMaxDenseShapes = 132u;  // 66 FAPs, each at most two halves
+struct DenseShapeTable {
+    uint shapeCount;
+    uint shapeSlots[kMaxDenseShapes];  // the value slot each shape scales
+};
 // Rotation channels: one per rotating FAP (jaw, eyelids, eyeballs, head).
 LABBRA_CONST uint kMaxRotationChannels = 16u;
 
@@ -37,7 +50,7 @@ LABBRA_CONST uint kMaxRotationChannels = 16u;
 // direction (or, for a bulge, by K_i * W1_j * W2_j * FAPU along the rest normal). A morph
 // target's influence is its displacement at weight 1.
 struct TranslationInfluence {
-    uint slot;         // the value it scales: FAP number - 1, or kFapSlots + morph target
+    uint slot;         // the value it scales: FAP number - 1, kFapSlots + morph target, or a half
     float dx, dy, dz;  // mm per FAP unit (per unit of weight)
 };
 
@@ -61,7 +74,7 @@ struct RotationChannel {
 // values are packed four to a vec4, as std140 would pad a float array to 16 bytes an element:
 // slot s is values[s / 4][s % 4].
 struct FrameData {
-    vec4 values[kValueSlots / 4u];  // FAP values in FAP units, then morph target weights
+    vec4 values[kValueSlots / 4u];  // FAP values in FAP units, morph target weights, the FAPs' halves
     RotationChannel channels[kMaxRotationChannels];
     uint channelCount;
     uint pad0, pad1, pad2;
@@ -97,6 +110,7 @@ static_assert(sizeof(ShadowUniforms) == 80);
 static_assert(sizeof(TranslationInfluence) == 16);
 static_assert(sizeof(RotationInfluence) == 8);
 static_assert(sizeof(RotationChannel) == 64);
+static_assert(sizeof(DenseShapeTable) == 4 * (1 + kMaxDenseShapes));
 static_assert(sizeof(FrameData) == kValueSlots * 4 + kMaxRotationChannels * 64 + 16);
 static_assert(offsetof(RasterPushConstants, eyePosition) == 64);
 static_assert(offsetof(RasterPushConstants, keyLight) == 80);
