@@ -247,19 +247,17 @@ void slideLipsOnTeeth(const Face& face, const std::vector<float>& restNormals,
             for (auto& [fapIndex, motion] : trans[v]) {
                 if (fapIndex >= gpu::kFapSlots || !(lower || fapIndex == kPushTopLip || fapIndex == kPushBottomLip))
                     continue;
-                // Per unit of value: the positive half moves the vertex by +positive, the
-                // negative half by -negative.
                 // A half slides on each row within reach that it moves the vertex into (on the
                 // tooth's rest tangent plane, nearest row first), and keeps its motion where it
-                // moves away from every one.
-                auto slid = [&](const glm::vec3& sense) {
-                    glm::vec3 m = motion;
+                // moves away from every one. Per unit of value the positive half moves the vertex
+                // by +positive, the negative half by -negative (sense -1).
+                auto slid = [&contacts](glm::vec3 m, float sense) {
                     for (const Contact& c : contacts)
-                        if (!c.facing || glm::dot(m * sense, c.normal) < 0.f)
+                        if (!c.facing || sense * glm::dot(m, c.normal) < 0.f)
                             m -= c.normal * (c.share * glm::dot(m, c.normal));
                     return m;
                 };
-                const glm::vec3 positive = slid(glm::vec3(1.f)), negative = slid(glm::vec3(-1.f));
+                const glm::vec3 positive = slid(motion, 1.f), negative = slid(motion, -1.f);
                 if (positive == motion && negative == motion) continue;
                 split[gpu::kPositiveHalfSlots + fapIndex] = positive;
                 split[gpu::kNegativeHalfSlots + fapIndex] = negative;
