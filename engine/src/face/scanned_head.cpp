@@ -171,9 +171,13 @@ std::vector<uint32_t> triangulate(const PackedMesh& mesh, const std::vector<Vec3
     return out;
 }
 
-// Where the ear's front is, as the hairline measures azimuth round the head (atan2(x, z - 20 mm)
-// on the kit's head): the kit's ear regions take in the skin in front of it, which the sideburn
-// covers.
+// The hairline's measure of where a point lies round the head: its azimuth from the front, 0 to
+// pi, about the vertical axis at x = 0, z = 20 mm (on the kit's head, near the crown's middle
+// seen from above).
+float hairlineAzimuth(glm::vec3 p) { return std::fabs(std::atan2(p.x, p.z - 20.f)); }
+
+// Where the ear's front is, by hairlineAzimuth: the kit's ear regions take in the skin in front
+// of it, which the sideburn covers.
 constexpr float kEarFrontAzimuth = 1.58f;
 
 glm::vec3 srgb(int r, int g, int b) {
@@ -477,7 +481,7 @@ void paint(Face& face, const std::vector<std::string>& partNames, const std::vec
             // nape behind the ears (as the procedural head's).
             // Heights along the azimuth round the head: the trichion in front, a receding
             // temple, the sideburn in front of the ear, a margin above the ear, the nape.
-            const float a = std::fabs(std::atan2(p.x, p.z - 20.f));
+            const float a = hairlineAzimuth(p);
             float y = trichion.y + 2.f * std::cos(a * 2.f) - 2.f - 7.f * smoothstep(0.2f, 0.75f, a);
             y += 1.2f * std::sin(a * 11.f + 0.7f) + 0.6f * std::sin(a * 27.f + 2.1f);  // not a ruled line
             // The sideburn comes down just in front of the ear, to about its middle, and the
@@ -956,8 +960,7 @@ size_t addHairShells(Face& face, const std::vector<std::string>& partNames, cons
         // Not on the ears, but on the skin in front of them that the ear regions take in (the
         // sideburn's; the ear's front is at an azimuth of about 1.6, the hairline's measure).
         const glm::vec3 p = toGlm(m.positions[v]);
-        const bool ear =
-            (region == "ear_l" || region == "ear_r") && std::fabs(std::atan2(p.x, p.z - 20.f)) > kEarFrontAzimuth;
+        const bool ear = (region == "ear_l" || region == "ear_r") && hairlineAzimuth(p) > kEarFrontAzimuth;
         if ((part == "face" || part == "head_neck") && m.details[v].x > -4.f && !ear) {
             onScalp[v] = true;
             centre += toGlm(m.positions[v]);
