@@ -176,7 +176,7 @@ void slideLipsOnTeeth(const Face& face, const std::vector<float>& restNormals,
     const auto& d = face.description;
     const int upperTeeth = d.findRegion("upper_teeth"), lowerTeeth = d.findRegion("lower_teeth");
     const int upperLip = d.findRegion("upper_lip"), lowerLip = d.findRegion("lower_lip");
-    // The nearest vertex of one row of teeth, and its outward rest normal.
+    // One row of teeth: its vertices, and a search for the nearest of them.
     struct Row {
         std::vector<Vec3> positions;
         std::vector<uint32_t> vertices;
@@ -222,8 +222,8 @@ void slideLipsOnTeeth(const Face& face, const std::vector<float>& restNormals,
                 if (clearance >= kNoneMm) continue;
                 const float t = std::clamp((clearance - kFullMm) / (kNoneMm - kFullMm), 0.f, 1.f);
                 const uint32_t w = row->vertices[k];
-                // share: 1 within kFullMm, 0 from kNoneMm
                 const glm::vec3 normal{restNormals[w * 3], restNormals[w * 3 + 1], restNormals[w * 3 + 2]};
+                // share: 1 within kFullMm, 0 from kNoneMm
                 contacts.push_back({clearance, 1.f - t * t * (3.f - 2.f * t), normal,
                                     glm::dot(p - toGlm(row->positions[k]), normal) > 0.f, row});
             }
