@@ -294,12 +294,9 @@ std::vector<uint64_t> levelVertexCounts(const labbra::FaceMesh& mesh) {
 // half where the rig's motion for the FAP depends on its sign (a lip sliding on the teeth), as an
 // engine would add a corrective shape for each side.
 std::vector<uint32_t> denseShapeSlots(const labbra::DeformRig& rig) {
-    std::array<bool, labbra::kFapCount> split{};
-    for (const auto& t : rig.translations)
-        if (const int f = labbra::fapIndexOfSlot(t.slot); f >= 0 && t.slot != uint32_t(f)) split[size_t(f)] = true;
     std::vector<uint32_t> slots;
     for (uint32_t f = 2; f < uint32_t(labbra::kFapCount); ++f) {
-        if (split[f]) {
+        if (rig.signDependent[f]) {
             slots.push_back(labbra::gpu::kPositiveHalfSlots + f);
             slots.push_back(labbra::gpu::kNegativeHalfSlots + f);
         } else {

@@ -758,8 +758,11 @@ Result<DeformRig> buildRig(const Face& face, RigSummary* summary) {
     rig.translationOffsets.push_back(0);
     rig.rotationOffsets.push_back(0);
     for (uint32_t v = 0; v < n; ++v) {
-        for (const auto& [fap, vec] : trans[v])
-            if (vec.x != 0.f || vec.y != 0.f || vec.z != 0.f) rig.translations.push_back({fap, vec.x, vec.y, vec.z});
+        for (const auto& [slot, vec] : trans[v]) {
+            if (vec.x == 0.f && vec.y == 0.f && vec.z == 0.f) continue;
+            rig.translations.push_back({slot, vec.x, vec.y, vec.z});
+            if (const int f = fapIndexOfSlot(slot); f >= 0 && slot != uint32_t(f)) rig.signDependent[size_t(f)] = true;
+        }
         rig.translationOffsets.push_back(static_cast<uint32_t>(rig.translations.size()));
         // Rotations apply in channel order (FAP order): jaw, eyelids, eyeballs, head.
         std::stable_sort(rots[v].begin(), rots[v].end(), [](auto& a, auto& b) { return a.channel < b.channel; });

@@ -324,12 +324,7 @@ Result<GltfExportSummary> exportGltf(const Face& face, const DeformRig& rig, con
         const Deformed& full =
             single.emplace(fap, std::make_pair(reference, displacement(reference))).first->second.second;
         // A FAP the rig moves differently by sign: one target a half, each linear in its half.
-        const bool signed_ =
-            fap < kOwnTarget &&
-            std::any_of(rig.translations.begin(), rig.translations.end(), [&](const gpu::TranslationInfluence& t) {
-                return t.slot == gpu::kNegativeHalfSlots + uint32_t(fap - 1);
-            });
-        if (signed_ && twoSided) {
+        if (fap < kOwnTarget && rig.signDependent[size_t(fap - 1)] && twoSided) {
             Target positive{channelName(fap) + "+", fap, 5, reference, 0, 1.f, full.positions, full.normals};
             const Deformed& negative = singleNegative.emplace(fap, displacement(-reference)).first->second;
             Target negativeTarget{channelName(fap) + "-", fap, 6, reference, 0, 1.f, negative.positions,

@@ -52,6 +52,9 @@ struct DeformRig {
     std::vector<uint32_t> adjacentTriangles;   // ascending per vertex
     std::vector<RotationChannelDef> channels;  // in FAP order
     std::array<bool, kFapCount> fapDriven{};   // the rig moves something for FAP n
+    // FAP n moves some vertex differently by its value's sign: those influences read the value's
+    // halves (gpu_shared.h; a lip sliding on the teeth), so the FAP is linear in each half only.
+    std::array<bool, kFapCount> signDependent{};
 };
 
 struct RigSummary {
